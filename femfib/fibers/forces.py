@@ -1,0 +1,408 @@
+"""Discrete stress-fiber forces (paper, section 3 and appendix "Spatial discretization of fiber forces").
+
+Every function returns the *force on each node* F_k (not a force density), shape (N, 2), as
+vectorised NumPy on arrays. Sign: F_k is the force the fiber exerts on the network at node k
+(= the fiber's internal force), so a contractile fiber pulls its nodes together.
+
+Conventions:
+  X   (N, 2) node positions;  U (N, 2) node velocities
+  dq  rest spacings Δq_{k+1/2}: (N − 1,) for an open fiber, (N,) for a closed loop, where the
+      extra segment joins node N − 1 back to node 0.
+  closed  None (the default where dq is given) infers the topology from len(dq): N → closed,
+      N − 1 → open. An explicit bool is checked against len(dq).
+  τ_{k+1/2} = (X_{k+1} − X_k)/|X_{k+1} − X_k|, taken as 0 on a zero-length segment.
+  Sparse matrices act on raveled vectors X.ravel() = (x0, y0, x1, y1, ...), shape (2N, 2N).
+
+Velocity-independent forces (elastic, bending, myosin stall part, adhesion) are all conservative:
+F = −∂E/∂X for the energies given here, so their Jacobian is the symmetric −Hessian. The
+velocity-dependent forces (Kelvin–Voigt ξ and the force–velocity part of the myosin force) are
+linear in U: F_vel = −C U with C the symmetric positive semidefinite dashpot matrix.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+from femfib.fibers.state import FiberState, node_spacing
+
+__all__ = [
+    "segments", "tension", "elastic_force", "elastic_energy", "bending_force", "bending_energy",
+    "bending_stiffness", "myosin_stall_force", "myosin_stall_energy", "dashpot_matrix",
+    "viscous_force", "myosin_velocity_force", "myosin_force", "adhesion_force", "adhesion_energy",
+    "position_forces", "position_energy", "position_force_jacobian", "velocity_dependent",
+    "dashpot_coefficient", "dashpot", "velocity_forces", "total_forces",
+]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _closed(n: int, dq, closed) -> bool:
+    m = np.size(dq)
+    if closed is None:
+        if m == n:
+            return True
+        if m == n - 1:
+            return False
+        raise ValueError(f"dq has {m} entries: expected {n - 1} (open fiber) or {n} (closed loop) for {n} nodes")
+    want = n if closed else n - 1
+    if m != want:
+        raise ValueError(f"dq has {m} entries: a{' closed' if closed else 'n open'} fiber of {n} nodes needs {want}")
+    return bool(closed)
+
+
+def segments(X, closed: bool = False):
+    """Segment end indices and vectors: (i, j, D) with D[s] = X[j[s]] − X[i[s]] and j = i + 1
+    (closed: also the segment from node N − 1 to node 0)."""
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    i = np.arange(n if closed else max(n - 1, 0))
+    j = (i + 1) % n if n else i
+    return i, j, X[j] - X[i]
+
+
+def _unit(D):
+    L = np.linalg.norm(D, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tau = np.where(L[:, None] > 0, D / np.where(L > 0, L, 1.0)[:, None], 0.0)
+    return L, tau
+
+
+def _scatter(n: int, i, j, f):
+    """Node forces from segment forces f (on node i; node j gets −f)."""
+    F = np.zeros((n, 2))
+    np.add.at(F, i, f)
+    np.subtract.at(F, j, f)
+    return F
+
+
+def _pair_matrix(n: int, i, j, B) -> sp.csr_matrix:
+    """Sparse (2N, 2N) matrix Σ_s [e_i − e_j][e_i − e_j]ᵀ ⊗ B_s for 2×2 blocks B (shape (m, 2, 2)):
+    blocks (i, i) and (j, j) get +B, (i, j) and (j, i) get −B."""
+    m = len(i)
+    if m == 0:
+        return sp.csr_matrix((2 * n, 2 * n))
+    r = np.arange(2)
+    rows_blk = np.stack([i, i, j, j], axis=1)  # (m, 4)
+    cols_blk = np.stack([i, j, i, j], axis=1)
+    sign = np.array([1.0, -1.0, -1.0, 1.0])
+    rows = 2 * rows_blk[:, :, None, None] + r[None, None, :, None]  # (m, 4, 2, 2)
+    cols = 2 * cols_blk[:, :, None, None] + r[None, None, None, :]
+    vals = sign[None, :, None, None] * B[:, None, :, :]
+    rows, cols, vals = np.broadcast_arrays(rows, cols, vals)
+    return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * n, 2 * n))
+
+
+def _uniform_dq(dq) -> float:
+    dq = np.asarray(dq, dtype=float)
+    if dq.size == 0:
+        return 1.0
+    mean = float(dq.mean())
+    if float(np.max(np.abs(dq - mean))) > 1e-9 * mean:
+        raise ValueError("bending forces need equal rest spacings Δq (the paper's discretisation); "
+                         f"got spacings from {dq.min():.6g} to {dq.max():.6g}")
+    return mean
+
+
+# ----------------------------------------------------------------------------- elastic
+
+
+def tension(X, dq, KE, closed=None):
+    """Tension and unit tangent of each segment:
+
+        T_{k+1/2} = K_E (|X_{k+1} − X_k| / Δq_{k+1/2} − 1),   τ_{k+1/2} = (X_{k+1} − X_k)/|X_{k+1} − X_k|
+
+    Returns (T, tau) of shapes (M,) and (M, 2), M the number of segments."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    _, _, D = segments(X, closed)
+    L, tau = _unit(D)
+    return KE * (L / np.asarray(dq, dtype=float) - 1.0), tau
+
+
+def elastic_force(X, dq, KE, closed=None):
+    """Elastic force on each node (paper eq. FiberForceElasticDiscrete):
+
+        F^e_k = −∂E_e/∂X_k = T_{k+1/2} τ_{k+1/2} − T_{k−1/2} τ_{k−1/2}
+
+    with the missing term dropped at the ends of an open fiber (no tension balance there);
+    non-uniform Δq allowed; a closed loop includes the segment from the last node to the first."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    i, j, _ = segments(X, closed)
+    T, tau = tension(X, dq, KE, closed)
+    return _scatter(X.shape[0], i, j, T[:, None] * tau)
+
+
+def elastic_energy(X, dq, KE, closed=None) -> float:
+    """E_e = K_E/2 Σ_k (|X_{k+1} − X_k|/Δq_{k+1/2} − 1)² Δq_{k+1/2}."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    _, _, D = segments(X, closed)
+    dq = np.asarray(dq, dtype=float)
+    return float(0.5 * KE * np.sum((np.linalg.norm(D, axis=1) / dq - 1.0) ** 2 * dq))
+
+
+# ----------------------------------------------------------------------------- bending
+
+
+def _second_difference(n: int, h: float, closed: bool) -> sp.csr_matrix:
+    """D with (D X)_k = C_k = (X_{k+1} − 2X_k + X_{k−1})/h² at interior nodes (closed: all nodes)."""
+    if closed:
+        k = np.arange(n)
+        rows = np.repeat(k, 3)
+        cols = np.stack([(k - 1) % n, k, (k + 1) % n], axis=1).ravel()
+        vals = np.tile([1.0, -2.0, 1.0], n)
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)) / h**2
+    m = max(n - 2, 0)
+    k = np.arange(m)
+    rows = np.repeat(k, 3)
+    cols = np.stack([k, k + 1, k + 2], axis=1).ravel()
+    vals = np.tile([1.0, -2.0, 1.0], m)
+    return sp.csr_matrix((vals, (rows, cols)), shape=(m, n)) / h**2
+
+
+def bending_stiffness(n: int, dq, KB, closed=None) -> sp.csr_matrix:
+    """Constant (N, N) matrix K = K_B Δq DᵀD (D the discrete curvature operator), so that the
+    bending force is F^b = −K X (per component) and E_b = ½ Σ_c X[:, c]ᵀ K X[:, c]."""
+    closed = _closed(n, dq, closed)
+    h = _uniform_dq(dq)
+    D = _second_difference(n, h, closed)
+    return (KB * h * (D.T @ D)).tocsr()
+
+
+def bending_force(X, dq, KB, closed=None):
+    """Bending force on each node (paper eq. FiberForceBendingDiscrete), for equal Δq:
+
+        C_k = (X_{k+1} − 2X_k + X_{k−1})/Δq²   at interior nodes k = 1..N−2 (closed: every node),
+        F^b_k = −K_B (C_{k−1} − 2C_k + C_{k+1}) / Δq,
+
+    with C taken as 0 where it is not defined (free ends), which makes F^b = −∂E_b/∂X exactly.
+    The spacings are averaged; ValueError if they differ by more than 1e-9 relative."""
+    X = np.asarray(X, dtype=float)
+    return -(bending_stiffness(X.shape[0], dq, KB, closed) @ X)
+
+
+def bending_energy(X, dq, KB, closed=None) -> float:
+    """E_b = K_B/2 Σ_k |C_k|² Δq over the nodes where C_k is defined."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    h = _uniform_dq(dq)
+    C = _second_difference(X.shape[0], h, closed) @ X
+    return float(0.5 * KB * h * np.sum(C**2))
+
+
+# ----------------------------------------------------------------------------- myosin, viscous
+
+
+def myosin_stall_force(X, Fs, closed: bool = False):
+    """Velocity-independent (stall) part of the myosin force (paper eq. FiberForceMyosinDiscrete):
+
+        F_k = F_s (τ_{k+1/2} − τ_{k−1/2})
+
+    (missing terms dropped at open ends). It is −∂/∂X of F_s × (current length)."""
+    X = np.asarray(X, dtype=float)
+    i, j, D = segments(X, closed)
+    _, tau = _unit(D)
+    return _scatter(X.shape[0], i, j, Fs * tau)
+
+
+def myosin_stall_energy(X, Fs, closed: bool = False) -> float:
+    """E = F_s Σ_k |X_{k+1} − X_k|: the potential of the stall part of the myosin force."""
+    _, _, D = segments(X, closed)
+    return float(Fs * np.linalg.norm(D, axis=1).sum())
+
+
+def dashpot_coefficient(xi, Fs, v0) -> float:
+    """ξ + F_s/v0 (the numerator of the per-element dashpot constant); F_s/v0 = 0 when v0 = ∞."""
+    if Fs > 0 and not (v0 > 0):
+        raise ValueError(f"the myosin free velocity v0 must be > 0 when Fs > 0, got {v0}")
+    return float(xi) + (float(Fs) / float(v0) if Fs > 0 and math.isfinite(v0) else 0.0)
+
+
+def _element_velocity_force(X, U, dq, c_num, closed):
+    X = np.asarray(X, dtype=float)
+    U = np.asarray(U, dtype=float).reshape(X.shape)
+    closed = _closed(X.shape[0], dq, closed)
+    i, j, D = segments(X, closed)
+    _, tau = _unit(D)
+    c = c_num / np.asarray(dq, dtype=float)
+    rate = np.einsum("sd,sd->s", U[j] - U[i], tau)  # d|X_{k+1} − X_k|/dt
+    return _scatter(X.shape[0], i, j, (c * rate)[:, None] * tau)
+
+
+def viscous_force(X, U, dq, xi, closed=None):
+    """Kelvin–Voigt viscous force (paper eq. FiberForceViscousDiscrete): per element,
+
+        F^v_k += ξ/Δq_{k+1/2} [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F^v_{k+1} −= the same."""
+    return _element_velocity_force(X, U, dq, float(xi), closed)
+
+
+def myosin_velocity_force(X, U, dq, Fs, v0, closed=None):
+    """Force–velocity part of the myosin force: per element,
+
+        F_k += F_s/(v0 Δq_{k+1/2}) [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F_{k+1} −= the same."""
+    return _element_velocity_force(X, U, dq, dashpot_coefficient(0.0, Fs, v0), closed)
+
+
+def myosin_force(X, U, dq, Fs, v0, closed=None):
+    """Myosin force (paper eq. FiberForceMyosinDiscrete): per element the tension
+    F_s (1 + (1/(v0 Δq_{k+1/2})) d|X_{k+1} − X_k|/dt) along τ_{k+1/2}, i.e.
+
+        F^m_k = F_s (τ_{k+1/2} − τ_{k−1/2}) + Σ_elements F_s/(v0 Δq) [(ΔU)·τ] τ  (± at the two ends)."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    return myosin_stall_force(X, Fs, closed) + myosin_velocity_force(X, U, dq, Fs, v0, closed)
+
+
+def dashpot_matrix(X, dq, xi, Fs, v0, closed=None) -> sp.csr_matrix:
+    """Dashpot matrix C, shape (2N, 2N) on raveled velocities, with
+
+        viscous_force + myosin_velocity_force = −C @ U.ravel(),
+        C = Σ_elements c_{k+1/2} (e_k − e_{k+1})(e_k − e_{k+1})ᵀ ⊗ τ τᵀ,   c = (ξ + F_s/v0)/Δq_{k+1/2}.
+
+    Symmetric positive semidefinite (a sum of rank-one PSD terms)."""
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    closed = _closed(n, dq, closed)
+    i, j, D = segments(X, closed)
+    _, tau = _unit(D)
+    c = dashpot_coefficient(xi, Fs, v0) / np.asarray(dq, dtype=float)
+    B = c[:, None, None] * tau[:, :, None] * tau[:, None, :]
+    return _pair_matrix(n, i, j, B)
+
+
+# ----------------------------------------------------------------------------- adhesion
+
+
+def _adhesion_scale(n, nodes, dq, closed):
+    if dq is None:
+        return np.ones(len(nodes))
+    closed = _closed(n, dq, closed)
+    return 1.0 / node_spacing(dq, closed)[np.asarray(nodes, dtype=int)]
+
+
+def adhesion_force(X, nodes, Z, k, dq=None, closed=None):
+    """Adhesion force (paper eqs. FiberForceAdhesion, FiberForceAdhesionAlongLength): springs of
+    rest length zero from the adhered nodes j to their targets Z_j,
+
+        F^a_j = −k_adh (X_j − Z_j)            (dq None: adhesions at given nodes, e.g. the ends)
+        F^a_j = −k_adh (X_j − Z_j) / Δq_j     (dq given: adhesion along the whole length),
+
+    Δq_j the mean of the rest spacings adjacent to node j. Shape (N, 2), zero at other nodes."""
+    X = np.asarray(X, dtype=float)
+    F = np.zeros_like(X)
+    if len(nodes) == 0 or k == 0:
+        return F
+    nodes = np.asarray(nodes, dtype=int)
+    s = _adhesion_scale(X.shape[0], nodes, dq, closed)
+    np.add.at(F, nodes, -k * s[:, None] * (X[nodes] - np.asarray(Z, dtype=float)))
+    return F
+
+
+def adhesion_energy(X, nodes, Z, k, dq=None, closed=None) -> float:
+    """E_a = k_adh/2 Σ_j |X_j − Z_j|² (divided by Δq_j along the length)."""
+    X = np.asarray(X, dtype=float)
+    if len(nodes) == 0:
+        return 0.0
+    nodes = np.asarray(nodes, dtype=int)
+    s = _adhesion_scale(X.shape[0], nodes, dq, closed)
+    return float(0.5 * k * np.sum(s * np.sum((X[nodes] - np.asarray(Z, dtype=float)) ** 2, axis=1)))
+
+
+# ----------------------------------------------------------------------------- a whole fiber
+
+
+def _adhesion_dq(state: FiberState):
+    return state.dq if state.adhesion_along_length else None
+
+
+def position_forces(state: FiberState) -> np.ndarray:
+    """Every force that does not depend on velocity, shape (N, 2): elastic + bending (if KB > 0) +
+    myosin stall part (if Fs > 0) + adhesion (if any)."""
+    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    F = np.zeros_like(X)
+    if p.KE > 0:
+        F += elastic_force(X, dq, p.KE, closed)
+    if p.KB > 0:
+        F += bending_force(X, dq, p.KB, closed)
+    if p.Fs > 0:
+        F += myosin_stall_force(X, p.Fs, closed)
+    if state.has_adhesion:
+        F += adhesion_force(X, state.adhesion_nodes, state.Z, state.adhesion_k, _adhesion_dq(state), closed)
+    return F
+
+
+def position_energy(state: FiberState) -> float:
+    """The potential of position_forces: elastic + bending + F_s × length + adhesion energies."""
+    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    E = 0.0
+    if p.KE > 0:
+        E += elastic_energy(X, dq, p.KE, closed)
+    if p.KB > 0:
+        E += bending_energy(X, dq, p.KB, closed)
+    if p.Fs > 0:
+        E += myosin_stall_energy(X, p.Fs, closed)
+    if state.has_adhesion:
+        E += adhesion_energy(X, state.adhesion_nodes, state.Z, state.adhesion_k, _adhesion_dq(state), closed)
+    return E
+
+
+def position_force_jacobian(state: FiberState) -> sp.csr_matrix:
+    """J = ∂(position_forces)/∂X, shape (2N, 2N) on raveled positions; symmetric (−Hessian).
+
+    Per segment with d = X_{k+1} − X_k, P = I − ττᵀ, the elastic + stall segment force
+    f = K_E(d/Δq − τ) + F_s τ has ∂f/∂d = (K_E/Δq) I + (F_s − K_E) P/|d|; node k gets +f, node
+    k+1 gets −f. Bending adds −K ⊗ I₂ (constant); adhesion adds −k_adh (/Δq_j) I₂ on the adhered
+    nodes."""
+    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    n = state.n
+    J = sp.csr_matrix((2 * n, 2 * n))
+    if p.KE > 0 or p.Fs > 0:
+        i, j, D = segments(X, closed)
+        L, tau = _unit(D)
+        P = np.eye(2)[None] - tau[:, :, None] * tau[:, None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
+        B = (p.KE / dq)[:, None, None] * np.eye(2)[None] + ((p.Fs - p.KE) * invL)[:, None, None] * P
+        J = J - _pair_matrix(n, i, j, B)
+    if p.KB > 0:
+        J = J - sp.kron(bending_stiffness(n, dq, p.KB, closed), sp.eye(2), format="csr")
+    if state.has_adhesion:
+        nodes = np.asarray(state.adhesion_nodes, dtype=int)
+        s = _adhesion_scale(n, nodes, _adhesion_dq(state), closed)
+        diag = np.zeros((n, 2))
+        np.add.at(diag, nodes, (state.adhesion_k * s)[:, None])
+        J = J - sp.diags(diag.ravel())
+    return sp.csr_matrix(J)
+
+
+def velocity_dependent(state: FiberState) -> bool:
+    """True when the fiber's force depends on its velocity (ξ > 0 or F_s/v0 > 0)."""
+    p = state.params
+    return dashpot_coefficient(p.xi, p.Fs, p.v0) > 0
+
+
+def dashpot(state: FiberState) -> sp.csr_matrix:
+    """The dashpot matrix C of the fiber (see dashpot_matrix): F_vel = −C @ U.ravel()."""
+    p = state.params
+    return dashpot_matrix(state.X, state.dq, p.xi, p.Fs, p.v0, state.closed)
+
+
+def velocity_forces(state: FiberState, U) -> np.ndarray:
+    """Viscous + myosin force–velocity forces at node velocities U (N, 2): −C U."""
+    U = np.asarray(U, dtype=float)
+    if not velocity_dependent(state):
+        return np.zeros_like(state.X)
+    return -(dashpot(state) @ U.ravel()).reshape(state.X.shape)
+
+
+def total_forces(state: FiberState, U=None) -> np.ndarray:
+    """position_forces + velocity_forces (U None: the fiber at rest, velocity part 0)."""
+    F = position_forces(state)
+    if U is not None:
+        F = F + velocity_forces(state, U)
+    return F

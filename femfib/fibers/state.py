@@ -1,0 +1,269 @@
+"""Fiber state: the Lagrangian nodes of one stress fiber, its rest spacings and its adhesions.
+
+A :class:`FiberState` is immutable; the time loop makes a new one each step with
+:func:`with_positions`. The physical constants (KE, KB, xi, Fs, v0, drag, ...) are read from
+``state.params`` (the scene's :class:`femfib.scene.Fiber`); the geometry (nodes, rest spacings,
+open/closed) and the adhesions (nodes, targets, stiffness) live in the state itself, because an
+ablation changes them while the constants stay. ``state.params.n_points`` and
+``state.params.adhesion`` describe the fiber *as the scene gave it*, not a piece of it.
+
+Conventions: X has shape (N, 2); an open fiber has N − 1 segments, a closed loop N (segment k
+joins nodes k and k + 1 mod N); ``dq[k]`` is the rest length of segment k ("Δq_{k+1/2}").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from femfib.scene import Fiber
+
+__all__ = [
+    "FiberState", "initial_state", "with_positions", "length", "segment_lengths", "node_spacing",
+    "ablate", "resample_polyline", "velocity_slices", "dof_slices", "stack_positions", "split_nodes",
+]
+
+
+def _frozen(a, shape_tail=None, dtype=float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    if shape_tail is not None and arr.size == 0:
+        arr = arr.reshape((0,) + shape_tail)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class FiberState:
+    """One fiber at one time.
+
+    name                  the fiber's name (``<name>.0`` / ``<name>.1`` after an ablation)
+    X                     (N, 2) node positions
+    dq                    (N − 1,) rest spacings, (N,) for a closed loop
+    params                the scene's Fiber (constants KE, KB, xi, Fs, v0, drag, motion, ...)
+    adhesion_nodes        indices of the adhered nodes (into X)
+    Z                     (k, 2) adhesion targets, one row per adhered node
+    adhesion_k            adhesion spring constant k_adh
+    adhesion_along_length True when the adhesion runs along the whole fiber (scene nodes = "all"):
+                          the force is then divided by the rest spacing at the node
+    closed                True for a closed loop
+    """
+
+    name: str
+    X: np.ndarray
+    dq: np.ndarray
+    params: Fiber
+    adhesion_nodes: tuple[int, ...] = ()
+    Z: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    adhesion_k: float = 0.0
+    adhesion_along_length: bool = False
+    closed: bool = False
+
+    def __post_init__(self):
+        X = _frozen(self.X, (2,))
+        dq = _frozen(self.dq, ())
+        Z = _frozen(self.Z, (2,))
+        if X.ndim != 2 or X.shape[1] != 2 or X.shape[0] < 1:
+            raise ValueError(f"fiber '{self.name}': X must have shape (N, 2), got {X.shape}")
+        n = X.shape[0]
+        n_seg = n if self.closed else n - 1
+        if dq.shape != (n_seg,):
+            raise ValueError(f"fiber '{self.name}': dq must have shape ({n_seg},) for "
+                             f"{'a closed' if self.closed else 'an open'} fiber of {n} nodes, got {dq.shape}")
+        if np.any(dq <= 0):
+            raise ValueError(f"fiber '{self.name}': rest spacings must be > 0")
+        nodes = tuple(int(i) for i in self.adhesion_nodes)
+        if any(not 0 <= i < n for i in nodes):
+            raise ValueError(f"fiber '{self.name}': adhesion node outside 0..{n - 1}: {nodes}")
+        if Z.shape != (len(nodes), 2):
+            raise ValueError(f"fiber '{self.name}': Z must have shape ({len(nodes)}, 2), got {Z.shape}")
+        object.__setattr__(self, "X", X)
+        object.__setattr__(self, "dq", dq)
+        object.__setattr__(self, "Z", Z)
+        object.__setattr__(self, "adhesion_nodes", nodes)
+        object.__setattr__(self, "adhesion_k", float(self.adhesion_k))
+        object.__setattr__(self, "adhesion_along_length", bool(self.adhesion_along_length))
+        object.__setattr__(self, "closed", bool(self.closed))
+
+    @property
+    def n(self) -> int:
+        """Number of nodes N."""
+        return self.X.shape[0]
+
+    @property
+    def has_adhesion(self) -> bool:
+        return len(self.adhesion_nodes) > 0 and self.adhesion_k > 0
+
+    @property
+    def rest_length(self) -> float:
+        return float(self.dq.sum())
+
+    def __repr__(self) -> str:
+        kind = "closed" if self.closed else "open"
+        return (f"FiberState({self.name!r}, {kind}, N={self.n}, length={length(self):.6g}, "
+                f"rest_length={self.rest_length:.6g}, adhesions={len(self.adhesion_nodes)})")
+
+
+# ----------------------------------------------------------------------------- geometry
+
+
+def resample_polyline(points, n: int, closed: bool = False) -> np.ndarray:
+    """n points equally spaced in arc length along the polyline `points` (shape (m, 2)).
+
+    Open: the first and last points are kept. Closed: the polyline is closed back to its first
+    point and the n nodes are spaced by L/n, starting at the first point.
+    """
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
+        raise ValueError(f"points must have shape (m >= 2, 2), got {P.shape}")
+    if closed:
+        P = np.vstack([P, P[:1]])
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 0])  # drop repeated points
+    P, seg = P[keep], seg[seg > 0]
+    if seg.size == 0:
+        raise ValueError("the polyline has zero length")
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    L = s[-1]
+    t = np.linspace(0.0, L, n, endpoint=not closed)
+    return np.column_stack([np.interp(t, s, P[:, 0]), np.interp(t, s, P[:, 1])])
+
+
+def segment_lengths(X: np.ndarray, closed: bool = False) -> np.ndarray:
+    """|X_{k+1} − X_k| for each segment (closed: including the one from the last node to the first)."""
+    X = np.asarray(X, dtype=float)
+    D = (np.roll(X, -1, axis=0) - X) if closed else np.diff(X, axis=0)
+    return np.linalg.norm(D, axis=1)
+
+
+def length(state: FiberState) -> float:
+    """Current polyline length of the fiber (a closed loop includes its closing segment)."""
+    return float(segment_lengths(state.X, state.closed).sum())
+
+
+def node_spacing(dq: np.ndarray, closed: bool = False) -> np.ndarray:
+    """Rest spacing attributed to each node: the mean of its adjacent rest spacings (an end node of
+    an open fiber has one adjacent spacing and takes it). Shape (N,)."""
+    dq = np.asarray(dq, dtype=float)
+    if closed:
+        return 0.5 * (dq + np.roll(dq, 1))
+    if dq.size == 0:
+        return np.ones(1)  # a single node: no spacing; use 1 (no division)
+    out = np.empty(dq.size + 1)
+    out[0], out[-1] = dq[0], dq[-1]
+    out[1:-1] = 0.5 * (dq[:-1] + dq[1:])
+    return out
+
+
+def initial_state(fiber: Fiber) -> FiberState:
+    """The fiber at t = 0: `fiber.points` resampled to `fiber.n_points` nodes equally spaced in arc
+    length (a closed loop if `fiber.closed`); rest spacings rest_length/(N − 1) (closed:
+    rest_length/N) with rest_length defaulting to the length of the resampled node polyline (so a
+    fiber given without rest_length starts at rest); adhesion targets = the initial positions of
+    the adhered nodes."""
+    n = fiber.n_points
+    X = resample_polyline(fiber.points, n, fiber.closed)
+    n_seg = n if fiber.closed else n - 1
+    L0 = float(segment_lengths(X, fiber.closed).sum()) if fiber.rest_length is None else float(fiber.rest_length)
+    dq = np.full(n_seg, L0 / n_seg)
+    nodes: tuple[int, ...] = ()
+    k, along = 0.0, False
+    if fiber.adhesion is not None:
+        nodes = tuple(sorted(set(fiber.adhesion.node_indices(n))))
+        k = fiber.adhesion.k
+        along = fiber.adhesion.nodes == "all"
+    return FiberState(name=fiber.name, X=X, dq=dq, params=fiber, adhesion_nodes=nodes,
+                      Z=X[list(nodes)] if nodes else np.zeros((0, 2)), adhesion_k=k,
+                      adhesion_along_length=along, closed=fiber.closed)
+
+
+def with_positions(state: FiberState, X) -> FiberState:
+    """A copy of `state` with node positions X (same shape); everything else kept."""
+    X = np.asarray(X, dtype=float)
+    if X.shape != state.X.shape:
+        raise ValueError(f"fiber '{state.name}': new positions have shape {X.shape}, expected {state.X.shape}")
+    return dataclasses.replace(state, X=X)
+
+
+# ----------------------------------------------------------------------------- ablation
+
+
+def _piece(state: FiberState, name: str, node_map: np.ndarray, X, dq) -> FiberState:
+    """A piece keeping the adhesions whose old node index maps into it (node_map[old] = new or −1)."""
+    keep = [(int(node_map[j]), z) for j, z in zip(state.adhesion_nodes, state.Z) if node_map[j] >= 0]
+    nodes = tuple(j for j, _ in keep)
+    Z = np.array([z for _, z in keep]).reshape(-1, 2)
+    params = state.params
+    try:
+        params = dataclasses.replace(params, name=name, closed=False)
+    except Exception:  # the scene's own checks refused the new name: keep the original constants
+        pass
+    return FiberState(name=name, X=X, dq=dq, params=params, adhesion_nodes=nodes, Z=Z,
+                      adhesion_k=state.adhesion_k, adhesion_along_length=state.adhesion_along_length,
+                      closed=False)
+
+
+def ablate(state: FiberState, after_node: int) -> tuple[FiberState, ...]:
+    """Cut the fiber between nodes `after_node` and `after_node + 1` (0-based).
+
+    Open fiber: returns two pieces ``(piece0, piece1)`` named ``<name>.0`` (nodes 0..after_node)
+    and ``<name>.1`` (nodes after_node+1..N−1), each with its own nodes, rest spacings and
+    adhesions (indices remapped, the other piece's dropped). after_node must be in 0..N−2; a piece
+    may have a single node.
+    Closed loop: the cut opens the loop, so it returns one piece ``(piece0,)`` named
+    ``<name>.0``: an open fiber of the same N nodes, rotated to start at node after_node+1 (mod N)
+    and end at node after_node, keeping every rest spacing but that of the cut segment.
+    after_node may be 0..N−1 (N−1 cuts the closing segment).
+    """
+    n = state.n
+    a = int(after_node)
+    if state.closed:
+        if not 0 <= a <= n - 1:
+            raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 1}, got {after_node}")
+        shift = (a + 1) % n
+        X = np.roll(state.X, -shift, axis=0)
+        dq = np.roll(state.dq, -shift)[:-1]  # the last one is the cut segment a -> a+1
+        node_map = (np.arange(n) - shift) % n
+        return (_piece(state, f"{state.name}.0", node_map, X, dq),)
+    if not 0 <= a <= n - 2:
+        raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 2}, got {after_node}")
+    idx = np.arange(n)
+    map0 = np.where(idx <= a, idx, -1)
+    map1 = np.where(idx > a, idx - (a + 1), -1)
+    p0 = _piece(state, f"{state.name}.0", map0, state.X[: a + 1], state.dq[:a])
+    p1 = _piece(state, f"{state.name}.1", map1, state.X[a + 1:], state.dq[a + 1:])
+    return (p0, p1)
+
+
+# ----------------------------------------------------------------------------- several fibers
+
+
+def velocity_slices(states: Sequence[FiberState]) -> list[slice]:
+    """Node slices of each fiber in the stacked (ΣN, 2) arrays of all fibers (see stack_positions)."""
+    out, start = [], 0
+    for s in states:
+        out.append(slice(start, start + s.n))
+        start += s.n
+    return out
+
+
+def dof_slices(states: Sequence[FiberState]) -> list[slice]:
+    """Slices of each fiber in the stacked, raveled (2ΣN,) vectors (x0, y0, x1, y1, ...)."""
+    return [slice(2 * sl.start, 2 * sl.stop) for sl in velocity_slices(states)]
+
+
+def stack_positions(states: Iterable[FiberState]) -> np.ndarray:
+    """All fibers' nodes stacked, shape (ΣN, 2), in the order given."""
+    arrs = [s.X for s in states]
+    return np.vstack(arrs) if arrs else np.zeros((0, 2))
+
+
+def split_nodes(A, states: Sequence[FiberState]) -> list[np.ndarray]:
+    """Split a stacked (ΣN, 2) array (or raveled (2ΣN,)) into one (N, 2) array per fiber."""
+    A = np.asarray(A, dtype=float).reshape(-1, 2)
+    total = sum(s.n for s in states)
+    if A.shape[0] != total:
+        raise ValueError(f"expected {total} nodes in the stacked array, got {A.shape[0]}")
+    return [A[sl] for sl in velocity_slices(states)]

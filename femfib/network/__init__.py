@@ -1,0 +1,82 @@
+"""Discretisations of the network force balance and of the myosin transport beside it.
+
+Every network discretisation solves, on the domain Ω with the natural no-stress boundary,
+
+    div σ + f = ζ u,   σ = [m + (λ − 2μ/3) div u] I + μ (∇u + ∇uᵀ),   σ·n = 0 on ∂Ω,
+
+through the same small interface, so that the time loop, the couplings and the studies are
+written once:
+
+``NetworkSolver``
+    ``n_dofs``                     number of velocity unknowns
+    ``operator``                   the SPD matrix A (drag + viscosity), assembled once
+    ``solve(load)``                u = A⁻¹ load, with A factored once at construction
+    ``myosin_load(m)``             the load vector of −∫ m div v, m in the transport's representation
+    ``interpolation(X)``           sparse P of shape (2N, n_dofs): ``(P @ u).reshape(N, 2)`` is the
+                                   velocity at the N points X (shape (N, 2)); ``P.T @ F.ravel()``
+                                   spreads point forces F (shape (N, 2)) into a load vector.
+                                   Raises ``OutsideDomainError`` naming the first point outside Ω.
+    ``max_speed(u)``               largest |u| over the velocity unknowns
+    ``sample(u, points)``          velocity (shape (n, 2)) at arbitrary points in Ω
+    ``spacing``                    a length h: the grid or mesh size near the fibers
+
+``MyosinTransport`` (one per discretisation, built on the same grid or mesh)
+    ``initial(myosin)``            (m, b) arrays from a scene's Myosin (spots or a saved file)
+    ``step(m, b, u, dt)``          (m, b) one step later, with the velocity u held fixed
+    ``stable_dt(u)``               largest dt the explicit bound-myosin step takes for velocity u
+    ``total(m, b)``                ∫ (m + b)
+    ``maxima(m, b)``               (max m, max b)
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
+
+class OutsideDomainError(ValueError):
+    """A point (a fiber node) lies outside the network's domain."""
+
+    def __init__(self, index: int, point, message: str | None = None):
+        self.index = int(index)
+        self.point = tuple(float(c) for c in point)
+        super().__init__(message or f"point {self.index} at ({self.point[0]:.6g}, {self.point[1]:.6g}) is outside the domain")
+
+
+class CFLError(ValueError):
+    """The explicit bound-myosin step would be unstable; the message states the largest stable dt."""
+
+    def __init__(self, dt: float, stable_dt: float, where: str = ""):
+        self.dt, self.stable_dt = float(dt), float(stable_dt)
+        super().__init__(f"time step dt = {dt:.4g} is above the CFL limit of the bound-myosin transport{where}: "
+                         f"the largest stable dt is {stable_dt:.4g} (set time.dt at or below it)")
+
+
+class NetworkSolver(Protocol):
+    n_dofs: int
+    spacing: float
+    operator: sp.spmatrix
+
+    def solve(self, load: np.ndarray) -> np.ndarray: ...
+
+    def myosin_load(self, m: np.ndarray) -> np.ndarray: ...
+
+    def interpolation(self, X: np.ndarray) -> sp.csr_matrix: ...
+
+    def max_speed(self, u: np.ndarray) -> float: ...
+
+    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray: ...
+
+
+class MyosinTransport(Protocol):
+    def initial(self, myosin) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def step(self, m: np.ndarray, b: np.ndarray, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def stable_dt(self, u: np.ndarray) -> float: ...
+
+    def total(self, m: np.ndarray, b: np.ndarray) -> float: ...
+
+    def maxima(self, m: np.ndarray, b: np.ndarray) -> tuple[float, float]: ...

@@ -1,0 +1,329 @@
+"""Results of a run, in memory (:class:`Run`) and in an output folder.
+
+The folder (DESIGN.md, "Scene files"): ``series.csv`` (one row per saved time, appended and
+flushed as the run goes), ``fibers.npz``, ``fields.pvd`` indexing one VTU per saved frame
+(network velocity, m, b; fibers as polylines in a second part), ``scene.toml`` as resolved,
+``checkpoint.npz`` (the latest saved state) and ``status.txt`` (``completed``, ``steady`` or the
+error that stopped the run). Every file but the CSV is written to a temporary name and renamed,
+so a crash never leaves a half-written file, and whatever was saved before a crash stays.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import sys
+import time as _time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from . import fibers as fib
+from .model import Model
+from .scene import Scene, scene_to_dict
+from .simulation import State, fiber_names, max_speed
+
+__all__ = ["Run", "Recorder", "OutputFolder", "series_columns", "to_toml"]
+
+
+def series_columns(scene: Scene) -> list[str]:
+    cols = ["time", "max_speed", "iterations"]
+    if scene.myosin is not None:
+        cols += ["max_bound_myosin", "max_free_myosin", "total_myosin"]
+    cols += [f"length:{n}" for n in fiber_names(scene)]
+    return cols
+
+
+def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
+    row = {"time": state.t, "max_speed": max_speed(model, state), "iterations": state.iterations}
+    if scene.myosin is not None:
+        mb, mf = model.transport.maxima(state.m, state.b)
+        row.update(max_bound_myosin=mb, max_free_myosin=mf, total_myosin=model.transport.total(state.m, state.b))
+    for name in fiber_names(scene):
+        row[f"length:{name}"] = np.nan
+    for f in state.fibers:
+        row[f"length:{f.name}"] = fib.length(f)
+    return row
+
+
+class Run:
+    """What a run produced, in memory.
+
+    ``series``: column name → array (row 0 is the initial state); ``fibers``: fiber name → node
+    positions over the frames in which the fiber exists (frames × nodes × 2), with
+    ``fiber_times`` giving those frames' times; ``velocity(points, frame)`` samples the network
+    velocity of a saved frame.
+    """
+
+    def __init__(self, scene: Scene, model: Model):
+        self.scene, self.model = scene, model
+        self._rows: list[dict] = []
+        self._frames: list[State] = []
+        self._fiber_frames: dict[str, list] = {}
+        self._fiber_times: dict[str, list] = {}
+        self.status = "running"
+        self.error: str | None = None
+        self.out: Path | None = None
+        self.wall_time = 0.0
+
+    # filled in by the recorder
+    def _add(self, state: State, row: dict):
+        self._rows.append(row)
+        self._frames.append(state)
+        for f in state.fibers:
+            self._fiber_frames.setdefault(f.name, []).append(np.array(f.X))
+            self._fiber_times.setdefault(f.name, []).append(state.t)
+
+    @property
+    def series(self) -> dict[str, np.ndarray]:
+        cols = series_columns(self.scene)
+        return {c: np.array([r[c] for r in self._rows], dtype=float) for c in cols}
+
+    @property
+    def fibers(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self._fiber_frames.items()}
+
+    @property
+    def fiber_times(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self._fiber_times.items()}
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.array([s.t for s in self._frames])
+
+    @property
+    def states(self) -> list[State]:
+        return list(self._frames)
+
+    @property
+    def final(self) -> State:
+        return self._frames[-1]
+
+    def velocity(self, points, frame: int = -1) -> np.ndarray:
+        """Network velocity (n, 2) at the given points in a saved frame."""
+        if self.model.network is None:
+            raise ValueError("this scene has no network: there is no velocity field to sample")
+        return self.model.network.sample(self._frames[frame].u, np.atleast_2d(points))
+
+    def myosin(self, frame: int = -1):
+        s = self._frames[frame]
+        return s.m, s.b
+
+    def __repr__(self):
+        return (f"Run({self.scene.name!r}, {len(self._frames)} frames, t = {self.times[-1] if self._frames else 0:g}, "
+                f"status={self.status!r})")
+
+
+# ----------------------------------------------------------------------------- files
+
+
+def _atomic_write_bytes(path: Path, data: bytes):
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _atomic_savez(path: Path, **arrays):
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    _atomic_write_bytes(path, buf.getvalue())
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        if np.isnan(v):
+            return "nan"
+        if np.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(data: dict) -> str:
+    """A small TOML writer for scene data: scalars, inline tables, tables and arrays of tables."""
+    lines = []
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)
+               and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
+    for k, v in scalars.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines.append(f"\n[{k}]")
+            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for item in v:
+                lines.append(f"\n[[{k}]]")
+                lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in item.items())
+    return "\n".join(lines) + "\n"
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": sys.version.split()[0]}
+    for pkg in ("femfib", "numpy", "scipy", "scikit-fem", "meshio", "gmsh"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _frame_fields(model: Model, state: State):
+    """(points (n, 3), cells, point_data, cell_data) of the network fields for one VTU file."""
+    net = model.network
+    if model.kind == "fd":
+        g = model.grid
+        x, y = g.nodes()
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        pts = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+        idx = np.arange(X.size).reshape(X.shape)
+        quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
+        vel = net.velocity_at_nodes(state.u).reshape(-1, 2)
+        point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
+        cell_data = {}
+        if state.m is not None:
+            cell_data = {"bound_myosin": [np.ravel(state.m)], "free_myosin": [np.ravel(state.b)]}
+        return pts, [("quad", quads)], point_data, cell_data
+    mesh = model.grid
+    pts = np.column_stack([mesh.p.T, np.zeros(mesh.p.shape[1])])
+    vel = net.velocity_at_vertices(state.u)
+    point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
+    if state.m is not None:
+        mv, bv = model.transport.values_at_vertices(state.m, state.b)
+        point_data.update(bound_myosin=mv, free_myosin=bv)
+    return pts, [("triangle", mesh.t.T)], point_data, {}
+
+
+class OutputFolder:
+    """Writes a run's folder as it goes; see the module docstring."""
+
+    def __init__(self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20):
+        self.dir = Path(out)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.scene, self.model = scene, model
+        self.checkpoint_every = checkpoint_every
+        self.columns = series_columns(scene)
+        self._pvd: list[tuple[float, str, int]] = []
+        self._frame = 0
+        resolved = scene_to_dict(scene)
+        resolved["physics"] = scene.physics
+        resolved["versions"] = _versions()
+        _atomic_write_bytes(self.dir / "scene.toml", to_toml(resolved).encode())
+        self._csv = open(self.dir / "series.csv", "w", newline="")
+        self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
+        self._writer.writeheader()
+        self._csv.flush()
+        self._status("running")
+
+    def _status(self, text: str):
+        _atomic_write_bytes(self.dir / "status.txt", (text.rstrip() + "\n").encode())
+
+    def write(self, state: State, row: dict, run: Run):
+        import meshio
+
+        self._writer.writerow({k: row[k] for k in self.columns})
+        self._csv.flush()
+        if self.model.network is not None:
+            pts, cells, pdata, cdata = _frame_fields(self.model, state)
+            name = f"fields_{self._frame:05d}.vtu"
+            tmp = self.dir / f".{name}.tmp.vtu"
+            meshio.write_points_cells(tmp, pts, cells, point_data=pdata, cell_data=cdata)
+            os.replace(tmp, self.dir / name)
+            self._pvd.append((state.t, name, 0))
+        if state.fibers:
+            name = f"fibers_{self._frame:05d}.vtu"
+            pts = np.concatenate([np.column_stack([f.X, np.zeros(f.n)]) for f in state.fibers])
+            offsets = np.cumsum([0] + [f.n for f in state.fibers])
+            lines = np.concatenate([np.column_stack([np.arange(a, b - 1), np.arange(a + 1, b)])
+                                    for a, b in zip(offsets[:-1], offsets[1:])])
+            fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
+            vel = np.concatenate([np.column_stack([U, np.zeros(len(U))]) for U in state.U])
+            tmp = self.dir / f".{name}.tmp.vtu"
+            meshio.write_points_cells(tmp, pts, [("line", lines)], point_data={"velocity": vel},
+                                      cell_data={"fiber": [fiber_id]})
+            os.replace(tmp, self.dir / name)
+            self._pvd.append((state.t, name, 1))
+        self._write_pvd()
+        self._frame += 1
+        if self._frame % self.checkpoint_every == 0:
+            self.checkpoint(state, run)
+
+    def _write_pvd(self):
+        rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in self._pvd)
+        xml = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+               f"{rows}\n  </Collection>\n</VTKFile>\n")
+        _atomic_write_bytes(self.dir / "fields.pvd", xml.encode())
+
+    def checkpoint(self, state: State, run: Run):
+        arrays = {"time": np.array(state.t), "step": np.array(state.step)}
+        if state.u is not None:
+            arrays["velocity"] = state.u
+        if state.m is not None:
+            arrays["bound_myosin"], arrays["free_myosin"] = state.m, state.b
+        for f, U in zip(state.fibers, state.U):
+            arrays[f"fiber:{f.name}:X"] = np.array(f.X)
+            arrays[f"fiber:{f.name}:U"] = np.array(U)
+            arrays[f"fiber:{f.name}:rest_spacings"] = np.array(f.dq)
+        _atomic_savez(self.dir / "checkpoint.npz", **arrays)
+        self.write_fibers(run)
+
+    def write_fibers(self, run: Run):
+        arrays = {}
+        for name, X in run.fibers.items():
+            arrays[name] = X
+            arrays[f"{name}:time"] = run.fiber_times[name]
+        _atomic_savez(self.dir / "fibers.npz", **arrays)
+
+    def close(self, state: State | None, run: Run, status: str):
+        try:
+            if state is not None:
+                self.checkpoint(state, run)
+            else:
+                self.write_fibers(run)
+        finally:
+            self._csv.close()
+            self._status(status)
+
+
+class Recorder:
+    """Keeps the saved frames of a run in memory and, optionally, in an output folder."""
+
+    def __init__(self, scene: Scene, model: Model, out=None):
+        self.scene, self.model = scene, model
+        self.run = Run(scene, model)
+        self.folder = OutputFolder(out, scene, model) if out is not None else None
+        if self.folder is not None:
+            self.run.out = self.folder.dir
+        self._last_saved: State | None = None
+        self._t0 = _time.perf_counter()
+
+    def save(self, state: State):
+        row = _row(self.scene, self.model, state)
+        self.run._add(state, row)
+        if self.folder is not None:
+            self.folder.write(state, row, self.run)
+        self._last_saved = state
+
+    def finish(self, last: State | None, status: str, error: str | None = None):
+        if last is not None and last is not self._last_saved:
+            self.save(last)
+        self.run.status = status
+        self.run.error = error
+        self.run.wall_time = _time.perf_counter() - self._t0
+        if self.folder is not None:
+            self.folder.close(last, self.run, status if error is None else f"{status}: {error}")

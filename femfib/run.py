@@ -1,0 +1,68 @@
+"""`simulate`: the time loop wrapped with saving, checkpoints and progress."""
+
+from __future__ import annotations
+
+import sys
+from importlib import resources
+from pathlib import Path
+
+from .model import Model, build_model
+from .output import Recorder, Run
+from .scene import Scene, load_scene
+from .simulation import SimulationError, steps
+
+__all__ = ["simulate", "default_scene", "builtin_scenes"]
+
+
+def builtin_scenes() -> dict[str, Path]:
+    """Scenes shipped with femfib, by name."""
+    folder = resources.files("femfib") / "scenes"
+    return {p.name.removesuffix(".toml"): Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+
+
+def default_scene() -> Scene:
+    return load_scene(builtin_scenes()["default"])
+
+
+def _progress(total: int, enabled: bool | None, desc: str):
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True)
+
+
+def simulate(scene, out: str | Path | None = None, progress: bool | None = None, model: Model | None = None) -> Run:
+    """Run a scene (path, dict or Scene); write its output folder when `out` is given.
+
+    Returns the :class:`femfib.output.Run`. If the run stops early, the SimulationError raised
+    carries the partial run as ``error.run``; everything saved up to the last good state stays
+    in `out`.
+    """
+    scene = load_scene(scene)
+    model = model or build_model(scene)
+    rec = Recorder(scene, model, out)
+    stride = scene.time.save_stride
+    bar = _progress(scene.time.n_steps, progress, scene.name)
+    last = None
+    try:
+        for state in steps(scene, model):
+            if state.step % stride == 0 or state.events:
+                rec.save(state)
+            last = state
+            if bar is not None and state.step:
+                bar.update(1)
+        rec.finish(last, "steady" if last is not None and last.steady else "completed")
+    except SimulationError as e:
+        rec.finish(e.state or last, "failed", str(e))
+        e.run = rec.run
+        raise
+    except BaseException as e:
+        rec.finish(last, "interrupted" if isinstance(e, KeyboardInterrupt) else "failed", repr(e))
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return rec.run

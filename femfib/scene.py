@@ -1,0 +1,714 @@
+"""Scenes: the validated, frozen description of one simulation.
+
+A scene is a TOML file or the same nested dict in Python (see DESIGN.md, "Scene files").
+`load_scene` turns either into a :class:`Scene`: frozen dataclasses with every default filled
+in. Every check runs here, before anything is computed or written, and every error names the
+scene key it is about (``network.mu``, ``fiber[1].KE``, ...).
+
+Sweeps build variants with :func:`dataclasses.replace`; the dataclasses re-validate themselves
+in ``__post_init__``, so a replaced value is checked too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+__all__ = [
+    "SceneError", "Domain", "Network", "Spot", "Myosin", "Adhesion", "Fiber", "Ablation",
+    "Event", "Time", "Solver", "Scene", "load_scene", "scene_to_dict",
+]
+
+
+class SceneError(ValueError):
+    """A scene that cannot be run; the message names the offending key."""
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def _fail(key: str, reason: str):
+    raise SceneError(f"scene key '{key}': {reason}")
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(key, f"must be a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(value):
+        _fail(key, f"must be finite, got {value!r}")
+    return float(value)
+
+
+def _integer(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        _fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
+    return int(value)
+
+
+def _string(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        _fail(key, f"must be a string, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _positive(key: str, value: Any) -> float:
+    v = _number(key, value)
+    if v <= 0:
+        _fail(key, f"must be > 0, got {v}")
+    return v
+
+
+def _nonnegative(key: str, value: Any) -> float:
+    v = _number(key, value)
+    if v < 0:
+        _fail(key, f"must be >= 0, got {v}")
+    return v
+
+
+def _point(key: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        _fail(key, f"must be a pair [x, y], got {value!r}")
+    return (_number(f"{key}[0]", value[0]), _number(f"{key}[1]", value[1]))
+
+
+def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, (list, tuple)):
+        _fail(key, f"must be a list of [x, y] pairs, got {value!r}")
+    return tuple(_point(f"{key}[{i}]", p) for i, p in enumerate(value))
+
+
+def _choice(key: str, value: Any, choices: tuple[str, ...]) -> str:
+    v = _string(key, value)
+    if v not in choices:
+        hint = difflib.get_close_matches(v, choices, n=1)
+        extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+        _fail(key, f"must be one of {', '.join(choices)}; got '{v}'{extra}")
+    return v
+
+
+def _table(key: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        _fail(key, f"must be a table, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _known_keys(key: str, table: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    for k in table:
+        if k not in allowed:
+            hint = difflib.get_close_matches(str(k), allowed, n=1)
+            extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+            where = f"{key}.{k}" if key else str(k)
+            _fail(where, f"unknown key{extra}; known keys here: {', '.join(allowed)}")
+
+
+def _field_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+# ----------------------------------------------------------------------------- parts
+
+
+DOMAIN_SHAPES = ("rectangle", "disk", "ellipse", "polygon", "outline")
+_SHAPE_KEYS = {
+    "rectangle": ("origin", "size"),
+    "disk": ("center", "radius"),
+    "ellipse": ("center", "semi_axes", "angle"),
+    "polygon": ("points",),
+    "outline": ("points", "file"),
+}
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The cell outline Ω. Only the keys of the chosen shape are used."""
+
+    shape: str = "rectangle"
+    origin: tuple[float, float] = (0.0, 0.0)
+    size: tuple[float, float] = (1.0, 1.0)
+    center: tuple[float, float] = (0.5, 0.5)
+    radius: float = 0.5
+    semi_axes: tuple[float, float] = (0.5, 0.35)
+    angle: float = 0.0  # ellipse rotation, radians
+    points: tuple[tuple[float, float], ...] = ()
+    file: str | None = None
+
+    def __post_init__(self):
+        _choice("domain.shape", self.shape, DOMAIN_SHAPES)
+        if self.shape == "rectangle":
+            _positive("domain.size[0]", self.size[0])
+            _positive("domain.size[1]", self.size[1])
+        elif self.shape == "disk":
+            _positive("domain.radius", self.radius)
+        elif self.shape == "ellipse":
+            _positive("domain.semi_axes[0]", self.semi_axes[0])
+            _positive("domain.semi_axes[1]", self.semi_axes[1])
+        elif self.shape in ("polygon", "outline"):
+            if self.file is None and len(self.points) < 3:
+                _fail("domain.points", f"a {self.shape} needs at least 3 points, got {len(self.points)}")
+
+    @property
+    def is_rectangle(self) -> bool:
+        return self.shape == "rectangle"
+
+    def bounding_box(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the domain, where it can be told without meshing."""
+        if self.shape == "rectangle":
+            (x0, y0), (lx, ly) = self.origin, self.size
+            return (x0, y0, x0 + lx, y0 + ly)
+        if self.shape == "disk":
+            (cx, cy), r = self.center, self.radius
+            return (cx - r, cy - r, cx + r, cy + r)
+        if self.shape == "ellipse":
+            (cx, cy), (a, b) = self.center, self.semi_axes
+            c, s = math.cos(self.angle), math.sin(self.angle)
+            hx, hy = math.hypot(a * c, b * s), math.hypot(a * s, b * c)
+            return (cx - hx, cy - hy, cx + hx, cy + hy)
+        if self.points:
+            xs, ys = zip(*self.points)
+            return (min(xs), min(ys), max(xs), max(ys))
+        raise SceneError("scene key 'domain.file': the bounding box of an outline file is known only after reading it")
+
+
+@dataclass(frozen=True)
+class Network:
+    """The bulk actomyosin network: div σ + f = ζ u, σ = [m + (λ − 2μ/3) div u] I + μ(∇u + ∇uᵀ)."""
+
+    mu: float = 0.6
+    lam: float = 0.4
+    zeta: float = 1.0
+
+    def __post_init__(self):
+        _positive("network.mu", self.mu)
+        lam = _number("network.lam", self.lam)
+        if lam < 0:
+            _fail("network.lam", f"must be >= 0 (the second law of thermodynamics asks λ ≥ 0), got {lam}")
+        _positive("network.zeta", self.zeta)
+
+
+SPOT_KINDS = ("gaussian", "uniform")
+
+
+@dataclass(frozen=True)
+class Spot:
+    """One term of an initial myosin density.
+
+    gaussian: amplitude · exp(−|x − center|² / width²)   (the paper's spot has width 0.1)
+    uniform:  amplitude everywhere
+    """
+
+    kind: str = "gaussian"
+    center: tuple[float, float] = (0.5, 0.5)
+    width: float = 0.1
+    amplitude: float = 1.0
+
+    def __post_init__(self):
+        _choice("spot kind", self.kind, SPOT_KINDS)
+        if self.kind == "gaussian":
+            _positive("gaussian.width", self.width)
+        _number("amplitude", self.amplitude)
+
+    def __call__(self, x, y):
+        import numpy as np
+
+        if self.kind == "uniform":
+            return np.full(np.shape(x), self.amplitude, dtype=float)
+        r2 = (np.asarray(x) - self.center[0]) ** 2 + (np.asarray(y) - self.center[1]) ** 2
+        return self.amplitude * np.exp(-r2 / self.width**2)
+
+
+def density(spots: tuple[Spot, ...], x, y):
+    """Sum of the spots at points (x, y): an initial myosin field."""
+    import numpy as np
+
+    total = np.zeros(np.broadcast(np.asarray(x), np.asarray(y)).shape)
+    for s in spots:
+        total = total + s(x, y)
+    return total
+
+
+@dataclass(frozen=True)
+class Myosin:
+    """Bound m and free b myosin: ∂m/∂t = −div(u m) − α m + β b,  ∂b/∂t = d0 Δb + α m − β b."""
+
+    alpha: float = 1.0
+    beta: float = 1.0
+    d0: float = 0.001
+    bound: tuple[Spot, ...] = ()
+    free: tuple[Spot, ...] = ()
+    from_file: str | None = None  # an .npz written by femfib (a saved m, b) to start from
+
+    def __post_init__(self):
+        _nonnegative("myosin.alpha", self.alpha)
+        _nonnegative("myosin.beta", self.beta)
+        _nonnegative("myosin.d0", self.d0)
+
+
+ADHESION_NODE_CHOICES = ("ends", "all")
+
+
+@dataclass(frozen=True)
+class Adhesion:
+    """Springs of rest length zero tying nodes to their initial positions Z_j: F_j = −k (X_j − Z_j),
+    divided by Δq when the adhesion runs along the whole length (nodes = "all")."""
+
+    k: float = 100.0
+    nodes: str | tuple[int, ...] = "ends"
+
+    def __post_init__(self):
+        _nonnegative("adhesion.k", self.k)
+        if isinstance(self.nodes, str):
+            _choice("adhesion.nodes", self.nodes, ADHESION_NODE_CHOICES)
+
+    def node_indices(self, n_points: int) -> tuple[int, ...]:
+        if self.nodes == "ends":
+            return (0, n_points - 1)
+        if self.nodes == "all":
+            return tuple(range(n_points))
+        return tuple(self.nodes)
+
+
+FIBER_MOTIONS = ("no-slip", "slip")
+
+
+@dataclass(frozen=True)
+class Fiber:
+    """A stress fiber: a polyline of n_points Lagrangian nodes (paper, section 3 and appendix C)."""
+
+    name: str = "fiber"
+    points: tuple[tuple[float, float], ...] = ((0.125, 0.1), (0.875, 0.1))
+    n_points: int = 60
+    rest_length: float | None = None  # default: the initial length
+    KE: float = 1.0
+    KB: float = 0.0
+    xi: float = 0.0
+    Fs: float = 0.0
+    v0: float = 15.0
+    adhesion: Adhesion | None = None
+    drag: float | None = None  # linear drag per node, for isolated fibers (no [network])
+    closed: bool = False
+    motion: str = "no-slip"
+    radius: float | None = None  # physical radius a, for the slip law
+
+    def __post_init__(self):
+        _string("fiber.name", self.name)
+        if not self.name or any(c in self.name for c in ",\n\"'") or ":" in self.name:
+            _fail("fiber.name", f"must be a non-empty name without ,:'\" or newlines, got {self.name!r}")
+        if len(self.points) < 2:
+            _fail("fiber.points", f"needs at least 2 points, got {len(self.points)}")
+        n = _integer("fiber.n_points", self.n_points)
+        if n < 3:
+            _fail("fiber.n_points", f"must be >= 3, got {n}")
+        if self.rest_length is not None:
+            _positive("fiber.rest_length", self.rest_length)
+        _nonnegative("fiber.KE", self.KE)
+        _nonnegative("fiber.KB", self.KB)
+        _nonnegative("fiber.xi", self.xi)
+        _nonnegative("fiber.Fs", self.Fs)
+        if self.Fs > 0:
+            _positive("fiber.v0", self.v0)
+        if self.drag is not None:
+            _positive("fiber.drag", self.drag)
+        _choice("fiber.motion", self.motion, FIBER_MOTIONS)
+        if self.radius is not None:
+            _positive("fiber.radius", self.radius)
+        if self.motion == "slip" and self.radius is None:
+            _fail("fiber.radius", "the slip motion law needs the fiber's physical radius")
+        if self.adhesion is not None and not isinstance(self.adhesion.nodes, str):
+            for i in self.adhesion.nodes:
+                if not 0 <= i < n:
+                    _fail("fiber.adhesion.nodes", f"node {i} is outside 0..{n - 1}")
+
+    @property
+    def velocity_dependent(self) -> bool:
+        """True when the fiber force depends on the fiber velocity (Kelvin–Voigt or force–velocity)."""
+        return self.xi > 0 or (self.Fs > 0 and math.isfinite(self.v0))
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """Cut fiber `fiber` between nodes after_node and after_node + 1 (0-based)."""
+
+    fiber: str = ""
+    after_node: int = 0
+
+
+@dataclass(frozen=True)
+class Event:
+    time: float = 0.0
+    ablate: Ablation | None = None
+
+    def __post_init__(self):
+        _nonnegative("event.time", self.time)
+        if self.ablate is None:
+            _fail("event", "an event needs an action (ablate = { fiber, after_node })")
+
+
+@dataclass(frozen=True)
+class Time:
+    dt: float = 1e-3
+    end: float = 1.0
+    save_every: float | None = None  # default: every step
+    steady_tol: float | None = None  # stop when max|m(t) − m(t − steady_window)| / max|m| < tol
+    steady_window: float = 0.2
+
+    def __post_init__(self):
+        _positive("time.dt", self.dt)
+        _nonnegative("time.end", self.end)
+        if self.save_every is not None:
+            _positive("time.save_every", self.save_every)
+        if self.steady_tol is not None:
+            _positive("time.steady_tol", self.steady_tol)
+        _positive("time.steady_window", self.steady_window)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.end / self.dt))
+
+    @property
+    def save_stride(self) -> int:
+        if self.save_every is None:
+            return 1
+        return max(1, int(round(self.save_every / self.dt)))
+
+
+SOLVER_METHODS = ("fem", "fd")
+COUPLINGS = ("explicit", "fpi", "implicit")
+
+
+@dataclass(frozen=True)
+class Solver:
+    method: str = "fd"
+    mesh_size: float = 0.03  # fem
+    order: int = 2  # fem velocity order
+    myosin_order: int = 0  # fem bound-myosin DG order (0: P0, 1: P1-DG)
+    fiber_mesh_size: float | None = None  # fem: mesh size near fibers (default: mesh_size)
+    grid: int = 64  # fd: cells along the longer side
+    coupling: str = "fpi"
+    tol: float = 1e-5
+    max_iterations: int = 200
+
+    def __post_init__(self):
+        _choice("solver.method", self.method, SOLVER_METHODS)
+        _positive("solver.mesh_size", self.mesh_size)
+        if self.fiber_mesh_size is not None:
+            _positive("solver.fiber_mesh_size", self.fiber_mesh_size)
+        if _integer("solver.order", self.order) not in (1, 2):
+            _fail("solver.order", f"must be 1 or 2, got {self.order}")
+        if _integer("solver.myosin_order", self.myosin_order) not in (0, 1):
+            _fail("solver.myosin_order", f"must be 0 or 1, got {self.myosin_order}")
+        g = _integer("solver.grid", self.grid)
+        if g < 8:
+            _fail("solver.grid", f"must be >= 8 cells, got {g}")
+        _choice("solver.coupling", self.coupling, COUPLINGS)
+        _positive("solver.tol", self.tol)
+        if _integer("solver.max_iterations", self.max_iterations) < 1:
+            _fail("solver.max_iterations", f"must be >= 1, got {self.max_iterations}")
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str = "scene"
+    domain: Domain = field(default_factory=Domain)
+    network: Network | None = None
+    myosin: Myosin | None = None
+    fibers: tuple[Fiber, ...] = ()
+    events: tuple[Event, ...] = ()
+    time: Time = field(default_factory=Time)
+    solver: Solver = field(default_factory=Solver)
+    source: str | None = None  # where the scene was read from, if a file
+
+    def __post_init__(self):
+        if self.myosin is None and not self.fibers:
+            raise SceneError("scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]")
+        if self.myosin is not None and self.network is None:
+            _fail("myosin", "bound myosin is carried by the network: a scene with [myosin] needs a [network]")
+        names = [f.name for f in self.fibers]
+        for i, f in enumerate(self.fibers):
+            if names.count(f.name) > 1:
+                _fail(f"fiber[{i}].name", f"fiber name '{f.name}' is used more than once")
+            if self.network is None and f.drag is None:
+                _fail(f"fiber[{i}].drag", "an isolated fiber (scene without [network]) needs a linear drag per node")
+        if self.network is not None and self.solver.method == "fd" and not self.domain.is_rectangle:
+            _fail("solver.method", f"the finite-difference solver needs a rectangle, not a {self.domain.shape}; use method = \"fem\"")
+        for i, ev in enumerate(self.events):
+            if ev.ablate is not None:
+                if ev.ablate.fiber not in names:
+                    hint = difflib.get_close_matches(ev.ablate.fiber, names, n=1)
+                    extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+                    _fail(f"event[{i}].ablate.fiber", f"no fiber named '{ev.ablate.fiber}'{extra}")
+                fib = self.fibers[names.index(ev.ablate.fiber)]
+                if not 0 <= ev.ablate.after_node < fib.n_points - 1:
+                    _fail(f"event[{i}].ablate.after_node",
+                          f"must be in 0..{fib.n_points - 2} for fiber '{fib.name}', got {ev.ablate.after_node}")
+
+    # what physics runs: a scene switches on only what it needs
+    @property
+    def physics(self) -> dict[str, bool]:
+        fibers = self.fibers
+        return {
+            "network": self.network is not None,
+            "myosin_transport": self.myosin is not None,
+            "fibers": bool(fibers),
+            "bending": any(f.KB > 0 for f in fibers),
+            "velocity_dependent_fiber_forces": any(f.velocity_dependent for f in fibers),
+            "adhesion": any(f.adhesion is not None and f.adhesion.k > 0 for f in fibers),
+            "ablation": any(e.ablate is not None for e in self.events),
+        }
+
+
+# ----------------------------------------------------------------------------- building from dicts
+
+
+def _spot_from(key: str, value: Any) -> Spot:
+    t = _table(key, value)
+    if len(t) != 1:
+        _fail(key, f"a spot is one of {{ gaussian = {{...}} }} or {{ uniform = {{...}} }}, got {dict(t)!r}")
+    (kind, params), = t.items()
+    _choice(f"{key} kind", kind, SPOT_KINDS)
+    p = _table(f"{key}.{kind}", params)
+    allowed = ("center", "width", "amplitude") if kind == "gaussian" else ("amplitude",)
+    _known_keys(f"{key}.{kind}", p, allowed)
+    kw: dict[str, Any] = {"kind": kind}
+    if "center" in p:
+        kw["center"] = _point(f"{key}.{kind}.center", p["center"])
+    if "width" in p:
+        kw["width"] = _positive(f"{key}.{kind}.width", p["width"])
+    if "amplitude" in p:
+        kw["amplitude"] = _number(f"{key}.{kind}.amplitude", p["amplitude"])
+    return _build(f"{key}.{kind}", Spot, kw)
+
+
+def _spots_from(key: str, value: Any) -> tuple[Spot, ...]:
+    if isinstance(value, Mapping):
+        value = [value]
+    if not isinstance(value, (list, tuple)):
+        _fail(key, f"must be a list of spots, got {value!r}")
+    return tuple(_spot_from(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+def _build(key: str, cls, kw: dict[str, Any]):
+    """Construct cls(**kw), re-raising its own checks under the full key path."""
+    try:
+        return cls(**kw)
+    except SceneError as e:
+        msg = str(e)
+        prefix = "scene key '"
+        if msg.startswith(prefix):
+            inner = msg[len(prefix):]
+            local, _, rest = inner.partition("'")
+            full = f"{key}.{local.split('.', 1)[1]}" if "." in local else key
+            raise SceneError(f"{prefix}{full}'{rest}") from None
+        raise
+
+
+_DOMAIN_TYPES = {
+    "origin": _point, "size": _point, "center": _point, "semi_axes": _point,
+    "radius": _number, "angle": _number, "points": _points, "file": _string,
+}
+
+
+def _domain_from(value: Any, base: Path | None) -> Domain:
+    t = _table("domain", value)
+    shape = _choice("domain.shape", t.get("shape", "rectangle"), DOMAIN_SHAPES)
+    _known_keys("domain", t, ("shape",) + _SHAPE_KEYS[shape])
+    kw: dict[str, Any] = {"shape": shape}
+    for k, v in t.items():
+        if k != "shape":
+            kw[k] = _DOMAIN_TYPES[k](f"domain.{k}", v)
+    if "file" in kw and base is not None and not Path(kw["file"]).is_absolute():
+        kw["file"] = str((base / kw["file"]).resolve())
+    return _build("domain", Domain, kw)
+
+
+def _simple_from(key: str, cls, value: Any, types: dict[str, Any]):
+    t = _table(key, value)
+    _known_keys(key, t, tuple(types))
+    kw = {k: types[k](f"{key}.{k}", v) for k, v in t.items()}
+    return _build(key, cls, kw)
+
+
+def _optional_number(key, v):
+    return None if v is None else _number(key, v)
+
+
+def _adhesion_from(key: str, value: Any) -> Adhesion:
+    t = _table(key, value)
+    _known_keys(key, t, ("k", "nodes"))
+    kw: dict[str, Any] = {}
+    if "k" in t:
+        kw["k"] = _number(f"{key}.k", t["k"])
+    if "nodes" in t:
+        nodes = t["nodes"]
+        if isinstance(nodes, str):
+            kw["nodes"] = _choice(f"{key}.nodes", nodes, ADHESION_NODE_CHOICES)
+        elif isinstance(nodes, (list, tuple)) and nodes:
+            kw["nodes"] = tuple(_integer(f"{key}.nodes[{i}]", n) for i, n in enumerate(nodes))
+        else:
+            _fail(f"{key}.nodes", f"must be \"ends\", \"all\" or a list of node indices, got {nodes!r}")
+    return _build(key, Adhesion, kw)
+
+
+def _bool(key, v):
+    if not isinstance(v, bool):
+        _fail(key, f"must be true or false, got {v!r}")
+    return v
+
+
+_FIBER_TYPES = {
+    "name": _string, "points": _points, "n_points": _integer, "rest_length": _number,
+    "KE": _number, "KB": _number, "xi": _number, "Fs": _number, "v0": _number,
+    "adhesion": _adhesion_from, "drag": _number, "closed": _bool, "motion": _string, "radius": _number,
+}
+
+
+def _fiber_from(key: str, value: Any, index: int) -> Fiber:
+    t = dict(_table(key, value))
+    t.setdefault("name", f"fiber{index}")
+    return _simple_from(key, Fiber, t, _FIBER_TYPES)
+
+
+def _event_from(key: str, value: Any) -> Event:
+    t = _table(key, value)
+    _known_keys(key, t, ("time", "ablate"))
+    kw: dict[str, Any] = {}
+    if "time" not in t:
+        _fail(f"{key}.time", "an event needs a time")
+    kw["time"] = _number(f"{key}.time", t["time"])
+    if "ablate" in t:
+        a = _table(f"{key}.ablate", t["ablate"])
+        _known_keys(f"{key}.ablate", a, ("fiber", "after_node"))
+        for req in ("fiber", "after_node"):
+            if req not in a:
+                _fail(f"{key}.ablate.{req}", "missing")
+        kw["ablate"] = Ablation(fiber=_string(f"{key}.ablate.fiber", a["fiber"]),
+                                after_node=_integer(f"{key}.ablate.after_node", a["after_node"]))
+    return _build(key, Event, kw)
+
+
+_TOP_KEYS = ("name", "domain", "network", "myosin", "fiber", "event", "time", "solver", "fibers", "events")
+
+
+def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
+    """Read and validate a scene from a TOML path, a TOML string path, a dict, or a Scene.
+
+    Raises :class:`SceneError` naming the key at fault; nothing is computed or written before.
+    """
+    if isinstance(source, Scene):
+        return source
+    base: Path | None = None
+    src_name: str | None = None
+    if isinstance(source, (str, Path)):
+        path = Path(source)
+        if not path.exists():
+            raise SceneError(f"scene file '{path}' does not exist")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as e:
+            raise SceneError(f"scene file '{path}' is not valid TOML: {e}") from None
+        base = path.resolve().parent
+        src_name = str(path)
+    elif isinstance(source, Mapping):
+        data = source
+    else:
+        raise SceneError(f"a scene is a TOML path or a dict, got {type(source).__name__}")
+
+    _known_keys("", data, _TOP_KEYS)
+    kw: dict[str, Any] = {"source": src_name}
+    if "name" in data:
+        kw["name"] = _string("name", data["name"])
+    if "domain" in data:
+        kw["domain"] = _domain_from(data["domain"], base)
+    if "network" in data:
+        kw["network"] = _simple_from("network", Network, data["network"],
+                                     {"mu": _number, "lam": _number, "zeta": _number})
+    if "myosin" in data:
+        t = _table("myosin", data["myosin"])
+        _known_keys("myosin", t, ("alpha", "beta", "d0", "bound", "free", "from_file"))
+        mkw: dict[str, Any] = {}
+        for k in ("alpha", "beta", "d0"):
+            if k in t:
+                mkw[k] = _number(f"myosin.{k}", t[k])
+        for k in ("bound", "free"):
+            if k in t:
+                mkw[k] = _spots_from(f"myosin.{k}", t[k])
+        if "from_file" in t:
+            f = Path(_string("myosin.from_file", t["from_file"]))
+            if base is not None and not f.is_absolute():
+                f = base / f
+            if not f.exists():
+                _fail("myosin.from_file", f"file '{f}' does not exist")
+            mkw["from_file"] = str(f)
+        if not mkw.get("bound") and not mkw.get("free") and "from_file" not in mkw:
+            _fail("myosin.bound", "no initial myosin: give bound and/or free spots, or from_file")
+        kw["myosin"] = _build("myosin", Myosin, mkw)
+    fibers = data.get("fiber", data.get("fibers", []))
+    if isinstance(fibers, Mapping):
+        fibers = [fibers]
+    if not isinstance(fibers, (list, tuple)):
+        _fail("fiber", "must be an array of tables ([[fiber]])")
+    kw["fibers"] = tuple(_fiber_from(f"fiber[{i}]", f, i) for i, f in enumerate(fibers))
+    events = data.get("event", data.get("events", []))
+    if isinstance(events, Mapping):
+        events = [events]
+    kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)),
+                                key=lambda e: e.time))
+    if "time" in data:
+        kw["time"] = _simple_from("time", Time, data["time"], {
+            "dt": _number, "end": _number, "save_every": _optional_number,
+            "steady_tol": _optional_number, "steady_window": _number})
+    if "solver" in data:
+        kw["solver"] = _simple_from("solver", Solver, data["solver"], {
+            "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
+            "fiber_mesh_size": _optional_number, "grid": _integer, "coupling": _string,
+            "tol": _number, "max_iterations": _integer})
+    return Scene(**kw)
+
+
+# ----------------------------------------------------------------------------- back to data
+
+
+def _spot_dict(s: Spot) -> dict:
+    if s.kind == "uniform":
+        return {"uniform": {"amplitude": s.amplitude}}
+    return {"gaussian": {"center": list(s.center), "width": s.width, "amplitude": s.amplitude}}
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The resolved scene as plain data (every default filled in); load_scene reads it back."""
+    d: dict[str, Any] = {"name": scene.name}
+    dom = scene.domain
+    d["domain"] = {"shape": dom.shape}
+    for k in _SHAPE_KEYS[dom.shape]:
+        v = getattr(dom, k)
+        if v is None or (k == "points" and not v):
+            continue
+        d["domain"][k] = [list(p) for p in v] if k == "points" else (list(v) if isinstance(v, tuple) else v)
+    if scene.network is not None:
+        d["network"] = dataclasses.asdict(scene.network)
+    if scene.myosin is not None:
+        m = scene.myosin
+        d["myosin"] = {"alpha": m.alpha, "beta": m.beta, "d0": m.d0,
+                       "bound": [_spot_dict(s) for s in m.bound], "free": [_spot_dict(s) for s in m.free]}
+        if m.from_file:
+            d["myosin"]["from_file"] = m.from_file
+    fibers = []
+    for f in scene.fibers:
+        fd = {k: v for k, v in dataclasses.asdict(f).items() if v is not None}
+        fd["points"] = [list(p) for p in f.points]
+        if f.adhesion is not None:
+            nodes = f.adhesion.nodes
+            fd["adhesion"] = {"k": f.adhesion.k, "nodes": nodes if isinstance(nodes, str) else list(nodes)}
+        fibers.append(fd)
+    if fibers:
+        d["fiber"] = fibers
+    if scene.events:
+        d["event"] = [{"time": e.time, "ablate": {"fiber": e.ablate.fiber, "after_node": e.ablate.after_node}}
+                      for e in scene.events if e.ablate is not None]
+    d["time"] = {k: v for k, v in dataclasses.asdict(scene.time).items() if v is not None}
+    d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
+    return d
