@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from importlib import resources
 from pathlib import Path
 
 from .model import Model, build_model
@@ -16,8 +15,8 @@ __all__ = ["simulate", "default_scene", "builtin_scenes"]
 
 def builtin_scenes() -> dict[str, Path]:
     """Scenes shipped with femfib, by name."""
-    folder = resources.files("femfib") / "scenes"
-    return {p.name.removesuffix(".toml"): Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+    folder = Path(__file__).resolve().parent / "scenes"
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
 def default_scene() -> Scene:

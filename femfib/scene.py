@@ -469,7 +469,7 @@ def _spot_from(key: str, value: Any) -> Spot:
     if len(t) != 1:
         _fail(key, f"a spot is one of {{ gaussian = {{...}} }} or {{ uniform = {{...}} }}, got {dict(t)!r}")
     (kind, params), = t.items()
-    _choice(f"{key} kind", kind, SPOT_KINDS)
+    _choice(key, kind, SPOT_KINDS)
     p = _table(f"{key}.{kind}", params)
     allowed = ("center", "width", "amplitude") if kind == "gaussian" else ("amplitude",)
     _known_keys(f"{key}.{kind}", p, allowed)

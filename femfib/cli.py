@@ -1,0 +1,108 @@
+"""Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib scenes`, `femfib plot DIR`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .output import to_toml
+from .scene import SceneError, load_scene, scene_to_dict
+
+
+def _resolve_scene(name: str | None):
+    from .run import builtin_scenes
+
+    if name is None:
+        return load_scene(builtin_scenes()["default"]), "default"
+    p = Path(name)
+    if not p.exists() and name in builtin_scenes():
+        return load_scene(builtin_scenes()[name]), name
+    return load_scene(p), p.stem
+
+
+def _cmd_run(args) -> int:
+    from .run import simulate
+    from .simulation import SimulationError
+
+    scene, stem = _resolve_scene(args.scene)
+    out = Path(args.out) if args.out else Path("femfib-output") / stem
+    print(f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
+          f"physics: {', '.join(k for k, v in scene.physics.items() if v)})", flush=True)
+    try:
+        run = simulate(scene, out=out, progress=None if not args.quiet else False)
+    except SimulationError as e:
+        print(f"femfib: run stopped: {e}", file=sys.stderr)
+        print(f"femfib: everything saved up to the last good state is in {out.resolve()}", file=sys.stderr)
+        return 3
+    s = run.series
+    last = {k: float(v[-1]) for k, v in s.items()}
+    print(f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
+          + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:")))
+    if not args.no_plot:
+        try:
+            from .plots import overview
+
+            png = overview(run, out / "overview.png")
+            print(f"femfib: picture of the final state: {png.resolve()}")
+        except Exception as e:  # a picture is a convenience: never fail a finished run over it
+            print(f"femfib: (no overview picture: {e})", file=sys.stderr)
+    print(f"femfib: output written to {out.resolve()}")
+    return 0
+
+
+def _cmd_check(args) -> int:
+    scene, _ = _resolve_scene(args.scene)
+    d = scene_to_dict(scene)
+    d["physics"] = scene.physics
+    sys.stdout.write(to_toml(d))
+    return 0
+
+
+def _cmd_scenes(args) -> int:
+    from .run import builtin_scenes
+
+    for name, path in sorted(builtin_scenes().items()):
+        first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines() if ln.startswith("#")), "")
+        print(f"{name:20s} {first}")
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from .plots import overview_from_folder
+
+    png = overview_from_folder(Path(args.folder))
+    print(f"femfib: wrote {png.resolve()}")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scene (default: the built-in default scene)")
+    r.add_argument("scene", nargs="?", help="scene TOML file or built-in scene name (see `femfib scenes`)")
+    r.add_argument("--out", help="output folder (default: femfib-output/<scene>)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
+    r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("check", help="validate a scene and print it with every default filled in")
+    c.add_argument("scene")
+    c.set_defaults(func=_cmd_check)
+    s = sub.add_parser("scenes", help="list the built-in scenes")
+    s.set_defaults(func=_cmd_scenes)
+    p = sub.add_parser("plot", help="draw overview.png of an output folder")
+    p.add_argument("folder")
+    p.set_defaults(func=_cmd_plot)
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as e:
+        print(f"femfib: bad scene: {e}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as e:
+        print(f"femfib: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
