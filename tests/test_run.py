@@ -1,0 +1,105 @@
+"""simulate() and `femfib run`: the output contract, early stops that keep their data, the CLI."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import femfib
+from femfib.simulation import SimulationError
+
+
+def spot_scene(end=0.02, **solver):
+    return {
+        "name": "spot",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "myosin": {"alpha": 0.5, "beta": 0.5, "d0": 0.002,
+                   "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+                   "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
+        "time": {"dt": 1e-3, "end": end, "save_every": 0.005},
+        "solver": {"method": "fd", "grid": 16, **solver},
+    }
+
+
+def test_series_contract_and_output_folder(tmp_path):
+    run = femfib.simulate(spot_scene(), out=tmp_path)
+    s = run.series
+    assert list(s) == ["time", "max_speed", "iterations", "max_bound_myosin", "max_free_myosin", "total_myosin"]
+    assert np.allclose(s["time"], [0, 0.005, 0.01, 0.015, 0.02])
+    assert s["max_speed"][0] > 0  # row 0: velocity solved from the initial myosin
+    for f in ("series.csv", "fields.pvd", "scene.toml", "checkpoint.npz", "status.txt", "fields_00000.vtu"):
+        assert (tmp_path / f).exists(), f
+    rows = list(csv.DictReader(open(tmp_path / "series.csv")))
+    assert len(rows) == 5 and float(rows[-1]["time"]) == pytest.approx(0.02)
+    assert (tmp_path / "status.txt").read_text().strip() == "completed"
+    resolved = femfib.load_scene({k: v for k, v in __import__("tomllib").loads((tmp_path / "scene.toml").read_text()).items()
+                                  if k not in ("physics", "versions")})
+    assert resolved.myosin.alpha == 0.5 and resolved.time.save_every == 0.005
+    sample = run.velocity([[0.7, 0.5]])
+    assert sample.shape == (1, 2) and sample[0, 0] < 0  # toward the spot
+
+
+def test_fields_open_in_meshio(tmp_path):
+    import meshio
+
+    femfib.simulate(spot_scene(end=0.005), out=tmp_path)
+    m = meshio.read(tmp_path / "fields_00001.vtu")
+    assert set(m.point_data) == {"velocity"} and "bound_myosin" in m.cell_data
+    assert m.point_data["velocity"].shape == (17 * 17, 3)
+
+
+def test_steady_state_stop():
+    d = spot_scene(end=50.0)
+    d["myosin"]["d0"] = 0.05
+    d["myosin"]["alpha"] = d["myosin"]["beta"] = 2.0
+    d["time"] = {"dt": 5e-3, "end": 50.0, "save_every": 0.5, "steady_tol": 1e-3, "steady_window": 0.2}
+    run = femfib.simulate(d)
+    assert run.status == "steady"
+    assert run.series["time"][-1] < 50.0
+
+
+def test_a_fiber_leaving_the_domain_stops_the_run_and_keeps_the_data(tmp_path):
+    d = {"name": "escape", "network": {"mu": 0.6, "lam": 0.4},
+         "fiber": [{"name": "f", "points": [[0.2, 0.01], [0.8, 0.01]], "n_points": 12, "rest_length": 2.0,
+                    "KE": 50.0}],
+         "time": {"dt": 0.02, "end": 2.0},
+         "solver": {"method": "fd", "grid": 16, "coupling": "explicit"}}
+    with pytest.raises(SimulationError) as e:
+        femfib.simulate(d, out=tmp_path)
+    assert "fiber 'f'" in str(e.value) and "outside the domain" in str(e.value)
+    assert len(e.value.run.series["time"]) >= 1
+    assert (tmp_path / "status.txt").read_text().startswith("failed")
+    rows = list(csv.DictReader(open(tmp_path / "series.csv")))
+    assert len(rows) == len(e.value.run.series["time"])
+    assert np.load(tmp_path / "fibers.npz")["f"].shape[1:] == (12, 2)
+
+
+def _femfib(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "femfib.cli", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_cli_runs_the_default_scene(tmp_path):
+    r = _femfib("run", "--quiet", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "output written to" in r.stdout
+    assert (tmp_path / "femfib-output" / "default" / "series.csv").exists()
+
+
+def test_cli_reports_a_bad_scene_by_key(tmp_path):
+    (tmp_path / "bad.toml").write_text('[network]\nmu = -1\n[myosin]\nbound = [{ gaussian = { width = 0.1 } }]\n')
+    r = _femfib("run", "bad.toml", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "network.mu" in r.stderr
+    assert not (tmp_path / "femfib-output").exists()  # nothing written before validation
+
+
+def test_package_does_not_import_matplotlib():
+    code = ("import sys, femfib, femfib.cli, femfib.output, femfib.coupling, femfib.network.fd, "
+            "femfib.network.fd_myosin, femfib.analysis; femfib.simulate({'network': {'mu': 0.6}, "
+            "'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, 'time': {'end': 0.002}, "
+            "'solver': {'grid': 8}}); print('matplotlib' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"
