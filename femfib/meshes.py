@@ -127,7 +127,7 @@ class CellMesh:
         """skfem.MeshTri with ``boundaries`` set from the named edges (facet indices)."""
         import skfem
 
-        m = skfem.MeshTri(np.array(self.points.T), np.array(self.triangles.T))
+        m = skfem.MeshTri(np.ascontiguousarray(self.points.T), np.ascontiguousarray(self.triangles.T))
         f = np.sort(m.facets, axis=0)
         n = self.n_points
         keys = f[0].astype(np.int64) * n + f[1]

@@ -43,13 +43,8 @@ def build_model(scene: Scene) -> Model:
         transport = FDMyosin(grid, scene.myosin) if scene.myosin is not None else None
         return Model(kind="fd", network=network, transport=transport, grid=grid)
     from .meshes import mesh_for_scene
-    from .network.fem import FEMNetwork
-    from .network.fem_myosin import FEMMyosin
+    from .network.fem import build_fem
 
     cell_mesh = mesh_for_scene(scene)
-    mesh = cell_mesh.to_skfem()
-    network = FEMNetwork(mesh, scene.network, order=scene.solver.order)
-    transport = None
-    if scene.myosin is not None:
-        transport = FEMMyosin(mesh, scene.myosin, network.basis, dg_order=scene.solver.myosin_order)
-    return Model(kind="fem", network=network, transport=transport, grid=mesh, mesh=cell_mesh)
+    network, transport = build_fem(cell_mesh, scene)
+    return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=cell_mesh)

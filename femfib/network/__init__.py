@@ -80,3 +80,18 @@ class MyosinTransport(Protocol):
     def total(self, m: np.ndarray, b: np.ndarray) -> float: ...
 
     def maxima(self, m: np.ndarray, b: np.ndarray) -> tuple[float, float]: ...
+
+
+def read_saved_myosin(path, shape_m, shape_b) -> tuple[np.ndarray, np.ndarray]:
+    """(m, b) from an .npz femfib wrote (checkpoint.npz: arrays bound_myosin, free_myosin; m, b also read),
+    checked against the shapes this discretisation needs."""
+    data = np.load(path)
+    keys = ("bound_myosin", "free_myosin") if "bound_myosin" in data else ("m", "b")
+    if not all(k in data for k in keys):
+        raise ValueError(f"myosin.from_file '{path}': needs arrays bound_myosin and free_myosin "
+                         f"(a femfib checkpoint.npz); found {', '.join(data.files)}")
+    m, b = (np.asarray(data[k], dtype=float) for k in keys)
+    if m.shape != tuple(shape_m) or b.shape != tuple(shape_b):
+        raise ValueError(f"myosin.from_file '{path}': saved myosin has shapes {m.shape} and {b.shape}, "
+                         f"this grid or mesh needs {tuple(shape_m)} and {tuple(shape_b)} (same method and resolution)")
+    return m.copy(), b.copy()

@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import CFLError
+from . import CFLError, read_saved_myosin
 from .fd import StaggeredGrid
 from ..scene import density
 
@@ -45,12 +45,7 @@ class FDMyosin:
         myosin = myosin or self.myosin
         x, y = np.meshgrid(*self.grid.cell_centres(), indexing="ij")
         if myosin.from_file:
-            data = np.load(myosin.from_file)
-            m, b = np.asarray(data["bound_myosin"], float), np.asarray(data["free_myosin"], float)
-            if m.shape != x.shape or b.shape != x.shape:
-                raise ValueError(f"myosin.from_file '{myosin.from_file}': saved myosin has shape {m.shape}, "
-                                 f"this grid needs {x.shape}")
-            return m.copy(), b.copy()
+            return read_saved_myosin(myosin.from_file, x.shape, x.shape)
         return density(myosin.bound, x, y), density(myosin.free, x, y)
 
     # transport --------------------------------------------------------------------------

@@ -1,0 +1,326 @@
+"""Finite-element network: vector P2 (or P1) velocity on a triangle mesh, with scikit-fem.
+
+Weak form (DESIGN.md, "Equations"): find u such that for every test v
+
+    ∫ 2μ ε(u):ε(v) + (λ − 2μ/3) div u div v + ζ u·v  =  −∫ m div v  +  Σ_k F_k · v(X_k),
+
+the natural boundary condition being the no-stress condition σ·n = 0. The matrix A does not
+change in time: it is assembled and factored (SuperLU) once, at construction.
+
+Velocity dof ordering is scikit-fem's ``ElementVector`` ordering (the two components of one
+scalar dof are adjacent); this module never assumes it: the map from (scalar dof, component)
+to vector dof is read from the bases' ``element_dofs`` (``FEMNetwork.component_dofs``).
+
+Point loads and interpolation use the *scalar* Lagrange basis evaluated at the points
+(scikit-fem's ``probes`` fails for vector elements, its issue #973, and its element finder does
+not say which point is outside), interleaved into the vector dofs: ``P`` has rows ``2i + c``
+(point i, component c). The spread of point forces is ``P.T @ F.ravel()``, so spread and
+interpolation are adjoint by construction.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
+import skfem
+from skfem import Basis, BilinearForm, ElementTriP0, ElementTriP1, ElementTriP2, ElementVector, LinearForm, asm
+from skfem.helpers import ddot, div, dot, sym_grad
+
+from . import OutsideDomainError
+
+__all__ = ["FEMNetwork", "build_fem", "viscous_form", "bulk_form", "drag_form", "myosin_form",
+           "traction_form", "body_force_form", "PointLocator", "dg_element"]
+
+
+# ----------------------------------------------------------------------------- weak forms
+
+
+def viscous_form(mu: float) -> BilinearForm:
+    """∫ 2μ ε(u):ε(v)."""
+
+    @BilinearForm
+    def viscous(u, v, w):
+        return 2.0 * mu * ddot(sym_grad(u), sym_grad(v))
+
+    return viscous
+
+
+def bulk_form(mu: float, lam: float) -> BilinearForm:
+    """∫ (λ − 2μ/3) div u div v."""
+    c = lam - 2.0 * mu / 3.0
+
+    @BilinearForm
+    def bulk(u, v, w):
+        return c * div(u) * div(v)
+
+    return bulk
+
+
+def drag_form(zeta: float) -> BilinearForm:
+    """∫ ζ u·v (friction with the substrate)."""
+
+    @BilinearForm
+    def drag(u, v, w):
+        return zeta * dot(u, v)
+
+    return drag
+
+
+@BilinearForm
+def myosin_form(m, v, w):
+    """Coupling −∫ m div v (trial m scalar, test v vector): the load of the active stress m I."""
+    return -m * div(v)
+
+
+def body_force_form(f) -> LinearForm:
+    """∫ f·v for a callable f(x, y) -> (2, ...) array (manufactured solutions)."""
+
+    @LinearForm
+    def body(v, w):
+        fx = f(w.x[0], w.x[1])
+        return fx[0] * v[0] + fx[1] * v[1]
+
+    return body
+
+
+def traction_form(g) -> LinearForm:
+    """∫_∂Ω g·v on a FacetBasis; g(x, y, nx, ny) -> (2, ...) (use the discrete normal w.n)."""
+
+    @LinearForm
+    def traction(v, w):
+        gx = g(w.x[0], w.x[1], w.n[0], w.n[1])
+        return gx[0] * v[0] + gx[1] * v[1]
+
+    return traction
+
+
+def dg_element(order: int):
+    """The bound-myosin space: P0 (order 0) or discontinuous P1 (order 1)."""
+    if order == 0:
+        return ElementTriP0()
+    if order == 1:
+        return skfem.ElementTriDG(ElementTriP1())
+    raise ValueError(f"bound-myosin DG order must be 0 or 1, got {order}")
+
+
+# ----------------------------------------------------------------------------- point location
+
+
+class PointLocator:
+    """Find the triangle containing each point and its reference coordinates.
+
+    Candidates come from a k-d tree of centroids; a point none of them contains is checked
+    against every triangle; a point that no triangle contains (barycentric coordinates all
+    ≥ −tol, tol relative to the triangle) raises :class:`OutsideDomainError` naming the first.
+    """
+
+    def __init__(self, mesh, tol: float = 1e-10, k: int = 8):
+        self.mesh = mesh
+        p, t = mesh.p, mesh.t
+        self.b = p[:, t[0]].T  # (nt, 2)
+        A = np.stack([p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]], axis=-1)  # (2, nt, 2): A[i, e, j]
+        A = np.moveaxis(A, 1, 0)  # (nt, 2, 2), columns: edge vectors
+        self.Ainv = np.linalg.inv(A)
+        self.tree = cKDTree(p[:, t].mean(axis=1).T)
+        self.k = min(k, t.shape[1])
+        self.tol = tol
+
+    def _ref(self, X, cells):
+        d = X - self.b[cells]
+        return np.einsum("nij,nj->ni", self.Ainv[cells], d)
+
+    @staticmethod
+    def _minbary(xi):
+        return np.minimum(np.minimum(xi[..., 0], xi[..., 1]), 1.0 - xi[..., 0] - xi[..., 1])
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(cells (n,), reference coordinates (n, 2)) of the points X (n, 2)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n = X.shape[0]
+        if n == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+        if not np.all(np.isfinite(X)):
+            i = int(np.argmax(~np.all(np.isfinite(X), axis=1)))
+            raise OutsideDomainError(i, X[i], f"point {i} is not finite: {tuple(X[i])}")
+        _, cand = self.tree.query(X, self.k)
+        cand = np.asarray(cand).reshape(n, -1)
+        d = X[:, None, :] - self.b[cand]
+        xi = np.einsum("nkij,nkj->nki", self.Ainv[cand], d)
+        mb = self._minbary(xi)
+        best = np.argmax(mb, axis=1)
+        cells = cand[np.arange(n), best]
+        bestval = mb[np.arange(n), best]
+        bad = np.flatnonzero(bestval < -self.tol)
+        for i in bad:  # rare: full search
+            d = X[i] - self.b
+            xi_all = np.einsum("nij,nj->ni", self.Ainv, d)
+            mb_all = self._minbary(xi_all)
+            j = int(np.argmax(mb_all))
+            if mb_all[j] < -self.tol:
+                raise OutsideDomainError(int(i), X[i])
+            cells[i] = j
+        return cells, self._ref(X, cells)
+
+
+# ----------------------------------------------------------------------------- network
+
+
+class FEMNetwork:
+    """The network force balance on a skfem.MeshTri with vector P2 (order=2) or P1 velocity.
+
+    Attributes: ``basis`` (vector CellBasis), ``scalar_basis``, ``operator`` (A, CSR),
+    ``n_dofs``, ``spacing`` (mean edge length of the mesh; ``spacing_near(X)`` gives the mean
+    edge length of the triangles containing X), ``component_dofs`` ((n_nodes, 2): vector dof of
+    each Lagrange node and component), ``nodes`` ((n_nodes, 2) Lagrange node coordinates),
+    ``factor_time`` (s).
+    """
+
+    def __init__(self, mesh, network, order: int = 2, permc_spec: str = "MMD_AT_PLUS_A"):
+        if order not in (1, 2):
+            raise ValueError(f"velocity order must be 1 or 2, got {order}")
+        self.mesh = mesh
+        self.network = network
+        self.order = order
+        self.intorder = 2 * order  # exact for every term with P1/P2 velocity and P0/P1 myosin
+        selem = ElementTriP2() if order == 2 else ElementTriP1()
+        self.scalar_element = selem
+        self.basis = Basis(mesh, ElementVector(selem), intorder=self.intorder)
+        self.scalar_basis = Basis(mesh, selem, intorder=self.intorder)
+        self.n_dofs = int(self.basis.N)
+        mu, lam, zeta = network.mu, network.lam, network.zeta
+        self.forms = {"viscous": viscous_form(mu), "bulk": bulk_form(mu, lam), "drag": drag_form(zeta)}
+        A = sum(asm(f, self.basis) for f in self.forms.values())
+        self.operator = A.tocsr()
+        t0 = _time.perf_counter()
+        if permc_spec in ("MMD_AT_PLUS_A",):
+            self._lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec, options=dict(SymmetricMode=True))
+        else:
+            self._lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec)
+        self.factor_time = _time.perf_counter() - t0
+
+        # (scalar node, component) -> vector dof, from the element dof tables
+        sd, vd = self.scalar_basis.element_dofs, self.basis.element_dofs
+        nloc = sd.shape[0]
+        comp = np.empty((self.scalar_basis.N, 2), dtype=np.int64)
+        for k in range(nloc):
+            for c in range(2):
+                comp[sd[k], c] = vd[2 * k + c]
+        self.component_dofs = comp
+        self.nodes = self.scalar_basis.doflocs.T.copy()
+        self.vertex_dofs = comp[self.scalar_basis.nodal_dofs[0]]  # (n_vertices, 2)
+
+        edges = mesh.p[:, mesh.facets[1]] - mesh.p[:, mesh.facets[0]]
+        self.edge_lengths = np.linalg.norm(edges, axis=0)
+        self.spacing = float(self.edge_lengths.mean())
+        self.locator = PointLocator(mesh)
+        self._coupling: dict[int, sp.csr_matrix] = {}
+
+    # -- the interface -------------------------------------------------------------------
+
+    def solve(self, load: np.ndarray) -> np.ndarray:
+        return self._lu.solve(np.asarray(load, dtype=float))
+
+    def coupling_matrix(self, dg_order: int = 0) -> sp.csr_matrix:
+        """B (n_dofs × n_m) with B @ m = −∫ m div v, m in P0 (dg_order 0) or P1-DG (1)."""
+        if dg_order not in self._coupling:
+            mb = Basis(self.mesh, dg_element(dg_order), intorder=self.intorder)
+            self._coupling[dg_order] = asm(myosin_form, mb, self.basis).tocsr()
+        return self._coupling[dg_order]
+
+    def myosin_load(self, m: np.ndarray) -> np.ndarray:
+        """−∫ m div v; m is bound myosin in P0 (one value per triangle) or P1-DG (3 per triangle,
+        scikit-fem's ElementTriDG(ElementTriP1) ordering): told apart by its length."""
+        m = np.asarray(m, dtype=float)
+        nt = self.mesh.t.shape[1]
+        if m.shape == (nt,):
+            return self.coupling_matrix(0) @ m
+        if m.shape == (3 * nt,):
+            return self.coupling_matrix(1) @ m
+        raise ValueError(f"bound myosin has {m.shape} values; expected {nt} (P0) or {3 * nt} (P1-DG)")
+
+    def interpolation(self, X: np.ndarray) -> sp.csr_matrix:
+        """P (2N × n_dofs): rows 2i, 2i+1 give u_x, u_y at point i."""
+        X = np.atleast_2d(np.asarray(X, dtype=float)).reshape(-1, 2)
+        n = X.shape[0]
+        cells, xi = self.locator(X)
+        nloc = self.scalar_basis.element_dofs.shape[0]
+        phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
+        rows, cols, vals = [], [], []
+        vd = self.basis.element_dofs
+        for k in range(nloc):
+            for c in range(2):
+                rows.append(2 * np.arange(n) + c)
+                cols.append(vd[2 * k + c, cells])
+                vals.append(phi[k])
+        P = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(2 * n, self.n_dofs))
+        return P.tocsr()
+
+    def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Load vector of point forces F (N, 2) at X (N, 2): Σ_k F_k · v(X_k)."""
+        return self.interpolation(X).T @ np.asarray(F, dtype=float).ravel()
+
+    def nodal_values(self, u: np.ndarray) -> np.ndarray:
+        """(n_nodes, 2) velocity at the Lagrange nodes (vertices, and edge midpoints for P2)."""
+        return np.asarray(u)[self.component_dofs]
+
+    def max_speed(self, u: np.ndarray) -> float:
+        return float(np.max(np.linalg.norm(self.nodal_values(u), axis=1)))
+
+    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
+        return (self.interpolation(points) @ u).reshape(-1, 2)
+
+    def velocity_at_vertices(self, u: np.ndarray) -> np.ndarray:
+        return np.asarray(u)[self.vertex_dofs]
+
+    def gradient_max(self, u: np.ndarray) -> float:
+        """Largest Frobenius norm of ∇u over the quadrature points (the paper's max flow gradient)."""
+        g = self.basis.interpolate(u).grad  # (2, 2, nt, nq)
+        return float(np.sqrt((g**2).sum(axis=(0, 1))).max())
+
+    def spacing_near(self, X: np.ndarray) -> float:
+        """Mean edge length of the triangles containing the points X."""
+        cells, _ = self.locator(X)
+        return float(self.edge_lengths[self.mesh.t2f[:, np.unique(cells)]].mean())
+
+    # -- helpers for tests and studies -----------------------------------------------------
+
+    def load_from(self, body=None, traction=None) -> np.ndarray:
+        """∫ f·v + ∫_∂Ω g·v for callables f(x, y), g(x, y, nx, ny) (manufactured solutions)."""
+        b = np.zeros(self.n_dofs)
+        if body is not None:
+            b += asm(body_force_form(body), Basis(self.mesh, self.basis.elem, intorder=self.intorder + 4))
+        if traction is not None:
+            fb = skfem.FacetBasis(self.mesh, self.basis.elem, intorder=self.intorder + 4)
+            b += asm(traction_form(traction), fb)
+        return b
+
+    def errors(self, u: np.ndarray, exact, grad_exact) -> tuple[float, float]:
+        """(L2 error, H1-seminorm error) against exact(x, y) -> (2, ...) and
+        grad_exact(x, y) -> (2, 2, ...) (grad[i, j] = ∂u_i/∂x_j)."""
+        qb = Basis(self.mesh, self.basis.elem, intorder=self.intorder + 4)
+        uh = qb.interpolate(u)
+        x = np.asarray(qb.global_coordinates())
+        e = np.asarray(uh) - exact(x[0], x[1])
+        ge = uh.grad - grad_exact(x[0], x[1])
+        dx = qb.dx
+        return float(np.sqrt(((e**2).sum(axis=0) * dx).sum())), float(np.sqrt(((ge**2).sum(axis=(0, 1)) * dx).sum()))
+
+
+def build_fem(mesh, scene):
+    """(FEMNetwork, FEMMyosin or None) for a scene, on a skfem.MeshTri (or an object with .to_skfem())."""
+    from .fem_myosin import FEMMyosin
+
+    if hasattr(mesh, "to_skfem"):
+        mesh = mesh.to_skfem()
+    if scene.network is None:
+        raise ValueError("scene has no [network]: the FEM network needs one")
+    net = FEMNetwork(mesh, scene.network, order=scene.solver.order)
+    myo = None
+    if scene.myosin is not None:
+        myo = FEMMyosin(mesh, scene.myosin, net, dg_order=scene.solver.myosin_order)
+    return net, myo

@@ -1,0 +1,173 @@
+"""FEM myosin transport (femfib.network.fem_myosin): DG advection orders, conservation of
+∫(m + b), the CFL check, exchange against its exact solution."""
+
+import numpy as np
+import pytest
+import skfem
+
+from femfib.network import CFLError
+from femfib.network.fem import FEMNetwork
+from femfib.network.fem_myosin import FEMMyosin
+from femfib.scene import Myosin, Network, Spot
+
+PASSIVE = Myosin(alpha=0.0, beta=0.0, d0=0.0)
+
+
+def network(r):
+    return FEMNetwork(skfem.MeshTri.init_sqsymmetric().refined(r), Network(), order=2)
+
+
+def p2_field(net, f):
+    u = np.zeros(net.n_dofs)
+    u[net.component_dofs] = f(net.nodes[:, 0], net.nodes[:, 1]).T
+    return u
+
+
+def rotation(x, y):
+    return np.array([-(y - 0.5), x - 0.5])
+
+
+W = 0.25  # compact C³ bump of radius W, centred 0.2 from the rotation centre: stays inside r < 0.45
+
+
+def bump(x, y, c):
+    r = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2)
+    return np.where(r < W, np.cos(np.pi * np.minimum(r, W) / (2 * W)) ** 4, 0.0)
+
+
+def rotation_errors(dg, levels, T=np.pi / 4, cfl=0.9):
+    hs, e1, e2 = [], [], []
+    for r in levels:
+        net = network(r)
+        u = p2_field(net, rotation)
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        m = my.project_bound(lambda x, y: bump(x, y, (0.5, 0.3)))
+        b = np.zeros(my.n_b)
+        n = int(np.ceil(T / (cfl * my.stable_dt(u))))
+        for _ in range(n):
+            m, b = my.step(m, b, u, T / n)
+        c = (0.5 + 0.2 * np.sin(T), 0.5 - 0.2 * np.cos(T))
+        d = m - my.project_bound(lambda x, y: bump(x, y, c))
+        hs.append(net.spacing)
+        e1.append(my.wm @ np.abs(d) if dg == 0 else np.abs(d).reshape(-1, 3).mean(axis=1) @ my.areas)
+        e2.append(np.sqrt(d @ (my.Mm @ d)))
+    return np.polyfit(np.log(hs), np.log(e1), 1)[0], np.polyfit(np.log(hs), np.log(e2), 1)[0], e1[-1], e2[-1]
+
+
+def test_p0_rotation_order():
+    # measured: L1 0.74 over levels 3-5 (pre-asymptotic: pairwise 0.67, 0.81, 0.89, 0.94 up to level 7)
+    r1, r2, e1, e2 = rotation_errors(0, (3, 4, 5))
+    assert r1 > 0.7 and r2 > 0.6, (r1, r2)
+    assert e1 < 5.5e-3 and e2 < 1.8e-2, (e1, e2)
+
+
+@pytest.mark.slow
+def test_p0_rotation_order_fine():
+    r1, r2, e1, e2 = rotation_errors(0, (5, 6, 7))  # measured 0.91 / 0.88, finest 1.3e-3 / 4.7e-3
+    assert r1 > 0.85 and r2 > 0.8, (r1, r2)
+
+
+def test_p1dg_rotation_order():
+    # measured: L2 2.02 over levels 2-5 (finest 3.3e-4); 2-4 here to stay fast
+    r1, r2, e1, e2 = rotation_errors(1, (2, 3, 4))
+    assert r1 > 1.7 and r2 > 1.7, (r1, r2)
+    assert e2 < 1.6e-3, e2
+
+
+@pytest.mark.parametrize("dg", [0, 1])
+def test_compression_against_exact(dg):
+    # u = −c (x − ½): m(x, t) = e^{2ct} m0(½ + (x − ½) e^{ct}); the div u term is exercised
+    cc, T = 0.5, 0.4
+    errs = []
+    for r in (3, 4):
+        net = network(r)
+        u = p2_field(net, lambda x, y: -cc * np.array([x - 0.5, y - 0.5]))
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        g = lambda x, y: np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.15**2)
+        m, b = my.project_bound(g), np.zeros(my.n_b)
+        n = int(np.ceil(T / (0.9 * my.stable_dt(u))))
+        for _ in range(n):
+            m, b = my.step(m, b, u, T / n)
+        s = np.exp(cc * T)
+        ex = my.project_bound(lambda x, y: s**2 * g(0.5 + (x - 0.5) * s, 0.5 + (y - 0.5) * s))
+        errs.append(np.sqrt((m - ex) @ (my.Mm @ (m - ex))) / np.sqrt(ex @ (my.Mm @ ex)))
+    assert errs[1] < errs[0] and errs[1] < (0.15 if dg == 0 else 0.01), errs
+
+
+@pytest.mark.parametrize("dg,free_order", [(0, 1), (0, 2), (1, 1), (1, 2)])
+def test_total_myosin_conserved_with_inward_flow(dg, free_order):
+    net = network(3)
+    u = p2_field(net, lambda x, y: -np.array([x - 0.5, y - 0.5]) * (1 + np.array([y, x])))
+    myo = Myosin(alpha=1.0, beta=0.5, d0=0.01, bound=(Spot(center=(0.4, 0.6)),), free=(Spot(width=0.2),))
+    my = FEMMyosin(net.mesh, myo, net, dg_order=dg, free_order=free_order)
+    m, b = my.initial()
+    t0 = my.total(m, b)
+    dt = my.stable_dt(u)
+    for _ in range(60):
+        m, b = my.step(m, b, u, dt)
+    assert abs(my.total(m, b) / t0 - 1) < 1e-12
+    assert my.maxima(m, b)[0] > my.maxima(*my.initial())[0]  # contraction concentrates m
+
+
+def test_cfl_error_states_stable_dt():
+    net = network(2)
+    u = p2_field(net, rotation)
+    for dg in (0, 1):
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        m, b = my.initial()
+        sdt = my.stable_dt(u)
+        my.step(m, b, u, sdt)  # at the limit: fine
+        with pytest.raises(CFLError) as ei:
+            my.step(m, b, u, 1.5 * sdt)
+        assert ei.value.stable_dt == pytest.approx(sdt)
+        assert f"{sdt:.4g}" in str(ei.value)
+    assert FEMMyosin(net.mesh, PASSIVE, net).stable_dt(np.zeros(net.n_dofs)) == np.inf
+
+
+def test_p0_positive_and_p1dg_stable_at_cfl_limit():
+    net = network(3)
+    u = p2_field(net, rotation)
+    for dg in (0, 1):
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        m = my.project_bound(lambda x, y: bump(x, y, (0.5, 0.3)))
+        b = np.zeros(my.n_b)
+        dt = my.stable_dt(u)
+        norm0 = np.sqrt(m @ (my.Mm @ m))
+        for _ in range(300):
+            m, b = my.step(m, b, u, dt)
+        assert np.sqrt(m @ (my.Mm @ m)) <= norm0 * (1 + 1e-12)
+        if dg == 0:
+            assert m.min() >= 0
+
+
+def test_exchange_matches_exact_ode():
+    net = network(2)
+    a, be, m0, b0, T = 1.0, 0.5, 2.0, 0.3, 1.0
+    myo = Myosin(alpha=a, beta=be, d0=0.05, bound=(Spot(kind="uniform", amplitude=m0),),
+                 free=(Spot(kind="uniform", amplitude=b0),))
+    my = FEMMyosin(net.mesh, myo, net)
+    m, b = my.initial()
+    assert my.total(m, b) == pytest.approx(m0 + b0, rel=1e-13)  # unit square
+    u, n = np.zeros(net.n_dofs), 50
+    for _ in range(n):
+        m, b = my.step(m, b, u, T / n)
+    minf = be * (m0 + b0) / (a + be)
+    ex = minf + (m0 - minf) * np.exp(-(a + be) * T)
+    assert np.abs(m - ex).max() < 1e-4 and np.abs(b - (m0 + b0 - ex)).max() < 1e-4
+
+
+def test_initial_and_output_shapes():
+    net = network(2)
+    myo = Myosin(bound=(Spot(center=(0.5, 0.5), width=0.1),), free=(Spot(width=0.2),))
+    for dg in (0, 1):
+        my = FEMMyosin(net.mesh, myo, net, dg_order=dg)
+        m, b = my.initial()
+        nt, nv = net.mesh.t.shape[1], net.mesh.p.shape[1]
+        assert m.shape == ((1 + 2 * dg) * nt,) and b.shape == (nv,)
+        mv, bv = my.values_at_vertices(m, b)
+        assert mv.shape == (nv,) and bv.shape == (nv,)
+        assert my.cell_values(m).shape == (nt,)
+        # ∫ of the projected gaussian ≈ π w² (nearly all inside the square)
+        assert my.wm @ m == pytest.approx(np.pi * 0.1**2, rel=2e-3)
+        # the network load takes m as is
+        assert net.myosin_load(m).shape == (net.n_dofs,)
