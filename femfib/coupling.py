@@ -14,8 +14,9 @@ explicit   U lagged from the previous step: one network solve (the traditional I
 fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when
            the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
            spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
-implicit   the linear system solved exactly: (I + M C) U = P A⁻¹ b_m + M F_pos with the mobility
-           M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
+implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
+           the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)); see :class:`Implicit`.
+           No condition on ξ/μ.
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.
@@ -29,7 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["CouplingError", "Coupled", "solve_isolated", "solve_coupled", "COUPLING_SCHEMES"]
+__all__ = ["CouplingError", "Coupled", "Implicit", "coupler", "solve_isolated", "solve_coupled", "COUPLING_SCHEMES"]
 
 
 class CouplingError(RuntimeError):
@@ -84,31 +85,92 @@ def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_itera
 
 
 def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
-    """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N)."""
-    Pt = P.T.tocsc()
-    Z = network.solve(Pt.toarray())
+    """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N): 2N solves with the factored A."""
+    Z = network.solve(P.T.toarray())
     return Z, np.asarray(P @ Z)
 
 
-def _implicit(network, base, P, F_pos, C, U_prev, **_):
-    if C is None or C.nnz == 0:
-        return _explicit(network, base, P, F_pos, C, U_prev)
-    u_b = network.solve(base)
-    Z, M = mobility(network, P)
-    rhs = P @ u_b + M @ F_pos
-    Cd = C.toarray()
-    U = np.linalg.solve(np.eye(len(F_pos)) + M @ Cd, rhs)
-    u = u_b + Z @ (F_pos - Cd @ U)
-    return Coupled(u, U, 1)
+class Implicit:
+    """Solution of (A + Pᵀ C P) u = b_m + Pᵀ F_pos without refactoring A, whatever ξ/μ.
+
+    In fiber space the system is (I + M C) U = P A⁻¹(b_m + Pᵀ F_pos) with the mobility
+    M = P A⁻¹ Pᵀ. It is solved by a Newton iteration whose Jacobian uses a mobility M̃ computed
+    (2N solves) at positions X̃ and reused while the nodes stay within ``refresh`` grid spacings
+    of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
+    solve per iteration. With M̃ = M (a refresh step) the solution is direct (Woodbury) and exact
+    to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
+    iteration, independently of ξ/μ. The iteration starts from the linear extrapolation of the
+    last two fiber velocities and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
+    change in Xⁿ⁺¹ as the paper's FPI criterion, so that both schemes at one tol are equally
+    accurate; the returned state is always consistent (U = P u). Slow convergence (more than
+    ``max_newton`` iterations) triggers a refresh.
+    """
+
+    def __init__(self, tol: float = 1e-5, refresh: float = 1.0, max_newton: int = 4):
+        self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
+        self._M = None
+        self._X = None
+        self._U_older = None
+        self.refreshes = 0
+
+    def _stale(self, X, h):
+        return (self._M is None or self._X is None or self._X.shape != X.shape
+                or np.abs(X - self._X).max() > self.refresh * h)
+
+    def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, **_):
+        if C is None or C.nnz == 0:
+            return _explicit(network, base, P, F_pos, C, U_prev)
+        tol = self.tol if tol is None else tol
+        h = getattr(network, "spacing", 1.0)
+        n2 = len(F_pos)
+        if self._stale(X, h):
+            return self._direct(network, base, P, F_pos, C, X)
+        import scipy.linalg as sla
+
+        J = sla.lu_factor(np.eye(n2) + self._M @ C.toarray())
+        U = U_prev if self._U_older is None or self._U_older.shape != U_prev.shape else 2 * U_prev - self._U_older
+        for k in range(1, self.max_newton + 1):
+            u = network.solve(base + P.T @ (F_pos - C @ U))
+            G = P @ u
+            res = U - G
+            if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
+                self._remember(G)
+                return Coupled(u, G, k)
+            U = U - sla.lu_solve(J, res)
+        # the stored mobility is too stale for this step: start afresh from the exact solution
+        out = self._direct(network, base, P, F_pos, C, X)
+        out.iterations += self.max_newton
+        return out
+
+    def _direct(self, network, base, P, F_pos, C, X):
+        """Fresh mobility and the direct (Woodbury) solution, exact to round-off: 2N + 1 solves."""
+        n2 = len(F_pos)
+        Z, M = mobility(network, P)
+        self._M, self._X, self.refreshes = M, X.copy(), self.refreshes + 1
+        Cd = C.toarray()
+        u_b = network.solve(base)
+        U = np.linalg.solve(np.eye(n2) + M @ Cd, P @ u_b + M @ F_pos)
+        u = u_b + Z @ (F_pos - Cd @ U)
+        self._remember(P @ u)
+        return Coupled(u, P @ u, n2 + 1)
+
+    def _remember(self, U):
+        self._U_older = getattr(self, "_U_last", None)
+        self._U_last = U.copy()
 
 
-COUPLING_SCHEMES = {"explicit": _explicit, "fpi": _fpi, "implicit": _implicit}
+COUPLING_SCHEMES = {"explicit": lambda: _explicit, "fpi": lambda: _fpi, "implicit": Implicit}
 
 
-def solve_coupled(scheme: str, network, base, P, F_pos, C, U_prev, **options) -> Coupled:
-    """Network and fiber velocities at one time level by the named coupling scheme."""
+def coupler(scheme: str):
+    """A fresh coupling object for one run (the implicit scheme keeps its stored mobility)."""
     try:
-        method = COUPLING_SCHEMES[scheme]
+        return COUPLING_SCHEMES[scheme]()
     except KeyError:
         raise ValueError(f"unknown coupling scheme '{scheme}'; known: {', '.join(COUPLING_SCHEMES)}") from None
+
+
+def solve_coupled(scheme, network, base, P, F_pos, C, U_prev, **options) -> Coupled:
+    """Network and fiber velocities at one time level by a coupling scheme (a name or a coupler)."""
+    method = coupler(scheme) if isinstance(scheme, str) else scheme
     return method(network, base, P, F_pos, C, U_prev, **options)

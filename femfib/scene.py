@@ -378,6 +378,7 @@ class Time:
 
 SOLVER_METHODS = ("fem", "fd")
 COUPLINGS = ("explicit", "fpi", "implicit")
+STIFF_FORCE_TREATMENTS = ("explicit", "implicit")
 
 
 @dataclass(frozen=True)
@@ -389,6 +390,9 @@ class Solver:
     fiber_mesh_size: float | None = None  # fem: mesh size near fibers (default: mesh_size)
     grid: int = 64  # fd: cells along the longer side
     coupling: str = "fpi"
+    # elastic, bending, adhesion and stall forces: "explicit" (at Xⁿ, the paper's scheme) or
+    # "implicit" (linearised backward Euler F(Xⁿ⁺¹) ≈ F(Xⁿ) + dt J U, with coupling = "implicit")
+    stiff_forces: str = "explicit"
     tol: float = 1e-5
     max_iterations: int = 200
 
@@ -405,6 +409,10 @@ class Solver:
         if g < 8:
             _fail("solver.grid", f"must be >= 8 cells, got {g}")
         _choice("solver.coupling", self.coupling, COUPLINGS)
+        _choice("solver.stiff_forces", self.stiff_forces, STIFF_FORCE_TREATMENTS)
+        if self.stiff_forces == "implicit" and self.coupling == "fpi":
+            _fail("solver.stiff_forces", "implicit stiff forces need coupling = \"implicit\" (or \"explicit\"): "
+                  "the fixed-point iteration diverges on them")
         _positive("solver.tol", self.tol)
         if _integer("solver.max_iterations", self.max_iterations) < 1:
             _fail("solver.max_iterations", f"must be >= 1, got {self.max_iterations}")
@@ -665,7 +673,7 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         kw["solver"] = _simple_from("solver", Solver, data["solver"], {
             "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
             "fiber_mesh_size": _optional_number, "grid": _integer, "coupling": _string,
-            "tol": _number, "max_iterations": _integer})
+            "stiff_forces": _string, "tol": _number, "max_iterations": _integer})
     return Scene(**kw)
 
 

@@ -9,7 +9,6 @@ checkpoints, progress and plots wrap it from outside (:mod:`femfib.output`,
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Iterator
 
@@ -17,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import fibers as fib
-from .coupling import CouplingError, solve_coupled, solve_isolated
+from .coupling import CouplingError, coupler, solve_coupled, solve_isolated
 from .model import Model, build_model
 from .network import CFLError, OutsideDomainError
 from .scene import Scene
@@ -72,7 +71,7 @@ def _drag_vector(states) -> np.ndarray:
     return np.concatenate([np.full(2 * s.n, s.params.drag) for s in states])
 
 
-def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt):
+def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
     """Solve the coupled velocity at one time level: (u, [U per fiber], iterations)."""
     network = model.network
     base = None
@@ -83,6 +82,9 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt):
     X = np.concatenate([f.X for f in fibers]).ravel()
     F_pos = np.concatenate([fib.position_forces(f) for f in fibers]).ravel()
     dashpots = [fib.dashpot(f) if fib.velocity_dependent(f) else sp.csr_matrix((2 * f.n, 2 * f.n)) for f in fibers]
+    if scene.solver.stiff_forces == "implicit":
+        # linearised backward Euler: F_pos(Xⁿ⁺¹) ≈ F_pos(Xⁿ) + dt J U acts as a dashpot −dt J
+        dashpots = [d - dt * fib.position_force_jacobian(f) for d, f in zip(dashpots, fibers)]
     C = sp.block_diag(dashpots, format="csr") if any(d.nnz for d in dashpots) else None
     U0 = np.concatenate([U.ravel() for U in U_prev])
     if network is None:
@@ -98,7 +100,7 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt):
                                              f"{e.point[1]:.6g}) is outside the domain") from None
                 k -= f.n
             raise
-        res = solve_coupled(scene.solver.coupling, network, base, P, F_pos, C, U0, X=X, dt=dt,
+        res = solve_coupled(scheme, network, base, P, F_pos, C, U0, X=X, dt=dt,
                             tol=scene.solver.tol, max_iterations=scene.solver.max_iterations)
     sizes = np.cumsum([0] + [2 * f.n for f in fibers])
     Us = tuple(res.U[a:b].reshape(-1, 2) for a, b in zip(sizes[:-1], sizes[1:]))
@@ -151,9 +153,10 @@ def steps(scene: Scene, model: Model | None = None) -> Iterator[State]:
     U = tuple(np.zeros_like(f.X) for f in fibers)
     applied: set[int] = set()
     fibers, U, done = _apply_events(scene, 0.0, dt, applied, fibers, U)
+    scheme = coupler(scene.solver.coupling)
     last = None
     try:
-        u, U, it = _velocity(model, scene, m, fibers, U, dt)
+        u, U, it = _velocity(model, scene, m, fibers, U, dt, scheme)
         state = State(0.0, 0, u, m, b, fibers, U, it, events=done)
         _check_finite(state)
     except (OutsideDomainError, CouplingError) as e:
@@ -175,7 +178,7 @@ def steps(scene: Scene, model: Model | None = None) -> Iterator[State]:
             if static_load:
                 it = 0
             else:
-                u, U, it = _velocity(model, scene, m, fibers, U, dt)
+                u, U, it = _velocity(model, scene, m, fibers, U, dt, scheme)
             state = State(t, n, u, m, b, fibers, U, it, events=done)
             _check_finite(state)
         except (OutsideDomainError, CouplingError, CFLError) as e:
