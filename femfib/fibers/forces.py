@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import math
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -167,11 +169,18 @@ def _second_difference(n: int, h: float, closed: bool) -> sp.csr_matrix:
 
 def bending_stiffness(n: int, dq, KB, closed=None) -> sp.csr_matrix:
     """Constant (N, N) matrix K = K_B Δq DᵀD (D the discrete curvature operator), so that the
-    bending force is F^b = −K X (per component) and E_b = ½ Σ_c X[:, c]ᵀ K X[:, c]."""
+    bending force is F^b = −K X (per component) and E_b = ½ Σ_c X[:, c]ᵀ K X[:, c].
+    Cached: it depends only on (N, Δq, K_B, closed), which a fiber keeps for its whole life."""
     closed = _closed(n, dq, closed)
-    h = _uniform_dq(dq)
+    return _bending_stiffness(int(n), _uniform_dq(dq), float(KB), bool(closed))
+
+
+@functools.lru_cache(maxsize=64)
+def _bending_stiffness(n: int, h: float, KB: float, closed: bool) -> sp.csr_matrix:
     D = _second_difference(n, h, closed)
-    return (KB * h * (D.T @ D)).tocsr()
+    K = (KB * h * (D.T @ D)).tocsr()
+    K.data.setflags(write=False)
+    return K
 
 
 def bending_force(X, dq, KB, closed=None):
