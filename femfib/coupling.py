@@ -20,6 +20,10 @@ implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.
+
+Every scheme takes an optional ``slip`` (1/γ per dof): the paper's modified IBM,
+U = P u + F/γ, for fibers thinner than the discretisation's hydrodynamic radius
+(:mod:`femfib.slip`). The implicit scheme then uses the mobility M + diag(1/γ).
 """
 
 from __future__ import annotations
@@ -52,21 +56,27 @@ def solve_isolated(F_pos: np.ndarray, C: sp.spmatrix, drag: np.ndarray) -> Coupl
     return Coupled(None, np.asarray(U), 1)
 
 
-def _explicit(network, base, P, F_pos, C, U_prev, **_):
-    load = base + P.T @ (F_pos - (C @ U_prev if C is not None else 0.0))
-    u = network.solve(load)
-    return Coupled(u, P @ u, 1)
+def _explicit(network, base, P, F_pos, C, U_prev, slip=None, **_):
+    F = F_pos - (C @ U_prev if C is not None else 0.0)
+    u = network.solve(base + P.T @ F)
+    return Coupled(u, _fiber_velocity(P, u, F, slip), 1)
 
 
-def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterations=200, **_):
+def _fiber_velocity(P, u, F, slip):
+    """No slip: U = P u. Slip law (paper's modified IBM): U = P u + F/γ, slip = 1/γ per dof."""
+    return P @ u if slip is None else P @ u + slip * F
+
+
+def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterations=200, slip=None, **_):
     if C is None or C.nnz == 0:
-        return _explicit(network, base, P, F_pos, C, U_prev)
+        return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
     U = U_prev.copy()
     scale = None
     change = np.inf
     for k in range(1, max_iterations + 1):
-        u = network.solve(base + P.T @ (F_pos - C @ U))
-        U_new = P @ u
+        F = F_pos - C @ U
+        u = network.solve(base + P.T @ F)
+        U_new = _fiber_velocity(P, u, F, slip)
         X_new = X + dt * U_new
         X_old = X + dt * U
         change = np.linalg.norm(X_new - X_old) / max(np.linalg.norm(X_old), 1e-300)
@@ -117,42 +127,47 @@ class Implicit:
         return (self._M is None or self._X is None or self._X.shape != X.shape
                 or np.abs(X - self._X).max() > self.refresh * h)
 
-    def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, **_):
+    def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None, **_):
         if C is None or C.nnz == 0:
-            return _explicit(network, base, P, F_pos, C, U_prev)
+            return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         tol = self.tol if tol is None else tol
         h = getattr(network, "spacing", 1.0)
         n2 = len(F_pos)
         if self._stale(X, h):
-            return self._direct(network, base, P, F_pos, C, X)
+            return self._direct(network, base, P, F_pos, C, X, slip)
         import scipy.linalg as sla
 
-        J = sla.lu_factor(np.eye(n2) + self._M @ C.toarray())
+        M = self._M if slip is None else self._M + np.diag(slip)
+        J = sla.lu_factor(np.eye(n2) + M @ C.toarray())
         U = U_prev if self._U_older is None or self._U_older.shape != U_prev.shape else 2 * U_prev - self._U_older
         for k in range(1, self.max_newton + 1):
-            u = network.solve(base + P.T @ (F_pos - C @ U))
-            G = P @ u
+            F = F_pos - C @ U
+            u = network.solve(base + P.T @ F)
+            G = _fiber_velocity(P, u, F, slip)
             res = U - G
             if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
                 self._remember(G)
                 return Coupled(u, G, k)
             U = U - sla.lu_solve(J, res)
         # the stored mobility is too stale for this step: start afresh from the exact solution
-        out = self._direct(network, base, P, F_pos, C, X)
+        out = self._direct(network, base, P, F_pos, C, X, slip)
         out.iterations += self.max_newton
         return out
 
-    def _direct(self, network, base, P, F_pos, C, X):
+    def _direct(self, network, base, P, F_pos, C, X, slip=None):
         """Fresh mobility and the direct (Woodbury) solution, exact to round-off: 2N + 1 solves."""
         n2 = len(F_pos)
         Z, M = mobility(network, P)
         self._M, self._X, self.refreshes = M, X.copy(), self.refreshes + 1
+        Ms = M if slip is None else M + np.diag(slip)
         Cd = C.toarray()
         u_b = network.solve(base)
-        U = np.linalg.solve(np.eye(n2) + M @ Cd, P @ u_b + M @ F_pos)
-        u = u_b + Z @ (F_pos - Cd @ U)
-        self._remember(P @ u)
-        return Coupled(u, P @ u, n2 + 1)
+        U = np.linalg.solve(np.eye(n2) + Ms @ Cd, P @ u_b + Ms @ F_pos)
+        F = F_pos - Cd @ U
+        u = u_b + Z @ F
+        G = _fiber_velocity(P, u, F, slip)
+        self._remember(G)
+        return Coupled(u, G, n2 + 1)
 
     def _remember(self, U):
         self._U_older = getattr(self, "_U_last", None)

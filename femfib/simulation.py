@@ -100,7 +100,13 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
                                              f"{e.point[1]:.6g}) is outside the domain") from None
                 k -= f.n
             raise
-        res = solve_coupled(scheme, network, base, P, F_pos, C, U0, X=X, dt=dt,
+        slip = None
+        if any(f.params.motion == "slip" for f in fibers):
+            from .slip import node_slip
+
+            slip = np.concatenate([np.full(2 * f.n, node_slip(f, scene.network, network) if f.params.motion == "slip"
+                                           else 0.0) for f in fibers])
+        res = solve_coupled(scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
                             tol=scene.solver.tol, max_iterations=scene.solver.max_iterations)
     sizes = np.cumsum([0] + [2 * f.n for f in fibers])
     Us = tuple(res.U[a:b].reshape(-1, 2) for a, b in zip(sizes[:-1], sizes[1:]))
