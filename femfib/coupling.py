@@ -116,7 +116,7 @@ class Implicit:
     ``max_newton`` iterations) triggers a refresh.
     """
 
-    def __init__(self, tol: float = 1e-5, refresh: float = 1.0, max_newton: int = 4):
+    def __init__(self, tol: float = 1e-5, refresh: float = 2.0, max_newton: int = 4):
         self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
         self._M = None
         self._X = None

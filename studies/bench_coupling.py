@@ -1,0 +1,173 @@
+"""Benchmark: what the coupled fiber–network step costs, per scheme, and what a scene skips.
+
+Part 1 — cost of the couplings for 1 fiber (the Fig 5 fiber, 60 nodes) and 4 fibers (the
+Fig 7 peripheral fibers, 64 nodes each, adhered ends) in a passive network, FD grid 100,
+dt = 1e-3, T = 0.5: wall time per step, network solves per step (mean), and both as multiples of
+one network solve. FPI at the paper's tol (1e-5) and at a tight tol (1e-9); implicit at the
+same two tolerances (its tol measures the same change of Xⁿ⁺¹).
+
+Part 2 — a scene pays only for its physics: the same fiber with and without [myosin], and an
+isolated fiber (no network at all).
+
+Part 3 — speed against accuracy for the coupled problem: the error in the fiber length L(t = 1)
+of the Fig 5 scene (ξ = 0.018, K_E = 2, μ = 0.6) against wall time, for FD grids 50, 100, 200
+and FEM with the fiber mesh size matched to the FD hydrodynamic radius, each coupling that runs,
+several dt. Reference: FD grid 200, implicit coupling, dt = 2.5e-4, tol 1e-10. (A plain
+immersed-boundary fiber has a grid-dependent hydrodynamic radius, so "error" here includes the
+change of the effective fiber radius with resolution; see studies/hydrodynamic_radius.)
+
+    python studies/bench_coupling.py [--part 1|2|3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import femfib
+from femfib.simulation import SimulationError
+
+OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
+
+
+def fig5_fiber(n=60, xi=0.018):
+    return {"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": n, "KE": 2.0, "xi": xi, "Fs": 0.5,
+            "v0": 15.0}
+
+
+def four_fibers(n=64):
+    a, b, e = 0.125, 0.875, 0.1
+    ends = {"bottom": [[a, e], [b, e]], "top": [[a, 1 - e], [b, 1 - e]], "left": [[e, a], [e, b]],
+            "right": [[1 - e, a], [1 - e, b]]}
+    return [{"name": k, "points": v, "n_points": n, "KE": 0.25, "KB": 0.001, "xi": 0.035, "Fs": 0.05, "v0": 15.0,
+             "adhesion": {"k": 100.0, "nodes": "ends"}} for k, v in ends.items()]
+
+
+def scene(fibers, coupling, tol, dt=1e-3, end=0.5, grid=100, method="fd", myosin=False, fiber_mesh_size=None):
+    d = {"name": "bench", "network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers,
+         "time": {"dt": dt, "end": end, "save_every": end},
+         "solver": {"method": method, "grid": grid, "coupling": coupling, "tol": tol, "mesh_size": 0.05,
+                    "fiber_mesh_size": fiber_mesh_size or 1.0 / grid}}
+    if myosin:
+        spot = [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]
+        d["myosin"] = {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178, "bound": spot, "free": spot}
+    return d
+
+
+def solve_time(d) -> float:
+    model = femfib.build_model(femfib.load_scene(d))
+    b = np.random.default_rng(0).normal(size=model.network.n_dofs)
+    model.network.solve(b)
+    t = time.perf_counter()
+    for _ in range(20):
+        model.network.solve(b)
+    return (time.perf_counter() - t) / 20
+
+
+def timed(d):
+    s = femfib.load_scene(d)
+    model = femfib.build_model(s)
+    t = time.perf_counter()
+    solves, n = 0, 0
+    try:
+        for st in femfib.steps(s, model):
+            if st.step:
+                solves += st.iterations
+                n += 1
+    except SimulationError as e:
+        return np.nan, np.nan, str(e).split(":")[1][:60] if ":" in str(e) else str(e)[:60], None
+    return (time.perf_counter() - t) / max(n, 1), solves / max(n, 1), "", st
+
+
+def part1():
+    rows = []
+    for label, fibers in (("1 fiber", [fig5_fiber()]), ("4 fibers", four_fibers())):
+        t_solve = solve_time(scene(fibers, "fpi", 1e-5))
+        for coupling in ("fpi", "implicit"):
+            for tol in (1e-5, 1e-9):
+                per_step, solves, err, _ = timed(scene(fibers, coupling, tol))
+                rows.append({"scene": label, "coupling": coupling, "tol": tol, "ms_per_step": 1e3 * per_step,
+                             "solves_per_step": solves, "step_over_one_solve": per_step / t_solve,
+                             "one_solve_ms": 1e3 * t_solve, "note": err})
+    return rows
+
+
+def part2():
+    rows = []
+    for label, d in (("passive network + fiber", scene([fig5_fiber()], "implicit", 1e-5)),
+                     ("active network + fiber", scene([fig5_fiber()], "implicit", 1e-5, myosin=True)),
+                     ("isolated fiber", {"fiber": [{**fig5_fiber(), "drag": 0.01}],
+                                         "time": {"dt": 1e-3, "end": 0.5, "save_every": 0.5},
+                                         "solver": {"coupling": "implicit"}})):
+        s = femfib.load_scene(d)
+        per_step, solves, err, _ = timed(d)
+        rows.append({"scene": label, "ms_per_step": 1e3 * per_step, "solves_per_step": solves,
+                     "physics": ", ".join(k for k, v in s.physics.items() if v)})
+    return rows
+
+
+def _length_at_end(d):
+    t = time.perf_counter()
+    try:
+        run = femfib.simulate(d, progress=False)
+    except SimulationError as e:
+        return np.nan, time.perf_counter() - t, str(e)[:50]
+    return float(run.series["length:f"][-1]), time.perf_counter() - t, ""
+
+
+def part3(fd_radius_ratio=1.3, fem_radius_ratio=None):
+    ref_d = scene([fig5_fiber()], "implicit", 1e-10, dt=2.5e-4, end=1.0, grid=200)
+    L_ref, w_ref, _ = _length_at_end(ref_d)
+    rows = [{"method": "fd", "resolution": 200, "coupling": "implicit", "dt": 2.5e-4, "L": L_ref, "error": 0.0,
+             "wall_s": w_ref, "note": "reference"}]
+    for grid in (50, 100, 200):
+        for coupling in ("fpi", "implicit"):
+            for dt in (1e-3, 4e-3):
+                if grid == 200 and dt < 2e-3 and coupling == "implicit":
+                    continue
+                L, w, note = _length_at_end(scene([fig5_fiber()], coupling, 1e-5, dt=dt, end=1.0, grid=grid))
+                rows.append({"method": "fd", "resolution": grid, "coupling": coupling, "dt": dt, "L": L,
+                             "error": abs(L - L_ref) / L_ref, "wall_s": w, "note": note})
+    if fem_radius_ratio:
+        for grid in (50, 100):
+            size = fd_radius_ratio / grid / fem_radius_ratio
+            for dt in (1e-3, 4e-3):
+                L, w, note = _length_at_end(scene([fig5_fiber()], "implicit", 1e-5, dt=dt, end=1.0, method="fem",
+                                                  fiber_mesh_size=size))
+                rows.append({"method": "fem-p2", "resolution": f"fiber h {size:.4f}", "coupling": "implicit",
+                             "dt": dt, "L": L, "error": abs(L - L_ref) / L_ref, "wall_s": w, "note": note})
+    return rows
+
+
+def table(rows):
+    cols = list(rows[0])
+    fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else str(v)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(fmt(r.get(c, "")) for c in cols) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    import csv
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", type=int, choices=(1, 2, 3), action="append")
+    ap.add_argument("--fem-radius-ratio", type=float, default=None,
+                    help="FEM r_h / fiber mesh size (from studies/hydrodynamic_radius); enables the FEM rows of part 3")
+    args = ap.parse_args(argv)
+    OUT.mkdir(parents=True, exist_ok=True)
+    for part in args.part or (1, 2, 3):
+        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio)}[part]()
+        print(f"\n## part {part}\n")
+        print(table(rows))
+        with open(OUT / f"part{part}.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+
+
+if __name__ == "__main__":
+    main()
