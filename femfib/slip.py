@@ -1,12 +1,107 @@
 """The paper's modified IBM (appendix "Modified IBM for 3D networks"), in 2D: U = P u + F/γ.
 
-To be completed: the 2D drag law of a cylinder of radius a in the compressible, drag-screened
-network, and γ from the true radius a and the discretisation's hydrodynamic radius r_h.
+An immersed point force, spread and interpolated by the discretisation's own P, moves like a
+rigid disk of the discretisation's hydrodynamic radius r_h = c h (h the grid spacing or the local
+mesh size; c measured in studies/hydrodynamic_radius, see :data:`RH_RATIO`), not like the fiber of
+physical radius a it stands for. In 2D the drag of a disk of radius a translating in the
+unbounded, drag-screened compressible network is D(a) (:func:`femfib.hydro.disk_drag`; mobility
+1/D ≈ (1 + β) ln(1/a)/(4πμ) for a ≪ ℓ). As in the paper's 3D appendix, split the true mobility into
+the IBM part and a local correction:
+
+    1/D(a) = 1/D(r_h) + 1/γ,     i.e.    1/γ = 1/D(a) − 1/D(r_h),
+
+the 2D counterpart of the paper's γ = 108πη r_h a/(r_h − a) (3D: 1/D = 1/(108πη a), linear in
+1/a; 2D: logarithmic). γ > 0 needs r_h > a: the slip law only makes a fiber *thinner* than the
+discretisation resolves; a fiber thicker than r_h needs a coarser grid (or refinement chosen from
+its radius, see studies/fem_fd_fiber_crosscheck), not a negative slip.
+
+Point or line mobility? A fiber is a line of nodes spaced Δq, not a single point. We match the
+*per-node point self-mobility* (the diagonal of M = P A⁻¹ Pᵀ), for three reasons:
+
+1. The diagonal is where the whole radius dependence sits. The off-diagonal entries M_ij, for
+   nodes |X_i − X_j| ≥ Δq ≳ r_h apart, are the resolved far field of the Green's function and do
+   not depend on r_h to leading order; only the self term grows like log(1/h). Adding 1/γ to the
+   diagonal makes every node's self-mobility that of a disk of radius a, whatever h.
+2. In 2D the mobility of a straight fiber under a smooth (uniform or long-wave) force density is
+   itself almost independent of the fiber's radius: the line integral of the logarithmic Green's
+   function converges, so a mode of wavenumber k has mobility ~ 1/(4μk) (1 + O(k a)). Matching a
+   line mobility would give no unique γ (it would depend on Δq and on the force pattern), and the
+   uniform-load line mobility hardly needs correcting. The per-node law changes it by Δq/γ per
+   unit force density, which is O(Δq ln(r_h/a)) and vanishes as Δq → 0
+   (studies/hydrodynamic_radius measures both with and without slip).
+3. It is the paper's choice (a sphere per Lagrangian node), and it is local: γ needs only a, r_h
+   and the network's viscosities, and is the same in every coupling scheme (femfib.coupling).
+
+The slip law assumes Δq ≳ r_h (nodes farther apart than their blobs) and the fiber away from the
+domain edges by more than r_h; the finite-domain part of the mobility cancels in 1/γ because both
+terms of the split see the same domain.
 """
 
 from __future__ import annotations
 
+import math
+
+from .hydro import disk_drag
+
+__all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip"]
+
+# r_h / h measured on the unit square (μ = 0.6, λ = 0.4, ζ = 1), point mobility averaged over 32
+# random sub-cell positions and both directions, finite-domain part removed
+# (studies/hydrodynamic_radius, preset paper; mean over sizes, ± std over positions):
+#   FD 4-point delta, h = 1/32, 1/64, 1/128:  1.050 ± 0.005 (range 1.038–1.061; h = grid spacing)
+#   FEM P2 point load, h = 1/16, 1/32, 1/64:  0.19 ± 0.03 (range 0.086–0.224; h = mean edge near x)
+#   FEM P1 point load, h = 1/16, 1/32, 1/64:  0.44 ± 0.08 (range 0.22–0.56)
+# (without removing the finite-domain part the fits would read 0.023, 0.0042, 0.0096: the free
+# edges of the unit square add Δ = 0.760 to the mobility at its centre.)
+RH_RATIO = {"fd": 1.05, "fem2": 0.19, "fem1": 0.44}
+
+
+def slip_coefficient(a: float, r_h: float, mu: float, lam: float, zeta: float) -> float:
+    """γ with 1/γ = 1/D(a) − 1/D(r_h): the slip drag of a fiber node of physical radius a
+    represented by a discretisation of hydrodynamic radius r_h (requires r_h > a > 0)."""
+    a, r_h = float(a), float(r_h)
+    if not a > 0:
+        raise ValueError(f"fiber.radius must be > 0 for the slip law, got {a}")
+    if not r_h > a:
+        raise ValueError(f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
+                         f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
+                         f"grid/mesh near the fiber so that r_h ≈ a and use motion = \"no-slip\", "
+                         f"or coarsen it")
+    inv = 1.0 / disk_drag(a, mu, lam, zeta) - 1.0 / disk_drag(r_h, mu, lam, zeta)
+    return 1.0 / inv
+
+
+def _method(solver) -> str:
+    if hasattr(solver, "grid") and hasattr(solver.grid, "hx"):
+        return "fd"
+    order = getattr(solver, "order", None)
+    if order in (1, 2) and hasattr(solver, "mesh"):
+        return f"fem{order}"
+    raise TypeError(f"no measured hydrodynamic radius for network solver {type(solver).__name__}")
+
+
+def hydrodynamic_radius(solver, X=None) -> float:
+    """r_h = RH_RATIO[method] × h: h the grid spacing (FD) or the mean edge length of the triangles
+    holding the points X (FEM, FEMNetwork.spacing_near; the whole mesh's mean edge without X)."""
+    method = _method(solver)
+    if method == "fd" or X is None:
+        h = float(solver.spacing)
+    else:
+        h = float(solver.spacing_near(X))
+    return RH_RATIO[method] * h
+
 
 def node_slip(fiber_state, network, solver) -> float:
-    """1/γ for the nodes of a fiber whose motion law is "slip"."""
-    raise NotImplementedError("the slip motion law is not implemented yet")
+    """1/γ for the nodes of a fiber whose motion law is "slip" (network: the scene's Network with
+    mu, lam, zeta; solver: the network discretisation)."""
+    p = fiber_state.params
+    a = getattr(p, "radius", None)
+    if a is None:
+        raise ValueError(f"fiber '{fiber_state.name}': fiber.radius (the physical radius a) is needed for "
+                         f"the slip motion law")
+    r_h = hydrodynamic_radius(solver, fiber_state.X)
+    try:
+        gamma = slip_coefficient(a, r_h, network.mu, network.lam, network.zeta)
+    except ValueError as e:
+        raise ValueError(f"fiber '{fiber_state.name}': {e}") from None
+    return 1.0 / gamma if math.isfinite(gamma) else 0.0
