@@ -1,0 +1,1 @@
+"""Study cell_shapes (see cell_shapes.py)."""
