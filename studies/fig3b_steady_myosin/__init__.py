@@ -1,0 +1,1 @@
+"""Study fig3b_steady_myosin (see fig3b_steady_myosin.py)."""

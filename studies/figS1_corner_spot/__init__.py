@@ -1,0 +1,1 @@
+"""Study figS1_corner_spot (see figS1_corner_spot.py)."""
