@@ -564,6 +564,10 @@ def mesh_for_scene(scene) -> CellMesh:
     Raises SceneError naming ``fiber[i].points`` if a fiber's initial polyline leaves the domain.
     """
     solver = scene.solver
+    if getattr(solver, "mesh_file", None):
+        mesh = read_mesh(solver.mesh_file)
+        _check_fibers_inside(scene, mesh)
+        return mesh
     lines = ()
     hr = solver.fiber_mesh_size
     if scene.fibers and hr is not None and hr < solver.mesh_size:
@@ -573,6 +577,11 @@ def mesh_for_scene(scene) -> CellMesh:
         warnings.simplefilter("ignore")
         mesh = _cached_mesh(scene.domain, float(solver.mesh_size), lines, hr if lines else None, dist,
                             _file_stamp(scene.domain))
+    _check_fibers_inside(scene, mesh)
+    return mesh
+
+
+def _check_fibers_inside(scene, mesh: CellMesh) -> None:
     for i, f in enumerate(scene.fibers):
         pts = np.asarray(f.points, float)
         inside = mesh.contains(pts)
@@ -580,7 +589,6 @@ def mesh_for_scene(scene) -> CellMesh:
             k = int(np.argmin(inside))
             _fail(f"fiber[{i}].points", f"point {k} {tuple(pts[k])} of fiber '{f.name}' lies outside the "
                                         f"{scene.domain.shape} domain")
-    return mesh
 
 
 mesh_for_scene.cache_clear = _cached_mesh.cache_clear  # type: ignore[attr-defined]

@@ -388,6 +388,7 @@ class Solver:
     order: int = 2  # fem velocity order
     myosin_order: int = 0  # fem bound-myosin DG order (0: P0, 1: P1-DG)
     fiber_mesh_size: float | None = None  # fem: mesh size near fibers (default: mesh_size)
+    mesh_file: str | None = None  # fem: a gmsh .msh file to use instead of meshing the domain
     grid: int = 64  # fd: cells along the longer side
     coupling: str = "fpi"
     # elastic, bending, adhesion and stall forces: "explicit" (at Xⁿ, the paper's scheme) or
@@ -669,10 +670,19 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         kw["time"] = _simple_from("time", Time, data["time"], {
             "dt": _number, "end": _number, "save_every": _optional_number,
             "steady_tol": _optional_number, "steady_window": _number})
+    if "solver" in data and isinstance(data["solver"], Mapping) and "mesh_file" in data["solver"]:
+        solver_table = dict(data["solver"])
+        f = Path(_string("solver.mesh_file", solver_table["mesh_file"]))
+        if base is not None and not f.is_absolute():
+            f = base / f
+        if not f.exists():
+            _fail("solver.mesh_file", f"mesh file '{f}' does not exist")
+        solver_table["mesh_file"] = str(f)
+        data = {**data, "solver": solver_table}
     if "solver" in data:
         kw["solver"] = _simple_from("solver", Solver, data["solver"], {
             "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
-            "fiber_mesh_size": _optional_number, "grid": _integer, "coupling": _string,
+            "fiber_mesh_size": _optional_number, "mesh_file": _string, "grid": _integer, "coupling": _string,
             "stiff_forces": _string, "tol": _number, "max_iterations": _integer})
     return Scene(**kw)
 

@@ -119,3 +119,16 @@ def test_physics_lists_only_what_runs():
     assert s.physics["myosin_transport"] and not s.physics["fibers"]
     s = load_scene(femfib.default_scene())
     assert s.physics["velocity_dependent_fiber_forces"] and not s.physics["bending"]
+
+
+def test_mesh_file_is_read_and_a_missing_one_named(tmp_path):
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    d = spot_scene(domain={"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
+                   solver={"method": "fem", "mesh_file": str(repo / "meshes" / "disk.msh")})
+    run = femfib.simulate(d)
+    assert run.model.mesh.n_triangles == 1905
+    d["solver"]["mesh_file"] = str(tmp_path / "nope.msh")
+    with pytest.raises(SceneError, match="solver.mesh_file"):
+        load_scene(d)
