@@ -32,10 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femfib.analysis import power_law_exponent
+from femfib.analysis import exponential_fit, power_law_exponent
 from studies.common import cli, output_dir, paper_numbers, write_csv
-from studies.fig4_isolated_fiber.fig4_isolated_fiber import (BEND_KE, BEND_LENGTH, bent_shape, max_curvature,
-                                                             pure_exponential_fit)
+from studies.fig4_isolated_fiber.fig4_isolated_fiber import BEND_KE, BEND_LENGTH, bent_shape, max_curvature
 from studies.fig5_fiber_in_network.fig5_fiber_in_network import quiver_field, simulate_counting
 
 
@@ -143,10 +142,14 @@ def measure(run, n_points) -> dict:
     dq = BEND_LENGTH / (n_points - 1)
     C = np.array([max_curvature(X, dq) for X in run.fibers["fiber"]])
     finite = np.isfinite(C)
-    tau, b = (pure_exponential_fit(t[finite], C[finite]) if finite.sum() > 5 and np.all(C[finite] > 0)
-              else (np.nan, np.nan))
+    # C(t) = C∞ + (C0 − C∞) e^{−t/τ_C}: the max discrete curvature does not decay to zero in the
+    # network — a node-scale zig-zag (fiber spacing Δq ≈ h) that the 4-point interpolation barely
+    # sees keeps a floor C∞ — so a pure exponential would fit the floor, not the relaxation.
+    tau, C_inf, b = (exponential_fit(t[finite], C[finite]) if finite.sum() > 5 and np.all(C[finite] > 0)
+                     else (np.nan, np.nan, np.nan))
     L = run.series["length:fiber"]
-    return {"tau_C": tau, "C0_fit": b, "C_max_0": float(C[0]), "C_max_end": float(C[-1]), "t_end": float(t[-1]),
+    return {"tau_C": tau, "C0_fit": b, "C_floor_fit": C_inf, "C_max_0": float(C[0]), "C_max_end": float(C[-1]),
+            "t_end": float(t[-1]),
             "length_change": float(np.nanmax(np.abs(L - L[0]))), "_t": t, "_C": C}
 
 
