@@ -44,3 +44,16 @@ def cli(description: str, presets=("coarse", "paper")):
     ap.add_argument("--method", choices=("fd", "fem"), default="fd")
     ap.add_argument("--out", default=None, help="output folder (default: studies/<name>/output/<preset>)")
     return ap
+
+
+def fd_study_main(study_file, doc: str, presets, run, write, summary, argv=None):
+    """The command line of a finite-difference network study: run a preset, write, summarise."""
+    args = cli(doc.splitlines()[0], presets=tuple(presets)).parse_args(argv)
+    if args.method != "fd":
+        raise SystemExit("only the finite-difference solver is wired into this study so far (--method fd)")
+    results = run(args.preset)
+    out = output_dir(study_file, args.out, args.preset)
+    write(results, out)
+    print(summary(results))
+    print(f"wrote {out}")
+    return results

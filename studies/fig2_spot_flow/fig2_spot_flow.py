@@ -23,7 +23,7 @@ import numpy as np
 from femfib.analysis import power_law_exponent
 from femfib.network.fd import FDNetwork, StaggeredGrid
 from femfib.scene import Network, Spot, density
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import fd_study_main, paper_numbers, write_csv
 
 PRESETS = {
     "coarse": dict(grid=32, n_mu=4),
@@ -168,14 +168,7 @@ def summary(results: dict) -> str:
 
 
 def main(argv=None):
-    args = cli(__doc__.splitlines()[0], presets=tuple(PRESETS)).parse_args(argv)
-    if args.method != "fd":
-        raise SystemExit("only the finite-difference solver is wired into this study so far (--method fd)")
-    results = run(args.preset)
-    out = output_dir(__file__, args.out, args.preset)
-    write(results, out)
-    print(summary(results))
-    print(f"wrote {out}")
+    return fd_study_main(__file__, __doc__, PRESETS, run, write, summary, argv)
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from femfib.analysis import full_width_half_max
 from femfib.model import build_model
 from femfib.scene import load_scene
 from femfib.simulation import SimulationError, steps
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import fd_study_main, paper_numbers, write_csv
 
 SCENE = Path(__file__).with_suffix(".toml")
 D0S = (0.00178, 0.00562)
@@ -173,14 +173,7 @@ def summary(results: dict) -> str:
 
 
 def main(argv=None):
-    args = cli(__doc__.splitlines()[0], presets=tuple(PRESETS)).parse_args(argv)
-    if args.method != "fd":
-        raise SystemExit("only the finite-difference solver is wired into this study so far (--method fd)")
-    results = run(args.preset)
-    out = output_dir(__file__, args.out, args.preset)
-    write(results, out)
-    print(summary(results))
-    print(f"wrote {out}")
+    return fd_study_main(__file__, __doc__, PRESETS, run, write, summary, argv)
 
 
 if __name__ == "__main__":
