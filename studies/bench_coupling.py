@@ -9,6 +9,8 @@ same two tolerances (its tol measures the same change of Xⁿ⁺¹).
 Part 2 — a scene pays only for its physics: the same fiber with and without [myosin], and an
 isolated fiber (no network at all).
 
+Part 4 — Woodbury against CG preconditioned by A's factor, for 1, 4 and 8 fibers of 64 nodes.
+
 Part 3 — speed against accuracy for the coupled problem: the error in the fiber length L(t = 1)
 of the Fig 5 scene (ξ = 0.018, K_E = 2, μ = 0.6) against wall time, for FD grids 50, 100, 200
 and FEM with the fiber mesh size matched to the FD hydrodynamic radius, each coupling that runs,
@@ -142,6 +144,56 @@ def part3(fd_radius_ratio=1.3, fem_radius_ratio=None):
     return rows
 
 
+def eight_fibers(n=64):
+    """The four peripheral fibers and four more 0.2 further in."""
+    out = four_fibers(n)
+    a, b, e = 0.25, 0.75, 0.3
+    ends = {"bottom2": [[a, e], [b, e]], "top2": [[a, 1 - e], [b, 1 - e]], "left2": [[e, a], [e, b]],
+            "right2": [[1 - e, a], [1 - e, b]]}
+    return out + [{**out[0], "name": k, "points": v} for k, v in ends.items()]
+
+
+def part4(grid=100):
+    """Woodbury (2N solves, then direct) against CG preconditioned by A's factor, on the exact
+    implicit system (A + Pᵀ C P) u = b for 1, 4 and 8 fibers of 64 nodes (ξ = 0.035, F_s/v0 = 1/300)."""
+    import scipy.sparse.linalg as spla
+
+    from femfib import fibers as fib
+    from femfib.coupling import mobility
+
+    rows = []
+    for label, fibers in (("1 fiber", [four_fibers()[0]]), ("4 fibers", four_fibers()), ("8 fibers", eight_fibers())):
+        s = femfib.load_scene(scene(fibers, "implicit", 1e-5, grid=grid))
+        model = femfib.build_model(s)
+        net = model.network
+        states = [fib.initial_state(f) for f in s.fibers]
+        X = np.concatenate([st.X for st in states])
+        P = net.interpolation(X)
+        import scipy.sparse as sp
+
+        C = sp.block_diag([fib.dashpot(st) for st in states], format="csr")
+        F = np.concatenate([fib.position_forces(st) for st in states]).ravel()
+        b = P.T @ F
+        t0 = time.perf_counter()
+        Z, M = mobility(net, P)
+        U = np.linalg.solve(np.eye(len(F)) + M @ C.toarray(), M @ F)
+        u_w = Z @ (F - C @ U)
+        t_wood = time.perf_counter() - t0
+        A = net.operator
+        op = spla.LinearOperator(A.shape, matvec=lambda v: A @ v + P.T @ (C @ (P @ v)))
+        pre = spla.LinearOperator(A.shape, matvec=net.solve)
+        its = [0]
+        t0 = time.perf_counter()
+        u_cg, info = spla.cg(op, b, M=pre, rtol=1e-10, maxiter=500,
+                             callback=lambda xk: its.__setitem__(0, its[0] + 1))
+        t_cg = time.perf_counter() - t0
+        t_solve = solve_time(scene(fibers, "implicit", 1e-5, grid=grid))
+        rows.append({"scene": label, "nodes": len(X), "woodbury_solves": 2 * len(X) + 1, "woodbury_s": t_wood,
+                     "cg_iterations": its[0], "cg_s": t_cg, "one_solve_ms": 1e3 * t_solve,
+                     "difference": float(np.abs(u_cg - u_w).max() / np.abs(u_w).max())})
+    return rows
+
+
 def table(rows):
     cols = list(rows[0])
     fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else str(v)
@@ -154,13 +206,13 @@ def main(argv=None):
     import csv
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", type=int, choices=(1, 2, 3), action="append")
+    ap.add_argument("--part", type=int, choices=(1, 2, 3, 4), action="append")
     ap.add_argument("--fem-radius-ratio", type=float, default=None,
                     help="FEM r_h / fiber mesh size (from studies/hydrodynamic_radius); enables the FEM rows of part 3")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
-    for part in args.part or (1, 2, 3):
-        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio)}[part]()
+    for part in args.part or (1, 2, 3, 4):
+        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio), 4: part4}[part]()
         print(f"\n## part {part}\n")
         print(table(rows))
         with open(OUT / f"part{part}.csv", "w", newline="") as fh:
