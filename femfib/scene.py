@@ -378,7 +378,7 @@ class Time:
 
 SOLVER_METHODS = ("fem", "fd")
 COUPLINGS = ("explicit", "fpi", "implicit")
-STIFF_FORCE_TREATMENTS = ("explicit", "implicit")
+STIFF_FORCE_TREATMENTS = ("explicit", "implicit", "trapezoidal")
 
 
 @dataclass(frozen=True)
@@ -391,8 +391,10 @@ class Solver:
     mesh_file: str | None = None  # fem: a gmsh .msh file to use instead of meshing the domain
     grid: int = 64  # fd: cells along the longer side
     coupling: str = "fpi"
-    # elastic, bending, adhesion and stall forces: "explicit" (at Xⁿ, the paper's scheme) or
-    # "implicit" (linearised backward Euler F(Xⁿ⁺¹) ≈ F(Xⁿ) + dt J U, with coupling = "implicit")
+    # elastic, bending, adhesion and stall forces: "explicit" (at Xⁿ, the paper's scheme),
+    # "implicit" (linearised backward Euler F(Xⁿ⁺¹) ≈ F(Xⁿ) + dt J U: first order, L-stable) or
+    # "trapezoidal" (F at Xⁿ + ½ dt U: linearised trapezoidal rule, second order, A-stable);
+    # the last two with coupling = "implicit" (or "explicit")
     stiff_forces: str = "explicit"
     tol: float = 1e-5
     max_iterations: int = 200
@@ -411,7 +413,7 @@ class Solver:
             _fail("solver.grid", f"must be >= 8 cells, got {g}")
         _choice("solver.coupling", self.coupling, COUPLINGS)
         _choice("solver.stiff_forces", self.stiff_forces, STIFF_FORCE_TREATMENTS)
-        if self.stiff_forces == "implicit" and self.coupling == "fpi":
+        if self.stiff_forces != "explicit" and self.coupling == "fpi":
             _fail("solver.stiff_forces", "implicit stiff forces need coupling = \"implicit\" (or \"explicit\"): "
                   "the fixed-point iteration diverges on them")
         _positive("solver.tol", self.tol)

@@ -67,6 +67,10 @@ def fiber_names(scene: Scene) -> list[str]:
     return names
 
 
+# θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
+STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
+
+
 def _drag_vector(states) -> np.ndarray:
     return np.concatenate([np.full(2 * s.n, s.params.drag) for s in states])
 
@@ -82,9 +86,10 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
     X = np.concatenate([f.X for f in fibers]).ravel()
     F_pos = np.concatenate([fib.position_forces(f) for f in fibers]).ravel()
     dashpots = [fib.dashpot(f) if fib.velocity_dependent(f) else sp.csr_matrix((2 * f.n, 2 * f.n)) for f in fibers]
-    if scene.solver.stiff_forces == "implicit":
-        # linearised backward Euler: F_pos(Xⁿ⁺¹) ≈ F_pos(Xⁿ) + dt J U acts as a dashpot −dt J
-        dashpots = [d - dt * fib.position_force_jacobian(f) for d, f in zip(dashpots, fibers)]
+    theta = STIFF_THETA[scene.solver.stiff_forces]
+    if theta:
+        # linearised θ-method: F_pos(Xⁿ + θ dt U) ≈ F_pos(Xⁿ) + θ dt J U acts as a dashpot −θ dt J
+        dashpots = [d - theta * dt * fib.position_force_jacobian(f) for d, f in zip(dashpots, fibers)]
     C = sp.block_diag(dashpots, format="csr") if any(d.nnz for d in dashpots) else None
     U0 = np.concatenate([U.ravel() for U in U_prev])
     if network is None:

@@ -51,3 +51,19 @@ def test_linearised_backward_euler_is_first_order_and_stable_beyond_the_explicit
         assert not np.all(np.abs(X) < 10)  # blew up without non-finite values
     except femfib.SimulationError:
         pass
+
+
+def test_linearised_trapezoidal_rule_is_second_order():
+    def final(dt):
+        s = np.linspace(-0.3, 0.3, 41)
+        pts = [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s]
+        d = {"fiber": [{"name": "b", "points": pts, "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
+             "time": {"dt": dt, "end": 0.02, "save_every": 0.02},
+             "solver": {"coupling": "implicit", "stiff_forces": "trapezoidal"}}
+        return femfib.simulate(d).fibers["b"][-1]
+
+    ref = final(2.5e-5)
+    dts = np.array([1e-3, 5e-4, 2.5e-4])
+    errs = np.array([np.abs(final(dt) - ref).max() for dt in dts])
+    order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert order > 1.7, (order, errs)

@@ -11,7 +11,8 @@ v0 = 15, Nb = 60) in a passive network (μ = 0.6, λ = 0.4), FD grid 100, dt = 1
 3. Where both run: implicit against FPI (both at tol 1e-10): max relative difference in L(t).
 4. FEM + implicit at the paper's parameters (ξ = 0.018, where FEM + FPI diverges): τ_L against
    FD + FPI, with the fiber mesh size matched to the FD hydrodynamic radius.
-5. A step ten times the paper's: implicit coupling with implicit stiff forces at dt = 1e-2
+5. A step ten times the paper's: implicit coupling with implicit stiff forces (backward Euler and
+   trapezoidal) at dt = 1e-2
    against a dt = 1e-4 reference: τ_L difference.
 
     python -m studies.implicit_coupling.implicit_coupling --preset paper
@@ -82,6 +83,20 @@ def _tau(run):
     return exponential_fit(run.series["time"], run.series["length:f"])[0]
 
 
+def large_step(p: Preset) -> dict:
+    """τ_L at dt ten times the paper's, implicit coupling, for both implicit treatments of the
+    stiff forces (backward Euler: first order; trapezoidal: second), against dt = dt_ref."""
+    ref, _ = _run(scene(p, 0.018, "implicit", dt=p.dt_ref, stiff="trapezoidal"))
+    tau_ref = _tau(ref) if ref else np.nan
+    out = {}
+    for stiff in ("implicit", "trapezoidal"):
+        big, msg = _run(scene(p, 0.018, "implicit", dt=p.dt_big, stiff=stiff))
+        tau = _tau(big) if big else np.nan
+        out[f"large_step_{stiff}"] = {"dt_ref": p.dt_ref, "tau_ref": tau_ref, "dt": p.dt_big, "tau": tau,
+                                      "relative_difference": abs(tau - tau_ref) / tau_ref, "message": msg}
+    return out
+
+
 def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
     p = PRESETS[preset]
     res: dict = {}
@@ -113,12 +128,7 @@ def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
                                 "fem_implicit_tau_L": _tau(fem) if fem else np.nan, "message": msg}
     if fd and fem:
         res["fem_implicit_fig5"]["relative_difference"] = abs(_tau(fem) - _tau(fd)) / _tau(fd)
-    ref, _ = _run(scene(p, 0.018, "implicit", dt=p.dt_ref, stiff="implicit"))
-    coarse_dt, msg = _run(scene(p, 0.018, "implicit", dt=p.dt_big, stiff="implicit"))
-    res["large_step"] = {"dt_ref": p.dt_ref, "tau_ref": _tau(ref) if ref else np.nan, "dt": p.dt_big,
-                         "tau": _tau(coarse_dt) if coarse_dt else np.nan, "message": msg}
-    if ref and coarse_dt:
-        res["large_step"]["relative_difference"] = abs(_tau(coarse_dt) - _tau(ref)) / _tau(ref)
+    res.update(large_step(p))
     results = {"paper": paper_numbers(__file__), "femfib": res}
     outdir = output_dir(__file__, out, preset)
     rows = [{"part": k, "quantity": q, "value": v} for k, d in res.items() for q, v in d.items()]
