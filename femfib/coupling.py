@@ -120,8 +120,14 @@ class Implicit:
         self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
         self._M = None
         self._X = None
+        self._J = None  # LU of I + M̃ C, reused while the Newton iteration converges fast
         self._U_older = None
         self.refreshes = 0
+
+    def _newton_matrix(self, C, slip):
+        """I + (M̃ + diag(slip)) C, with the sparse C applied from the right."""
+        M = self._M if slip is None else self._M + np.diag(slip)
+        return np.eye(M.shape[0]) + (C.T @ M.T).T
 
     def _stale(self, X, h):
         return (self._M is None or self._X is None or self._X.shape != X.shape
@@ -137,8 +143,6 @@ class Implicit:
             return self._direct(network, base, P, F_pos, C, X, slip)
         import scipy.linalg as sla
 
-        M = self._M if slip is None else self._M + np.diag(slip)
-        J = sla.lu_factor(np.eye(n2) + M @ C.toarray())
         U = U_prev if self._U_older is None or self._U_older.shape != U_prev.shape else 2 * U_prev - self._U_older
         for k in range(1, self.max_newton + 1):
             F = F_pos - C @ U
@@ -147,8 +151,14 @@ class Implicit:
             res = U - G
             if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
                 self._remember(G)
+                if k > 2:
+                    self._J = None  # slow convergence: refactor the Newton matrix next step
                 return Coupled(u, G, k)
-            U = U - sla.lu_solve(J, res)
+            if self._J is None:
+                self._J = sla.lu_factor(self._newton_matrix(C, slip))
+            U = U - sla.lu_solve(self._J, res)
+            if k == 2:
+                self._J = None  # the stored Jacobian is getting stale
         # the stored mobility is too stale for this step: start afresh from the exact solution
         out = self._direct(network, base, P, F_pos, C, X, slip)
         out.iterations += self.max_newton
@@ -159,11 +169,11 @@ class Implicit:
         n2 = len(F_pos)
         Z, M = mobility(network, P)
         self._M, self._X, self.refreshes = M, X.copy(), self.refreshes + 1
+        self._J = None
         Ms = M if slip is None else M + np.diag(slip)
-        Cd = C.toarray()
         u_b = network.solve(base)
-        U = np.linalg.solve(np.eye(n2) + Ms @ Cd, P @ u_b + Ms @ F_pos)
-        F = F_pos - Cd @ U
+        U = np.linalg.solve(self._newton_matrix(C, slip), P @ u_b + Ms @ F_pos)
+        F = F_pos - C @ U
         u = u_b + Z @ F
         G = _fiber_velocity(P, u, F, slip)
         self._remember(G)
