@@ -1,8 +1,8 @@
 """Benchmark: what the coupled fiber–network step costs, per scheme, and what a scene skips.
 
-Part 1 — cost of the couplings for 1 fiber (the Fig 5 fiber, 60 nodes) and 4 fibers (the
-Fig 7 peripheral fibers, 64 nodes each, adhered ends) in a passive network, FD grid 100,
-dt = 1e-3, T = 0.5: wall time per step, network solves per step (mean), and both as multiples of
+Part 1 — cost of the couplings for 1 fiber (the Fig 5 fiber, 60 nodes, T = 3) and 4 fibers
+(the Fig 7 peripheral fibers, 64 nodes each, adhered ends, T = 1) in a passive network, FD grid
+100, dt = 1e-3: wall time per step, network solves per step (mean), and both as multiples of
 one network solve. FPI at the paper's tol (1e-5) and at a tight tol (1e-9); implicit at the
 same two tolerances (its tol measures the same change of Xⁿ⁺¹).
 
@@ -50,7 +50,7 @@ def four_fibers(n=64):
 
 def scene(fibers, coupling, tol, dt=1e-3, end=0.5, grid=100, method="fd", myosin=False, fiber_mesh_size=None):
     d = {"name": "bench", "network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers,
-         "time": {"dt": dt, "end": end, "save_every": end},
+         "time": {"dt": dt, "end": end, "save_every": None},
          "solver": {"method": method, "grid": grid, "coupling": coupling, "tol": tol, "mesh_size": 0.05,
                     "fiber_mesh_size": fiber_mesh_size or 1.0 / grid}}
     if myosin:
@@ -86,11 +86,11 @@ def timed(d):
 
 def part1():
     rows = []
-    for label, fibers in (("1 fiber", [fig5_fiber()]), ("4 fibers", four_fibers())):
+    for label, fibers, end in (("1 fiber", [fig5_fiber()], 3.0), ("4 fibers", four_fibers(), 1.0)):
         t_solve = solve_time(scene(fibers, "fpi", 1e-5))
         for coupling in ("fpi", "implicit"):
             for tol in (1e-5, 1e-9):
-                per_step, solves, err, _ = timed(scene(fibers, coupling, tol))
+                per_step, solves, err, _ = timed(scene(fibers, coupling, tol, end=end))
                 rows.append({"scene": label, "coupling": coupling, "tol": tol, "ms_per_step": 1e3 * per_step,
                              "solves_per_step": solves, "step_over_one_solve": per_step / t_solve,
                              "one_solve_ms": 1e3 * t_solve, "note": err})
@@ -120,7 +120,7 @@ def _length_at_end(d):
     return float(run.series["length:f"][-1]), time.perf_counter() - t, ""
 
 
-def part3(fd_radius_ratio=1.3, fem_radius_ratio=None):
+def part3(fd_radius_ratio=1.05, fem_radius_ratio=None):
     ref_d = scene([fig5_fiber()], "implicit", 1e-10, dt=2.5e-4, end=1.0, grid=200)
     L_ref, w_ref, _ = _length_at_end(ref_d)
     rows = [{"method": "fd", "resolution": 200, "coupling": "implicit", "dt": 2.5e-4, "L": L_ref, "error": 0.0,
@@ -135,7 +135,7 @@ def part3(fd_radius_ratio=1.3, fem_radius_ratio=None):
                              "error": abs(L - L_ref) / L_ref, "wall_s": w, "note": note})
     if fem_radius_ratio:
         for grid in (50, 100):
-            size = fd_radius_ratio / grid / fem_radius_ratio
+            size = min(fd_radius_ratio / grid / fem_radius_ratio, 0.05)  # the far-field size caps it
             for dt in (1e-3, 4e-3):
                 L, w, note = _length_at_end(scene([fig5_fiber()], "implicit", 1e-5, dt=dt, end=1.0, method="fem",
                                                   fiber_mesh_size=size))
