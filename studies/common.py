@@ -57,3 +57,8 @@ def fd_study_main(study_file, doc: str, presets, run, write, summary, argv=None)
     print(summary(results))
     print(f"wrote {out}")
     return results
+
+
+def public(row: dict) -> dict:
+    """A result row without its private (underscore) entries: arrays kept for plots, not CSVs."""
+    return {k: v for k, v in row.items() if not k.startswith("_")}

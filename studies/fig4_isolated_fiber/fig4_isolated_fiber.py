@@ -34,7 +34,7 @@ import femfib
 from femfib import fibers as fib
 from femfib.analysis import exponential_fit, power_law_exponent
 
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import cli, output_dir, paper_numbers, write_csv, public
 
 # ----------------------------------------------------------------------------- parameters
 
@@ -299,10 +299,6 @@ def run(preset: str = "coarse", parts=("a", "b", "cd")) -> dict:
 # ----------------------------------------------------------------------------- output
 
 
-def _public(row: dict) -> dict:
-    return {k: v for k, v in row.items() if not k.startswith("_")}
-
-
 def visualize(results: dict, out):
     import matplotlib
 
@@ -391,18 +387,18 @@ def write(results: dict, out):
     if "fig4a" in ours:
         a = ours["fig4a"]
         write_csv(out / "fig4a_length.csv", [{"t": t, "L": L} for t, L in zip(a["main"]["_t"], a["main"]["_L"])])
-        write_csv(out / "fig4a_summary.csv", [_public(a["main"])] + [_public(r) for r in a["drag_scan"] if r is not a["main"]])
+        write_csv(out / "fig4a_summary.csv", [public(a["main"])] + [public(r) for r in a["drag_scan"] if r is not a["main"]])
     if "fig4b" in ours:
         b = ours["fig4b"]
-        write_csv(out / "fig4b_tau.csv", [dict(sweep="KE", **_public(r)) for r in b["by_KE"]]
-                  + [dict(sweep="xi", **_public(r)) for r in b["by_xi"]])
+        write_csv(out / "fig4b_tau.csv", [dict(sweep="KE", **public(r)) for r in b["by_KE"]]
+                  + [dict(sweep="xi", **public(r)) for r in b["by_xi"]])
         write_csv(out / "fig4b_summary.csv", [{k: v for k, v in b.items() if not isinstance(v, list)}])
     if "fig4cd" in ours:
         c = ours["fig4cd"]
         ref = c["reference"]
         write_csv(out / "fig4c_curvature.csv", [{"t": t, "C_max": C} for t, C in zip(ref["_t"], ref["_C"])])
-        write_csv(out / "fig4d_tau.csv", [dict(sweep="KB", **_public(r)) for r in c["by_KB"]]
-                  + [dict(sweep="nu", **_public(r)) for r in c["by_nu"]])
+        write_csv(out / "fig4d_tau.csv", [dict(sweep="KB", **public(r)) for r in c["by_KB"]]
+                  + [dict(sweep="nu", **public(r)) for r in c["by_nu"]])
         write_csv(out / "fig4d_summary.csv", [{k: v for k, v in c.items() if isinstance(v, float)}])
 
 

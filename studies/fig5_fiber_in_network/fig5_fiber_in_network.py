@@ -35,7 +35,7 @@ import numpy as np
 import femfib
 from femfib.analysis import exponential_fit, power_law_exponent
 from femfib.output import Recorder
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import cli, output_dir, paper_numbers, write_csv, public
 from studies.fig4_isolated_fiber.fig4_isolated_fiber import linear_r2, telescopic_profile
 
 # ----------------------------------------------------------------------------- parameters
@@ -273,9 +273,6 @@ def run(preset: str = "coarse", method: str = "fd") -> dict:
 # ----------------------------------------------------------------------------- output
 
 
-def _public(r: dict) -> dict:
-    return {k: v for k, v in r.items() if not k.startswith("_")}
-
 
 def write(results: dict, out):
     for source, ours in results.items():
@@ -286,7 +283,7 @@ def write(results: dict, out):
             if pos not in ours:
                 continue
             res = ours[pos]
-            rows += [dict(source=source, **_public(r)) for r in res["runs"]]
+            rows += [dict(source=source, **public(r)) for r in res["runs"]]
             for mu, s in res["slope_tau_vs_KE"].items():
                 summary.append(dict(source=source, position=pos, measure="slope_tau_vs_KE", at=f"mu={mu:g}", value=s))
                 summary.append(dict(source=source, position=pos, measure="slope_tau_vs_KE_smallest_two", at=f"mu={mu:g}",

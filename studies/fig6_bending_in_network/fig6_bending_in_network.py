@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from femfib.analysis import exponential_fit, power_law_exponent
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import cli, output_dir, paper_numbers, write_csv, public
 from studies.fig4_isolated_fiber.fig4_isolated_fiber import BEND_KE, BEND_LENGTH, bent_shape, max_curvature
 from studies.fig5_fiber_in_network.fig5_fiber_in_network import quiver_field, simulate_counting
 
@@ -213,15 +213,12 @@ def run(preset: str = "coarse", method: str = "fd", compare: bool = True) -> dic
 # ----------------------------------------------------------------------------- output
 
 
-def _public(r: dict) -> dict:
-    return {k: v for k, v in r.items() if not k.startswith("_")}
-
 
 def write(results: dict, out):
     for source, ours in results.items():
         if source == "paper":
             continue
-        write_csv(out / "tau_C.csv", [dict(source=source, **_public(r)) for r in ours["runs"]])
+        write_csv(out / "tau_C.csv", [dict(source=source, **public(r)) for r in ours["runs"]])
         summary = [dict(source=source, measure="slope_tau_vs_KB", at=f"mu={m:g}", value=s)
                    for m, s in ours["slope_tau_vs_KB"].items()]
         summary += [dict(source=source, measure="slope_tau_vs_mu", at=f"KB={k:g}", value=s)
@@ -230,7 +227,7 @@ def write(results: dict, out):
             summary.append(dict(source=source, measure=f"vortex_{k}", at="Fig 6b pair", value=v))
         if "time_stepping" in ours:
             ts = ours["time_stepping"]
-            write_csv(out / "time_stepping.csv", [dict(source=source, **_public(r)) for r in ts["runs"].values()])
+            write_csv(out / "time_stepping.csv", [dict(source=source, **public(r)) for r in ts["runs"].values()])
             summary.append(dict(source=source, measure="tau_C_implicit_vs_explicit_rel_diff", at="coarse grid",
                                 value=ts["tau_C_rel_diff"]))
         write_csv(out / "summary.csv", summary)
