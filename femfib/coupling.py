@@ -138,7 +138,6 @@ class Implicit:
             return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         tol = self.tol if tol is None else tol
         h = getattr(network, "spacing", 1.0)
-        n2 = len(F_pos)
         if self._stale(X, h):
             return self._direct(network, base, P, F_pos, C, X, slip)
         import scipy.linalg as sla

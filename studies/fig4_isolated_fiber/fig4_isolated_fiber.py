@@ -25,7 +25,7 @@ the initial shape times a safety factor (bending makes it ∝ ν Δq⁴/K_B).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq, curve_fit

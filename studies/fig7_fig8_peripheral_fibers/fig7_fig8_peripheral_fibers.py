@@ -139,7 +139,6 @@ def _analyse_active(run, p: Preset) -> dict:
     # after the cut: the right fiber's outward (x) velocity, and symmetry breaking
     target = p.t_cut + 0.335 * (p.end - p.t_cut)  # paper's t ≈ 36.69 for a 30 → 50 run
     k = int(np.argmin(np.abs(t - target)))
-    right = states[k].fiber("right")
     Ur = states[k].U[[f.name for f in states[k].fibers].index("right")]
     out.update(t_right=float(t[k]), right_fiber_mean_vx=float(Ur[:, 0].mean()),
                right_fiber_mean_vx_end=float(states[-1].U[[f.name for f in states[-1].fibers].index("right")][:, 0].mean()))
