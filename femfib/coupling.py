@@ -109,14 +109,14 @@ class Implicit:
     of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
     solve per iteration. With M̃ = M (a refresh step) the solution is direct (Woodbury) and exact
     to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
-    iteration, independently of ξ/μ. The iteration starts from the linear extrapolation of the
-    last two fiber velocities and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
+    iteration, independently of ξ/μ. The iteration starts from the last fiber velocity (its linear
+    extrapolation when tol ≤ 1e-7) and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
     change in Xⁿ⁺¹ as the paper's FPI criterion, so that both schemes at one tol are equally
     accurate; the returned state is always consistent (U = P u). Slow convergence (more than
     ``max_newton`` iterations) triggers a refresh.
     """
 
-    def __init__(self, tol: float = 1e-5, refresh: float = 2.0, max_newton: int = 4):
+    def __init__(self, tol: float = 1e-5, refresh: float = 4.0, max_newton: int = 4):
         self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
         self._M = None
         self._X = None
@@ -142,7 +142,11 @@ class Implicit:
             return self._direct(network, base, P, F_pos, C, X, slip)
         import scipy.linalg as sla
 
-        U = U_prev if self._U_older is None or self._U_older.shape != U_prev.shape else 2 * U_prev - self._U_older
+        # start: the last velocity, or its linear extrapolation when the tolerance is tight enough
+        # for the extrapolation's O(dt²) gain to matter (at a loose tol the accepted iterates carry
+        # errors of order tol that extrapolation would amplify: measured, 1.0 vs 1.3 solves/step)
+        extrapolate = tol <= 1e-7 and self._U_older is not None and self._U_older.shape == U_prev.shape
+        U = 2 * U_prev - self._U_older if extrapolate else U_prev
         for k in range(1, self.max_newton + 1):
             F = F_pos - C @ U
             u = network.solve(base + P.T @ F)
