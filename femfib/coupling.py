@@ -109,8 +109,9 @@ class Implicit:
     of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
     solve per iteration. With M̃ = M (a refresh step) the solution is direct (Woodbury) and exact
     to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
-    iteration, independently of ξ/μ. The iteration starts from the last fiber velocity (its linear
-    extrapolation when tol ≤ 1e-7) and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
+    iteration, independently of ξ/μ. The mobility is computed lazily: only when the first iterate
+    misses the tolerance and M̃ is missing or stale. The iteration starts from the last fiber
+    velocity (its linear extrapolation when tol ≤ 1e-7) and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
     change in Xⁿ⁺¹ as the paper's FPI criterion, so that both schemes at one tol are equally
     accurate; the returned state is always consistent (U = P u). Slow convergence (more than
     ``max_newton`` iterations) triggers a refresh.
@@ -138,8 +139,6 @@ class Implicit:
             return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         tol = self.tol if tol is None else tol
         h = getattr(network, "spacing", 1.0)
-        if self._stale(X, h):
-            return self._direct(network, base, P, F_pos, C, X, slip)
         import scipy.linalg as sla
 
         # start: the last velocity, or its linear extrapolation when the tolerance is tight enough
@@ -157,6 +156,11 @@ class Implicit:
                 if k > 2:
                     self._J = None  # slow convergence: refactor the Newton matrix next step
                 return Coupled(u, G, k)
+            if k == 1 and self._stale(X, h):
+                # the mobility is needed only now, and it is missing or stale: the exact solution
+                out = self._direct(network, base, P, F_pos, C, X, slip)
+                out.iterations += 1
+                return out
             if self._J is None:
                 self._J = sla.lu_factor(self._newton_matrix(C, slip))
             U = U - sla.lu_solve(self._J, res)

@@ -1,6 +1,6 @@
 """Benchmark: what the coupled fiber–network step costs, per scheme, and what a scene skips.
 
-Part 1 — cost of the couplings for 1 fiber (the Fig 5 fiber, 60 nodes, T = 3) and 4 fibers
+Part 1 — cost of the couplings (steps after t = 0; the t = 0 set-up is not timed) for 1 fiber (the Fig 5 fiber, 60 nodes, T = 3) and 4 fibers
 (the Fig 7 peripheral fibers, 64 nodes each, adhered ends, T = 1) in a passive network, FD grid
 100, dt = 1e-3: wall time per step, network solves per step (mean), and both as multiples of
 one network solve. FPI at the paper's tol (1e-5) and at a tight tol (1e-9); implicit at the
@@ -79,6 +79,8 @@ def timed(d):
             if st.step:
                 solves += st.iterations
                 n += 1
+            else:
+                t = time.perf_counter()  # set-up (the t = 0 solve, a first mobility) amortised: not timed
     except SimulationError as e:
         return np.nan, np.nan, str(e).split(":")[1][:60] if ":" in str(e) else str(e)[:60], None
     return (time.perf_counter() - t) / max(n, 1), solves / max(n, 1), "", st
