@@ -71,9 +71,10 @@ class Preset:
     flow_offset: float = 0.05
     bend_KE: tuple = (1.0, 4.0)                 # straightness compared at T
     quiver_n: int = 15
-    # FEM (method = "fem")
-    mesh_size: float = 0.05
-    fiber_mesh_size: float = 0.01
+    # FEM (method = "fem"): P2 with its hydrodynamic radius matched to FD grid 100 (r_h = 1.05 h_FD =
+    # 0.19 h_FEM, studies/hydrodynamic_radius): a uniform mesh of size 0.0553
+    mesh_size: float = 0.0553
+    fiber_mesh_size: float | None = None
 
 
 PRESETS = {
@@ -97,8 +98,9 @@ def scene(KE: float, mu: float, y0: float, preset: Preset, method: str = "fd") -
     if method == "fd":
         solver = {"method": "fd", "grid": preset.grid, "coupling": "fpi"}
     else:
-        solver = {"method": "fem", "mesh_size": preset.mesh_size, "fiber_mesh_size": preset.fiber_mesh_size,
-                  "coupling": "implicit"}
+        solver = {"method": "fem", "mesh_size": preset.mesh_size, "coupling": "implicit"}
+        if preset.fiber_mesh_size is not None:
+            solver["fiber_mesh_size"] = preset.fiber_mesh_size
     return {
         "name": f"fig5-KE{KE:g}-mu{mu:g}-y{y0:g}",
         "network": {"mu": mu, "lam": 2.0 * mu / 3.0},
