@@ -88,10 +88,12 @@ def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_itera
         scale = change if scale is None else scale
         if k > 5 and change > 1e6 * scale:
             break
+    extra = " (the slip law adds 1/γ to the mobility, which makes this worse)" if slip is not None else ""
     raise CouplingError(
         f"fixed-point iteration did not converge: relative change {change:.3g} after {k} iterations "
         f"(tol {tol:g}). FPI converges only when the spectral radius of mobility × dashpot "
-        f"(P A⁻¹ Pᵀ C) is below 1, which large ξ + Fs/v0 relative to μ breaks; use coupling = \"implicit\"")
+        f"(P A⁻¹ Pᵀ C) is below 1, which large ξ + Fs/v0 relative to μ breaks{extra}; "
+        f"use coupling = \"implicit\"")
 
 
 def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
