@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 
 from .scene import Scene
 
@@ -24,10 +23,6 @@ class Model:
     transport: Any = None  # MyosinTransport or None
     grid: Any = None  # the FD StaggeredGrid or the FEM mesh
     mesh: Any = None  # the femfib.meshes.CellMesh for FEM
-
-    @property
-    def spacing(self) -> float:
-        return self.network.spacing if self.network is not None else np.nan
 
 
 def build_model(scene: Scene) -> Model:

@@ -155,24 +155,6 @@ class Domain:
     def is_rectangle(self) -> bool:
         return self.shape == "rectangle"
 
-    def bounding_box(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of the domain, where it can be told without meshing."""
-        if self.shape == "rectangle":
-            (x0, y0), (lx, ly) = self.origin, self.size
-            return (x0, y0, x0 + lx, y0 + ly)
-        if self.shape == "disk":
-            (cx, cy), r = self.center, self.radius
-            return (cx - r, cy - r, cx + r, cy + r)
-        if self.shape == "ellipse":
-            (cx, cy), (a, b) = self.center, self.semi_axes
-            c, s = math.cos(self.angle), math.sin(self.angle)
-            hx, hy = math.hypot(a * c, b * s), math.hypot(a * s, b * c)
-            return (cx - hx, cy - hy, cx + hx, cy + hy)
-        if self.points:
-            xs, ys = zip(*self.points)
-            return (min(xs), min(ys), max(xs), max(ys))
-        raise SceneError("scene key 'domain.file': the bounding box of an outline file is known only after reading it")
-
 
 @dataclass(frozen=True)
 class Network:

@@ -83,7 +83,7 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
         base = network.myosin_load(m) if m is not None else np.zeros(network.n_dofs)
     if not fibers:
         return network.solve(base), (), 0
-    X = np.concatenate([f.X for f in fibers]).ravel()
+    X = fib.stack_positions(fibers).ravel()
     F_pos = np.concatenate([fib.position_forces(f) for f in fibers]).ravel()
     dashpots = [fib.dashpot(f) if fib.velocity_dependent(f) else sp.csr_matrix((2 * f.n, 2 * f.n)) for f in fibers]
     theta = STIFF_THETA[scene.solver.stiff_forces]
@@ -113,8 +113,7 @@ def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
                                            else 0.0) for f in fibers])
         res = solve_coupled(scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
                             tol=scene.solver.tol, max_iterations=scene.solver.max_iterations)
-    sizes = np.cumsum([0] + [2 * f.n for f in fibers])
-    Us = tuple(res.U[a:b].reshape(-1, 2) for a, b in zip(sizes[:-1], sizes[1:]))
+    Us = tuple(fib.split_nodes(res.U, fibers))
     return res.u, Us, res.iterations
 
 

@@ -43,7 +43,7 @@ from femfib.fibers.state import initial_state
 from femfib.model import build_model
 from femfib.slip import RH_RATIO
 
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import cli, output_dir, paper_numbers, write_csv, public
 
 H_FD = 0.01
 
@@ -184,7 +184,7 @@ def main(argv=None):
     args = cli(__doc__.splitlines()[0]).parse_args(argv)
     out = output_dir(__file__, args.out, args.preset)
     res = run(args.preset)
-    write_csv(out / "tau_L.csv", [{k: v for k, v in r.items() if not k.startswith("_")} for r in res["tau"]])
+    write_csv(out / "tau_L.csv", [public(r) for r in res["tau"]])
     write_csv(out / "spectral_radius.csv", res["rho"])
     plot(res, out)
     for r in res["tau"]:
