@@ -23,7 +23,7 @@ import numpy as np
 from . import fibers as fib
 from .model import Model
 from .scene import Scene, scene_to_dict
-from .simulation import State, fiber_names, max_speed
+from .simulation import State, fiber_names, fiber_speed, max_speed, network_speed
 
 __all__ = ["Run", "Recorder", "OutputFolder", "series_columns", "to_toml"]
 
@@ -33,6 +33,12 @@ def series_columns(scene: Scene) -> list[str]:
     if scene.myosin is not None:
         cols += ["max_bound_myosin", "max_free_myosin", "total_myosin"]
     cols += [f"length:{n}" for n in fiber_names(scene)]
+    # added after the original columns (whose order users' scripts may rely on)
+    cols += ["dt"]
+    if scene.myosin is not None:
+        cols += ["myosin_substeps"]
+    if scene.network is not None and scene.fibers:
+        cols += ["network_speed", "fiber_speed"]
     return cols
 
 
@@ -45,6 +51,12 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
         row[f"length:{name}"] = np.nan
     for f in state.fibers:
         row[f"length:{f.name}"] = fib.length(f)
+    row["dt"] = state.dt
+    if scene.myosin is not None:
+        row["myosin_substeps"] = state.substeps
+    if scene.network is not None and scene.fibers:
+        row["network_speed"] = network_speed(model, state)
+        row["fiber_speed"] = fiber_speed(state)
     return row
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from .model import Model, build_model
 from .output import Recorder, Run
 from .scene import Scene, load_scene
-from .simulation import SimulationError, steps
+from .simulation import SimulationError, Stepper
 
 __all__ = ["simulate", "default_scene", "builtin_scenes"]
 
@@ -23,14 +23,14 @@ def default_scene() -> Scene:
     return load_scene(builtin_scenes()["default"])
 
 
-def _progress(total: int, enabled: bool | None, desc: str):
+def _progress(total, enabled: bool | None, desc: str, unit: str = "step"):
     if enabled is None:
         enabled = sys.stderr.isatty()
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True)
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True)
 
 
 def simulate(scene, out: str | Path | None = None, progress: bool | None = None, model: Model | None = None) -> Run:
@@ -43,16 +43,16 @@ def simulate(scene, out: str | Path | None = None, progress: bool | None = None,
     scene = load_scene(scene)
     model = model or build_model(scene)
     rec = Recorder(scene, model, out)
-    stride = scene.time.save_stride
-    bar = _progress(scene.time.n_steps, progress, scene.name)
+    total, unit = (scene.time.end, "time") if scene.time.adaptive is not None else (scene.time.n_steps, "step")
+    bar = _progress(total, progress, scene.name, unit)
     last = None
     try:
-        for state in steps(scene, model):
-            if state.step % stride == 0 or state.events:
+        for state in Stepper(scene, model):
+            if state.save or state.events:
                 rec.save(state)
             last = state
             if bar is not None and state.step:
-                bar.update(1)
+                bar.update(state.dt if scene.time.adaptive is not None else 1)
         rec.finish(last, "steady" if last is not None and last.steady else "completed")
     except SimulationError as e:
         rec.finish(e.state or last, "failed", str(e))

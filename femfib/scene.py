@@ -21,7 +21,7 @@ from typing import Any, Mapping
 
 __all__ = [
     "SceneError", "Domain", "Network", "Spot", "Myosin", "Adhesion", "Fiber", "Ablation",
-    "Event", "Time", "Solver", "Scene", "load_scene", "scene_to_dict",
+    "Event", "Adaptive", "Time", "Solver", "Scene", "load_scene", "scene_to_dict",
 ]
 
 
@@ -330,6 +330,33 @@ class Event:
             _fail("event", "an event needs an action (ablate = { fiber, after_node })")
 
 
+#: the default tolerance of the adaptive step: the flagship's cut-piece τ_L and final length within
+#: 1 % of the fixed dt = 1e-3 run (measured, studies/bench_flagship.py)
+ADAPTIVE_TOL = 1e-4
+
+
+@dataclass(frozen=True)
+class Adaptive:
+    """Error-controlled time step (``time.adaptive``): the local error of each step, estimated from
+    the fiber positions and the bound myosin, is kept below ``tol`` (relative to the domain size
+    for positions, to max m for myosin); a step above it is rejected and retried smaller. ``time.dt``
+    is the first step (and the step after an event); dt_min/dt_max bound the step (defaults:
+    dt·1e-6 and 0.1)."""
+
+    tol: float = ADAPTIVE_TOL
+    dt_min: float | None = None
+    dt_max: float | None = None
+
+    def __post_init__(self):
+        _positive("adaptive.tol", self.tol)
+        if self.dt_min is not None:
+            _positive("adaptive.dt_min", self.dt_min)
+        if self.dt_max is not None:
+            _positive("adaptive.dt_max", self.dt_max)
+        if self.dt_min is not None and self.dt_max is not None and self.dt_max < self.dt_min:
+            _fail("adaptive.dt_max", f"must be >= dt_min = {self.dt_min}, got {self.dt_max}")
+
+
 @dataclass(frozen=True)
 class Time:
     dt: float = 1e-3
@@ -337,6 +364,7 @@ class Time:
     save_every: float | None = None  # default: every step
     steady_tol: float | None = None  # stop when max|m(t) − m(t − steady_window)| / max|m| < tol
     steady_window: float = 0.2
+    adaptive: Adaptive | None = None  # None: the fixed step dt
 
     def __post_init__(self):
         _positive("time.dt", self.dt)
@@ -346,6 +374,22 @@ class Time:
         if self.steady_tol is not None:
             _positive("time.steady_tol", self.steady_tol)
         _positive("time.steady_window", self.steady_window)
+        if self.adaptive is not None:
+            a = self.adaptive
+            if a.dt_min is not None and a.dt_min > self.dt:
+                _fail("time.adaptive.dt_min", f"must be <= the first step time.dt = {self.dt}, got {a.dt_min}")
+            if a.dt_max is not None and a.dt_max < self.dt:
+                _fail("time.adaptive.dt_max", f"must be >= the first step time.dt = {self.dt}, got {a.dt_max}")
+
+    @property
+    def dt_min(self) -> float:
+        a = self.adaptive
+        return self.dt if a is None else (a.dt_min if a.dt_min is not None else 1e-6 * self.dt)
+
+    @property
+    def dt_max(self) -> float:
+        a = self.adaptive
+        return self.dt if a is None else (a.dt_max if a.dt_max is not None else max(0.1, self.dt))
 
     @property
     def n_steps(self) -> int:
@@ -426,6 +470,11 @@ class Scene:
                 _fail(f"fiber[{i}].name", f"fiber name '{f.name}' is used more than once")
             if self.network is None and f.drag is None:
                 _fail(f"fiber[{i}].drag", "an isolated fiber (scene without [network]) needs a linear drag per node")
+        if (self.time.adaptive is not None and self.solver.coupling == "explicit" and self.network is not None
+                and any(f.velocity_dependent for f in self.fibers)):
+            _fail("time.adaptive", "the lagged explicit coupling cannot be error-controlled: with velocity-dependent "
+                  "fiber forces (xi, Fs/v0) its instability does not shrink with the time step; use "
+                  "solver.coupling = \"implicit\" (or \"fpi\")")
         if self.network is not None and self.solver.method == "fd" and not self.domain.is_rectangle:
             _fail("solver.method", f"the finite-difference solver needs a rectangle, not a {self.domain.shape}; use method = \"fem\"")
         for i, ev in enumerate(self.events):
@@ -583,6 +632,16 @@ def _event_from(key: str, value: Any) -> Event:
     return _build(key, Event, kw)
 
 
+def _adaptive_from(key: str, value: Any) -> Adaptive | None:
+    """``adaptive = true | false`` or ``adaptive = { tol, dt_min, dt_max }``."""
+    if isinstance(value, bool):
+        return Adaptive() if value else None
+    if not isinstance(value, Mapping):
+        _fail(key, f"must be true, false or a table {{ tol, dt_min, dt_max }}, got {value!r}")
+    return _simple_from(key, Adaptive, value, {"tol": _number, "dt_min": _optional_number,
+                                               "dt_max": _optional_number})
+
+
 _TOP_KEYS = ("name", "domain", "network", "myosin", "fiber", "event", "time", "solver", "fibers", "events")
 
 
@@ -653,7 +712,7 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
     if "time" in data:
         kw["time"] = _simple_from("time", Time, data["time"], {
             "dt": _number, "end": _number, "save_every": _optional_number,
-            "steady_tol": _optional_number, "steady_window": _number})
+            "steady_tol": _optional_number, "steady_window": _number, "adaptive": _adaptive_from})
     if "solver" in data and isinstance(data["solver"], Mapping) and "mesh_file" in data["solver"]:
         solver_table = dict(data["solver"])
         f = Path(_string("solver.mesh_file", solver_table["mesh_file"]))
@@ -711,6 +770,9 @@ def scene_to_dict(scene: Scene) -> dict:
     if scene.events:
         d["event"] = [{"time": e.time, "ablate": {"fiber": e.ablate.fiber, "after_node": e.ablate.after_node}}
                       for e in scene.events if e.ablate is not None]
-    d["time"] = {k: v for k, v in dataclasses.asdict(scene.time).items() if v is not None}
+    d["time"] = {k: v for k, v in dataclasses.asdict(scene.time).items() if v is not None and k != "adaptive"}
+    if scene.time.adaptive is not None:
+        d["time"]["adaptive"] = {"tol": scene.time.adaptive.tol, "dt_min": scene.time.dt_min,
+                                 "dt_max": scene.time.dt_max}
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
     return d

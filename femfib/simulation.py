@@ -1,27 +1,50 @@
 """The time loop, written once for every discretisation and coupling.
 
 Per step n (DESIGN.md): fiber forces → spread → network solve → interpolate → move fibers →
-advance myosin with uⁿ. ``steps`` is a generator yielding the state at every time level, the
+advance myosin with uⁿ. A :class:`Stepper` iterates over the states at every time level, the
 initial one included (its velocity solved from the initial myosin and fibers); saving,
 checkpoints, progress and plots wrap it from outside (:mod:`femfib.output`,
-:func:`femfib.simulate`). The loop knows nothing of files.
+:func:`femfib.simulate`). The loop knows nothing of files. ``steps(scene)`` is the same
+iteration as a plain generator.
+
+Time steps
+    Fixed (the paper's scheme): tⁿ = n dt.
+    Adaptive (``time.adaptive``): a step of size h moves the fibers by h Uⁿ and the myosin with
+    uⁿ held fixed — first order, like the fixed scheme — and its local error is estimated, once
+    the velocity at the new level is known, by the difference from the second-order
+    (trapezoidal/Heun) step that the same two velocities give:
+
+        e_X = h/2 ‖Uⁿ⁺¹ − Uⁿ‖_∞                      (fiber nodes; length)
+        e_m = h/2 ‖R(mⁿ⁺¹, uⁿ⁺¹) − R(mⁿ⁺¹, uⁿ)‖_∞     (bound myosin; R the advection rate)
+
+    err = max(e_X/(tol ℓ), e_m/(tol max m)) with ℓ the domain size. A step with err > 1 is
+    rejected and retried smaller; the next step is h (0.9/√err), clipped to [¼ h, 4 h] and to
+    [dt_min, dt_max], changed only when the change is worth a re-solve (with the θ-method stiff
+    forces the velocity depends on the step size). The estimate costs no extra network solve: the
+    velocity at the new level is needed for the next step anyway. Steps land exactly on saved
+    frames, events and the end; the step after an event (an ablation changes the forces at once)
+    restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a tenth of the
+    step tolerance, so its own error does not pollute the estimate.
 """
 
 from __future__ import annotations
 
+import copy
+import math
+import time as _time
 from dataclasses import dataclass, field
 from typing import Iterator
 
 import numpy as np
-import scipy.sparse as sp
 
 from . import fibers as fib
 from .coupling import CouplingError, coupler, solve_coupled, solve_isolated
+from .fibers import FiberSet
 from .model import Model, build_model
 from .network import CFLError, OutsideDomainError
 from .scene import Scene
 
-__all__ = ["State", "SimulationError", "steps", "fiber_names"]
+__all__ = ["State", "SimulationError", "Stepper", "Snapshot", "steps", "fiber_names", "STIFF_THETA"]
 
 
 class SimulationError(RuntimeError):
@@ -44,9 +67,13 @@ class State:
     b: np.ndarray | None  # free myosin
     fibers: tuple  # FiberState per live fiber
     U: tuple  # node velocities (N, 2) per live fiber
-    iterations: int = 0
+    iterations: int = 0  # network solves spent on this time level (coupling; re-solves included)
     steady: bool = False
     events: tuple = field(default_factory=tuple)  # descriptions of events applied at this step
+    dt: float = 0.0  # the step that led here (at t = 0: the first step)
+    substeps: int = 0  # bound-myosin advection substeps in that step
+    save: bool = True  # a saved frame (fixed dt: every save_stride steps; adaptive: on save times)
+    rejected: int = 0  # adaptive steps rejected before this one was accepted
 
     def fiber(self, name: str):
         for f in self.fibers:
@@ -71,71 +98,49 @@ def fiber_names(scene: Scene) -> list[str]:
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
 
 
-def _drag_vector(states) -> np.ndarray:
-    return np.concatenate([np.full(2 * s.n, s.params.drag) for s in states])
+class PhaseTimes(dict):
+    """Wall time per phase of the loop (seconds), accumulated: ``with times("myosin"): ...``."""
+
+    class _Timer:
+        __slots__ = ("owner", "name", "t0")
+
+        def __init__(self, owner, name):
+            self.owner, self.name = owner, name
+
+        def __enter__(self):
+            self.t0 = _time.perf_counter()
+
+        def __exit__(self, *exc):
+            self.owner[self.name] = self.owner.get(self.name, 0.0) + _time.perf_counter() - self.t0
+            return False
+
+    def __call__(self, name: str):
+        return PhaseTimes._Timer(self, name)
 
 
-def _velocity(model: Model, scene: Scene, m, fibers, U_prev, dt, scheme):
-    """Solve the coupled velocity at one time level: (u, [U per fiber], iterations)."""
-    network = model.network
-    base = None
-    if network is not None:
-        base = network.myosin_load(m) if m is not None else np.zeros(network.n_dofs)
-    if not fibers:
-        return network.solve(base), (), 0
-    X = fib.stack_positions(fibers).ravel()
-    F_pos = np.concatenate([fib.position_forces(f) for f in fibers]).ravel()
-    dashpots = [fib.dashpot(f) if fib.velocity_dependent(f) else sp.csr_matrix((2 * f.n, 2 * f.n)) for f in fibers]
-    theta = STIFF_THETA[scene.solver.stiff_forces]
-    if theta:
-        # linearised θ-method: F_pos(Xⁿ + θ dt U) ≈ F_pos(Xⁿ) + θ dt J U acts as a dashpot −θ dt J
-        dashpots = [d - theta * dt * fib.position_force_jacobian(f) for d, f in zip(dashpots, fibers)]
-    C = sp.block_diag(dashpots, format="csr") if any(d.nnz for d in dashpots) else None
-    U0 = np.concatenate([U.ravel() for U in U_prev])
-    if network is None:
-        res = solve_isolated(F_pos, C, _drag_vector(fibers))
-    else:
-        try:
-            P = network.interpolation(X.reshape(-1, 2))
-        except OutsideDomainError as e:
-            k = e.index
-            for f in fibers:
-                if k < f.n:
-                    raise OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({e.point[0]:.6g}, "
-                                             f"{e.point[1]:.6g}) is outside the domain") from None
-                k -= f.n
-            raise
-        slip = None
-        if any(f.params.motion == "slip" for f in fibers):
-            from .slip import node_slip
+@dataclass
+class Snapshot:
+    """Everything a :class:`Stepper` needs to continue exactly after ``state`` (picklable)."""
 
-            slip = np.concatenate([np.full(2 * f.n, node_slip(f, scene.network, network) if f.params.motion == "slip"
-                                           else 0.0) for f in fibers])
-        res = solve_coupled(scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
-                            tol=scene.solver.tol, max_iterations=scene.solver.max_iterations)
-    Us = tuple(fib.split_nodes(res.U, fibers))
-    return res.u, Us, res.iterations
+    state: State
+    scheme: object  # the coupler, with its stored mobility
+    applied: set
+    h: float  # the next step size (adaptive)
+    m_ref: np.ndarray | None  # steady-state reference myosin and its time
+    t_ref: float
+    accepted: int = 0
+    rejected: int = 0
 
 
-def _apply_events(scene: Scene, t: float, dt: float, applied: set, fibers, U):
-    fibers, U, done = list(fibers), list(U), []
-    for i, ev in enumerate(scene.events):
-        if i in applied or ev.time > t + 1e-9 * dt:
-            continue
-        applied.add(i)
-        if ev.ablate is not None:
-            names = [f.name for f in fibers]
-            if ev.ablate.fiber not in names:
-                raise SimulationError(f"event at t = {ev.time:g}: fiber '{ev.ablate.fiber}' does not exist any more")
-            j = names.index(ev.ablate.fiber)
-            parent, Up = fibers[j], U[j]
-            pieces = fib.ablate(parent, ev.ablate.after_node)
-            cut = ev.ablate.after_node + 1
-            Ups = (Up[:cut], Up[cut:]) if len(pieces) == 2 else (np.roll(Up, -cut, axis=0),)
-            fibers[j:j + 1] = list(pieces)
-            U[j:j + 1] = [u.copy() for u in Ups]
-            done.append(f"ablate {parent.name} after node {ev.ablate.after_node}")
-    return tuple(fibers), tuple(U), tuple(done)
+def _outside(e: OutsideDomainError, fibers) -> OutsideDomainError:
+    """The error of a stacked node index restated with its fiber and node."""
+    k = e.index
+    for f in fibers:
+        if k < f.n:
+            return OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({e.point[0]:.6g}, "
+                                                  f"{e.point[1]:.6g}) is outside the domain")
+        k -= f.n
+    return e
 
 
 def _check_finite(state: State):
@@ -148,63 +153,338 @@ def _check_finite(state: State):
                                   f"(step {state.step}); the time step may be above the stability limit")
 
 
+class Stepper:
+    """Iterate over the states of a scene's run; resumable from :meth:`snapshot`.
+
+    ``timings`` accumulates the wall time of each phase (fibers, interpolation, coupling, myosin,
+    control); ``accepted`` and ``rejected`` count the adaptive steps.
+    """
+
+    def __init__(self, scene: Scene, model: Model | None = None, resume: Snapshot | None = None):
+        self.scene = scene
+        self.model = model or build_model(scene)
+        self.timings = PhaseTimes()
+        self.theta = STIFF_THETA[scene.solver.stiff_forces]
+        self.adaptive = scene.time.adaptive
+        self._fiberset: FiberSet | None = None
+        self._length = self._domain_size()
+        if resume is None:
+            self.state: State | None = None
+            self.scheme = coupler(scene.solver.coupling)
+            self.applied: set[int] = set()
+            self.h = scene.time.dt
+            self.m_ref, self.t_ref = None, 0.0
+            self.accepted = self.rejected = 0
+        else:
+            snap = copy.deepcopy(resume)
+            self.state, self.scheme, self.applied = snap.state, snap.scheme, snap.applied
+            self.h, self.m_ref, self.t_ref = snap.h, snap.m_ref, snap.t_ref
+            self.accepted, self.rejected = snap.accepted, snap.rejected
+
+    # -- resumption --------------------------------------------------------------------------
+
+    def snapshot(self) -> Snapshot:
+        """A deep copy of the loop's state after the last state yielded."""
+        if self.state is None:
+            raise RuntimeError("no state yet: iterate the stepper first")
+        return copy.deepcopy(Snapshot(self.state, self.scheme, set(self.applied), self.h, self.m_ref, self.t_ref,
+                                      self.accepted, self.rejected))
+
+    # -- pieces of one step ------------------------------------------------------------------
+
+    def _domain_size(self) -> float:
+        d = self.scene.domain
+        if d.shape == "rectangle":
+            return float(max(d.size))
+        if d.shape == "disk":
+            return 2.0 * float(d.radius)
+        if d.shape == "ellipse":
+            return 2.0 * float(max(d.semi_axes))
+        pts = np.asarray(d.points, float).reshape(-1, 2)
+        if len(pts):
+            return float(max(np.ptp(pts[:, 0]), np.ptp(pts[:, 1])))
+        mesh = getattr(self.model, "grid", None)
+        if mesh is not None and hasattr(mesh, "p"):
+            return float(max(np.ptp(mesh.p[0]), np.ptp(mesh.p[1])))
+        return 1.0
+
+    def _fibers_of(self, fibers) -> FiberSet:
+        if self._fiberset is None or not self._fiberset.matches(fibers):
+            self._fiberset = FiberSet(fibers)
+        return self._fiberset
+
+    def _coupling_tol(self, X) -> float:
+        tol = self.scene.solver.tol
+        if self.adaptive is not None:
+            # the coupling's error in Xⁿ⁺¹ (relative to ‖X‖₂) a tenth of the step's tolerance
+            tol = min(tol, 0.1 * self.adaptive.tol * self._length / max(float(np.linalg.norm(X)), self._length))
+        return tol
+
+    def _velocity(self, m, fibers, U_prev, dt):
+        """Solve the coupled velocity at one time level: (u, [U per fiber], network solves)."""
+        network, times = self.model.network, self.timings
+        base = None
+        if network is not None:
+            base = network.myosin_load(m) if m is not None else np.zeros(network.n_dofs)
+        if not fibers:
+            with times("coupling"):
+                u = network.solve(base)
+            return u, (), 1
+        with times("fibers"):
+            fs = self._fibers_of(fibers)
+            Xs = fs.positions(fibers)
+            X = Xs.ravel()
+            F_pos = fs.position_forces(Xs)
+            C = fs.dashpot(Xs, self.theta * dt)
+        U0 = np.concatenate([U.ravel() for U in U_prev])
+        if network is None:
+            with times("coupling"):
+                res = solve_isolated(F_pos, C, np.concatenate([np.full(2 * f.n, f.params.drag) for f in fibers]))
+        else:
+            with times("interpolation"):
+                try:
+                    P = network.interpolation(Xs)
+                except OutsideDomainError as e:
+                    raise _outside(e, fibers) from None
+            slip = None
+            if any(f.params.motion == "slip" for f in fibers):
+                from .slip import node_slip
+
+                slip = np.concatenate([np.full(2 * f.n, node_slip(f, self.scene.network, network)
+                                               if f.params.motion == "slip" else 0.0) for f in fibers])
+            with times("coupling"):
+                res = solve_coupled(self.scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
+                                    tol=self._coupling_tol(X), max_iterations=self.scene.solver.max_iterations)
+        return res.u, tuple(fs.split(res.U)), res.iterations
+
+    def _apply_events(self, t: float, dt: float, fibers, U):
+        fibers, U, done = list(fibers), list(U), []
+        for i, ev in enumerate(self.scene.events):
+            if i in self.applied or ev.time > t + 1e-9 * dt:
+                continue
+            self.applied.add(i)
+            if ev.ablate is not None:
+                names = [f.name for f in fibers]
+                if ev.ablate.fiber not in names:
+                    raise SimulationError(f"event at t = {ev.time:g}: fiber '{ev.ablate.fiber}' does not exist any more")
+                j = names.index(ev.ablate.fiber)
+                parent, Up = fibers[j], U[j]
+                pieces = fib.ablate(parent, ev.ablate.after_node)
+                cut = ev.ablate.after_node + 1
+                Ups = (Up[:cut], Up[cut:]) if len(pieces) == 2 else (np.roll(Up, -cut, axis=0),)
+                fibers[j:j + 1] = list(pieces)
+                U[j:j + 1] = [u.copy() for u in Ups]
+                done.append(f"ablate {parent.name} after node {ev.ablate.after_node}")
+        return tuple(fibers), tuple(U), tuple(done)
+
+    def _advance(self, state: State, h: float):
+        """Fibers and myosin at t + h from the velocities of `state` (no velocity solve)."""
+        fibers = tuple(fib.with_positions(f, f.X + h * Uf) for f, Uf in zip(state.fibers, state.U))
+        m, b, sub = state.m, state.b, 0
+        transport = self.model.transport
+        if transport is not None:
+            with self.timings("myosin"):
+                m, b = transport.step(state.m, state.b, state.u, h)
+            sub = int(getattr(transport, "last_substeps", 1))
+        return fibers, m, b, sub
+
+    def _start(self) -> State:
+        scene, transport = self.scene, self.model.transport
+        m = b = None
+        if transport is not None:
+            m, b = transport.initial(scene.myosin)
+        fibers = tuple(fib.initial_state(f) for f in scene.fibers)
+        U = tuple(np.zeros_like(f.X) for f in fibers)
+        fibers, U, done = self._apply_events(0.0, scene.time.dt, fibers, U)
+        try:
+            u, U, it = self._velocity(m, fibers, U, self.h)
+        except (OutsideDomainError, CouplingError) as e:
+            raise SimulationError(f"at t = 0: {e}") from e
+        state = State(0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h)
+        _check_finite(state)
+        if scene.time.steady_tol is not None and m is not None:
+            self.m_ref, self.t_ref = m.copy(), 0.0
+        return state
+
+    def _steady(self, state: State) -> bool:
+        """The paper's steady-state test: relative L∞ change of m over steady_window below steady_tol."""
+        if self.m_ref is None:
+            return False
+        change = np.abs(state.m - self.m_ref).max() / max(np.abs(state.m).max(), 1e-300)
+        self.m_ref, self.t_ref = state.m.copy(), state.t
+        return change < self.scene.time.steady_tol
+
+    # -- the loops -----------------------------------------------------------------------------
+
+    def __iter__(self) -> Iterator[State]:
+        if self.state is None:
+            self.state = self._start()
+            yield self.state
+        if self.adaptive is None:
+            yield from self._fixed()
+        else:
+            yield from self._adaptive()
+
+    def _fixed(self) -> Iterator[State]:
+        scene = self.scene
+        dt, n_steps, stride = scene.time.dt, scene.time.n_steps, scene.time.save_stride
+        window = max(1, int(round(scene.time.steady_window / dt)))
+        static_load = self.model.network is not None and self.model.transport is None and not scene.fibers
+        last = self.state
+        for n in range(last.step + 1, n_steps + 1):
+            t = n * dt
+            try:
+                fibers, m, b, sub = self._advance(last, dt)
+                fibers, U, done = self._apply_events(t, dt, fibers, last.U)
+                if static_load:
+                    u, it = last.u, 0
+                else:
+                    u, U, it = self._velocity(m, fibers, U, dt)
+                state = State(t, n, u, m, b, fibers, U, it, events=done, dt=dt, substeps=sub,
+                              save=n % stride == 0 or n == n_steps)
+                _check_finite(state)
+            except (OutsideDomainError, CouplingError, CFLError) as e:
+                raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
+            except SimulationError as e:
+                e.state = e.state or last
+                raise
+            self.accepted += 1
+            if n % window == 0 and self._steady(state):
+                state.steady = state.save = True
+                self.state = state
+                yield state
+                return
+            self.state = last = state
+            yield state
+
+    def _landings(self):
+        """Times the adaptive step must land on: saves, events, steady windows, the end."""
+        tm = self.scene.time
+        out = [tm.end] + [ev.time for ev in self.scene.events if ev.time > 0]
+        if tm.save_every is not None:
+            out += list(np.arange(1, int(math.floor(tm.end / tm.save_every + 1e-9)) + 1) * tm.save_every)
+        if tm.steady_tol is not None and self.model.transport is not None:
+            out += list(np.arange(1, int(math.floor(tm.end / tm.steady_window + 1e-9)) + 1) * tm.steady_window)
+        return np.unique(np.array([t for t in out if t <= tm.end + 1e-12]))
+
+    def _advection_rate_change(self, m, u_old, u_new, h) -> float:
+        """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above)."""
+        tr = self.model.transport
+        delta = 0.5 * min(h, tr.stable_dt(u_old), tr.stable_dt(u_new))
+        if not np.isfinite(delta) or delta <= 0:
+            return 0.0
+        return 0.5 * h * float(np.abs(tr.advect(m, u_new, delta) - tr.advect(m, u_old, delta)).max()) / delta
+
+    def _error(self, old: State, new_fibers, U_new, m_new, u_new, h) -> float:
+        tol = self.adaptive.tol
+        err = 0.0
+        if old.U and len(old.U) == len(U_new):
+            dU = max(float(np.abs(a - b).max()) if a.size else 0.0 for a, b in zip(U_new, old.U))
+            err = 0.5 * h * dU / (tol * self._length)
+        if m_new is not None and self.model.network is not None:
+            scale = max(float(np.abs(m_new).max()), 1e-300)
+            err = max(err, self._advection_rate_change(m_new, old.u, u_new, h) / (tol * scale))
+        return err
+
+    def _adaptive(self) -> Iterator[State]:
+        scene, tm = self.scene, self.scene.time
+        dt_min, dt_max = tm.dt_min, tm.dt_max
+        transport = self.model.transport
+        subcycles = transport is None or hasattr(transport, "last_substeps")
+        landings = self._landings()
+        save_times = set(np.round(landings[np.isin(landings, [tm.end] + (
+            list(np.arange(1, int(math.floor(tm.end / tm.save_every + 1e-9)) + 1) * tm.save_every)
+            if tm.save_every is not None else []))], 12))
+        window_times = set(np.round(np.arange(1, int(math.floor(tm.end / tm.steady_window + 1e-9)) + 1)
+                                    * tm.steady_window, 12)) if self.m_ref is not None else set()
+        event_times = [ev.time for ev in scene.events]
+        last = self.state
+        h_solved = last.dt  # the step the velocity of `last` was solved for (matters when θ > 0)
+        wasted = 0  # network solves of rejected attempts, charged to the next accepted step
+        eps = 1e-9
+        while last.t < tm.end - eps * max(tm.end, 1.0):
+            h = min(max(self.h, dt_min), dt_max)
+            if not subcycles and last.u is not None:
+                h = min(h, 0.999 * transport.stable_dt(last.u))
+            nxt = landings[landings > last.t + eps * max(abs(last.t), 1.0)]
+            target = float(nxt[0]) if len(nxt) else tm.end
+            lands = last.t + h >= target - eps * max(target, 1.0)
+            if lands:
+                h = target - last.t
+            elif last.t + 2 * h > target:  # no sliver before a landing: split the rest evenly
+                h = 0.5 * (target - last.t)
+            t_new = target if lands else last.t + h
+            n = last.step + 1
+            solves = 0
+            try:
+                if self.theta and last.fibers and not math.isclose(h, h_solved, rel_tol=1e-12):
+                    # θ-method stiff forces: the velocity of `last` depends on the step size
+                    u0, U0, it = self._velocity(last.m, last.fibers, last.U, h)
+                    last = State(**{**last.__dict__, "u": u0, "U": U0})
+                    solves += it
+                    h_solved = h
+                fibers, m, b, sub = self._advance(last, h)
+                fibers, U_in, done = self._apply_events(t_new, h, fibers, last.U)
+                u, U, it = self._velocity(m, fibers, U_in, h)
+                solves += it
+                state = State(t_new, n, u, m, b, fibers, U, solves + wasted, events=done, dt=h, substeps=sub,
+                              save=tm.save_every is None or (lands and round(target, 12) in save_times))
+                _check_finite(state)
+            except (OutsideDomainError, CouplingError, CFLError) as e:
+                raise SimulationError(f"at t = {t_new:.6g} (step {n}): {e}", self.state) from e
+            except SimulationError as e:
+                e.state = e.state or self.state
+                raise
+            with self.timings("control"):
+                at_event = lands and any(abs(target - te) <= eps * max(te, 1.0) for te in event_times)
+                err = 0.0 if (done or at_event) else self._error(last, fibers, U, m, u, h)
+            if err > 1.0:
+                if done:  # pragma: no cover - events are never rejected (err = 0 there)
+                    raise RuntimeError("an event step was rejected")
+                self.rejected += 1
+                wasted += solves
+                if h <= dt_min * (1 + 1e-9):
+                    raise SimulationError(
+                        f"at t = {last.t:.6g}: the adaptive step cannot meet time.adaptive.tol = {self.adaptive.tol:g} "
+                        f"even at dt_min = {dt_min:g} (estimated error {err:.3g} × tol); raise tol or lower dt_min",
+                        self.state)
+                self.h = max(dt_min, h * max(0.25, 0.9 / math.sqrt(err)))
+                continue
+            self.accepted += 1
+            state.rejected, wasted = self.rejected, 0
+            self.h = tm.dt if done else self._next_step(h, err, lands)
+            h_solved = h
+            steady = lands and round(target, 12) in window_times and self._steady(state)
+            if steady:
+                state.steady = state.save = True
+            self.state = last = state
+            yield state
+            if steady:
+                return
+
+    def _next_step(self, h: float, err: float, landed: bool) -> float:
+        """The step after an accepted one of size h with error estimate err (in units of tol).
+
+        The usual h (0.9/√err) for a first-order step, clipped to [¼, 4] h; kept as it was when
+        the change would be small (a change costs a re-solve with the θ-method stiff forces); a
+        step shortened to land on a time does not lower the proposal."""
+        factor = 4.0 if err <= 0 else min(4.0, max(0.25, 0.9 / math.sqrt(err)))
+        if 1 / 1.1 <= factor < 1.5:
+            proposal = max(h, self.h) if landed else h
+        else:
+            proposal = h * factor
+            if landed and factor >= 1.5:
+                proposal = max(proposal, self.h)
+        return float(min(max(proposal, self.scene.time.dt_min), self.scene.time.dt_max))
+
+
 def steps(scene: Scene, model: Model | None = None) -> Iterator[State]:
-    """Yield the state at t = 0, dt, 2 dt, ... up to time.end (or an earlier steady state).
+    """Yield the state at t = 0, then at every accepted step up to time.end (or an earlier steady
+    state): ``iter(Stepper(scene, model))``.
 
     Raises :class:`SimulationError` (with the last good state attached) when the run cannot go on.
     """
-    model = model or build_model(scene)
-    dt, n_steps = scene.time.dt, scene.time.n_steps
-    transport = model.transport
-    m = b = None
-    if transport is not None:
-        m, b = transport.initial(scene.myosin)
-    fibers = tuple(fib.initial_state(f) for f in scene.fibers)
-    U = tuple(np.zeros_like(f.X) for f in fibers)
-    applied: set[int] = set()
-    fibers, U, done = _apply_events(scene, 0.0, dt, applied, fibers, U)
-    scheme = coupler(scene.solver.coupling)
-    last = None
-    try:
-        u, U, it = _velocity(model, scene, m, fibers, U, dt, scheme)
-        state = State(0.0, 0, u, m, b, fibers, U, it, events=done)
-        _check_finite(state)
-    except (OutsideDomainError, CouplingError) as e:
-        raise SimulationError(f"at t = 0: {e}") from e
-    yield state
-    last = state
-    # steady-state test: relative L∞ change of m over steady_window
-    tol = scene.time.steady_tol
-    window = max(1, int(round(scene.time.steady_window / dt)))
-    m_ref = m.copy() if (tol is not None and m is not None) else None
-    static_load = model.network is not None and transport is None and not fibers
-    for n in range(1, n_steps + 1):
-        t = n * dt
-        try:
-            fibers = tuple(fib.with_positions(f, f.X + dt * Uf) for f, Uf in zip(fibers, U))
-            if transport is not None:
-                m, b = transport.step(m, b, u, dt)
-            fibers, U, done = _apply_events(scene, t, dt, applied, fibers, U)
-            if static_load:
-                it = 0
-            else:
-                u, U, it = _velocity(model, scene, m, fibers, U, dt, scheme)
-            state = State(t, n, u, m, b, fibers, U, it, events=done)
-            _check_finite(state)
-        except (OutsideDomainError, CouplingError, CFLError) as e:
-            raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
-        except SimulationError as e:
-            e.state = e.state or last
-            raise
-        if m_ref is not None and n % window == 0:
-            change = np.abs(m - m_ref).max() / max(np.abs(m).max(), 1e-300)
-            m_ref = m.copy()
-            if change < tol:
-                state.steady = True
-                yield state
-                return
-        yield state
-        last = state
+    return iter(Stepper(scene, model))
 
 
 def max_speed(model: Model, state: State) -> float:
@@ -213,3 +493,49 @@ def max_speed(model: Model, state: State) -> float:
     if not state.U:
         return 0.0
     return float(max(np.linalg.norm(U, axis=1).max() for U in state.U))
+
+
+#: the network speed series excludes velocity unknowns closer than this many local grid or mesh
+#: spacings to a fiber: next to a point load the velocity at a node depends on where the node sits
+#: (on FEM it jumps from frame to frame), so the maximum over all nodes says little there
+FIBER_EXCLUSION = 4.0
+
+
+def network_speed(model: Model, state: State) -> float:
+    """Largest network speed farther than FIBER_EXCLUSION local spacings from every fiber (the
+    network's own flow, a smooth series on FEM as on FD); max_speed when there are no fibers."""
+    net = model.network
+    if net is None:
+        return np.nan
+    if not state.fibers:
+        return net.max_speed(state.u)
+    from scipy.spatial import cKDTree
+
+    X = np.vstack([f.X for f in state.fibers])
+    h = float(net.spacing_near(X)) if hasattr(net, "spacing_near") else float(net.spacing)
+    d = FIBER_EXCLUSION * h
+    # the fibers as points no farther apart than d/2, so that "within d of a node" covers segments
+    pts = [X]
+    for f in state.fibers:
+        i, j, D = fib.segments(f.X, f.closed)
+        L = np.linalg.norm(D, axis=1)
+        k = np.maximum(1, np.ceil(2 * L / d).astype(int))
+        for s in range(1, int(k.max())):
+            sel = k > s
+            pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
+    xy, speed = net.node_speeds(state.u)
+    tree = getattr(net, "_node_tree", None)
+    if tree is None:
+        tree = net._node_tree = cKDTree(xy)
+    near = tree.query_ball_point(np.vstack(pts), d)
+    mask = np.ones(len(xy), bool)
+    idx = [k for lst in near for k in lst]
+    mask[idx] = False
+    return float(speed[mask].max()) if mask.any() else np.nan
+
+
+def fiber_speed(state: State) -> float:
+    """Largest fiber node speed |U|."""
+    if not state.U:
+        return np.nan
+    return float(max(np.linalg.norm(U, axis=1).max() if len(U) else 0.0 for U in state.U))

@@ -54,7 +54,9 @@ def test_ablation_splits_the_fiber_and_the_pieces_retract():
     d["event"] = [{"time": 0.02, "ablate": {"fiber": "f", "after_node": 11}}]
     run = femfib.simulate(d)
     s = run.series
-    assert list(s) == ["time", "max_speed", "iterations", "length:f", "length:f.0", "length:f.1"]
+    # the original columns first, in order; the later additions after them
+    assert list(s) == ["time", "max_speed", "iterations", "length:f", "length:f.0", "length:f.1",
+                       "dt", "network_speed", "fiber_speed"]
     t = s["time"]
     before, after = t < 0.02 - 1e-9, t > 0.02 + 1e-9
     assert np.all(np.isnan(s["length:f.0"][before])) and np.all(np.isnan(s["length:f"][after]))

@@ -26,7 +26,9 @@ def spot_scene(end=0.02, **solver):
 def test_series_contract_and_output_folder(tmp_path):
     run = femfib.simulate(spot_scene(), out=tmp_path)
     s = run.series
-    assert list(s) == ["time", "max_speed", "iterations", "max_bound_myosin", "max_free_myosin", "total_myosin"]
+    assert list(s) == ["time", "max_speed", "iterations", "max_bound_myosin", "max_free_myosin", "total_myosin",
+                       "dt", "myosin_substeps"]
+    assert np.all(s["dt"] == 1e-3) and np.all(s["myosin_substeps"][1:] == 1)
     assert np.allclose(s["time"], [0, 0.005, 0.01, 0.015, 0.02])
     assert s["max_speed"][0] > 0  # row 0: velocity solved from the initial myosin
     for f in ("series.csv", "fields.pvd", "scene.toml", "checkpoint.npz", "status.txt", "fields_00000.vtu"):

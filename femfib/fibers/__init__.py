@@ -16,6 +16,7 @@ from femfib.fibers.forces import (  # noqa: F401
     velocity_forces, total_forces,
 )
 
+from femfib.fibers.assembly import FiberSet  # noqa: F401
 from femfib.fibers import state as _state, forces as _forces
 
-__all__ = list(_state.__all__) + list(_forces.__all__)
+__all__ = list(_state.__all__) + list(_forces.__all__) + ["FiberSet"]

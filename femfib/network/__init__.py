@@ -17,6 +17,7 @@ written once:
                                    spreads point forces F (shape (N, 2)) into a load vector.
                                    Raises ``OutsideDomainError`` naming the first point outside Ω.
     ``max_speed(u)``               largest |u| over the velocity unknowns
+    ``node_speeds(u)``             (positions, |u|) at the velocity unknowns (for speeds away from fibers)
     ``sample(u, points)``          velocity (shape (n, 2)) at arbitrary points in Ω
     ``spacing``                    a length h: the grid or mesh size near the fibers
 

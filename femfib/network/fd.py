@@ -173,7 +173,10 @@ class FDNetwork:
             k = int(np.flatnonzero(~inside)[0])
             raise OutsideDomainError(k, X[k])
         N = len(X)
-        rows, cols, vals = [], [], []
+        # every row holds the 4 × 4 stencil of its point (weights of faces outside the grid are
+        # 0), so the CSR pattern is fixed: 16 entries per row, filled directly
+        data = np.empty((N, 2, 16))
+        cols = np.empty((N, 2, 16), dtype=np.int64)
         for comp, (faces, offset, shape) in enumerate(
                 [(g.u_faces(), 0, (g.Nx + 1, g.Ny)), (g.v_faces(), g.nu, (g.Nx, g.Ny + 1))]):
             fx, fy = faces
@@ -185,15 +188,11 @@ class FDNetwork:
             wy = peskin_phi(sy[:, None] - iy)
             okx = (ix >= 0) & (ix < shape[0])
             oky = (iy >= 0) & (iy < shape[1])
-            w = (wx * okx)[:, :, None] * (wy * oky)[:, None, :]
-            idx = offset + np.clip(ix, 0, shape[0] - 1)[:, :, None] * shape[1] + np.clip(iy, 0, shape[1] - 1)[:, None, :]
-            r = np.broadcast_to((2 * np.arange(N) + comp)[:, None, None], w.shape)
-            keep = w != 0.0
-            rows.append(r[keep]); cols.append(idx[keep]); vals.append(w[keep])
-        P = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(2 * N, g.n_dofs))
-        P.sum_duplicates()
-        return P
+            data[:, comp] = ((wx * okx)[:, :, None] * (wy * oky)[:, None, :]).reshape(N, 16)
+            cols[:, comp] = (offset + np.clip(ix, 0, shape[0] - 1)[:, :, None] * shape[1]
+                             + np.clip(iy, 0, shape[1] - 1)[:, None, :]).reshape(N, 16)
+        indptr = np.arange(0, 32 * N + 1, 16, dtype=np.int64)
+        return sp.csr_matrix((data.ravel(), cols.ravel(), indptr), shape=(2 * N, g.n_dofs), copy=False)
 
     def max_speed(self, w: np.ndarray) -> float:
         """Largest |u| at the velocity unknowns (the other component averaged from its neighbours)."""
@@ -201,6 +200,19 @@ class FDNetwork:
         vbar_at_u = _average_to_u_faces(v)
         ubar_at_v = _average_to_v_faces(u)
         return float(max(np.sqrt(u**2 + vbar_at_u**2).max(), np.sqrt(v**2 + ubar_at_v**2).max()))
+
+    def node_speeds(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (n, 2), |u| (n,)) at the velocity unknowns, as max_speed measures them."""
+        u, v = self.grid.split(w)
+        su = np.sqrt(u**2 + _average_to_u_faces(v) ** 2).ravel()
+        sv = np.sqrt(v**2 + _average_to_v_faces(u) ** 2).ravel()
+        if getattr(self, "_face_xy", None) is None:
+            xy = []
+            for faces in (self.grid.u_faces(), self.grid.v_faces()):
+                X, Y = np.meshgrid(*faces, indexing="ij")
+                xy.append(np.column_stack([X.ravel(), Y.ravel()]))
+            self._face_xy = np.concatenate(xy)
+        return self._face_xy, np.concatenate([su, sv])
 
     def sample(self, w: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Velocity at arbitrary points in Ω by bilinear interpolation of each component."""

@@ -137,8 +137,11 @@ class PointLocator:
     def _minbary(xi):
         return np.minimum(np.minimum(xi[..., 0], xi[..., 1]), 1.0 - xi[..., 0] - xi[..., 1])
 
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(cells (n,), reference coordinates (n, 2)) of the points X (n, 2)."""
+    def __call__(self, X: np.ndarray, hint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(cells (n,), reference coordinates (n, 2)) of the points X (n, 2).
+
+        hint: a guess of each point's triangle (e.g. where it was a step ago); points found in
+        their guessed triangle skip the tree search."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n = X.shape[0]
         if n == 0:
@@ -146,6 +149,20 @@ class PointLocator:
         if not np.all(np.isfinite(X)):
             i = int(np.argmax(~np.all(np.isfinite(X), axis=1)))
             raise OutsideDomainError(i, X[i], f"point {i} is not finite: {tuple(X[i])}")
+        if hint is not None and len(hint) == n:
+            hint = np.asarray(hint, dtype=np.int64)
+            xi = self._ref(X, hint)
+            ok = self._minbary(xi) >= -self.tol
+            if ok.all():
+                return hint, xi
+            rest = np.flatnonzero(~ok)
+            try:
+                cells, xi_rest = self(X[rest])
+            except OutsideDomainError as e:
+                raise OutsideDomainError(int(rest[e.index]), e.point) from None
+            out_c, out_xi = hint.copy(), xi
+            out_c[~ok], out_xi[~ok] = cells, xi_rest
+            return out_c, out_xi
         _, cand = self.tree.query(X, self.k)
         cand = np.asarray(cand).reshape(n, -1)
         d = X[:, None, :] - self.b[cand]
@@ -217,6 +234,7 @@ class FEMNetwork:
         self.edge_lengths = np.linalg.norm(edges, axis=0)
         self.spacing = float(self.edge_lengths.mean())
         self.locator = PointLocator(mesh)
+        self._last_cells = None  # triangles of the last interpolated points: the next search starts there
         self._coupling: dict[int, sp.csr_matrix] = {}
 
     # -- the interface -------------------------------------------------------------------
@@ -246,19 +264,18 @@ class FEMNetwork:
         """P (2N × n_dofs): rows 2i, 2i+1 give u_x, u_y at point i."""
         X = np.atleast_2d(np.asarray(X, dtype=float)).reshape(-1, 2)
         n = X.shape[0]
-        cells, xi = self.locator(X)
+        hint = self._last_cells if self._last_cells is not None and len(self._last_cells) == n else None
+        cells, xi = self.locator(X, hint=hint)
+        self._last_cells = cells
         nloc = self.scalar_basis.element_dofs.shape[0]
         phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
-        rows, cols, vals = [], [], []
-        vd = self.basis.element_dofs
-        for k in range(nloc):
-            for c in range(2):
-                rows.append(2 * np.arange(n) + c)
-                cols.append(vd[2 * k + c, cells])
-                vals.append(phi[k])
-        P = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(2 * n, self.n_dofs))
-        return P.tocsr()
+        # fixed pattern: row 2i + c holds the nloc basis functions of point i's triangle
+        vd = self.basis.element_dofs  # (2 nloc, n_elements), rows 2k + c
+        cols = vd[:, cells].reshape(nloc, 2, n).transpose(2, 1, 0)  # (n, 2, nloc)
+        data = np.broadcast_to(phi.T[:, None, :], (n, 2, nloc))
+        indptr = np.arange(0, 2 * n * nloc + 1, nloc, dtype=np.int64)
+        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols).ravel(), indptr),
+                             shape=(2 * n, self.n_dofs), copy=False)
 
     def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         """Load vector of point forces F (N, 2) at X (N, 2): Σ_k F_k · v(X_k)."""
@@ -270,6 +287,10 @@ class FEMNetwork:
 
     def max_speed(self, u: np.ndarray) -> float:
         return float(np.max(np.linalg.norm(self.nodal_values(u), axis=1)))
+
+    def node_speeds(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (n, 2), |u| (n,)) at the Lagrange nodes, as max_speed measures them."""
+        return self.nodes, np.linalg.norm(self.nodal_values(u), axis=1)
 
     def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
         return (self.interpolation(points) @ u).reshape(-1, 2)

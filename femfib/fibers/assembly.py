@@ -1,0 +1,187 @@
+"""All live fibers at once: forces, dashpot and Jacobian on sparsity patterns built once.
+
+The per-fiber functions of :mod:`femfib.fibers.forces` state the paper's discrete laws one by
+one; the time loop needs the same quantities for every fiber at every step, and building them
+through SciPy's sparse constructors fiber by fiber costs more than a network solve. A
+:class:`FiberSet` is made once for a tuple of fibers (again only when an ablation changes the
+set) and holds their concatenated segments, the constant bending stiffness and the adhered
+nodes. Each step it evaluates, vectorised over all fibers,
+
+    F_pos(X)               elastic + bending + myosin stall + adhesion forces, (2N,)
+    C(X)                   the dashpot matrix (Kelvin–Voigt + force–velocity), F_vel = −C U
+    C(X) − θ dt J(X)       the dashpot of the linearised θ-method for the stiff forces
+
+by filling the values into one fixed CSR pattern (the union of every fiber's segment blocks,
+bending stencil and adhesion diagonal). The results equal the per-fiber functions to round-off
+(tests/test_fiber_assembly.py); node order is the fibers' order, dofs interleaved (x0, y0, x1, ...).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from femfib.fibers.forces import _adhesion_scale, _adhesion_dq, bending_stiffness, dashpot_coefficient
+from femfib.fibers.state import FiberState, velocity_slices
+
+__all__ = ["FiberSet"]
+
+
+def _set_key(fibers: Sequence[FiberState]):
+    """What the patterns depend on: names, node counts, rest spacings, constants, adhesions."""
+    return tuple((f.name, f.n, f.closed, f.params, f.dq.tobytes(), f.adhesion_nodes, f.Z.tobytes(),
+                  f.adhesion_k, f.adhesion_along_length) for f in fibers)
+
+
+class FiberSet:
+    """The fibers of one time level, as one system of N nodes (see the module docstring)."""
+
+    def __init__(self, fibers: Sequence[FiberState]):
+        self.fibers = tuple(fibers)
+        self.key = _set_key(self.fibers)
+        self.slices = velocity_slices(self.fibers)
+        self.n = sum(f.n for f in self.fibers)
+        ii, jj, dq, KE, Fs, cvel = [], [], [], [], [], []
+        bend, adh_nodes, adh_Z, adh_k = [], [], [], []
+        for f, sl in zip(self.fibers, self.slices):
+            p, m = f.params, f.n
+            i = np.arange(m if f.closed else max(m - 1, 0))
+            ii.append(sl.start + i)
+            jj.append(sl.start + (i + 1) % m)
+            dq.append(f.dq)
+            KE.append(np.full(len(i), float(p.KE)))
+            Fs.append(np.full(len(i), float(p.Fs)))
+            cvel.append(np.full(len(i), dashpot_coefficient(p.xi, p.Fs, p.v0)) / f.dq)
+            if p.KB > 0:
+                bend.append(bending_stiffness(m, f.dq, p.KB, f.closed))
+            else:
+                bend.append(sp.csr_matrix((m, m)))
+            if f.has_adhesion:
+                nodes = np.asarray(f.adhesion_nodes, dtype=int)
+                s = _adhesion_scale(m, nodes, _adhesion_dq(f), f.closed)
+                adh_nodes.append(sl.start + nodes)
+                adh_Z.append(f.Z)
+                adh_k.append(f.adhesion_k * s)
+        cat = lambda a, dtype=float: np.concatenate(a).astype(dtype) if a else np.zeros(0, dtype)
+        self.i, self.j = cat(ii, np.int64), cat(jj, np.int64)
+        self.dq, self.KE, self.Fs, self.c = cat(dq), cat(KE), cat(Fs), cat(cvel)
+        self.velocity_dependent = bool(np.any(self.c > 0))
+        self.bending = sp.block_diag(bend, format="csr") if bend and any(b.nnz for b in bend) else None
+        self.adh_nodes = cat(adh_nodes, np.int64)
+        self.adh_Z = np.concatenate(adh_Z).reshape(-1, 2) if adh_Z else np.zeros((0, 2))
+        self.adh_k = cat(adh_k)
+        self._build_pattern()
+
+    # -- the sparsity pattern ----------------------------------------------------------------
+
+    def _build_pattern(self):
+        """One CSR pattern for every matrix: segment blocks, bending stencil, adhesion diagonal."""
+        n2 = 2 * self.n
+        r = np.arange(2)
+        # segment blocks (i,i) (i,j) (j,i) (j,j), each 2×2: (m, 4, 2, 2)
+        rb = np.stack([self.i, self.i, self.j, self.j], axis=1)
+        cb = np.stack([self.i, self.j, self.i, self.j], axis=1)
+        seg_rows = (2 * rb[:, :, None, None] + r[None, None, :, None])
+        seg_cols = (2 * cb[:, :, None, None] + r[None, None, None, :])
+        seg_rows, seg_cols = np.broadcast_arrays(seg_rows, seg_cols)
+        rows = [seg_rows.ravel()]
+        cols = [seg_cols.ravel()]
+        if self.bending is not None:
+            K = self.bending.tocoo()
+            self._bend_vals = np.repeat(K.data, 2)
+            rows.append((2 * K.row[:, None] + r[None, :]).ravel())
+            cols.append((2 * K.col[:, None] + r[None, :]).ravel())
+        rows.append(2 * np.repeat(self.adh_nodes, 2) + np.tile(r, len(self.adh_nodes)))
+        cols.append(rows[-1])
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        key = rows * max(n2, 1) + cols
+        uniq, slot = np.unique(key, return_inverse=True)
+        self._slot = slot.ravel()
+        self._nnz = len(uniq)
+        urows, self._indices = np.divmod(uniq, max(n2, 1))
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(np.int64)
+        self._indices = self._indices.astype(np.int64)
+        self._n_seg_entries = seg_rows.size
+        self._n_bend_entries = 0 if self.bending is None else 2 * self.bending.nnz
+
+    def _matrix(self, seg_blocks=None, bend_scale=0.0, adh_scale=0.0) -> sp.csr_matrix:
+        """The pattern filled with Σ pair(seg_blocks) + bend_scale (K ⊗ I₂) + adh_scale diag(k_adh)."""
+        vals = np.zeros(len(self._slot))
+        ns, nb = self._n_seg_entries, self._n_bend_entries
+        if seg_blocks is not None and len(seg_blocks):
+            sign = np.array([1.0, -1.0, -1.0, 1.0])
+            vals[:ns] = (sign[None, :, None, None] * seg_blocks[:, None, :, :]).ravel()
+        if bend_scale and nb:
+            vals[ns:ns + nb] = bend_scale * self._bend_vals
+        if adh_scale and len(self.adh_nodes):
+            vals[ns + nb:] = adh_scale * np.repeat(self.adh_k, 2)
+        data = np.bincount(self._slot, weights=vals, minlength=self._nnz)
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(2 * self.n, 2 * self.n), copy=False)
+
+    # -- per step ------------------------------------------------------------------------------
+
+    def positions(self, fibers: Sequence[FiberState] | None = None) -> np.ndarray:
+        """Stacked node positions (N, 2) of `fibers` (default: the set's own)."""
+        fibers = self.fibers if fibers is None else fibers
+        return np.vstack([f.X for f in fibers]) if fibers else np.zeros((0, 2))
+
+    def _segments(self, X):
+        D = X[self.j] - X[self.i]
+        L = np.linalg.norm(D, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tau = np.where(L[:, None] > 0, D / np.where(L > 0, L, 1.0)[:, None], 0.0)
+        return L, tau
+
+    def position_forces(self, X: np.ndarray) -> np.ndarray:
+        """F_pos at stacked positions X (N, 2): raveled (2N,)."""
+        X = np.asarray(X, dtype=float)
+        F = np.zeros_like(X)
+        if len(self.i):
+            L, tau = self._segments(X)
+            f = (self.KE * (L / self.dq - 1.0) + self.Fs)[:, None] * tau
+            for c in range(2):
+                F[:, c] += np.bincount(self.i, f[:, c], minlength=self.n)
+                F[:, c] -= np.bincount(self.j, f[:, c], minlength=self.n)
+        if self.bending is not None:
+            F -= self.bending @ X
+        if len(self.adh_nodes):
+            np.add.at(F, self.adh_nodes, -self.adh_k[:, None] * (X[self.adh_nodes] - self.adh_Z))
+        return F.ravel()
+
+    def dashpot(self, X: np.ndarray, theta_dt: float = 0.0) -> sp.csr_matrix | None:
+        """C(X) − θ dt J(X) on the pattern (θ dt = 0: the dashpot C alone); None when it is zero."""
+        if not self.velocity_dependent and not theta_dt:
+            return None
+        X = np.asarray(X, dtype=float)
+        L, tau = self._segments(X)
+        tt = tau[:, :, None] * tau[:, None, :]
+        B = self.c[:, None, None] * tt
+        if theta_dt:
+            eye = np.eye(2)[None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
+            BJ = (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
+            B = B + theta_dt * BJ  # −θ dt J: J has −pair(BJ), −K ⊗ I₂, −diag(k_adh)
+        return self._matrix(B, bend_scale=theta_dt, adh_scale=theta_dt)
+
+    def jacobian(self, X: np.ndarray) -> sp.csr_matrix:
+        """J = ∂F_pos/∂X on the pattern (symmetric, the −Hessian of the position energy)."""
+        X = np.asarray(X, dtype=float)
+        L, tau = self._segments(X)
+        eye = np.eye(2)[None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
+        tt = tau[:, :, None] * tau[:, None, :]
+        BJ = (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
+        return -self._matrix(BJ, bend_scale=1.0, adh_scale=1.0)
+
+    def split(self, A) -> list[np.ndarray]:
+        """A stacked (N, 2) or raveled (2N,) array as one (n_f, 2) array per fiber."""
+        A = np.asarray(A, dtype=float).reshape(-1, 2)
+        return [A[sl] for sl in self.slices]
+
+    def matches(self, fibers: Sequence[FiberState]) -> bool:
+        """True when `fibers` have this set's structure (the patterns stay valid for them)."""
+        return _set_key(fibers) == self.key
