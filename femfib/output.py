@@ -79,6 +79,7 @@ class Run:
         self.error: str | None = None
         self.out: Path | None = None
         self.wall_time = 0.0
+        self.timings: dict[str, float] = {}  # wall time per phase of the time loop (seconds)
 
     # filled in by the recorder
     def _add(self, state: State, row: dict):

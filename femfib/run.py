@@ -47,7 +47,9 @@ def simulate(scene, out: str | Path | None = None, progress: bool | None = None,
     bar = _progress(total, progress, scene.name, unit)
     last = None
     try:
-        for state in Stepper(scene, model):
+        stepper = Stepper(scene, model)
+        rec.run.timings = stepper.timings  # wall time per phase of the loop
+        for state in stepper:
             if state.save or state.events:
                 rec.save(state)
             last = state

@@ -51,6 +51,22 @@ class Preset:
     save_every: float = 0.1
     coupling: str = "fpi"
     stiff_forces: str = "explicit"
+    adaptive: float | None = None  # time.adaptive.tol (None: the fixed step dt)
+    fem_mesh_size: float | None = None  # FEM: None → 4/grid, graded to fem_fiber_mesh_size near the fibers
+    fem_fiber_mesh_size: float | None = None  # None → 1.3/grid
+
+    def time(self, end: float, save_every: float, **extra) -> dict:
+        t = {"dt": self.dt, "end": end, "save_every": save_every, **extra}
+        if self.adaptive is not None:
+            t["adaptive"] = {"tol": self.adaptive}
+        return t
+
+
+#: FEM P2 mesh size with the hydrodynamic radius of the FD grid: r_h = 1.05 h_FD = 0.19 h_FEM
+def matched_fem_mesh_size(grid: int) -> float:
+    from femfib.slip import RH_RATIO
+
+    return RH_RATIO["fd"] / grid / RH_RATIO["fem2"]
 
 
 PRESETS = {
@@ -58,6 +74,8 @@ PRESETS = {
     "coarse": Preset(grid=24, n_points=16, dt=4e-3, myosin_cap=1.0, t_cut=1.0, end=9.0, passive_end=8.0,
                      passive_cut=0.2, fit_delay=1.0, save_every=0.1, coupling="implicit", stiff_forces="implicit"),
     "paper": Preset(),
+    # the paper's scene with femfib's error-controlled step (implicit coupling and stiff forces)
+    "adaptive": Preset(coupling="implicit", stiff_forces="implicit", adaptive=1e-4),
 }
 
 
@@ -72,7 +90,8 @@ def peripheral_fibers(n_points: int, which=("bottom", "top", "left", "right")) -
 def _solver(p: Preset, method: str) -> dict:
     if method == "fd":
         return {"method": "fd", "grid": p.grid, "coupling": p.coupling, "stiff_forces": p.stiff_forces}
-    return {"method": "fem", "mesh_size": 2.0 / p.grid * 2, "fiber_mesh_size": 1.0 / p.grid * 1.3,
+    return {"method": "fem", "mesh_size": p.fem_mesh_size or 2.0 / p.grid * 2,
+            "fiber_mesh_size": p.fem_fiber_mesh_size or 1.0 / p.grid * 1.3,
             "coupling": "implicit", "stiff_forces": p.stiff_forces}
 
 
@@ -81,7 +100,7 @@ def steady_myosin(p: Preset, method: str, out: Path) -> tuple[Path, dict]:
     folder = out / "fig3b_top_steady"
     scene = {"name": "fig3b-top", "network": NETWORK,
              "myosin": {**MYOSIN, "bound": SPOT, "free": SPOT},
-             "time": {"dt": p.dt, "end": p.myosin_cap, "save_every": 1.0, "steady_tol": 1e-4},
+             "time": p.time(p.myosin_cap, 1.0, steady_tol=1e-4),
              "solver": {k: v for k, v in _solver(p, method).items() if k not in ("coupling", "stiff_forces")}}
     if method == "fem":  # the FEM mesh for the fibers must be the one the myosin lives on
         scene["fiber"] = peripheral_fibers(p.n_points)
@@ -98,7 +117,7 @@ def _fiber_scene(p: Preset, method: str, name: str, fibers: list[dict], myosin_f
                  t_cut: float, end: float) -> dict:
     d = {"name": name, "network": NETWORK, "fiber": fibers,
          "event": [{"time": t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
-         "time": {"dt": p.dt, "end": end, "save_every": p.save_every}, "solver": _solver(p, method)}
+         "time": p.time(end, p.save_every), "solver": _solver(p, method)}
     if myosin_file is not None:
         d["myosin"] = {**MYOSIN, "from_file": str(myosin_file)}
     return d
@@ -237,7 +256,7 @@ def _figures(outdir: Path, run, p: Preset):
 
 
 def main(argv=None):
-    args = cli(__doc__.splitlines()[0]).parse_args(argv)
+    args = cli(__doc__.splitlines()[0], presets=tuple(PRESETS)).parse_args(argv)
     res = run(args.preset, args.method, args.out)
     for k, v in res[f"femfib-{args.method}"].items():
         print(k, v)

@@ -1,0 +1,289 @@
+"""Benchmark: the whole flagship (Figs 7/8/S4) — the myosin pre-run to t = 30, then four adhered
+peripheral fibers to t = 50 with the left one cut at t = 30 — and what each step costs.
+
+For each configuration (each run in its own process, so that its peak memory is its own):
+
+    fd-fixed       FD 128², the paper's dt = 1e-3, FPI, explicit stiff forces (the paper's scheme)
+    fd-adaptive    FD 128², error-controlled step (time.adaptive, default tol), implicit coupling
+                   and stiff forces
+    fem-adaptive   FEM P2 with the FD grid's hydrodynamic radius (uniform mesh 1.05/128/0.19),
+                   the same adaptive scheme
+
+it prints the wall time (pre-run and fiber run), the steps, the network solves per step, the
+wall time per step split by phase (fiber forces, interpolation, network solves, the rest of the
+coupling, myosin, step control, output) also in units of one network solve, the peak memory,
+and the cut piece's τ_L, final length and apparent F_s/K_E (fitted from 2.5 after the cut, as
+in Fig S4). ``--split`` measures only the per-step split over the first steps of the fiber run
+(fixed dt), for the code on the Python path: run it with PYTHONPATH set to an older checkout to
+get the split before a change. ``--work-precision`` runs fixed steps and tolerances and draws
+τ_L and the final length against wall time.
+
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
+        [--split] [--work-precision] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import dataclasses
+import json
+import pstats
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).resolve().parent / "bench_flagship" / "output"
+ROOT = Path(__file__).resolve().parent.parent
+
+PHASES = ("fibers", "interpolation", "solves", "coupling", "myosin", "control", "output")
+
+
+def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None):
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    p = flag.PRESETS["paper"]
+    if config.startswith("fd-fixed"):
+        p = dataclasses.replace(p, dt=dt or p.dt)
+    else:
+        p = dataclasses.replace(flag.PRESETS["adaptive"], adaptive=tol or flag.PRESETS["adaptive"].adaptive)
+    if config.startswith("fem"):
+        h = flag.matched_fem_mesh_size(p.grid)
+        p = dataclasses.replace(p, fem_mesh_size=h, fem_fiber_mesh_size=h)
+    if quick:
+        p = dataclasses.replace(p, myosin_cap=3.0, t_cut=3.0, end=8.0)
+    return p
+
+
+class _TimedSolves:
+    """Wraps a network's solve to count and time it."""
+
+    def __init__(self, network):
+        self.network, self.inner = network, network.solve
+        self.calls = self.columns = 0
+        self.time = 0.0
+        network.solve = self
+
+    def __call__(self, load):
+        t = time.perf_counter()
+        out = self.inner(load)
+        self.time += time.perf_counter() - t
+        self.calls += 1
+        self.columns += 1 if np.ndim(load) == 1 else np.shape(load)[1]
+        return out
+
+
+def _one_solve(model) -> float:
+    b = np.random.default_rng(0).normal(size=model.network.n_dofs)
+    model.network.solve(b)
+    t = time.perf_counter()
+    for _ in range(20):
+        model.network.solve(b)
+    return (time.perf_counter() - t) / 20
+
+
+def _timed_run(scene_dict, out: Path | None):
+    """simulate() with the network solves counted; (run, solves, phases)."""
+    import femfib
+
+    scene = femfib.load_scene(scene_dict)
+    model = femfib.build_model(scene)
+    solves = _TimedSolves(model.network)
+    t = time.perf_counter()
+    run = femfib.simulate(scene, out=out, progress=False, model=model)
+    wall = time.perf_counter() - t
+    ph = dict(getattr(run, "timings", {}) or {})
+    ph["solves"] = solves.time
+    ph["coupling"] = ph.get("coupling", 0.0) - solves.time
+    ph["output"] = wall - sum(v for k, v in ph.items() if k != "output")  # the recorder, files, loop overhead
+    return run, model, solves, ph, wall
+
+
+def child(config: str, quick: bool, tol=None, dt=None) -> dict:
+    """One whole flagship; returns its numbers (run in a fresh process by main)."""
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    p = _preset(config, quick, tol, dt)
+    method = "fem" if config.startswith("fem") else "fd"
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        t0 = time.perf_counter()
+        myosin_file, info = flag.steady_myosin(p, method, tmp)
+        pre = time.perf_counter() - t0
+        scene = flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut, p.end)
+        run, model, solves, ph, wall = _timed_run(scene, tmp / "active")
+        fit = flag._piece_fit(run, p, p.t_cut)
+        n_steps = run.final.step
+        one = _one_solve(model)
+    s = run.series
+    return {"config": config, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
+            "total_wall": pre + wall, "pre_run_end": info["t_end"], "steps": n_steps,
+            "solves_per_step": solves.columns / max(n_steps, 1), "one_solve_ms": one * 1e3,
+            "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "n_dofs": model.network.n_dofs, "tau_L": fit["tau_L"], "final_length": fit["final_length"],
+            "apparent_Fs_over_KE": fit["apparent_Fs_over_KE"], "length_at_end": fit["length_at_end"],
+            "max_myosin_substeps": float(np.nanmax(s["myosin_substeps"])) if "myosin_substeps" in s else 1.0,
+            "dt_min": float(np.min(s["dt"][1:])) if "dt" in s else p.dt,
+            "dt_max": float(np.max(s["dt"])) if "dt" in s else p.dt}
+
+
+def split_old_or_new(steps: int = 300) -> dict:
+    """Per-step phase split over the first `steps` steps of the fixed-dt fiber run (FD 128², FPI,
+    myosin from the spot), by profiling the functions that do each phase: works for the code
+    before the Stepper (which has no phase timers) as well as after."""
+    import femfib
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    p = flag.PRESETS["paper"]
+    d = {"name": "split", "network": flag.NETWORK, "fiber": flag.peripheral_fibers(p.n_points),
+         "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
+         "time": {"dt": p.dt, "end": steps * p.dt, "save_every": 0.1},
+         "solver": {"method": "fd", "grid": p.grid, "coupling": "fpi"}}
+    scene = femfib.load_scene(d)
+    model = femfib.build_model(scene)
+    one = _one_solve(model)
+    with tempfile.TemporaryDirectory() as tmp:
+        pr = cProfile.Profile()
+        t = time.perf_counter()
+        pr.enable()
+        femfib.simulate(scene, out=Path(tmp), progress=False, model=model)
+        pr.disable()
+        wall = time.perf_counter() - t
+    st = pstats.Stats(pr).stats  # {(file, line, name): (cc, nc, tt, ct, callers)}
+
+    def cum(*names, files=()):
+        tot = 0.0
+        for (f, _, name), (_, _, _, ct, _) in st.items():
+            if name in names and (not files or any(x in f for x in files)):
+                tot += ct
+        return tot
+
+    solve = cum("solve", files=("network/fd.py",))
+    fibers = cum("position_forces", "dashpot", "position_force_jacobian", "block_diag",
+                 files=("fibers/forces.py", "fibers/assembly.py", "_construct.py"))
+    interp = cum("interpolation", files=("network/fd.py",))
+    coupling = cum("solve_coupled", files=("coupling.py",)) - solve
+    myosin = cum("step", files=("fd_myosin.py",))
+    output = cum("save", files=("output.py",))
+    rows = {"fibers": fibers, "interpolation": interp, "solves": solve, "coupling": coupling,
+            "myosin": myosin, "control": 0.0, "output": output}
+    n = steps
+    return {"femfib": femfib.__file__, "steps": n, "wall_ms_per_step": 1e3 * wall / n, "one_solve_ms": 1e3 * one,
+            "phases_ms_per_step": {k: 1e3 * v / n for k, v in rows.items()}}
+
+
+def _print_split(label, r):
+    one = r["one_solve_ms"]
+    ph = r["phases_ms_per_step"]
+    print(f"{label}: {r.get('wall_ms_per_step', sum(ph.values())):.2f} ms/step = "
+          f"{r.get('wall_ms_per_step', sum(ph.values())) / one:.2f} solves (one solve {one:.2f} ms)")
+    print("   " + "  ".join(f"{k} {v:.2f} ({v / one:.2f})" for k, v in ph.items()))
+
+
+def _run_child(config, quick, tol=None, dt=None) -> dict:
+    cmd = [sys.executable, "-m", "studies.bench_flagship", "--child", config]
+    if quick:
+        cmd.append("--quick")
+    if tol is not None:
+        cmd += ["--tol", repr(tol)]
+    if dt is not None:
+        cmd += ["--dt", repr(dt)]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if out.returncode != 0:
+        return {"config": config, "error": out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "failed"}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def table(rows):
+    head = (f"{'config':14s} {'wall s':>8s} {'pre s':>7s} {'fibers s':>8s} {'steps':>7s} {'solves/st':>9s} "
+            f"{'ms/step':>8s} {'=solves':>7s} {'RSS MB':>7s} {'tau_L':>8s} {'L_final':>8s} {'Fs/KE':>7s}")
+    print(head)
+    for r in rows:
+        if "error" in r:
+            print(f"{r['config']:14s} FAILED: {r['error']}")
+            continue
+        ms = 1e3 * r["fiber_run_wall"] / max(r["steps"], 1)
+        print(f"{r['config']:14s} {r['total_wall']:8.1f} {r['pre_run_wall']:7.1f} {r['fiber_run_wall']:8.1f} "
+              f"{r['steps']:7d} {r['solves_per_step']:9.2f} {ms:8.2f} {ms / r['one_solve_ms']:7.2f} "
+              f"{r['peak_rss_mb']:7.0f} {r['tau_L']:8.4f} {r['final_length']:8.5f} {r['apparent_Fs_over_KE']:7.4f}")
+    for r in rows:
+        if "error" not in r:
+            _print_split(f"  {r['config']} fiber run per step", {"one_solve_ms": r["one_solve_ms"],
+                                                                  "phases_ms_per_step": r["phases_ms_per_step"]})
+
+
+def work_precision(quick: bool):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fixed = [_run_child("fd-fixed", quick, dt=dt) for dt in ((4e-3, 2e-3, 1e-3) if not quick else (2e-3, 1e-3))]
+    adaptive = [_run_child("fd-adaptive", quick, tol=tol) for tol in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)]
+    ref = [r for r in fixed if "error" not in r and r["dt"] == 1e-3][0]
+    OUT.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for r in fixed + adaptive:
+        if "error" in r:
+            print(f"{r['config']}: FAILED {r['error']}")
+            continue
+        rows.append({k: r[k] for k in ("config", "dt", "tol", "total_wall", "steps", "tau_L", "final_length")})
+        rows[-1]["tau_L_rel_diff"] = r["tau_L"] / ref["tau_L"] - 1
+        rows[-1]["final_length_rel_diff"] = r["final_length"] / ref["final_length"] - 1
+    from studies.common import write_csv
+
+    write_csv(OUT / ("work_precision_quick.csv" if quick else "work_precision.csv"), rows)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for key, a in (("tau_L", ax[0]), ("final_length", ax[1])):
+        for kind, marker in (("fd-fixed", "o-"), ("fd-adaptive", "s-")):
+            rr = [r for r in rows if r["config"] == kind]
+            a.plot([r["total_wall"] for r in rr], [r[key] for r in rr], marker, label=kind)
+            for r in rr:
+                a.annotate(f"dt {r['dt']:g}" if kind == "fd-fixed" else f"tol {r['tol']:g}",
+                           (r["total_wall"], r[key]), fontsize=7)
+        a.axhspan(ref[key] * 0.99, ref[key] * 1.01, color="0.9", label="±1 % of dt = 1e-3")
+        a.set_xscale("log")
+        a.set_xlabel("wall time of the whole flagship (s)")
+        a.set_ylabel(key)
+        a.legend(fontsize=8)
+    fig.suptitle("Flagship (FD 128²): cut piece's τ_L and final length against wall time")
+    fig.tight_layout()
+    fig.savefig(OUT / ("work_precision_quick.png" if quick else "work_precision.png"), dpi=110)
+    print(f"wrote {OUT}")
+    for r in rows:
+        print(r)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--configs", default="fd-fixed,fd-adaptive,fem-adaptive")
+    ap.add_argument("--quick", action="store_true", help="pre-run and cut at t = 3, end at 8")
+    ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
+    ap.add_argument("--work-precision", action="store_true")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(args.child, args.quick, args.tol, args.dt)))
+        return
+    if args.split:
+        _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())
+        return
+    if args.work_precision:
+        work_precision(args.quick)
+        return
+    rows = [_run_child(c, args.quick) for c in args.configs.split(",")]
+    table(rows)
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / ("flagship_quick.json" if args.quick else "flagship.json")).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
