@@ -22,14 +22,18 @@ written once:
 
 ``MyosinTransport`` (one per discretisation, built on the same grid or mesh)
     ``initial(myosin)``            (m, b) arrays from a scene's Myosin (spots or a saved file)
-    ``step(m, b, u, dt)``          (m, b) one step later, with the velocity u held fixed
-    ``stable_dt(u)``               largest dt the explicit bound-myosin step takes for velocity u
+    ``step(m, b, u, dt)``          (m, b) one step later, with the velocity u held fixed; the
+                                   explicit bound-myosin advection takes n = ⌈dt / stable_dt(u)⌉
+                                   equal substeps, the exchange–diffusion one step of dt
+    ``last_substeps``              n of the last ``step`` (int; 1 before any step)
+    ``stable_dt(u)``               largest dt one explicit bound-myosin substep takes for velocity u
     ``total(m, b)``                ∫ (m + b)
     ``maxima(m, b)``               (max m, max b)
 """
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -46,12 +50,41 @@ class OutsideDomainError(ValueError):
 
 
 class CFLError(ValueError):
-    """The explicit bound-myosin step would be unstable; the message states the largest stable dt."""
+    """The bound-myosin transport cannot take this step; the message states its largest stable dt.
 
-    def __init__(self, dt: float, stable_dt: float, where: str = ""):
+    Transports subcycle a step longer than their stable dt, so this is raised only when the
+    velocity is not finite or the step would need more than ``MAX_SUBSTEPS`` substeps."""
+
+    def __init__(self, dt: float, stable_dt: float, where: str = "", substeps: int | None = None,
+                 max_substeps: int | None = None):
         self.dt, self.stable_dt = float(dt), float(stable_dt)
-        super().__init__(f"time step dt = {dt:.4g} is above the CFL limit of the bound-myosin transport{where}: "
-                         f"the largest stable dt is {stable_dt:.4g} (set time.dt at or below it)")
+        self.substeps = substeps
+        if not self.stable_dt > 0:
+            msg = (f"the bound-myosin transport{where} cannot take the step dt = {dt:.4g}: "
+                   f"its stable dt is {stable_dt:.4g} (the velocity is not finite)")
+        elif substeps is None:
+            msg = (f"time step dt = {dt:.4g} is above the CFL limit of the bound-myosin transport{where}: "
+                   f"the largest stable dt is {stable_dt:.4g} (set time.dt at or below it)")
+        else:
+            msg = (f"time step dt = {dt:.4g} would need {substeps} substeps of the bound-myosin transport{where}, "
+                   f"more than {max_substeps}: its largest stable dt is {stable_dt:.4g} (has the velocity blown up?)")
+        super().__init__(msg)
+
+
+#: more advection substeps than this in one step means the velocity has blown up: CFLError
+MAX_SUBSTEPS = 100_000
+
+
+def substep_count(dt: float, stable_dt: float, where: str = "") -> int:
+    """n = ⌈dt / stable_dt⌉ equal explicit substeps (1 when dt ≤ stable_dt to a relative 1e-12).
+    Raises CFLError when stable_dt is not positive (a non-finite velocity) or n > MAX_SUBSTEPS."""
+    if np.isinf(stable_dt):
+        return 1
+    n = dt / stable_dt * (1 - 1e-12) if stable_dt > 0 else np.nan
+    if not n <= MAX_SUBSTEPS:
+        raise CFLError(dt, stable_dt, where, substeps=math.ceil(n) if np.isfinite(n) else None,
+                       max_substeps=MAX_SUBSTEPS)
+    return max(1, math.ceil(n))
 
 
 class NetworkSolver(Protocol):
@@ -74,6 +107,8 @@ class MyosinTransport(Protocol):
     def initial(self, myosin) -> tuple[np.ndarray, np.ndarray]: ...
 
     def step(self, m: np.ndarray, b: np.ndarray, u: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+    last_substeps: int
 
     def stable_dt(self, u: np.ndarray) -> float: ...
 

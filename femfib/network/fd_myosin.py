@@ -3,25 +3,39 @@
     ∂m/∂t = −div(u m) − α m + β b,      m = 0 where u·n < 0 (inflow),
     ∂b/∂t = d0 Δb + α m − β b,           ∂b/∂n = 0.
 
-Each step is split: the bound myosin is advected by the first-order corner-transport-upwind
-(CTU) finite-volume scheme with the face velocities of the C grid (stable for
-max(|u| dt/hx, |v| dt/hy) ≤ 1), then the linear reaction–diffusion system for (m, b) is advanced
-by Crank–Nicolson with the no-flux five-point Laplacian. Both parts conserve Σ (m + b) hx hy
-exactly when no myosin leaves through the boundary; the Crank–Nicolson matrix is factored once
-per time step size.
+Each step is split (Lie, first order, as the paper's scheme):
+
+1. the bound myosin is advected by the first-order corner-transport-upwind (CTU) finite-volume
+   scheme with the face velocities of the C grid, u held fixed. ``stable_dt(u)`` is the largest
+   step that keeps m ≥ 0 for every m ≥ 0 (positivity, see :meth:`FDMyosin.stable_dt`); a longer
+   step dt is taken as n = ⌈dt / stable_dt⌉ equal substeps (``last_substeps`` = n);
+2. the linear exchange–diffusion system for (m, b) is advanced over the whole dt by one
+   Crank–Nicolson step with the no-flux five-point Laplacian. That Laplacian is diagonalised by
+   the orthonormal DCT-II, and the exchange is pointwise, so the CN system splits into one 2×2
+   system per cosine mode, solved exactly for any dt in O(N log N) (``free_solver="dct"``);
+   ``free_solver="direct"`` keeps the sparse LU of the block system, factored per dt value, for
+   comparison.
+
+Both parts conserve Σ (m + b) hx hy when no myosin leaves through the boundary: CTU exactly, the
+CN step because the constant cosine mode carries the total and its 2×2 matrix has zero column
+sums.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.fft
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import CFLError, read_saved_myosin
+from . import read_saved_myosin, substep_count
 from .fd import StaggeredGrid
 from ..scene import density
 
-__all__ = ["FDMyosin"]
+__all__ = ["FDMyosin", "FREE_SOLVERS"]
+
+#: how the Crank–Nicolson exchange–diffusion system is solved
+FREE_SOLVERS = ("dct", "direct")
 
 
 def _neumann_laplacian_1d(n: int, h: float) -> sp.csr_matrix:
@@ -30,13 +44,32 @@ def _neumann_laplacian_1d(n: int, h: float) -> sp.csr_matrix:
     return sp.diags([np.ones(n - 1), main, np.ones(n - 1)], [-1, 0, 1]) / h**2
 
 
+def _neumann_eigenvalues_1d(n: int, h: float) -> np.ndarray:
+    """Eigenvalues of :func:`_neumann_laplacian_1d`, in DCT-II order (eigenvector k: cos(πk(i + ½)/n))."""
+    return -4.0 / h**2 * np.sin(0.5 * np.pi * np.arange(n) / n) ** 2
+
+
 class FDMyosin:
-    def __init__(self, grid: StaggeredGrid, myosin):
+    """Bound and free myosin on the cells of a :class:`StaggeredGrid`.
+
+    ``free_solver``: "dct" (exact per-mode solve, any dt, the default) or "direct" (sparse LU of
+    the block CN system, refactored whenever dt changes). ``last_substeps``: the number of CTU
+    substeps the last ``step`` took (1 before any step and whenever dt ≤ ``stable_dt(u)``).
+    """
+
+    def __init__(self, grid: StaggeredGrid, myosin, free_solver: str = "dct"):
+        if free_solver not in FREE_SOLVERS:
+            raise ValueError(f"free-myosin solver must be one of {', '.join(FREE_SOLVERS)}, got {free_solver!r}")
         self.grid = grid
         self.myosin = myosin
+        self.free_solver = free_solver
         g = grid
         self.laplacian = (sp.kron(_neumann_laplacian_1d(g.Nx, g.hx), sp.identity(g.Ny))
                           + sp.kron(sp.identity(g.Nx), _neumann_laplacian_1d(g.Ny, g.hy))).tocsr()
+        # eigenvalues of the five-point Laplacian on the 2D DCT-II modes, shape (Nx, Ny)
+        self.laplacian_eigenvalues = (_neumann_eigenvalues_1d(g.Nx, g.hx)[:, None]
+                                      + _neumann_eigenvalues_1d(g.Ny, g.hy)[None, :])
+        self.last_substeps = 1
         self._cn_dt = None
         self._cn = None
 
@@ -49,9 +82,30 @@ class FDMyosin:
         return density(myosin.bound, x, y), density(myosin.free, x, y)
 
     # transport --------------------------------------------------------------------------
-    def stable_dt(self, w: np.ndarray) -> float:
+    def outflow_rates(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per cell, the x- and y-outflow rates (u⁺ on its right face + u⁻ on its left face)/hx
+        and the same in y: shapes (Nx, Ny)."""
         u, v = self.grid.split(w)
-        rate = max(np.abs(u).max() / self.grid.hx, np.abs(v).max() / self.grid.hy)
+        ox = (np.maximum(u[1:, :], 0.0) + np.maximum(-u[:-1, :], 0.0)) / self.grid.hx
+        oy = (np.maximum(v[:, 1:], 0.0) + np.maximum(-v[:, :-1], 0.0)) / self.grid.hy
+        return ox, oy
+
+    def stable_dt(self, w: np.ndarray) -> float:
+        """The largest dt for which one CTU step keeps every m ≥ 0 non-negative:
+
+            dt · max over cells of max(out_x, out_y) ≤ 1,
+
+        with out_x the cell's x-outflow rate (``outflow_rates``). Written out, the CTU update of
+        cell (i, j) has the coefficient (1 − dt out_x)(1 − dt out_y) on its own value, coefficients
+        in_x (1 − dt (out_y + out_y of the upwind neighbour)/2) (and the same with x, y swapped) on
+        its side neighbours and products of inflow rates on its corners: all are ≥ 0 under this
+        bound, and the first is < 0 just above it, so the bound is sharp for positivity. For a
+        uniform velocity it is the paper's max(|u| dt/hx, |v| dt/hy) ≤ 1; it is looser where the
+        flow converges (contraction) and tighter where it diverges, where the paper's bound lets
+        donor cells go negative.
+        """
+        ox, oy = self.outflow_rates(w)
+        rate = max(ox.max(), oy.max())
         return np.inf if rate == 0 else 1.0 / rate
 
     def advect(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
@@ -74,6 +128,15 @@ class FDMyosin:
         G = (np.maximum(v, 0) * (below - 0.5 * dt * below_t) + np.minimum(v, 0) * (above - 0.5 * dt * above_t))
         return m - dt * ((F[1:, :] - F[:-1, :]) / hx + (G[:, 1:] - G[:, :-1]) / hy)
 
+    def advect_subcycled(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
+        """m after time dt of CTU advection in n = ⌈dt / stable_dt(w)⌉ equal substeps (``last_substeps``)."""
+        n = substep_count(dt, self.stable_dt(w), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
+        self.last_substeps = n
+        for _ in range(n):
+            m = self.advect(m, w, dt / n)
+        return m
+
+    # exchange and diffusion -----------------------------------------------------------------
     def _crank_nicolson(self, dt: float):
         if self._cn_dt != dt:
             my = self.myosin
@@ -86,17 +149,39 @@ class FDMyosin:
             self._cn_dt = dt
         return self._cn
 
+    def _cn_modes(self, dt: float):
+        """Per cosine mode, the 2×2 CN matrix R = (I − dt K/2)⁻¹ (I + dt K/2) of
+        K = [[−α, β], [α, d0 λ − β]]: four arrays of shape (Nx, Ny)."""
+        if self._cn_dt != dt:
+            my = self.myosin
+            h = 0.5 * dt
+            k11, k12 = -my.alpha, my.beta
+            k21, k22 = my.alpha, my.d0 * self.laplacian_eigenvalues - my.beta
+            a11, a12, a21, a22 = 1 - h * k11, -h * k12, -h * k21, 1 - h * k22  # I − dt K/2
+            b11, b12, b21, b22 = 1 + h * k11, h * k12, h * k21, 1 + h * k22  # I + dt K/2
+            det = a11 * a22 - a12 * a21  # > 0: K has real eigenvalues ≤ 0
+            self._cn = ((a22 * b11 - a12 * b21) / det, (a22 * b12 - a12 * b22) / det,
+                        (a11 * b21 - a21 * b11) / det, (a11 * b22 - a21 * b12) / det)
+            self._cn_dt = dt
+        return self._cn
+
     def react_diffuse(self, m: np.ndarray, b: np.ndarray, dt: float):
-        lu, rhs = self._crank_nicolson(dt)
-        y = lu.solve(rhs @ np.concatenate([m.ravel(), b.ravel()]))
-        n = self.grid.n_cells
-        return y[:n].reshape(m.shape), y[n:].reshape(b.shape)
+        """One Crank–Nicolson step of the exchange and the free-myosin diffusion."""
+        if self.free_solver == "direct":
+            lu, rhs = self._crank_nicolson(dt)
+            y = lu.solve(rhs @ np.concatenate([m.ravel(), b.ravel()]))
+            n = self.grid.n_cells
+            return y[:n].reshape(m.shape), y[n:].reshape(b.shape)
+        r11, r12, r21, r22 = self._cn_modes(dt)
+        mh = scipy.fft.dctn(m, type=2, norm="ortho")
+        bh = scipy.fft.dctn(b, type=2, norm="ortho")
+        m1 = scipy.fft.idctn(r11 * mh + r12 * bh, type=2, norm="ortho")
+        b1 = scipy.fft.idctn(r21 * mh + r22 * bh, type=2, norm="ortho")
+        return m1, b1
 
     def step(self, m, b, w, dt):
-        limit = self.stable_dt(w)
-        if dt > limit:
-            raise CFLError(dt, limit, " (corner transport upwind, max(|u|dt/hx, |v|dt/hy) ≤ 1)")
-        return self.react_diffuse(self.advect(m, w, dt), b, dt)
+        """(m, b) after dt: CTU advection with w held fixed (subcycled), then one CN step of dt."""
+        return self.react_diffuse(self.advect_subcycled(m, w, dt), b, dt)
 
     # diagnostics ---------------------------------------------------------------------------
     def total(self, m, b) -> float:
