@@ -1,5 +1,6 @@
 """FEM myosin transport (femfib.network.fem_myosin): DG advection orders, conservation of
-∫(m + b), the CFL check, exchange against its exact solution."""
+∫(m + b), the positivity bound and subcycling, exchange against its exact solution, the CG
+Crank–Nicolson solve against the direct one."""
 
 import numpy as np
 import pytest
@@ -109,19 +110,124 @@ def test_total_myosin_conserved_with_inward_flow(dg, free_order):
     assert my.maxima(m, b)[0] > my.maxima(*my.initial())[0]  # contraction concentrates m
 
 
-def test_cfl_error_states_stable_dt():
+def test_step_subcycles_above_stable_dt():
     net = network(2)
     u = p2_field(net, rotation)
     for dg in (0, 1):
         my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
         m, b = my.initial()
         sdt = my.stable_dt(u)
-        my.step(m, b, u, sdt)  # at the limit: fine
-        with pytest.raises(CFLError) as ei:
-            my.step(m, b, u, 1.5 * sdt)
-        assert ei.value.stable_dt == pytest.approx(sdt)
-        assert f"{sdt:.4g}" in str(ei.value)
+        assert my.last_substeps == 1
+        my.step(m, b, u, sdt)  # at the limit: one step
+        assert my.last_substeps == 1
+        my.step(m, b, u, 1.5 * sdt)  # used to raise CFLError
+        assert my.last_substeps == 2
+        with pytest.raises(CFLError) as ei:  # a blown-up velocity still stops the run, naming the stable dt
+            my.step(m, b, u * 1e9, 1.5 * sdt)
+        assert ei.value.stable_dt == pytest.approx(sdt / 1e9)
+        assert f"{sdt / 1e9:.4g}" in str(ei.value)
     assert FEMMyosin(net.mesh, PASSIVE, net).stable_dt(np.zeros(net.n_dofs)) == np.inf
+
+
+def test_p0_stable_dt_is_the_sharp_positivity_bound():
+    # one P0 step at the bound keeps every m ≥ 0 non-negative (random fields and each cell's
+    # indicator); 1 % above it the indicator of the limiting cell goes negative
+    net = network(3)
+    u = p2_field(net, lambda x, y: rotation(x, y) - 0.6 * np.array([x - 0.4, y - 0.55]))  # converging
+    my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=0)
+    dt = my.stable_dt(u)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        assert my.advect(rng.random(my.n_m), u, dt).min() >= 0
+    k = np.argmin(my.areas / np.maximum(my._outflow(u), 1e-300))
+    e = np.zeros(my.n_m)
+    e[k] = 1.0
+    assert my.advect(e, u, dt).min() >= -1e-15
+    assert my.advect(e, u, 1.01 * dt)[k] < 0
+
+
+def _rotating_exchange(net, dg, factor, T):
+    u = p2_field(net, rotation)
+    my = FEMMyosin(net.mesh, Myosin(alpha=0.8, beta=0.5, d0=0.003), net, dg_order=dg)
+    m = my.project_bound(lambda x, y: bump(x, y, (0.5, 0.3)))
+    xb = my.b_basis.doflocs
+    b = 0.5 * Spot(center=(0.5, 0.6), width=0.1)(xb[0], xb[1])
+    n = int(np.ceil(T / (factor * my.stable_dt(u))))
+    subs = set()
+    for _ in range(n):
+        m, b = my.step(m, b, u, T / n)
+        subs.add(my.last_substeps)
+    return my, m, b, subs, net.spacing
+
+
+@pytest.mark.parametrize("dg,levels,T,order_min,err_max", [
+    (0, (3, 4, 5), 0.3, 0.85, 0.02),   # measured 0.90 (pairwise 0.87, 0.92), finest 1.6 % of ‖m‖
+    (1, (3, 4), 0.6, 0.95, 0.02),      # measured 1.07 (0.99 from level 4 to 5), finest 1.2 %
+])
+def test_subcycled_step_converges_to_the_fine_dt_result(dg, levels, T, order_min, err_max):
+    # dt ≈ 10× the stable dt (9–10 substeps, one CN step) against dt = stable dt / 4 on the same
+    # mesh: first order with dt ∝ h (Lie splitting; P0 upwind at another Courant number)
+    hs, errs = [], []
+    for r in levels:
+        net = network(r)
+        my, m, b, subs, h = _rotating_exchange(net, dg, 10.0, T)
+        _, mf, bf, subsf, _ = _rotating_exchange(net, dg, 0.25, T)
+        assert min(subs) >= 9 and subsf == {1}
+        dm, db = m - mf, b - bf
+        hs.append(h)
+        errs.append(np.sqrt(dm @ (my.Mm @ dm) + db @ (my.Mb @ db)))
+    order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert order > order_min, (order, errs)
+    assert errs[-1] < err_max * np.sqrt(mf @ (my.Mm @ mf)), errs
+
+
+@pytest.mark.parametrize("dg,free_order", [(0, 1), (0, 2), (1, 1), (1, 2)])
+def test_subcycled_contraction_conserves_total_myosin(dg, free_order):
+    net = network(3)
+    u = p2_field(net, lambda x, y: -np.array([x - 0.5, y - 0.5]) * (1 + np.array([y, x])))
+    myo = Myosin(alpha=1.0, beta=0.5, d0=0.01, bound=(Spot(center=(0.4, 0.6)),), free=(Spot(width=0.2),))
+    my = FEMMyosin(net.mesh, myo, net, dg_order=dg, free_order=free_order)
+    passive = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg, free_order=free_order)
+    m, b = my.initial()
+    t0 = my.total(m, b)
+    dt = 10 * my.stable_dt(u)
+    for _ in range(6):
+        m, b = my.step(m, b, u, dt)
+        assert my.last_substeps == 10
+    assert abs(my.total(m, b) / t0 - 1) < 1e-12
+    assert my.maxima(m, b)[0] > my.maxima(*my.initial())[0]  # contraction concentrates m
+    if dg == 0:  # the subcycled P0 transport alone keeps m ≥ 0
+        m0 = my.initial()[0]
+        assert passive.advect_subcycled(m0, u, dt).min() >= 0 and passive.last_substeps == 10
+
+
+@pytest.mark.parametrize("dg,free_order", [(0, 1), (0, 2), (1, 1), (1, 2)])
+def test_cg_crank_nicolson_agrees_with_the_direct_solve(dg, free_order):
+    # CG to the default rtol 1e-10 against the sparse LU, over steps with dt changing every step
+    net = network(3)
+    myo = Myosin(alpha=0.5623, beta=0.3, d0=0.01, bound=(Spot(center=(0.4, 0.6)),), free=(Spot(width=0.2),))
+    cg = FEMMyosin(net.mesh, myo, net, dg_order=dg, free_order=free_order)
+    lu = FEMMyosin(net.mesh, myo, net, dg_order=dg, free_order=free_order, free_solver="direct")
+    m, b = cg.initial()
+    rng = np.random.default_rng(2)
+    m, b = m + 0.2 * rng.random(m.shape), b + 0.2 * rng.random(b.shape)
+    m2, b2 = m.copy(), b.copy()
+    t0 = cg.total(m, b)
+    for dt in (1e-3, 3e-3, 2e-2, 0.1, 1.0, 1e-4):
+        m, b = cg.react_diffuse(m, b, dt)
+        m2, b2 = lu.react_diffuse(m2, b2, dt)
+        scale = max(np.abs(m2).max(), np.abs(b2).max())
+        assert np.abs(m - m2).max() < 1e-9 * scale and np.abs(b - b2).max() < 1e-9 * scale
+        assert abs(cg.total(m, b) / t0 - 1) < 1e-14
+        assert 0 < cg.last_cg_iterations < 100
+
+
+def test_unknown_free_solver_and_bad_tolerance_are_refused():
+    net = network(1)
+    with pytest.raises(ValueError, match="cg, direct"):
+        FEMMyosin(net.mesh, PASSIVE, net, free_solver="lu")
+    with pytest.raises(ValueError, match="tolerance"):
+        FEMMyosin(net.mesh, PASSIVE, net, free_tol=0.0)
 
 
 def test_p0_positive_and_p1dg_stable_at_cfl_limit():

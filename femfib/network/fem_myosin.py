@@ -14,10 +14,22 @@ One step (Lie splitting, first order in dt for the coupling):
     1. advection of m with the velocity u held fixed: upwind DG. The facet fluxes are the exact
        integrals of u·n over each facet (u·n is quadratic along a facet for P2: Simpson's rule
        on the nodal values), so P0 is conservative to round-off. Forward Euler (P0) or SSP-RK2
-       (P1-DG, upwinding pointwise at 3 Gauss points per facet), explicit: ``stable_dt(u)``.
-    2. exchange and diffusion for (m, b), linear with constant coefficients: Crank–Nicolson on the
-       block system with consistent mass matrices, factored once per dt. Its column sums vanish,
-       so ∫(m + b) is kept to solver round-off; step 1 changes it only by the outflow.
+       (P1-DG, upwinding pointwise at 3 Gauss points per facet), explicit: ``stable_dt(u)`` is
+       the P0 positivity bound (sharp: every m ≥ 0 stays ≥ 0, and not above it), P1-DG a fraction
+       of it. A longer step dt is taken as n = ⌈dt / stable_dt(u)⌉ equal substeps
+       (``last_substeps`` = n).
+    2. exchange and diffusion for (m, b) over the whole dt, linear with constant coefficients:
+       Crank–Nicolson on the block system with consistent mass matrices. The bound block is
+       Mm (block diagonal), so m⁺ is eliminated exactly and the free myosin solves the SPD Schur
+       complement S b⁺ = g, S = (1 + dtβ/2) Mb + (dt d0/2) Kb − c Cᵀ Mm⁻¹ C (c < dtβ/2), a small
+       perturbation of the mass matrix: Jacobi-preconditioned CG warm-started from b, to a
+       relative residual ``free_tol`` (``free_solver="cg"``, no factorisation, any dt; S is
+       refilled on a fixed sparsity pattern when dt changes). The CN matrix has zero column sums,
+       so the exact solution keeps ∫(m + b); the CG residual r changes it by Σ r, which a final
+       correction along the constant mode removes (the S-orthogonal projection of the error on
+       the constants: it lowers the error's S-norm and restores ∫(m + b) to round-off).
+       ``free_solver="direct"`` keeps the sparse LU of the block system, factored per dt value.
+       Step 1 changes ∫(m + b) only by the outflow.
 """
 
 from __future__ import annotations
@@ -28,10 +40,13 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
 from skfem.helpers import dot, grad
 
-from . import CFLError
+from . import substep_count
 from .fem import dg_element
 
-__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION"]
+__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "FREE_SOLVERS"]
+
+#: how the Crank–Nicolson exchange–diffusion system is solved
+FREE_SOLVERS = ("cg", "direct")
 
 #: P1-DG with SSP-RK2 takes this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
 P1DG_CFL_FRACTION = 0.3
@@ -55,9 +70,25 @@ class FEMMyosin:
 
     ``velocity_basis``: the network's vector CellBasis (or the FEMNetwork itself); the velocity
     ``u`` passed to ``step`` and ``stable_dt`` is a dof vector of that basis (P1 or P2 Lagrange).
+    ``free_solver``: "cg" (the default) or "direct"; ``free_tol``: CG's relative residual.
+    ``last_substeps``: advection substeps of the last ``step``; ``last_cg_iterations``: CG
+    iterations of its exchange–diffusion solve.
+
+    The default ``free_tol`` = 1e-10 keeps the solver error per step 1e-10 relative: over the
+    5·10⁴ steps of the longest runs (the flagship at dt = 1e-3) at most 5·10⁻⁶, far below the
+    splitting's own O(dt) error.
     """
 
-    def __init__(self, mesh, myosin, velocity_basis, dg_order: int = 0, free_order: int = 1):
+    def __init__(self, mesh, myosin, velocity_basis, dg_order: int = 0, free_order: int = 1,
+                 free_solver: str = "cg", free_tol: float = 1e-10):
+        if free_solver not in FREE_SOLVERS:
+            raise ValueError(f"free-myosin solver must be one of {', '.join(FREE_SOLVERS)}, got {free_solver!r}")
+        if not 0 < free_tol < 1:
+            raise ValueError(f"free-myosin solver tolerance must be in (0, 1), got {free_tol!r}")
+        self.free_solver, self.free_tol = free_solver, float(free_tol)
+        self.last_substeps = 1
+        self.last_cg_iterations = 0
+        self._schur = None
         if dg_order not in (0, 1):
             raise ValueError(f"bound-myosin DG order must be 0 or 1, got {dg_order}")
         if free_order not in (1, 2):
@@ -167,8 +198,8 @@ class FEMMyosin:
 
     # -- advection ---------------------------------------------------------------------------
 
-    def _advect_p0(self, m, u, dt):
-        phi = self.facet_fluxes(u)
+    def _advect_p0(self, m, u, dt, phi=None):
+        phi = self.facet_fluxes(u) if phi is None else phi
         t0, t1 = self.f2t
         mup = np.where(phi > 0, m[t0], np.where(self.interior, m[np.maximum(t1, 0)], 0.0))
         F = phi * mup
@@ -229,6 +260,16 @@ class FEMMyosin:
         m = np.asarray(m, dtype=float)
         return self._advect_p0(m, u, dt) if self.dg_order == 0 else self._advect_p1(m, u, dt)
 
+    def advect_subcycled(self, m, u, dt):
+        """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
+        m = np.asarray(m, dtype=float)
+        n = substep_count(dt, self.stable_dt(u), " (FEM, P%d-DG)" % self.dg_order)
+        self.last_substeps = n
+        phi = self.facet_fluxes(u) if self.dg_order == 0 else None
+        for _ in range(n):
+            m = self._advect_p0(m, u, dt / n, phi) if self.dg_order == 0 else self._advect_p1(m, u, dt / n)
+        return m
+
     # -- exchange and diffusion --------------------------------------------------------------
 
     def _cn_system(self, dt):
@@ -244,10 +285,74 @@ class FEMMyosin:
             self._cn[key] = (spla.splu(lhs), rhs)
         return self._cn[key]
 
+    def _mm_inverse(self, r):
+        """Mm⁻¹ r (Mm diagonal for P0, 3×3 blocks for P1-DG)."""
+        return r / self.areas if self.dg_order == 0 else self._minv(r)
+
+    def _schur_parts(self):
+        """Mb, Kb and Q = Cᵀ Mm⁻¹ C on one sparsity pattern: (pattern, data of Mb, Kb, Q, diagonal positions)."""
+        if self._schur is None:
+            Q = (self.Cmb.T @ (self._mm_inverse_matrix() @ self.Cmb)).tocsr()
+            parts = [X.tocsr() for X in (self.Mb, self.Kb, Q)]
+            for X in parts:
+                X.sum_duplicates()
+            ones = [sp.csr_matrix((np.ones(X.nnz), X.indices, X.indptr), shape=X.shape) for X in parts]
+            pattern = (ones[0] + ones[1] + ones[2]).tocsr()  # positive data: no cancellation
+            pattern.sum_duplicates()
+            pattern.sort_indices()
+            n = pattern.shape[0]
+            keys = np.repeat(np.arange(n), np.diff(pattern.indptr)) * n + pattern.indices
+            data = []
+            for X in parts:
+                xk = np.repeat(np.arange(n), np.diff(X.indptr)) * n + X.indices
+                d = np.zeros(pattern.nnz)
+                d[np.searchsorted(keys, xk)] = X.data
+                data.append(d)
+            diag = np.searchsorted(keys, np.arange(n) * n + np.arange(n))
+            self._schur = (pattern, *data, diag)
+        return self._schur
+
+    def _mm_inverse_matrix(self) -> sp.csr_matrix:
+        if self.dg_order == 0:
+            return sp.diags(1.0 / self.areas).tocsr()
+        nt = self.n_cells
+        idx = 3 * np.arange(nt)[:, None] + np.arange(3)[None, :]
+        rows = np.repeat(idx, 3, axis=1).ravel()
+        cols = np.tile(idx, (1, 3)).ravel()
+        return sp.csr_matrix((self._Minv_local.ravel(), (rows, cols)), shape=(3 * nt, 3 * nt))
+
+    def _react_diffuse_cg(self, m, b, dt):
+        a, be, d0 = 0.5 * dt * self.alpha, 0.5 * dt * self.beta, 0.5 * dt * self.d0
+        pattern, dM, dK, dQ, diag = self._schur_parts()
+        c = a * be / (1 + a)
+        S = sp.csr_matrix(((1 + be) * dM + d0 * dK - c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        T = sp.csr_matrix(((1 - be) * dM - d0 * dK + c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
+        dinv = 1.0 / S.data[diag]
+        pre = spla.LinearOperator(S.shape, matvec=lambda x: dinv * x, dtype=float)
+        count = [0]
+
+        def counter(_):
+            count[0] += 1
+
+        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=1000, callback=counter)
+        if info != 0:
+            raise RuntimeError(f"free-myosin CG did not reach rtol {self.free_tol:g} in 1000 iterations (dt = {dt:.4g})")
+        self.last_cg_iterations = count[0]
+        m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
+        # conservative correction along the constants: b1 += δ, m1 += κ δ changes ∫(m + b) by (1 + κ)|Ω| δ
+        kappa = be / (1 + a)
+        defect = self.total(m, b) - self.total(m1, b1)
+        delta = defect / ((1 + kappa) * self.wb.sum())
+        return m1 + kappa * delta, b1 + delta
+
     def react_diffuse(self, m, b, dt):
         """Crank–Nicolson step of the exchange and the free-myosin diffusion."""
         if self.alpha == 0 and self.beta == 0 and self.d0 == 0:
             return m, b
+        m, b = np.asarray(m, dtype=float), np.asarray(b, dtype=float)
+        if self.free_solver == "cg":
+            return self._react_diffuse_cg(m, b, dt)
         lu, rhs = self._cn_system(dt)
         x = lu.solve(rhs @ np.concatenate([m, b]))
         return x[: self.n_m], x[self.n_m:]
@@ -255,10 +360,8 @@ class FEMMyosin:
     # -- the interface -----------------------------------------------------------------------
 
     def step(self, m, b, u, dt):
-        sdt = self.stable_dt(u)
-        if dt > sdt * (1 + 1e-12):
-            raise CFLError(dt, sdt, " (FEM, P%d-DG)" % self.dg_order)
-        m = self.advect(m, u, dt)
+        """(m, b) after dt: advection with u held fixed (subcycled), then one CN step of dt."""
+        m = self.advect_subcycled(m, u, dt)
         return self.react_diffuse(m, np.asarray(b, dtype=float), dt)
 
     def initial(self, myosin=None):
