@@ -102,6 +102,8 @@ class FEMMyosin:
 
         # velocity dofs at vertices and facet midpoints
         self.vertex_vdofs = vb.nodal_dofs.T  # (nv, 2)
+        self._n_udofs = vb.N
+        self._flux_op = self._gauss_ops = None  # sparse u ↦ facet fluxes, built on first use
         fd = vb.facet_dofs
         self.facet_vdofs = fd.T if fd.shape[0] == 2 else None  # P2: (nf, 2); P1: None
         if self.facet_vdofs is None and vb.elem.elem.__class__ is not ElementTriP1:
@@ -154,31 +156,45 @@ class FEMMyosin:
 
     # -- velocity on facets ------------------------------------------------------------------
 
-    def _facet_nodal(self, u):
-        """(u at facet start, midpoint, end), each (nf, 2)."""
-        u = np.asarray(u)
-        uv = u[self.vertex_vdofs]
-        ua, ub = uv[self.mesh.facets[0]], uv[self.mesh.facets[1]]
-        um = u[self.facet_vdofs] if self.facet_vdofs is not None else 0.5 * (ua + ub)
-        return ua, um, ub
+    def _normal_velocity_operator(self, wa, wm, wb) -> sp.csr_matrix:
+        """Sparse (nf × velocity dofs) map u ↦ Σ_node w_node (u_node · n) per facet, the nodes being
+        its start vertex, midpoint and end vertex (P1 velocity: the midpoint is the mean of the ends)."""
+        nf = self.mesh.facets.shape[1]
+        dofs_v = self.vertex_vdofs
+        nodes = [(dofs_v[self.mesh.facets[0]], wa), (dofs_v[self.mesh.facets[1]], wb)]
+        if self.facet_vdofs is not None:
+            nodes.append((self.facet_vdofs, wm))
+        else:
+            nodes = [(d, w + 0.5 * wm) for d, w in nodes]
+        rows, cols, vals = [], [], []
+        for dofs, w in nodes:
+            for c in range(2):
+                rows.append(np.arange(nf))
+                cols.append(dofs[:, c])
+                vals.append(w * self.normals[c])
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(nf, self._n_udofs))
 
     def facet_fluxes(self, u) -> np.ndarray:
-        """∫_f u·n ds for every facet, n pointing out of f2t[0] (exact for P1/P2 velocity)."""
-        ua, um, ub = self._facet_nodal(u)
-        un = ((ua + 4.0 * um + ub) * self.normals.T).sum(axis=1)
-        return self.flen * un / 6.0
+        """∫_f u·n ds for every facet, n pointing out of f2t[0] (exact for P1/P2 velocity: Simpson)."""
+        if self._flux_op is None:
+            self._flux_op = self._normal_velocity_operator(self.flen / 6, 4 * self.flen / 6, self.flen / 6)
+        return self._flux_op @ np.asarray(u)
 
     def _facet_un_gauss(self, u):
         """u·n at the 3 Gauss points of each facet: (nf, 3)."""
-        ua, um, ub = self._facet_nodal(u)
-        s = _GAUSS_S[None, :, None]
-        uq = (ua[:, None] * (1 - s) * (1 - 2 * s) + um[:, None] * 4 * s * (1 - s) + ub[:, None] * s * (2 * s - 1))
-        return (uq * self.normals.T[:, None, :]).sum(axis=2)
+        if self._gauss_ops is None:
+            self._gauss_ops = [self._normal_velocity_operator(np.full_like(self.flen, (1 - s) * (1 - 2 * s)),
+                                                              np.full_like(self.flen, 4 * s * (1 - s)),
+                                                              np.full_like(self.flen, s * (2 * s - 1)))
+                               for s in _GAUSS_S]
+        u = np.asarray(u)
+        return np.stack([op @ u for op in self._gauss_ops], axis=1)
 
-    def _outflow(self, u) -> np.ndarray:
-        """Σ over the facets of each triangle of its outgoing flux."""
+    def _outflow(self, u, phi=None) -> np.ndarray:
+        """Σ over the facets of each triangle of its outgoing flux (``phi``: P0 facet fluxes, if known)."""
         if self.dg_order == 0:
-            phi = self.facet_fluxes(u)
+            phi = self.facet_fluxes(u) if phi is None else phi
             pos, neg = np.maximum(phi, 0.0), np.maximum(-phi, 0.0)
         else:
             un = self._facet_un_gauss(u)
@@ -188,10 +204,14 @@ class FEMMyosin:
         out += np.bincount(self.f2t[1][self.interior], neg[self.interior], minlength=self.n_cells)
         return out
 
-    def stable_dt(self, u) -> float:
-        """P0: min |K| / Σ outgoing facet fluxes (forward Euler keeps m ≥ 0 and is stable);
-        P1-DG: P1DG_CFL_FRACTION of that (SSP-RK2)."""
-        out = self._outflow(u)
+    def stable_dt(self, u, phi=None) -> float:
+        """P0: min |K| / Σ outgoing facet fluxes. This is the positivity bound of the forward Euler
+        upwind step, and sharp: the step's coefficient of m_K on itself is 1 − dt Σ out / |K|, its
+        others are inflows (≥ 0), so every m ≥ 0 stays ≥ 0 up to this dt and the indicator of the
+        limiting triangle goes negative above it (bounded, smooth data stay stable up to 1.88× it,
+        measured in studies/stability_maps, but not m ≥ 0).
+        P1-DG: P1DG_CFL_FRACTION of that (SSP-RK2; no positivity claim, L2-stable)."""
+        out = self._outflow(u, phi)
         with np.errstate(divide="ignore"):
             dt = np.where(out > 0, self.areas / np.where(out > 0, out, 1.0), np.inf).min()
         return float(dt if self.dg_order == 0 else P1DG_CFL_FRACTION * dt)
@@ -263,9 +283,9 @@ class FEMMyosin:
     def advect_subcycled(self, m, u, dt):
         """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
         m = np.asarray(m, dtype=float)
-        n = substep_count(dt, self.stable_dt(u), " (FEM, P%d-DG)" % self.dg_order)
-        self.last_substeps = n
         phi = self.facet_fluxes(u) if self.dg_order == 0 else None
+        n = substep_count(dt, self.stable_dt(u, phi), " (FEM, P%d-DG)" % self.dg_order)
+        self.last_substeps = n
         for _ in range(n):
             m = self._advect_p0(m, u, dt / n, phi) if self.dg_order == 0 else self._advect_p1(m, u, dt / n)
         return m
