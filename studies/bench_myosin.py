@@ -15,7 +15,7 @@ myosin. Per case, the median wall time of:
                      Jacobi-CG on the Schur complement, warm-started from b), dt changing every step
     after, CN only   its exchange–diffusion part (``react_diffuse``) alone
 and, at dt = 5× the bound-myosin stable dt, the number of advection substeps and the cost of the
-subcycled step. Every time is also given as a multiple of one network solve. The FEM rows also
+subcycled step (dt itself is then large: the FEM CG needs more iterations). Every time is also given as a multiple of one network solve. The FEM rows also
 report the CG iterations of the exchange–diffusion solve.
 
 Timings on a shared machine are upper bounds.
@@ -93,6 +93,8 @@ def case(method: str, resolution: int, repeats: int, myosin_order: int = 0) -> d
     row["dt_5x_cfl"] = dt5
     row["after_5x_cfl_ms"] = _median_ms(lambda k: new.step(m, b, u, dt5), repeats)
     row["substeps_5x_cfl"] = new.last_substeps
+    if hasattr(new, "last_cg_iterations"):
+        row["cg_iterations_5x_cfl"] = new.last_cg_iterations
     s = row["solve_ms"]
     for key in ("before_fixed_dt", "before_varying_dt", "after", "after_cn", "after_5x_cfl"):
         row[f"{key}_per_solve"] = row[f"{key}_ms"] / s
@@ -113,14 +115,14 @@ def main(argv=None):
     OUT.mkdir(parents=True, exist_ok=True)
     write_csv(OUT / "bench_myosin.csv", rows)
     head = (f"{'case':<18}{'unknowns':>9}{'solve ms':>10} | {'before ms (×solve)':>20}{'before, dt varies':>20} | "
-            f"{'after ms (×solve)':>19}{'CN only':>16}{'CG it':>6} | {'5×CFL: substeps':>15}{'ms (×solve)':>16}")
+            f"{'after ms (×solve)':>19}{'CN only':>16}{'CG it':>6} | {'5×CFL: substeps':>15}{'ms (×solve)':>16}{'CG it':>6}")
     print(head)
     print("-" * len(head))
     for r in rows:
         f = lambda k: f"{r[k + '_ms']:.3g} ({r[k + '_per_solve']:.2g})"
         print(f"{r['case']:<18}{r['unknowns']:>9}{r['solve_ms']:>10.3g} | {f('before_fixed_dt'):>20}"
               f"{f('before_varying_dt'):>20} | {f('after'):>19}{f('after_cn'):>16}{r.get('cg_iterations', ''):>6} | "
-              f"{r['substeps_5x_cfl']:>15}{f('after_5x_cfl'):>16}")
+              f"{r['substeps_5x_cfl']:>15}{f('after_5x_cfl'):>16}{r.get('cg_iterations_5x_cfl', ''):>6}")
     print(f"(median of {args.repeats} steps, dt = {DT:g} varied by 1 % per step where it varies; "
           f"timings on a shared machine are upper bounds; table in {OUT / 'bench_myosin.csv'})")
 

@@ -108,32 +108,40 @@ class FDMyosin:
         rate = max(ox.max(), oy.max())
         return np.inf if rate == 0 else 1.0 / rate
 
-    def advect(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
-        """One CTU step of ∂m/∂t + div(u m) = 0 with inflow m = 0."""
+    def _upwind_parts(self, w: np.ndarray):
+        u, v = self.grid.split(w)
+        return np.maximum(u, 0), np.minimum(u, 0), np.maximum(v, 0), np.minimum(v, 0)
+
+    def advect(self, m: np.ndarray, w: np.ndarray, dt: float, parts=None) -> np.ndarray:
+        """One CTU step of ∂m/∂t + div(u m) = 0 with inflow m = 0 (``parts``: ``_upwind_parts(w)``)."""
         g = self.grid
-        u, v = g.split(w)
+        up, um, vp, vm = self._upwind_parts(w) if parts is None else parts
         hx, hy = g.hx, g.hy
-        mp = np.pad(m, 1)  # zero ghost cells: inflow brings no myosin
+        mp = np.zeros((g.Nx + 2, g.Ny + 2))  # zero ghost cells: inflow brings no myosin
+        mp[1:-1, 1:-1] = m
         # donor-cell fluxes through every face
         left, right = mp[:-1, 1:-1], mp[1:, 1:-1]  # cells either side of each x-face, (Nx+1, Ny)
         below, above = mp[1:-1, :-1], mp[1:-1, 1:]  # cells either side of each y-face, (Nx, Ny+1)
-        F = np.maximum(u, 0) * left + np.minimum(u, 0) * right
-        G = np.maximum(v, 0) * below + np.minimum(v, 0) * above
+        F = up * left + um * right
+        G = vp * below + vm * above
         # transverse (corner) corrections: the upwind state moved by half the transverse flux difference
-        dGy = np.pad((G[:, 1:] - G[:, :-1]) / hy, 1)  # per cell, zero in ghosts
-        dFx = np.pad((F[1:, :] - F[:-1, :]) / hx, 1)
+        dGy = np.zeros_like(mp)  # per cell, zero in ghosts
+        dGy[1:-1, 1:-1] = (G[:, 1:] - G[:, :-1]) / hy
+        dFx = np.zeros_like(mp)
+        dFx[1:-1, 1:-1] = (F[1:, :] - F[:-1, :]) / hx
         left_t, right_t = dGy[:-1, 1:-1], dGy[1:, 1:-1]
         below_t, above_t = dFx[1:-1, :-1], dFx[1:-1, 1:]
-        F = (np.maximum(u, 0) * (left - 0.5 * dt * left_t) + np.minimum(u, 0) * (right - 0.5 * dt * right_t))
-        G = (np.maximum(v, 0) * (below - 0.5 * dt * below_t) + np.minimum(v, 0) * (above - 0.5 * dt * above_t))
+        F = (up * (left - 0.5 * dt * left_t) + um * (right - 0.5 * dt * right_t))
+        G = (vp * (below - 0.5 * dt * below_t) + vm * (above - 0.5 * dt * above_t))
         return m - dt * ((F[1:, :] - F[:-1, :]) / hx + (G[:, 1:] - G[:, :-1]) / hy)
 
     def advect_subcycled(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
         """m after time dt of CTU advection in n = ⌈dt / stable_dt(w)⌉ equal substeps (``last_substeps``)."""
         n = substep_count(dt, self.stable_dt(w), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
         self.last_substeps = n
+        parts = self._upwind_parts(w)
         for _ in range(n):
-            m = self.advect(m, w, dt / n)
+            m = self.advect(m, w, dt / n, parts)
         return m
 
     # exchange and diffusion -----------------------------------------------------------------
