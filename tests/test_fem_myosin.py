@@ -277,3 +277,18 @@ def test_initial_and_output_shapes():
         assert my.wm @ m == pytest.approx(np.pi * 0.1**2, rel=2e-3)
         # the network load takes m as is
         assert net.myosin_load(m).shape == (net.n_dofs,)
+
+
+def test_cg_that_stalls_falls_back_to_the_direct_solve(monkeypatch):
+    import femfib.network.fem_myosin as fem_myosin
+
+    net = network(2)
+    myo = Myosin(alpha=0.5623, beta=0.3, d0=0.01, bound=(Spot(center=(0.4, 0.6)),), free=(Spot(width=0.2),))
+    cg = FEMMyosin(net.mesh, myo, net, free_order=2)
+    lu = FEMMyosin(net.mesh, myo, net, free_order=2, free_solver="direct")
+    m, b = cg.initial()
+    monkeypatch.setattr(fem_myosin, "CG_MAX_ITERATIONS", 2)
+    (m1, b1), (m2, b2) = cg.react_diffuse(m, b, 50.0), lu.react_diffuse(m, b, 50.0)
+    assert cg.last_cg_iterations == 2
+    assert np.abs(m1 - m2).max() < 1e-12 and np.abs(b1 - b2).max() < 1e-12
+    assert abs(cg.total(m1, b1) / cg.total(m, b) - 1) < 1e-14

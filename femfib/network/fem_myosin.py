@@ -47,6 +47,8 @@ __all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "FREE_SOLVERS"]
 
 #: how the Crank–Nicolson exchange–diffusion system is solved
 FREE_SOLVERS = ("cg", "direct")
+#: CG iterations after which a step's exchange–diffusion system is solved directly instead
+CG_MAX_ITERATIONS = 500
 
 #: P1-DG with SSP-RK2 takes this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
 P1DG_CFL_FRACTION = 0.3
@@ -355,11 +357,14 @@ class FEMMyosin:
         def counter(_):
             count[0] += 1
 
-        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=1000, callback=counter)
-        if info != 0:
-            raise RuntimeError(f"free-myosin CG did not reach rtol {self.free_tol:g} in 1000 iterations (dt = {dt:.4g})")
+        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=CG_MAX_ITERATIONS, callback=counter)
         self.last_cg_iterations = count[0]
-        m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
+        if info == 0:
+            m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
+        else:  # only for dt d0 / h² in the hundreds: solve that step directly
+            lu, rhs = self._cn_system(dt)
+            x = lu.solve(rhs @ np.concatenate([m, b]))
+            m1, b1 = x[: self.n_m], x[self.n_m:]
         # conservative correction along the constants: b1 += δ, m1 += κ δ changes ∫(m + b) by (1 + κ)|Ω| δ
         kappa = be / (1 + a)
         defect = self.total(m, b) - self.total(m1, b1)

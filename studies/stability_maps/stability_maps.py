@@ -17,11 +17,18 @@ Each cell is classified as
     accurate       finished and within 1 % of that reference.
 The paper's operating points (ξ = 0.018 and 0.035 at dt = 1e-3; Fig 6 at dt = 5e-5) are marked.
 
-Map C — the CFL limit of the bound-myosin transport, measured: for a uniform velocity of speed
-s, the largest dt for which the explicit step stays bounded, against the predicted limit
-(FD CTU: max(|u|, |v|) dt/h ≤ 1; FEM DG-P0: dt ≤ |K| / Σ outflow).
+Map C — the CFL limit of the bound-myosin transport, measured against the predicted
+``stable_dt`` (FD CTU: dt · max over cells of max(x-outflow/hx, y-outflow/hy) ≤ 1, the paper's
+max(|u|, |v|) dt/h ≤ 1 for a uniform or rotating flow; FEM DG-P0: dt ≤ |K| / Σ outflow; P1-DG: 0.3×
+that), by two criteria (column ``criterion``):
+    bounded    a smooth bump under a solid-body rotation stays bounded by its initial maximum
+               and ≥ 0 over 400 steps (P1-DG, which has no limiter: its L2 norm does not grow);
+    positive   one step maps every m ≥ 0 to m ≥ 0 (the image of every cell's indicator ≥ 0),
+               for the rotation, a contracting flow (the network's response to a myosin spot)
+               and the reverse, diverging flow.
+``stable_dt`` is the positivity bound: the transports subcycle a longer step with it.
 
-    python -m studies.stability_maps.stability_maps --preset paper
+    python -m studies.stability_maps.stability_maps --preset paper [--maps C]
 """
 
 from __future__ import annotations
@@ -177,9 +184,86 @@ def map_C(p: Preset):
             measured = _largest_stable(lambda dt: _bounded(lambda m, dt: fm.advect(m, u, dt), m0f, dt), predicted)
             rows.append({"map": "C", "method": "fem-dg-p0", "rotation_rate": omega, "predicted_dt": predicted,
                          "measured_dt": measured, "measured_over_predicted": measured / predicted})
+            # P1-DG: no limiter, so the criterion is that its L2 norm does not grow
+            f1 = FEMMyosin(mesh, Myosin(alpha=0, beta=0, d0=0), net, dg_order=1)
+            m1 = f1.project_bound(lambda x, y: bump(x, y))
+            predicted = f1.stable_dt(u)
+            l2 = lambda m: float(np.sqrt(m @ (f1.Mm @ m)))
+            measured = _largest_stable(lambda dt: _l2_bounded(lambda m, dt: f1.advect(m, u, dt), m1, dt, l2), predicted)
+            rows.append({"map": "C", "method": "fem-dg-p1", "criterion": "bounded", "rotation_rate": omega,
+                         "predicted_dt": predicted, "measured_dt": measured, "measured_over_predicted": measured / predicted})
     except Exception as e:  # the FEM part needs gmsh; report rather than lose map C
         rows.append({"map": "C", "method": "fem-dg-p0", "error": repr(e)})
+    for r in rows:
+        r.setdefault("criterion", "bounded")
+    return rows + map_C_positivity(p)
+
+
+def map_C_positivity(p: Preset):
+    """The largest dt for which one explicit step keeps every m ≥ 0 non-negative, measured by
+    probing, against stable_dt: FD CTU (and the paper's max(|u|, |v|) dt/h bound) and FEM DG-P0."""
+    from femfib.network.fd import FDNetwork, StaggeredGrid
+    from femfib.network.fd_myosin import FDMyosin
+    from femfib.scene import Myosin, Network, Spot
+
+    rows = []
+    g = StaggeredGrid((0, 0), (1, 1), p.grid)
+    tr = FDMyosin(g, Myosin(alpha=0, beta=0, d0=0))
+    xc, yc = np.meshgrid(*g.cell_centres(), indexing="ij")
+    xu, yu = np.meshgrid(*g.u_faces(), indexing="ij")
+    xv, yv = np.meshgrid(*g.v_faces(), indexing="ij")
+    net = FDNetwork(g, Network(MU, LAM, 1.0))
+    contraction = net.solve(net.myosin_load(Spot(center=(0.45, 0.55), width=0.15)(xc, yc)))
+    flows = {"rotation": g.join(-(yu - 0.5), xv - 0.5), "contraction": contraction, "divergence": -contraction}
+    # the CTU update of a cell reads only its 3×3 neighbourhood: indicators of every third cell in
+    # each direction have disjoint images, so 9 probes give every entry of the update matrix
+    probes = [((np.arange(g.Nx)[:, None] % 3 == a) & (np.arange(g.Ny)[None, :] % 3 == c)).astype(float)
+              for a in range(3) for c in range(3)]
+    fd_positive = lambda w, dt: min(tr.advect(e, w, dt).min() for e in probes) >= -1e-13
+    for name, w in flows.items():
+        u, v = g.split(w)
+        paper = 1.0 / max(np.abs(u).max() / g.hx, np.abs(v).max() / g.hy)
+        predicted = tr.stable_dt(w)
+        measured = _largest_stable(lambda dt: fd_positive(w, dt), predicted)
+        rows.append({"map": "C", "method": "fd-ctu", "criterion": "positive", "flow": name, "predicted_dt": predicted,
+                     "measured_dt": measured, "measured_over_predicted": measured / predicted,
+                     "paper_bound_dt": paper, "paper_bound_positive": bool(fd_positive(w, paper))})
+    try:
+        from femfib.meshes import build_mesh
+        from femfib.network.fem import FEMNetwork
+        from femfib.network.fem_myosin import FEMMyosin
+        from femfib.scene import Domain
+
+        mesh = build_mesh(Domain(), 2.0 / p.grid).to_skfem()
+        fnet = FEMNetwork(mesh, Network(MU, LAM, 1.0), order=2)
+        fm = FEMMyosin(mesh, Myosin(alpha=0, beta=0, d0=0), fnet, dg_order=0)
+        cen = mesh.p[:, mesh.t].mean(axis=1)
+        contraction = fnet.solve(fnet.myosin_load(Spot(center=(0.45, 0.55), width=0.15)(cen[0], cen[1])))
+        nodes = fnet.nodes
+        rot = np.zeros(fnet.n_dofs)
+        rot[fnet.component_dofs[:, 0]] = -(nodes[:, 1] - 0.5)
+        rot[fnet.component_dofs[:, 1]] = nodes[:, 0] - 0.5
+        eye = np.eye(fm.n_m)
+        for name, u in {"rotation": rot, "contraction": contraction, "divergence": -contraction}.items():
+            positive = lambda dt: min(fm.advect(eye[k], u, dt).min() for k in range(fm.n_m)) >= -1e-13
+            predicted = fm.stable_dt(u)
+            measured = _largest_stable(positive, predicted)
+            rows.append({"map": "C", "method": "fem-dg-p0", "criterion": "positive", "flow": name,
+                         "predicted_dt": predicted, "measured_dt": measured, "measured_over_predicted": measured / predicted})
+    except Exception as e:
+        rows.append({"map": "C", "method": "fem-dg-p0", "criterion": "positive", "error": repr(e)})
     return rows
+
+
+def _l2_bounded(step, m0, dt, norm, steps=400):
+    """True if `steps` explicit steps keep norm(m) ≤ norm(m0) (+ 1e-9)."""
+    m = m0.copy()
+    top = norm(m0)
+    for _ in range(steps):
+        m = step(m, dt)
+        if not np.isfinite(m).all() or norm(m) > 2 * top:
+            return False
+    return bool(norm(m) <= top * (1 + 1e-9))
 
 
 def _bounded(step, m0, dt, steps=400):
@@ -241,25 +325,30 @@ def _plot(outdir, rows_A, rows_B, p: Preset):
     plt.close(fig)
 
 
-def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
+def run(preset: str = "coarse", method: str = "fd", out=None, maps: str = "ABC") -> dict:
+    """Run the maps named in ``maps`` (a map left out keeps its CSV; the figure needs A and B)."""
     p = PRESETS[preset]
     outdir = output_dir(__file__, out, preset)
-    rows_A, rows_B, rows_C = map_A(p), map_B(p), map_C(p)
-    write_csv(outdir / "map_A_fig5.csv", rows_A)
-    write_csv(outdir / "map_B_fig6.csv", rows_B)
-    write_csv(outdir / "map_C_cfl.csv", rows_C)
-    try:
-        _plot(outdir, rows_A, rows_B, p)
-    except Exception as e:
-        print(f"(plot failed: {e})")
+    rows_A = map_A(p) if "A" in maps else []
+    rows_B = map_B(p) if "B" in maps else []
+    rows_C = map_C(p) if "C" in maps else []
+    for name, rows in (("map_A_fig5.csv", rows_A), ("map_B_fig6.csv", rows_B), ("map_C_cfl.csv", rows_C)):
+        write_csv(outdir / name, rows)
+    if rows_A and rows_B:
+        try:
+            _plot(outdir, rows_A, rows_B, p)
+        except Exception as e:
+            print(f"(plot failed: {e})")
     return {"paper": {"fpi_xi_max": 0.018, "fig6_dt": 5e-5},
             "femfib-fd": {"A": rows_A, "B": rows_B, "C": rows_C}}
 
 
 def main(argv=None):
-    args = cli(__doc__.splitlines()[0]).parse_args(argv)
-    res = run(args.preset, args.method, args.out)["femfib-fd"]
-    for key in ("A", "B", "C"):
+    ap = cli(__doc__.splitlines()[0])
+    ap.add_argument("--maps", default="ABC", help="which maps to run, e.g. C (default ABC)")
+    args = ap.parse_args(argv)
+    res = run(args.preset, args.method, args.out, args.maps)["femfib-fd"]
+    for key in args.maps:
         for r in res[key]:
             print({k: (f"{v:.3g}" if isinstance(v, float) else v) for k, v in r.items()})
 
