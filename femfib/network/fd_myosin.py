@@ -18,7 +18,7 @@ Each step is split (Lie, first order, as the paper's scheme):
 
 Both parts conserve Σ (m + b) hx hy when no myosin leaves through the boundary: CTU exactly, the
 CN step because the constant cosine mode carries the total and its 2×2 matrix has zero column
-sums.
+sums (the transforms' round-off in the total, about 1e-16 per step, is put back into b).
 """
 
 from __future__ import annotations
@@ -185,6 +185,8 @@ class FDMyosin:
         bh = scipy.fft.dctn(b, type=2, norm="ortho")
         m1 = scipy.fft.idctn(r11 * mh + r12 * bh, type=2, norm="ortho")
         b1 = scipy.fft.idctn(r21 * mh + r22 * bh, type=2, norm="ortho")
+        # the constant mode keeps Σ (m + b) exactly; remove the transforms' round-off from it
+        b1 += (np.sum(m) + np.sum(b) - np.sum(m1) - np.sum(b1)) / b1.size
         return m1, b1
 
     def step(self, m, b, w, dt):
