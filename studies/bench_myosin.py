@@ -14,8 +14,8 @@ myosin. Per case, the median wall time of:
     after            ``transport.step`` with the default solver (FD: DCT-II per-mode solve; FEM:
                      Jacobi-CG on the Schur complement, warm-started from b), dt changing every step
     after, CN only   its exchange–diffusion part (``react_diffuse``) alone
-and, at dt = 5× the bound-myosin stable dt, the number of advection substeps and the cost of the
-subcycled step (dt itself is then large: the FEM CG needs more iterations). Every time is also given as a multiple of one network solve. The FEM rows also
+and, with the velocity scaled so that dt = 1e-3 is 5× the bound-myosin stable dt, the number of
+advection substeps and the cost of the subcycled step. Every time is also given as a multiple of one network solve. The FEM rows also
 report the CG iterations of the exchange–diffusion solve.
 
 Timings on a shared machine are upper bounds.
@@ -89,9 +89,10 @@ def case(method: str, resolution: int, repeats: int, myosin_order: int = 0) -> d
     row["after_cn_ms"] = _median_ms(lambda k: new.react_diffuse(m, b, varying(k)), repeats)
     if hasattr(new, "last_cg_iterations"):
         row["cg_iterations"] = new.last_cg_iterations
-    dt5 = 5.0 * new.stable_dt(u)
-    row["dt_5x_cfl"] = dt5
-    row["after_5x_cfl_ms"] = _median_ms(lambda k: new.step(m, b, u, dt5), repeats)
+    # the velocity scaled so that dt = 1e-3 is 5× the bound-myosin limit (as on the refined FEM mesh)
+    u5 = u * (5.0 * new.stable_dt(u) / DT)
+    row["stable_dt_5x_cfl"] = new.stable_dt(u5)
+    row["after_5x_cfl_ms"] = _median_ms(lambda k: new.step(m, b, u5, DT), repeats)
     row["substeps_5x_cfl"] = new.last_substeps
     if hasattr(new, "last_cg_iterations"):
         row["cg_iterations_5x_cfl"] = new.last_cg_iterations
@@ -123,7 +124,7 @@ def main(argv=None):
         print(f"{r['case']:<18}{r['unknowns']:>9}{r['solve_ms']:>10.3g} | {f('before_fixed_dt'):>20}"
               f"{f('before_varying_dt'):>20} | {f('after'):>19}{f('after_cn'):>16}{r.get('cg_iterations', ''):>6} | "
               f"{r['substeps_5x_cfl']:>15}{f('after_5x_cfl'):>16}{r.get('cg_iterations_5x_cfl', ''):>6}")
-    print(f"(median of {args.repeats} steps, dt = {DT:g} varied by 1 % per step where it varies; "
+    print(f"(median of {args.repeats} steps, dt = {DT:g}, varied by 1 % per step where it varies (not at 5× CFL); "
           f"timings on a shared machine are upper bounds; table in {OUT / 'bench_myosin.csv'})")
 
 
