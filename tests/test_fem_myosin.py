@@ -292,3 +292,27 @@ def test_cg_that_stalls_falls_back_to_the_direct_solve(monkeypatch):
     assert cg.last_cg_iterations == 2
     assert np.abs(m1 - m2).max() < 1e-12 and np.abs(b1 - b2).max() < 1e-12
     assert abs(cg.total(m1, b1) / cg.total(m, b) - 1) < 1e-14
+
+
+@pytest.mark.parametrize("method", ["fem", "fd"])
+def test_a_scene_with_dt_above_the_myosin_limit_runs(method):
+    # fast contraction (μ = 0.006): dt = 0.05 is about twice the bound-myosin limit; this used to
+    # stop on CFLError at the first step
+    import femfib
+    from femfib.model import build_model
+
+    spot = [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]
+    scene = femfib.load_scene({
+        "name": "above-cfl", "network": {"mu": 0.006, "lam": 0.004},
+        "myosin": {"alpha": 0.5, "beta": 0.5, "d0": 0.002, "bound": spot, "free": spot},
+        "time": {"dt": 0.05, "end": 0.2, "save_every": 0.05},
+        "solver": {"method": method, "mesh_size": 1 / 12, "grid": 24}})
+    model = build_model(scene)
+    m, _ = model.transport.initial()
+    assert model.transport.stable_dt(model.network.solve(model.network.myosin_load(m))) < scene.time.dt / 1.5
+    run = femfib.simulate(scene, progress=False)
+    s = run.series
+    assert s["time"][-1] == pytest.approx(0.2)
+    assert np.abs(s["total_myosin"] / s["total_myosin"][0] - 1).max() < 1e-12
+    assert s["max_bound_myosin"][-1] > 4 * s["max_bound_myosin"][0]  # it contracted
+    assert run.model.transport.last_substeps >= 2

@@ -3,7 +3,7 @@
     ∂m/∂t = −div(u m) − α m + β b,      m = 0 where u·n < 0 (inflow),
     ∂b/∂t = d0 Δb + α m − β b,           ∂b/∂n = 0.
 
-Each step is split (Lie, first order, as the paper's scheme):
+Each step is split (Lie, first order, the splitting the FD reference was validated with):
 
 1. the bound myosin is advected by the first-order corner-transport-upwind (CTU) finite-volume
    scheme with the face velocities of the C grid, u held fixed. ``stable_dt(u)`` is the largest
