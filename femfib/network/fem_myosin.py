@@ -14,10 +14,22 @@ One step (Lie splitting, first order in dt for the coupling):
     1. advection of m with the velocity u held fixed: upwind DG. The facet fluxes are the exact
        integrals of u·n over each facet (u·n is quadratic along a facet for P2: Simpson's rule
        on the nodal values), so P0 is conservative to round-off. Forward Euler (P0) or SSP-RK2
-       (P1-DG, upwinding pointwise at 3 Gauss points per facet), explicit: ``stable_dt(u)``.
-    2. exchange and diffusion for (m, b), linear with constant coefficients: Crank–Nicolson on the
-       block system with consistent mass matrices, factored once per dt. Its column sums vanish,
-       so ∫(m + b) is kept to solver round-off; step 1 changes it only by the outflow.
+       (P1-DG, upwinding pointwise at 3 Gauss points per facet), explicit: ``stable_dt(u)`` is
+       the P0 positivity bound (sharp: every m ≥ 0 stays ≥ 0, and not above it), P1-DG a fraction
+       of it. A longer step dt is taken as n = ⌈dt / stable_dt(u)⌉ equal substeps
+       (``last_substeps`` = n).
+    2. exchange and diffusion for (m, b) over the whole dt, linear with constant coefficients:
+       Crank–Nicolson on the block system with consistent mass matrices. The bound block is
+       Mm (block diagonal), so m⁺ is eliminated exactly and the free myosin solves the SPD Schur
+       complement S b⁺ = g, S = (1 + dtβ/2) Mb + (dt d0/2) Kb − c Cᵀ Mm⁻¹ C (c < dtβ/2), a small
+       perturbation of the mass matrix: Jacobi-preconditioned CG warm-started from b, to a
+       relative residual ``free_tol`` (``free_solver="cg"``, no factorisation, any dt; S is
+       refilled on a fixed sparsity pattern when dt changes). The CN matrix has zero column sums,
+       so the exact solution keeps ∫(m + b); the CG residual r changes it by Σ r, which a final
+       correction along the constant mode removes (the S-orthogonal projection of the error on
+       the constants: it lowers the error's S-norm and restores ∫(m + b) to round-off).
+       ``free_solver="direct"`` keeps the sparse LU of the block system, factored per dt value.
+       Step 1 changes ∫(m + b) only by the outflow.
 """
 
 from __future__ import annotations
@@ -28,10 +40,15 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
 from skfem.helpers import dot, grad
 
-from . import CFLError
+from . import substep_count
 from .fem import dg_element
 
-__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION"]
+__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "FREE_SOLVERS"]
+
+#: how the Crank–Nicolson exchange–diffusion system is solved
+FREE_SOLVERS = ("cg", "direct")
+#: CG iterations after which a step's exchange–diffusion system is solved directly instead
+CG_MAX_ITERATIONS = 500
 
 #: P1-DG with SSP-RK2 takes this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
 P1DG_CFL_FRACTION = 0.3
@@ -55,9 +72,25 @@ class FEMMyosin:
 
     ``velocity_basis``: the network's vector CellBasis (or the FEMNetwork itself); the velocity
     ``u`` passed to ``step`` and ``stable_dt`` is a dof vector of that basis (P1 or P2 Lagrange).
+    ``free_solver``: "cg" (the default) or "direct"; ``free_tol``: CG's relative residual.
+    ``last_substeps``: advection substeps of the last ``step``; ``last_cg_iterations``: CG
+    iterations of its exchange–diffusion solve.
+
+    The default ``free_tol`` = 1e-10 keeps the solver error per step 1e-10 relative: over the
+    5·10⁴ steps of the longest runs (the flagship at dt = 1e-3) at most 5·10⁻⁶, far below the
+    splitting's own O(dt) error.
     """
 
-    def __init__(self, mesh, myosin, velocity_basis, dg_order: int = 0, free_order: int = 1):
+    def __init__(self, mesh, myosin, velocity_basis, dg_order: int = 0, free_order: int = 1,
+                 free_solver: str = "cg", free_tol: float = 1e-10):
+        if free_solver not in FREE_SOLVERS:
+            raise ValueError(f"free-myosin solver must be one of {', '.join(FREE_SOLVERS)}, got {free_solver!r}")
+        if not 0 < free_tol < 1:
+            raise ValueError(f"free-myosin solver tolerance must be in (0, 1), got {free_tol!r}")
+        self.free_solver, self.free_tol = free_solver, float(free_tol)
+        self.last_substeps = 1
+        self.last_cg_iterations = 0
+        self._schur = None
         if dg_order not in (0, 1):
             raise ValueError(f"bound-myosin DG order must be 0 or 1, got {dg_order}")
         if free_order not in (1, 2):
@@ -71,6 +104,8 @@ class FEMMyosin:
 
         # velocity dofs at vertices and facet midpoints
         self.vertex_vdofs = vb.nodal_dofs.T  # (nv, 2)
+        self._n_udofs = vb.N
+        self._flux_op = self._gauss_ops = None  # sparse u ↦ facet fluxes, built on first use
         fd = vb.facet_dofs
         self.facet_vdofs = fd.T if fd.shape[0] == 2 else None  # P2: (nf, 2); P1: None
         if self.facet_vdofs is None and vb.elem.elem.__class__ is not ElementTriP1:
@@ -123,31 +158,45 @@ class FEMMyosin:
 
     # -- velocity on facets ------------------------------------------------------------------
 
-    def _facet_nodal(self, u):
-        """(u at facet start, midpoint, end), each (nf, 2)."""
-        u = np.asarray(u)
-        uv = u[self.vertex_vdofs]
-        ua, ub = uv[self.mesh.facets[0]], uv[self.mesh.facets[1]]
-        um = u[self.facet_vdofs] if self.facet_vdofs is not None else 0.5 * (ua + ub)
-        return ua, um, ub
+    def _normal_velocity_operator(self, wa, wm, wb) -> sp.csr_matrix:
+        """Sparse (nf × velocity dofs) map u ↦ Σ_node w_node (u_node · n) per facet, the nodes being
+        its start vertex, midpoint and end vertex (P1 velocity: the midpoint is the mean of the ends)."""
+        nf = self.mesh.facets.shape[1]
+        dofs_v = self.vertex_vdofs
+        nodes = [(dofs_v[self.mesh.facets[0]], wa), (dofs_v[self.mesh.facets[1]], wb)]
+        if self.facet_vdofs is not None:
+            nodes.append((self.facet_vdofs, wm))
+        else:
+            nodes = [(d, w + 0.5 * wm) for d, w in nodes]
+        rows, cols, vals = [], [], []
+        for dofs, w in nodes:
+            for c in range(2):
+                rows.append(np.arange(nf))
+                cols.append(dofs[:, c])
+                vals.append(w * self.normals[c])
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(nf, self._n_udofs))
 
     def facet_fluxes(self, u) -> np.ndarray:
-        """∫_f u·n ds for every facet, n pointing out of f2t[0] (exact for P1/P2 velocity)."""
-        ua, um, ub = self._facet_nodal(u)
-        un = ((ua + 4.0 * um + ub) * self.normals.T).sum(axis=1)
-        return self.flen * un / 6.0
+        """∫_f u·n ds for every facet, n pointing out of f2t[0] (exact for P1/P2 velocity: Simpson)."""
+        if self._flux_op is None:
+            self._flux_op = self._normal_velocity_operator(self.flen / 6, 4 * self.flen / 6, self.flen / 6)
+        return self._flux_op @ np.asarray(u)
 
     def _facet_un_gauss(self, u):
         """u·n at the 3 Gauss points of each facet: (nf, 3)."""
-        ua, um, ub = self._facet_nodal(u)
-        s = _GAUSS_S[None, :, None]
-        uq = (ua[:, None] * (1 - s) * (1 - 2 * s) + um[:, None] * 4 * s * (1 - s) + ub[:, None] * s * (2 * s - 1))
-        return (uq * self.normals.T[:, None, :]).sum(axis=2)
+        if self._gauss_ops is None:
+            self._gauss_ops = [self._normal_velocity_operator(np.full_like(self.flen, (1 - s) * (1 - 2 * s)),
+                                                              np.full_like(self.flen, 4 * s * (1 - s)),
+                                                              np.full_like(self.flen, s * (2 * s - 1)))
+                               for s in _GAUSS_S]
+        u = np.asarray(u)
+        return np.stack([op @ u for op in self._gauss_ops], axis=1)
 
-    def _outflow(self, u) -> np.ndarray:
-        """Σ over the facets of each triangle of its outgoing flux."""
+    def _outflow(self, u, phi=None) -> np.ndarray:
+        """Σ over the facets of each triangle of its outgoing flux (``phi``: P0 facet fluxes, if known)."""
         if self.dg_order == 0:
-            phi = self.facet_fluxes(u)
+            phi = self.facet_fluxes(u) if phi is None else phi
             pos, neg = np.maximum(phi, 0.0), np.maximum(-phi, 0.0)
         else:
             un = self._facet_un_gauss(u)
@@ -157,18 +206,22 @@ class FEMMyosin:
         out += np.bincount(self.f2t[1][self.interior], neg[self.interior], minlength=self.n_cells)
         return out
 
-    def stable_dt(self, u) -> float:
-        """P0: min |K| / Σ outgoing facet fluxes (forward Euler keeps m ≥ 0 and is stable);
-        P1-DG: P1DG_CFL_FRACTION of that (SSP-RK2)."""
-        out = self._outflow(u)
+    def stable_dt(self, u, phi=None) -> float:
+        """P0: min |K| / Σ outgoing facet fluxes. This is the positivity bound of the forward Euler
+        upwind step, and sharp: the step's coefficient of m_K on itself is 1 − dt Σ out / |K|, its
+        others are inflows (≥ 0), so every m ≥ 0 stays ≥ 0 up to this dt and the indicator of the
+        limiting triangle goes negative above it (bounded, smooth data stay stable up to 1.88× it,
+        measured in studies/stability_maps, but not m ≥ 0).
+        P1-DG: P1DG_CFL_FRACTION of that (SSP-RK2; no positivity claim, L2-stable)."""
+        out = self._outflow(u, phi)
         with np.errstate(divide="ignore"):
             dt = np.where(out > 0, self.areas / np.where(out > 0, out, 1.0), np.inf).min()
         return float(dt if self.dg_order == 0 else P1DG_CFL_FRACTION * dt)
 
     # -- advection ---------------------------------------------------------------------------
 
-    def _advect_p0(self, m, u, dt):
-        phi = self.facet_fluxes(u)
+    def _advect_p0(self, m, u, dt, phi=None):
+        phi = self.facet_fluxes(u) if phi is None else phi
         t0, t1 = self.f2t
         mup = np.where(phi > 0, m[t0], np.where(self.interior, m[np.maximum(t1, 0)], 0.0))
         F = phi * mup
@@ -229,6 +282,16 @@ class FEMMyosin:
         m = np.asarray(m, dtype=float)
         return self._advect_p0(m, u, dt) if self.dg_order == 0 else self._advect_p1(m, u, dt)
 
+    def advect_subcycled(self, m, u, dt):
+        """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
+        m = np.asarray(m, dtype=float)
+        phi = self.facet_fluxes(u) if self.dg_order == 0 else None
+        n = substep_count(dt, self.stable_dt(u, phi), " (FEM, P%d-DG)" % self.dg_order)
+        self.last_substeps = n
+        for _ in range(n):
+            m = self._advect_p0(m, u, dt / n, phi) if self.dg_order == 0 else self._advect_p1(m, u, dt / n)
+        return m
+
     # -- exchange and diffusion --------------------------------------------------------------
 
     def _cn_system(self, dt):
@@ -244,10 +307,77 @@ class FEMMyosin:
             self._cn[key] = (spla.splu(lhs), rhs)
         return self._cn[key]
 
+    def _mm_inverse(self, r):
+        """Mm⁻¹ r (Mm diagonal for P0, 3×3 blocks for P1-DG)."""
+        return r / self.areas if self.dg_order == 0 else self._minv(r)
+
+    def _schur_parts(self):
+        """Mb, Kb and Q = Cᵀ Mm⁻¹ C on one sparsity pattern: (pattern, data of Mb, Kb, Q, diagonal positions)."""
+        if self._schur is None:
+            Q = (self.Cmb.T @ (self._mm_inverse_matrix() @ self.Cmb)).tocsr()
+            parts = [X.tocsr() for X in (self.Mb, self.Kb, Q)]
+            for X in parts:
+                X.sum_duplicates()
+            ones = [sp.csr_matrix((np.ones(X.nnz), X.indices, X.indptr), shape=X.shape) for X in parts]
+            pattern = (ones[0] + ones[1] + ones[2]).tocsr()  # positive data: no cancellation
+            pattern.sum_duplicates()
+            pattern.sort_indices()
+            n = pattern.shape[0]
+            keys = np.repeat(np.arange(n), np.diff(pattern.indptr)) * n + pattern.indices
+            data = []
+            for X in parts:
+                xk = np.repeat(np.arange(n), np.diff(X.indptr)) * n + X.indices
+                d = np.zeros(pattern.nnz)
+                d[np.searchsorted(keys, xk)] = X.data
+                data.append(d)
+            diag = np.searchsorted(keys, np.arange(n) * n + np.arange(n))
+            self._schur = (pattern, *data, diag)
+        return self._schur
+
+    def _mm_inverse_matrix(self) -> sp.csr_matrix:
+        if self.dg_order == 0:
+            return sp.diags(1.0 / self.areas).tocsr()
+        nt = self.n_cells
+        idx = 3 * np.arange(nt)[:, None] + np.arange(3)[None, :]
+        rows = np.repeat(idx, 3, axis=1).ravel()
+        cols = np.tile(idx, (1, 3)).ravel()
+        return sp.csr_matrix((self._Minv_local.ravel(), (rows, cols)), shape=(3 * nt, 3 * nt))
+
+    def _react_diffuse_cg(self, m, b, dt):
+        a, be, d0 = 0.5 * dt * self.alpha, 0.5 * dt * self.beta, 0.5 * dt * self.d0
+        pattern, dM, dK, dQ, diag = self._schur_parts()
+        c = a * be / (1 + a)
+        S = sp.csr_matrix(((1 + be) * dM + d0 * dK - c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        T = sp.csr_matrix(((1 - be) * dM - d0 * dK + c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
+        dinv = 1.0 / S.data[diag]
+        pre = spla.LinearOperator(S.shape, matvec=lambda x: dinv * x, dtype=float)
+        count = [0]
+
+        def counter(_):
+            count[0] += 1
+
+        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=CG_MAX_ITERATIONS, callback=counter)
+        self.last_cg_iterations = count[0]
+        if info == 0:
+            m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
+        else:  # only for dt d0 / h² in the hundreds: solve that step directly
+            lu, rhs = self._cn_system(dt)
+            x = lu.solve(rhs @ np.concatenate([m, b]))
+            m1, b1 = x[: self.n_m], x[self.n_m:]
+        # conservative correction along the constants: b1 += δ, m1 += κ δ changes ∫(m + b) by (1 + κ)|Ω| δ
+        kappa = be / (1 + a)
+        defect = self.total(m, b) - self.total(m1, b1)
+        delta = defect / ((1 + kappa) * self.wb.sum())
+        return m1 + kappa * delta, b1 + delta
+
     def react_diffuse(self, m, b, dt):
         """Crank–Nicolson step of the exchange and the free-myosin diffusion."""
         if self.alpha == 0 and self.beta == 0 and self.d0 == 0:
             return m, b
+        m, b = np.asarray(m, dtype=float), np.asarray(b, dtype=float)
+        if self.free_solver == "cg":
+            return self._react_diffuse_cg(m, b, dt)
         lu, rhs = self._cn_system(dt)
         x = lu.solve(rhs @ np.concatenate([m, b]))
         return x[: self.n_m], x[self.n_m:]
@@ -255,10 +385,8 @@ class FEMMyosin:
     # -- the interface -----------------------------------------------------------------------
 
     def step(self, m, b, u, dt):
-        sdt = self.stable_dt(u)
-        if dt > sdt * (1 + 1e-12):
-            raise CFLError(dt, sdt, " (FEM, P%d-DG)" % self.dg_order)
-        m = self.advect(m, u, dt)
+        """(m, b) after dt: advection with u held fixed (subcycled), then one CN step of dt."""
+        m = self.advect_subcycled(m, u, dt)
         return self.react_diffuse(m, np.asarray(b, dtype=float), dt)
 
     def initial(self, myosin=None):
