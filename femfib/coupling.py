@@ -15,8 +15,11 @@ fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + P
            the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
            spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
 implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
-           the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)); see :class:`Implicit`.
-           No condition on ξ/μ.
+           the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
+           Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
+           (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
+           product (:class:`femfib.krylov.Krylov`); "auto" (default) tries both on the first
+           steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.
@@ -34,7 +37,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["CouplingError", "Coupled", "Implicit", "coupler", "solve_isolated", "solve_coupled", "COUPLING_SCHEMES"]
+__all__ = ["CouplingError", "Coupled", "Implicit", "AutoImplicit", "FPI", "coupler", "solve_isolated",
+           "solve_coupled", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS", "TOL_MEASURES"]
 
 
 class CouplingError(RuntimeError):
@@ -67,7 +71,13 @@ def _fiber_velocity(P, u, F, slip):
     return P @ u if slip is None else P @ u + slip * F
 
 
-def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterations=200, slip=None, **_):
+TOL_MEASURES = ("position", "velocity")
+
+
+def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterations=200, slip=None,
+         tol_measure="position", **_):
+    if tol_measure not in TOL_MEASURES:
+        raise ValueError(f"unknown tol_measure '{tol_measure}'; known: {', '.join(TOL_MEASURES)}")
     if C is None or C.nnz == 0:
         return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
     U = U_prev.copy()
@@ -79,7 +89,10 @@ def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_itera
         U_new = _fiber_velocity(P, u, F, slip)
         X_new = X + dt * U_new
         X_old = X + dt * U
-        change = np.linalg.norm(X_new - X_old) / max(np.linalg.norm(X_old), 1e-300)
+        if tol_measure == "position":
+            change = np.linalg.norm(X_new - X_old) / max(np.linalg.norm(X_old), 1e-300)
+        else:  # the authors' code: |U⁽ᵏ⁾ − U⁽ᵏ⁻¹⁾| / |U⁽ᵏ⁾|
+            change = np.linalg.norm(U_new - U) / max(np.linalg.norm(U_new), 1e-300)
         U = U_new
         if not np.isfinite(change):
             break
@@ -193,15 +206,115 @@ class Implicit:
         self._U_last = U.copy()
 
 
-COUPLING_SCHEMES = {"explicit": lambda: _explicit, "fpi": lambda: _fpi, "implicit": Implicit}
+Implicit.method_used = "direct"
 
 
-def coupler(scheme: str):
-    """A fresh coupling object for one run (the implicit scheme keeps its stored mobility)."""
-    try:
-        return COUPLING_SCHEMES[scheme]()
-    except KeyError:
-        raise ValueError(f"unknown coupling scheme '{scheme}'; known: {', '.join(COUPLING_SCHEMES)}") from None
+class AutoImplicit:
+    """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
+
+    The Krylov solver takes the set-up at t = 0 (a few tens of solves, against 2N + 1 for the
+    direct one) and the first ``trial`` steps. If it needed more than ``worth_trying`` network
+    solves per step on average (the direct solver cannot do a step in fewer than one), the direct
+    solver takes the next ``trial`` steps, its mobility computation included; the one with the
+    lower wall time over its window then runs to the end. ``method_used`` says which ("krylov"
+    or "direct"; during the direct trial, "direct"). Both keep their stored state, so the choice
+    costs no accuracy: each meets the same tolerance on the change of Xⁿ⁺¹.
+    """
+
+    def __init__(self, tol: float = 1e-5, trial: int = 20, worth_trying: float = 1.5):
+        from .krylov import Krylov
+
+        self.krylov, self.direct = Krylov(tol), Implicit(tol)
+        self.trial, self.worth_trying = trial, worth_trying
+        self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # wall s, calls, solves (steps after t = 0)
+        self.method_used = "krylov"
+        self.decided = False
+        self._calls = 0
+
+    def __call__(self, network, base, P, F_pos, C, U_prev, **options):
+        import time
+
+        name = self.method_used
+        method = self.krylov if name == "krylov" else self.direct
+        t = time.perf_counter()
+        out = method(network, base, P, F_pos, C, U_prev, **options)
+        wall = time.perf_counter() - t
+        other = self.direct if method is self.krylov else self.krylov
+        # the other solver extrapolates from the same history when it takes over
+        other._U_older, other._U_last = getattr(method, "_U_older", None), getattr(method, "_U_last", None)
+        self._calls += 1
+        if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
+            c = self.cost[name]
+            c[0] += wall; c[1] += 1; c[2] += out.iterations
+            self._decide()
+        return out
+
+    def _decide(self):
+        k, d = self.cost["krylov"], self.cost["direct"]
+        if self.method_used == "krylov" and k[1] >= self.trial:
+            if k[2] / k[1] <= self.worth_trying:
+                self.decided = True
+            else:
+                self.method_used = "direct"
+        elif self.method_used == "direct" and d[1] >= self.trial:
+            self.method_used = "krylov" if k[0] / k[1] <= d[0] / d[1] else "direct"
+            self.decided = True
+
+
+IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": None}
+
+
+def _krylov(tol=1e-5):
+    from .krylov import Krylov
+
+    return Krylov(tol)
+
+
+IMPLICIT_SOLVERS["krylov"] = _krylov
+
+
+class FPI:
+    """The paper's fixed-point iteration with a chosen stopping measure (see ``_fpi``)."""
+
+    method_used = "fpi"
+
+    def __init__(self, tol_measure: str = "position"):
+        if tol_measure not in TOL_MEASURES:
+            raise ValueError(f"unknown tol_measure '{tol_measure}'; known: {', '.join(TOL_MEASURES)}")
+        self.tol_measure = tol_measure
+
+    def __call__(self, *args, **options):
+        options.setdefault("tol_measure", self.tol_measure)
+        return _fpi(*args, **options)
+
+
+COUPLING_SCHEMES = {"explicit": lambda: _explicit, "fpi": lambda: _fpi, "implicit": AutoImplicit}
+
+
+def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None = None):
+    """A fresh coupling object for one run (the implicit solvers keep stored state).
+
+    ``scheme`` is a coupling name or a scene's :class:`femfib.scene.Solver`, whose ``coupling``,
+    ``implicit_solver``, ``tol_measure`` and ``tol`` it then uses. With a bare name, the implicit
+    coupling is "auto" and FPI's stopping measure "position" unless given here.
+    """
+    tol = None
+    if not isinstance(scheme, str):
+        solver = scheme
+        scheme = solver.coupling
+        implicit_solver = implicit_solver or getattr(solver, "implicit_solver", None)
+        tol_measure = tol_measure or getattr(solver, "tol_measure", None)
+        tol = getattr(solver, "tol", None)
+    if scheme not in COUPLING_SCHEMES:
+        raise ValueError(f"unknown coupling scheme '{scheme}'; known: {', '.join(COUPLING_SCHEMES)}")
+    if scheme == "implicit":
+        name = implicit_solver or "auto"
+        if name not in IMPLICIT_SOLVERS:
+            raise ValueError(f"unknown implicit solver '{name}'; known: {', '.join(IMPLICIT_SOLVERS)}")
+        return IMPLICIT_SOLVERS[name](tol) if tol is not None else IMPLICIT_SOLVERS[name]()
+    if scheme == "fpi" and tol_measure not in (None, "position"):
+        return FPI(tol_measure)
+    return COUPLING_SCHEMES[scheme]()
 
 
 def solve_coupled(scheme, network, base, P, F_pos, C, U_prev, **options) -> Coupled:

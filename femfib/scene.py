@@ -361,6 +361,8 @@ class Time:
 SOLVER_METHODS = ("fem", "fd")
 COUPLINGS = ("explicit", "fpi", "implicit")
 STIFF_FORCE_TREATMENTS = ("explicit", "implicit", "trapezoidal")
+IMPLICIT_SOLVERS = ("auto", "direct", "krylov")
+TOL_MEASURES = ("position", "velocity")
 
 
 @dataclass(frozen=True)
@@ -380,6 +382,13 @@ class Solver:
     stiff_forces: str = "explicit"
     tol: float = 1e-5
     max_iterations: int = 200
+    # coupling = "implicit": "direct" (Newton on a stored dense mobility, 2N solves to set up),
+    # "krylov" (matrix-free GMRES in fiber space, no dense mobility) or "auto" (the cheaper of the
+    # two by measured wall time over the first steps)
+    implicit_solver: str = "auto"
+    # FPI's stopping test: "position" (relative change of Xⁿ⁺¹, the paper's text) or "velocity"
+    # (|U⁽ᵐ⁾ − U⁽ᵐ⁻¹⁾| / |U⁽ᵐ⁾|, the authors' MATLAB code)
+    tol_measure: str = "position"
 
     def __post_init__(self):
         _choice("solver.method", self.method, SOLVER_METHODS)
@@ -399,6 +408,8 @@ class Solver:
             _fail("solver.stiff_forces", "implicit stiff forces need coupling = \"implicit\" (or \"explicit\"): "
                   "the fixed-point iteration diverges on them")
         _positive("solver.tol", self.tol)
+        _choice("solver.implicit_solver", self.implicit_solver, IMPLICIT_SOLVERS)
+        _choice("solver.tol_measure", self.tol_measure, TOL_MEASURES)
         if _integer("solver.max_iterations", self.max_iterations) < 1:
             _fail("solver.max_iterations", f"must be >= 1, got {self.max_iterations}")
 
@@ -667,7 +678,8 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         kw["solver"] = _simple_from("solver", Solver, data["solver"], {
             "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
             "fiber_mesh_size": _optional_number, "mesh_file": _string, "grid": _integer, "coupling": _string,
-            "stiff_forces": _string, "tol": _number, "max_iterations": _integer})
+            "stiff_forces": _string, "tol": _number, "max_iterations": _integer,
+            "implicit_solver": _string, "tol_measure": _string})
     return Scene(**kw)
 
 

@@ -1,0 +1,184 @@
+"""The Krylov solver of the implicit coupling against the direct one; the auto choice; the new solver keys."""
+
+import pickle
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import femfib
+from femfib import fibers as fib
+from femfib.coupling import AutoImplicit, CouplingError, FPI, Implicit, coupler, solve_coupled
+from femfib.krylov import Krylov
+from femfib.scene import SceneError
+from femfib.simulation import STIFF_THETA
+from femfib.slip import node_slip
+
+
+def straight(name="f", y=0.3, n=24, **extra):
+    return {"name": name, "points": [[0.2, y], [0.8, y]], "n_points": n, "KE": 2.0, "xi": 0.05, "Fs": 0.5,
+            "v0": 15.0, "rest_length": 0.5, **extra}
+
+
+def ring(n=40):
+    th = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    return {"name": "ring", "points": [[0.5 + 0.3 * np.cos(t), 0.5 + 0.3 * np.sin(t)] for t in th], "closed": True,
+            "n_points": n, "KE": 1.0, "xi": 0.5, "rest_length": 2 * np.pi * 0.2}
+
+
+def scene(fibers, method="fd", stiff="explicit", disk=False):
+    d = {"network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers, "time": {"dt": 1e-3, "end": 0.01},
+         "solver": {"method": method, "grid": 32, "mesh_size": 0.08, "fiber_mesh_size": 0.04,
+                    "coupling": "implicit", "stiff_forces": stiff}}
+    if disk:
+        d["domain"] = {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5}
+    return femfib.load_scene(d)
+
+
+def pieces(s, dt=1e-3):
+    """What the time loop hands a coupler at t = 0 (as femfib.simulation._velocity builds it)."""
+    model = femfib.build_model(s)
+    net = model.network
+    states = [fib.initial_state(f) for f in s.fibers]
+    X = np.concatenate([st.X for st in states]).ravel()
+    theta = STIFF_THETA[s.solver.stiff_forces]
+    C = sp.block_diag([fib.dashpot(st) - theta * dt * fib.position_force_jacobian(st) for st in states], format="csr")
+    F = np.concatenate([fib.position_forces(st) for st in states]).ravel()
+    slip = None
+    if any(st.params.motion == "slip" for st in states):
+        slip = np.concatenate([np.full(2 * st.n, node_slip(st, s.network, net)) for st in states])
+    return dict(network=net, base=np.zeros(net.n_dofs), P=net.interpolation(X.reshape(-1, 2)), F_pos=F, C=C,
+                U_prev=np.zeros_like(F)), dict(X=X, dt=dt, slip=slip)
+
+
+def exact(args, opts):
+    """The direct (Woodbury) solution, exact to round-off."""
+    return Implicit()._direct(args["network"], args["base"], args["P"], args["F_pos"], args["C"], opts["X"],
+                              opts["slip"])
+
+
+CASES = {
+    "fd": scene([straight()]),
+    "fem": scene([straight()], method="fem"),
+    "fd stiff implicit": scene([straight(KB=0.01, adhesion={"k": 50.0, "nodes": "ends"})], stiff="implicit"),
+    "fem stiff trapezoidal": scene([straight(KB=0.01)], method="fem", stiff="trapezoidal"),
+    "fd slip": scene([straight(motion="slip", radius=0.003)]),
+    "fem slip": scene([straight(motion="slip", radius=0.003)], method="fem"),
+    "fem closed ring": scene([ring()], method="fem", disk=True),
+    "fd two fibers": scene([straight(), straight("g", y=0.6)]),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("tol", [1e-6, 1e-10])
+def test_krylov_agrees_with_the_direct_solve_to_the_tolerance(case, tol):
+    args, opts = pieces(CASES[case])
+    ref = exact(args, opts)
+    out = Krylov()(**args, **opts, tol=tol)
+    # the tolerance is on dt |ΔU| / |Xⁿ⁺¹|: the error of the answer is of that size
+    err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
+    assert err < 10 * tol, err
+    # the answer is consistent: U = P u (+ the slip term, with the forces at the last iterate)
+    slip = opts["slip"]
+    F = args["F_pos"] - args["C"] @ out.U
+    scale = np.linalg.norm(opts["X"]) / opts["dt"]
+    if slip is None:
+        assert np.array_equal(out.U, args["P"] @ out.u)
+    else:
+        assert np.linalg.norm(out.U - args["P"] @ out.u - slip * F) < 10 * tol * scale
+    assert out.iterations < 2 * len(opts["X"]) + 1  # fewer solves than one mobility
+
+
+def _run(s, method, steps=6):
+    """Set-up and per-step solves of a coupler over a few steps of a fiber moving with its velocity."""
+    args, opts = pieces(s)
+    states = [fib.initial_state(f) for f in s.fibers]
+    U = np.zeros(2 * sum(st.n for st in states))
+    counts = []
+    for _ in range(steps + 1):
+        X = np.concatenate([st.X for st in states]).ravel()
+        C = sp.block_diag([fib.dashpot(st) for st in states], format="csr")
+        F = np.concatenate([fib.position_forces(st) for st in states]).ravel()
+        out = method(args["network"], args["base"], args["network"].interpolation(X.reshape(-1, 2)), F, C, U,
+                     X=X, dt=1e-3, tol=1e-9)
+        U = out.U
+        counts.append(out.iterations)
+        off = 0
+        for i, st in enumerate(states):
+            states[i] = fib.with_positions(st, st.X + 1e-3 * U[off:off + 2 * st.n].reshape(-1, 2))
+            off += 2 * st.n
+    return counts[0], np.mean(counts[1:])
+
+
+def test_krylov_solves_per_step_do_not_grow_with_the_number_of_fiber_nodes():
+    ys = (0.2, 0.35, 0.5, 0.65, 0.8)
+    results = {}
+    for k in (1, 2, 5):  # 1, 2 and 5 fibers of 24 nodes: 48 to 240 unknowns
+        s = scene([straight(f"f{i}", y=ys[i]) for i in range(k)])
+        results[k] = _run(s, Krylov())
+    setups = [r[0] for r in results.values()]
+    per_step = [r[1] for r in results.values()]
+    assert max(setups) <= 20, results  # the direct solver's set-up is 2N + 1 = 97 to 481 solves
+    assert max(per_step) <= 1.5 * per_step[0] + 1, results
+
+
+def test_auto_chooses_by_measured_cost():
+    auto = AutoImplicit(trial=3)
+    auto.cost = {"krylov": [0.3, 3, 30], "direct": [0.0, 0, 0]}
+    auto._decide()
+    assert auto.method_used == "direct" and not auto.decided  # Krylov needed 10 solves a step: try direct
+    auto.cost["direct"] = [0.6, 3, 400]
+    auto._decide()
+    assert auto.method_used == "krylov" and auto.decided  # direct cost 0.2 s a step against 0.1
+    cheap = AutoImplicit(trial=3)
+    cheap.cost = {"krylov": [0.3, 3, 3], "direct": [0.0, 0, 0]}
+    cheap._decide()
+    assert cheap.method_used == "krylov" and cheap.decided  # one solve a step: the direct cannot beat it
+
+
+def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
+    s = scene([straight()])
+    auto = AutoImplicit(trial=2, worth_trying=0.0)  # always try the direct solver too
+    _run(s, auto, steps=5)
+    assert auto.decided and auto.method_used in ("krylov", "direct")
+    assert auto.cost["krylov"][1] == 2 and auto.cost["direct"][1] == 2
+    again = pickle.loads(pickle.dumps(auto))
+    assert again.method_used == auto.method_used and again.krylov._V.shape == auto.krylov._V.shape
+
+
+def test_coupler_reads_the_scene_solver_keys():
+    base = {"network": {"mu": 0.6, "lam": 0.4}, "fiber": [straight()]}
+    pick = lambda **kw: coupler(femfib.load_scene({**base, "solver": kw}).solver)
+    assert isinstance(pick(coupling="implicit"), AutoImplicit)
+    assert pick(coupling="implicit", implicit_solver="krylov").method_used == "krylov"
+    assert pick(coupling="implicit", implicit_solver="direct").method_used == "direct"
+    assert isinstance(pick(coupling="fpi", tol_measure="velocity"), FPI)
+    assert pick(coupling="implicit", implicit_solver="krylov", tol=1e-8).tol == 1e-8
+    with pytest.raises(ValueError, match="implicit solver 'gmres'"):
+        coupler("implicit", implicit_solver="gmres")
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("implicit_solver", "gmres", "scene key 'solver.implicit_solver': must be one of auto, direct, krylov"),
+    ("implicit_solver", 3, "scene key 'solver.implicit_solver'"),
+    ("tol_measure", "displacement", "scene key 'solver.tol_measure': must be one of position, velocity"),
+])
+def test_new_solver_keys_name_themselves_in_errors(key, value, message):
+    with pytest.raises(SceneError, match=message):
+        femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "fiber": [straight()], "solver": {key: value}})
+
+
+def test_fpi_velocity_measure_is_the_authors_test_and_stricter():
+    s = scene([{**straight(), "xi": 0.018}])  # FPI converges here
+    args, opts = pieces(s)
+    ref = exact(args, opts)
+    pos = solve_coupled("fpi", **args, **opts, tol=1e-5)
+    vel = solve_coupled(FPI("velocity"), **args, **opts, tol=1e-5)
+    assert vel.iterations > pos.iterations
+    err = lambda o: np.linalg.norm(o.U - ref.U) / np.linalg.norm(ref.U)
+    assert err(vel) < err(pos)
+    # the velocity test stops at the first k with |U⁽ᵏ⁾ − U⁽ᵏ⁻¹⁾| / |U⁽ᵏ⁾| < tol: one iteration less misses it
+    with pytest.raises(CouplingError, match="did not converge"):
+        solve_coupled(FPI("velocity"), **args, **opts, tol=1e-5, max_iterations=vel.iterations - 1)
+    with pytest.raises(ValueError, match="tol_measure"):
+        FPI("displacement")
