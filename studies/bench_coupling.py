@@ -1,10 +1,10 @@
 """Benchmark: what the coupled fiber–network step costs, per scheme, and what a scene skips.
 
-Part 1 — cost of the couplings (steps after t = 0; the t = 0 set-up is not timed) for 1 fiber (the Fig 5 fiber, 60 nodes, T = 3) and 4 fibers
+Part 1 — cost of the couplings (steps after t = 0; the t = 0 set-up in its own columns) for 1 fiber (the Fig 5 fiber, 60 nodes, T = 3) and 4 fibers
 (the Fig 7 peripheral fibers, 64 nodes each, adhered ends, T = 1) in a passive network, FD grid
 100, dt = 1e-3: wall time per step, network solves per step (mean), and both as multiples of
-one network solve. FPI at the paper's tol (1e-5) and at a tight tol (1e-9); implicit at the
-same two tolerances (its tol measures the same change of Xⁿ⁺¹).
+one network solve. FPI at the paper's tol (1e-5) and at a tight tol (1e-9); implicit (direct,
+Krylov and the auto choice) at the same two tolerances (its tol measures the same change of Xⁿ⁺¹).
 
 Part 2 — a scene pays only for its physics: the same fiber with and without [myosin], and an
 isolated fiber (no network at all).
@@ -18,7 +18,18 @@ several dt. Reference: FD grid 200, implicit coupling, dt = 2.5e-4, tol 1e-10. (
 immersed-boundary fiber has a grid-dependent hydrodynamic radius, so "error" here includes the
 change of the effective fiber radius with resolution; see studies/hydrodynamic_radius.)
 
-    python studies/bench_coupling.py [--part 1|2|3]
+Part 5 — the implicit coupling's cost against the number of fiber nodes N (64 to 1024; many open
+fibers of 64 nodes, the flagship's parameters, and one closed Kelvin–Voigt ring), tol 1e-5 and 1e-9,
+FD and FEM, for FPI, the direct (Newton on a dense mobility) and the Krylov solver: network solves
+and wall time per step, and the t = 0 set-up separately.
+
+Part 6 — the closed Kelvin–Voigt ring of issue 13: 188 nodes, ξ = 0.5, K_E = 1, rest radius 0.2,
+radius 0.3, in a disk of radius 0.5 (FEM P2, mesh 0.02, implicit, tol 1e-9, dt = 1e-3, 100 steps):
+solves and wall time per step, set-up, and the mean radius at the end for each solver.
+
+    python studies/bench_coupling.py [--part 1|2|3|4|5|6] [--quick]
+
+(``--quick``: parts 5 and 6 with fewer steps and sizes, a few minutes on a loaded 2-core machine.)
 """
 
 from __future__ import annotations
@@ -90,12 +101,18 @@ def part1():
     rows = []
     for label, fibers, end in (("1 fiber", [fig5_fiber()], 3.0), ("4 fibers", four_fibers(), 1.0)):
         t_solve = solve_time(scene(fibers, "fpi", 1e-5))
-        for coupling in ("fpi", "implicit"):
+        for coupling, solver in (("fpi", "auto"), ("implicit", "direct"), ("implicit", "krylov"), ("implicit", "auto")):
             for tol in (1e-5, 1e-9):
-                per_step, solves, err, _ = timed(scene(fibers, coupling, tol, end=end))
-                rows.append({"scene": label, "coupling": coupling, "tol": tol, "ms_per_step": 1e3 * per_step,
-                             "solves_per_step": solves, "step_over_one_solve": per_step / t_solve,
-                             "one_solve_ms": 1e3 * t_solve, "note": err})
+                d = scene(fibers, coupling, tol, end=end)
+                d["solver"]["implicit_solver"] = solver
+                r = timed_setup(d)
+                per_step = r.get("ms_per_step", np.nan) / 1e3
+                rows.append({"scene": label, "coupling": coupling if coupling == "fpi" else f"implicit/{solver}",
+                             "used": r.get("used", ""), "tol": tol, "setup_solves": r.get("setup_solves", np.nan),
+                             "setup_s": r.get("setup_s", np.nan), "ms_per_step": 1e3 * per_step,
+                             "solves_per_step": r.get("solves_per_step", np.nan),
+                             "step_over_one_solve": per_step / t_solve, "one_solve_ms": 1e3 * t_solve,
+                             "note": r.get("note", "")})
     return rows
 
 
@@ -196,6 +213,117 @@ def part4(grid=100):
     return rows
 
 
+class scene_solver_keys:
+    """Run femfib.steps with the coupler the scene's solver keys choose (solver.implicit_solver,
+    solver.tol_measure): femfib.simulation builds it from the coupling name alone until it passes
+    the scene's Solver to femfib.coupling.coupler. Keeps the coupler in ``.used``."""
+
+    def __init__(self, s):
+        self.s, self.used = s, None
+
+    def __enter__(self):
+        import femfib.simulation as sim
+        from femfib.coupling import coupler
+
+        self._orig = sim.coupler
+
+        def make(name):
+            self.used = coupler(self.s.solver)
+            return self.used
+        sim.coupler = make
+        return self
+
+    def __exit__(self, *exc):
+        import femfib.simulation as sim
+
+        sim.coupler = self._orig
+
+
+def timed_setup(d):
+    """Like ``timed``, with the set-up (t = 0) solves and wall time, and the solver the run used."""
+    s = femfib.load_scene(d)
+    model = femfib.build_model(s)
+    solves, n, t_setup, setup_solves = 0, 0, np.nan, 0
+    with scene_solver_keys(s) as keys:
+        t = time.perf_counter()
+        try:
+            for st in femfib.steps(s, model):
+                if st.step:
+                    solves += st.iterations
+                    n += 1
+                else:
+                    t_setup, setup_solves = time.perf_counter() - t, st.iterations
+                    t = time.perf_counter()
+        except SimulationError as e:
+            return {"note": str(e).split(": ", 2)[-1][:50]}
+    return {"setup_solves": setup_solves, "setup_s": t_setup, "solves_per_step": solves / max(n, 1),
+            "ms_per_step": 1e3 * (time.perf_counter() - t) / max(n, 1),
+            "used": getattr(keys.used, "method_used", "") or "", "state": st}
+
+
+def open_fibers(n_fibers, n=64):
+    """n_fibers horizontal flagship-like fibers of n nodes, rows spread over the unit square."""
+    ys = np.linspace(0.1, 0.9, n_fibers) if n_fibers > 1 else [0.5]
+    base = four_fibers(n)[0]
+    return [{**base, "name": f"f{i}", "points": [[0.125, float(y)], [0.875, float(y)]]} for i, y in enumerate(ys)]
+
+
+def ring_fiber(n=188, center=(0.5, 0.5)):
+    th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    return {"name": "ring", "points": [[center[0] + 0.3 * np.cos(t), center[1] + 0.3 * np.sin(t)] for t in th],
+            "closed": True, "n_points": n, "KE": 1.0, "xi": 0.5, "rest_length": 2 * np.pi * 0.2}
+
+
+def ring_scene(n=188, solver="krylov", tol=1e-9, end=0.1, mesh=0.02, dt=1e-3):
+    return {"name": "ring", "domain": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
+            "network": {"mu": 0.6, "lam": 0.4}, "fiber": [ring_fiber(n)],
+            "time": {"dt": dt, "end": end, "save_every": None},
+            "solver": {"method": "fem", "mesh_size": mesh, "coupling": "implicit", "tol": tol,
+                       "implicit_solver": solver}}
+
+
+def part5(quick=False):
+    rows = []
+    sizes = (64, 256, 1024)
+    end = 0.01 if quick else 0.03
+    for method in ("fd", "fem"):
+        for geometry in ("open fibers", "ring"):
+            for N in sizes:
+                if method == "fem" and quick and N > 256:
+                    continue
+                fibers = open_fibers(N // 64) if geometry == "open fibers" else [ring_fiber(N)]
+                for tol in (1e-5, 1e-9):
+                    for coupling, solver in (("fpi", "auto"), ("implicit", "direct"), ("implicit", "krylov")):
+                        if solver == "direct" and quick and N > 256:
+                            continue
+                        d = scene(fibers, coupling, tol, end=end, method=method, fiber_mesh_size=0.02)
+                        d["solver"].update(implicit_solver=solver, mesh_size=0.04)
+                        r = timed_setup(d)
+                        r.pop("state", None)
+                        rows.append({"method": method, "geometry": geometry, "N": N, "tol": tol,
+                                     "scheme": coupling if coupling == "fpi" else solver, **r})
+    cols = ["method", "geometry", "N", "tol", "scheme", "setup_solves", "setup_s", "solves_per_step",
+            "ms_per_step", "note"]
+    return [{c: r.get(c, "") for c in cols} for r in rows]
+
+
+def part6(quick=False):
+    rows = []
+    end = 0.03 if quick else 0.1
+    for solver in ("direct", "krylov", "auto"):
+        r = timed_setup(ring_scene(solver=solver, end=end))
+        st = r.pop("state")
+        t_solve = solve_time(ring_scene())
+        R = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
+        rows.append({"solver": solver, "used": r["used"], "setup_solves": r["setup_solves"], "setup_s": r["setup_s"],
+                     "solves_per_step": r["solves_per_step"], "ms_per_step": r["ms_per_step"],
+                     "step_over_one_solve": r["ms_per_step"] / (1e3 * t_solve), "one_solve_ms": 1e3 * t_solve,
+                     "steps": int(round(end / 1e-3)), "mean_radius_end": R})
+    for r in rows:
+        r["radius_vs_direct"] = abs(r["mean_radius_end"] - rows[0]["mean_radius_end"]) / rows[0]["mean_radius_end"]
+    return rows
+
+
 def table(rows):
     cols = list(rows[0])
     fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else str(v)
@@ -208,13 +336,15 @@ def main(argv=None):
     import csv
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", type=int, choices=(1, 2, 3, 4), action="append")
+    ap.add_argument("--part", type=int, choices=(1, 2, 3, 4, 5, 6), action="append")
+    ap.add_argument("--quick", action="store_true", help="parts 5 and 6: fewer steps and sizes")
     ap.add_argument("--fem-radius-ratio", type=float, default=None,
                     help="FEM r_h / fiber mesh size (from studies/hydrodynamic_radius); enables the FEM rows of part 3")
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
-    for part in args.part or (1, 2, 3, 4):
-        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio), 4: part4}[part]()
+    for part in args.part or (1, 2, 3, 4, 5, 6):
+        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio), 4: part4,
+                5: lambda: part5(args.quick), 6: lambda: part6(args.quick)}[part]()
         print(f"\n## part {part}\n")
         print(table(rows))
         with open(OUT / f"part{part}.csv", "w", newline="") as fh:
