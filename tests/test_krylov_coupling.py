@@ -182,3 +182,16 @@ def test_fpi_velocity_measure_is_the_authors_test_and_stricter():
         solve_coupled(FPI("velocity"), **args, **opts, tol=1e-5, max_iterations=vel.iterations - 1)
     with pytest.raises(ValueError, match="tol_measure"):
         FPI("displacement")
+
+
+def test_krylov_starts_afresh_when_the_number_of_nodes_changes():
+    """After an ablation (or any change of the fiber set) the kept mobility pairs do not fit: a
+    fresh basis, and still the exact answer."""
+    k = Krylov()
+    for case in ("fd", "fd two fibers", "fd"):
+        args, opts = pieces(CASES[case])
+        ref = exact(args, opts)
+        out = k(**args, **opts, tol=1e-10)
+        assert k._V.shape[0] == len(opts["X"])
+        err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
+        assert err < 1e-9
