@@ -43,7 +43,7 @@ def _orthonormal(F, MF, drop=1e-10, ref=None):
     """An orthonormal basis of the columns of F, in their order, with the images MF transformed
     alike (F = Q R → Q, MF R⁻¹); columns that depend on earlier ones go: those whose part
     orthogonal to the earlier ones is below drop × (their norm, or ``ref`` when given)."""
-    keep = np.arange(F.shape[1])
+    keep = np.arange(min(F.shape[1], F.shape[0]))  # at most as many independent columns as rows
     for _ in range(3):
         if not len(keep):
             break
@@ -102,14 +102,17 @@ class Krylov:
         images), so where a new direction repeats an old one the fresh image wins; old columns
         that become dependent are dropped, and the oldest go first when the basis is full."""
         Vn, Wn, _ = _orthonormal(F_new, MF_new)
-        V, W, stamp = self._V, self._W, self._stamp
+        V, W = self._V, self._W
         if V.shape[1] and Vn.shape[1]:
-            coef = Vn.T @ V
-            V, W, kept = _orthonormal(V - Vn @ coef, W - Wn @ coef, drop=1e-3, ref=1.0)
-            stamp = stamp[kept]
-        self._V = np.ascontiguousarray(np.hstack([Vn, V])[:, : self.rank])
-        self._W = np.ascontiguousarray(np.hstack([Wn, W])[:, : self.rank])
-        self._stamp = np.concatenate([np.full(Vn.shape[1], self.calls), stamp])[: self.rank]
+            for _ in range(2):  # twice is enough (Gram–Schmidt loses orthogonality in one pass)
+                coef = Vn.T @ V
+                V, W = V - Vn @ coef, W - Wn @ coef
+        # one QR over new and old (newest first, at most rank): old columns left with less than
+        # 1e-3 of their length outside the new span go, so no image is divided by a small remainder
+        V, W, kept = _orthonormal(np.hstack([Vn, V])[:, : self.rank], np.hstack([Wn, W])[:, : self.rank],
+                                  drop=1e-3, ref=1.0)
+        stamp = np.concatenate([np.full(Vn.shape[1], self.calls), self._stamp])[: self.rank]
+        self._V, self._W, self._stamp = np.ascontiguousarray(V), np.ascontiguousarray(W), stamp[kept]
 
     def _forget_stale(self, X, h):
         """Drop the pairs harvested where the nodes have since moved more than ``refresh`` h."""

@@ -195,3 +195,14 @@ def test_krylov_starts_afresh_when_the_number_of_nodes_changes():
         assert k._V.shape[0] == len(opts["X"])
         err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
         assert err < 1e-9
+
+
+def test_krylov_keeps_at_most_as_many_pairs_as_unknowns_over_many_steps():
+    """A short fiber (2N = 24 unknowns, below the basis rank) at a tight tolerance over many steps:
+    the kept basis stays orthonormal with at most 2N columns."""
+    s = scene([straight(n=12)])
+    k = Krylov()
+    _run(s, k, steps=40)
+    V = k._V
+    assert V.shape[1] <= V.shape[0] == 24
+    assert np.abs(V.T @ V - np.eye(V.shape[1])).max() < 1e-8
