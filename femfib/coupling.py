@@ -212,28 +212,36 @@ Implicit.method_used = "direct"
 class AutoImplicit:
     """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
 
-    The Krylov solver takes the set-up at t = 0 (a few tens of solves, against 2N + 1 for the
-    direct one) and the first ``trial`` steps. If it needed more than ``worth_trying`` network
-    solves per step on average (the direct solver cannot do a step in fewer than one), the direct
-    solver takes the next ``trial`` steps, its mobility computation included; the one with the
-    lower wall time over its window then runs to the end. ``method_used`` says which ("krylov"
-    or "direct"; during the direct trial, "direct"). Both keep their stored state, so the choice
-    costs no accuracy: each meets the same tolerance on the change of Xⁿ⁺¹.
+    The Krylov solver takes the set-up at t = 0 (a few solves, against 2N + 1 for the direct
+    one) and the first ``trial`` steps. At t = 0 one network solve is timed (counted in that
+    step's solves). The direct solver then takes the next ``trial`` steps, its mobility set-up
+    included, unless that set-up alone, (2N + 1) timed solves, would cost more than ``horizon``
+    times the Krylov trial's wall time. The solver with the lower wall time per step over its
+    window runs to the end. ``method_used`` says which: "krylov" or "direct" (during the direct
+    trial, "direct"). Both meet the same tolerance on the change of Xⁿ⁺¹, so the choice is one
+    of cost, not of accuracy.
     """
 
-    def __init__(self, tol: float = 1e-5, trial: int = 20, worth_trying: float = 1.5):
+    def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
         from .krylov import Krylov
 
         self.krylov, self.direct = Krylov(tol), Implicit(tol)
-        self.trial, self.worth_trying = trial, worth_trying
+        self.trial, self.horizon = trial, horizon
         self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # wall s, calls, solves (steps after t = 0)
         self.method_used = "krylov"
         self.decided = False
+        self.solve_time = None  # s per network solve, timed once
+        self.n_unknowns = 0
         self._calls = 0
 
     def __call__(self, network, base, P, F_pos, C, U_prev, **options):
         import time
 
+        timed = 0
+        if self.solve_time is None and C is not None and C.nnz:
+            t = time.perf_counter()
+            network.solve(base)
+            self.solve_time, timed = time.perf_counter() - t, 1
         name = self.method_used
         method = self.krylov if name == "krylov" else self.direct
         t = time.perf_counter()
@@ -242,18 +250,21 @@ class AutoImplicit:
         other = self.direct if method is self.krylov else self.krylov
         # the other solver extrapolates from the same history when it takes over
         other._U_older, other._U_last = getattr(method, "_U_older", None), getattr(method, "_U_last", None)
+        self.n_unknowns = len(F_pos)
         self._calls += 1
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
             c = self.cost[name]
             c[0] += wall; c[1] += 1; c[2] += out.iterations
             self._decide()
+        out.iterations += timed
         return out
 
     def _decide(self):
         k, d = self.cost["krylov"], self.cost["direct"]
         if self.method_used == "krylov" and k[1] >= self.trial:
-            if k[2] / k[1] <= self.worth_trying:
-                self.decided = True
+            direct_setup = (self.n_unknowns + 1) * (self.solve_time or np.inf)
+            if direct_setup > self.horizon * k[0]:
+                self.decided = True  # the direct solver's set-up alone would cost more than it could win back
             else:
                 self.method_used = "direct"
         elif self.method_used == "direct" and d[1] >= self.trial:

@@ -124,21 +124,30 @@ def test_krylov_solves_per_step_do_not_grow_with_the_number_of_fiber_nodes():
 
 def test_auto_chooses_by_measured_cost():
     auto = AutoImplicit(trial=3)
+    auto.solve_time, auto.n_unknowns = 1e-3, 99  # the direct set-up: 100 solves = 0.1 s
     auto.cost = {"krylov": [0.3, 3, 30], "direct": [0.0, 0, 0]}
     auto._decide()
-    assert auto.method_used == "direct" and not auto.decided  # Krylov needed 10 solves a step: try direct
+    assert auto.method_used == "direct" and not auto.decided  # its set-up is cheap enough to try
     auto.cost["direct"] = [0.6, 3, 400]
     auto._decide()
     assert auto.method_used == "krylov" and auto.decided  # direct cost 0.2 s a step against 0.1
-    cheap = AutoImplicit(trial=3)
-    cheap.cost = {"krylov": [0.3, 3, 3], "direct": [0.0, 0, 0]}
-    cheap._decide()
-    assert cheap.method_used == "krylov" and cheap.decided  # one solve a step: the direct cannot beat it
+    won = AutoImplicit(trial=3)
+    won.solve_time, won.n_unknowns = 1e-3, 99
+    won.cost = {"krylov": [0.3, 3, 30], "direct": [0.0, 0, 0]}
+    won._decide()
+    won.cost["direct"] = [0.15, 3, 106]
+    won._decide()
+    assert won.method_used == "direct" and won.decided
+    big = AutoImplicit(trial=3)
+    big.solve_time, big.n_unknowns = 1e-2, 2048  # 20 s of set-up against a 0.3 s trial
+    big.cost = {"krylov": [0.3, 3, 3], "direct": [0.0, 0, 0]}
+    big._decide()
+    assert big.method_used == "krylov" and big.decided  # never tried
 
 
 def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
     s = scene([straight()])
-    auto = AutoImplicit(trial=2, worth_trying=0.0)  # always try the direct solver too
+    auto = AutoImplicit(trial=2, horizon=1e9)  # always try the direct solver too
     _run(s, auto, steps=5)
     assert auto.decided and auto.method_used in ("krylov", "direct")
     assert auto.cost["krylov"][1] == 2 and auto.cost["direct"][1] == 2
