@@ -37,6 +37,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .krylov import Krylov
+
 __all__ = ["CouplingError", "Coupled", "Implicit", "AutoImplicit", "FPI", "coupler", "solve_isolated",
            "solve_coupled", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS", "TOL_MEASURES"]
 
@@ -132,6 +134,8 @@ class Implicit:
     ``max_newton`` iterations) triggers a refresh.
     """
 
+    method_used = "direct"
+
     def __init__(self, tol: float = 1e-5, refresh: float = 4.0, max_newton: int = 4):
         self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
         self._M = None
@@ -206,9 +210,6 @@ class Implicit:
         self._U_last = U.copy()
 
 
-Implicit.method_used = "direct"
-
-
 class AutoImplicit:
     """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
 
@@ -223,8 +224,6 @@ class AutoImplicit:
     """
 
     def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
-        from .krylov import Krylov
-
         self.krylov, self.direct = Krylov(tol), Implicit(tol)
         self.trial, self.horizon = trial, horizon
         self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # wall s, calls, solves (steps after t = 0)
@@ -272,16 +271,7 @@ class AutoImplicit:
             self.decided = True
 
 
-IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": None}
-
-
-def _krylov(tol=1e-5):
-    from .krylov import Krylov
-
-    return Krylov(tol)
-
-
-IMPLICIT_SOLVERS["krylov"] = _krylov
+IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": Krylov}
 
 
 class FPI:
