@@ -170,7 +170,7 @@ class Stepper:
         self._length = self._domain_size()
         if resume is None:
             self.state: State | None = None
-            self.scheme = coupler(scene.solver.coupling)
+            self.scheme = coupler(scene.solver)
             self.applied: set[int] = set()
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0
