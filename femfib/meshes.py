@@ -335,8 +335,10 @@ class _Gmsh:
         return False
 
 
-def _occ_geometry(gmsh, domain: Domain):
-    """Build the domain with the OCC kernel; return (surface tag, {name: [curve tags]})."""
+def _occ_geometry(gmsh, domain: Domain, mesh_size: float | None = None):
+    """Build the domain with the OCC kernel; return (surface tag, {name: [curve tags]}).
+
+    mesh_size: the spacing a mask's traced outline is resampled at (femfib/mask.py)."""
     occ = gmsh.model.occ
     shape = domain.shape
     if shape == "rectangle":
@@ -368,8 +370,13 @@ def _occ_geometry(gmsh, domain: Domain):
         n = len(pt)
         lines = [occ.addLine(pt[k], pt[(k + 1) % n]) for k in range(n)]
         surf = occ.addPlaneSurface([occ.addCurveLoop(lines)])
-    elif shape == "outline":
-        pts, key = _domain_points(domain)
+    elif shape in ("outline", "mask"):
+        if shape == "mask":
+            from .mask import outline_points
+
+            pts, key = outline_points(domain, mesh_size), "domain.file"
+        else:
+            pts, key = _domain_points(domain)
         pt = [occ.addPoint(x, y, 0.0) for x, y in pts]
         curve = occ.addSpline(pt + [pt[0]])  # first == last: periodic C2 spline through the points
         occ.synchronize()
@@ -485,7 +492,7 @@ def build_mesh(domain: Domain, mesh_size: float, refine_near: Sequence | None = 
         raise ValueError(f"grading must be > 0, got {grading}")
 
     with _Gmsh() as gmsh:
-        surf, groups = _occ_geometry(gmsh, domain)
+        surf, groups = _occ_geometry(gmsh, domain, h)
         for name, curves in groups.items():
             gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, curves), name)
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
@@ -541,7 +548,7 @@ def _positive_size(key, v):
 
 
 def _file_stamp(domain: Domain):
-    if domain.shape == "outline" and not domain.points and domain.file:
+    if domain.shape == "mask" or (domain.shape == "outline" and not domain.points and domain.file):
         try:
             st = os.stat(domain.file)
             return (st.st_mtime_ns, st.st_size)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 __all__ = [
-    "SceneError", "Domain", "Network", "Spot", "Myosin", "Adhesion", "Fiber", "Ablation",
+    "SceneError", "Domain", "Network", "Spot", "Myosin", "Adhesion", "BoundaryPath", "Fiber", "Ablation",
     "Event", "Time", "Solver", "Scene", "load_scene", "scene_to_dict",
 ]
 
@@ -113,13 +113,14 @@ def _field_names(cls) -> tuple[str, ...]:
 # ----------------------------------------------------------------------------- parts
 
 
-DOMAIN_SHAPES = ("rectangle", "disk", "ellipse", "polygon", "outline")
+DOMAIN_SHAPES = ("rectangle", "disk", "ellipse", "polygon", "outline", "mask")
 _SHAPE_KEYS = {
     "rectangle": ("origin", "size"),
     "disk": ("center", "radius"),
     "ellipse": ("center", "semi_axes", "angle"),
     "polygon": ("points",),
     "outline": ("points", "file"),
+    "mask": ("file", "pixel_size", "origin", "threshold", "invert"),  # see femfib/mask.py
 }
 
 
@@ -136,6 +137,9 @@ class Domain:
     angle: float = 0.0  # ellipse rotation, radians
     points: tuple[tuple[float, float], ...] = ()
     file: str | None = None
+    pixel_size: float = 1.0  # mask: side of a pixel in scene units
+    threshold: float = 0.5  # mask: foreground is value > threshold (values scaled to [0, 1])
+    invert: bool = False  # mask: foreground is value < threshold instead
 
     def __post_init__(self):
         _choice("domain.shape", self.shape, DOMAIN_SHAPES)
@@ -150,6 +154,15 @@ class Domain:
         elif self.shape in ("polygon", "outline"):
             if self.file is None and len(self.points) < 3:
                 _fail("domain.points", f"a {self.shape} needs at least 3 points, got {len(self.points)}")
+        elif self.shape == "mask":
+            if not self.file:
+                _fail("domain.file", "a mask domain needs the image file (PNG or TIFF)")
+            _positive("domain.pixel_size", self.pixel_size)
+            t = _number("domain.threshold", self.threshold)
+            if not 0 <= t < 1:
+                _fail("domain.threshold", f"must be in [0, 1) (image values are scaled to [0, 1]), got {t}")
+            if not isinstance(self.invert, bool):
+                _fail("domain.invert", f"must be true or false, got {self.invert!r}")
 
     @property
     def is_rectangle(self) -> bool:
@@ -258,6 +271,28 @@ FIBER_MOTIONS = ("no-slip", "slip")
 
 
 @dataclass(frozen=True)
+class BoundaryPath:
+    """A fiber along the outline (scene key ``boundary = { from, to, offset }``): ∂Ω followed
+    counter-clockwise from the boundary point nearest `start` ("from") to the one nearest `end`
+    ("to"), at distance `offset` inside Ω; no from/to: the whole outline, a closed fiber.
+    The fiber's points are this curve, resolved by load_scene (femfib/outline.py)."""
+
+    offset: float = 0.05
+    start: tuple[float, float] | None = None
+    end: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        _positive("boundary.offset", self.offset)
+        if (self.start is None) != (self.end is None):
+            _fail(f"boundary.{'from' if self.start is None else 'to'}",
+                  "give both from and to (a fiber along part of the outline), or neither (the whole outline)")
+
+    @property
+    def closed(self) -> bool:
+        return self.start is None
+
+
+@dataclass(frozen=True)
 class Fiber:
     """A stress fiber: a polyline of n_points Lagrangian nodes (paper, section 3 and appendix C)."""
 
@@ -275,6 +310,7 @@ class Fiber:
     closed: bool = False
     motion: str = "no-slip"
     radius: float | None = None  # physical radius a, for the slip law
+    boundary: BoundaryPath | None = None  # a fiber along the outline; points then hold its resolved curve
 
     def __post_init__(self):
         _string("fiber.name", self.name)
@@ -502,6 +538,7 @@ def _build(key: str, cls, kw: dict[str, Any]):
 _DOMAIN_TYPES = {
     "origin": _point, "size": _point, "center": _point, "semi_axes": _point,
     "radius": _number, "angle": _number, "points": _points, "file": _string,
+    "pixel_size": _number, "threshold": _number, "invert": lambda k, v: _bool(k, v),
 }
 
 
@@ -515,6 +552,8 @@ def _domain_from(value: Any, base: Path | None) -> Domain:
             kw[k] = _DOMAIN_TYPES[k](f"domain.{k}", v)
     if "file" in kw and base is not None and not Path(kw["file"]).is_absolute():
         kw["file"] = str((base / kw["file"]).resolve())
+    if shape == "mask" and "file" in kw and not Path(kw["file"]).exists():
+        _fail("domain.file", f"mask file '{kw['file']}' does not exist")
     return _build("domain", Domain, kw)
 
 
@@ -556,12 +595,42 @@ _FIBER_TYPES = {
     "name": _string, "points": _points, "n_points": _integer, "rest_length": _number,
     "KE": _number, "KB": _number, "xi": _number, "Fs": _number, "v0": _number,
     "adhesion": _adhesion_from, "drag": _number, "closed": _bool, "motion": _string, "radius": _number,
+    "boundary": lambda k, v: _boundary_from(k, v),
 }
 
 
-def _fiber_from(key: str, value: Any, index: int) -> Fiber:
+def _boundary_from(key: str, value: Any) -> BoundaryPath:
+    t = _table(key, value)
+    _known_keys(key, t, ("from", "to", "offset"))
+    if "offset" not in t:
+        _fail(f"{key}.offset", "missing: the distance of the fiber inside the outline")
+    kw: dict[str, Any] = {"offset": _number(f"{key}.offset", t["offset"])}
+    if "from" in t:
+        kw["start"] = _point(f"{key}.from", t["from"])
+    if "to" in t:
+        kw["end"] = _point(f"{key}.to", t["to"])
+    return _build(key, BoundaryPath, kw)
+
+
+def _fiber_from(key: str, value: Any, index: int, domain: Domain | None = None,
+                mesh_size: float | None = None) -> Fiber:
     t = dict(_table(key, value))
     t.setdefault("name", f"fiber{index}")
+    if "boundary" in t:
+        if "points" in t:
+            _fail(f"{key}.boundary", "give the fiber's points or boundary = { from, to, offset }, not both")
+        path = _boundary_from(f"{key}.boundary", t.pop("boundary"))
+        if "closed" in t and _bool(f"{key}.closed", t["closed"]) != path.closed:
+            _fail(f"{key}.closed", "a fiber along the whole outline (boundary without from/to) is closed, "
+                                   "one between from and to is open: leave closed out")
+        from .outline import boundary_fiber
+
+        pts, closed = boundary_fiber(domain or Domain(), path.offset, path.start, path.end,
+                                     mesh_size=mesh_size, key=f"{key}.boundary")
+        t["points"] = tuple(map(tuple, pts.tolist()))
+        t["closed"] = closed
+        fiber = _simple_from(key, Fiber, t, _FIBER_TYPES)
+        return dataclasses.replace(fiber, boundary=path)
     return _simple_from(key, Fiber, t, _FIBER_TYPES)
 
 
@@ -639,17 +708,6 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         if not mkw.get("bound") and not mkw.get("free") and "from_file" not in mkw:
             _fail("myosin.bound", "no initial myosin: give bound and/or free spots, or from_file")
         kw["myosin"] = _build("myosin", Myosin, mkw)
-    fibers = data.get("fiber", data.get("fibers", []))
-    if isinstance(fibers, Mapping):
-        fibers = [fibers]
-    if not isinstance(fibers, (list, tuple)):
-        _fail("fiber", "must be an array of tables ([[fiber]])")
-    kw["fibers"] = tuple(_fiber_from(f"fiber[{i}]", f, i) for i, f in enumerate(fibers))
-    events = data.get("event", data.get("events", []))
-    if isinstance(events, Mapping):
-        events = [events]
-    kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)),
-                                key=lambda e: e.time))
     if "time" in data:
         kw["time"] = _simple_from("time", Time, data["time"], {
             "dt": _number, "end": _number, "save_every": _optional_number,
@@ -668,6 +726,23 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
             "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
             "fiber_mesh_size": _optional_number, "mesh_file": _string, "grid": _integer, "coupling": _string,
             "stiff_forces": _string, "tol": _number, "max_iterations": _integer})
+    domain = kw.get("domain", Domain())
+    mesh_size = kw.get("solver", Solver()).mesh_size
+    if domain.shape == "mask":  # trace it now: an unreadable or empty mask is a scene error
+        from .mask import outline_points
+
+        outline_points(domain, mesh_size)
+    fibers = data.get("fiber", data.get("fibers", []))
+    if isinstance(fibers, Mapping):
+        fibers = [fibers]
+    if not isinstance(fibers, (list, tuple)):
+        _fail("fiber", "must be an array of tables ([[fiber]])")
+    kw["fibers"] = tuple(_fiber_from(f"fiber[{i}]", f, i, domain, mesh_size) for i, f in enumerate(fibers))
+    events = data.get("event", data.get("events", []))
+    if isinstance(events, Mapping):
+        events = [events]
+    kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)),
+                                key=lambda e: e.time))
     return Scene(**kw)
 
 
@@ -702,6 +777,10 @@ def scene_to_dict(scene: Scene) -> dict:
     for f in scene.fibers:
         fd = {k: v for k, v in dataclasses.asdict(f).items() if v is not None}
         fd["points"] = [list(p) for p in f.points]
+        if f.boundary is not None:  # the user's table; load_scene resolves the points again
+            del fd["points"], fd["closed"]
+            b = f.boundary
+            fd["boundary"] = {"offset": b.offset, **({"from": list(b.start), "to": list(b.end)} if b.start else {})}
         if f.adhesion is not None:
             nodes = f.adhesion.nodes
             fd["adhesion"] = {"k": f.adhesion.k, "nodes": nodes if isinstance(nodes, str) else list(nodes)}
