@@ -1,4 +1,5 @@
-"""Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib scenes`, `femfib plot DIR`."""
+"""Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib scenes`, `femfib plot DIR`,
+`femfib mask IMAGE --out PREVIEW.png`."""
 
 from __future__ import annotations
 
@@ -76,6 +77,41 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_mask(args) -> int:
+    import warnings
+
+    from .mask import outline_points, read_mask_image, trace_mask
+    from .plots import mask_preview
+    from .scene import Domain
+
+    dom = Domain(shape="mask", file=str(Path(args.image).resolve()), pixel_size=args.pixel_size,
+                 origin=tuple(args.origin), threshold=args.threshold, invert=args.invert)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t = trace_mask(dom)
+        pts = outline_points(dom, args.mesh_size, warn=False)
+    for w in caught:
+        print(f"femfib: warning: {w.message}", file=sys.stderr)
+    img = read_mask_image(dom.file)
+    H, W = img.shape
+    s, (x0, y0) = dom.pixel_size, dom.origin
+    out = Path(args.out) if args.out else Path(args.image).with_suffix(".outline.png")
+    from .outline import signed_area
+
+    area = signed_area(pts)
+    spacing = args.mesh_size if args.mesh_size is not None else 4 * s
+    mask_preview(img, t.outline, pts, out, (x0, x0 + s * W, y0, y0 + s * H),
+                 title=f"{Path(args.image).name}: {W}×{H} px, pixel {s:g}; outline area {area:.4g}")
+    print(f"femfib: traced {Path(args.image).name}: {t.n_regions} region(s), {t.n_holes} hole(s) in the cell, "
+          f"{'touches' if t.touches_border else 'clear of'} the border; outline area {area:.6g}, "
+          f"{len(pts)} points at spacing {spacing:g}")
+    print("femfib: as a scene's domain:\n"
+          f"[domain]\nshape = \"mask\"\nfile = \"{args.image}\"\npixel_size = {s!r}\norigin = [{x0!r}, {y0!r}]\n"
+          f"threshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}")
+    print(f"femfib: wrote {out.resolve()}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -93,6 +129,17 @@ def main(argv=None) -> int:
     p = sub.add_parser("plot", help="draw overview.png of an output folder")
     p.add_argument("folder")
     p.set_defaults(func=_cmd_plot)
+    mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")
+    mk.add_argument("image", help="PNG or TIFF mask (grey or colour, 8 or 16 bit)")
+    mk.add_argument("--pixel-size", type=float, default=1.0, help="side of a pixel in scene units (default 1)")
+    mk.add_argument("--origin", type=float, nargs=2, default=(0.0, 0.0), metavar=("X0", "Y0"),
+                    help="scene coordinates of the image's lower-left corner (default 0 0)")
+    mk.add_argument("--threshold", type=float, default=0.5, help="foreground: value > threshold (default 0.5)")
+    mk.add_argument("--invert", action="store_true", help="foreground: value < threshold")
+    mk.add_argument("--mesh-size", type=float, default=None,
+                    help="spacing of the meshed outline's points (default: 4 pixels)")
+    mk.add_argument("--out", help="preview PNG (default: IMAGE.outline.png)")
+    mk.set_defaults(func=_cmd_mask)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
