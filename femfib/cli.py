@@ -65,7 +65,7 @@ def _cmd_scenes(args) -> int:
 
     for name, path in sorted(builtin_scenes().items()):
         first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines() if ln.startswith("#")), "")
-        print(f"{name:20s} {first}")
+        print(f"{name:22s} {first}")
     return 0
 
 
