@@ -55,7 +55,9 @@ def read_mask_image(path) -> np.ndarray:
     if not p.exists():
         _fail(f"mask file '{p}' does not exist")
     try:
-        img = np.asarray(iio.imread(p))
+        with warnings.catch_warnings():  # imageio tries its legacy plugins on a file it cannot place
+            warnings.simplefilter("ignore", DeprecationWarning)
+            img = np.asarray(iio.imread(p))
     except Exception as e:  # noqa: BLE001 - any read failure is the same user error
         _fail(f"mask file '{p}' cannot be read as an image (PNG or TIFF): {e}")
     if img.dtype == bool:
