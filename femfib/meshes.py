@@ -11,6 +11,8 @@ outline; rectangles also have ``"left"``, ``"right"``, ``"bottom"`` and ``"top"`
 
 Policies:
 
+- A ``shape = "mask"`` domain is traced from its image (femfib/mask.py), its outline resampled at
+  the mesh size and meshed as an outline (the closed spline through those points).
 - Invalid geometry (fewer than 3 points, a self-intersecting polygon or outline, a missing or
   unreadable outline file, a non-positive size) raises :class:`~femfib.scene.SceneError` naming the
   key (``domain.points``, ``domain.file``, ``solver.mesh_size``, ...).

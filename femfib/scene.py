@@ -310,7 +310,10 @@ class Fiber:
     closed: bool = False
     motion: str = "no-slip"
     radius: float | None = None  # physical radius a, for the slip law
-    boundary: BoundaryPath | None = None  # a fiber along the outline; points then hold its resolved curve
+    # a fiber along the outline: load_scene resolves it into points (and closed); scene_to_dict
+    # writes the table back instead of the points. dataclasses.replace does not re-resolve: to move
+    # such a fiber or change the domain under it, edit the table and load the scene again
+    boundary: BoundaryPath | None = None
 
     def __post_init__(self):
         _string("fiber.name", self.name)
