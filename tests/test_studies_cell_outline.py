@@ -36,7 +36,7 @@ def test_every_cell_runs_and_its_cut_piece_retracts(coarse):
         assert t[first] == pytest.approx(p.t_cut, abs=p.save_every)
         fit_start = int(np.argmax(t >= p.t_cut + p.fit_delay))
         assert L[fit_start] < L[first], r["cell"]  # it retracts after the cut
-        assert r["tau_L"] > 0 and isinstance(r["fit_monotone"], bool), r["cell"]
+        assert r["tau_L"] > 0 if r["fit_monotone"] else np.isnan(r["tau_L"]), r["cell"]
     square, fd = res["cells"][0], res["fem_vs_fd"]["fd"]
     for r in (square, fd):  # the flagship's geometry: a clean retraction to below the rest length
         assert r["fit_monotone"] and r["final_length"] < r["piece_rest_length"]

@@ -35,10 +35,12 @@ time includes that pre-run.
 
 Presets: ``coarse`` (pre-run 0.2, cut at t = 1, end 4; coarse meshes; what the test runs: its τ_L
 fits span less than one τ_L and its meshes are far from converged, so its numbers only exercise the
-pipeline) and ``paper`` (the flagship's times: pre-run to t = 30, cut at 30, end 50, dt = 1e-3). The paper preset is long on FEM with a fixed step (≈ 50 000 steps per cell); it becomes
+pipeline), ``medium`` (pre-run 5, cut at 5, end 20, dt = 1e-2 with trapezoidal stiff forces; the
+flagship's meshes and nodes; minutes) and ``paper`` (the flagship's times: pre-run to t = 30, cut at
+30, end 50, dt = 1e-3). The paper preset is long on FEM with a fixed step (≈ 50 000 steps per cell); it becomes
 practical with adaptive time stepping and subcycled myosin.
 
-    python -m studies.cell_outline_fibers.cell_outline_fibers --preset coarse
+    python -m studies.cell_outline_fibers.cell_outline_fibers --preset medium   # or coarse, paper
 """
 
 from __future__ import annotations
@@ -58,7 +60,9 @@ from femfib.analysis import exponential_fit
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 REPO = Path(__file__).resolve().parents[2]
-FIBER = dict(KE=0.25, KB=0.001, xi=0.035, Fs=0.05, v0=15.0, motion="slip", radius=0.005)
+# radius a = 0.003: below every discretisation's hydrodynamic radius here (the slip law needs r_h > a;
+# FEM P2 r_h ≈ 0.19 h: 0.004 at the finest fiber mesh 0.021, FD r_h = 1.05/128 = 0.0082)
+FIBER = dict(KE=0.25, KB=0.001, xi=0.035, Fs=0.05, v0=15.0, motion="slip", radius=0.003)
 ADHESION_K = 100.0
 NETWORK = dict(mu=0.6, lam=0.4)
 MYOSIN = dict(alpha=0.5623, beta=0.5623, d0=0.00178)
@@ -87,6 +91,11 @@ class Preset:
 PRESETS = {
     "coarse": Preset(n_points=16, dt=0.02, t_cut=1.0, end=4.0, fit_delay=0.2, save_every=0.04, mesh_size=0.1,
                      fiber_mesh_size=0.05, fd_grid=40, myosin_prerun=0.2),
+    # a first look at the flagship's times within minutes: a shorter myosin pre-run (5) and run (cut at
+    # 5, end 20: the fit spans 12.5 ≈ 3 τ_L), dt = 1e-2 with trapezoidal stiff forces (τ_L within
+    # 0.3 % of dt = 1e-4 on Fig 5, studies/implicit_coupling)
+    "medium": Preset(n_points=64, dt=1e-2, t_cut=5.0, end=20.0, fit_delay=2.5, save_every=0.1, myosin_prerun=5.0,
+                     stiff_forces="trapezoidal"),
     "paper": Preset(),
 }
 
@@ -200,10 +209,10 @@ def analyse(run, p: Preset, cut: str) -> dict:
     piece = f"{cut}.0"
     L = run.series[f"length:{piece}"]
     rest = run.final.fiber(piece).rest_length
-    tau, L_inf, _ = exponential_fit(t, L, t_start=p.t_cut + p.fit_delay)
     after = L[t >= p.t_cut + p.fit_delay]
-    # a piece that retracts and then is stretched again by the flow has no single τ_L: flag the fit
+    # a piece that retracts and then is stretched again by the flow has no single τ_L: no fit
     monotone = bool(np.all(np.diff(after) <= 1e-12 * after[0]))
+    tau, L_inf = exponential_fit(t, L, t_start=p.t_cut + p.fit_delay)[:2] if monotone else (math.nan, math.nan)
     c, pts, _ = _cell_geometry(run)
     k = int(np.argmin(np.abs(run.times - (p.t_cut + 0.335 * (p.end - p.t_cut)))))
     st = run.states[k]
@@ -347,13 +356,13 @@ def summary(results: dict) -> str:
                  f"({100 * c['tau_L_relative_change']:+.2f} %)")
     lines.append(f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
                  f"({100 * f['tau_L_relative_difference']:+.2f} %)")
-    lines.append("* the piece retracts and is then stretched again: no single τ_L (fit not meaningful)")
+    lines.append("* the piece retracts and is then stretched again by the flow: no single τ_L, no fit")
     return "\n".join(lines)
 
 
 def main(argv=None):
     # --method is not used: the study runs FEM on every cell and FD on the square itself
-    args = cli(__doc__.splitlines()[0]).parse_args(argv)
+    args = cli(__doc__.splitlines()[0], presets=tuple(PRESETS)).parse_args(argv)
     results = run(args.preset, args.out)
     print(summary(results))
 
