@@ -210,8 +210,10 @@ def analyse(run, p: Preset, cut: str) -> dict:
     L = run.series[f"length:{piece}"]
     rest = run.final.fiber(piece).rest_length
     after = L[t >= p.t_cut + p.fit_delay]
-    # a piece that retracts and then is stretched again by the flow has no single τ_L: no fit
-    monotone = bool(np.all(np.diff(after) <= 1e-12 * after[0]))
+    # a piece that retracts and is then stretched again by the flow (by more than 5 % of its
+    # retraction since the cut) has no single τ_L: no fit
+    retraction = float(L[np.isfinite(L)][0] - after.min())
+    monotone = bool(after[-1] - after.min() <= 0.05 * retraction)
     tau, L_inf = exponential_fit(t, L, t_start=p.t_cut + p.fit_delay)[:2] if monotone else (math.nan, math.nan)
     c, pts, _ = _cell_geometry(run)
     k = int(np.argmin(np.abs(run.times - (p.t_cut + 0.335 * (p.end - p.t_cut)))))
@@ -251,6 +253,10 @@ def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out:
     t0 = time.perf_counter()
     d = scene(name, p, method, refine, myosin_start(name, p, method, refine, out) if out else None)
     run = femfib.simulate(d, progress=False)
+    if out is not None:  # the series, to redo the analysis without the run
+        s = run.series
+        write_csv(out / f"series_{name}_{method}_{refine:.3g}.csv",
+                  [{k: float(v[i]) for k, v in s.items()} for i in range(len(s["time"]))])
     row = {"cell": name, "method": method,
            "mesh": f"h = {p.mesh_size * refine:.4g} / {p.fiber_mesh_size * refine:.4g}" if method == "fem"
            else f"grid {p.fd_grid}", **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
@@ -356,7 +362,7 @@ def summary(results: dict) -> str:
                  f"({100 * c['tau_L_relative_change']:+.2f} %)")
     lines.append(f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
                  f"({100 * f['tau_L_relative_difference']:+.2f} %)")
-    lines.append("* the piece retracts and is then stretched again by the flow: no single τ_L, no fit")
+    lines.append("* the piece retracts and is then stretched again by the flow (> 5 % of its retraction): no fit")
     return "\n".join(lines)
 
 
