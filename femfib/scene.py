@@ -346,6 +346,8 @@ class Time:
         if self.steady_tol is not None:
             _positive("time.steady_tol", self.steady_tol)
         _positive("time.steady_window", self.steady_window)
+        if not math.isfinite(self.end / self.dt):
+            _fail("time.end", f"end / dt = {self.end:g} / {self.dt:g} is not a finite number of steps")
 
     @property
     def n_steps(self) -> int:
@@ -417,7 +419,7 @@ class Scene:
 
     def __post_init__(self):
         if self.myosin is None and not self.fibers:
-            raise SceneError("scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]")
+            _fail("myosin", "scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]")
         if self.myosin is not None and self.network is None:
             _fail("myosin", "bound myosin is carried by the network: a scene with [myosin] needs a [network]")
         names = [f.name for f in self.fibers]
@@ -648,6 +650,8 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
     events = data.get("event", data.get("events", []))
     if isinstance(events, Mapping):
         events = [events]
+    if not isinstance(events, (list, tuple)):
+        _fail("event", "must be an array of tables ([[event]])")
     kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)),
                                 key=lambda e: e.time))
     if "time" in data:
