@@ -6,8 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .output import to_toml
+from .output import OutputError, to_toml
 from .scene import SceneError, load_scene, scene_to_dict
+from .sweep import SweepError
 
 
 def _resolve_scene(name: str | None):
@@ -76,6 +77,49 @@ def _cmd_plot(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- validate, sweep
+
+
+def _cmd_validate(args) -> int:
+    from .run import builtin_scenes
+    from .validate import validate
+
+    src = args.scene
+    if not Path(src).exists() and src in builtin_scenes():
+        src = builtin_scenes()[src]
+    _, findings = validate(Path(src))
+    where = f"{src}: "
+    for f in findings:
+        print(where + str(f), file=sys.stderr if f.level == "error" else sys.stdout)
+    return 2 if any(f.level == "error" for f in findings) else 0
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+
+    if args.workers is not None and args.scheduler:
+        print("femfib: give --workers or --scheduler, not both", file=sys.stderr)
+        return 2
+    rows = run_sweep(args.sweep, args.out, workers=args.workers or 2, scheduler=args.scheduler,
+                     progress=None if not args.quiet else False)
+    failed = [r for r in rows if r["status"] not in ("completed", "steady")]
+    print(f"femfib: {len(rows)} points, {len(rows) - len(failed)} finished, {len(failed)} failed; "
+          f"summary in {(Path(args.out) / 'summary.csv').resolve()}")
+    for r in failed:
+        print(f"femfib: {r['point']} {r['status']}: {r.get('error', '')}", file=sys.stderr)
+    return 0 if not failed else 4
+
+
+_EPILOG = {
+    "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
+                "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
+    "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
+             "  femfib sweep my_sweep.toml --out sweep-out --scheduler tcp://10.0.0.5:8786\n\n"
+             "Each point runs in DIR/point_NNNN; DIR/summary.csv has one row per point. A rerun skips\n"
+             "the points already finished.",
+}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -93,11 +137,27 @@ def main(argv=None) -> int:
     p = sub.add_parser("plot", help="draw overview.png of an output folder")
     p.add_argument("folder")
     p.set_defaults(func=_cmd_plot)
+    raw = argparse.RawDescriptionHelpFormatter
+    v = sub.add_parser("validate", help="check a scene: errors and warnings, one line each (exit 2 on error)",
+                       epilog=_EPILOG["validate"], formatter_class=raw)
+    v.add_argument("scene", help="scene TOML file or built-in scene name")
+    v.set_defaults(func=_cmd_validate)
+    w = sub.add_parser("sweep", help="run every point of a sweep file on dask; DIR/summary.csv",
+                       epilog=_EPILOG["sweep"], formatter_class=raw)
+    w.add_argument("sweep", help="sweep TOML file (base, combine, [[vary]] key/values)")
+    w.add_argument("--out", required=True, help="output folder (one subfolder per point)")
+    w.add_argument("--workers", type=int, help="local worker processes (default 2)")
+    w.add_argument("--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=_cmd_sweep)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
     except SceneError as e:
         print(f"femfib: bad scene: {e}", file=sys.stderr)
+        return 2
+    except (SweepError, OutputError) as e:
+        print(f"femfib: {e}", file=sys.stderr)
         return 2
     except FileNotFoundError as e:
         print(f"femfib: {e}", file=sys.stderr)

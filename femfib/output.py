@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import sys
 import time as _time
@@ -25,7 +26,7 @@ from .model import Model
 from .scene import Scene, scene_to_dict
 from .simulation import State, fiber_names, max_speed
 
-__all__ = ["Run", "Recorder", "OutputFolder", "series_columns", "to_toml"]
+__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns", "to_toml"]
 
 
 def series_columns(scene: Scene) -> list[str]:
@@ -134,43 +135,28 @@ def _atomic_savez(path: Path, **arrays):
     _atomic_write_bytes(path, buf.getvalue())
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        if np.isnan(v):
-            return "nan"
-        if np.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _plain(v):
+    """Scene data as TOML-writable Python: NumPy scalars to numbers, tuples to lists, None dropped."""
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+        return {str(k): _plain(x) for k, x in v.items() if x is not None}
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return [_plain(x) for x in v if x is not None]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    if isinstance(v, (str, Path)):
+        return str(v)
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
 def to_toml(data: dict) -> str:
-    """A small TOML writer for scene data: scalars, inline tables, tables and arrays of tables."""
-    lines = []
-    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)
-               and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
-    for k, v in scalars.items():
-        lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines.append(f"\n[{k}]")
-            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            for item in v:
-                lines.append(f"\n[[{k}]]")
-                lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in item.items())
-    return "\n".join(lines) + "\n"
+    """Scene data as TOML text (tomli-w): scalars, tables and arrays of tables."""
+    import tomli_w
+
+    return tomli_w.dumps(_plain(data))
 
 
 def _versions() -> dict[str, str]:
@@ -209,14 +195,118 @@ def _frame_fields(model: Model, state: State):
     return pts, [("triangle", mesh.t.T)], point_data, {}
 
 
+def _frame_fields_p2(model: Model, state: State):
+    """The FEM fields of one frame on quadratic triangles ("triangle6", which ParaView reads): the
+    velocity at every Lagrange node of P2 (vertices and edge midpoints), m per triangle, b at every
+    node (P1 free myosin: the mean of the edge's ends at a midpoint). Other discretisations: as
+    :func:`_frame_fields`."""
+    net = model.network
+    if model.kind != "fem" or getattr(net, "order", 1) != 2:
+        return _frame_fields(model, state)
+    sb = net.scalar_basis
+    pts = np.column_stack([net.nodes, np.zeros(len(net.nodes))])
+    vel = net.nodal_values(state.u)
+    point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
+    cell_data = {}
+    if state.m is not None:
+        tr = model.transport
+        b = np.asarray(state.b)
+        if tr.n_b == sb.N:  # P2 free myosin: same nodes
+            bn = b
+        else:
+            mesh = net.mesh
+            bv = b[tr.b_basis.nodal_dofs[0]]
+            bn = np.empty(sb.N)
+            bn[sb.nodal_dofs[0]] = bv
+            bn[sb.facet_dofs[0]] = 0.5 * (bv[mesh.facets[0]] + bv[mesh.facets[1]])
+        point_data["free_myosin"] = bn
+        cell_data["bound_myosin"] = [tr.cell_values(state.m)]
+    return pts, [("triangle6", sb.element_dofs.T.copy())], point_data, cell_data
+
+
+class OutputError(RuntimeError):
+    """An output folder that cannot be used (unwritable, or holding another scene's run)."""
+
+
+# files femfib writes in an output folder; a rerun into the same folder removes these only
+_OWN_FILES = ("series.csv", "fibers.npz", "fields.pvd", "scene.toml", "checkpoint.npz", "checkpoint.pkl",
+              "status.txt", "overview.png", "point.json", "movie.mp4", "movie.gif")
+_OWN_PATTERNS = ("fields_*.vtu", "fibers_*.vtu", ".*.tmp", ".*.tmp.*", "plot_*.png")
+
+
+def _resolved(scene: Scene) -> dict:
+    """The resolved scene as TOML data, as it is written to and read back from scene.toml."""
+    import tomllib
+
+    d = scene_to_dict(scene)
+    d["physics"] = scene.physics
+    return tomllib.loads(to_toml(d))
+
+
+def _same_run(a: dict, b: dict) -> bool:
+    """Two scene.toml contents describe the same scene (package versions and the name aside)."""
+    strip = lambda d: {k: v for k, v in d.items() if k not in ("versions",)}
+    return strip(a) == strip(b)
+
+
+def prepare_folder(out: str | Path, scene: Scene, overwrite: bool = False) -> str | None:
+    """Make `out` ready for a run of `scene`; returns a one-line note when an earlier run is replaced.
+
+    An empty or missing folder is used as is; a folder holding a run of the same scene is cleared
+    of femfib's files and reused; a folder holding another scene's run, or other files, is refused
+    unless `overwrite`. Raises :class:`OutputError` with one clear line.
+    """
+    import tomllib
+
+    out = Path(out)
+    note = None
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"'{out}' exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        prev = out / "scene.toml"
+        if prev.exists():
+            try:
+                old = tomllib.loads(prev.read_text())
+            except (OSError, ValueError, UnicodeDecodeError):
+                old = None
+            if old is not None and _same_run(old, _resolved(scene)):
+                note = f"replacing the earlier run of this scene in {out}"
+            elif not overwrite:
+                name = old.get("name", "?") if old else "unreadable"
+                raise OutputError(f"'{out}' holds the run of a different scene ('{name}'); use --overwrite to "
+                                  "replace it, or another --out")
+            else:
+                note = f"overwriting the run of a different scene in {out}"
+        elif not overwrite and any(not p.name.startswith(".") for p in out.iterdir()):
+            raise OutputError(f"'{out}' is not empty and holds no femfib run; use --overwrite, or another --out")
+        for name in _OWN_FILES:
+            (out / name).unlink(missing_ok=True)
+        for pat in _OWN_PATTERNS:
+            for p in out.glob(pat):
+                p.unlink(missing_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".femfib-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise OutputError(f"cannot write to '{out}': {e.strerror or e}") from None
+    return note
+
+
 class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
-    def __init__(self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20):
+    def __init__(self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20,
+                 checkpoint_seconds: float = 30.0):
         self.dir = Path(out)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
+        # a checkpoint (and fibers.npz) at the first saved frame, then every checkpoint_every frames
+        # or checkpoint_seconds of wall time, whichever comes first, and at the end
         self.checkpoint_every = checkpoint_every
+        self.checkpoint_seconds = checkpoint_seconds
+        self._last_checkpoint = -math.inf
         self.columns = series_columns(scene)
         self._pvd: list[tuple[float, str, int]] = []
         self._frame = 0
@@ -224,6 +314,7 @@ class OutputFolder:
         resolved["physics"] = scene.physics
         resolved["versions"] = _versions()
         _atomic_write_bytes(self.dir / "scene.toml", to_toml(resolved).encode())
+        self.snapshot = None  # set by the caller: () -> picklable object to resume from
         self._csv = open(self.dir / "series.csv", "w", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._writer.writeheader()
@@ -239,7 +330,7 @@ class OutputFolder:
         self._writer.writerow({k: row[k] for k in self.columns})
         self._csv.flush()
         if self.model.network is not None:
-            pts, cells, pdata, cdata = _frame_fields(self.model, state)
+            pts, cells, pdata, cdata = _frame_fields_p2(self.model, state)
             name = f"fields_{self._frame:05d}.vtu"
             tmp = self.dir / f".{name}.tmp.vtu"
             meshio.write_points_cells(tmp, pts, cells, point_data=pdata, cell_data=cdata)
@@ -260,7 +351,8 @@ class OutputFolder:
             self._pvd.append((state.t, name, 1))
         self._write_pvd()
         self._frame += 1
-        if self._frame % self.checkpoint_every == 0:
+        if (self._frame == 1 or self._frame % self.checkpoint_every == 0
+                or _time.monotonic() - self._last_checkpoint >= self.checkpoint_seconds):
             self.checkpoint(state, run)
 
     def _write_pvd(self):
@@ -281,6 +373,7 @@ class OutputFolder:
             arrays[f"fiber:{f.name}:rest_spacings"] = np.array(f.dq)
         _atomic_savez(self.dir / "checkpoint.npz", **arrays)
         self.write_fibers(run)
+        self._last_checkpoint = _time.monotonic()
 
     def write_fibers(self, run: Run):
         arrays = {}
@@ -303,10 +396,11 @@ class OutputFolder:
 class Recorder:
     """Keeps the saved frames of a run in memory and, optionally, in an output folder."""
 
-    def __init__(self, scene: Scene, model: Model, out=None):
+    def __init__(self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0):
         self.scene, self.model = scene, model
         self.run = Run(scene, model)
-        self.folder = OutputFolder(out, scene, model) if out is not None else None
+        self.folder = (OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds)
+                       if out is not None else None)
         if self.folder is not None:
             self.run.out = self.folder.dir
         self._last_saved: State | None = None
