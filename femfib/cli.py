@@ -70,11 +70,40 @@ def _cmd_scenes(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .plots import overview_from_folder
+    from . import plots
 
-    png = overview_from_folder(Path(args.folder))
-    print(f"femfib: wrote {png.resolve()}")
+    folder = Path(args.folder)
+    if not (folder / "series.csv").exists():
+        raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
+    kinds = ["overview", "myosin", "lengths", "line"] if args.kind == "all" else [args.kind]
+    for kind in kinds:
+        try:
+            if kind == "overview":
+                png = plots.overview_from_folder(folder)
+            elif kind == "myosin":
+                png = plots.myosin_map(folder, frame=args.frame)
+            elif kind == "lengths":
+                png = plots.lengths_and_curvature(folder)
+            else:
+                line = args.line or _midline(folder)
+                png = plots.velocity_along_line(folder, line[:2], line[2:], frame=args.frame)
+        except (ValueError, IndexError) as e:
+            if args.kind != "all":
+                raise FileNotFoundError(f"cannot draw '{kind}' for {folder}: {e}") from None
+            continue
+        print(f"femfib: wrote {png.resolve()}")
     return 0
+
+
+def _midline(folder: Path) -> list[float]:
+    """The horizontal line through the middle of the domain's bounding box of the last frame."""
+    from .plots import read_frame
+
+    _, pts, *_ = read_frame(folder, -1)
+    if pts is None:
+        raise ValueError("no network in this run")
+    y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
+    return [float(pts[:, 0].min()), y, float(pts[:, 0].max()), y]
 
 
 # ----------------------------------------------------------------------------- validate, sweep
@@ -110,7 +139,43 @@ def _cmd_sweep(args) -> int:
     return 0 if not failed else 4
 
 
+def _cmd_movie(args) -> int:
+    from .plots import movie
+
+    folder = Path(args.folder)
+    if not (folder / "series.csv").exists():
+        raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
+    out = movie(folder, Path(args.out) if args.out else None, gif=args.gif, fps=args.fps,
+                log=lambda line: print(line, file=sys.stderr))
+    print(f"femfib: wrote {out.resolve()}")
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, table_text
+
+    scene, stem = _resolve_scene(args.scene)
+    out = Path(args.out) if args.out else Path("femfib-output") / f"{stem}-compare"
+    print(f"femfib: running '{scene.name}' with FEM and with FD", flush=True)
+    rows, png = compare(scene, out, progress=None if not args.quiet else False, overwrite=args.overwrite,
+                        log=lambda line: print(line, file=sys.stderr))
+    print(table_text(rows))
+    print(f"femfib: figure {png.resolve()}; table {(out / 'differences.csv').resolve()}")
+    return 0
+
+
 _EPILOG = {
+    "plot": "examples:\n  femfib plot femfib-output/default                 # overview.png (as before)\n"
+            "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
+            "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
+            "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
+            "  femfib plot femfib-output/default --kind all",
+    "movie": "examples:\n  femfib movie femfib-output/default          # movie.mp4 (imageio-ffmpeg)\n"
+             "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
+             "A GIF is written instead when no MP4 encoder works.",
+    "compare": "example:\n  femfib compare my_scene.toml --out cmp    # cmp/fem, cmp/fd, cmp/compare.png, cmp/differences.csv\n\n"
+               "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
+               "solver.mesh_size and solver.order, the FD run solver.grid.",
     "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
                 "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
     "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
@@ -134,8 +199,14 @@ def main(argv=None) -> int:
     c.set_defaults(func=_cmd_check)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)
-    p = sub.add_parser("plot", help="draw overview.png of an output folder")
+    p = sub.add_parser("plot", help="draw overview.png (or another figure kind) of an output folder",
+                       epilog=_EPILOG["plot"], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("folder")
+    p.add_argument("--kind", choices=("overview", "myosin", "lengths", "line", "all"), default="overview",
+                   help="overview (default), myosin map, fiber lengths and curvature, velocity along a line, or all")
+    p.add_argument("--frame", type=int, default=-1, help="saved frame to draw (default: the last)")
+    p.add_argument("--line", type=float, nargs=4, metavar=("X0", "Y0", "X1", "Y1"),
+                   help="the segment for --kind line (default: the horizontal mid-line)")
     p.set_defaults(func=_cmd_plot)
     raw = argparse.RawDescriptionHelpFormatter
     v = sub.add_parser("validate", help="check a scene: errors and warnings, one line each (exit 2 on error)",
@@ -150,6 +221,20 @@ def main(argv=None) -> int:
     w.add_argument("--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=_cmd_sweep)
+    mv = sub.add_parser("movie", help="every saved frame as movie.mp4 (or .gif)", epilog=_EPILOG["movie"],
+                        formatter_class=raw)
+    mv.add_argument("folder")
+    mv.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
+    mv.add_argument("--fps", type=int, default=10, help="frames per second (default 10)")
+    mv.add_argument("--out", help="movie file (default: FOLDER/movie.mp4 or movie.gif)")
+    mv.set_defaults(func=_cmd_movie)
+    cp = sub.add_parser("compare", help="run a scene with FEM and with FD; a figure and a table of differences",
+                        epilog=_EPILOG["compare"], formatter_class=raw)
+    cp.add_argument("scene", help="scene TOML file or built-in scene name")
+    cp.add_argument("--out", help="output folder (default: femfib-output/<scene>-compare)")
+    cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.set_defaults(func=_cmd_compare)
     args = ap.parse_args(argv)
     try:
         return args.func(args)

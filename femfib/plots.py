@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["overview", "overview_from_folder", "draw_frame"]
+__all__ = ["overview", "overview_from_folder", "draw_frame", "myosin_map", "lengths_and_curvature",
+           "velocity_along_line", "movie", "compare_figure"]
 
 
 def _pyplot():
@@ -113,9 +114,7 @@ def overview_from_folder(folder: Path) -> Path:
     folder = Path(folder)
     if not (folder / "series.csv").exists():
         raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
-    with open(folder / "series.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    series = {k: np.array([float(r[k]) if r[k] not in ("", "nan") else np.nan for r in rows]) for k in rows[0]}
+    series = read_series(folder)
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     fields = fibers = None
@@ -136,11 +135,293 @@ def overview_from_folder(folder: Path) -> Path:
             fiber_xy.append(fm.points[nodes, :2])
     if fields:
         m = meshio.read(folder / fields)
-        cdata = {k: v for k, v in m.cell_data.items()}
-        draw_frame(axes[0], m.points, [(m.cells[0].type, m.cells[0].data)], m.point_data, cdata, fiber_xy,
+        kind, conn, cdata = _linear_cells(m.cells[0].type, m.cells[0].data, dict(m.cell_data))
+        draw_frame(axes[0], m.points, [(kind, conn)], m.point_data, cdata, fiber_xy,
                    title=f"t = {series['time'][-1]:g}")
     _series_panel(axes[1], series)
     fig.tight_layout()
     out = _save(fig, folder / "overview.png")
+    plt.close(fig)
+    return out
+
+
+# ----------------------------------------------------------------------------- from a folder: the paper's figure kinds
+
+
+def read_series(folder: Path) -> dict[str, np.ndarray]:
+    """series.csv of an output folder as arrays (an incomplete last line, left by a kill, is dropped)."""
+    with open(Path(folder) / "series.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        return {}
+    head, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
+
+    def num(x):
+        try:
+            return float(x)
+        except ValueError:
+            return np.nan
+
+    return {k: np.array([num(r[i]) for r in body]) for i, k in enumerate(head)}
+
+
+def frames(folder: Path) -> list[tuple[float, str | None, str | None]]:
+    """(time, fields VTU, fibers VTU) of every saved frame listed in fields.pvd."""
+    import xml.etree.ElementTree as ET
+
+    folder = Path(folder)
+    if not (folder / "fields.pvd").exists():
+        return []
+    by_t: dict[float, list] = {}
+    for ds in ET.parse(folder / "fields.pvd").getroot().iter("DataSet"):
+        t = float(ds.get("timestep"))
+        slot = by_t.setdefault(t, [None, None])
+        slot[0 if ds.get("part") == "0" else 1] = ds.get("file")
+    return [(t, a, b) for t, (a, b) in sorted(by_t.items())]
+
+
+def _linear_cells(kind: str, conn: np.ndarray, cell_data: dict):
+    """Quadratic triangles ("triangle6") as 4 linear triangles each, cell data repeated to match."""
+    if kind != "triangle6":
+        return kind, conn, cell_data
+    c = conn
+    tris = np.vstack([c[:, [0, 3, 5]], c[:, [3, 1, 4]], c[:, [5, 4, 2]], c[:, [3, 4, 5]]])
+    return "triangle", tris, {k: [np.tile(np.asarray(v[0]), 4)] for k, v in cell_data.items()}
+
+
+def read_frame(folder: Path, index: int = -1):
+    """(time, points, [(kind, cells)], point_data, cell_data, [fiber polylines]) of one saved frame."""
+    import meshio
+
+    folder = Path(folder)
+    fr = frames(folder)
+    if not fr:
+        raise FileNotFoundError(f"'{folder}' has no saved frames (fields.pvd)")
+    t, fields, fibers = fr[index]
+    fiber_xy = []
+    if fibers:
+        fm = meshio.read(folder / fibers)
+        ids = fm.cell_data["fiber"][0]
+        lines = fm.cells[0].data
+        for i in np.unique(ids):
+            seg = lines[ids == i]
+            fiber_xy.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
+    if fields is None:
+        return t, None, None, {}, {}, fiber_xy
+    m = meshio.read(folder / fields)
+    kind, conn, cdata = _linear_cells(m.cells[0].type, m.cells[0].data, dict(m.cell_data))
+    return t, m.points, [(kind, conn)], dict(m.point_data), cdata, fiber_xy
+
+
+def _scene_of(folder: Path) -> dict:
+    import tomllib
+
+    p = Path(folder) / "scene.toml"
+    return tomllib.loads(p.read_text()) if p.exists() else {}
+
+
+def draw_outline(ax, scene: dict):
+    """The domain's outline from a resolved scene dict (rectangle, disk, ellipse, polygon)."""
+    d = scene.get("domain", {"shape": "rectangle"})
+    shape = d.get("shape", "rectangle")
+    if shape == "rectangle":
+        (x0, y0), (w, h) = d.get("origin", [0, 0]), d.get("size", [1, 1])
+        xy = np.array([[x0, y0], [x0 + w, y0], [x0 + w, y0 + h], [x0, y0 + h], [x0, y0]])
+    elif shape in ("disk", "ellipse"):
+        s = np.linspace(0, 2 * np.pi, 200)
+        a, b = (d["radius"], d["radius"]) if shape == "disk" else d["semi_axes"]
+        ang = d.get("angle", 0.0)
+        x, y = a * np.cos(s), b * np.sin(s)
+        c = d["center"]
+        xy = np.column_stack([c[0] + np.cos(ang) * x - np.sin(ang) * y, c[1] + np.sin(ang) * x + np.cos(ang) * y])
+    elif d.get("points"):
+        xy = np.array(d["points"] + d["points"][:1], float)
+    else:
+        return
+    ax.plot(xy[:, 0], xy[:, 1], "-", color="0.3", lw=1.2)
+
+
+def myosin_map(folder: Path, path: Path | None = None, frame: int = -1, quiver_scale=None) -> Path:
+    """Bound-myosin map with flow arrows, the fibers and the domain outline of one saved frame."""
+    folder = Path(folder)
+    t, pts, cells, pdata, cdata, fib = read_frame(folder, frame)
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    if pts is not None:
+        draw_frame(ax, pts, cells, pdata, cdata, fib, title=f"t = {t:g}", quiver_scale=quiver_scale)
+    else:
+        for X in fib:
+            ax.plot(X[:, 0], X[:, 1], "-", color="tab:orange", lw=2.5)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:g}")
+    draw_outline(ax, _scene_of(folder))
+    fig.tight_layout()
+    out = _save(fig, Path(path) if path else folder / "plot_myosin.png")
+    plt.close(fig)
+    return out
+
+
+def curvature(X: np.ndarray) -> np.ndarray:
+    """Discrete curvature at the interior nodes of a polyline: turning angle over the mean adjacent length."""
+    d = np.diff(X, axis=0)
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.angle(np.exp(1j * np.diff(ang)))
+    ell = np.linalg.norm(d, axis=1)
+    return turn / (0.5 * (ell[:-1] + ell[1:]))
+
+
+def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
+    """Each fiber's length L(t) (series.csv) and its largest |curvature| over time (fibers.npz)."""
+    folder = Path(folder)
+    s = read_series(folder)
+    plt = _pyplot()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    names = [k.split(":", 1)[1] for k in s if k.startswith("length:")]
+    for n in names:
+        a.plot(s["time"], s[f"length:{n}"], label=n)
+    a.set_xlabel("time")
+    a.set_ylabel("length L")
+    a.set_title("fiber length")
+    if (folder / "fibers.npz").exists():
+        with np.load(folder / "fibers.npz") as z:
+            for n in names:
+                if n in z and f"{n}:time" in z:
+                    X, t = z[n], z[f"{n}:time"]
+                    b.plot(t, [np.abs(curvature(x)).max() if len(x) > 2 else np.nan for x in X], label=n)
+    b.set_xlabel("time")
+    b.set_ylabel("max |κ|")
+    b.set_title("largest curvature")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        if names:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    out = _save(fig, Path(path) if path else folder / "plot_lengths.png")
+    plt.close(fig)
+    return out
+
+
+def velocity_along_line(folder: Path, start, end, path: Path | None = None, frame: int = -1, n: int = 201) -> Path:
+    """u_x, u_y and |u| along the segment start → end in one saved frame (linear interpolation)."""
+    import matplotlib.tri as mtri
+
+    folder = Path(folder)
+    t, pts, cells, pdata, cdata, _ = read_frame(folder, frame)
+    if pts is None or "velocity" not in pdata:
+        raise ValueError(f"'{folder}' has no network velocity to sample")
+    kind, conn = cells[0]
+    tris = np.vstack([conn[:, [0, 1, 2]], conn[:, [0, 2, 3]]]) if kind == "quad" else conn
+    tri = mtri.Triangulation(pts[:, 0], pts[:, 1], tris)
+    s = np.linspace(0, 1, n)
+    P = np.asarray(start, float)[None, :] + s[:, None] * (np.asarray(end, float) - np.asarray(start, float))[None, :]
+    vel = pdata["velocity"]
+    ux = np.ma.filled(mtri.LinearTriInterpolator(tri, vel[:, 0])(P[:, 0], P[:, 1]), np.nan)
+    uy = np.ma.filled(mtri.LinearTriInterpolator(tri, vel[:, 1])(P[:, 0], P[:, 1]), np.nan)
+    dist = s * float(np.linalg.norm(np.subtract(end, start)))
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(dist, ux, label="u_x")
+    ax.plot(dist, uy, label="u_y")
+    ax.plot(dist, np.hypot(ux, uy), "k--", label="|u|")
+    ax.axhline(0, color="0.6", lw=0.5)
+    ax.set_xlabel(f"distance from ({start[0]:g}, {start[1]:g}) toward ({end[0]:g}, {end[1]:g})")
+    ax.set_ylabel("network velocity")
+    ax.set_title(f"t = {t:g}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = _save(fig, Path(path) if path else folder / "plot_velocity_line.png")
+    plt.close(fig)
+    return out
+
+
+def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 10, log=None) -> Path:
+    """Every saved frame (myosin map, arrows, fibers, outline) as an MP4 (imageio-ffmpeg's encoder)
+    or a GIF (when asked, or when no MP4 encoder works). Written to a temporary name, then renamed."""
+    folder = Path(folder)
+    fr = frames(folder)
+    if not fr:
+        raise FileNotFoundError(f"'{folder}' has no saved frames (fields.pvd): nothing to animate")
+    scene = _scene_of(folder)
+    plt = _pyplot()
+    images = []
+    # one colour scale and arrow scale for the whole movie, from the last frame
+    for i in range(len(fr)):
+        t, pts, cells, pdata, cdata, fib = read_frame(folder, i)
+        fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
+        if pts is not None:
+            draw_frame(ax, pts, cells, pdata, cdata, fib, title=f"{scene.get('name', '')}  t = {t:g}")
+        else:
+            for X in fib:
+                ax.plot(X[:, 0], X[:, 1], "-", color="tab:orange", lw=2.5)
+            ax.set_aspect("equal")
+            ax.set_title(f"t = {t:g}")
+        draw_outline(ax, scene)
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        plt.close(fig)
+        images.append(img[: img.shape[0] // 2 * 2, : img.shape[1] // 2 * 2])  # even sizes for yuv420p
+    target = Path(path) if path else folder / ("movie.gif" if gif else "movie.mp4")
+    if not gif and target.suffix.lower() != ".gif":
+        try:
+            import imageio_ffmpeg
+
+            tmp = target.with_name(f".{target.stem}.tmp{target.suffix}")
+            h, w = images[0].shape[:2]
+            writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+                                                 macro_block_size=2, ffmpeg_log_level="error")
+            writer.send(None)
+            for img in images:
+                writer.send(np.ascontiguousarray(img))
+            writer.close()
+            tmp.replace(target)
+            return target
+        except Exception as e:  # no working encoder: fall back to a GIF beside it
+            if log is not None:
+                log(f"femfib: no MP4 encoder worked ({type(e).__name__}: {e}); writing a GIF instead")
+            target = target.with_suffix(".gif")
+    import imageio.v2 as imageio
+
+    tmp = target.with_name(f".{target.stem}.tmp.gif")
+    imageio.mimsave(tmp, images, duration=1.0 / fps, loop=0)
+    tmp.replace(target)
+    return target
+
+
+def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
+    """FEM and FD final frames side by side, their time series overlaid, and u_x along the mid-line."""
+    import matplotlib.tri as mtri
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(12, 9.5))
+    mids = {}
+    for ax, (label, folder) in zip(axes[0], (("FEM", fem_folder), ("FD", fd_folder))):
+        t, pts, cells, pdata, cdata, fib = read_frame(folder, -1)
+        draw_frame(ax, pts, cells, pdata, cdata, fib, title=f"{label}, t = {t:g}")
+        draw_outline(ax, _scene_of(folder))
+        kind, conn = cells[0]
+        tris = np.vstack([conn[:, [0, 1, 2]], conn[:, [0, 2, 3]]]) if kind == "quad" else conn
+        tri = mtri.Triangulation(pts[:, 0], pts[:, 1], tris)
+        y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
+        x = np.linspace(pts[:, 0].min(), pts[:, 0].max(), 201)
+        mids[label] = (x, np.ma.filled(mtri.LinearTriInterpolator(tri, pdata["velocity"][:, 0])(x, np.full_like(x, y)), np.nan), y)
+    ax = axes[1, 0]
+    for label, folder, ls in (("FEM", fem_folder, "-"), ("FD", fd_folder, "--")):
+        s = read_series(folder)
+        for k, v in s.items():
+            if k in ("max_speed", "max_bound_myosin") or k.startswith("length:"):
+                ax.plot(s["time"], v, ls, label=f"{label} {k}")
+    ax.set_xlabel("time")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax = axes[1, 1]
+    for label, ls in (("FEM", "-"), ("FD", "--")):
+        x, ux, y = mids[label]
+        ax.plot(x, ux, ls, label=f"{label} u_x at y = {y:g}")
+    ax.set_xlabel("x")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = _save(fig, Path(path))
     plt.close(fig)
     return out

@@ -396,7 +396,7 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         return Client(scheduler, timeout="30s"), None
     cluster = LocalCluster(n_workers=max(1, workers or 1), threads_per_worker=1, processes=True,
-                           dashboard_address=None, env={"OMP_NUM_THREADS": "1"})
+                           dashboard_address=":0", env={"OMP_NUM_THREADS": "1"})
     return Client(cluster), cluster
 
 

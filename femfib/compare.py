@@ -1,0 +1,99 @@
+"""The same scene on finite elements and on finite differences, side by side: `femfib compare`.
+
+Both runs go to their own folder (``OUT/fem``, ``OUT/fd``); :func:`differences` is a table of what
+they disagree on (the time series at the saved times, the final velocity on a lattice, the final
+myosin peaks, the final fiber positions), written as ``OUT/differences.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from pathlib import Path
+
+import numpy as np
+
+from .scene import SceneError, load_scene
+
+__all__ = ["compare", "differences"]
+
+
+def _variants(scene):
+    if not scene.domain.is_rectangle:
+        raise SceneError(f"scene key 'domain.shape': compare needs a rectangle (the finite-difference solver's "
+                         f"domain), not a {scene.domain.shape}")
+    if scene.network is None:
+        raise SceneError("scene key 'network': an isolated-fiber scene has no network to discretise two ways")
+    return {m: dataclasses.replace(scene, name=f"{scene.name}-{m}", solver=dataclasses.replace(scene.solver, method=m))
+            for m in ("fem", "fd")}
+
+
+def differences(fem, fd) -> list[dict]:
+    """Rows (quantity, fem, fd, abs_diff, rel_diff): series maxima over the common saved times, the
+    final velocity on a 21 × 21 lattice (max and relative L2), peaks, fiber positions."""
+    rows = []
+    sf, sd = fem.series, fd.series
+    n = min(len(sf["time"]), len(sd["time"]))
+    for k in sd:
+        if k == "time" or k not in sf or k == "iterations":
+            continue
+        a, b = sf[k][:n], sd[k][:n]
+        ok = np.isfinite(a) & np.isfinite(b)
+        if not ok.any():
+            continue
+        diff = np.abs(a[ok] - b[ok])
+        i = int(np.argmax(diff))
+        rows.append({"quantity": f"{k} (worst saved time, t = {sd['time'][:n][ok][i]:g})", "fem": a[ok][i], "fd": b[ok][i],
+                     "abs_diff": diff[i], "rel_diff": diff[i] / max(np.abs(b[ok]).max(), 1e-300)})
+    d = fd.scene.domain
+    (x0, y0), (w, h) = d.origin, d.size
+    g = np.linspace(0.02, 0.98, 21)
+    P = np.array([[x0 + w * x, y0 + h * y] for x in g for y in g])
+    uf, ud = fem.velocity(P), fd.velocity(P)
+    err = np.linalg.norm(uf - ud, axis=1)
+    rows.append({"quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd|; rel: L2)",
+                 "fem": float(np.linalg.norm(uf, axis=1).max()), "fd": float(np.linalg.norm(ud, axis=1).max()),
+                 "abs_diff": float(err.max()), "rel_diff": float(np.linalg.norm(err) / max(np.linalg.norm(ud), 1e-300))})
+    from .sweep import headline
+
+    hf, hd = headline(fem), headline(fd)
+    for k in hd:
+        if k in hf and k not in ("t_final",) and np.isfinite(hd[k]) and np.isfinite(hf[k]):
+            rows.append({"quantity": k if k.startswith("final") else f"final {k}", "fem": hf[k], "fd": hd[k], "abs_diff": abs(hf[k] - hd[k]),
+                         "rel_diff": abs(hf[k] - hd[k]) / max(abs(hd[k]), 1e-300)})
+    for name, X in fd.fibers.items():
+        if name in fem.fibers and fem.fibers[name].shape[1:] == X.shape[1:]:
+            dist = np.linalg.norm(fem.fibers[name][-1] - X[-1], axis=1)
+            rows.append({"quantity": f"final position of fiber '{name}' (max node distance)", "fem": np.nan, "fd": np.nan,
+                         "abs_diff": float(dist.max()), "rel_diff": np.nan})
+    return rows
+
+
+def table_text(rows: list[dict]) -> str:
+    w = max(len(r["quantity"]) for r in rows)
+    lines = [f"{'quantity':{w}s}  {'fem':>11s}  {'fd':>11s}  {'|fem - fd|':>11s}  {'relative':>9s}"]
+    for r in rows:
+        lines.append(f"{r['quantity']:{w}s}  {r['fem']:11.5g}  {r['fd']:11.5g}  {r['abs_diff']:11.3g}  {r['rel_diff']:9.2e}")
+    return "\n".join(lines)
+
+
+def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool = False):
+    """Run `scene` with method = "fem" and "fd" into OUT/fem and OUT/fd; write OUT/differences.csv and
+    OUT/compare.png; returns (rows, png path)."""
+    from .output import _atomic_write_bytes
+    from .run import simulate
+
+    scene = load_scene(scene)
+    out = Path(out)
+    runs = {m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite) for m, s in _variants(scene).items()}
+    rows = differences(runs["fem"], runs["fd"])
+    buf = io.StringIO()
+    wr = csv.DictWriter(buf, fieldnames=["quantity", "fem", "fd", "abs_diff", "rel_diff"])
+    wr.writeheader()
+    wr.writerows(rows)
+    _atomic_write_bytes(out / "differences.csv", buf.getvalue().encode())
+    from .plots import compare_figure
+
+    png = compare_figure(out / "fem", out / "fd", out / "compare.png")
+    return rows, png
