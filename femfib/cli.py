@@ -31,11 +31,16 @@ def _cmd_run(args) -> int:
     print(f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
           f"physics: {', '.join(k for k, v in scene.physics.items() if v)})", flush=True)
     try:
-        run = simulate(scene, out=out, progress=None if not args.quiet else False)
+        run = simulate(scene, out=out, progress=None if not args.quiet else False, overwrite=args.overwrite,
+                       log=lambda line: print(line, file=sys.stderr, flush=True),
+                       checkpoint_seconds=args.checkpoint_every)
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
         print(f"femfib: everything saved up to the last good state is in {out.resolve()}", file=sys.stderr)
         return 3
+    except KeyboardInterrupt as e:
+        print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {out}", file=sys.stderr)
+        return 130
     s = run.series
     last = {k: float(v[-1]) for k, v in s.items()}
     print(f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
@@ -165,6 +170,13 @@ def _cmd_compare(args) -> int:
 
 
 _EPILOG = {
+    "run": "examples:\n  femfib run                                  # the built-in default scene\n"
+           "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
+           "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
+           "holding another scene's run needs --overwrite. Ctrl-C (or SIGTERM) saves a checkpoint:\n"
+           "continue with `femfib restart DIR`.",
+    "check": "example:\n  femfib check my_scene.toml > resolved.toml   # every default filled in",
+    "scenes": "example:\n  femfib scenes && femfib run default",
     "plot": "examples:\n  femfib plot femfib-output/default                 # overview.png (as before)\n"
             "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
             "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
@@ -193,6 +205,9 @@ def main(argv=None) -> int:
     r.add_argument("--out", help="output folder (default: femfib-output/<scene>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
+    r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
+    r.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
+                   help="wall time between checkpoints (default 30)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scene and print it with every default filled in")
     c.add_argument("scene")
@@ -235,6 +250,9 @@ def main(argv=None) -> int:
     cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.set_defaults(func=_cmd_compare)
+    for name, parser in sub.choices.items():  # every command's --help ends with an example
+        if parser.epilog is None and name in _EPILOG:
+            parser.epilog, parser.formatter_class = _EPILOG[name], raw
     args = ap.parse_args(argv)
     try:
         return args.func(args)
