@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .output import OutputError, to_toml
 from .scene import SceneError, load_scene, scene_to_dict
+from .simulation import SimulationError
 from .sweep import SweepError
 
 
@@ -24,7 +25,6 @@ def _resolve_scene(name: str | None):
 
 def _cmd_run(args) -> int:
     from .run import simulate
-    from .simulation import SimulationError
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / stem
@@ -169,7 +169,33 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_restart(args) -> int:
+    from .run import NothingToDo, restart
+
+    folder = Path(args.folder)
+    try:
+        run = restart(folder, progress=None if not args.quiet else False,
+                      log=lambda line: print(line, file=sys.stderr, flush=True), checkpoint_seconds=args.checkpoint_every)
+    except NothingToDo as e:
+        print(f"femfib: {e}")
+        return 0
+    except SimulationError as e:
+        print(f"femfib: run stopped: {e}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt as e:
+        print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {folder}", file=sys.stderr)
+        return 130
+    last = {k: float(v[-1]) for k, v in run.series.items()}
+    print(f"femfib: {run.status} at t = {last['time']:g}; wall time {run.wall_time:.1f} s in all; "
+          f"output in {folder.resolve()}")
+    return 0
+
+
 _EPILOG = {
+    "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
+               "  femfib restart long                 # ... continues from long/checkpoint.pkl\n\n"
+               "The series and frames saved after the checkpoint are recomputed: the folder ends as an\n"
+               "uninterrupted run's would.",
     "run": "examples:\n  femfib run                                  # the built-in default scene\n"
            "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
            "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
@@ -253,6 +279,12 @@ def main(argv=None) -> int:
     for name, parser in sub.choices.items():  # every command's --help ends with an example
         if parser.epilog is None and name in _EPILOG:
             parser.epilog, parser.formatter_class = _EPILOG[name], raw
+    rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
+    rs.add_argument("folder", help="the run's output folder")
+    rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
+                    help="wall time between checkpoints (default 30)")
+    rs.set_defaults(func=_cmd_restart)
     args = ap.parse_args(argv)
     try:
         return args.func(args)

@@ -14,6 +14,7 @@ import csv
 import io
 import math
 import os
+import pickle
 import sys
 import time as _time
 from importlib import metadata
@@ -24,7 +25,7 @@ import numpy as np
 from . import fibers as fib
 from .model import Model
 from .scene import Scene, scene_to_dict
-from .simulation import State, fiber_names, max_speed
+from .simulation import State, fiber_names, fiber_speed, max_speed, network_speed
 
 __all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns", "to_toml"]
 
@@ -34,6 +35,12 @@ def series_columns(scene: Scene) -> list[str]:
     if scene.myosin is not None:
         cols += ["max_bound_myosin", "max_free_myosin", "total_myosin"]
     cols += [f"length:{n}" for n in fiber_names(scene)]
+    # added after the original columns (whose order users' scripts may rely on)
+    cols += ["dt"]
+    if scene.myosin is not None:
+        cols += ["myosin_substeps"]
+    if scene.network is not None and scene.fibers:
+        cols += ["network_speed", "fiber_speed"]
     return cols
 
 
@@ -46,6 +53,12 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
         row[f"length:{name}"] = np.nan
     for f in state.fibers:
         row[f"length:{f.name}"] = fib.length(f)
+    row["dt"] = state.dt
+    if scene.myosin is not None:
+        row["myosin_substeps"] = state.substeps
+    if scene.network is not None and scene.fibers:
+        row["network_speed"] = network_speed(model, state)
+        row["fiber_speed"] = fiber_speed(state)
     return row
 
 
@@ -67,7 +80,12 @@ class Run:
         self.status = "running"
         self.error: str | None = None
         self.out: Path | None = None
-        self.wall_time = 0.0
+        self.wall_time = 0.0  # of finished stretches (a restarted run: those before the restart)
+        self._t_start = _time.perf_counter()
+
+    def _clock(self) -> float:
+        """Wall time of the stretch under way."""
+        return _time.perf_counter() - self._t_start
 
     # filled in by the recorder
     def _add(self, state: State, row: dict):
@@ -225,7 +243,29 @@ def _frame_fields_p2(model: Model, state: State):
 
 
 class OutputError(RuntimeError):
-    """An output folder that cannot be used (unwritable, or holding another scene's run)."""
+    """An output folder that cannot be used (unwritable, holding another scene's run, a corrupt checkpoint)."""
+
+
+CHECKPOINT_FORMAT = 1
+
+
+def read_checkpoint(folder: str | Path) -> dict:
+    """The data `restart` continues from (checkpoint.pkl); OutputError with one line when missing or corrupt."""
+    p = Path(folder) / "checkpoint.pkl"
+    if not p.exists():
+        raise OutputError(f"'{folder}' has no checkpoint (checkpoint.pkl): the run stopped before its first saved "
+                          "frame; run the scene again")
+    try:
+        data = pickle.loads(p.read_bytes())
+        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"not a femfib checkpoint of format {CHECKPOINT_FORMAT}")
+        for k in ("scene", "snapshot", "rows", "frame", "pvd"):
+            if k not in data:
+                raise ValueError(f"'{k}' missing")
+    except Exception as e:  # unpickling raises nearly anything on a damaged file
+        raise OutputError(f"the checkpoint '{p}' is corrupt ({type(e).__name__}: {e}); run the scene again "
+                          "(femfib run SCENE --out DIR)") from None
+    return data
 
 
 # files femfib writes in an output folder; a rerun into the same folder removes these only
@@ -371,8 +411,39 @@ class OutputFolder:
             arrays[f"fiber:{f.name}:X"] = np.array(f.X)
             arrays[f"fiber:{f.name}:U"] = np.array(U)
             arrays[f"fiber:{f.name}:rest_spacings"] = np.array(f.dq)
+        if self.snapshot is not None:
+            # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
+            # state as plain arrays) is for people and other tools
+            _atomic_write_bytes(self.dir / "checkpoint.pkl", pickle.dumps(self._resume_data(run), protocol=5))
         _atomic_savez(self.dir / "checkpoint.npz", **arrays)
         self.write_fibers(run)
+        self._last_checkpoint = _time.monotonic()
+
+    def _resume_data(self, run: Run) -> dict:
+        """What `restart` needs: the loop's snapshot, the scene, and the recorder's rows and frames."""
+        return {"format": CHECKPOINT_FORMAT, "scene": scene_to_dict(self.scene), "snapshot": self.snapshot(),
+                "rows": run._rows, "fiber_frames": run._fiber_frames, "fiber_times": run._fiber_times,
+                "frame": self._frame, "pvd": self._pvd, "wall_time": run.wall_time + run._clock()}
+
+    def resume(self, data: dict):
+        """Take up a folder at its checkpoint: the series and frames saved after it are dropped (the
+        run recomputes them), the CSV is rewritten from the checkpoint's rows and appended to."""
+        self._frame, self._pvd = int(data["frame"]), list(data["pvd"])
+        keep = {name for _, name, _ in self._pvd}
+        for pat in ("fields_*.vtu", "fibers_*.vtu"):
+            for p in self.dir.glob(pat):
+                if p.name not in keep:
+                    p.unlink(missing_ok=True)
+        self._write_pvd()
+        self._csv.close()
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.columns)
+        w.writeheader()
+        for row in data["rows"]:
+            w.writerow({k: row.get(k, "") for k in self.columns})
+        _atomic_write_bytes(self.dir / "series.csv", buf.getvalue().encode())
+        self._csv = open(self.dir / "series.csv", "a", newline="")
+        self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._last_checkpoint = _time.monotonic()
 
     def write_fibers(self, run: Run):
@@ -382,9 +453,9 @@ class OutputFolder:
             arrays[f"{name}:time"] = run.fiber_times[name]
         _atomic_savez(self.dir / "fibers.npz", **arrays)
 
-    def close(self, state: State | None, run: Run, status: str):
+    def close(self, state: State | None, run: Run, status: str, checkpoint: bool = True):
         try:
-            if state is not None:
+            if state is not None and checkpoint:
                 self.checkpoint(state, run)
             else:
                 self.write_fibers(run)
@@ -396,11 +467,18 @@ class OutputFolder:
 class Recorder:
     """Keeps the saved frames of a run in memory and, optionally, in an output folder."""
 
-    def __init__(self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0):
+    def __init__(self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0, resume: dict | None = None):
         self.scene, self.model = scene, model
         self.run = Run(scene, model)
         self.folder = (OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds)
                        if out is not None else None)
+        if resume is not None:
+            self.run._rows = list(resume["rows"])
+            self.run._fiber_frames = {k: list(v) for k, v in resume["fiber_frames"].items()}
+            self.run._fiber_times = {k: list(v) for k, v in resume["fiber_times"].items()}
+            self.run.wall_time = float(resume.get("wall_time", 0.0))
+            if self.folder is not None:
+                self.folder.resume(resume)
         if self.folder is not None:
             self.run.out = self.folder.dir
         self._last_saved: State | None = None
@@ -413,11 +491,19 @@ class Recorder:
             self.folder.write(state, row, self.run)
         self._last_saved = state
 
-    def finish(self, last: State | None, status: str, error: str | None = None):
-        if last is not None and last is not self._last_saved:
+    def tick(self, state: State):
+        """After every state: a checkpoint when checkpoint_seconds of wall time have passed since the last."""
+        f = self.folder
+        if f is not None and _time.monotonic() - f._last_checkpoint >= f.checkpoint_seconds:
+            f.checkpoint(state, self.run)
+
+    def finish(self, last: State | None, status: str, error: str | None = None, checkpoint: bool = True):
+        # an interrupted run saves no extra frame: its restart then writes the same series as an
+        # uninterrupted run; the checkpoint still holds the last state
+        if last is not None and last is not self._last_saved and status != "interrupted":
             self.save(last)
         self.run.status = status
         self.run.error = error
-        self.run.wall_time = _time.perf_counter() - self._t0
+        self.run.wall_time += self.run._clock()
         if self.folder is not None:
-            self.folder.close(last, self.run, status if error is None else f"{status}: {error}")
+            self.folder.close(last, self.run, status if error is None else f"{status}: {error}", checkpoint)

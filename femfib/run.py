@@ -6,15 +6,14 @@ import signal
 import sys
 import threading
 import time as _time
-from contextlib import contextmanager
 from pathlib import Path
 
 from .model import Model, build_model
-from .output import Recorder, Run, prepare_folder
+from .output import OutputError, Recorder, Run, prepare_folder, read_checkpoint
 from .scene import Scene, SceneError, load_scene
-from .simulation import SimulationError, steps
+from .simulation import SimulationError, Stepper
 
-__all__ = ["simulate", "default_scene", "builtin_scenes", "Interrupted"]
+__all__ = ["simulate", "restart", "default_scene", "builtin_scenes", "Interrupted", "NothingToDo"]
 
 
 class Interrupted(KeyboardInterrupt):
@@ -32,66 +31,81 @@ def default_scene() -> Scene:
 
 
 class _Progress:
-    """A tqdm bar (step rate, t, dt, solves a step) on a terminal; a plain log line every
-    `every` seconds otherwise; nothing when disabled."""
+    """A tqdm bar on a terminal (steps, or simulated time under adaptive steps; with t, dt, steps/s
+    and solves a step); a plain log line every `every` seconds otherwise; nothing when disabled."""
 
-    def __init__(self, total: int, enabled: bool | None, desc: str, every: float = 10.0):
+    def __init__(self, scene: Scene, enabled: bool | None, every: float = 10.0, start=None):
         self.bar = None
         self.log = False
         tty = sys.stderr.isatty()
         if enabled is None:
             enabled, self.log = tty, not tty
+        self.adaptive = scene.time.adaptive is not None
+        self.total = scene.time.end if self.adaptive else scene.time.n_steps
         if enabled and tty:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True)
+            self.bar = tqdm(total=self.total, desc=scene.name, unit="time" if self.adaptive else "step", leave=False,
+                            dynamic_ncols=True, initial=(start.t if self.adaptive else start.step) if start else 0)
         elif enabled:
             self.log = True
-        self.total, self.desc, self.every = total, desc, every
+        self.desc, self.every = scene.name, every
         self.t0 = self.last = _time.monotonic()
         self.n = self.solves = 0
 
-    def update(self, state, dt: float):
+    def update(self, state):
+        if not state.step:
+            return
         self.n += 1
         self.solves += max(int(state.iterations), 1)
         if self.bar is not None:
-            self.bar.update(1)
-            if self.n % 10 == 0 or self.n == self.total:
-                self.bar.set_postfix_str(f"t={state.t:.4g} dt={dt:.2g} solves/step={self.solves / self.n:.2g}", refresh=False)
+            self.bar.update(state.dt if self.adaptive else 1)
+            if self.n % 10 == 0:
+                rate = self.n / max(_time.monotonic() - self.t0, 1e-9)
+                self.bar.set_postfix_str(f"t={state.t:.4g} dt={state.dt:.2g} {rate:.3g} steps/s "
+                                         f"solves/step={self.solves / self.n:.2g}", refresh=False)
         elif self.log and _time.monotonic() - self.last >= self.every:
             self.last = now = _time.monotonic()
             rate = self.n / max(now - self.t0, 1e-9)
-            print(f"femfib: {self.desc}: step {state.step}/{self.total}, t = {state.t:.6g}, dt = {dt:.3g}, "
-                  f"{rate:.3g} steps/s, {self.solves / self.n:.3g} solves/step", file=sys.stderr, flush=True)
+            where = f"t = {state.t:.6g}/{self.total:g}" if self.adaptive else f"step {state.step}/{self.total}, t = {state.t:.6g}"
+            print(f"femfib: {self.desc}: {where}, dt = {state.dt:.3g}, {rate:.3g} steps/s, "
+                  f"{self.solves / self.n:.3g} solves/step", file=sys.stderr, flush=True)
 
     def close(self):
         if self.bar is not None:
             self.bar.close()
 
 
-@contextmanager
-def _signals_raise():
-    """SIGTERM (and SIGINT) raise :class:`Interrupted` in the main thread while a run goes on."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+class _Signals:
+    """SIGINT and SIGTERM, in the main thread, set a flag that the loop checks after each state, so a
+    signal never lands inside a step (the checkpoint then is exactly the last state); a second signal
+    raises at once."""
 
-    fired = []
+    def __init__(self):
+        self.received: str | None = None
+        self._old = {}
 
-    def handler(signum, frame):
-        if fired:  # a second signal while the folder is being closed: let the closing finish
-            return
-        fired.append(signum)
-        raise Interrupted(f"stopped by {signal.Signals(signum).name}")
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._handler)
+        return self
 
-    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    for s in old:
-        signal.signal(s, handler)
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+    def _handler(self, signum, frame):
+        name = signal.Signals(signum).name
+        if self.received is not None:
+            raise Interrupted(f"stopped by a second {name}")
+        self.received = name
+
+    def check(self):
+        if self.received is not None:
+            raise Interrupted(f"stopped by {self.received}")
+
+    def __exit__(self, *exc):
+        for sig, h in self._old.items():
+            signal.signal(sig, h)
+        return False
 
 
 def check_before_running(scene: Scene, log=None) -> None:
@@ -118,6 +132,43 @@ def _build(scene: Scene) -> Model:
                               "network.mu, network.zeta and the grid or mesh size") from e
 
 
+def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
+    """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder."""
+    if rec.folder is not None:
+        rec.folder.snapshot = stepper.snapshot
+    rows = rec.run._rows
+    if stepper.state is not None and rows and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t)):
+        rec._last_saved = stepper.state  # resumed at a saved frame: do not save it twice
+    bar = _Progress(scene, progress, start=stepper.state)
+    last = stepper.state
+    try:
+        with _Signals() as sig:
+            try:
+                for state in stepper:
+                    if state.save or state.events:
+                        rec.save(state)
+                    last = state
+                    rec.tick(state)
+                    bar.update(state)
+                    sig.check()
+                rec.finish(last, "steady" if last is not None and last.steady else "completed")
+            except SimulationError as e:
+                rec.finish(e.state or last, "failed", str(e))
+                e.run = rec.run
+                raise
+            except Interrupted as e:
+                # a second signal may have landed inside a step: then keep the last periodic checkpoint
+                rec.finish(last, "interrupted", str(e), checkpoint="second" not in str(e))
+                raise
+            except BaseException as e:
+                rec.finish(last, "interrupted" if isinstance(e, KeyboardInterrupt) else "failed", str(e) or repr(e),
+                           checkpoint=False)
+                raise
+    finally:
+        bar.close()
+    return rec.run
+
+
 def simulate(scene, out: str | Path | None = None, progress: bool | None = None, model: Model | None = None,
              overwrite: bool = False, log=None, checkpoint_seconds: float = 30.0) -> Run:
     """Run a scene (path, dict or Scene); write its output folder when `out` is given.
@@ -125,10 +176,11 @@ def simulate(scene, out: str | Path | None = None, progress: bool | None = None,
     Returns the :class:`femfib.output.Run`. The scene is checked first (:mod:`femfib.validate`:
     a SceneError before any work). A folder holding this scene's earlier run is replaced; one
     holding another scene's run is refused unless `overwrite` (:class:`femfib.output.OutputError`).
-    `log(line)` receives one-line notes (warnings, a replaced folder). If the run stops early, the
-    SimulationError raised carries the partial run as ``error.run``; everything saved up to the last
-    good state stays in `out`. SIGINT/SIGTERM close the folder (status ``interrupted``) and raise
-    :class:`Interrupted`.
+    `log(line)` receives one-line notes (warnings, a replaced folder). The folder gets a checkpoint
+    at the first saved frame, then at least every `checkpoint_seconds` of wall time, at the end and
+    on SIGINT/SIGTERM (status ``interrupted``, then :class:`Interrupted` is raised; continue with
+    :func:`restart`). If the run stops early, the SimulationError raised carries the partial run as
+    ``error.run``; everything saved up to the last good state stays in `out`.
     """
     scene = load_scene(scene)
     check_before_running(scene, log)
@@ -138,26 +190,40 @@ def simulate(scene, out: str | Path | None = None, progress: bool | None = None,
             log(f"femfib: {note}")
     model = model or _build(scene)
     rec = Recorder(scene, model, out, checkpoint_seconds=checkpoint_seconds)
-    stride = scene.time.save_stride
-    bar = _Progress(scene.time.n_steps, progress, scene.name)
-    last = None
+    return _loop(scene, Stepper(scene, model), rec, progress)
+
+
+class NothingToDo(Exception):
+    """restart on a run that already finished."""
+
+
+def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoint_seconds: float = 30.0) -> Run:
+    """Continue an interrupted or killed run from its folder's checkpoint; returns the whole run's Run
+    (series from the start; states in memory only from the restart on).
+
+    The series and frames saved after the checkpoint are recomputed, so the folder ends as an
+    uninterrupted run's would (to round-off). Raises :class:`NothingToDo` for a finished run and
+    :class:`femfib.output.OutputError` (one line) for a folder that is not a run or a corrupt checkpoint.
+    """
+    folder = Path(folder)
+    if not (folder / "scene.toml").exists():
+        raise OutputError(f"'{folder}' is not a femfib output folder (no scene.toml)")
+    status = (folder / "status.txt").read_text().strip() if (folder / "status.txt").exists() else "running"
+    if status in ("completed", "steady"):
+        raise NothingToDo(f"the run in '{folder}' is already {status}: nothing to continue")
+    if status.startswith("failed"):
+        raise OutputError(f"the run in '{folder}' {status}; continuing would fail again: change the scene and "
+                          "run it anew")
+    data = read_checkpoint(folder)
     try:
-        with _signals_raise():
-            try:
-                for state in steps(scene, model):
-                    if state.step % stride == 0 or state.events:
-                        rec.save(state)
-                    last = state
-                    if state.step:
-                        bar.update(state, scene.time.dt)
-                rec.finish(last, "steady" if last is not None and last.steady else "completed")
-            except SimulationError as e:
-                rec.finish(e.state or last, "failed", str(e))
-                e.run = rec.run
-                raise
-            except BaseException as e:
-                rec.finish(last, "interrupted" if isinstance(e, KeyboardInterrupt) else "failed", str(e) or repr(e))
-                raise
-    finally:
-        bar.close()
-    return rec.run
+        scene = load_scene(data["scene"])
+    except SceneError as e:
+        raise OutputError(f"the checkpoint in '{folder}' holds a scene this femfib refuses: {e}") from None
+    if log is not None:
+        snap = data["snapshot"]
+        log(f"femfib: continuing '{scene.name}' ({'killed' if status == 'running' else status}) from its checkpoint "
+            f"at t = {snap.state.t:g} (step {snap.state.step})")
+    model = _build(scene)
+    rec = Recorder(scene, model, folder, checkpoint_seconds=checkpoint_seconds, resume=data)
+    rec.folder._status("running")
+    return _loop(scene, Stepper(scene, model, resume=data["snapshot"]), rec, progress)

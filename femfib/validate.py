@@ -180,7 +180,7 @@ def _time_checks(scene: Scene, dofs: int, out: list[Finding]):
         wall = n * per
         out.append(Finding("warning", "time.end", f"{n:.3g} steps (end / dt = {t.end:g} / {t.dt:g}), estimated wall time "
                                                   f"{_duration(wall)} at about {per * 1e3:.2g} ms a step"))
-    if abs(n - round(n)) > 1e-6 * max(n, 1) and n < 1e15:
+    if getattr(t, "adaptive", None) is None and abs(n - round(n)) > 1e-6 * max(n, 1) and n < 1e15:
         out.append(Finding("warning", "time.end", f"{t.end:g} is not a whole number of steps of {t.dt:g}: the run "
                                                   f"ends at {round(n) * t.dt:g}"))
     if t.save_every is not None and t.save_every > t.end > 0:
