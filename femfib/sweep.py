@@ -431,13 +431,20 @@ def run_points(points: list[Point], out: str | Path | None = None, *, workers: i
     try:
         if todo:
             if own:
-                client, cluster = _client(workers, scheduler)
+                try:
+                    client, cluster = _client(workers, scheduler)
+                except (OSError, TimeoutError) as e:
+                    where = f"the dask scheduler at {scheduler}" if scheduler else "a local dask cluster"
+                    raise SweepError(f"cannot reach {where}: {e}") from None
             from dask.distributed import as_completed
 
             futures = {}
+            shipped: dict[int, Any] = {}  # one scattered copy per distinct mesh
             for p in todo:
                 mesh = meshes.get(p.name)
-                mesh_f = client.scatter(mesh, broadcast=False) if mesh is not None else None
+                if mesh is not None and id(mesh) not in shipped:
+                    shipped[id(mesh)] = client.scatter(mesh, broadcast=False)
+                mesh_f = shipped[id(mesh)] if mesh is not None else None
                 f = client.submit(run_point, p.scene, str(out / p.name) if out is not None else None, mesh_f,
                                   p.digest, key=f"femfib-{p.name}-{p.digest}", pure=False)
                 futures[f] = p
