@@ -276,15 +276,15 @@ def main(argv=None) -> int:
     cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.set_defaults(func=_cmd_compare)
-    for name, parser in sub.choices.items():  # every command's --help ends with an example
-        if parser.epilog is None and name in _EPILOG:
-            parser.epilog, parser.formatter_class = _EPILOG[name], raw
     rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
     rs.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
                     help="wall time between checkpoints (default 30)")
     rs.set_defaults(func=_cmd_restart)
+    for name, parser in sub.choices.items():  # every command's --help ends with an example
+        if parser.epilog is None and name in _EPILOG:
+            parser.epilog, parser.formatter_class = _EPILOG[name], raw
     args = ap.parse_args(argv)
     try:
         return args.func(args)

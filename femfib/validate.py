@@ -168,11 +168,11 @@ def memory_estimate(scene: Scene) -> tuple[int, int, str]:
 
 def _time_checks(scene: Scene, dofs: int, out: list[Finding]):
     t = scene.time
+    if t.end == 0:  # a deliberate use: the initial velocity only
+        out.append(Finding("warning", "time.end", "0: only the initial state is computed"))
+        return
     if t.dt > t.end:
         out.append(Finding("error", "time.dt", f"{t.dt:g} is larger than time.end = {t.end:g}: the run would take no step"))
-        return
-    if t.end == 0:
-        out.append(Finding("warning", "time.end", "0: only the initial state is computed"))
         return
     n = t.end / t.dt
     if n > MAX_STEPS:

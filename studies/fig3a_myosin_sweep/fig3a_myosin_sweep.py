@@ -58,7 +58,7 @@ def sweep_for(row: str, preset: str):
 
 def run(preset: str = "coarse", workers: int = 2, scheduler: str | None = None, out: Path | None = None) -> dict:
     out = Path(out) if out is not None else output_dir(__file__, None, preset)
-    res = {"paper": paper_numbers(__file__), "femfib-fd": {}}
+    res = {"paper": paper_numbers(__file__), "femfib-fd": {}, "preset": {"name": preset, **PRESETS[preset]}}
     for row in ROWS:
         sw = sweep_for(row, preset)
         t0 = _time.perf_counter()
@@ -112,8 +112,11 @@ def draw(res: dict, path: Path) -> Path:
             name = {"m_peak": "bound m: peak", "b_peak": "free b: peak", "m_halfwidth": "bound m: half-width",
                     "b_halfwidth": "free b: half-width"}[measure]
             ax.set_title(f"{'top' if r == 0 else 'bottom'}: {name}", fontsize=9)
-    fig.suptitle("Fig 3a (femfib FD): steady peak and FWHM of m and b; * = not steady by the time cap "
-                 "(initial peak 1, FWHM 0.1665)", fontsize=10)
+    p = res.get("preset", {})
+    grid, end = p.get("grid"), p.get("end")
+    fig.suptitle(f"Fig 3a (femfib FD {grid}², cap t = {end:g}, grid cell h = {1 / grid:.4g}): peak and FWHM of m and b "
+                 "at steady state; * = not steady by the cap (then: at the cap). Initial peak 1, FWHM 0.1665",
+                 fontsize=10)
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -137,15 +140,32 @@ def summary(res: dict) -> str:
     return "\n".join(lines)
 
 
+def from_summaries(out: Path, preset: str) -> dict:
+    """The results read back from ``<row>_summary.csv`` (to redraw without rerunning)."""
+    from femfib.sweep import read_summary
+
+    res = {"paper": paper_numbers(__file__), "femfib-fd": {}, "preset": {"name": preset, **PRESETS[preset]}}
+    for row in ROWS:
+        rows = read_summary(Path(out) / f"{row}_summary.csv")
+        keys = sweep_for(row, preset).keys
+        res["femfib-fd"][row] = {"rows": rows, "keys": keys, "wall_time": float("nan"),
+                                 "cpu_time": float(np.nansum([r["wall_time"] for r in rows]))}
+    return res
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scheduler", default=None)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--redraw", action="store_true", help="redraw the figure from the committed summary CSVs")
     args = ap.parse_args(argv)
     out = output_dir(__file__, args.out, args.preset)
-    res = run(args.preset, workers=args.workers, scheduler=args.scheduler, out=out)
+    if args.redraw:
+        res = from_summaries(out, args.preset)
+    else:
+        res = run(args.preset, workers=args.workers, scheduler=args.scheduler, out=out)
     draw(res, out / "fig3a_heat_maps.png")
     text = summary(res)
     (out / "summary.txt").write_text(text + "\n")
