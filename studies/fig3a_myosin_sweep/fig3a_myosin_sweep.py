@@ -153,6 +153,26 @@ def from_summaries(out: Path, preset: str) -> dict:
     return res
 
 
+def collect(out: Path, preset: str) -> dict:
+    """Summaries from whatever points finished (``runs/<row>/point_NNNN/point.json``), for a sweep
+    stopped before its end; points not run are listed with status "not run"."""
+    import json
+
+    from femfib.sweep import write_summary
+
+    out = Path(out)
+    for row in ROWS:
+        sw = sweep_for(row, preset)
+        points = sw.points()
+        rows = []
+        for p in points:
+            f = out / "runs" / row / p.name / "point.json"
+            r = json.loads(f.read_text()) if f.exists() else {"status": "not run", "error": "", "wall_time": math.nan}
+            rows.append(r if r.get("digest") in (None, p.digest) else {"status": "stale", "wall_time": math.nan})
+        write_summary(out / f"{row}_summary.csv", sw, points, rows)
+    return from_summaries(out, preset)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
@@ -160,10 +180,13 @@ def main(argv=None):
     ap.add_argument("--scheduler", default=None)
     ap.add_argument("--out", default=None)
     ap.add_argument("--redraw", action="store_true", help="redraw the figure from the committed summary CSVs")
+    ap.add_argument("--collect", action="store_true", help="summaries and figure from the points finished so far")
     args = ap.parse_args(argv)
     out = output_dir(__file__, args.out, args.preset)
     if args.redraw:
         res = from_summaries(out, args.preset)
+    elif args.collect:
+        res = collect(out, args.preset)
     else:
         res = run(args.preset, workers=args.workers, scheduler=args.scheduler, out=out)
     draw(res, out / "fig3a_heat_maps.png")
