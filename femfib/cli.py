@@ -7,8 +7,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from .output import to_toml
+from .output import OutputError, to_toml
 from .scene import SceneError, load_scene, scene_to_dict
+from .simulation import SimulationError
+from .sweep import SweepError
 
 
 def _resolve_scene(name: str | None):
@@ -24,18 +26,22 @@ def _resolve_scene(name: str | None):
 
 def _cmd_run(args) -> int:
     from .run import simulate
-    from .simulation import SimulationError
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / stem
     print(f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
           f"physics: {', '.join(k for k, v in scene.physics.items() if v)})", flush=True)
     try:
-        run = simulate(scene, out=out, progress=None if not args.quiet else False)
+        run = simulate(scene, out=out, progress=None if not args.quiet else False, overwrite=args.overwrite,
+                       log=lambda line: print(line, file=sys.stderr, flush=True),
+                       checkpoint_seconds=args.checkpoint_every)
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
         print(f"femfib: everything saved up to the last good state is in {out.resolve()}", file=sys.stderr)
         return 3
+    except KeyboardInterrupt as e:
+        print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {out}", file=sys.stderr)
+        return 130
     s = run.series
     last = {k: float(v[-1]) for k, v in s.items()}
     print(f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
@@ -70,10 +76,28 @@ def _cmd_scenes(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from .plots import overview_from_folder
+    from . import plots
 
-    png = overview_from_folder(Path(args.folder))
-    print(f"femfib: wrote {png.resolve()}")
+    folder = Path(args.folder)
+    if not (folder / "series.csv").exists():
+        raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
+    kinds = ["overview", "myosin", "lengths", "line"] if args.kind == "all" else [args.kind]
+    for kind in kinds:
+        try:
+            if kind == "overview":
+                png = plots.overview_from_folder(folder)
+            elif kind == "myosin":
+                png = plots.myosin_map(folder, frame=args.frame)
+            elif kind == "lengths":
+                png = plots.lengths_and_curvature(folder)
+            else:
+                line = args.line or _midline(folder)
+                png = plots.velocity_along_line(folder, line[:2], line[2:], frame=args.frame)
+        except (ValueError, IndexError) as e:
+            if args.kind != "all":
+                raise FileNotFoundError(f"cannot draw '{kind}' for {folder}: {e}") from None
+            continue
+        print(f"femfib: wrote {png.resolve()}")
     return 0
 
 
@@ -112,6 +136,129 @@ def _cmd_mask(args) -> int:
     return 0
 
 
+def _midline(folder: Path) -> list[float]:
+    """The horizontal line through the middle of the domain's bounding box of the last frame."""
+    from .plots import read_frame
+
+    _, pts, *_ = read_frame(folder, -1)
+    if pts is None:
+        raise ValueError("no network in this run")
+    y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
+    return [float(pts[:, 0].min()), y, float(pts[:, 0].max()), y]
+
+
+# ----------------------------------------------------------------------------- validate, sweep
+
+
+def _cmd_validate(args) -> int:
+    from .run import builtin_scenes
+    from .validate import validate
+
+    src = args.scene
+    if not Path(src).exists() and src in builtin_scenes():
+        src = builtin_scenes()[src]
+    _, findings = validate(Path(src))
+    where = f"{src}: "
+    for f in findings:
+        print(where + str(f), file=sys.stderr if f.level == "error" else sys.stdout)
+    return 2 if any(f.level == "error" for f in findings) else 0
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+
+    if args.workers is not None and args.scheduler:
+        print("femfib: give --workers or --scheduler, not both", file=sys.stderr)
+        return 2
+    rows = run_sweep(args.sweep, args.out, workers=args.workers or 2, scheduler=args.scheduler,
+                     progress=None if not args.quiet else False)
+    failed = [r for r in rows if r["status"] not in ("completed", "steady")]
+    print(f"femfib: {len(rows)} points, {len(rows) - len(failed)} finished, {len(failed)} failed; "
+          f"summary in {(Path(args.out) / 'summary.csv').resolve()}")
+    for r in failed:
+        print(f"femfib: {r['point']} {r['status']}: {r.get('error', '')}", file=sys.stderr)
+    return 0 if not failed else 4
+
+
+def _cmd_movie(args) -> int:
+    from .plots import movie
+
+    folder = Path(args.folder)
+    if not (folder / "series.csv").exists():
+        raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
+    out = movie(folder, Path(args.out) if args.out else None, gif=args.gif, fps=args.fps,
+                log=lambda line: print(line, file=sys.stderr))
+    print(f"femfib: wrote {out.resolve()}")
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, table_text
+
+    scene, stem = _resolve_scene(args.scene)
+    out = Path(args.out) if args.out else Path("femfib-output") / f"{stem}-compare"
+    print(f"femfib: running '{scene.name}' with FEM and with FD", flush=True)
+    rows, png = compare(scene, out, progress=None if not args.quiet else False, overwrite=args.overwrite,
+                        log=lambda line: print(line, file=sys.stderr))
+    print(table_text(rows))
+    print(f"femfib: figure {png.resolve()}; table {(out / 'differences.csv').resolve()}")
+    return 0
+
+
+def _cmd_restart(args) -> int:
+    from .run import NothingToDo, restart
+
+    folder = Path(args.folder)
+    try:
+        run = restart(folder, progress=None if not args.quiet else False,
+                      log=lambda line: print(line, file=sys.stderr, flush=True), checkpoint_seconds=args.checkpoint_every)
+    except NothingToDo as e:
+        print(f"femfib: {e}")
+        return 0
+    except SimulationError as e:
+        print(f"femfib: run stopped: {e}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt as e:
+        print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {folder}", file=sys.stderr)
+        return 130
+    last = {k: float(v[-1]) for k, v in run.series.items()}
+    print(f"femfib: {run.status} at t = {last['time']:g}; wall time {run.wall_time:.1f} s in all; "
+          f"output in {folder.resolve()}")
+    return 0
+
+
+_EPILOG = {
+    "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
+               "  femfib restart long                 # ... continues from long/checkpoint.pkl\n\n"
+               "The series and frames saved after the checkpoint are recomputed: the folder ends as an\n"
+               "uninterrupted run's would.",
+    "run": "examples:\n  femfib run                                  # the built-in default scene\n"
+           "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
+           "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
+           "holding another scene's run needs --overwrite. Ctrl-C (or SIGTERM) saves a checkpoint:\n"
+           "continue with `femfib restart DIR`.",
+    "check": "example:\n  femfib check my_scene.toml > resolved.toml   # every default filled in",
+    "scenes": "example:\n  femfib scenes && femfib run default",
+    "plot": "examples:\n  femfib plot femfib-output/default                 # overview.png (as before)\n"
+            "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
+            "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
+            "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
+            "  femfib plot femfib-output/default --kind all",
+    "movie": "examples:\n  femfib movie femfib-output/default          # movie.mp4 (imageio-ffmpeg)\n"
+             "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
+             "A GIF is written instead when no MP4 encoder works.",
+    "compare": "example:\n  femfib compare my_scene.toml --out cmp    # cmp/fem, cmp/fd, cmp/compare.png, cmp/differences.csv\n\n"
+               "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
+               "solver.mesh_size and solver.order, the FD run solver.grid.",
+    "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
+                "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
+    "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
+             "  femfib sweep my_sweep.toml --out sweep-out --scheduler tcp://10.0.0.5:8786\n\n"
+             "Each point runs in DIR/point_NNNN; DIR/summary.csv has one row per point. A rerun skips\n"
+             "the points already finished.",
+}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -120,14 +267,23 @@ def main(argv=None) -> int:
     r.add_argument("--out", help="output folder (default: femfib-output/<scene>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
+    r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
+    r.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
+                   help="wall time between checkpoints (default 30)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scene and print it with every default filled in")
     c.add_argument("scene")
     c.set_defaults(func=_cmd_check)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)
-    p = sub.add_parser("plot", help="draw overview.png of an output folder")
+    p = sub.add_parser("plot", help="draw overview.png (or another figure kind) of an output folder",
+                       epilog=_EPILOG["plot"], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("folder")
+    p.add_argument("--kind", choices=("overview", "myosin", "lengths", "line", "all"), default="overview",
+                   help="overview (default), myosin map, fiber lengths and curvature, velocity along a line, or all")
+    p.add_argument("--frame", type=int, default=-1, help="saved frame to draw (default: the last)")
+    p.add_argument("--line", type=float, nargs=4, metavar=("X0", "Y0", "X1", "Y1"),
+                   help="the segment for --kind line (default: the horizontal mid-line)")
     p.set_defaults(func=_cmd_plot)
     mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")
     mk.add_argument("image", help="PNG or TIFF mask (grey or colour, 8 or 16 bit)")
@@ -140,11 +296,50 @@ def main(argv=None) -> int:
                     help="spacing of the meshed outline's points (default: 4 pixels)")
     mk.add_argument("--out", help="preview PNG (default: IMAGE.outline.png)")
     mk.set_defaults(func=_cmd_mask)
+    raw = argparse.RawDescriptionHelpFormatter
+    v = sub.add_parser("validate", help="check a scene: errors and warnings, one line each (exit 2 on error)",
+                       epilog=_EPILOG["validate"], formatter_class=raw)
+    v.add_argument("scene", help="scene TOML file or built-in scene name")
+    v.set_defaults(func=_cmd_validate)
+    w = sub.add_parser("sweep", help="run every point of a sweep file on dask; DIR/summary.csv",
+                       epilog=_EPILOG["sweep"], formatter_class=raw)
+    w.add_argument("sweep", help="sweep TOML file (base, combine, [[vary]] key/values)")
+    w.add_argument("--out", required=True, help="output folder (one subfolder per point)")
+    w.add_argument("--workers", type=int, help="local worker processes (default 2)")
+    w.add_argument("--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=_cmd_sweep)
+    mv = sub.add_parser("movie", help="every saved frame as movie.mp4 (or .gif)", epilog=_EPILOG["movie"],
+                        formatter_class=raw)
+    mv.add_argument("folder")
+    mv.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
+    mv.add_argument("--fps", type=int, default=10, help="frames per second (default 10)")
+    mv.add_argument("--out", help="movie file (default: FOLDER/movie.mp4 or movie.gif)")
+    mv.set_defaults(func=_cmd_movie)
+    cp = sub.add_parser("compare", help="run a scene with FEM and with FD; a figure and a table of differences",
+                        epilog=_EPILOG["compare"], formatter_class=raw)
+    cp.add_argument("scene", help="scene TOML file or built-in scene name")
+    cp.add_argument("--out", help="output folder (default: femfib-output/<scene>-compare)")
+    cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.set_defaults(func=_cmd_compare)
+    rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
+    rs.add_argument("folder", help="the run's output folder")
+    rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
+                    help="wall time between checkpoints (default 30)")
+    rs.set_defaults(func=_cmd_restart)
+    for name, parser in sub.choices.items():  # every command's --help ends with an example
+        if parser.epilog is None and name in _EPILOG:
+            parser.epilog, parser.formatter_class = _EPILOG[name], raw
     args = ap.parse_args(argv)
     try:
         return args.func(args)
     except SceneError as e:
         print(f"femfib: bad scene: {e}", file=sys.stderr)
+        return 2
+    except (SweepError, OutputError) as e:
+        print(f"femfib: {e}", file=sys.stderr)
         return 2
     except FileNotFoundError as e:
         print(f"femfib: {e}", file=sys.stderr)
