@@ -51,7 +51,7 @@ from scipy.integrate import quad, solve_bvp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.special import i1, ive, k1, kve
 
-__all__ = ["radial_flow", "radial_flow_bessel", "gaussian_profile"]
+__all__ = ["radial_flow", "radial_flow_bessel", "gaussian_profile", "radial_flow_3d", "radial_flow_3d_bessel"]
 
 
 def gaussian_profile(width: float = 0.1, amplitude: float = 1.0):
@@ -169,5 +169,128 @@ def radial_flow_bessel(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0
         r = np.atleast_1d(np.asarray(r, dtype=float))
         out = np.array([up_and_dup(float(s))[0] + A * i1(k * s) for s in r])
         return out
+
+    return u
+
+
+# ----------------------------------------------------------------------------- three dimensions
+#
+# In a ball of radius R with a spherically symmetric m(r), u = u(r) e_r and
+#
+#     div u = w = u' + 2u/r,   ε_rr = u',   ε_θθ = ε_φφ = u/r,
+#     σ_rr = m + c w + 2μ u',  σ_θθ = σ_φφ = m + c w + 2μ u/r    (c = λ − 2μ/3),
+#     dσ_rr/dr + 2(σ_rr − σ_θθ)/r = ζ u   ⇒   K (u'' + 2u'/r − 2u/r²) + m' = ζ u,   K = λ + 4μ/3,
+#
+# since u'' + 2u'/r − 2u/r² = w'. First-order singular system: u' = w − 2u/r, w' = (ζu − m')/K,
+# S = [[−2, 0], [0, 0]]; u(0) = 0; σ_rr(R) = m(R) + K w(R) − 4μ u(R)/R = 0. The homogeneous
+# equation is the modified spherical Bessel equation of order one in kr (k = √(ζ/K)):
+# i₁(x) = (x cosh x − sinh x)/x², k₁(x) ∝ e^{−x}(1 + 1/x)/x (radial_flow_3d_bessel).
+
+
+class RadialFlow3D:
+    """u(r) of the 3D radial BVP (callable); ``du``, ``div`` (u' + 2u/r), ``sigma_rr``,
+    ``max_speed``, ``r_max``, ``solution`` and the parameters."""
+
+    def __init__(self, sol, m, R, mu, lam, zeta):
+        self.solution, self.m, self.R = sol, m, float(R)
+        self.mu, self.lam, self.zeta = float(mu), float(lam), float(zeta)
+        self.K = lam + 4.0 * mu / 3.0
+        x, y = sol.x, sol.y
+        du = np.empty_like(x)
+        du[1:] = y[1, 1:] - 2.0 * y[0, 1:] / x[1:]
+        du[0] = y[1, 0] / 3.0 if x[0] == 0 else y[1, 0] - 2.0 * y[0, 0] / x[0]  # u ≈ u'(0) r: w(0) = 3u'(0)
+        self._u = CubicHermiteSpline(x, y[0], du)
+        self._du = self._u.derivative()
+        rr = np.linspace(0.0, self.R, 20001)
+        uu = np.abs(self(rr))
+        k = int(np.argmax(uu))
+        self.r_max, self.max_speed = float(rr[k]), float(uu[k])
+
+    def __call__(self, r):
+        r = np.asarray(r, dtype=float)
+        if np.any(r < 0) or np.any(r > self.R * (1 + 1e-12)):
+            raise ValueError(f"radial_flow_3d: r must lie in [0, {self.R}]")
+        return self._u(np.minimum(r, self.R))
+
+    def du(self, r):
+        return self._du(np.asarray(r, dtype=float))
+
+    def div(self, r):
+        r = np.asarray(r, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(r > 0, self.du(r) + 2.0 * self(r) / np.where(r > 0, r, 1.0), 3.0 * self.du(r))
+
+    def sigma_rr(self, r):
+        r = np.asarray(r, dtype=float)
+        return self.m(r) + (self.lam - 2 * self.mu / 3) * self.div(r) + 2 * self.mu * self.du(r)
+
+
+def radial_flow_3d(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9,
+                   n_initial: int = 401) -> RadialFlow3D:
+    """u(r) in a ball: K(u'' + 2u'/r − 2u/r²) + m'(r) = ζu, u(0) = 0, σ_rr(R) = 0 (see above)."""
+    K = lam + 4.0 * mu / 3.0
+    if not (K > 0 and zeta > 0 and R > 0):
+        raise ValueError("radial_flow_3d needs λ + 4μ/3 > 0, ζ > 0 and R > 0")
+    S = np.array([[-2.0, 0.0], [0.0, 0.0]])
+
+    def f(r, y):
+        return np.vstack([y[1], (zeta * y[0] - dm(r)) / K])
+
+    def bc(ya, yb):
+        return np.array([ya[0], K * yb[1] - 4.0 * mu * yb[0] / R + m(R)])
+
+    x = R * np.linspace(0.0, 1.0, n_initial) ** 1.5
+    sol = solve_bvp(f, bc, x, np.zeros((2, x.size)), S=S, tol=tol, max_nodes=200000, bc_tol=1e-12)
+    if not sol.success:
+        raise RuntimeError(f"radial_flow_3d: solve_bvp did not converge: {sol.message}")
+    return RadialFlow3D(sol, m, R, mu, lam, zeta)
+
+
+def radial_flow_3d_bessel(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0):
+    """The same BVP by variation of parameters with y₁ = i₁(kr), y₂ = k₁(kr) (quadrature only).
+
+    Wronskian W = y₁y₂' − y₁'y₂ = −c/r² for y₂ = e^{−x}(1 + 1/x)/x, x = kr: with c = 1/k (checked
+    numerically below); u_p(r) = ∫₀^r G(r, s) g(s) ds, g = −m'/K, G = [y₁(s) y₂(r) − y₁(r) y₂(s)]/W(s)
+    for s < r; A y₁ added for σ_rr(R) = 0. Returns u(r) for an array r (slow)."""
+    K = lam + 4.0 * mu / 3.0
+    k = np.sqrt(zeta / K)
+    g = lambda s: -dm(s) / K
+
+    def y1(r):
+        x = k * r
+        return (x * np.cosh(x) - np.sinh(x)) / x**2 if x > 1e-3 else x / 3 + x**3 / 30
+
+    def dy1(r):
+        x = k * r
+        if x <= 1e-3:
+            return k * (1 / 3 + x**2 / 10)
+        return k * (np.sinh(x) / x - 2 * (x * np.cosh(x) - np.sinh(x)) / x**3)
+
+    def y2(r):
+        x = k * r
+        return np.exp(-x) * (1 + 1 / x) / x
+
+    def dy2(r):
+        x = k * r
+        return -k * np.exp(-x) * (1 / x + 2 / x**2 + 2 / x**3)
+
+    def wr(r):
+        return y1(r) * dy2(r) - dy1(r) * y2(r)
+
+    def up_and_dup(r):
+        if r == 0.0:
+            return 0.0, 0.0
+        a = quad(lambda s: y1(s) * g(s) / wr(s), 0.0, r, epsabs=0, epsrel=1e-12, limit=200)[0]
+        b = quad(lambda s: y2(s) * g(s) / wr(s), 0.0, r, epsabs=0, epsrel=1e-12, limit=200)[0]
+        return y2(r) * a - y1(r) * b, dy2(r) * a - dy1(r) * b
+
+    upR, dupR = up_and_dup(R)
+    c = lam - 2 * mu / 3
+    # σ_rr(R) = m(R) + K u'(R) + 2c u(R)/R = 0
+    A = -(m(R) + K * dupR + 2 * c * upR / R) / (K * dy1(R) + 2 * c * y1(R) / R)
+
+    def u(r):
+        r = np.atleast_1d(np.asarray(r, dtype=float))
+        return np.array([up_and_dup(float(s))[0] + A * y1(s) for s in r])
 
     return u

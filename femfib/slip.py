@@ -43,7 +43,8 @@ import math
 
 from .hydro import disk_drag
 
-__all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip"]
+__all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip", "sphere_drag_3d",
+           "appendix_sphere_drag_3d"]
 
 # r_h / h measured on the unit square (μ = 0.6, λ = 0.4, ζ = 1), point mobility averaged over 32
 # random sub-cell positions and both directions, finite-domain part removed
@@ -105,3 +106,43 @@ def node_slip(fiber_state, network, solver) -> float:
     except ValueError as e:
         raise ValueError(f"fiber '{fiber_state.name}': {e}") from None
     return 1.0 / gamma if math.isfinite(gamma) else 0.0
+
+
+# ----------------------------------------------------------------------------- 3D: the drag on a sphere
+
+
+def sphere_drag_3d(mu: float, lam: float, a: float) -> float:
+    """Drag force per unit velocity, F/U, of a rigid sphere of radius a translating in the unbounded
+    compressible network (λ + μ/3)∇(∇·u) + μΔu = 0 (ζ neglected: a ≪ ℓ = √(μ/ζ)), u = U on the
+    sphere, u → 0 at infinity:
+
+        F/U = 12π μ a (3λ + 4μ) / (6λ + 11μ).
+
+    Derivation (notes/3d.md; checked against a 3D P2 FEM solve in studies/sphere_drag_3d). The
+    operator is the Navier–Cauchy operator of linear elasticity with shear modulus μ and Lamé
+    constant λ_L = λ − 2μ/3 (Poisson ratio ν = λ_L / (2(λ_L + μ))). In the sphere's frame
+    u = U − A[(3 − 4ν) U/r + (U·x) x/r³] − B[U/r³ − 3 (U·x) x/r⁵]: a Kelvin point force (the first
+    bracket, the Green's function times 16πμ(1 − ν)) and a potential dipole (harmonic and
+    divergence-free, no force); u = 0 at r = a gives B = A a²/3, A = 3a / (2(5 − 6ν)), and the force
+    is the Kelvin strength, F = 16πμ(1 − ν) A U = 24πμ a U (1 − ν)/(5 − 6ν). With ν in terms of λ
+    this is the formula above. Limits: λ → ∞ gives Stokes' 6πμa; λ = 0 gives 48πμa/11.
+
+    The paper's appendix prints F = 108π a U μλ(3λ + 4μ)/((3λ + 10μ)(6λ + 11μ))
+    (:func:`appendix_sphere_drag_3d`): the correct law times 9λ/(3λ + 10μ), a factor that its flow
+    field f(r), g(r) carries too (its f → 3λU/(λ + 10μ/3) ≠ U at infinity); it gives 18πμa as
+    λ → ∞ and no drag at λ = 0. femfib uses the formula here.
+    """
+    mu, lam, a = float(mu), float(lam), float(a)
+    if not mu > 0:
+        raise ValueError(f"network.mu must be > 0, got {mu}")
+    if not lam >= 0:
+        raise ValueError(f"network.lam must be >= 0, got {lam}")
+    if not a > 0:
+        raise ValueError(f"the sphere radius a must be > 0, got {a}")
+    return 12.0 * math.pi * mu * a * (3.0 * lam + 4.0 * mu) / (6.0 * lam + 11.0 * mu)
+
+
+def appendix_sphere_drag_3d(mu: float, lam: float, a: float) -> float:
+    """The paper's appendix formula 108π a μλ(3λ + 4μ)/((3λ + 10μ)(6λ + 11μ)), kept for
+    comparison only (it is not the drag: see :func:`sphere_drag_3d`)."""
+    return 108.0 * math.pi * a * mu * lam * (3.0 * lam + 4.0 * mu) / ((3.0 * lam + 10.0 * mu) * (6.0 * lam + 11.0 * mu))

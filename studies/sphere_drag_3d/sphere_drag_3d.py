@@ -1,0 +1,160 @@
+"""Drag on a sphere in the 3D compressible network: the appendix's formula, the closed form, a P2 FEM solve.
+
+Problem (the paper's appendix "Modified IBM for 3D networks", ζ neglected since a ≪ ℓ):
+(λ + μ/3)∇(∇·u) + μΔu = 0 outside a sphere of radius a; in the lab frame u = U e_x on the sphere
+and u → 0 at infinity (the appendix's sphere frame, u = 0 on it and u → U, is the same flow minus
+the constant U).
+
+FEM: vector P2 on the shell a < r < R (femfib.meshes3d.sphere_in_ball, graded from `sphere_size` on
+the sphere to `mesh_size`), u = U e_x on r = a, u = 0 on r = R. The drag is the consistent
+reaction D = (A u)·1_x summed over the sphere's x-dofs: a(u, v) for the test function v = e_x on
+the sphere (one element layer wide), which by Green's formula is the force the sphere exerts on
+the network (superconvergent, no stress recovery). The finite outer ball adds a wall effect; the
+mobility 1/D(a, R) is fitted as c0 + c1 β + c2 β², β = a/R, over several radii at fixed R (the
+method of reflections gives a series in β; for Stokes, 1/K = 1 − 9β/4 + 5β³/2 + …, so the fit's
+error is O(β³)), and c0 is the unbounded mobility. The extrapolated drag is compared with
+femfib.slip.sphere_drag_3d and with the appendix's formula (sphere_drag_3d.paper.toml).
+
+    python -m studies.sphere_drag_3d.sphere_drag_3d --preset paper
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import scipy.sparse.linalg as spla
+import skfem
+
+from femfib.meshes3d import sphere_in_ball
+from femfib.network.fem3d import elasticity_matrix, rigid_body_modes
+from femfib.slip import appendix_sphere_drag_3d, sphere_drag_3d
+
+from studies.common import cli, output_dir, paper_numbers, write_csv
+
+MU = 1.0
+LAMBDAS = {"lam=2mu/3": 2.0 / 3.0, "lam=10mu": 10.0}
+
+
+@dataclass(frozen=True)
+class Preset:
+    radii: tuple = (0.05, 0.075, 0.1, 0.125)   # a, with R = 1
+    R: float = 1.0
+    sphere_cells: float = 6.0                  # sphere_size = a / sphere_cells
+    mesh_size: float = 0.25                    # at r = R
+    grading: float = 0.3
+    order: int = 2
+
+
+PRESETS = {
+    "coarse": Preset(radii=(0.08, 0.12, 0.16), sphere_cells=3.0, mesh_size=0.4, grading=0.5),
+    "paper": Preset(),
+}
+
+
+def fem_drag(mu: float, lam: float, a: float, R: float = 1.0, mesh_size: float = 0.25,
+             sphere_size: float | None = None, grading: float = 0.3, order: int = 2) -> dict:
+    """P2 (or P1) FEM drag per unit velocity on a sphere of radius a in a ball of radius R (module
+    docstring). Returns a dict with drag, n_dofs, seconds."""
+    t0 = time.perf_counter()
+    mesh = sphere_in_ball(a, R, mesh_size, sphere_size, grading=grading).to_skfem()
+    selem = skfem.ElementTetP2() if order == 2 else skfem.ElementTetP1()
+    sb = skfem.Basis(mesh, selem, intorder=2 * order)
+    vb = skfem.Basis(mesh, skfem.ElementVector(selem), intorder=2 * order)
+    A = elasticity_matrix(sb, vb, mu, lam, 0.0)
+    comp = np.empty((sb.N, 3), dtype=np.int64)
+    for k in range(sb.element_dofs.shape[0]):
+        for c in range(3):
+            comp[sb.element_dofs[k], c] = vb.element_dofs[3 * k + c]
+    sphere = np.unique(sb.get_dofs("sphere").flatten())
+    outer = np.unique(sb.get_dofs("outer").flatten())
+    D = np.concatenate([comp[sphere].ravel(), comp[outer].ravel()])
+    x = np.zeros(vb.N)
+    x[comp[sphere, 0]] = 1.0
+    free = np.setdiff1d(np.arange(vb.N), D)
+    Aff = A[free][:, free].tocsr()
+    rhs = -(A[free][:, D] @ x[D])
+    if len(free) < 40_000:
+        x[free] = spla.splu(Aff.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(rhs)
+    else:
+        import pyamg
+
+        B = rigid_body_modes(sb.doflocs.T, comp, vb.N)[free]
+        ml = pyamg.smoothed_aggregation_solver(Aff, B=B, symmetry="symmetric", max_coarse=2000)
+        x[free], info = spla.cg(Aff, rhs, rtol=1e-10, atol=0.0, M=ml.aspreconditioner(), maxiter=2000)
+        if info:
+            raise RuntimeError("sphere drag: AMG-CG did not converge")
+    drag = float((A @ x)[comp[sphere, 0]].sum())
+    return {"drag": drag, "n_dofs": int(len(free)), "seconds": time.perf_counter() - t0}
+
+
+def extrapolate(radii, R, drags) -> tuple[float, np.ndarray]:
+    """Unbounded drag per unit radius, D∞/a, from 1/D(a, R) ≈ (c0 + c1 β + c2 β²)/a, β = a/R."""
+    beta = np.asarray(radii) / R
+    mob = 1.0 / (np.asarray(drags) / np.asarray(radii))  # a/D: the mobility times a
+    deg = min(2, len(beta) - 1)
+    c = np.polyfit(beta, mob, deg)
+    return 1.0 / float(c[-1]), c
+
+
+def run(preset: str = "coarse") -> dict:
+    P = PRESETS[preset]
+    paper = paper_numbers(__file__)
+    out = {"paper": {}, "femfib-fem": {}, "closed-form": {}, "rows": []}
+    for name, lam in LAMBDAS.items():
+        drags = []
+        for a in P.radii:
+            r = fem_drag(MU, lam, a, P.R, P.mesh_size * P.R, a / P.sphere_cells, P.grading, P.order)
+            drags.append(r["drag"])
+            out["rows"].append({"lam_over_mu": lam / MU, "a": a, "R": P.R, "n_dofs": r["n_dofs"],
+                                "drag_over_pi_mu_a": r["drag"] / (math.pi * MU * a), "seconds": round(r["seconds"], 2)})
+        d_inf, coeffs = extrapolate(P.radii, P.R, drags)
+        exact = sphere_drag_3d(MU, lam, 1.0)
+        out["femfib-fem"][name] = {"drag_over_pi_mu_a": d_inf / math.pi,
+                                   "wall_coefficients": [float(c) for c in coeffs]}
+        out["closed-form"][name] = {"drag_over_pi_mu_a": exact / math.pi}
+        out["paper"][name] = {"drag_over_pi_mu_a": float(paper["drag_over_pi_mu_a"][name]),
+                              "formula_check": appendix_sphere_drag_3d(MU, lam, 1.0) / math.pi}
+        out["femfib-fem"][name]["rel_error_vs_closed_form"] = d_inf / exact - 1.0
+        out["femfib-fem"][name]["rel_error_vs_appendix"] = d_inf / appendix_sphere_drag_3d(MU, lam, 1.0) - 1.0
+    return out
+
+
+def summary(res: dict) -> str:
+    lines = ["F/(π μ a U)      FEM (R → ∞)   closed form   appendix   FEM/closed − 1   FEM/appendix − 1"]
+    for name in LAMBDAS:
+        f, c, p = res["femfib-fem"][name], res["closed-form"][name], res["paper"][name]
+        lines.append(f"{name:14s} {f['drag_over_pi_mu_a']:12.4f} {c['drag_over_pi_mu_a']:13.4f} "
+                     f"{p['drag_over_pi_mu_a']:10.4f} {f['rel_error_vs_closed_form']:+15.4f} "
+                     f"{f['rel_error_vs_appendix']:+17.4f}")
+    return "\n".join(lines)
+
+
+def write(res: dict, out):
+    write_csv(out / "drag_by_radius.csv", res["rows"])
+    rows = [{"case": n, "fem_extrapolated": res["femfib-fem"][n]["drag_over_pi_mu_a"],
+             "closed_form": res["closed-form"][n]["drag_over_pi_mu_a"],
+             "appendix": res["paper"][n]["drag_over_pi_mu_a"],
+             "fem_vs_closed_form": res["femfib-fem"][n]["rel_error_vs_closed_form"],
+             "fem_vs_appendix": res["femfib-fem"][n]["rel_error_vs_appendix"]} for n in LAMBDAS]
+    write_csv(out / "drag.csv", rows)
+
+
+def main(argv=None):
+    ap = cli(__doc__.splitlines()[0])
+    args = ap.parse_args(argv)
+    res = run(args.preset)
+    out = output_dir(__file__, args.out, args.preset)
+    write(res, out)
+    print(summary(res))
+    for r in res["rows"]:
+        print(r)
+    print(f"wrote {out}")
+    return res
+
+
+if __name__ == "__main__":
+    main()
