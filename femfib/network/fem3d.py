@@ -235,8 +235,10 @@ class FEMNetwork3D:
             B = rigid_body_modes(self.nodes, comp, self.n_dofs)
             interleaved = np.array_equal(comp, 3 * np.arange(len(comp))[:, None] + np.arange(3))
             Am = self.operator.tobsr(blocksize=(3, 3)) if interleaved else self.operator
-            self._amg = pyamg.smoothed_aggregation_solver(Am, B=B, symmetry="symmetric", strength=("symmetric", {"theta": 0.0}),
-                                                          smooth="jacobi", max_coarse=2000)
+            # coarse level solved by sparse LU: pyamg's default dense pinv of a few thousand
+            # unknowns costs hundreds of MB and most of the cycle
+            self._amg = pyamg.smoothed_aggregation_solver(Am, B=B, symmetry="symmetric", smooth="jacobi",
+                                                          max_coarse=500, coarse_solver="splu")
             self._M = self._amg.aspreconditioner(cycle="V")
         self.setup_time = _time.perf_counter() - t0
 

@@ -47,24 +47,30 @@ class Preset:
     mesh_size: float = 0.25                    # at r = R
     grading: float = 0.3
     order: int = 2
+    wall_degree: int = 2                       # degree of the fit of 1/D in β = a/R
 
 
+# measured on the paper preset: the fitted β² coefficient of a/D is small (0.016 at λ = 2μ/3, 0.083
+# at λ = 10μ, against β¹ −0.24, −0.33), so two radii and a linear fit already extrapolate to 0.3 %
 PRESETS = {
-    "coarse": Preset(radii=(0.08, 0.12, 0.16), sphere_cells=3.0, mesh_size=0.4, grading=0.5),
+    "coarse": Preset(radii=(0.06, 0.1), sphere_cells=3.0, mesh_size=0.5, grading=0.5, wall_degree=1),
     "paper": Preset(),
+    "fine": Preset(sphere_cells=8.0, mesh_size=0.2),
 }
 
 
-def fem_drag(mu: float, lam: float, a: float, R: float = 1.0, mesh_size: float = 0.25,
-             sphere_size: float | None = None, grading: float = 0.3, order: int = 2) -> dict:
-    """P2 (or P1) FEM drag per unit velocity on a sphere of radius a in a ball of radius R (module
-    docstring). Returns a dict with drag, n_dofs, seconds."""
+def fem_drags(mu: float, lams, a: float, R: float = 1.0, mesh_size: float = 0.25,
+              sphere_size: float | None = None, grading: float = 0.3, order: int = 2,
+              direct_max: int = 3000) -> dict:
+    """P2 (or P1) FEM drag per unit velocity on a sphere of radius a in a ball of radius R for each
+    λ in `lams`, on one mesh (module docstring). SuperLU up to `direct_max` free unknowns, AMG-CG
+    (rtol 1e-10) above (SuperLU's fill grows too fast in 3D: studies/bench_network_3d.py).
+    Returns {"drag": {λ: D}, "n_dofs", "seconds"}."""
     t0 = time.perf_counter()
     mesh = sphere_in_ball(a, R, mesh_size, sphere_size, grading=grading).to_skfem()
     selem = skfem.ElementTetP2() if order == 2 else skfem.ElementTetP1()
     sb = skfem.Basis(mesh, selem, intorder=2 * order)
     vb = skfem.Basis(mesh, skfem.ElementVector(selem), intorder=2 * order)
-    A = elasticity_matrix(sb, vb, mu, lam, 0.0)
     comp = np.empty((sb.N, 3), dtype=np.int64)
     for k in range(sb.element_dofs.shape[0]):
         for c in range(3):
@@ -72,46 +78,53 @@ def fem_drag(mu: float, lam: float, a: float, R: float = 1.0, mesh_size: float =
     sphere = np.unique(sb.get_dofs("sphere").flatten())
     outer = np.unique(sb.get_dofs("outer").flatten())
     D = np.concatenate([comp[sphere].ravel(), comp[outer].ravel()])
-    x = np.zeros(vb.N)
-    x[comp[sphere, 0]] = 1.0
     free = np.setdiff1d(np.arange(vb.N), D)
-    Aff = A[free][:, free].tocsr()
-    rhs = -(A[free][:, D] @ x[D])
-    if len(free) < 40_000:
-        x[free] = spla.splu(Aff.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(rhs)
-    else:
-        import pyamg
+    drags = {}
+    for lam in lams:
+        A = elasticity_matrix(sb, vb, mu, lam, 0.0)
+        x = np.zeros(vb.N)
+        x[comp[sphere, 0]] = 1.0
+        Aff = A[free][:, free].tocsr()
+        rhs = -(A[free][:, D] @ x[D])
+        if len(free) <= direct_max:
+            x[free] = spla.splu(Aff.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(rhs)
+        else:
+            import pyamg
 
-        B = rigid_body_modes(sb.doflocs.T, comp, vb.N)[free]
-        ml = pyamg.smoothed_aggregation_solver(Aff, B=B, symmetry="symmetric", max_coarse=2000)
-        x[free], info = spla.cg(Aff, rhs, rtol=1e-10, atol=0.0, M=ml.aspreconditioner(), maxiter=2000)
-        if info:
-            raise RuntimeError("sphere drag: AMG-CG did not converge")
-    drag = float((A @ x)[comp[sphere, 0]].sum())
-    return {"drag": drag, "n_dofs": int(len(free)), "seconds": time.perf_counter() - t0}
+            B = rigid_body_modes(sb.doflocs.T, comp, vb.N)[free]
+            ml = pyamg.smoothed_aggregation_solver(Aff, B=B, symmetry="symmetric", max_coarse=500, coarse_solver="splu")
+            x[free], info = spla.cg(Aff, rhs, rtol=1e-10, atol=0.0, M=ml.aspreconditioner(), maxiter=2000)
+            if info:
+                raise RuntimeError(f"sphere drag: AMG-CG did not converge (a = {a}, λ = {lam})")
+        drags[lam] = float((A @ x)[comp[sphere, 0]].sum())
+    return {"drag": drags, "n_dofs": int(len(free)), "seconds": time.perf_counter() - t0}
 
 
-def extrapolate(radii, R, drags) -> tuple[float, np.ndarray]:
-    """Unbounded drag per unit radius, D∞/a, from 1/D(a, R) ≈ (c0 + c1 β + c2 β²)/a, β = a/R."""
+def extrapolate(radii, R, drags, degree: int = 2) -> tuple[float, np.ndarray]:
+    """Unbounded drag per unit radius, D∞/a, from 1/D(a, R) ≈ (c0 + c1 β + c2 β²)/a, β = a/R
+    (polynomial of `degree`, at most len(radii) − 1)."""
     beta = np.asarray(radii) / R
     mob = 1.0 / (np.asarray(drags) / np.asarray(radii))  # a/D: the mobility times a
-    deg = min(2, len(beta) - 1)
+    deg = min(degree, len(beta) - 1)
     c = np.polyfit(beta, mob, deg)
     return 1.0 / float(c[-1]), c
 
 
-def run(preset: str = "coarse") -> dict:
+def run(preset: str = "coarse", lambdas=tuple(LAMBDAS)) -> dict:
     P = PRESETS[preset]
     paper = paper_numbers(__file__)
     out = {"paper": {}, "femfib-fem": {}, "closed-form": {}, "rows": []}
-    for name, lam in LAMBDAS.items():
-        drags = []
-        for a in P.radii:
-            r = fem_drag(MU, lam, a, P.R, P.mesh_size * P.R, a / P.sphere_cells, P.grading, P.order)
-            drags.append(r["drag"])
+    lams = {name: LAMBDAS[name] for name in lambdas}
+    drags = {name: [] for name in lams}
+    for a in P.radii:
+        r = fem_drags(MU, list(lams.values()), a, P.R, P.mesh_size * P.R, a / P.sphere_cells, P.grading, P.order)
+        for name, lam in lams.items():
+            drags[name].append(r["drag"][lam])
             out["rows"].append({"lam_over_mu": lam / MU, "a": a, "R": P.R, "n_dofs": r["n_dofs"],
-                                "drag_over_pi_mu_a": r["drag"] / (math.pi * MU * a), "seconds": round(r["seconds"], 2)})
-        d_inf, coeffs = extrapolate(P.radii, P.R, drags)
+                                "drag_over_pi_mu_a": r["drag"][lam] / (math.pi * MU * a),
+                                "seconds_both_lambdas": round(r["seconds"], 2)})
+    for name, lam in lams.items():
+        d_inf, coeffs = extrapolate(P.radii, P.R, drags[name], P.wall_degree)
         exact = sphere_drag_3d(MU, lam, 1.0)
         out["femfib-fem"][name] = {"drag_over_pi_mu_a": d_inf / math.pi,
                                    "wall_coefficients": [float(c) for c in coeffs]}
@@ -144,7 +157,7 @@ def write(res: dict, out):
 
 
 def main(argv=None):
-    ap = cli(__doc__.splitlines()[0])
+    ap = cli(__doc__.splitlines()[0], presets=tuple(PRESETS))
     args = ap.parse_args(argv)
     res = run(args.preset)
     out = output_dir(__file__, args.out, args.preset)
