@@ -177,6 +177,11 @@ def test_amg_cg_agrees_with_direct():
     assert 0 < a.last_iterations < 100
     with pytest.raises(ValueError, match="solver"):
         FEMNetwork3D(mesh, NET, solver="lu")
+    assert FEMNetwork3D(mesh, NET).solver_used == "direct"  # auto: small
+    bare = FEMNetwork3D(mesh, NET, solver="none")
+    assert abs(bare.operator - d.operator).max() == 0
+    with pytest.raises(RuntimeError, match="solver='none'"):
+        bare.solve(b)
 
 
 # ----------------------------------------------------------------------------- ball: radial reference

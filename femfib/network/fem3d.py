@@ -15,7 +15,8 @@ Solvers (``solver=``): ``"direct"`` factors A once with SuperLU (symmetric mode,
 ``"amg-cg"`` runs conjugate gradients preconditioned by pyamg's smoothed aggregation, built once
 with the six rigid-body modes as near-null space, warm-started from the last solution;
 ``"auto"`` picks by the number of unknowns (:data:`DIRECT_MAX_DOFS`, measured by
-studies/bench_network_3d.py).
+studies/bench_network_3d.py); ``"none"`` only assembles (for callers that impose Dirichlet
+conditions on ``operator`` themselves, e.g. ζ = 0 drag problems, where A alone is singular).
 
 Point loads and interpolation use the scalar Lagrange basis at the points (scikit-fem issue #973),
 interleaved into the vector dofs: ``P`` has rows ``3i + c`` (point i, component c), ``P.T`` spreads.
@@ -37,10 +38,15 @@ from .fem import bulk_form, drag_form, myosin_form, viscous_form
 
 __all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "dg_element_3d", "rigid_body_modes"]
 
-# Above this many velocity unknowns "auto" uses AMG-preconditioned CG instead of SuperLU
-# (studies/bench_network_3d.py: see the note in that script for the measured crossover).
-DIRECT_MAX_DOFS = 60_000
-SOLVERS = ("auto", "direct", "amg-cg")
+# Above this many velocity unknowns "auto" uses AMG-preconditioned CG instead of SuperLU.
+# Measured (studies/bench_network_3d.py, slab meshes, P2, loaded 2-core machine): SuperLU factors
+# 18k unknowns in 3.6 s (124 MB), 40k in 30 s (445 MB), 74k in 250 s (1.27 GB, maxrss 3.3 GB) and
+# then solves in 0.06 / 0.2 / 1.0 s; AMG-CG (rtol 1e-10, 25 iterations) sets up in 3–6 s and
+# solves in 1.9 / 5.0 / 7.0 s (warm). Direct is cheaper after 0–41 solves at every measured size,
+# so a time loop wants it as long as the factor fits: the limit is memory (the factor grows like
+# n^1.7), set at the largest measured size.
+DIRECT_MAX_DOFS = 80_000
+SOLVERS = ("auto", "direct", "amg-cg", "none")
 
 
 def dg_element_3d(order: int):
@@ -226,7 +232,9 @@ class FEMNetwork3D:
         self.last_iterations = 0
         self._x0 = None
         t0 = _time.perf_counter()
-        if self.solver_used == "direct":
+        if self.solver_used == "none":
+            pass
+        elif self.solver_used == "direct":
             self._lu = spla.splu(self.operator.tocsc(), permc_spec="MMD_AT_PLUS_A",
                                  options=dict(SymmetricMode=True))
         else:
@@ -246,6 +254,8 @@ class FEMNetwork3D:
 
     def solve(self, load: np.ndarray) -> np.ndarray:
         b = np.asarray(load, dtype=float)
+        if self.solver_used == "none":
+            raise RuntimeError("this FEMNetwork3D was built with solver='none': it has no factorisation")
         if self.solver_used == "direct":
             return self._lu.solve(b)
         count = [0]
