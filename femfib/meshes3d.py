@@ -206,6 +206,7 @@ def _size_field(gmsh, h, lines, hr, dist, grading):
     opt("Mesh.ElementOrder", 1)
     opt("Mesh.Algorithm", 6)
     opt("Mesh.Algorithm3D", 1)  # Delaunay
+    opt("Mesh.MaxNumThreads3D", 1)
     opt("Mesh.Optimize", 1)
     fld = gmsh.model.mesh.field
     if lines:

@@ -65,7 +65,7 @@ def mms(levels, order=2, solver="direct"):
 
 
 # measured (scikit-fem 12.0.2, unit cube, 6 n³ tetrahedra): P2 n = 2, 3, 4: L2 2.81, H1 1.83, finest
-# 1.7e-3 / 5.3e-2; n = 4, 6, 8 (slow): see the slow test. P1 is pre-asymptotic on coarse cubes:
+# 1.7e-3 / 5.3e-2; n = 4, 6, 8 (slow): 3.01 / 1.93, finest 2.1e-4 / 1.4e-2. P1 is pre-asymptotic:
 # n = 4, 8: 1.66 / 0.99; n = 8, 12: 1.84 / 1.02, finest 1.3e-2 / 0.27.
 def test_manufactured_solution_orders_p2():
     r0, r1, e0, e1 = mms((2, 3, 4))
