@@ -7,7 +7,6 @@ Coarse levels run by default; finer ones are marked slow (their numbers are in n
 
 import numpy as np
 import pytest
-import scipy.sparse.linalg as spla
 import skfem
 
 import manufactured3d as M3

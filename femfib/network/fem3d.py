@@ -31,7 +31,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 import skfem
-from skfem import Basis, BilinearForm, ElementTetP0, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, asm
+from skfem import Basis, ElementTetP0, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, asm
 
 from . import OutsideDomainError
 from .fem import bulk_form, drag_form, myosin_form, viscous_form
@@ -266,8 +266,7 @@ class FEMNetwork3D:
         bn = np.linalg.norm(b)
         if bn == 0:
             return np.zeros_like(b)
-        x0 = self._x0 if self._x0 is not None else None
-        x, info = spla.cg(self.operator, b, x0=x0, rtol=self.rtol, atol=0.0, M=self._M, maxiter=1000, callback=cb)
+        x, info = spla.cg(self.operator, b, x0=self._x0, rtol=self.rtol, atol=0.0, M=self._M, maxiter=1000, callback=cb)
         if info != 0:
             raise RuntimeError(f"AMG-preconditioned CG did not converge in {count[0]} iterations "
                                f"(relative residual {np.linalg.norm(b - self.operator @ x) / bn:.2e})")
