@@ -153,6 +153,41 @@ def write(res: dict, out):
              "fem_vs_closed_form": res["femfib-fem"][n]["rel_error_vs_closed_form"],
              "fem_vs_appendix": res["femfib-fem"][n]["rel_error_vs_appendix"]} for n in LAMBDAS]
     write_csv(out / "drag.csv", rows)
+    plot(res, out / "sphere_drag_3d.png")
+
+
+def plot(res: dict, path):
+    """Drag per πμa against β = a/R: FEM points, the wall fit down to β = 0, the closed form and
+    the appendix's value at β = 0."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for (name, lam), color in zip(LAMBDAS.items(), ("C0", "C1")):
+        rows = [r for r in res["rows"] if abs(r["lam_over_mu"] - lam / MU) < 1e-12]
+        if not rows:
+            continue
+        beta = np.array([r["a"] / r["R"] for r in rows])
+        d = np.array([r["drag_over_pi_mu_a"] for r in rows])
+        c = res["femfib-fem"][name]["wall_coefficients"]  # of a/D in β, D in units of μ a
+        bb = np.linspace(0, beta.max(), 50)
+        ax.plot(beta, d, "o", color=color, label=f"FEM, {name}")
+        ax.plot(bb, 1.0 / (math.pi * np.polyval(c, bb)), "-", color=color, lw=1)
+        ax.plot([0], [res["closed-form"][name]["drag_over_pi_mu_a"]], "*", ms=12, color=color,
+                label=f"12(3λ+4μ)/(6λ+11μ), {name}")
+        ax.plot([0], [res["paper"][name]["drag_over_pi_mu_a"]], "x", ms=10, mew=2, color=color,
+                label=f"appendix formula, {name}")
+    ax.axhline(6.0, color="gray", ls=":", lw=1, label="Stokes 6 (λ → ∞)")
+    ax.set_xlabel("β = a / R (sphere radius / outer ball radius)")
+    ax.set_ylabel("drag / (π μ a U)")
+    ax.set_title("Sphere in the 3D compressible network")
+    ax.set_xlim(-0.01, None)
+    ax.legend(fontsize=7, loc="center right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv=None):
