@@ -184,7 +184,7 @@ def plot(res: dict, path):
     ax.set_ylabel("drag / (π μ a U)")
     ax.set_title("Sphere in the 3D compressible network")
     ax.set_xlim(-0.01, None)
-    ax.legend(fontsize=7, loc="center right")
+    ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
