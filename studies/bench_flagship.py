@@ -126,6 +126,7 @@ def child(config: str, quick: bool, tol=None, dt=None) -> dict:
             "solves_per_step": solves.columns / max(n_steps, 1), "one_solve_ms": one * 1e3,
             "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "cpu_s": resource.getrusage(resource.RUSAGE_SELF).ru_utime + resource.getrusage(resource.RUSAGE_SELF).ru_stime,
             "n_dofs": model.network.n_dofs, "tau_L": fit["tau_L"], "final_length": fit["final_length"],
             "apparent_Fs_over_KE": fit["apparent_Fs_over_KE"], "length_at_end": fit["length_at_end"],
             "max_myosin_substeps": float(np.nanmax(s["myosin_substeps"])) if "myosin_substeps" in s else 1.0,
@@ -201,7 +202,7 @@ def _run_child(config, quick, tol=None, dt=None) -> dict:
 
 
 def table(rows):
-    head = (f"{'config':14s} {'wall s':>8s} {'pre s':>7s} {'fibers s':>8s} {'steps':>7s} {'solves/st':>9s} "
+    head = (f"{'config':14s} {'wall s':>8s} {'CPU s':>7s} {'pre s':>7s} {'fibers s':>8s} {'steps':>7s} {'solves/st':>9s} "
             f"{'ms/step':>8s} {'=solves':>7s} {'RSS MB':>7s} {'tau_L':>8s} {'L_final':>8s} {'Fs/KE':>7s}")
     print(head)
     for r in rows:
@@ -209,7 +210,8 @@ def table(rows):
             print(f"{r['config']:14s} FAILED: {r['error']}")
             continue
         ms = 1e3 * r["fiber_run_wall"] / max(r["steps"], 1)
-        print(f"{r['config']:14s} {r['total_wall']:8.1f} {r['pre_run_wall']:7.1f} {r['fiber_run_wall']:8.1f} "
+        print(f"{r['config']:14s} {r['total_wall']:8.1f} {r.get('cpu_s', float('nan')):7.1f} {r['pre_run_wall']:7.1f} "
+              f"{r['fiber_run_wall']:8.1f} "
               f"{r['steps']:7d} {r['solves_per_step']:9.2f} {ms:8.2f} {ms / r['one_solve_ms']:7.2f} "
               f"{r['peak_rss_mb']:7.0f} {r['tau_L']:8.4f} {r['final_length']:8.5f} {r['apparent_Fs_over_KE']:7.4f}")
     for r in rows:
@@ -233,7 +235,7 @@ def work_precision(quick: bool):
         if "error" in r:
             print(f"{r['config']}: FAILED {r['error']}")
             continue
-        rows.append({k: r[k] for k in ("config", "dt", "tol", "total_wall", "steps", "tau_L", "final_length")})
+        rows.append({k: r.get(k) for k in ("config", "dt", "tol", "total_wall", "cpu_s", "steps", "tau_L", "final_length")})
         rows[-1]["tau_L_rel_diff"] = r["tau_L"] / ref["tau_L"] - 1
         rows[-1]["final_length_rel_diff"] = r["final_length"] / ref["final_length"] - 1
     from studies.common import write_csv
@@ -243,13 +245,13 @@ def work_precision(quick: bool):
     for key, a in (("tau_L", ax[0]), ("final_length", ax[1])):
         for kind, marker in (("fd-fixed", "o-"), ("fd-adaptive", "s-")):
             rr = [r for r in rows if r["config"] == kind]
-            a.plot([r["total_wall"] for r in rr], [r[key] for r in rr], marker, label=kind)
+            a.plot([r["cpu_s"] for r in rr], [r[key] for r in rr], marker, label=kind)
             for r in rr:
                 a.annotate(f"dt {r['dt']:g}" if kind == "fd-fixed" else f"tol {r['tol']:g}",
-                           (r["total_wall"], r[key]), fontsize=7)
+                           (r["cpu_s"], r[key]), fontsize=7)
         a.axhspan(ref[key] * 0.99, ref[key] * 1.01, color="0.9", label="±1 % of dt = 1e-3")
         a.set_xscale("log")
-        a.set_xlabel("wall time of the whole flagship (s)")
+        a.set_xlabel("CPU time of the whole flagship (s; wall time on a quiet machine)")
         a.set_ylabel(key)
         a.legend(fontsize=8)
     fig.suptitle("Flagship (FD 128²): cut piece's τ_L and final length against wall time")
