@@ -210,58 +210,90 @@ class Implicit:
         self._U_last = U.copy()
 
 
+#: dense linear algebra (LAPACK/BLAS) runs this many times more flops per second than the sparse
+#: triangular solves of a network solve (measured here: 1.6–2.9 GFlop/s for dense LU of 256–1024
+#: unknowns against 0.16–0.19 GFlop/s for SuperLU solves on FD 64²–128², both single-threaded)
+DENSE_SPEEDUP = 10.0
+
+
+def _solve_flops(network) -> float:
+    """Flops of one network solve: 2 nnz(L + U) of A's factor (40 nnz(A) without a factor)."""
+    lu = getattr(network, "_lu", None)
+    if lu is not None and hasattr(lu, "L"):
+        return 2.0 * float(lu.L.nnz + lu.U.nnz)
+    op = getattr(network, "operator", None)
+    return 40.0 * float(op.nnz) if op is not None else 1e6
+
+
 class AutoImplicit:
     """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
 
     The Krylov solver takes the set-up at t = 0 (a few solves, against 2N + 1 for the direct
-    one) and the first ``trial`` steps. At t = 0 one network solve is timed (counted in that
-    step's solves). The direct solver then takes the next ``trial`` steps, its mobility set-up
-    included, unless that set-up alone, (2N + 1) timed solves, would cost more than ``horizon``
-    times the Krylov trial's wall time. The solver with the lower wall time per step over its
-    window runs to the end. ``method_used`` says which: "krylov" or "direct" (during the direct
-    trial, "direct"). Both meet the same tolerance on the change of Xⁿ⁺¹, so the choice is one
-    of cost, not of accuracy.
+    one) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
+    its mobility set-up included, unless that set-up alone would cost more than ``horizon``
+    times the Krylov trial. The solver with the lower cost per step over its window runs to the
+    end. ``method_used`` says which: "krylov" or "direct" (during the direct trial, "direct").
+    Both meet the same tolerance on the change of Xⁿ⁺¹, so the choice is one of cost, not of
+    accuracy.
+
+    Cost is measured as work, in units of one network solve: the solves each step counted, plus
+    the dense linear algebra the solver did (its factorisations, mobility products, Newton or
+    GMRES vectors, counted as they happen) converted by their flop counts, the flops of one
+    network solve (:func:`_solve_flops`) and :data:`DENSE_SPEEDUP`. Not wall time: two runs of
+    one scene choose alike whatever the machine's load, so results are reproducible and a run
+    restarted from a checkpoint continues exactly as it would have.
     """
 
     def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
         self.krylov, self.direct = Krylov(tol), Implicit(tol)
         self.trial, self.horizon = trial, horizon
-        self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # wall s, calls, solves (steps after t = 0)
+        self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # work (solves), calls, solves (after t = 0)
         self.method_used = "krylov"
         self.decided = False
-        self.solve_time = None  # s per network solve, timed once
+        self.solve_flops = None  # flops of one network solve
         self.n_unknowns = 0
         self._calls = 0
 
-    def __call__(self, network, base, P, F_pos, C, U_prev, **options):
-        import time
+    def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
+        """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""
+        if method is self.direct:
+            refreshes, lu = before
+            w = out.iterations * 2.0 * n * n  # Newton corrections / matrix–vector work per solve
+            if self.direct.refreshes > refreshes:  # a fresh mobility: M = P Z and a dense solve
+                w += 2.0 * nnz_P * n + (2.0 / 3.0) * n**3
+            if self.direct._J is not None and self.direct._J is not lu:  # a new LU of the Newton matrix
+                w += (2.0 / 3.0) * n**3
+            return w
+        k = 0 if self.krylov._V is None else self.krylov._V.shape[1]
+        # per GMRES vector: the low-rank preconditioner (V, W products) and the Arnoldi step;
+        # per call: the basis' re-orthonormalisation
+        return out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart)) + 4.0 * n * k * k
 
-        timed = 0
-        if self.solve_time is None and C is not None and C.nnz:
-            t = time.perf_counter()
-            network.solve(base)
-            self.solve_time, timed = time.perf_counter() - t, 1
+    def __call__(self, network, base, P, F_pos, C, U_prev, **options):
+        if self.solve_flops is None:
+            self.solve_flops = _solve_flops(network)
         name = self.method_used
         method = self.krylov if name == "krylov" else self.direct
-        t = time.perf_counter()
+        before = (self.direct.refreshes, self.direct._J)
         out = method(network, base, P, F_pos, C, U_prev, **options)
-        wall = time.perf_counter() - t
+        n = len(F_pos)
+        work = out.iterations + self._dense_work(method, n, before, out, P.nnz) / (DENSE_SPEEDUP * self.solve_flops)
         other = self.direct if method is self.krylov else self.krylov
         # the other solver extrapolates from the same history when it takes over
         other._U_older, other._U_last = getattr(method, "_U_older", None), getattr(method, "_U_last", None)
-        self.n_unknowns = len(F_pos)
+        self.n_unknowns = n
         self._calls += 1
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
             c = self.cost[name]
-            c[0] += wall; c[1] += 1; c[2] += out.iterations
+            c[0] += work; c[1] += 1; c[2] += out.iterations
             self._decide()
-        out.iterations += timed
         return out
 
     def _decide(self):
         k, d = self.cost["krylov"], self.cost["direct"]
         if self.method_used == "krylov" and k[1] >= self.trial:
-            direct_setup = (self.n_unknowns + 1) * (self.solve_time or np.inf)
+            n = self.n_unknowns
+            direct_setup = (n + 1) + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
             if direct_setup > self.horizon * k[0]:
                 self.decided = True  # the direct solver's set-up alone would cost more than it could win back
             else:

@@ -123,26 +123,40 @@ def test_krylov_solves_per_step_do_not_grow_with_the_number_of_fiber_nodes():
 
 
 def test_auto_chooses_by_measured_cost():
+    # cost in units of one network solve; solve_flops so large that the dense terms vanish
     auto = AutoImplicit(trial=3)
-    auto.solve_time, auto.n_unknowns = 1e-3, 99  # the direct set-up: 100 solves = 0.1 s
-    auto.cost = {"krylov": [0.3, 3, 30], "direct": [0.0, 0, 0]}
+    auto.solve_flops, auto.n_unknowns = 1e30, 99  # the direct set-up: 100 solves
+    auto.cost = {"krylov": [30.0, 3, 30], "direct": [0.0, 0, 0]}
     auto._decide()
     assert auto.method_used == "direct" and not auto.decided  # its set-up is cheap enough to try
-    auto.cost["direct"] = [0.6, 3, 400]
+    auto.cost["direct"] = [400.0, 3, 400]
     auto._decide()
-    assert auto.method_used == "krylov" and auto.decided  # direct cost 0.2 s a step against 0.1
+    assert auto.method_used == "krylov" and auto.decided  # direct 133 solves a step against 10
     won = AutoImplicit(trial=3)
-    won.solve_time, won.n_unknowns = 1e-3, 99
-    won.cost = {"krylov": [0.3, 3, 30], "direct": [0.0, 0, 0]}
+    won.solve_flops, won.n_unknowns = 1e30, 99
+    won.cost = {"krylov": [30.0, 3, 30], "direct": [0.0, 0, 0]}
     won._decide()
-    won.cost["direct"] = [0.15, 3, 106]
+    won.cost["direct"] = [27.0, 3, 27]
     won._decide()
     assert won.method_used == "direct" and won.decided
     big = AutoImplicit(trial=3)
-    big.solve_time, big.n_unknowns = 1e-2, 2048  # 20 s of set-up against a 0.3 s trial
-    big.cost = {"krylov": [0.3, 3, 3], "direct": [0.0, 0, 0]}
+    big.solve_flops, big.n_unknowns = 1e30, 2048  # 2049 solves of set-up against a 3-solve trial
+    big.cost = {"krylov": [3.0, 3, 3], "direct": [0.0, 0, 0]}
     big._decide()
     assert big.method_used == "krylov" and big.decided  # never tried
+    dense = AutoImplicit(trial=3)  # 2049 set-up solves alone would be tried; with the dense LU, not
+    dense.solve_flops, dense.n_unknowns = 1e6, 2048
+    dense.cost = {"krylov": [500.0, 3, 500], "direct": [0.0, 0, 0]}
+    dense._decide()
+    assert dense.method_used == "krylov" and dense.decided
+
+
+def test_auto_choice_is_the_same_in_two_runs_and_does_not_time_anything():
+    s = scene([straight()])
+    a, b = AutoImplicit(trial=2, horizon=1e9), AutoImplicit(trial=2, horizon=1e9)
+    _run(s, a, steps=6)
+    _run(s, b, steps=6)
+    assert a.method_used == b.method_used and a.cost == b.cost
 
 
 def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
