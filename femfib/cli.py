@@ -289,7 +289,8 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except SceneError as e:
-        print(f"femfib: bad scene: {e}", file=sys.stderr)
+        where = f" {args.scene}" if getattr(args, "scene", None) else ""
+        print(f"femfib: bad scene{where}: {e}", file=sys.stderr)
         return 2
     except (SweepError, OutputError) as e:
         print(f"femfib: {e}", file=sys.stderr)
