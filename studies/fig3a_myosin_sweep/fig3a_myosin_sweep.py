@@ -12,8 +12,9 @@ sweep engine (:mod:`femfib.sweep`, dask) writes one row per point: status (``ste
 ``completed`` = reached the cap), peak and FWHM along x through the peak of m and b.
 
 Presets: ``coarse`` (16², 2 × 2 points a row, cap 1, for the test), ``paper`` (the sweep files:
-5 × 5 points a row, 64² and a cap of t = 12 instead of 128² until steady, to fit in about 20 CPU
-minutes here).
+5 × 5 points a row, 64² and a time cap instead of 128² until steady: t = 12 for the top row, t = 2
+for the bottom row; sized for about 20 CPU minutes unloaded, it took far longer on the loaded
+machine it ran on, see the note).
 
     python -m studies.fig3a_myosin_sweep.fig3a_myosin_sweep --preset paper --workers 2
 """
@@ -39,7 +40,9 @@ MEASURES = ("m_peak", "b_peak", "m_halfwidth", "b_halfwidth")
 PRESETS = {
     "coarse": {"grid": 16, "end": 1.0, "values": {"top": ([0.001, 0.01], [0.1, 1.0]),
                                                   "bottom": ([0.001, 0.01], [[0.06, 0.04], [0.6, 0.4]])}},
-    "paper": {"grid": 64, "end": 12.0, "values": None},  # the sweep files as they are
+    # the sweep files' points on 64²; the bottom row capped at t = 2 (at t = 12 a point took 6–13
+    # minutes on this machine under a load average of 12: 25 points did not fit the time there was)
+    "paper": {"grid": 64, "end": {"top": 12.0, "bottom": 2.0}, "values": None},
 }
 
 
@@ -49,7 +52,7 @@ def sweep_for(row: str, preset: str):
     p = PRESETS[preset]
     base = copy.deepcopy(sw.base)
     base["solver"]["grid"] = p["grid"]
-    base["time"]["end"] = p["end"]
+    base["time"]["end"] = p["end"][row] if isinstance(p["end"], dict) else p["end"]
     vary = sw.vary
     if p["values"] is not None:
         vary = tuple(Vary(v.keys, tuple(vals)) for v, vals in zip(sw.vary, p["values"][row]))
@@ -114,8 +117,9 @@ def draw(res: dict, path: Path) -> Path:
             ax.set_title(f"{'top' if r == 0 else 'bottom'}: {name}", fontsize=9)
     p = res.get("preset", {})
     grid, end = p.get("grid"), p.get("end")
-    fig.suptitle(f"Fig 3a (femfib FD {grid}², cap t = {end:g}, grid cell h = {1 / grid:.4g}): peak and FWHM of m and b "
-                 "at steady state; * = not steady by the cap (then: at the cap). Initial peak 1, FWHM 0.1665",
+    caps = ", ".join(f"{k} t = {v:g}" for k, v in end.items()) if isinstance(end, dict) else f"t = {end:g}"
+    fig.suptitle(f"Fig 3a (femfib FD {grid}², grid cell h = {1 / grid:.4g}, time cap {caps}): peak and FWHM of m and b "
+                 "at steady state; * = not steady by the cap (values at the cap). Initial peak 1, FWHM 0.1665",
                  fontsize=10)
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp.png")
