@@ -527,10 +527,11 @@ def network_speed(model: Model, state: State) -> float:
     tree = getattr(net, "_node_tree", None)
     if tree is None:
         tree = net._node_tree = cKDTree(xy)
-    near = tree.query_ball_point(np.vstack(pts), d)
+    near = tree.query_ball_point(np.vstack(pts), d, return_sorted=False)
     mask = np.ones(len(xy), bool)
-    idx = [k for lst in near for k in lst]
-    mask[idx] = False
+    idx = [np.asarray(lst, dtype=np.int64) for lst in near if lst]
+    if idx:
+        mask[np.concatenate(idx)] = False
     return float(speed[mask].max()) if mask.any() else np.nan
 
 
