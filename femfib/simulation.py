@@ -24,7 +24,7 @@ Time steps
     velocity at the new level is needed for the next step anyway. Steps land exactly on saved
     frames, events and the end; the step after an event (an ablation changes the forces at once)
     restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a tenth of the
-    step tolerance, so its own error does not pollute the estimate.
+    step tolerance (per node), so its own error does not pollute the estimate.
 """
 
 from __future__ import annotations
@@ -93,6 +93,10 @@ def fiber_names(scene: Scene) -> list[str]:
                     names.append(piece)
     return names
 
+
+#: under adaptive steps, the coupling's own error in the fiber positions (per node, rms) is held
+#: to this fraction of the step's error tolerance, so that it does not pollute the estimate
+COUPLING_FRACTION = 0.1
 
 # θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
@@ -216,8 +220,10 @@ class Stepper:
     def _coupling_tol(self, X) -> float:
         tol = self.scene.solver.tol
         if self.adaptive is not None:
-            # the coupling's error in Xⁿ⁺¹ (relative to ‖X‖₂) a tenth of the step's tolerance
-            tol = min(tol, 0.1 * self.adaptive.tol * self._length / max(float(np.linalg.norm(X)), self._length))
+            # the coupling's error in Xⁿ⁺¹ per node (root mean square; its test is on ‖ΔX‖₂/‖X‖₂)
+            # at most COUPLING_FRACTION of the step's tolerance tol·ℓ
+            rms = float(np.linalg.norm(X)) / math.sqrt(max(X.size, 1))
+            tol = min(tol, COUPLING_FRACTION * self.adaptive.tol * self._length / max(rms, 1e-300))
         return tol
 
     def _velocity(self, m, fibers, U_prev, dt):
