@@ -18,11 +18,12 @@ __all__ = ["Model", "build_model"]
 
 @dataclass
 class Model:
-    kind: str  # "fd", "fem" or "isolated"
+    kind: str  # "fd", "fem" (2D or 3D: see dimension) or "isolated"
     network: Any = None  # NetworkSolver or None
     transport: Any = None  # MyosinTransport or None
     grid: Any = None  # the FD StaggeredGrid or the FEM mesh
-    mesh: Any = None  # the femfib.meshes.CellMesh for FEM
+    mesh: Any = None  # the femfib.meshes.CellMesh for FEM (femfib.meshes3d.CellMesh3D in 3D)
+    dimension: int = 2
 
 
 def build_model(scene: Scene) -> Model:
@@ -37,9 +38,68 @@ def build_model(scene: Scene) -> Model:
         network = FDNetwork(grid, scene.network)
         transport = FDMyosin(grid, scene.myosin) if scene.myosin is not None else None
         return Model(kind="fd", network=network, transport=transport, grid=grid)
+    if scene.dimension == 3:
+        return _build_model_3d(scene)
     from .meshes import mesh_for_scene
     from .network.fem import build_fem
 
     cell_mesh = mesh_for_scene(scene)
     network, transport = build_fem(cell_mesh, scene)
     return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=cell_mesh)
+
+
+def mesh_for_scene_3d(scene: Scene):
+    """The tetrahedral mesh (femfib.meshes3d.CellMesh3D) of a 3D scene: its domain at
+    solver.mesh_size, graded to solver.fiber_mesh_size near the fibers' initial polylines.
+    Raises SceneError naming ``fiber[i].points`` if a fiber point lies outside the domain."""
+    import numpy as np
+
+    from . import meshes3d
+    from .network import OutsideDomainError
+    from .network.fem3d import PointLocator3D
+    from .scene import SceneError
+
+    d, solver = scene.domain, scene.solver
+    if solver.mesh_file:
+        raise SceneError("scene key 'solver.mesh_file': reading a 3D mesh file is not supported yet; "
+                         "give the domain's shape and mesh_size")
+    hr = solver.fiber_mesh_size
+    kw: dict[str, Any] = {}
+    if scene.fibers and hr is not None and hr < solver.mesh_size:
+        kw = dict(refine_near=[np.asarray(f.points + ((f.points[0],) if f.closed else ()), float)
+                               for f in scene.fibers], refine_size=hr)
+    h = solver.mesh_size
+    if d.shape == "box":
+        mesh = meshes3d.box(d.origin, d.size, h, **kw)
+    elif d.shape == "ball":
+        mesh = meshes3d.ball(d.center, d.radius, h, **kw)
+    elif d.shape == "extruded":
+        mesh = meshes3d.extruded(d.footprint, d.thickness, h, **kw)
+    else:
+        mesh = meshes3d.spread_cell(d.footprint, d.height, h, h_rim=d.rim, layers=d.layers, **kw)
+    if scene.fibers:
+        locate = PointLocator3D(mesh.to_skfem())
+        for i, f in enumerate(scene.fibers):
+            pts = np.asarray(f.points, float)
+            try:
+                locate(pts)
+            except OutsideDomainError as e:
+                raise SceneError(f"scene key 'fiber[{i}].points': point {e.index} {tuple(pts[e.index])} of "
+                                 f"fiber '{f.name}' lies outside the {d.shape} domain") from None
+    return mesh
+
+
+def _build_model_3d(scene: Scene) -> Model:
+    from .network.fem3d import FEMNetwork3D
+    from .network.fem3d_myosin import FEMMyosin3D
+    from .scene import SceneError
+
+    if scene.solver.myosin_order != 0:
+        raise SceneError("scene key 'solver.myosin_order': 3D bound myosin is P0 (myosin_order = 0), "
+                         f"got {scene.solver.myosin_order}")
+    cell_mesh = mesh_for_scene_3d(scene)
+    mesh = cell_mesh.to_skfem()
+    network = FEMNetwork3D(mesh, scene.network, order=scene.solver.order,
+                           basal_friction=scene.network.basal_friction)
+    transport = FEMMyosin3D(mesh, scene.myosin, network) if scene.myosin is not None else None
+    return Model(kind="fem", network=network, transport=transport, grid=mesh, mesh=cell_mesh, dimension=3)

@@ -220,6 +220,8 @@ def _frame_fields_p2(model: Model, state: State):
     node (P1 free myosin: the mean of the edge's ends at a midpoint). Other discretisations: as
     :func:`_frame_fields`."""
     net = model.network
+    if getattr(model, "dimension", 2) == 3:
+        return _frame_fields_3d(model, state)
     if model.kind != "fem" or getattr(net, "order", 1) != 2:
         return _frame_fields(model, state)
     sb = net.scalar_basis
@@ -241,6 +243,36 @@ def _frame_fields_p2(model: Model, state: State):
         point_data["free_myosin"] = bn
         cell_data["bound_myosin"] = [tr.cell_values(state.m)]
     return pts, [("triangle6", sb.element_dofs.T.copy())], point_data, cell_data
+
+
+#: VTK's tetra10 edge order (0-1, 1-2, 0-2, 0-3, 1-3, 2-3) is scikit-fem's MeshTet edge order
+#: (tests/test_fem3d_myosin.py checks the midpoints)
+def _frame_fields_3d(model: Model, state: State):
+    """A 3D frame: velocity at every Lagrange node on "tetra10" (P2) or "tetra" (P1), bound myosin
+    per tetrahedron (P0), free myosin (P1) at the vertices and, on tetra10, the mean of the edge's
+    ends at each midpoint."""
+    net = model.network
+    sb = net.scalar_basis
+    pts = np.asarray(net.nodes, float)
+    point_data = {"velocity": net.nodal_values(state.u)}
+    cell_data = {}
+    if state.m is not None:
+        tr = model.transport
+        bv = np.asarray(state.b)[tr.b_basis.nodal_dofs[0]]
+        bn = np.empty(sb.N)
+        bn[sb.nodal_dofs[0]] = bv
+        if net.order == 2:
+            e = net.mesh.edges
+            bn[sb.edge_dofs[0]] = 0.5 * (bv[e[0]] + bv[e[1]])
+        point_data["free_myosin"] = bn
+        cell_data["bound_myosin"] = [tr.cell_values(state.m)]
+    return pts, [("tetra10" if net.order == 2 else "tetra", sb.element_dofs.T.copy())], point_data, cell_data
+
+
+def _xyz(A) -> np.ndarray:
+    """Points (n, 2) or (n, 3) as (n, 3): z = 0 for planar ones."""
+    A = np.asarray(A, float)
+    return A if A.shape[1] == 3 else np.column_stack([A, np.zeros(len(A))])
 
 
 class OutputError(RuntimeError):
@@ -379,12 +411,12 @@ class OutputFolder:
             self._pvd.append((state.t, name, 0))
         if state.fibers:
             name = f"fibers_{self._frame:05d}.vtu"
-            pts = np.concatenate([np.column_stack([f.X, np.zeros(f.n)]) for f in state.fibers])
+            pts = np.concatenate([_xyz(f.X) for f in state.fibers])
             offsets = np.cumsum([0] + [f.n for f in state.fibers])
             lines = np.concatenate([np.column_stack([np.arange(a, b - 1), np.arange(a + 1, b)])
                                     for a, b in zip(offsets[:-1], offsets[1:])])
             fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
-            vel = np.concatenate([np.column_stack([U, np.zeros(len(U))]) for U in state.U])
+            vel = np.concatenate([_xyz(U) for U in state.U])
             tmp = self.dir / f".{name}.tmp.vtu"
             meshio.write_points_cells(tmp, pts, [("line", lines)], point_data={"velocity": vel},
                                       cell_data={"fiber": [fiber_id]})

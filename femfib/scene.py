@@ -76,6 +76,26 @@ def _point(key: str, value: Any) -> tuple[float, float]:
     return (_number(f"{key}[0]", value[0]), _number(f"{key}[1]", value[1]))
 
 
+def _point_nd(key: str, value: Any) -> tuple[float, ...]:
+    """A point of a fiber or a spot centre: [x, y], or [x, y, z] in a 3D scene (load_scene checks
+    that the count matches the domain's dimension)."""
+    if not isinstance(value, (list, tuple)) or len(value) not in (2, 3):
+        _fail(key, f"must be a pair [x, y] (or [x, y, z] in a 3D scene), got {value!r}")
+    return tuple(_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+def _points_nd(key: str, value: Any) -> tuple[tuple[float, ...], ...]:
+    if not isinstance(value, (list, tuple)):
+        _fail(key, f"must be a list of [x, y] (or [x, y, z]) points, got {value!r}")
+    return tuple(_point_nd(f"{key}[{i}]", p) for i, p in enumerate(value))
+
+
+def _triple(key: str, value: Any) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        _fail(key, f"must be three numbers [x, y, z] in a 3D domain, got {value!r}")
+    return tuple(_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
 def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
     if not isinstance(value, (list, tuple)):
         _fail(key, f"must be a list of [x, y] pairs, got {value!r}")
@@ -113,8 +133,16 @@ def _field_names(cls) -> tuple[str, ...]:
 # ----------------------------------------------------------------------------- parts
 
 
-DOMAIN_SHAPES = ("rectangle", "disk", "ellipse", "polygon", "outline", "mask")
+DOMAIN_SHAPES_2D = ("rectangle", "disk", "ellipse", "polygon", "outline", "mask")
+#: three-dimensional cells (femfib/meshes3d.py): a block, a ball, a spread cell (a 2D footprint under
+#: a dome of given height, see meshes3d.spread_cell) and a 2D domain extruded to a thickness
+DOMAIN_SHAPES_3D = ("box", "ball", "spread-cell", "extruded")
+DOMAIN_SHAPES = DOMAIN_SHAPES_2D + DOMAIN_SHAPES_3D
 _SHAPE_KEYS = {
+    "box": ("origin", "size"),
+    "ball": ("center", "radius"),
+    "spread-cell": ("footprint", "height", "rim", "layers"),
+    "extruded": ("footprint", "thickness"),
     "rectangle": ("origin", "size"),
     "disk": ("center", "radius"),
     "ellipse": ("center", "semi_axes", "angle"),
@@ -140,9 +168,18 @@ class Domain:
     pixel_size: float = 1.0  # mask: side of a pixel in scene units
     threshold: float = 0.5  # mask: foreground is value > threshold (values scaled to [0, 1])
     invert: bool = False  # mask: foreground is value < threshold instead
+    # 3D shapes (box: origin and size with three entries; ball: center with three and radius)
+    footprint: "Domain | None" = None  # spread-cell, extruded: the 2D domain (any 2D shape)
+    height: float | None = None  # spread-cell: the dome's top height above the basal face z = 0
+    rim: float | None = None  # spread-cell: thickness at the outline (default 0.1 height)
+    layers: int | None = None  # spread-cell: tetrahedra layers through the height (default from mesh_size)
+    thickness: float | None = None  # extruded: the 2D domain spans z in [0, thickness]
 
     def __post_init__(self):
         _choice("domain.shape", self.shape, DOMAIN_SHAPES)
+        if self.shape in DOMAIN_SHAPES_3D:
+            self._check_3d()
+            return
         if self.shape == "rectangle":
             _positive("domain.size[0]", self.size[0])
             _positive("domain.size[1]", self.size[1])
@@ -168,6 +205,55 @@ class Domain:
     def is_rectangle(self) -> bool:
         return self.shape == "rectangle"
 
+    @property
+    def dimension(self) -> int:
+        """2 for the planar shapes, 3 for box, ball, spread-cell and extruded."""
+        return 3 if self.shape in DOMAIN_SHAPES_3D else 2
+
+    @property
+    def has_basal_face(self) -> bool:
+        """True for the 3D shapes lying on a substrate (a face 'basal' at the bottom)."""
+        return self.shape in ("box", "spread-cell", "extruded")
+
+    def _check_3d(self):
+        if self.shape == "box":
+            if len(self.origin) == 2:  # the 2D default (0, 0): the box starts on z = 0
+                object.__setattr__(self, "origin", (*self.origin, 0.0))
+            if len(self.origin) != 3:
+                _fail("domain.origin", f"a box needs three entries [x, y, z], got {self.origin!r}")
+            if len(self.size) != 3:
+                _fail("domain.size", f"a box needs three entries [width, depth, height], got {self.size!r}")
+            for k in range(3):
+                _positive(f"domain.size[{k}]", self.size[k])
+        elif self.shape == "ball":
+            if len(self.center) != 3:
+                _fail("domain.center", f"a ball needs its centre [x, y, z], got {self.center!r}")
+            _positive("domain.radius", self.radius)
+        else:
+            fp = self.footprint
+            if fp is None:
+                _fail("domain.footprint", f"a {self.shape} domain needs its 2D footprint, "
+                      "e.g. footprint = { shape = \"polygon\", points = [...] }")
+            if not isinstance(fp, Domain):
+                _fail("domain.footprint", f"must be a 2D domain table, got {fp!r}")
+            if fp.dimension != 2:
+                _fail("domain.footprint.shape", f"the footprint is a 2D shape ({', '.join(DOMAIN_SHAPES_2D)}), "
+                      f"got '{fp.shape}'")
+            if self.shape == "spread-cell":
+                if self.height is None:
+                    _fail("domain.height", "a spread-cell needs the height of its dome")
+                h = _positive("domain.height", self.height)
+                if self.rim is not None:
+                    r = _positive("domain.rim", self.rim)
+                    if r > h:
+                        _fail("domain.rim", f"must be <= height = {h}, got {r}")
+                if self.layers is not None and _integer("domain.layers", self.layers) < 1:
+                    _fail("domain.layers", f"must be >= 1, got {self.layers}")
+            else:
+                if self.thickness is None:
+                    _fail("domain.thickness", "an extruded domain needs its thickness")
+                _positive("domain.thickness", self.thickness)
+
 
 @dataclass(frozen=True)
 class Network:
@@ -176,8 +262,10 @@ class Network:
     mu: float = 0.6
     lam: float = 0.4
     zeta: float = 1.0
+    basal_friction: float = 0.0  # 3D: friction k on the basal face, ∫_basal k u·v (besides ζ)
 
     def __post_init__(self):
+        _nonnegative("network.basal_friction", self.basal_friction)
         _positive("network.mu", self.mu)
         lam = _number("network.lam", self.lam)
         if lam < 0:
@@ -207,22 +295,24 @@ class Spot:
             _positive("gaussian.width", self.width)
         _number("amplitude", self.amplitude)
 
-    def __call__(self, x, y):
+    def __call__(self, x, y, z=None):
         import numpy as np
 
         if self.kind == "uniform":
             return np.full(np.shape(x), self.amplitude, dtype=float)
         r2 = (np.asarray(x) - self.center[0]) ** 2 + (np.asarray(y) - self.center[1]) ** 2
+        if z is not None and len(self.center) == 3:  # a 3D scene's spot
+            r2 = r2 + (np.asarray(z) - self.center[2]) ** 2
         return self.amplitude * np.exp(-r2 / self.width**2)
 
 
-def density(spots: tuple[Spot, ...], x, y):
-    """Sum of the spots at points (x, y): an initial myosin field."""
+def density(spots: tuple[Spot, ...], x, y, z=None):
+    """Sum of the spots at points (x, y), or (x, y, z) in 3D: an initial myosin field."""
     import numpy as np
 
     total = np.zeros(np.broadcast(np.asarray(x), np.asarray(y)).shape)
     for s in spots:
-        total = total + s(x, y)
+        total = total + (s(x, y) if z is None else s(x, y, z))
     return total
 
 
@@ -527,6 +617,7 @@ class Scene:
             _fail("time.adaptive", "the lagged explicit coupling cannot be error-controlled: with velocity-dependent "
                   "fiber forces (xi, Fs/v0) its instability does not shrink with the time step; use "
                   "solver.coupling = \"implicit\" (or \"fpi\")")
+        self._check_dimension()
         if self.network is not None and self.solver.method == "fd" and not self.domain.is_rectangle:
             _fail("solver.method", f"the finite-difference solver needs a rectangle, not a {self.domain.shape}; use method = \"fem\"")
         for i, ev in enumerate(self.events):
@@ -539,6 +630,34 @@ class Scene:
                 if not 0 <= ev.ablate.after_node < fib.n_points - 1:
                     _fail(f"event[{i}].ablate.after_node",
                           f"must be in 0..{fib.n_points - 2} for fiber '{fib.name}', got {ev.ablate.after_node}")
+
+    @property
+    def dimension(self) -> int:
+        """The scene's space dimension: 2, or 3 for a box, ball, spread-cell or extruded domain."""
+        return self.domain.dimension
+
+    def _check_dimension(self):
+        d, shape = self.domain.dimension, self.domain.shape
+        where = f"a {d}D scene (domain.shape = \"{shape}\")"
+        want = "[x, y, z]" if d == 3 else "[x, y]"
+        if self.myosin is not None:
+            for part in ("bound", "free"):
+                for j, s in enumerate(getattr(self.myosin, part)):
+                    if s.kind == "gaussian" and len(s.center) != d:
+                        _fail(f"myosin.{part}[{j}].gaussian.center",
+                              f"must have {d} coordinates {want} in {where}, got {list(s.center)}")
+        for i, f in enumerate(self.fibers):
+            for k, p in enumerate(f.points):
+                if len(p) != d:
+                    _fail(f"fiber[{i}].points[{k}]", f"must have {d} coordinates {want} in {where}, got {list(p)}")
+            if d == 3 and f.boundary is not None:
+                _fail(f"fiber[{i}].boundary", "fibers along the outline are 2D only; give a 3D fiber its points")
+        if self.network is not None and self.network.basal_friction > 0 and not self.domain.has_basal_face:
+            _fail("network.basal_friction", f"friction on the substrate needs a 3D domain with a basal face "
+                  f"(box, spread-cell, extruded), not a {shape}")
+        if d == 3 and self.network is not None and self.solver.method != "fem":
+            _fail("solver.method", f"a 3D scene (domain.shape = \"{shape}\") runs on tetrahedra: "
+                  "use method = \"fem\" (the finite-difference solver is 2D only)")
 
     # what physics runs: a scene switches on only what it needs
     @property
@@ -569,7 +688,7 @@ def _spot_from(key: str, value: Any) -> Spot:
     _known_keys(f"{key}.{kind}", p, allowed)
     kw: dict[str, Any] = {"kind": kind}
     if "center" in p:
-        kw["center"] = _point(f"{key}.{kind}.center", p["center"])
+        kw["center"] = _point_nd(f"{key}.{kind}.center", p["center"])
     if "width" in p:
         kw["width"] = _positive(f"{key}.{kind}.width", p["width"])
     if "amplitude" in p:
@@ -604,22 +723,29 @@ _DOMAIN_TYPES = {
     "origin": _point, "size": _point, "center": _point, "semi_axes": _point,
     "radius": _number, "angle": _number, "points": _points, "file": _string,
     "pixel_size": _number, "threshold": _number, "invert": lambda k, v: _bool(k, v),
+    "height": _number, "rim": _number, "layers": _integer, "thickness": _number,
 }
+_DOMAIN_TYPES_3D = {"origin": _triple, "size": _triple, "center": _triple}
 
 
-def _domain_from(value: Any, base: Path | None) -> Domain:
-    t = _table("domain", value)
-    shape = _choice("domain.shape", t.get("shape", "rectangle"), DOMAIN_SHAPES)
-    _known_keys("domain", t, ("shape",) + _SHAPE_KEYS[shape])
+def _domain_from(value: Any, base: Path | None, key: str = "domain") -> Domain:
+    t = _table(key, value)
+    shape = _choice(f"{key}.shape", t.get("shape", "rectangle"), DOMAIN_SHAPES)
+    if key != "domain" and shape in DOMAIN_SHAPES_3D:
+        _fail(f"{key}.shape", f"the footprint is a 2D shape ({', '.join(DOMAIN_SHAPES_2D)}), got '{shape}'")
+    _known_keys(key, t, ("shape",) + _SHAPE_KEYS[shape])
     kw: dict[str, Any] = {"shape": shape}
     for k, v in t.items():
-        if k != "shape":
-            kw[k] = _DOMAIN_TYPES[k](f"domain.{k}", v)
+        if k == "footprint":
+            kw[k] = _domain_from(v, base, f"{key}.footprint")
+        elif k != "shape":
+            parse = _DOMAIN_TYPES_3D.get(k, _DOMAIN_TYPES[k]) if shape in DOMAIN_SHAPES_3D else _DOMAIN_TYPES[k]
+            kw[k] = parse(f"{key}.{k}", v)
     if "file" in kw and base is not None and not Path(kw["file"]).is_absolute():
         kw["file"] = str((base / kw["file"]).resolve())
     if shape == "mask" and "file" in kw and not Path(kw["file"]).exists():
-        _fail("domain.file", f"mask file '{kw['file']}' does not exist")
-    return _build("domain", Domain, kw)
+        _fail(f"{key}.file", f"mask file '{kw['file']}' does not exist")
+    return _build(key, Domain, kw)
 
 
 def _simple_from(key: str, cls, value: Any, types: dict[str, Any]):
@@ -657,7 +783,7 @@ def _bool(key, v):
 
 
 _FIBER_TYPES = {
-    "name": _string, "points": _points, "n_points": _integer, "rest_length": _number,
+    "name": _string, "points": _points_nd, "n_points": _integer, "rest_length": _number,
     "KE": _number, "KB": _number, "xi": _number, "Fs": _number, "v0": _number,
     "adhesion": _adhesion_from, "drag": _number, "closed": _bool, "motion": _string, "radius": _number,
     "boundary": lambda k, v: _boundary_from(k, v),
@@ -684,6 +810,8 @@ def _fiber_from(key: str, value: Any, index: int, domain: Domain | None = None,
     if "boundary" in t:
         if "points" in t:
             _fail(f"{key}.boundary", "give the fiber's points or boundary = { from, to, offset }, not both")
+        if domain is not None and domain.dimension == 3:
+            _fail(f"{key}.boundary", "fibers along the outline are 2D only; give a 3D fiber its points")
         path = _boundary_from(f"{key}.boundary", t.pop("boundary"))
         if "closed" in t and _bool(f"{key}.closed", t["closed"]) != path.closed:
             _fail(f"{key}.closed", "a fiber along the whole outline (boundary without from/to) is closed, "
@@ -762,7 +890,7 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         kw["domain"] = _domain_from(data["domain"], base)
     if "network" in data:
         kw["network"] = _simple_from("network", Network, data["network"],
-                                     {"mu": _number, "lam": _number, "zeta": _number})
+                                     {"mu": _number, "lam": _number, "zeta": _number, "basal_friction": _number})
     if "myosin" in data:
         t = _table("myosin", data["myosin"])
         _known_keys("myosin", t, ("alpha", "beta", "d0", "bound", "free", "from_file"))
@@ -808,6 +936,10 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         from .mask import outline_points
 
         outline_points(domain, mesh_size)
+    if domain.footprint is not None and domain.footprint.shape == "mask":
+        from .mask import outline_points
+
+        outline_points(domain.footprint, mesh_size)
     fibers = data.get("fiber", data.get("fibers", []))
     if isinstance(fibers, Mapping):
         fibers = [fibers]
@@ -833,18 +965,27 @@ def _spot_dict(s: Spot) -> dict:
     return {"gaussian": {"center": list(s.center), "width": s.width, "amplitude": s.amplitude}}
 
 
-def scene_to_dict(scene: Scene) -> dict:
-    """The resolved scene as plain data (every default filled in); load_scene reads it back."""
-    d: dict[str, Any] = {"name": scene.name}
-    dom = scene.domain
-    d["domain"] = {"shape": dom.shape}
+def _domain_dict(dom: Domain) -> dict:
+    out: dict[str, Any] = {"shape": dom.shape}
     for k in _SHAPE_KEYS[dom.shape]:
         v = getattr(dom, k)
         if v is None or (k == "points" and not v):
             continue
-        d["domain"][k] = [list(p) for p in v] if k == "points" else (list(v) if isinstance(v, tuple) else v)
+        if k == "footprint":
+            out[k] = _domain_dict(v)
+        else:
+            out[k] = [list(p) for p in v] if k == "points" else (list(v) if isinstance(v, tuple) else v)
+    return out
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The resolved scene as plain data (every default filled in); load_scene reads it back."""
+    d: dict[str, Any] = {"name": scene.name}
+    d["domain"] = _domain_dict(scene.domain)
     if scene.network is not None:
         d["network"] = dataclasses.asdict(scene.network)
+        if d["network"]["basal_friction"] == 0.0:  # a 2D scene's table stays as it was
+            del d["network"]["basal_friction"]
     if scene.myosin is not None:
         m = scene.myosin
         d["myosin"] = {"alpha": m.alpha, "beta": m.beta, "d0": m.d0,

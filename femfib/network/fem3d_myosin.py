@@ -1,0 +1,279 @@
+"""Myosin transport on tetrahedra, beside :class:`femfib.network.fem3d.FEMNetwork3D`.
+
+    ∂m/∂t = −div(u m) − α m + β b,    ∂b/∂t = d0 Δb + α m − β b,
+    m = 0 where u·n < 0 (inflow),      ∂b/∂n = 0.
+
+The 3D counterpart of :mod:`femfib.network.fem_myosin` (read its docstring: the same scheme).
+
+Representation
+    ``m`` (bound) is P0, one value per tetrahedron; ``b`` (free) is continuous P1, one value per
+    vertex. ``FEMNetwork3D.myosin_load`` takes ``m`` in this representation.
+
+One step (Lie splitting):
+    1. advection of m with u held fixed: first-order upwind finite volumes on the tetrahedra,
+       forward Euler. The face fluxes are the exact integrals of u·n over each triangular face
+       (u·n is quadratic on a face for P2 velocity: the edge-midpoint rule, exact for quadratics,
+       weights |f|/3 at the three edge midpoints, the vertices weighing zero; P1: the vertex mean),
+       so the scheme is conservative to round-off. ``stable_dt(u)`` = min |K| / Σ outgoing fluxes
+       is the positivity bound; a longer dt is taken in n = ⌈dt / stable_dt(u)⌉ equal substeps
+       (``last_substeps`` = n).
+    2. exchange and diffusion over the whole dt: Crank–Nicolson with consistent mass matrices, the
+       bound block Mm = diag |K| eliminated exactly, the free myosin from the SPD Schur complement
+       S b⁺ = g, S = (1 + dtβ/2) Mb + (dt d0/2) Kb − c Cᵀ Mm⁻¹ C, by Jacobi-preconditioned CG warm
+       started from b (any dt, no factorisation), followed by the correction along the constant
+       mode that restores ∫(m + b) to round-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from skfem import Basis, BilinearForm, ElementTetP0, ElementTetP1, asm
+from skfem.helpers import dot, grad
+
+from . import substep_count
+
+__all__ = ["FEMMyosin3D"]
+
+#: CG iterations after which the exchange–diffusion step is solved by sparse LU instead
+CG_MAX_ITERATIONS = 500
+
+
+@BilinearForm
+def _mass(u, v, w):
+    return u * v
+
+
+@BilinearForm
+def _laplace(u, v, w):
+    return dot(grad(u), grad(v))
+
+
+def _edge_index(edges: np.ndarray, a: np.ndarray, b: np.ndarray, nv: int) -> np.ndarray:
+    """Index into the mesh's edges (2, ne) of the edges with end vertices a, b (any order)."""
+    keys = np.minimum(edges[0], edges[1]) * nv + np.maximum(edges[0], edges[1])
+    order = np.argsort(keys)
+    q = np.minimum(a, b) * nv + np.maximum(a, b)
+    pos = np.searchsorted(keys[order], q)
+    idx = order[pos]
+    if not np.array_equal(keys[idx], q):
+        raise RuntimeError("FEMMyosin3D: a face edge is missing from the mesh's edges")
+    return idx
+
+
+class FEMMyosin3D:
+    """Bound (P0) and free (P1) myosin on a skfem.MeshTet.
+
+    ``velocity_basis``: the network's vector basis or the FEMNetwork3D itself (P1 or P2 Lagrange).
+    ``last_substeps``: advection substeps of the last ``step``; ``last_cg_iterations``: CG
+    iterations of its exchange–diffusion solve.
+    """
+
+    def __init__(self, mesh, myosin, velocity_basis, free_tol: float = 1e-10):
+        if hasattr(mesh, "to_skfem"):
+            mesh = mesh.to_skfem()
+        if not 0 < free_tol < 1:
+            raise ValueError(f"free-myosin solver tolerance must be in (0, 1), got {free_tol!r}")
+        vb = getattr(velocity_basis, "basis", velocity_basis)
+        self.mesh, self.myosin, self.free_tol = mesh, myosin, float(free_tol)
+        self.dg_order = 0
+        self.alpha, self.beta, self.d0 = myosin.alpha, myosin.beta, myosin.d0
+        self.last_substeps = 1
+        self.last_cg_iterations = 0
+        p, t, f = mesh.p, mesh.t, mesh.facets
+        nv, nt, nf = p.shape[1], t.shape[1], f.shape[1]
+        self.n_cells = nt
+
+        # face geometry: area-weighted normals out of f2t[0]
+        self.f2t = mesh.f2t
+        self.interior = self.f2t[1] >= 0
+        cross = np.cross((p[:, f[1]] - p[:, f[0]]).T, (p[:, f[2]] - p[:, f[0]]).T).T  # (3, nf)
+        area2 = np.linalg.norm(cross, axis=0)
+        n = cross / area2
+        cen = p[:, t].mean(axis=1)
+        fc = p[:, f].mean(axis=1)
+        flip = ((fc - cen[:, self.f2t[0]]) * n).sum(axis=0) < 0
+        n[:, flip] *= -1
+        self.normals, self.face_areas = n, 0.5 * area2
+        d1, d2, d3 = (p[:, t[k]] - p[:, t[0]] for k in (1, 2, 3))
+        self.volumes = np.abs(np.einsum("ij,ij->j", d1, np.cross(d2.T, d3.T).T)) / 6.0
+
+        # u ↦ face fluxes: Σ over the face's three edge midpoints of |f|/3 (u_mid · n)
+        vd = vb.nodal_dofs.T  # (nv, 3)
+        ed = vb.edge_dofs.T if vb.edge_dofs.shape[0] == 3 else None  # P2: (ne, 3)
+        rows, cols, vals = [], [], []
+        for a, b in ((0, 1), (1, 2), (0, 2)):
+            if ed is not None:
+                e = _edge_index(mesh.edges, f[a], f[b], nv)
+                nodes = [(ed[e], 1.0)]
+            else:
+                nodes = [(vd[f[a]], 0.5), (vd[f[b]], 0.5)]
+            for dofs, w in nodes:
+                for c in range(3):
+                    rows.append(np.arange(nf))
+                    cols.append(dofs[:, c])
+                    vals.append(w * self.face_areas / 3.0 * n[c])
+        self._flux_op = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                      shape=(nf, vb.N))
+        if ed is None and vb.elem.elem.__class__ is not ElementTetP1:
+            raise ValueError("FEMMyosin3D needs a P1 or P2 Lagrange vector velocity basis")
+
+        self.m_basis = Basis(mesh, ElementTetP0(), intorder=2)
+        self.b_basis = Basis(mesh, ElementTetP1(), intorder=2)
+        self.Mb = asm(_mass, self.b_basis).tocsr()
+        self.Kb = asm(_laplace, self.b_basis).tocsr()
+        self.Cmb = asm(_mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
+        self.wm = self.volumes.copy()
+        self.wb = np.asarray(self.Mb.sum(axis=0)).ravel()
+        self.n_m, self.n_b = nt, self.b_basis.N
+        Q = (self.Cmb.T @ sp.diags(1.0 / self.volumes) @ self.Cmb).tocsr()
+        # one sparsity pattern for Mb, Kb, Q (all have the P1 vertex graph): S is refilled per dt
+        pattern = (abs(self.Mb) + abs(self.Kb) + abs(Q)).tocsr()
+        pattern.sort_indices()
+        self._pattern = pattern
+        self._parts = [self._on_pattern(X) for X in (self.Mb, self.Kb, Q)]
+        self._diag = self._on_pattern(sp.identity(self.n_b, format="csr")) > 0
+        self._lu: dict[float, tuple] = {}
+
+    def _on_pattern(self, X) -> np.ndarray:
+        P = self._pattern
+        n = P.shape[0]
+        keys = np.repeat(np.arange(n), np.diff(P.indptr)) * n + P.indices
+        X = sp.csr_matrix(X)
+        X.sum_duplicates()
+        xk = np.repeat(np.arange(n), np.diff(X.indptr)) * n + X.indices
+        d = np.zeros(P.nnz)
+        d[np.searchsorted(keys, xk)] = X.data
+        return d
+
+    # -- advection ---------------------------------------------------------------------------
+
+    def facet_fluxes(self, u) -> np.ndarray:
+        """∫_f u·n dS for every face, n pointing out of f2t[0] (exact for P1/P2 velocity)."""
+        return self._flux_op @ np.asarray(u, dtype=float)
+
+    def _outflow(self, phi) -> np.ndarray:
+        out = np.bincount(self.f2t[0], np.maximum(phi, 0.0), minlength=self.n_cells)
+        out += np.bincount(self.f2t[1][self.interior], np.maximum(-phi, 0.0)[self.interior], minlength=self.n_cells)
+        return out
+
+    def stable_dt(self, u, phi=None) -> float:
+        """min |K| / Σ outgoing face fluxes: the positivity bound of the forward Euler upwind step."""
+        out = self._outflow(self.facet_fluxes(u) if phi is None else phi)
+        pos = out > 0
+        return float((self.volumes[pos] / out[pos]).min()) if pos.any() else float("inf")
+
+    def advect(self, m, u, dt, phi=None):
+        """m after one forward Euler upwind step (no stability check)."""
+        m = np.asarray(m, dtype=float)
+        phi = self.facet_fluxes(u) if phi is None else phi
+        t0, t1 = self.f2t
+        mup = np.where(phi > 0, m[t0], np.where(self.interior, m[np.maximum(t1, 0)], 0.0))
+        F = phi * mup
+        dm = -np.bincount(t0, F, minlength=self.n_cells)
+        dm += np.bincount(t1[self.interior], F[self.interior], minlength=self.n_cells)
+        return m + dt * dm / self.volumes
+
+    def advect_subcycled(self, m, u, dt):
+        """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
+        m = np.asarray(m, dtype=float)
+        phi = self.facet_fluxes(u)
+        n = substep_count(dt, self.stable_dt(u, phi), " (FEM 3D, P0)")
+        self.last_substeps = n
+        for _ in range(n):
+            m = self.advect(m, u, dt / n, phi)
+        return m
+
+    # -- exchange and diffusion --------------------------------------------------------------
+
+    def _direct(self, m, b, dt):
+        key = float(dt)
+        if key not in self._lu:
+            a, be, d0 = self.alpha, self.beta, self.d0
+            Mm = sp.diags(self.volumes)
+            L = sp.bmat([[-a * Mm, be * self.Cmb], [a * self.Cmb.T, -be * self.Mb - d0 * self.Kb]])
+            M = sp.block_diag([Mm, self.Mb])
+            if len(self._lu) > 8:
+                self._lu.clear()
+            self._lu[key] = (spla.splu((M - 0.5 * dt * L).tocsc()), (M + 0.5 * dt * L).tocsr())
+        lu, rhs = self._lu[key]
+        x = lu.solve(rhs @ np.concatenate([m, b]))
+        return x[: self.n_m], x[self.n_m:]
+
+    def react_diffuse(self, m, b, dt):
+        """Crank–Nicolson step of the exchange and the free-myosin diffusion (CG on the Schur complement)."""
+        if self.alpha == 0 and self.beta == 0 and self.d0 == 0:
+            return m, b
+        m, b = np.asarray(m, dtype=float), np.asarray(b, dtype=float)
+        a, be, d0 = 0.5 * dt * self.alpha, 0.5 * dt * self.beta, 0.5 * dt * self.d0
+        dM, dK, dQ = self._parts
+        P = self._pattern
+        c = a * be / (1 + a)
+        S = sp.csr_matrix(((1 + be) * dM + d0 * dK - c * dQ, P.indices, P.indptr), shape=P.shape)
+        T = sp.csr_matrix(((1 - be) * dM - d0 * dK + c * dQ, P.indices, P.indptr), shape=P.shape)
+        g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
+        dinv = 1.0 / S.data[self._diag]
+        pre = spla.LinearOperator(S.shape, matvec=lambda x: dinv * x, dtype=float)
+        count = [0]
+
+        def counter(_):
+            count[0] += 1
+
+        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=CG_MAX_ITERATIONS,
+                           callback=counter)
+        self.last_cg_iterations = count[0]
+        if info == 0:
+            m1 = ((1 - a) * m + be * (self.Cmb @ (b + b1)) / self.volumes) / (1 + a)
+        else:
+            m1, b1 = self._direct(m, b, dt)
+        kappa = be / (1 + a)
+        defect = self.total(m, b) - self.total(m1, b1)
+        delta = defect / ((1 + kappa) * self.wb.sum())
+        return m1 + kappa * delta, b1 + delta
+
+    # -- the interface -----------------------------------------------------------------------
+
+    def step(self, m, b, u, dt):
+        """(m, b) after dt: advection with u held fixed (subcycled), then one CN step of dt."""
+        m = self.advect_subcycled(m, u, dt)
+        return self.react_diffuse(m, np.asarray(b, dtype=float), dt)
+
+    def initial(self, myosin=None):
+        """(m, b): m the cell averages of the bound spots, b the free spots at the vertices; or
+        read from myosin.from_file."""
+        from femfib.scene import density
+
+        myosin = self.myosin if myosin is None else myosin
+        if getattr(myosin, "from_file", None):
+            from femfib.network import read_saved_myosin
+
+            return read_saved_myosin(myosin.from_file, (self.n_m,), (self.n_b,))
+        m = self.project_bound(lambda x, y, z: density(myosin.bound, x, y, z))
+        xb = self.b_basis.doflocs
+        b = density(myosin.free, xb[0], xb[1], xb[2]).astype(float)
+        return m, b
+
+    def project_bound(self, f) -> np.ndarray:
+        """Cell averages of f(x, y, z) (the L2 projection onto P0)."""
+        qb = Basis(self.mesh, ElementTetP0(), intorder=6)
+        x = np.asarray(qb.global_coordinates())
+        return (f(x[0], x[1], x[2]) * qb.dx).sum(axis=1) / self.volumes
+
+    def total(self, m, b) -> float:
+        return float(self.wm @ m + self.wb @ b)
+
+    def maxima(self, m, b) -> tuple[float, float]:
+        return float(np.max(m)), float(np.max(b))
+
+    def cell_values(self, m) -> np.ndarray:
+        return np.asarray(m)
+
+    def values_at_vertices(self, m, b) -> tuple[np.ndarray, np.ndarray]:
+        """(m, b) at the vertices: m volume-weighted over the tetrahedra around each vertex."""
+        t = self.mesh.t
+        nv = self.mesh.p.shape[1]
+        w = np.bincount(t.ravel(), np.tile(self.volumes, 4), minlength=nv)
+        num = np.bincount(t.ravel(), np.tile(np.asarray(m) * self.volumes, 4), minlength=nv)
+        return num / w, np.asarray(b)[self.b_basis.nodal_dofs[0]]
+
