@@ -239,7 +239,7 @@ class Stepper:
         U0 = np.concatenate([U.ravel() for U in U_prev])
         if network is None:
             with times("coupling"):
-                res = solve_isolated(F_pos, C, np.concatenate([np.full(2 * f.n, f.params.drag) for f in fibers]))
+                res = solve_isolated(F_pos, C, np.concatenate([np.full(f.X.size, f.params.drag) for f in fibers]))
         else:
             with times("interpolation"):
                 try:
@@ -250,7 +250,7 @@ class Stepper:
             if any(f.params.motion == "slip" for f in fibers):
                 from .slip import node_slip
 
-                slip = np.concatenate([np.full(2 * f.n, node_slip(f, self.scene.network, network)
+                slip = np.concatenate([np.full(f.X.size, node_slip(f, self.scene.network, network)
                                                if f.params.motion == "slip" else 0.0) for f in fibers])
             with times("coupling"):
                 res = solve_coupled(self.scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,

@@ -44,7 +44,7 @@ import math
 from .hydro import disk_drag
 
 __all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip", "sphere_drag_3d",
-           "appendix_sphere_drag_3d"]
+           "appendix_sphere_drag_3d", "RH_RATIO_3D", "rh_ratio_3d", "slip_coefficient_3d"]
 
 # r_h / h measured on the unit square (μ = 0.6, λ = 0.4, ζ = 1), point mobility averaged over 32
 # random sub-cell positions and both directions, finite-domain part removed
@@ -55,6 +55,19 @@ __all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip", "
 # (without removing the finite-domain part the fits would read 0.023, 0.0042, 0.0096: the free
 # edges of the unit square add Δ = 0.760 to the mobility at its centre.)
 RH_RATIO = {"fd": 1.05, "fem2": 0.19, "fem1": 0.44}
+
+# 3D, P2 point loads on tetrahedra (studies/hydrodynamic_radius_3d.py, notes/3d.md: a ball R = 1,
+# h = 0.1, 0.07, 0.05, 6 points × 3 directions, wall part removed; h = mean edge of the tets
+# holding the point): r_h/h = 0.219 at λ = 2μ/3 and 0.246 at λ = 10μ, independent of h. Between
+# and beyond the two measured points rh_ratio_3d interpolates linearly in λ/(λ + μ), clamped.
+RH_RATIO_3D = ((2.0 / 5.0, 0.219), (10.0 / 11.0, 0.246))
+
+
+def rh_ratio_3d(mu: float, lam: float) -> float:
+    """r_h / h of P2 point loads on tetrahedra (RH_RATIO_3D)."""
+    (x0, r0), (x1, r1) = RH_RATIO_3D
+    x = min(max(float(lam) / (float(lam) + float(mu)), x0), x1)
+    return r0 + (r1 - r0) * (x - x0) / (x1 - x0)
 
 
 def slip_coefficient(a: float, r_h: float, mu: float, lam: float, zeta: float) -> float:
@@ -76,6 +89,8 @@ def _method(solver) -> str:
     if hasattr(solver, "grid") and hasattr(solver.grid, "hx"):
         return "fd"
     order = getattr(solver, "order", None)
+    if order in (1, 2) and hasattr(solver, "mesh") and solver.mesh.p.shape[0] == 3:
+        return f"fem3d{order}"
     if order in (1, 2) and hasattr(solver, "mesh"):
         return f"fem{order}"
     raise TypeError(f"no measured hydrodynamic radius for network solver {type(solver).__name__}")
@@ -85,6 +100,11 @@ def hydrodynamic_radius(solver, X=None) -> float:
     """r_h = RH_RATIO[method] × h: h the grid spacing (FD) or the mean edge length of the triangles
     holding the points X (FEM, FEMNetwork.spacing_near; the whole mesh's mean edge without X)."""
     method = _method(solver)
+    if method.startswith("fem3d"):
+        if method != "fem3d2":
+            raise TypeError("no measured hydrodynamic radius for P1 tetrahedra: use solver.order = 2 with the slip law")
+        h = float(solver.spacing if X is None else solver.spacing_near(X))
+        return rh_ratio_3d(solver.network.mu, solver.network.lam) * h
     if method == "fd" or X is None:
         h = float(solver.spacing)
     else:
@@ -102,7 +122,10 @@ def node_slip(fiber_state, network, solver) -> float:
                          f"the slip motion law")
     r_h = hydrodynamic_radius(solver, fiber_state.X)
     try:
-        gamma = slip_coefficient(a, r_h, network.mu, network.lam, network.zeta)
+        if fiber_state.X.shape[1] == 3:
+            gamma = slip_coefficient_3d(a, r_h, network.mu, network.lam)
+        else:
+            gamma = slip_coefficient(a, r_h, network.mu, network.lam, network.zeta)
     except ValueError as e:
         raise ValueError(f"fiber '{fiber_state.name}': {e}") from None
     return 1.0 / gamma if math.isfinite(gamma) else 0.0
@@ -146,3 +169,17 @@ def appendix_sphere_drag_3d(mu: float, lam: float, a: float) -> float:
     """The paper's appendix formula 108π a μλ(3λ + 4μ)/((3λ + 10μ)(6λ + 11μ)), kept for
     comparison only (it is not the drag: see :func:`sphere_drag_3d`)."""
     return 108.0 * math.pi * a * mu * lam * (3.0 * lam + 4.0 * mu) / ((3.0 * lam + 10.0 * mu) * (6.0 * lam + 11.0 * mu))
+
+
+def slip_coefficient_3d(a: float, r_h: float, mu: float, lam: float) -> float:
+    """3D: γ with 1/γ = 1/D(a) − 1/D(r_h), D = sphere_drag_3d (linear in the radius), i.e.
+    γ = D(1) r_h a / (r_h − a): the appendix's split with the correct drag D(1) =
+    12πμ(3λ + 4μ)/(6λ + 11μ) in place of its 108πη (requires r_h > a > 0)."""
+    a, r_h = float(a), float(r_h)
+    if not a > 0:
+        raise ValueError(f"fiber.radius must be > 0 for the slip law, got {a}")
+    if not r_h > a:
+        raise ValueError(f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
+                         f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
+                         f"mesh near the fiber so that r_h ≈ a and use motion = \"no-slip\", or coarsen it")
+    return 1.0 / (1.0 / sphere_drag_3d(mu, lam, a) - 1.0 / sphere_drag_3d(mu, lam, r_h))

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femfib.fibers.forces import _adhesion_scale, _adhesion_dq, bending_stiffness, dashpot_coefficient
-from femfib.fibers.state import FiberState, velocity_slices
+from femfib.fibers.state import FiberState, dimension, velocity_slices
 
 __all__ = ["FiberSet"]
 
@@ -43,6 +43,7 @@ class FiberSet:
         self.key = _set_key(self.fibers)
         self.slices = velocity_slices(self.fibers)
         self.n = sum(f.n for f in self.fibers)
+        self.d = d = dimension(self.fibers)  # 2, or 3 for space curves: blocks d × d, dofs (x, y, z)
         ii, jj, dq, KE, Fs, cvel = [], [], [], [], [], []
         bend, adh_nodes, adh_Z, adh_k = [], [], [], []
         for f, sl in zip(self.fibers, self.slices):
@@ -70,7 +71,7 @@ class FiberSet:
         self.velocity_dependent = bool(np.any(self.c > 0))
         self.bending = sp.block_diag(bend, format="csr") if bend and any(b.nnz for b in bend) else None
         self.adh_nodes = cat(adh_nodes, np.int64)
-        self.adh_Z = np.concatenate(adh_Z).reshape(-1, 2) if adh_Z else np.zeros((0, 2))
+        self.adh_Z = np.concatenate(adh_Z).reshape(-1, d) if adh_Z else np.zeros((0, d))
         self.adh_k = cat(adh_k)
         self._build_pattern()
 
@@ -78,22 +79,23 @@ class FiberSet:
 
     def _build_pattern(self):
         """One CSR pattern for every matrix: segment blocks, bending stencil, adhesion diagonal."""
-        n2 = 2 * self.n
-        r = np.arange(2)
-        # segment blocks (i,i) (i,j) (j,i) (j,j), each 2×2: (m, 4, 2, 2)
+        d = self.d
+        n2 = d * self.n
+        r = np.arange(d)
+        # segment blocks (i,i) (i,j) (j,i) (j,j), each d×d: (m, 4, d, d)
         rb = np.stack([self.i, self.i, self.j, self.j], axis=1)
         cb = np.stack([self.i, self.j, self.i, self.j], axis=1)
-        seg_rows = (2 * rb[:, :, None, None] + r[None, None, :, None])
-        seg_cols = (2 * cb[:, :, None, None] + r[None, None, None, :])
+        seg_rows = (d * rb[:, :, None, None] + r[None, None, :, None])
+        seg_cols = (d * cb[:, :, None, None] + r[None, None, None, :])
         seg_rows, seg_cols = np.broadcast_arrays(seg_rows, seg_cols)
         rows = [seg_rows.ravel()]
         cols = [seg_cols.ravel()]
         if self.bending is not None:
             K = self.bending.tocoo()
-            self._bend_vals = np.repeat(K.data, 2)
-            rows.append((2 * K.row[:, None] + r[None, :]).ravel())
-            cols.append((2 * K.col[:, None] + r[None, :]).ravel())
-        rows.append(2 * np.repeat(self.adh_nodes, 2) + np.tile(r, len(self.adh_nodes)))
+            self._bend_vals = np.repeat(K.data, d)
+            rows.append((d * K.row[:, None] + r[None, :]).ravel())
+            cols.append((d * K.col[:, None] + r[None, :]).ravel())
+        rows.append(d * np.repeat(self.adh_nodes, d) + np.tile(r, len(self.adh_nodes)))
         cols.append(rows[-1])
         rows, cols = np.concatenate(rows), np.concatenate(cols)
         key = rows * max(n2, 1) + cols
@@ -104,7 +106,7 @@ class FiberSet:
         self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(np.int64)
         self._indices = self._indices.astype(np.int64)
         self._n_seg_entries = seg_rows.size
-        self._n_bend_entries = 0 if self.bending is None else 2 * self.bending.nnz
+        self._n_bend_entries = 0 if self.bending is None else d * self.bending.nnz
 
     def _matrix(self, seg_blocks=None, bend_scale=0.0, adh_scale=0.0) -> sp.csr_matrix:
         """The pattern filled with Σ pair(seg_blocks) + bend_scale (K ⊗ I₂) + adh_scale diag(k_adh)."""
@@ -116,16 +118,17 @@ class FiberSet:
         if bend_scale and nb:
             vals[ns:ns + nb] = bend_scale * self._bend_vals
         if adh_scale and len(self.adh_nodes):
-            vals[ns + nb:] = adh_scale * np.repeat(self.adh_k, 2)
+            vals[ns + nb:] = adh_scale * np.repeat(self.adh_k, self.d)
         data = np.bincount(self._slot, weights=vals, minlength=self._nnz)
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=(2 * self.n, 2 * self.n), copy=False)
+        n = self.d * self.n
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n), copy=False)
 
     # -- per step ------------------------------------------------------------------------------
 
     def positions(self, fibers: Sequence[FiberState] | None = None) -> np.ndarray:
         """Stacked node positions (N, 2) of `fibers` (default: the set's own)."""
         fibers = self.fibers if fibers is None else fibers
-        return np.vstack([f.X for f in fibers]) if fibers else np.zeros((0, 2))
+        return np.vstack([f.X for f in fibers]) if fibers else np.zeros((0, self.d))
 
     def _segments(self, X):
         D = X[self.j] - X[self.i]
@@ -141,7 +144,7 @@ class FiberSet:
         if len(self.i):
             L, tau = self._segments(X)
             f = (self.KE * (L / self.dq - 1.0) + self.Fs)[:, None] * tau
-            for c in range(2):
+            for c in range(self.d):
                 F[:, c] += np.bincount(self.i, f[:, c], minlength=self.n)
                 F[:, c] -= np.bincount(self.j, f[:, c], minlength=self.n)
         if self.bending is not None:
@@ -159,7 +162,7 @@ class FiberSet:
         tt = tau[:, :, None] * tau[:, None, :]
         B = self.c[:, None, None] * tt
         if theta_dt:
-            eye = np.eye(2)[None]
+            eye = np.eye(self.d)[None]
             with np.errstate(divide="ignore", invalid="ignore"):
                 invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
             BJ = (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
@@ -170,7 +173,7 @@ class FiberSet:
         """J = ∂F_pos/∂X on the pattern (symmetric, the −Hessian of the position energy)."""
         X = np.asarray(X, dtype=float)
         L, tau = self._segments(X)
-        eye = np.eye(2)[None]
+        eye = np.eye(self.d)[None]
         with np.errstate(divide="ignore", invalid="ignore"):
             invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
         tt = tau[:, :, None] * tau[:, None, :]
@@ -179,7 +182,7 @@ class FiberSet:
 
     def split(self, A) -> list[np.ndarray]:
         """A stacked (N, 2) or raveled (2N,) array as one (n_f, 2) array per fiber."""
-        A = np.asarray(A, dtype=float).reshape(-1, 2)
+        A = np.asarray(A, dtype=float).reshape(-1, self.d)
         return [A[sl] for sl in self.slices]
 
     def matches(self, fibers: Sequence[FiberState]) -> bool:

@@ -1,17 +1,18 @@
 """Discrete stress-fiber forces (paper, section 3 and appendix "Spatial discretization of fiber forces").
 
-Every function returns the *force on each node* F_k (not a force density), shape (N, 2), as
+Every function returns the *force on each node* F_k (not a force density), shape (N, d), as
 vectorised NumPy on arrays. Sign: F_k is the force the fiber exerts on the network at node k
 (= the fiber's internal force), so a contractile fiber pulls its nodes together.
 
 Conventions:
-  X   (N, 2) node positions;  U (N, 2) node velocities
+  X   (N, d) node positions;  U (N, d) node velocities; d = 2 (plane) or 3 (space curves: the
+      same laws, bending by the discrete curvature vector C_k, blocks d × d, bending K ⊗ I_d)
   dq  rest spacings Δq_{k+1/2}: (N − 1,) for an open fiber, (N,) for a closed loop, where the
       extra segment joins node N − 1 back to node 0.
   closed  None (the default where dq is given) infers the topology from len(dq): N → closed,
       N − 1 → open. An explicit bool is checked against len(dq).
   τ_{k+1/2} = (X_{k+1} − X_k)/|X_{k+1} − X_k|, taken as 0 on a zero-length segment.
-  Sparse matrices act on raveled vectors X.ravel() = (x0, y0, x1, y1, ...), shape (2N, 2N).
+  Sparse matrices act on raveled vectors X.ravel() = (x0, y0, [z0,] x1, y1, ...), shape (dN, dN).
 
 Velocity-independent forces (elastic, bending, myosin stall part, adhesion) are all conservative:
 F = −∂E/∂X for the energies given here, so their Jacobian is the symmetric −Hessian. The
@@ -74,28 +75,29 @@ def _unit(D):
 
 
 def _scatter(n: int, i, j, f):
-    """Node forces from segment forces f (on node i; node j gets −f)."""
-    F = np.zeros((n, 2))
+    """Node forces from segment forces f (M, d) (on node i; node j gets −f)."""
+    F = np.zeros((n, f.shape[1]))
     np.add.at(F, i, f)
     np.subtract.at(F, j, f)
     return F
 
 
 def _pair_matrix(n: int, i, j, B) -> sp.csr_matrix:
-    """Sparse (2N, 2N) matrix Σ_s [e_i − e_j][e_i − e_j]ᵀ ⊗ B_s for 2×2 blocks B (shape (m, 2, 2)):
+    """Sparse (dN, dN) matrix Σ_s [e_i − e_j][e_i − e_j]ᵀ ⊗ B_s for d×d blocks B (shape (m, d, d)):
     blocks (i, i) and (j, j) get +B, (i, j) and (j, i) get −B."""
     m = len(i)
+    d = B.shape[1] if np.ndim(B) == 3 else 2
     if m == 0:
-        return sp.csr_matrix((2 * n, 2 * n))
-    r = np.arange(2)
+        return sp.csr_matrix((d * n, d * n))
+    r = np.arange(d)
     rows_blk = np.stack([i, i, j, j], axis=1)  # (m, 4)
     cols_blk = np.stack([i, j, i, j], axis=1)
     sign = np.array([1.0, -1.0, -1.0, 1.0])
-    rows = 2 * rows_blk[:, :, None, None] + r[None, None, :, None]  # (m, 4, 2, 2)
-    cols = 2 * cols_blk[:, :, None, None] + r[None, None, None, :]
+    rows = d * rows_blk[:, :, None, None] + r[None, None, :, None]  # (m, 4, d, d)
+    cols = d * cols_blk[:, :, None, None] + r[None, None, None, :]
     vals = sign[None, :, None, None] * B[:, None, :, :]
     rows, cols, vals = np.broadcast_arrays(rows, cols, vals)
-    return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * n, 2 * n))
+    return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(d * n, d * n))
 
 
 def _uniform_dq(dq) -> float:
@@ -368,22 +370,22 @@ def position_force_jacobian(state: FiberState) -> sp.csr_matrix:
     k+1 gets −f. Bending adds −K ⊗ I₂ (constant); adhesion adds −k_adh (/Δq_j) I₂ on the adhered
     nodes."""
     p, X, dq, closed = state.params, state.X, state.dq, state.closed
-    n = state.n
-    J = sp.csr_matrix((2 * n, 2 * n))
+    n, d = state.n, X.shape[1]
+    J = sp.csr_matrix((d * n, d * n))
     if p.KE > 0 or p.Fs > 0:
         i, j, D = segments(X, closed)
         L, tau = _unit(D)
-        P = np.eye(2)[None] - tau[:, :, None] * tau[:, None, :]
+        P = np.eye(d)[None] - tau[:, :, None] * tau[:, None, :]
         with np.errstate(divide="ignore", invalid="ignore"):
             invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
-        B = (p.KE / dq)[:, None, None] * np.eye(2)[None] + ((p.Fs - p.KE) * invL)[:, None, None] * P
+        B = (p.KE / dq)[:, None, None] * np.eye(d)[None] + ((p.Fs - p.KE) * invL)[:, None, None] * P
         J = J - _pair_matrix(n, i, j, B)
     if p.KB > 0:
-        J = J - sp.kron(bending_stiffness(n, dq, p.KB, closed), sp.eye(2), format="csr")
+        J = J - sp.kron(bending_stiffness(n, dq, p.KB, closed), sp.eye(d), format="csr")
     if state.has_adhesion:
         nodes = np.asarray(state.adhesion_nodes, dtype=int)
         s = _adhesion_scale(n, nodes, _adhesion_dq(state), closed)
-        diag = np.zeros((n, 2))
+        diag = np.zeros((n, d))
         np.add.at(diag, nodes, (state.adhesion_k * s)[:, None])
         J = J - sp.diags(diag.ravel())
     return sp.csr_matrix(J)

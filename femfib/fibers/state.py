@@ -7,7 +7,7 @@ open/closed) and the adhesions (nodes, targets, stiffness) live in the state its
 ablation changes them while the constants stay. ``state.params.n_points`` and
 ``state.params.adhesion`` describe the fiber *as the scene gave it*, not a piece of it.
 
-Conventions: X has shape (N, 2); an open fiber has N − 1 segments, a closed loop N (segment k
+Conventions: X has shape (N, 2), or (N, 3) in a 3D scene; an open fiber has N − 1 segments, a closed loop N (segment k
 joins nodes k and k + 1 mod N); ``dq[k]`` is the rest length of segment k ("Δq_{k+1/2}").
 """
 
@@ -24,6 +24,7 @@ from femfib.scene import Fiber
 __all__ = [
     "FiberState", "initial_state", "with_positions", "length", "segment_lengths", "node_spacing",
     "ablate", "resample_polyline", "velocity_slices", "dof_slices", "stack_positions", "split_nodes",
+    "dimension",
 ]
 
 
@@ -64,9 +65,11 @@ class FiberState:
     def __post_init__(self):
         X = _frozen(self.X, (2,))
         dq = _frozen(self.dq, ())
-        Z = _frozen(self.Z, (2,))
-        if X.ndim != 2 or X.shape[1] != 2 or X.shape[0] < 1:
-            raise ValueError(f"fiber '{self.name}': X must have shape (N, 2), got {X.shape}")
+        if X.ndim != 2 or X.shape[1] not in (2, 3) or X.shape[0] < 1:
+            raise ValueError(f"fiber '{self.name}': X must have shape (N, 2) or (N, 3), got {X.shape}")
+        Z = _frozen(self.Z, (X.shape[1],))
+        if Z.size == 0:  # no adhesion: the (0, 2) default fits a fiber of any dimension
+            Z = _frozen(np.zeros((0, X.shape[1])))
         n = X.shape[0]
         n_seg = n if self.closed else n - 1
         if dq.shape != (n_seg,):
@@ -77,8 +80,8 @@ class FiberState:
         nodes = tuple(int(i) for i in self.adhesion_nodes)
         if any(not 0 <= i < n for i in nodes):
             raise ValueError(f"fiber '{self.name}': adhesion node outside 0..{n - 1}: {nodes}")
-        if Z.shape != (len(nodes), 2):
-            raise ValueError(f"fiber '{self.name}': Z must have shape ({len(nodes)}, 2), got {Z.shape}")
+        if Z.shape != (len(nodes), X.shape[1]):
+            raise ValueError(f"fiber '{self.name}': Z must have shape ({len(nodes)}, {X.shape[1]}), got {Z.shape}")
         object.__setattr__(self, "X", X)
         object.__setattr__(self, "dq", dq)
         object.__setattr__(self, "Z", Z)
@@ -116,8 +119,8 @@ def resample_polyline(points, n: int, closed: bool = False) -> np.ndarray:
     point and the n nodes are spaced by L/n, starting at the first point.
     """
     P = np.asarray(points, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
-        raise ValueError(f"points must have shape (m >= 2, 2), got {P.shape}")
+    if P.ndim != 2 or P.shape[1] not in (2, 3) or P.shape[0] < 2:
+        raise ValueError(f"points must have shape (m >= 2, 2) or (m >= 2, 3), got {P.shape}")
     if closed:
         P = np.vstack([P, P[:1]])
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
@@ -128,7 +131,7 @@ def resample_polyline(points, n: int, closed: bool = False) -> np.ndarray:
     s = np.concatenate([[0.0], np.cumsum(seg)])
     L = s[-1]
     t = np.linspace(0.0, L, n, endpoint=not closed)
-    return np.column_stack([np.interp(t, s, P[:, 0]), np.interp(t, s, P[:, 1])])
+    return np.column_stack([np.interp(t, s, P[:, c]) for c in range(P.shape[1])])
 
 
 def segment_lengths(X: np.ndarray, closed: bool = False) -> np.ndarray:
@@ -175,7 +178,7 @@ def initial_state(fiber: Fiber) -> FiberState:
         k = fiber.adhesion.k
         along = fiber.adhesion.nodes == "all"
     return FiberState(name=fiber.name, X=X, dq=dq, params=fiber, adhesion_nodes=nodes,
-                      Z=X[list(nodes)] if nodes else np.zeros((0, 2)), adhesion_k=k,
+                      Z=X[list(nodes)] if nodes else np.zeros((0, X.shape[1])), adhesion_k=k,
                       adhesion_along_length=along, closed=fiber.closed)
 
 
@@ -194,7 +197,7 @@ def _piece(state: FiberState, name: str, node_map: np.ndarray, X, dq) -> FiberSt
     """A piece keeping the adhesions whose old node index maps into it (node_map[old] = new or −1)."""
     keep = [(int(node_map[j]), z) for j, z in zip(state.adhesion_nodes, state.Z) if node_map[j] >= 0]
     nodes = tuple(j for j, _ in keep)
-    Z = np.array([z for _, z in keep]).reshape(-1, 2)
+    Z = np.array([z for _, z in keep]).reshape(-1, state.X.shape[1])
     params = state.params
     try:
         params = dataclasses.replace(params, name=name, closed=False)
@@ -250,8 +253,16 @@ def velocity_slices(states: Sequence[FiberState]) -> list[slice]:
 
 
 def dof_slices(states: Sequence[FiberState]) -> list[slice]:
-    """Slices of each fiber in the stacked, raveled (2ΣN,) vectors (x0, y0, x1, y1, ...)."""
-    return [slice(2 * sl.start, 2 * sl.stop) for sl in velocity_slices(states)]
+    """Slices of each fiber in the stacked, raveled (dΣN,) vectors (x0, y0, [z0,] x1, y1, ...)."""
+    d = dimension(states)
+    return [slice(d * sl.start, d * sl.stop) for sl in velocity_slices(states)]
+
+
+def dimension(states: Iterable[FiberState], default: int = 2) -> int:
+    """The space dimension of the fibers' nodes (2 or 3); `default` when there are none."""
+    for s in states:
+        return s.X.shape[1]
+    return default
 
 
 def stack_positions(states: Iterable[FiberState]) -> np.ndarray:
@@ -262,7 +273,7 @@ def stack_positions(states: Iterable[FiberState]) -> np.ndarray:
 
 def split_nodes(A, states: Sequence[FiberState]) -> list[np.ndarray]:
     """Split a stacked (ΣN, 2) array (or raveled (2ΣN,)) into one (N, 2) array per fiber."""
-    A = np.asarray(A, dtype=float).reshape(-1, 2)
+    A = np.asarray(A, dtype=float).reshape(-1, dimension(states))
     total = sum(s.n for s in states)
     if A.shape[0] != total:
         raise ValueError(f"expected {total} nodes in the stacked array, got {A.shape[0]}")
