@@ -100,6 +100,6 @@ def _build_model_3d(scene: Scene) -> Model:
     cell_mesh = mesh_for_scene_3d(scene)
     mesh = cell_mesh.to_skfem()
     network = FEMNetwork3D(mesh, scene.network, order=scene.solver.order,
-                           basal_friction=scene.network.basal_friction)
+                           basal_friction=scene.network.basal_friction, basal_contact=scene.network.basal_contact)
     transport = FEMMyosin3D(mesh, scene.myosin, network) if scene.myosin is not None else None
     return Model(kind="fem", network=network, transport=transport, grid=mesh, mesh=cell_mesh, dimension=3)

@@ -263,9 +263,13 @@ class Network:
     lam: float = 0.4
     zeta: float = 1.0
     basal_friction: float = 0.0  # 3D: friction k on the basal face, ∫_basal k u·v (besides ζ)
+    # 3D: "friction" (the basal face has the friction k in every direction) or "no-penetration"
+    # (the substrate is impenetrable: u·n = 0 there, friction k on the tangential part)
+    basal_contact: str = "friction"
 
     def __post_init__(self):
         _nonnegative("network.basal_friction", self.basal_friction)
+        _choice("network.basal_contact", self.basal_contact, BASAL_CONTACTS)
         _positive("network.mu", self.mu)
         lam = _number("network.lam", self.lam)
         if lam < 0:
@@ -273,6 +277,7 @@ class Network:
         _positive("network.zeta", self.zeta)
 
 
+BASAL_CONTACTS = ("friction", "no-penetration")
 SPOT_KINDS = ("gaussian", "uniform")
 
 
@@ -655,6 +660,10 @@ class Scene:
         if self.network is not None and self.network.basal_friction > 0 and not self.domain.has_basal_face:
             _fail("network.basal_friction", f"friction on the substrate needs a 3D domain with a basal face "
                   f"(box, spread-cell, extruded), not a {shape}")
+        if (self.network is not None and self.network.basal_contact != "friction"
+                and not self.domain.has_basal_face):
+            _fail("network.basal_contact", f"a substrate contact needs a 3D domain with a basal face "
+                  f"(box, spread-cell, extruded), not a {shape}")
         if d == 3 and self.network is not None and self.solver.method != "fem":
             _fail("solver.method", f"a 3D scene (domain.shape = \"{shape}\") runs on tetrahedra: "
                   "use method = \"fem\" (the finite-difference solver is 2D only)")
@@ -890,7 +899,8 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         kw["domain"] = _domain_from(data["domain"], base)
     if "network" in data:
         kw["network"] = _simple_from("network", Network, data["network"],
-                                     {"mu": _number, "lam": _number, "zeta": _number, "basal_friction": _number})
+                                     {"mu": _number, "lam": _number, "zeta": _number, "basal_friction": _number,
+                                      "basal_contact": _string})
     if "myosin" in data:
         t = _table("myosin", data["myosin"])
         _known_keys("myosin", t, ("alpha", "beta", "d0", "bound", "free", "from_file"))
@@ -986,6 +996,8 @@ def scene_to_dict(scene: Scene) -> dict:
         d["network"] = dataclasses.asdict(scene.network)
         if d["network"]["basal_friction"] == 0.0:  # a 2D scene's table stays as it was
             del d["network"]["basal_friction"]
+        if d["network"]["basal_contact"] == "friction":
+            del d["network"]["basal_contact"]
     if scene.myosin is not None:
         m = scene.myosin
         d["myosin"] = {"alpha": m.alpha, "beta": m.beta, "d0": m.d0,

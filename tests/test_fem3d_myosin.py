@@ -114,3 +114,21 @@ def test_3d_scene_builds_fem3d_model_and_runs():
     X = np.array([[0.3, 0.5, 0.1], [0.7, 0.5, 0.1]])
     v = model.network.sample(u, X)
     assert v[0, 0] > 0 > v[1, 0]
+
+
+def test_no_penetration_basal_contact():
+    """network.basal_contact = "no-penetration": u_z = 0 on the substrate, the tangential flow free
+    up to the friction; "friction" lets the network flow through the basal face."""
+    mesh = meshes3d.box((0, 0, 0), (1.0, 1.0, 0.2), 0.2).to_skfem()
+    myo = Myosin(bound=(Spot(center=(0.5, 0.5, 0.05), width=0.2),))
+    out = {}
+    for contact in ("friction", "no-penetration"):
+        net = FEMNetwork3D(mesh, Network(), order=2, basal_friction=0.5, solver="direct", basal_contact=contact)
+        tr = FEMMyosin3D(mesh, myo, net)
+        u = net.solve(net.myosin_load(tr.initial()[0]))
+        nodes = net.nodal_values(u)
+        basal = np.abs(net.nodes[:, 2]) < 1e-12
+        out[contact] = (np.abs(nodes[basal, 2]).max(), np.abs(nodes[basal, :2]).max())
+    assert out["friction"][0] > 1e-3 * out["friction"][1]
+    assert out["no-penetration"][0] < 1e-5 * out["no-penetration"][1]
+    assert out["no-penetration"][1] > 0.1 * out["friction"][1]

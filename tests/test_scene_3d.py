@@ -32,7 +32,8 @@ def scene3d(domain, **over):
     {"shape": "extruded", "footprint": {"shape": "rectangle", "size": [1, 1]}, "thickness": 0.1},
 ])
 def test_3d_domains_load_and_round_trip(domain):
-    s = load_scene(scene3d(domain, network={"basal_friction": 2.0} if domain["shape"] != "ball" else {}))
+    net = {"basal_friction": 2.0, "basal_contact": "no-penetration"} if domain["shape"] != "ball" else {}
+    s = load_scene(scene3d(domain, network=net))
     assert s.dimension == 3 and s.domain.dimension == 3
     again = load_scene(scene_to_dict(s))
     assert dataclasses.replace(again, source=None) == dataclasses.replace(s, source=None)
@@ -44,7 +45,7 @@ def test_2d_scene_unchanged():
     d = scene3d({"shape": "rectangle"}, myosin={"bound": [{"gaussian": {"center": [0.5, 0.5]}}]})
     s = load_scene(d)
     assert s.dimension == 2 and s.network.basal_friction == 0.0
-    assert "basal_friction" not in scene_to_dict(s)["network"]
+    assert "basal_friction" not in scene_to_dict(s)["network"] and "basal_contact" not in scene_to_dict(s)["network"]
     assert scene_to_dict(s)["domain"] == {"shape": "rectangle", "origin": [0.0, 0.0], "size": [1.0, 1.0]}
 
 
@@ -87,6 +88,10 @@ def test_3d_fiber_points():
     ({"shape": "box", "size": [1, 1, 0.1]}, {"network": {"basal_friction": -1}}, "network.basal_friction", ">= 0"),
     ({"shape": "ball", "center": [0, 0, 0], "radius": 1}, {"network": {"basal_friction": 1}},
      "network.basal_friction", "basal face"),
+    ({"shape": "box", "size": [1, 1, 0.1]}, {"network": {"basal_contact": "glue"}}, "network.basal_contact",
+     "must be one of"),
+    ({"shape": "ball", "center": [0, 0, 0], "radius": 1}, {"network": {"basal_contact": "no-penetration"}},
+     "network.basal_contact", "basal face"),
 ])
 def test_3d_errors_name_their_key(domain, over, key, reason):
     with pytest.raises(SceneError) as e:

@@ -47,6 +47,22 @@ __all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "dg_e
 # n^1.7), set at the largest measured size.
 DIRECT_MAX_DOFS = 80_000
 SOLVERS = ("auto", "direct", "amg-cg", "none")
+#: the basal face: "friction" (isotropic, ∫ k u·v) or "no-penetration" (friction k on the tangential
+#: part, u·n = 0 by a penalty NO_PENETRATION_PENALTY (2μ + λ)/h on the normal part)
+BASAL_CONTACTS = ("friction", "no-penetration")
+NO_PENETRATION_PENALTY = 1e6
+
+
+def _contact_form(k: float, kn: float):
+    from skfem import BilinearForm
+    from skfem.helpers import dot
+
+    @BilinearForm
+    def contact(u, v, w):
+        un, vn = dot(u, w.n), dot(v, w.n)
+        return k * (dot(u, v) - un * vn) + kn * un * vn
+
+    return contact
 
 
 def dg_element_3d(order: int):
@@ -183,7 +199,7 @@ class FEMNetwork3D:
     """
 
     def __init__(self, mesh, network, order: int = 2, basal_friction: float = 0.0, solver: str = "auto",
-                 rtol: float = 1e-10):
+                 rtol: float = 1e-10, basal_contact: str = "friction"):
         if hasattr(mesh, "to_skfem"):
             mesh = mesh.to_skfem()
         if order not in (1, 2):
@@ -205,12 +221,20 @@ class FEMNetwork3D:
         if zeta:
             self.forms["drag"] = drag_form(zeta)
         A = elasticity_matrix(self.scalar_basis, self.basis, mu, lam, zeta)
-        if k > 0:
+        if basal_contact not in BASAL_CONTACTS:
+            raise ValueError(f"network.basal_contact must be one of {', '.join(BASAL_CONTACTS)}, got {basal_contact!r}")
+        self.basal_contact = basal_contact
+        if k > 0 or basal_contact == "no-penetration":
             if "basal" not in (mesh.boundaries or {}):
                 raise ValueError("network.basal_friction needs a mesh with a boundary named 'basal' "
                                  "(box, extruded or spread-cell domains)")
             fb = FacetBasis(mesh, self.basis.elem, facets=mesh.boundaries["basal"], intorder=self.intorder)
-            A = A + asm(drag_form(k), fb)
+            if basal_contact == "friction":
+                A = A + asm(drag_form(k), fb)
+            else:  # tangential friction k, normal velocity penalised to zero (the substrate is impenetrable)
+                h = float(np.linalg.norm(mesh.p[:, mesh.edges[1]] - mesh.p[:, mesh.edges[0]], axis=0).mean())
+                kn = NO_PENETRATION_PENALTY * (2 * mu + lam) / h
+                A = A + asm(_contact_form(k, kn), fb)
         self.operator = A.tocsr()
 
         sd, vd = self.scalar_basis.element_dofs, self.basis.element_dofs
