@@ -137,8 +137,8 @@ def _outside(e: OutsideDomainError, fibers) -> OutsideDomainError:
     k = e.index
     for f in fibers:
         if k < f.n:
-            return OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({e.point[0]:.6g}, "
-                                                  f"{e.point[1]:.6g}) is outside the domain")
+            at = ", ".join(f"{c:.6g}" for c in e.point)
+            return OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({at}) is outside the domain")
         k -= f.n
     return e
 
