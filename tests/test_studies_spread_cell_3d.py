@@ -20,3 +20,6 @@ def test_coarse_preset(tmp_path):
     assert 0.02 < rows[1]["mean_thickness"] < 0.09  # under the dome of height 0.09
     written = list(csv.DictReader(open(tmp_path / "spread_cell_3d.csv")))
     assert len(written) == 2 and float(written[1]["tau_L"]) > 0
+    assert (tmp_path / "spread_cell_3d.png").stat().st_size > 0
+    lengths = list(csv.DictReader(open(tmp_path / "cut_piece_length.csv")))
+    assert {r["model"] for r in lengths} == {"2D", "3D slip"}

@@ -45,7 +45,7 @@ import femfib
 from femfib.analysis import exponential_fit
 from femfib.outline import boundary_fiber
 from femfib.scene import load_scene
-from studies.common import output_dir, write_csv
+from studies.common import output_dir, public, write_csv
 from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBER, MYOSIN, NETWORK
 
 MESHES = Path(__file__).resolve().parents[2] / "meshes"
@@ -151,7 +151,8 @@ def analyse(run, p: Preset, wall: float) -> dict:
             "max_speed_pre_cut": float(np.nanmax(run.series["max_speed"][pre])),
             "network_unknowns": int(net.n_dofs), "steps": int(len(t) - 1),
             "wall_s": wall, "wall_per_step_s": wall / max(1, len(t) - 1),
-            "mean_iterations": float(np.nanmean(run.series["iterations"][1:]))}
+            "mean_iterations": float(np.nanmean(run.series["iterations"][1:])),
+            "_t": t, "_L": L, "_fit": (tau, L_inf)}
 
 
 def run_one(sc: dict, p: Preset) -> dict:
@@ -163,24 +164,56 @@ def run_one(sc: dict, p: Preset) -> dict:
     return out
 
 
+def figure(rows, p: Preset, path: Path):
+    """The cut piece's length against time after the cut, 2D and 3D, with the fitted exponentials."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in rows:
+        t, L = r["_t"], r["_L"]
+        ok = np.isfinite(L)
+        line, = ax.plot(t[ok], L[ok], label=f"{r['model']}, fiber mesh {r['fiber_mesh_size']}: τ_L = {r['tau_L']:.3g}")
+        tau, L_inf = r["_fit"]
+        s = t[ok][t[ok] >= p.t_cut + p.fit_delay]
+        if len(s):
+            L0 = L[ok][t[ok] >= p.t_cut + p.fit_delay][0]
+            ax.plot(s, L_inf + (L0 - L_inf) * np.exp(-(s - s[0]) / tau), "--", color=line.get_color(), lw=0.8)
+    ax.set(xlabel="t", ylabel="length of the cut piece left.0",
+           title="spread cell: ablation of the left fiber, 2D against 3D")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", choices=sorted(PRESETS), default="coarse")
     ap.add_argument("--out", default=None)
     ap.add_argument("--no-slip", action="store_true", help="3D fibers as point loads (no slip law)")
+    ap.add_argument("--fiber-mesh-sizes", type=float, nargs="+", help="3D runs at these sizes (default: the preset's)")
     args = ap.parse_args(argv)
     p = PRESETS[args.preset]
+    if args.fiber_mesh_sizes:
+        p = replace(p, fiber_mesh_sizes=tuple(args.fiber_mesh_sizes))
     out = output_dir(__file__, args.out, args.preset + ("-noslip" if args.no_slip else ""))
     rows = []
     r2 = run_one(scene(p, 2, p.fem2d_fiber_mesh_size), p)
     rows.append({"model": "2D", "fiber_mesh_size": p.fem2d_fiber_mesh_size, "mean_thickness": np.nan, **r2})
-    print(json.dumps(rows[-1], default=float), flush=True)
+    print(json.dumps(public(rows[-1]), default=float), flush=True)
     for hf in p.fiber_mesh_sizes:
         H = mean_thickness(p, hf)
         r3 = run_one(scene(p, 3, hf, slip=not args.no_slip, thickness=H), p)
         rows.append({"model": "3D" + ("" if args.no_slip else " slip"), "fiber_mesh_size": hf, "mean_thickness": H, **r3})
-        print(json.dumps(rows[-1], default=float), flush=True)
-    write_csv(out / "spread_cell_3d.csv", rows)
+        print(json.dumps(public(rows[-1]), default=float), flush=True)
+    write_csv(out / "spread_cell_3d.csv", [public(r) for r in rows])
+    write_csv(out / "cut_piece_length.csv", [{"model": r["model"], "fiber_mesh_size": r["fiber_mesh_size"], "time": float(t),
+                                              "length": float(L)} for r in rows for t, L in zip(r["_t"], r["_L"])
+                                             if np.isfinite(L)])
+    figure(rows, p, out / "spread_cell_3d.png")
     print("| model | fiber mesh | unknowns | steps | s/step | τ_L (cut piece) | final length | L at end | max speed before cut |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
