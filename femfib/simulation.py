@@ -170,7 +170,10 @@ class Stepper:
         self._length = self._domain_size()
         if resume is None:
             self.state: State | None = None
-            self.scheme = coupler(scene.solver)
+            # 3D: the implicit coupling is matrix-free (Krylov) unless the scene asks for "direct": the
+            # dense mobility of 3N fiber unknowns costs 3N + 1 network solves to set up
+            auto3d = scene.dimension == 3 and scene.solver.implicit_solver == "auto"
+            self.scheme = coupler(scene.solver, implicit_solver="krylov" if auto3d else None)
             self.applied: set[int] = set()
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0

@@ -191,3 +191,12 @@ def test_ablated_3d_fiber_pieces_retract_and_are_written(tmp_path):
 
     m = meshio.read(sorted((tmp_path / "run").glob("fibers_*.vtu"))[-1])
     assert m.points.shape[1] == 3 and np.ptp(m.points[:, 2]) > 0.1  # real z, not padded zeros
+
+
+def test_3d_implicit_coupling_defaults_to_krylov():
+    from femfib.krylov import Krylov
+    from femfib.simulation import Stepper
+
+    d = network_fiber_3d()
+    del d["solver"]["implicit_solver"]  # "auto"
+    assert isinstance(Stepper(femfib.load_scene(d)).scheme, Krylov)
