@@ -141,8 +141,8 @@ def _outside(e: OutsideDomainError, fibers) -> OutsideDomainError:
     k = e.index
     for f in fibers:
         if k < f.n:
-            return OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({e.point[0]:.6g}, "
-                                                  f"{e.point[1]:.6g}) is outside the domain")
+            at = ", ".join(f"{c:.6g}" for c in e.point)
+            return OutsideDomainError(k, e.point, f"node {k} of fiber '{f.name}' at ({at}) is outside the domain")
         k -= f.n
     return e
 
@@ -174,7 +174,10 @@ class Stepper:
         self._length = self._domain_size()
         if resume is None:
             self.state: State | None = None
-            self.scheme = coupler(scene.solver)
+            # 3D: the implicit coupling is matrix-free (Krylov) unless the scene asks for "direct": the
+            # dense mobility of 3N fiber unknowns costs 3N + 1 network solves to set up
+            auto3d = scene.dimension == 3 and scene.solver.implicit_solver == "auto"
+            self.scheme = coupler(scene.solver, implicit_solver="krylov" if auto3d else None)
             self.applied: set[int] = set()
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0
@@ -245,7 +248,7 @@ class Stepper:
         U0 = np.concatenate([U.ravel() for U in U_prev])
         if network is None:
             with times("coupling"):
-                res = solve_isolated(F_pos, C, np.concatenate([np.full(2 * f.n, f.params.drag) for f in fibers]))
+                res = solve_isolated(F_pos, C, np.concatenate([np.full(f.X.size, f.params.drag) for f in fibers]))
         else:
             with times("interpolation"):
                 try:
@@ -256,7 +259,7 @@ class Stepper:
             if any(f.params.motion == "slip" for f in fibers):
                 from .slip import node_slip
 
-                slip = np.concatenate([np.full(2 * f.n, node_slip(f, self.scene.network, network)
+                slip = np.concatenate([np.full(f.X.size, node_slip(f, self.scene.network, network)
                                                if f.params.motion == "slip" else 0.0) for f in fibers])
             with times("coupling"):
                 res = solve_coupled(self.scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
