@@ -259,6 +259,59 @@ _EPILOG = {
 }
 
 
+# ----------------------------------------------------------------------------- fit
+
+_FIT_EPILOG = ("example:\n  femfib fit studies/ablation_inference/passive_recoil.toml recoil.csv --fit KE,Fs --out fit-out\n"
+               "  femfib fit cell.toml recoil.csv --fit fiber.left.KE,xi --bounds KE=0.01:10 --scheduler tcp://host:8786\n\n"
+               "DATA.csv: a 'time' column (from the first cut unless --absolute-time) and columns named like\n"
+               "series.csv's (length:<piece>) or node positions x:<fiber>:<node>, y:<fiber>:<node> (negative\n"
+               "nodes count from the end: x:left.0:-1 is a cut end); optional sigma:<column>. The scene's values\n"
+               "of the fitted keys are the starting values. Writes DIR/fit.toml, fit.csv, fit.png.")
+
+
+def _cmd_fit(args) -> int:
+    from .fit import FitError, fit, parse_bounds, summary_text, write_fit
+
+    if args.workers is not None and args.scheduler:
+        print("femfib: give --workers or --scheduler, not both", file=sys.stderr)
+        return 2
+    where = f"{args.data}: "
+    try:
+        scene, _ = _resolve_scene(args.scene)
+        result = fit(scene, args.data, args.fit, bounds=parse_bounds(args.bounds), absolute_time=args.absolute_time,
+                     workers=args.workers or 2, scheduler=args.scheduler, progress=None if not args.quiet else False,
+                     rel_step=args.step, max_runs=args.max_runs, profile=args.profile,
+                     log=lambda line: print(line, file=sys.stderr, flush=True))
+    except FitError as e:
+        msg = str(e)
+        print(f"femfib fit: {msg if msg.startswith(args.data) else where + msg}", file=sys.stderr)
+        return 2
+    path = write_fit(result, args.out)
+    print(summary_text(result))
+    print(f"femfib: wrote {path.resolve()}, fit.csv, fit.png")
+    return 0
+
+
+def _add_fit_parser(sub) -> None:
+    f = sub.add_parser("fit", help="fit scene parameters to measured recoil data (network-corrected)",
+                       epilog=_FIT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    f.add_argument("scene", help="scene TOML file (everything known, the ablation, starting values)")
+    f.add_argument("data", help="DATA.csv: time, length:<piece> or x:/y:<fiber>:<node>, optional sigma:<column>")
+    f.add_argument("--fit", required=True, metavar="NAMES",
+                   help="comma-separated keys to fit: short names (KE, xi, Fs) or paths (fiber.left.KE, network.mu)")
+    f.add_argument("--out", required=True, help="output folder (fit.toml, fit.csv, fit.png)")
+    f.add_argument("--bounds", action="append", metavar="NAME=LO:HI",
+                   help="bounds of a fitted parameter, e.g. KE=0.01:10 (repeat or comma-separate)")
+    f.add_argument("--absolute-time", action="store_true", help="data times are the run's times, not from the cut")
+    f.add_argument("--profile", action="store_true", help="also profile-likelihood 95 %% intervals (more runs)")
+    f.add_argument("--workers", type=int, help="local worker processes (default 2)")
+    f.add_argument("--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786")
+    f.add_argument("--step", type=float, default=5e-3, help="relative forward-difference step (default 5e-3)")
+    f.add_argument("--max-runs", type=int, default=200, help="cap on the optimiser's forward runs (default 200)")
+    f.add_argument("--quiet", action="store_true", help="no progress bar")
+    f.set_defaults(func=_cmd_fit)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -329,6 +382,7 @@ def main(argv=None) -> int:
     rs.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
                     help="wall time between checkpoints (default 30)")
     rs.set_defaults(func=_cmd_restart)
+    _add_fit_parser(sub)
     for name, parser in sub.choices.items():  # every command's --help ends with an example
         if parser.epilog is None and name in _EPILOG:
             parser.epilog, parser.formatter_class = _EPILOG[name], raw

@@ -402,10 +402,14 @@ def _client(workers: int | None, scheduler: str | None):
 
 def run_points(points: list[Point], out: str | Path | None = None, *, workers: int | None = 2,
                scheduler: str | None = None, client=None, progress: bool | None = None,
-               skip_finished: bool = True, desc: str = "sweep") -> list[dict]:
+               skip_finished: bool = True, desc: str = "sweep", task=None, on_result=None) -> list[dict]:
     """Run points on dask (an existing `client`, a scheduler address, or a LocalCluster of `workers`);
     one result dict per point, in point order. With `out`, each point runs in ``out/<point.name>``
-    and a point already finished there with the same scene is read back instead of rerun."""
+    and a point already finished there with the same scene is read back instead of rerun.
+
+    `task(scene_dict, out, mesh, digest)` replaces :func:`run_point` as what a worker runs (it must
+    return a dict with ``status``, never raise, and be picklable: a module-level function or a
+    functools.partial of one); `on_result(point, row)` is called in this process as each point ends."""
     out = Path(out) if out is not None else None
     results: dict[int, dict] = {}
     todo = []
@@ -445,7 +449,7 @@ def run_points(points: list[Point], out: str | Path | None = None, *, workers: i
                 if mesh is not None and id(mesh) not in shipped:
                     shipped[id(mesh)] = client.scatter(mesh, broadcast=False)
                 mesh_f = shipped[id(mesh)] if mesh is not None else None
-                f = client.submit(run_point, p.scene, str(out / p.name) if out is not None else None, mesh_f,
+                f = client.submit(task or run_point, p.scene, str(out / p.name) if out is not None else None, mesh_f,
                                   p.digest, key=f"femfib-{p.name}-{p.digest}", pure=False)
                 futures[f] = p
             for f in as_completed(futures):
@@ -457,6 +461,8 @@ def run_points(points: list[Point], out: str | Path | None = None, *, workers: i
                            "wall_time": math.nan, "digest": p.digest}
                 results[p.index] = row
                 bar.update(p.name, row["status"])
+                if on_result is not None:
+                    on_result(p, row)
     finally:
         bar.close()
         if own:
