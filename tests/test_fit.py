@@ -272,3 +272,20 @@ def test_ablation_inference_coarse(tmp_path):
     assert res["naive"]["naive_xi_rel_bias"] > 1  # the network's drag, read as fiber viscosity
     for f in ("fits.csv", "coverage.csv", "naive_bias.csv", "passive.png"):
         assert (tmp_path / f).exists()
+
+
+def test_profile_likelihood_interval_matches_the_linear_one_for_a_nearly_linear_parameter(client):
+    """One fitted parameter (F_s of an isolated fiber, K_E and ξ known) with known noise: the
+    profile-likelihood interval (Δχ² = 3.84) and the linearised one agree to a few per cent."""
+    run = femfib.simulate(isolated(end=0.3), progress=False)
+    t = np.linspace(0.02, 0.3, 15)
+    L = model_series(run, ["length:f.1"], t)["length:f.1"]
+    sd = 0.01 * (L[0] - L[-1])
+    y = L + np.random.default_rng(3).normal(0, sd, len(L))
+    res = fit(isolated(Fs=0.7, end=0.3), {"time": t, "length:f.1": y, "sigma:length:f.1": np.full(len(t), sd)}, "Fs",
+              client=client, progress=False, profile=True)
+    lo, hi = res.profile["Fs"]["ci95"]
+    wlo, whi = res.ci95[0]
+    assert lo < res.value[0] < hi
+    assert (hi - lo) == pytest.approx(whi - wlo, rel=0.05)
+    assert lo == pytest.approx(wlo, abs=0.05 * (whi - wlo)) and hi == pytest.approx(whi, abs=0.05 * (whi - wlo))

@@ -72,6 +72,7 @@ class Preset:
     n_data: int = 40
     draws: int = 20
     full_draws: int = 20              # of those, on the passive case, full nonlinear fits
+    full_levels: tuple = (0.05,)      # the noise levels whose draws are full fits there
     levels: tuple = (0.01, 0.05)
     cases: tuple = CASES
     workers: int = 2
@@ -240,7 +241,7 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
         sd = level * retraction
         for d in range(p.draws):
             y = L + rng.normal(0.0, sd, len(L))
-            full = (case == "passive" and d < p.full_draws) or d == 0
+            full = (case == "passive" and level in p.full_levels and d < p.full_draws) or d == 0
             if not full:
                 continue
             t1 = time.perf_counter()
@@ -256,7 +257,7 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
         cov = {"case": case, "noise": level, "method": "linearised (Jacobian at the fit's optimum)",
                **linearised_coverage(J, list(names), truth, sd, p.draws, rng)}
         covers.append(cov)
-        if case == "passive":
+        if case == "passive" and level in p.full_levels:
             fulls = [r for r in rows if r.get("fit") == f"noise {level:g}" and "error" not in r]
             covers.append({"case": case, "noise": level, "method": "full nonlinear fits", "draws": len(fulls),
                            **{f"{k}_covered": sum(bool(r[f"{k}_covered"]) for r in fulls) for k in names}})
@@ -293,18 +294,29 @@ def run(preset: str = "coarse", out=None, seed: int = 11) -> dict:
     try:
         for case in p.cases:
             t0 = time.perf_counter()
-            cases[case] = run_case(case, p, client, outdir, rng)
+            try:
+                cases[case] = run_case(case, p, client, outdir, rng)
+            except Exception as e:  # one case failing must not lose the others' numbers
+                print(f"ablation_inference: {case} failed: {type(e).__name__}: {e}", flush=True)
+                cases[case] = {"rows": [{"case": case, "fit": "failed", "error": f"{type(e).__name__}: {e}"}],
+                               "coverage": [], "naive": {"case": case}}
             cases[case]["wall_time"] = time.perf_counter() - t0
             print(f"ablation_inference: {case} done in {cases[case]['wall_time']:.0f} s", flush=True)
+            _write(outdir, cases)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    res = {"paper": paper_numbers(__file__), "femfib": cases}
+    return {"paper": paper_numbers(__file__), "femfib": cases}
+
+
+def _write(outdir: Path, cases: dict):
     write_csv(outdir / "fits.csv", [r for c in cases.values() for r in c["rows"]])
     write_csv(outdir / "coverage.csv", [r for c in cases.values() for r in c["coverage"]])
     write_csv(outdir / "naive_bias.csv", [c["naive"] for c in cases.values()])
-    return res
+    write_csv(outdir / "wall_time.csv", [{"case": k, "wall_time_case": c["wall_time"],
+                                          **{f"wall_time_fit_{r['fit']}_{r['draw']}".replace(" ", "_"): r.get("wall_time")
+                                             for r in c["rows"] if r.get("draw") in ("", 0)}} for k, c in cases.items()])
 
 
 def _figure(path: Path, case, t, L, res, truth):
