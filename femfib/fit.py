@@ -490,6 +490,11 @@ class _Forward:
         self.client, self.out = client, out
         self.cache: dict[tuple, dict] = {}
         self.runs = 0
+        import uuid
+
+        # dask keys are the point names and scenes: two fits on one client must never share a key
+        # (the same scene with other data times would return the other fit's series)
+        self.tag = uuid.uuid4().hex[:10]
         self.bar = None
         self.task = functools.partial(forward_task, columns=self.columns, times=self.times)
         if progress is not False:
@@ -518,7 +523,7 @@ class _Forward:
             for x in todo:
                 sc = _scene_with(self.base, self.params, x)
                 sc["name"] = f"{self.base.get('name', 'scene')}-fit-{self.runs + len(pts):05d}"
-                pts.append(Point(self.runs + len(pts), f"run_{self.runs + len(pts):05d}", {}, sc))
+                pts.append(Point(self.runs + len(pts), f"fit-{self.tag}-{self.runs + len(pts):05d}", {}, sc))
 
             def done(p, row):
                 if self.bar is not None:
