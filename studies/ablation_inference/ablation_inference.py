@@ -55,6 +55,10 @@ V0 = 15.0
 # coarse grids here recoil as a fine one would (r_h > a on every grid used)
 SLIP = dict(motion="slip", radius=0.003)
 CASES = ("passive", "flagship", "concave-cell", "passive-3")
+#: relative forward-difference step of the fits (femfib.fit's default 5e-3 unless given here): with three
+#: parameters the ξ direction is weak and, at 5e-3, its Jacobian column drowns in the adaptive steps'
+#: noise (the fit then stalls 14 % off in K_E: output/paper, passive-3); 2e-2 lifts it above it
+REL_STEP: dict = {"passive-3": 2e-2}
 
 
 @dataclass(frozen=True)
@@ -228,14 +232,15 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
     rows, covers = [], []
     start = started(scene, names)
     t0 = time.perf_counter()
-    clean = fit(start, {"time": t, col: L}, list(names), client=client, progress=False)
+    step = dict(rel_step=REL_STEP[case]) if case in REL_STEP else {}
+    clean = fit(start, {"time": t, col: L}, list(names), client=client, progress=False, **step)
     wall = time.perf_counter() - t0
     rows.append(_row(case, "noise-free", clean, truth, wall))
     write_fit(clean, outdir / case / "noise-free")
     _figure(outdir / f"{case}.png", case, t, L, clean, truth)
     # the Jacobian at the truth (unweighted, absolute): from the noise-free fit's optimum's neighbours
     x = clean.value
-    J = _jacobian(start, names, x, t, t_cut, col, client)
+    J = _jacobian(start, names, x, t, t_cut, col, client, REL_STEP.get(case, 5e-3))
     lin = {}
     for level in p.levels:
         sd = level * retraction
@@ -247,7 +252,7 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
             t1 = time.perf_counter()
             warm = {k: float(v) for k, v in zip(names, x)}
             try:
-                r = fit(scene, {"time": t, col: y}, list(names), client=client, progress=False, start=warm)
+                r = fit(scene, {"time": t, col: y}, list(names), client=client, progress=False, start=warm, **step)
             except FitError as e:
                 rows.append({"case": case, "fit": f"noise {level:g}", "draw": d, "error": str(e)})
                 continue
@@ -266,7 +271,7 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
     return {"rows": rows, "coverage": covers, "naive": naive, "retraction": retraction}
 
 
-def _jacobian(scene, names, x, t, t_cut, col, client) -> np.ndarray:
+def _jacobian(scene, names, x, t, t_cut, col, client, rel_step=5e-3) -> np.ndarray:
     """Forward-difference Jacobian (unweighted) of the model series at x, p + 1 runs on the sweep engine."""
     from femfib.fit import _Forward, read_data, resolve_parameters
 
@@ -274,7 +279,7 @@ def _jacobian(scene, names, x, t, t_cut, col, client) -> np.ndarray:
     params = resolve_parameters(base, list(names))
     data = read_data({"time": t, col: np.zeros(len(t))})
     fw = _Forward(base, params, data, t_cut, client, False)
-    h = 5e-3 * np.abs(x)
+    h = rel_step * np.abs(x)
     rows = fw.evaluate([x] + [x + h[k] * np.eye(len(x))[k] for k in range(len(x))])
     m0 = rows[0]["values"][col]
     return np.column_stack([(rows[k + 1]["values"][col] - m0) / h[k] for k in range(len(x))])
@@ -283,11 +288,12 @@ def _jacobian(scene, names, x, t, t_cut, col, client) -> np.ndarray:
 # ----------------------------------------------------------------------------- the study
 
 
-def run(preset: str = "coarse", out=None, seed: int = 11) -> dict:
+def run(preset="coarse", out=None, seed: int = 11) -> dict:
+    """Run a preset (a name, or a Preset with `out` given) and write its tables and figures."""
     from femfib.sweep import _client
 
-    p = PRESETS[preset]
-    outdir = output_dir(__file__, out, preset)
+    p = PRESETS[preset] if isinstance(preset, str) else preset
+    outdir = output_dir(__file__, out, preset if isinstance(preset, str) else "custom")
     rng = np.random.default_rng(seed)
     client, cluster = _client(p.workers, None)
     cases = {}
