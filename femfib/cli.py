@@ -261,7 +261,7 @@ _EPILOG = {
 
 # ----------------------------------------------------------------------------- fit
 
-_FIT_EPILOG = ("example:\n  femfib fit studies/ablation_inference/passive_recoil.toml recoil.csv --fit KE,Fs --out fit-out\n"
+_FIT_EPILOG = ("example:\n  femfib fit studies/ablation_inference/passive_recoil.toml studies/ablation_inference/passive_recoil.csv --fit KE,Fs --out fit-out\n"
                "  femfib fit cell.toml recoil.csv --fit fiber.left.KE,xi --bounds KE=0.01:10 --scheduler tcp://host:8786\n\n"
                "DATA.csv: a 'time' column (from the first cut unless --absolute-time) and columns named like\n"
                "series.csv's (length:<piece>) or node positions x:<fiber>:<node>, y:<fiber>:<node> (negative\n"
