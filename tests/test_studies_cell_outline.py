@@ -55,3 +55,34 @@ def test_tables_and_figures_are_written(coarse):
     for f in ("cells_snapshots.png", "cells_series.png"):
         assert (out / f).stat().st_size > 10_000
     assert "mesh convergence" in study.summary({"femfib-fem": res})
+
+
+def test_rows_on_disk_rebuild_the_tables(coarse):
+    """Every finished run leaves its row (row_<key>.json): the tables are rebuilt from the folder alone
+    (a long preset run in parallel pieces, or stopped early), and a check whose runs are missing is
+    left out rather than faked."""
+    res, out = coarse
+    p = study.PRESETS["coarse"]
+    rows = study._rows_from(out, {})
+    assert sorted(rows) == sorted(study.run_key(*r) for r in study.runs_of(p))
+    again = study._results(p, rows)["femfib-fem"]
+    assert again["fem_vs_fd"]["tau_L_relative_difference"] == pytest.approx(
+        res["fem_vs_fd"]["tau_L_relative_difference"])
+    assert again["convergence"]["tau_L_relative_change"] == pytest.approx(res["convergence"]["tau_L_relative_change"])
+    partial = study._results(p, {k: v for k, v in rows.items() if k != study.run_key("square", "fd")})["femfib-fem"]
+    assert "fem_vs_fd" not in partial and "convergence" in partial
+    assert "FEM vs FD" not in study.summary({"femfib-fem": partial})
+    with pytest.raises(SystemExit, match="unknown run"):
+        study.run("coarse", out=out, only=["square_fem_2"])
+
+
+def test_adaptive_preset_scene():
+    """The adaptive preset: the paper's times, time.adaptive with its tolerance, L-stable stiff forces."""
+    import femfib
+
+    p = study.PRESETS["adaptive"]
+    assert (p.t_cut, p.end, p.myosin_prerun) == (30.0, 50.0, 30.0)
+    sc = femfib.load_scene(study.scene("square", p))
+    assert sc.time.adaptive is not None and sc.time.adaptive.tol == p.adaptive == 1e-4
+    assert sc.solver.stiff_forces == "implicit" and sc.solver.coupling == "implicit"
+    assert femfib.load_scene(study.scene("square", study.PRESETS["coarse"])).time.adaptive is None

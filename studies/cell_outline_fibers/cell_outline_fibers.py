@@ -46,6 +46,7 @@ practical with adaptive time stepping and subcycled myosin.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import time
 import tomllib
@@ -86,17 +87,27 @@ class Preset:
     # the myosin start: the spot run alone (fibers passive) to this time, as the flagship starts from
     # its Fig 3b state; None: start from the spot itself
     myosin_prerun: float | None = 30.0
+    # the error-controlled time step's tolerance (time.adaptive.tol; dt is then its first step);
+    # None: the fixed step dt
+    adaptive: float | None = None
 
 
 PRESETS = {
     "coarse": Preset(n_points=16, dt=0.02, t_cut=1.0, end=4.0, fit_delay=0.2, save_every=0.04, mesh_size=0.1,
                      fiber_mesh_size=0.05, fd_grid=40, myosin_prerun=0.2),
+    # the coarse preset with the error-controlled step (the check that it reproduces the fixed step)
+    "coarse-adaptive": Preset(n_points=16, dt=0.02, t_cut=1.0, end=4.0, fit_delay=0.2, save_every=0.04,
+                              mesh_size=0.1, fiber_mesh_size=0.05, fd_grid=40, myosin_prerun=0.2, adaptive=1e-4),
     # a first look at the flagship's times within minutes: a shorter myosin pre-run (5) and run (cut at
     # 5, end 20: the fit spans 12.5 ≈ 3 τ_L), dt = 1e-2 with trapezoidal stiff forces (τ_L within
     # 0.3 % of dt = 1e-4 on Fig 5, studies/implicit_coupling)
     "medium": Preset(n_points=64, dt=1e-2, t_cut=5.0, end=20.0, fit_delay=2.5, save_every=0.1, myosin_prerun=5.0,
                      stiff_forces="trapezoidal"),
     "paper": Preset(),
+    # the paper's times with the error-controlled step (tol 1e-4, femfib's default) and the implicit
+    # (L-stable) stiff forces: the trapezoidal rule rings on the stiff adhesion at the large steps
+    # the controller takes between the cut's transients
+    "adaptive": Preset(adaptive=1e-4, stiff_forces="implicit"),
 }
 
 
@@ -175,7 +186,14 @@ def scene(name: str, p: Preset, method: str = "fem", refine: float = 1.0, myosin
     return {"name": f"{name}-{method}", "domain": dom, "network": NETWORK,
             "myosin": myosin, "fiber": fibers,
             "event": [{"time": p.t_cut, "ablate": {"fiber": cut, "after_node": after}}],
-            "time": {"dt": p.dt, "end": p.end, "save_every": p.save_every}, "solver": solver}
+            "time": _time(p, p.end, p.save_every), "solver": solver}
+
+
+def _time(p: Preset, end: float, save_every: float) -> dict:
+    t = {"dt": p.dt, "end": end, "save_every": save_every}
+    if p.adaptive is not None:
+        t["adaptive"] = {"tol": p.adaptive}
+    return t
 
 
 # ----------------------------------------------------------------------------- measures
@@ -234,7 +252,7 @@ def analyse(run, p: Preset, cut: str) -> dict:
             "max_speed_right": float(speed[pts[:, 0] > c[0]].max())}
 
 
-def myosin_start(name: str, p: Preset, method: str, refine: float, out: Path) -> Path | None:
+def myosin_start(name: str, p: Preset, method: str, refine: float, out: Path, progress: bool = False) -> Path | None:
     """Run the cell's myosin alone (its fibers passive: no forces, so the mesh is the fiber run's) to
     p.myosin_prerun; return the checkpoint the fiber run starts from (None: no pre-run)."""
     if p.myosin_prerun is None:
@@ -243,45 +261,90 @@ def myosin_start(name: str, p: Preset, method: str, refine: float, out: Path) ->
     for f in d["fiber"]:
         f.update(KE=0.0, KB=0.0, xi=0.0, Fs=0.0, adhesion={"k": 0.0, "nodes": "ends"})
     d.update(name=f"{d['name']}-myosin-start", event=[],
-             time={"dt": p.dt, "end": p.myosin_prerun, "save_every": p.myosin_prerun})
+             time=_time(p, p.myosin_prerun, p.myosin_prerun))
     folder = out / f"myosin_start_{name}_{method}_{refine:.3g}"
-    femfib.simulate(d, out=folder, progress=False)
+    femfib.simulate(d, out=folder, progress=progress)
     return folder / "checkpoint.npz"
 
 
-def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out: Path | None = None) -> dict:
+def run_key(name: str, method: str = "fem", refine: float = 1.0) -> str:
+    """The name of one run's files (series_<key>.csv, row_<key>.json)."""
+    return f"{name}_{method}_{refine:.3g}"
+
+
+def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out: Path | None = None,
+            progress: bool = False) -> dict:
     t0 = time.perf_counter()
-    d = scene(name, p, method, refine, myosin_start(name, p, method, refine, out) if out else None)
-    run = femfib.simulate(d, progress=False)
+    d = scene(name, p, method, refine, myosin_start(name, p, method, refine, out, progress) if out else None)
+    run = femfib.simulate(d, progress=progress)
+    key = run_key(name, method, refine)
     if out is not None:  # the series, to redo the analysis without the run
         s = run.series
-        write_csv(out / f"series_{name}_{method}_{refine:.3g}.csv",
+        write_csv(out / f"series_{key}.csv",
                   [{k: float(v[i]) for k, v in s.items()} for i in range(len(s["time"]))])
     row = {"cell": name, "method": method,
            "mesh": f"h = {p.mesh_size * refine:.4g} / {p.fiber_mesh_size * refine:.4g}" if method == "fem"
            else f"grid {p.fd_grid}", **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
            "wall_time": time.perf_counter() - t0}
+    if out is not None:  # the row as soon as it is known: a long preset keeps what has finished
+        tmp = out / f".row_{key}.json.tmp"
+        tmp.write_text(json.dumps(_public(row), indent=1))
+        tmp.replace(out / f"row_{key}.json")
     row["_run"] = run
     return row
 
 
-def run(preset: str = "coarse", out=None) -> dict:
+def runs_of(p: Preset) -> list[tuple[str, str, float]]:
+    """Every run of a preset, (cell, method, refine), the checks' runs first (a long preset that is
+    stopped early has its FEM-vs-FD and mesh-convergence rows)."""
+    first = [("square", "fem", 1.0), ("square", "fd", 1.0), ("concave-cell", "fem", 1.0),
+             ("concave-cell", "fem", p.fine_factor)]
+    return first + [(c, "fem", 1.0) for c in p.cells if (c, "fem", 1.0) not in first]
+
+
+def run(preset: str = "coarse", out=None, only: list[str] | None = None, progress: bool = False) -> dict:
+    """Run the preset's runs (or those of `only`, by :func:`run_key`) and write the tables from every
+    row in the output folder (those of earlier or parallel invocations included)."""
     p = PRESETS[preset]
     outdir = output_dir(__file__, out, preset)
-    rows = [one_run(c, p, out=outdir) for c in p.cells]
-    square = next(r for r in rows if r["cell"] == "square")
-    for r in rows:
-        r["tau_L_vs_square"] = r["tau_L"] / square["tau_L"]
-    fine = one_run("concave-cell", p, refine=p.fine_factor, out=outdir)
-    coarse_cc = next(r for r in rows if r["cell"] == "concave-cell")
-    fd = one_run("square", p, "fd", out=outdir)
-    res = {"cells": rows, "convergence": {"coarse": coarse_cc, "fine": fine,
-                                          "tau_L_relative_change": fine["tau_L"] / coarse_cc["tau_L"] - 1},
-           "fem_vs_fd": {"fem": square, "fd": fd, "tau_L_relative_difference": square["tau_L"] / fd["tau_L"] - 1,
-                         "final_length_relative_difference": square["final_length"] / fd["final_length"] - 1}}
-    results = {"paper": paper_numbers(__file__), "femfib-fem": res}
+    todo = runs_of(p)
+    if only is not None:
+        unknown = sorted(set(only) - {run_key(*r) for r in todo})
+        if unknown:
+            raise SystemExit(f"--runs: unknown run(s) {unknown}; the preset's: {[run_key(*r) for r in todo]}")
+        todo = [r for r in todo if run_key(*r) in only]
+    done = {}
+    for r in todo:
+        done[run_key(*r)] = one_run(r[0], p, r[1], r[2], out=outdir, progress=progress)
+        _write(outdir, _results(p, _rows_from(outdir, done)), p, figures=False)
+    results = _results(p, _rows_from(outdir, done))
     _write(outdir, results, p)
     return results
+
+
+def _rows_from(outdir: Path, done: dict) -> dict:
+    """The rows of this invocation (with their runs) and those found in the output folder."""
+    rows = {f.name[4:-5]: json.loads(f.read_text()) for f in sorted(outdir.glob("row_*.json"))}
+    rows.update(done)
+    return rows
+
+
+def _results(p: Preset, rows: dict) -> dict:
+    """The study's results from the rows at hand (a check whose runs are missing is left out)."""
+    cells = [rows[run_key(c)] for c in p.cells if run_key(c) in rows]
+    square = rows.get(run_key("square"))
+    for r in cells:
+        r["tau_L_vs_square"] = r["tau_L"] / square["tau_L"] if square else math.nan
+    res = {"cells": cells}
+    coarse_cc, fine = rows.get(run_key("concave-cell")), rows.get(run_key("concave-cell", refine=p.fine_factor))
+    if coarse_cc and fine:
+        res["convergence"] = {"coarse": coarse_cc, "fine": fine,
+                              "tau_L_relative_change": fine["tau_L"] / coarse_cc["tau_L"] - 1}
+    fd = rows.get(run_key("square", "fd"))
+    if square and fd:
+        res["fem_vs_fd"] = {"fem": square, "fd": fd, "tau_L_relative_difference": square["tau_L"] / fd["tau_L"] - 1,
+                            "final_length_relative_difference": square["final_length"] / fd["final_length"] - 1}
+    return {"paper": paper_numbers(__file__), "femfib-fem": res, "preset": dataclasses.asdict(p)}
 
 
 # ----------------------------------------------------------------------------- output
@@ -291,18 +354,26 @@ def _public(r: dict) -> dict:
     return {k: v for k, v in r.items() if not k.startswith("_")}
 
 
-def _write(outdir: Path, results: dict, p: Preset):
+def _write(outdir: Path, results: dict, p: Preset, figures: bool = True):
     res = results["femfib-fem"]
     write_csv(outdir / "cells.csv", [_public(r) for r in res["cells"]])
-    conv, ff = res["convergence"], res["fem_vs_fd"]
-    write_csv(outdir / "checks.csv", [
-        {"check": "mesh convergence of tau_L (concave cell)", "a": conv["coarse"]["tau_L"], "b": conv["fine"]["tau_L"],
-         "relative": conv["tau_L_relative_change"], "a_mesh": conv["coarse"]["mesh"], "b_mesh": conv["fine"]["mesh"]},
-        {"check": "FEM vs FD tau_L (square)", "a": ff["fem"]["tau_L"], "b": ff["fd"]["tau_L"],
-         "relative": ff["tau_L_relative_difference"], "a_mesh": ff["fem"]["mesh"], "b_mesh": ff["fd"]["mesh"]},
-        {"check": "FEM vs FD final length (square)", "a": ff["fem"]["final_length"], "b": ff["fd"]["final_length"],
-         "relative": ff["final_length_relative_difference"], "a_mesh": ff["fem"]["mesh"], "b_mesh": ff["fd"]["mesh"]},
-    ])
+    checks = []
+    if "convergence" in res:
+        conv = res["convergence"]
+        checks.append({"check": "mesh convergence of tau_L (concave cell)", "a": conv["coarse"]["tau_L"],
+                       "b": conv["fine"]["tau_L"], "relative": conv["tau_L_relative_change"],
+                       "a_mesh": conv["coarse"]["mesh"], "b_mesh": conv["fine"]["mesh"]})
+    if "fem_vs_fd" in res:
+        ff = res["fem_vs_fd"]
+        checks += [
+            {"check": "FEM vs FD tau_L (square)", "a": ff["fem"]["tau_L"], "b": ff["fd"]["tau_L"],
+             "relative": ff["tau_L_relative_difference"], "a_mesh": ff["fem"]["mesh"], "b_mesh": ff["fd"]["mesh"]},
+            {"check": "FEM vs FD final length (square)", "a": ff["fem"]["final_length"], "b": ff["fd"]["final_length"],
+             "relative": ff["final_length_relative_difference"], "a_mesh": ff["fem"]["mesh"],
+             "b_mesh": ff["fd"]["mesh"]}]
+    write_csv(outdir / "checks.csv", checks)
+    if not figures:
+        return
     try:
         _figures(outdir, res, p)
     except Exception as e:  # pictures must not lose the numbers
@@ -318,27 +389,34 @@ def _figures(outdir: Path, res: dict, p: Preset):
     from femfib.output import _frame_fields
     from femfib.plots import draw_frame
 
-    rows = res["cells"]
-    fig, axes = plt.subplots(2, len(rows), figsize=(4.2 * len(rows), 8.5))
-    for j, r in enumerate(rows):
-        run = r["_run"]
-        for i, target in enumerate((p.t_cut - p.dt, p.end)):
-            k = int(np.argmin(np.abs(run.times - target)))
-            st = run.states[k]
-            pts, cells, pdata, cdata = _frame_fields(run.model, st)
-            draw_frame(axes[i, j], pts, cells, pdata, cdata,
-                       [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in st.fibers],
-                       title=f"{r['cell']}, t = {st.t:.2f}", fiber_names=[f.name for f in st.fibers])
-    fig.tight_layout()
-    fig.savefig(outdir / "cells_snapshots.png", dpi=80)
-    plt.close(fig)
+    rows = [r for r in res["cells"] if "_run" in r]  # snapshots: the runs of this invocation
+    if rows:
+        fig, axes = plt.subplots(2, len(rows), figsize=(4.2 * len(rows), 8.5), squeeze=False)
+        for j, r in enumerate(rows):
+            run = r["_run"]
+            for i, target in enumerate((p.t_cut - p.save_every / 2, p.end)):
+                k = int(np.argmin(np.abs(run.times - target)))
+                st = run.states[k]
+                pts, cells, pdata, cdata = _frame_fields(run.model, st)
+                draw_frame(axes[i, j], pts, cells, pdata, cdata,
+                           [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in st.fibers],
+                           title=f"{r['cell']}, t = {st.t:.2f}", fiber_names=[f.name for f in st.fibers])
+        fig.tight_layout()
+        fig.savefig(outdir / "cells_snapshots.png", dpi=80)
+        plt.close(fig)
+    # the series of every finished run (from its CSV: parallel or earlier invocations included)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
-    for r in rows:
-        run = r["_run"]
-        cut = next(k for k in run.series if k.startswith("length:") and k.endswith(".0"))
-        s = run.series
-        ax[0].plot(s["time"], s[cut] / r["piece_rest_length"], label=f"{r['cell']} ({cut[7:]})")
-        ax[1].plot(s["time"], s["max_speed"], label=r["cell"])
+    runs = [(r, run_key(r["cell"])) for r in res["cells"]] + \
+        ([(res["fem_vs_fd"]["fd"], run_key("square", "fd"))] if "fem_vs_fd" in res else [])
+    for r, key in runs:
+        f = outdir / f"series_{key}.csv"
+        if not f.exists():
+            continue
+        data = np.genfromtxt(f, delimiter=",", names=True, deletechars="")
+        cut = next(k for k in data.dtype.names if k.startswith("length:") and k.endswith(".0"))
+        label = r["cell"] + (" (FD)" if r["method"] == "fd" else "")
+        ax[0].plot(data["time"], data[cut] / r["piece_rest_length"], label=f"{label} ({cut[7:]})")
+        ax[1].plot(data["time"], data["max_speed"], label=label)
     ax[0].axvline(p.t_cut, color="k", lw=0.5)
     ax[0].set_xlabel("time"); ax[0].set_ylabel("ablated piece length / its rest length"); ax[0].legend(fontsize=7)
     ax[1].set_xlabel("time"); ax[1].set_ylabel("max flow speed"); ax[1].legend(fontsize=7)
@@ -357,19 +435,27 @@ def summary(results: dict) -> str:
                      f"{r['apparent_Fs_over_KE']:6.3f} {r['other_fibers_outward_velocity']:9.2e} "
                      f"{r['myosin_shift_x']:8.1e} {r['myosin_shift_y']:8.1e} "
                      f"{r['max_speed_left']:7.4f}/{r['max_speed_right']:.4f}")
-    c, f = res["convergence"], res["fem_vs_fd"]
-    lines.append(f"mesh convergence (concave cell): tau_L {c['coarse']['tau_L']:.4f} -> {c['fine']['tau_L']:.4f} "
-                 f"({100 * c['tau_L_relative_change']:+.2f} %)")
-    lines.append(f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
-                 f"({100 * f['tau_L_relative_difference']:+.2f} %)")
+    if "convergence" in res:
+        c = res["convergence"]
+        lines.append(f"mesh convergence (concave cell): tau_L {c['coarse']['tau_L']:.4f} -> {c['fine']['tau_L']:.4f} "
+                     f"({100 * c['tau_L_relative_change']:+.2f} %)")
+    if "fem_vs_fd" in res:
+        f = res["fem_vs_fd"]
+        lines.append(f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
+                     f"({100 * f['tau_L_relative_difference']:+.2f} %)")
     lines.append("* the piece retracts and is then stretched again by the flow (> 5 % of its retraction): no fit")
     return "\n".join(lines)
 
 
 def main(argv=None):
     # --method is not used: the study runs FEM on every cell and FD on the square itself
-    args = cli(__doc__.splitlines()[0], presets=tuple(PRESETS)).parse_args(argv)
-    results = run(args.preset, args.out)
+    ap = cli(__doc__.splitlines()[0], presets=tuple(PRESETS))
+    ap.add_argument("--runs", default=None,
+                    help="comma-separated runs to do (e.g. square_fem_1,square_fd_1; default: all); the tables "
+                         "are written from every row_*.json in the output folder")
+    ap.add_argument("--progress", action="store_true", help="a progress bar per run (on stderr)")
+    args = ap.parse_args(argv)
+    results = run(args.preset, args.out, args.runs.split(",") if args.runs else None, args.progress)
     print(summary(results))
 
 
