@@ -37,10 +37,19 @@ Presets: ``coarse`` (pre-run 0.2, cut at t = 1, end 4; coarse meshes; what the t
 fits span less than one τ_L and its meshes are far from converged, so its numbers only exercise the
 pipeline), ``medium`` (pre-run 5, cut at 5, end 20, dt = 1e-2 with trapezoidal stiff forces; the
 flagship's meshes and nodes; minutes) and ``paper`` (the flagship's times: pre-run to t = 30, cut at
-30, end 50, dt = 1e-3). The paper preset is long on FEM with a fixed step (≈ 50 000 steps per cell); it becomes
-practical with adaptive time stepping and subcycled myosin.
+30, end 50, dt = 1e-3). The paper preset is long on FEM with a fixed step (≈ 50 000 steps per cell);
+``adaptive`` runs the paper's times with the error-controlled step (``time.adaptive.tol = 1e-4``:
+steps of 0.02–0.1, ≈ 8 min per cell on a loaded machine) and the implicit (L-stable) stiff forces.
+``coarse-adaptive`` is the coarse preset with adaptive steps: it reproduces the fixed-step coarse
+numbers within 0.5 % (τ_L, final lengths, myosin shift, flow speeds).
 
-    python -m studies.cell_outline_fibers.cell_outline_fibers --preset medium   # or coarse, paper
+A run that stops early (a fiber leaving the cell: the disk ring's free end slides along its
+tangent into the edge) is analysed up to where it stopped, its row saying so (``status``, ``t_end``).
+Each run writes its row (``row_<key>.json``) and series as it finishes; ``--runs`` picks runs (run
+them in parallel processes into one folder) and the tables are rebuilt from every row there.
+
+    python -m studies.cell_outline_fibers.cell_outline_fibers --preset adaptive   # or coarse, medium, paper
+    python -m studies.cell_outline_fibers.fem_fd_gap    # the square's FEM-vs-FD gap, case by case
 """
 
 from __future__ import annotations
@@ -276,7 +285,12 @@ def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out:
             progress: bool = False) -> dict:
     t0 = time.perf_counter()
     d = scene(name, p, method, refine, myosin_start(name, p, method, refine, out, progress) if out else None)
-    run = femfib.simulate(d, progress=progress)
+    try:
+        run, status = femfib.simulate(d, progress=progress), "completed"
+    except femfib.SimulationError as e:  # e.g. a fiber leaves the cell: analyse what ran, say where it stopped
+        run, status = e.run, f"stopped: {e}"
+        if run.times[-1] < p.t_cut + p.fit_delay + 2 * p.save_every:
+            raise
     key = run_key(name, method, refine)
     if out is not None:  # the series, to redo the analysis without the run
         s = run.series
@@ -284,7 +298,8 @@ def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out:
                   [{k: float(v[i]) for k, v in s.items()} for i in range(len(s["time"]))])
     row = {"cell": name, "method": method,
            "mesh": f"h = {p.mesh_size * refine:.4g} / {p.fiber_mesh_size * refine:.4g}" if method == "fem"
-           else f"grid {p.fd_grid}", **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
+           else f"grid {p.fd_grid}", "status": status, "t_end": float(run.times[-1]),
+           **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
            "wall_time": time.perf_counter() - t0}
     if out is not None:  # the row as soon as it is known: a long preset keeps what has finished
         tmp = out / f".row_{key}.json.tmp"

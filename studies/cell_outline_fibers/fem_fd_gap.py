@@ -8,7 +8,7 @@ FEM (h = 0.06 bulk / 0.03 at the fibers) against 2.580 on FD 128² (+3.3 %). Thr
   node's self-mobility to that of radius 0.003 on both;
 - the myosin start: the pre-run's compaction is resolution dependent (studies/fig3b_steady_myosin):
   FEM P0 and FD CTU reach different peaks from the same spot;
-- the time step (dt = 1e-2).
+- the time step (dt = 1e-2; here adaptive, tol 1e-4, except the case prerun-5-fixed-dt).
 
 Each case runs the square on FEM and on FD with the study's settings (its `medium` preset) except the
 one named, on shorter times (cut at 2, end 12, the fit from 3 on: 9 time units ≈ 3.5 τ_L), and
@@ -30,7 +30,11 @@ import femfib
 from studies.cell_outline_fibers import cell_outline_fibers as study
 from studies.common import write_csv
 
-BASE = dataclasses.replace(study.PRESETS["medium"], t_cut=2.0, end=12.0, fit_delay=1.0, cells=("square",))
+# the medium preset on shorter times, with the adaptive preset's step (tol 1e-4, implicit stiff
+# forces: ≈ 5× fewer steps than dt = 1e-2; the adaptive preset's own FEM-vs-FD row is the
+# medium's fixed dt = 1e-2 against adaptive steps)
+BASE = dataclasses.replace(study.PRESETS["medium"], t_cut=2.0, end=12.0, fit_delay=1.0, cells=("square",),
+                           adaptive=1e-4, stiff_forces="implicit")
 
 #: case: (preset, scene edits {fiber key: value}, myosin amplitude)
 CASES = {
@@ -38,9 +42,7 @@ CASES = {
     "spot-start": (dataclasses.replace(BASE, myosin_prerun=None), {}, 1.0),
     "no-myosin": (dataclasses.replace(BASE, myosin_prerun=None), {}, 0.0),
     "no-myosin-no-slip": (dataclasses.replace(BASE, myosin_prerun=None), {"motion": "no-slip"}, 0.0),
-    "no-myosin-dt-2.5e-3": (dataclasses.replace(BASE, myosin_prerun=None, dt=2.5e-3), {}, 0.0),
-    "spot-start-adaptive": (dataclasses.replace(BASE, myosin_prerun=None, adaptive=1e-4, stiff_forces="implicit"),
-                            {}, 1.0),
+    "prerun-5-fixed-dt": (dataclasses.replace(BASE, adaptive=None, stiff_forces="trapezoidal"), {}, 1.0),
 }
 OUT = Path(__file__).resolve().parent / "output" / "fem_fd_gap"
 
