@@ -49,7 +49,7 @@ OUT = Path(__file__).resolve().parent / "output" / "fem_fd_gap"
 
 def one(case: str, method: str) -> dict:
     p, edits, amplitude = CASES[case]
-    folder = OUT / f"{case}_{method}"
+    folder = OUT / f"myosin_start_{case}_{method}"  # (git-ignored: the pre-runs' checkpoints)
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     start = study.myosin_start("square", p, method, 1.0, folder) if amplitude else None
