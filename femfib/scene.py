@@ -464,8 +464,8 @@ class Event:
             _fail("event", "an event needs an action (ablate = { fiber, after_node })")
 
 
-#: the default tolerance of the adaptive step: the flagship's cut-piece τ_L and final length within
-#: 1 % of the fixed dt = 1e-3 run (measured, studies/bench_flagship.py)
+#: the default tolerance of the adaptive step; on the flagship (FD 128²) it gives the cut piece's final
+#: length to 0.004 % and its τ_L to 1.2 % of the fixed dt = 1e-3 run (studies/bench_flagship.py)
 ADAPTIVE_TOL = 1e-4
 
 
