@@ -139,6 +139,20 @@ def _series_panel(ax, series: dict):
     ax.grid(alpha=0.3)
 
 
+
+def _fiber_polylines(path) -> list[np.ndarray]:
+    """The fibers of a fibers_*.vtu frame as (n, 2) polylines, one per fiber id."""
+    import meshio
+
+    fm = meshio.read(path)
+    ids = fm.cell_data["fiber"][0]
+    lines = fm.cells[0].data
+    out = []
+    for i in np.unique(ids):
+        seg = lines[ids == i]
+        out.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
+    return out
+
 def _save(fig, path: Path) -> Path:
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
@@ -190,15 +204,7 @@ def overview_from_folder(folder: Path) -> Path:
                 fields = ds.get("file")
             else:
                 fibers = ds.get("file")
-    fiber_xy = []
-    if fibers:
-        fm = meshio.read(folder / fibers)
-        ids = fm.cell_data["fiber"][0]
-        lines = fm.cells[0].data
-        for i in np.unique(ids):
-            seg = lines[ids == i]
-            nodes = np.concatenate([seg[:, 0], seg[-1:, 1]])
-            fiber_xy.append(fm.points[nodes, :2])
+    fiber_xy = _fiber_polylines(folder / fibers) if fibers else []
     if fields:
         m = meshio.read(folder / fields)
         kind, conn, cdata = _linear_cells(m.cells[0].type, m.cells[0].data, dict(m.cell_data))
@@ -264,14 +270,7 @@ def read_frame(folder: Path, index: int = -1):
     if not fr:
         raise FileNotFoundError(f"'{folder}' has no saved frames (fields.pvd)")
     t, fields, fibers = fr[index]
-    fiber_xy = []
-    if fibers:
-        fm = meshio.read(folder / fibers)
-        ids = fm.cell_data["fiber"][0]
-        lines = fm.cells[0].data
-        for i in np.unique(ids):
-            seg = lines[ids == i]
-            fiber_xy.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
+    fiber_xy = _fiber_polylines(folder / fibers) if fibers else []
     if fields is None:
         return t, None, None, {}, {}, fiber_xy
     m = meshio.read(folder / fields)

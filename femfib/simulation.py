@@ -367,14 +367,16 @@ class Stepper:
             yield state
 
     def _landings(self):
-        """Times the adaptive step must land on: saves, events, steady windows, the end."""
+        """(times the adaptive step must land on — saves, events, steady windows, the end —, the save
+        times, the steady-window times), the last two as sets rounded to 12 digits."""
         tm = self.scene.time
-        out = [tm.end] + [ev.time for ev in self.scene.events if ev.time > 0]
-        if tm.save_every is not None:
-            out += list(np.arange(1, int(math.floor(tm.end / tm.save_every + 1e-9)) + 1) * tm.save_every)
-        if tm.steady_tol is not None and self.model.transport is not None:
-            out += list(np.arange(1, int(math.floor(tm.end / tm.steady_window + 1e-9)) + 1) * tm.steady_window)
-        return np.unique(np.array([t for t in out if t <= tm.end + 1e-12]))
+        multiples = lambda step: list(np.arange(1, int(math.floor(tm.end / step + 1e-9)) + 1) * step)
+        saves = [t for t in [tm.end] + (multiples(tm.save_every) if tm.save_every is not None else [])
+                 if t <= tm.end + 1e-12]
+        windows = multiples(tm.steady_window) if self.m_ref is not None else []
+        out = saves + windows + [ev.time for ev in self.scene.events if ev.time > 0]
+        landings = np.unique(np.array([t for t in out if t <= tm.end + 1e-12]))
+        return landings, set(np.round(saves, 12)), set(np.round(windows, 12))
 
     def _advection_rate_change(self, m, u_old, u_new, h) -> float:
         """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above)."""
@@ -400,12 +402,7 @@ class Stepper:
         dt_min, dt_max = tm.dt_min, tm.dt_max
         transport = self.model.transport
         subcycles = transport is None or hasattr(transport, "last_substeps")
-        landings = self._landings()
-        save_times = set(np.round(landings[np.isin(landings, [tm.end] + (
-            list(np.arange(1, int(math.floor(tm.end / tm.save_every + 1e-9)) + 1) * tm.save_every)
-            if tm.save_every is not None else []))], 12))
-        window_times = set(np.round(np.arange(1, int(math.floor(tm.end / tm.steady_window + 1e-9)) + 1)
-                                    * tm.steady_window, 12)) if self.m_ref is not None else set()
+        landings, save_times, window_times = self._landings()
         event_times = [ev.time for ev in scene.events]
         last = self.state
         h_solved = last.dt  # the step the velocity of `last` was solved for (matters when θ > 0)
