@@ -264,7 +264,7 @@ class AutoImplicit:
             if self.direct._J is not None and self.direct._J is not lu:  # a new LU of the Newton matrix
                 w += (2.0 / 3.0) * n**3
             return w
-        k = 0 if self.krylov._V is None else self.krylov._V.shape[1]
+        k = self.krylov.kept
         # per GMRES vector: the low-rank preconditioner (V, W products) and the Arnoldi step;
         # per call: the basis' re-orthonormalisation
         return out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart)) + 4.0 * n * k * k

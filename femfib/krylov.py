@@ -12,15 +12,27 @@ product (I + (M + S) C) z costs one network solve, y = A⁻¹ Pᵀ (C z), so M i
 The network velocity is kept up to date as a linear combination of those solves, u = u⁽⁰⁾ − Σ cⱼ yⱼ:
 the answer comes out consistent (U = P u + S F) without an extra solve.
 
-Preconditioner: each product gives the exact mobility image M f of a vector f = C z. These
-pairs are kept, newest first, in an orthonormal basis V with images W ≈ M V. They carry over
-from step to step (the fibers move little per step, so the images go stale only slowly), and
-M̃ = W Vᵀ stands in for M in the preconditioner (I + (M̃ + S) C)⁻¹. The inverse is applied
-through the Woodbury identity on the sparse I + S C, so there is no dense 2N × 2N matrix. Only
-(I + M C) restricted to the range of C matters, and that is where the kept vectors lie. Once they
-span the directions in which the solution changes, the preconditioned operator is close to the
-identity. The oldest pairs go when the basis is full (``rank``). An ablation, which changes
-the number of nodes, starts the basis afresh.
+Preconditioner: a Galerkin approximation of the network's inverse, recycled from step to step.
+Every product gives an exact pair (ℓ, y = A⁻¹ ℓ) in the *network* space, with the load
+ℓ = Pᵀ f spread from the nodes where they were then. The network operator A does not change as
+the fibers move, so these pairs never go stale. With Y the kept velocities and
+G = Yᵀ A Y = Yᵀ L their energy Gram matrix (symmetric positive definite: A is), A⁻¹ is
+approximated on span Y by its energy-optimal (Galerkin) projection A⁻¹ ≈ Y G⁻¹ Yᵀ, and the
+mobility at the nodes' *present* positions by
+
+    M̃ = P Y G⁻¹ (P Y)ᵀ,
+
+with P the present interpolation. The nodes' motion relative to the mesh, which changes M
+quickly (the self-mobility depends on where a node sits in its element), is therefore exact in
+M̃; only A⁻¹ is approximated, and only outside the span of the loads seen so far. (An earlier
+version kept fiber-space pairs (f, M f): those go stale as the nodes move, and on the issue's
+188-node ring GMRES needed twice the iterations.) (I + (M̃ + S) C)⁻¹ is applied through the
+Woodbury identity on the sparse I + S C, so there is no dense 2N × 2N matrix; the work per
+step is O(2N k²) for k kept columns. The entries of G come at no cost: yᵢᵀ ℓⱼ = (P yᵢ) · fⱼ,
+and P yᵢ is the column the preconditioner already needs. Columns that depend on others are
+left out of M̃ by a pivoted Cholesky factorisation of G; when the store is full the oldest
+column is overwritten. An ablation changes P and the number of nodes, not A: the kept pairs
+stay valid.
 
 The iteration starts from the last fiber velocity, or its linear extrapolation when tol ≤ 1e-7
 (as :class:`femfib.coupling.Implicit` does). It stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same
@@ -33,122 +45,190 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 __all__ = ["Krylov"]
 
 
-def _orthonormal(F, MF, drop=1e-10, ref=None):
-    """An orthonormal basis of the columns of F, in their order, with the images MF transformed
-    alike (F = Q R → Q, MF R⁻¹); columns that depend on earlier ones go: those whose part
-    orthogonal to the earlier ones is below drop × (their norm, or ``ref`` when given)."""
-    keep = np.arange(min(F.shape[1], F.shape[0]))  # at most as many independent columns as rows
-    for _ in range(3):
-        if not len(keep):
-            break
-        Q, R = np.linalg.qr(F[:, keep])
-        d = np.abs(np.diag(R))
-        norms = np.linalg.norm(F[:, keep], axis=0) if ref is None else ref
-        ok = d > drop * np.maximum(norms, 1e-300)
-        if ok.all():
-            return Q, sla.solve_triangular(R, MF[:, keep].T, trans="T").T, keep
-        keep = keep[ok]
-    return F[:, :0], MF[:, :0], keep[:0]
-
-
 def _relative_change_ok(dt, res_norm, X_next_norm, tol):
     return dt * res_norm <= tol * max(X_next_norm, 1e-300)
 
 
-class Krylov:
-    """The implicit coupling by GMRES in fiber space, preconditioned by a recycled low-rank mobility.
+def _independent(G, drop=1e-10):
+    """Indices of a well-conditioned subset of the columns behind the Gram matrix G (pivoted
+    Cholesky of the unit-diagonal G; columns whose remainder falls below drop go)."""
+    d = np.sqrt(np.maximum(np.diag(G), 1e-300))
+    _, piv, rank, _ = lapack.dpstrf(G / np.outer(d, d), tol=drop, lower=1)
+    return np.sort(piv[:rank] - 1)
 
-    ``rank``: most mobility pairs kept (the preconditioner's rank); ``restart``: most GMRES steps
-    before a restart; ``refresh``: pairs are forgotten once the nodes have moved more than
-    ``refresh`` grid spacings since they were computed; ``fill``: a multiple of the mean stored
-    mobility used for M̃ outside the kept directions (0: none; measured on the 188-node ring, 0.1
-    helps the first steps and hurts later ones). The stored state is plain arrays (the coupler
-    is pickled in checkpoints).
+
+def _shape_block(E, F, C, slip):
+    """Solver of the load-shape block of the preconditioner,
+
+        [ I + S C    E ] [x]   [a]
+        [  −E C      F ] [w] = [b],      E = P Pᵀ,  F = P A Pᵀ  (both sparse, 2N × 2N),
+
+    returning (x, w) for a (and b, default 0), vectors or matrices. Without slip x is eliminated:
+    (F + E C E) w = b + E C a, x = a − E w; with slip the whole 4N × 4N block is factored."""
+    EC = (E @ C).tocsr()
+    if slip is None:
+        lu = spla.splu((F + EC @ E).tocsc())
+
+        def solve(a, b=None):
+            w = lu.solve(np.asarray(EC @ a if b is None else b + EC @ a, dtype=float))
+            return a - E @ w, w
+        return solve
+    n2 = C.shape[0]
+    Bs = sp.identity(n2, format="csr") + sp.diags(np.broadcast_to(slip, n2)) @ C
+    lu = spla.splu(sp.bmat([[Bs, E], [-EC, F]], format="csc"))
+
+    def solve_full(a, b=None):
+        rhs = np.concatenate([a, np.zeros_like(a) if b is None else b])
+        out = lu.solve(np.asarray(rhs, dtype=float))
+        return out[:n2], out[n2:]
+    return solve_full
+
+
+class _Preconditioner:
+    """x ↦ (I + (M̃ + S) C)⁻¹ x, M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ the Galerkin mobility on the load
+    shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
+    Q = P Y, H = P A Y, Gz = [[F, H], [Hᵀ, G]] the energy Gram, F = P A Pᵀ): the sparse
+    load-shape block (:func:`_shape_block`) and a Schur complement for the kept columns.
+    It pickles as its ingredients and is factored again, identically, when unpickled."""
+
+    def __init__(self, E, F, C, slip, Q, H, G):
+        self.E, self.F, self.C, self.slip, self.Q, self.H, self.G = E, F, C, slip, Q, H, G
+        self._factor()
+
+    def _factor(self):
+        self._block = _shape_block(self.E, self.F, self.C, self.slip)
+        if self.Q.shape[1]:
+            self._CtQ = np.asarray(self.C.T @ self.Q)
+            self._Xx, Xw = self._block(self.Q, self.H)
+            self._S_lu = sla.lu_factor(self.G + self._CtQ.T @ self._Xx - self.H.T @ Xw)
+
+    def __call__(self, x):
+        x0, w0 = self._block(x)
+        if not self.Q.shape[1]:
+            return x0
+        return x0 - self._Xx @ sla.lu_solve(self._S_lu, self._CtQ.T @ x0 - self.H.T @ w0)
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._factor()
+
+
+class Krylov:
+    """The implicit coupling by GMRES in fiber space, preconditioned by a recycled Galerkin
+    approximation of the network's inverse.
+
+    ``rank``: most network velocities kept (the preconditioner's rank), further limited so the
+    store takes at most ``memory`` bytes; ``restart``: most GMRES steps before a restart. The
+    stored state is plain arrays (the coupler is pickled in checkpoints).
     """
 
     method_used = "krylov"
 
-    def __init__(self, tol: float = 1e-5, rank: int = 200, restart: int = 60, fill: float = 0.0,
-                 refresh: float = 1.0):
-        self.tol, self.rank, self.restart, self.fill, self.refresh = tol, rank, restart, fill, refresh
-        self._V = None  # (2N, k) orthonormal directions f in the range of C
-        self._W = None  # (2N, k) their mobility images M f (possibly from earlier steps)
-        self._stamp = None  # (k,) the call at which each column was harvested
-        self._X_at = {}  # call -> fiber positions then, for the calls that still own a column
+    def __init__(self, tol: float = 1e-5, rank: int = 200, restart: int = 60, memory: float = 4e8,
+                 reuse: int = 5):
+        self.tol, self.rank, self.restart, self.memory, self.reuse = tol, rank, restart, memory, reuse
+        self._cache = None  # the last preconditioner built, and when
+        self._last_gmres = 0  # GMRES steps the last call took
+        self._Y = None  # (n_dofs, capacity): kept network velocities y = A⁻¹ ℓ (slot order)
+        self._L = None  # (n_dofs, capacity): their loads ℓ = A y
+        self._G = None  # (capacity, capacity): their energy Gram yᵢᵀ A yⱼ
+        self._filled = 0  # slots in use
+        self._next = 0  # the slot the next pair goes to (the oldest once full)
         self._U_last = None
         self._U_older = None
         self.solves = 0  # network solves, all calls together
         self.calls = 0
 
-    # -- the recycled mobility ---------------------------------------------------------------
-    def _basis(self, n2):
-        if self._V is None or self._V.shape[0] != n2:
-            self._V = np.zeros((n2, 0))
-            self._W = np.zeros((n2, 0))
-            self._stamp = np.zeros(0, dtype=int)
-            self._X_at = {}
-        return self._V, self._W
+    @property
+    def kept(self) -> int:
+        """Number of network velocities kept for the preconditioner."""
+        return self._filled
 
-    def _recycle(self, F_new, MF_new):
-        """Put new pairs (f, M f) first and keep at most ``rank`` orthonormal columns.
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        if self._Y is not None:  # only the filled slots (the store is preallocated)
+            state["_Y"] = self._Y[:, : self._filled].copy()
+            state["_L"] = self._L[:, : self._filled].copy()
+            state["_G"] = self._G[: self._filled, : self._filled].copy()
+        return state
 
-        The old directions are projected off the new ones (their images with the new, fresh
-        images), so where a new direction repeats an old one the fresh image wins; old columns
-        that become dependent are dropped, and the oldest go first when the basis is full."""
-        Vn, Wn, _ = _orthonormal(F_new, MF_new)
-        V, W = self._V, self._W
-        if V.shape[1] and Vn.shape[1]:
-            for _ in range(2):  # twice is enough (Gram–Schmidt loses orthogonality in one pass)
-                coef = Vn.T @ V
-                V, W = V - Vn @ coef, W - Wn @ coef
-        # one QR over new and old (newest first, at most rank): old columns left with less than
-        # 1e-3 of their length outside the new span go, so no image is divided by a small remainder
-        V, W, kept = _orthonormal(np.hstack([Vn, V])[:, : self.rank], np.hstack([Wn, W])[:, : self.rank],
-                                  drop=1e-3, ref=1.0)
-        stamp = np.concatenate([np.full(Vn.shape[1], self.calls), self._stamp])[: self.rank]
-        self._V, self._W, self._stamp = np.ascontiguousarray(V), np.ascontiguousarray(W), stamp[kept]
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if self._Y is not None:
+            Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
+            self._Y = None
+            self._store(Y.shape[0])
+            self._Y[:, :filled], self._L[:, :filled], self._G[:filled, :filled] = Y, L, G
+            self._filled, self._next = filled, nxt
 
-    def _forget_stale(self, X, h):
-        """Drop the pairs harvested where the nodes have since moved more than ``refresh`` h."""
-        if self._V is None or not self._V.shape[1]:
+    # -- the recycled Galerkin inverse ------------------------------------------------------------
+    def _store(self, n_dofs):
+        if self._Y is None or self._Y.shape[0] != n_dofs:
+            cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
+            self._Y = np.zeros((n_dofs, cap))
+            self._L = np.zeros((n_dofs, cap))
+            self._G = np.zeros((cap, cap))
+            self._filled, self._next = 0, 0
+        return self._Y
+
+    def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
+        """Store the new pairs (load ℓ = Pᵀ f, velocity y = A⁻¹ ℓ): their Gram entries against the
+        kept columns are fⱼ · (P yᵢ), with P yᵢ = Q (the kept columns at the present nodes)."""
+        if not new_F:
             return
-        stale = [c for c, Xc in self._X_at.items()
-                 if Xc.shape != X.shape or np.abs(X - Xc).max() > self.refresh * h]
-        if stale:
-            keep = ~np.isin(self._stamp, stale)
-            self._V, self._W, self._stamp = self._V[:, keep], self._W[:, keep], self._stamp[keep]
-        live = set(self._stamp.tolist())
-        self._X_at = {c: Xc for c, Xc in self._X_at.items() if c in live}
+        F, MF = np.column_stack(new_F), np.column_stack(new_MF)
+        Y = self._store(len(new_Y[0]))
+        cap, k = Y.shape[1], self._filled
+        m = min(F.shape[1], cap)
+        F, MF, new_L, new_Y = F[:, -m:], MF[:, -m:], new_L[-m:], new_Y[-m:]
+        slots = (self._next + np.arange(m)) % cap
+        if k:
+            cross = F.T @ Q[:, :k]  # (m, k)
+            self._G[slots, :k] = cross
+            self._G[:k, slots] = cross.T
+        nn = F.T @ MF
+        self._G[np.ix_(slots, slots)] = 0.5 * (nn + nn.T)
+        Y[:, slots] = np.column_stack(new_Y)  # consecutive slots: a block write, not column by column
+        self._L[:, slots] = np.column_stack(new_L)
+        self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
 
-    def _preconditioner(self, C, slip):
-        """x ↦ (I + (W Vᵀ + S) C)⁻¹ x by Woodbury on B = I + S C."""
-        n2 = C.shape[0]
-        V, W = self._basis(n2)
-        sigma = self.fill * np.trace(V.T @ W) / V.shape[1] if V.shape[1] else 0.0
-        if slip is not None or sigma:
-            s = sigma + (slip if slip is not None else 0.0)
-            lu = spla.splu((sp.identity(n2, format="csc") + sp.diags(np.broadcast_to(s, n2)) @ C).tocsc())
-            B_solve = lambda x: lu.solve(np.asarray(x, dtype=float))
-        else:
-            B_solve = lambda x: x
-        if V.shape[1] == 0:
-            return B_solve
-        W = W - sigma * V
-        CtV = np.asarray(C.T @ V)
-        BiW = B_solve(W)
-        K = np.eye(V.shape[1]) + CtV.T @ BiW
-        K_lu = sla.lu_factor(K)
+    def _preconditioner(self, network, P, C, slip):
+        """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
+        there) for the harvest."""
+        PT = P.T.tocsc()
+        E = (P @ PT).tocsr()
+        F = (P @ (network.operator @ PT)).tocsr()
+        k = self._filled
+        Q = np.asarray(P @ self._Y)[:, :k] if k else np.zeros((P.shape[0], 0))
+        H = np.asarray(P @ self._L)[:, :k] if k else Q  # the shapes against the kept velocities: P A Y
+        if not k:
+            return _Preconditioner(E, F, C, slip, Q, Q, np.zeros((0, 0))), None
+        sel = _independent(self._G[:k, :k])
+        return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
-        def apply(x):
-            t = B_solve(x)
-            return t - BiW @ sla.lu_solve(K_lu, CtV.T @ t)
-        return apply
+    def _reused_preconditioner(self, network, P, C, slip, n2, dt):
+        """The preconditioner built at an earlier call while it still works as it did when built
+        (the last call needed at most one GMRES step more than the first call that used it) and
+        is at most ``reuse`` calls old, with the same dt (the dashpot may depend on it); else a fresh one. Building costs O(2N k²); the nodes move
+        little in a few steps, so an older one loses little."""
+        c = self._cache
+        if (c is not None and c["n2"] == n2 and c["dt"] == dt and (slip is None) == (c["apply"].slip is None)
+                and self.calls - c["call"] < self.reuse and self._last_gmres <= c["gmres"] + 1):
+            Q = np.asarray(P @ self._Y)[:, : self._filled] if self._filled else None
+            return c["apply"], Q
+        apply, Q = self._preconditioner(network, P, C, slip)
+        self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": np.inf}
+        return apply, Q
 
     # -- the coupling --------------------------------------------------------------------------
     def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None,
@@ -160,10 +240,9 @@ class Krylov:
         self.calls += 1
         tol = self.tol if tol is None else tol
         C = sp.csr_matrix(C)
+        P = sp.csr_matrix(P)
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
-        self._basis(n2)
-        self._forget_stale(X, getattr(network, "spacing", 1.0))
         extrapolate = (tol <= 1e-7 and self._U_older is not None and self._U_older.shape == U_prev.shape
                        and self._U_last is not None and self._U_last.shape == U_prev.shape)
         U = 2 * U_prev - self._U_older if extrapolate else np.array(U_prev, dtype=float)
@@ -175,39 +254,39 @@ class Krylov:
         G = _fiber_velocity(P, u, F, slip)
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
-        new_F, new_MF = [], []
-        precond = None
+        new_F, new_L, new_Y, new_MF = [], [], [], []
+        precond = Q = None
+        gmres_steps = 0
         while not _relative_change_ok(dt, np.linalg.norm(r), X_next, tol):
             if solves >= max_iterations:
-                self._harvest(new_F, new_MF)
+                self._harvest(Q, new_F, new_L, new_Y, new_MF)
                 raise CouplingError(
                     f"Krylov coupling did not converge: relative change {dt * np.linalg.norm(r) / X_next:.3g} "
                     f"after {solves} network solves (tol {tol:g}); raise solver.max_iterations or use "
                     f"implicit_solver = \"direct\"")
             if precond is None:
-                precond = self._preconditioner(C, slip)
+                precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt)
             target = tol * X_next / dt
             m = min(self.restart, max_iterations - solves)
-            delta, du, n_it = self._gmres(network, P, C, slip, precond, r, target, m, new_F, new_MF)
+            delta, du, n_it = self._gmres(network, P, C, slip, precond, r, target, m, new_F, new_L, new_Y, new_MF)
             solves += n_it
+            gmres_steps += n_it
             U = U + delta
             u = u - du
             F = F_pos - C @ U
             G = _fiber_velocity(P, u, F, slip)
             r = G - U
             X_next = np.linalg.norm(X + dt * G)
-        self._harvest(new_F, new_MF)
-        if new_F:
-            self._X_at[self.calls] = X.copy()
+        self._harvest(Q, new_F, new_L, new_Y, new_MF)
+        if precond is not None:
+            self._last_gmres = gmres_steps
+            if self._cache["gmres"] == np.inf:
+                self._cache["gmres"] = gmres_steps
         self._U_older, self._U_last = self._U_last, G.copy()
         self.solves += solves
         return Coupled(u, G, solves)
 
-    def _harvest(self, new_F, new_MF):
-        if new_F:
-            self._recycle(np.column_stack(new_F), np.column_stack(new_MF))
-
-    def _gmres(self, network, P, C, slip, precond, r0, target, m, new_F, new_MF):
+    def _gmres(self, network, P, C, slip, precond, r0, target, m, new_F, new_L, new_Y, new_MF):
         """Right-preconditioned GMRES on (I + (M + S) C) δ = r0 until ‖r0 − J δ‖ ≤ target.
 
         Returns δ, the matching change of the network velocity Σ cⱼ yⱼ, and the number of solves."""
@@ -225,9 +304,12 @@ class Krylov:
         for j in range(m):
             z = precond(Q[j])
             f = C @ z
-            y = network.solve(P.T @ f)
+            load = P.T @ f
+            y = network.solve(load)
             Mf = P @ y
             new_F.append(f)
+            new_L.append(load)
+            new_Y.append(y)
             new_MF.append(Mf)
             w = z + Mf + (slip * f if slip is not None else 0.0)
             Z[j] = z

@@ -166,7 +166,9 @@ def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
     assert auto.decided and auto.method_used in ("krylov", "direct")
     assert auto.cost["krylov"][1] == 2 and auto.cost["direct"][1] == 2
     again = pickle.loads(pickle.dumps(auto))
-    assert again.method_used == auto.method_used and again.krylov._V.shape == auto.krylov._V.shape
+    assert again.method_used == auto.method_used and again.krylov.kept == auto.krylov.kept > 0
+    k = auto.krylov.kept
+    assert np.array_equal(again.krylov._Y[:, :k], auto.krylov._Y[:, :k])
 
 
 def test_coupler_reads_the_scene_solver_keys():
@@ -207,25 +209,41 @@ def test_fpi_velocity_measure_is_the_authors_test_and_stricter():
         FPI("displacement")
 
 
-def test_krylov_starts_afresh_when_the_number_of_nodes_changes():
-    """After an ablation (or any change of the fiber set) the kept mobility pairs do not fit: a
-    fresh basis, and still the exact answer."""
+def test_krylov_keeps_its_store_when_the_number_of_nodes_changes():
+    """After an ablation (or any change of the fiber set) the kept network velocities y = A⁻¹ ℓ are
+    still exact (A does not change with the fibers): the store carries over, and the answer is
+    still exact."""
     k = Krylov()
+    kept = []
     for case in ("fd", "fd two fibers", "fd"):
         args, opts = pieces(CASES[case])
         ref = exact(args, opts)
         out = k(**args, **opts, tol=1e-10)
-        assert k._V.shape[0] == len(opts["X"])
+        kept.append(k.kept)
         err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
         assert err < 1e-9
+    assert kept[0] > 0 and kept[1] > kept[0] and kept[2] >= kept[1]  # nothing was thrown away
 
 
-def test_krylov_keeps_at_most_as_many_pairs_as_unknowns_over_many_steps():
-    """A short fiber (2N = 24 unknowns, below the basis rank) at a tight tolerance over many steps:
-    the kept basis stays orthonormal with at most 2N columns."""
+def test_krylov_store_stays_consistent_when_it_wraps_around():
+    """A small store (rank 10) over many steps at a tight tolerance: the slots are overwritten
+    oldest first, and the kept Gram matrix stays the energy Gram Yᵀ A Y of the kept velocities,
+    with the loads L = A Y."""
     s = scene([straight(n=12)])
-    k = Krylov()
+    k = Krylov(rank=10)
     _run(s, k, steps=40)
-    V = k._V
-    assert V.shape[1] <= V.shape[0] == 24
-    assert np.abs(V.T @ V - np.eye(V.shape[1])).max() < 1e-8
+    assert k.kept == 10 and k.solves > 40 + 10
+    A = femfib.build_model(s).network.operator
+    Y, L, G = k._Y, k._L, k._G
+    assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
+    assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
+
+
+def test_krylov_preconditioner_pickles_and_refactors_identically():
+    s = scene([straight(motion="slip", radius=0.003)])
+    k = Krylov()
+    _run(s, k, steps=6)
+    pre = k._cache["apply"]
+    x = np.random.default_rng(0).normal(size=pre.C.shape[0])
+    again = pickle.loads(pickle.dumps(pre))
+    assert np.array_equal(again(x), pre(x))
