@@ -1,6 +1,8 @@
 """The finite-difference reference solver: convergence, structure, symmetry, spreading."""
 
 import numpy as np
+
+import femfib
 import pytest
 
 import manufactured as ms
@@ -114,3 +116,17 @@ def test_point_outside_the_grid_is_refused():
     with pytest.raises(OutsideDomainError) as e:
         net.interpolation(np.array([[0.5, 0.5], [1.2, 0.5]]))
     assert e.value.index == 1
+
+
+def test_velocity_at_nodes_is_the_bilinear_sample_at_the_nodes():
+    """The output frames' node velocities (done by slicing) are the bilinear interpolation of
+    each component (sample), on a non-square grid with unequal spacings."""
+    s = femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
+                           "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
+                           "solver": {"method": "fd", "grid": 37}})
+    net = femfib.build_model(s).network
+    w = np.random.default_rng(0).standard_normal(net.n_dofs)
+    x, y = net.grid.nodes()
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    ref = net.sample(w, np.column_stack([X.ravel(), Y.ravel()])).reshape(len(x), len(y), 2)
+    assert np.abs(net.velocity_at_nodes(w) - ref).max() < 1e-12 * np.abs(ref).max()

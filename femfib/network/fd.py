@@ -230,10 +230,11 @@ class FDNetwork:
         return np.stack([0.5 * (u[1:, :] + u[:-1, :]), 0.5 * (v[:, 1:] + v[:, :-1])], axis=-1)
 
     def velocity_at_nodes(self, w: np.ndarray) -> np.ndarray:
-        """(Nx+1, Ny+1, 2) velocity at the grid nodes (for output files)."""
-        x, y = self.grid.nodes()
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        return self.sample(w, np.column_stack([X.ravel(), Y.ravel()])).reshape(len(x), len(y), 2)
+        """(Nx+1, Ny+1, 2) velocity at the grid nodes (for output files): :meth:`sample`'s bilinear
+        interpolation at the nodes, which on this grid is the mean of the two faces on either side
+        of a node (linear extrapolation from the last two at the edges), done by slicing."""
+        u, v = self.grid.split(w)
+        return np.stack([_faces_to_nodes(u, axis=1), _faces_to_nodes(v, axis=0)], axis=-1)
 
     def gradient_max(self, w: np.ndarray) -> float:
         """Max over cells of the Frobenius norm of ∇u (shear averaged from the four corner nodes)."""
@@ -248,6 +249,17 @@ class FDNetwork:
 
     def divergence(self, w: np.ndarray) -> np.ndarray:
         return (self._div @ w).reshape(self.grid.Nx, self.grid.Ny)
+
+
+def _faces_to_nodes(a: np.ndarray, axis: int) -> np.ndarray:
+    """Values at cell-face centres, n along `axis`, linearly interpolated to the n + 1 nodes
+    between and beyond them (linear extrapolation at the two ends)."""
+    a = np.moveaxis(a, axis, 0)
+    out = np.empty((a.shape[0] + 1,) + a.shape[1:])
+    out[1:-1] = 0.5 * (a[1:] + a[:-1])
+    out[0] = 1.5 * a[0] - 0.5 * a[1]
+    out[-1] = 1.5 * a[-1] - 0.5 * a[-2]
+    return np.moveaxis(out, 0, axis)
 
 
 def _average_to_u_faces(v: np.ndarray) -> np.ndarray:
