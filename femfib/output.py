@@ -10,6 +10,7 @@ so a crash never leaves a half-written file, and whatever was saved before a cra
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
@@ -17,6 +18,7 @@ import os
 import pickle
 import sys
 import time as _time
+import types
 from importlib import metadata
 from pathlib import Path
 
@@ -367,6 +369,33 @@ def prepare_folder(out: str | Path, scene: Scene, overwrite: bool = False) -> st
     return note
 
 
+#: zlib level of the VTU frames. meshio compresses with zlib's default (6); on femfib's float
+#: fields level 1 writes a frame in half the time at the same size (FD 128²: 25 → 13 ms, 660 →
+#: 669 KB), and frames are a large part of a long run's output time.
+VTU_ZLIB_LEVEL = 1
+
+
+@contextlib.contextmanager
+def _vtu_zlib_level(level: int = VTU_ZLIB_LEVEL):
+    """meshio's VTU writer compressing at `level` while inside (it calls its module's
+    ``zlib.compress(block)``; where a meshio version does not, nothing changes)."""
+    import zlib
+
+    try:
+        import meshio.vtu._vtu as vtu
+    except ImportError:  # pragma: no cover - a meshio without that module
+        yield
+        return
+    if getattr(vtu, "zlib", None) is not zlib:
+        yield
+        return
+    vtu.zlib = types.SimpleNamespace(compress=lambda block: zlib.compress(block, level))
+    try:
+        yield
+    finally:
+        vtu.zlib = zlib
+
+
 class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
@@ -406,7 +435,8 @@ class OutputFolder:
             pts, cells, pdata, cdata = _frame_fields_p2(self.model, state)
             name = f"fields_{self._frame:05d}.vtu"
             tmp = self.dir / f".{name}.tmp.vtu"
-            meshio.write_points_cells(tmp, pts, cells, point_data=pdata, cell_data=cdata)
+            with _vtu_zlib_level():
+                meshio.write_points_cells(tmp, pts, cells, point_data=pdata, cell_data=cdata)
             os.replace(tmp, self.dir / name)
             self._pvd.append((state.t, name, 0))
         if state.fibers:
@@ -418,8 +448,9 @@ class OutputFolder:
             fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
             vel = np.concatenate([_xyz(U) for U in state.U])
             tmp = self.dir / f".{name}.tmp.vtu"
-            meshio.write_points_cells(tmp, pts, [("line", lines)], point_data={"velocity": vel},
-                                      cell_data={"fiber": [fiber_id]})
+            with _vtu_zlib_level():
+                meshio.write_points_cells(tmp, pts, [("line", lines)], point_data={"velocity": vel},
+                                          cell_data={"fiber": [fiber_id]})
             os.replace(tmp, self.dir / name)
             self._pvd.append((state.t, name, 1))
         self._write_pvd()

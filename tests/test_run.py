@@ -105,3 +105,22 @@ def test_package_does_not_import_matplotlib():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
+
+
+def test_frames_written_at_the_fast_zlib_level_read_back_exactly(tmp_path):
+    import zlib
+
+    import meshio
+    import meshio.vtu._vtu as vtu
+
+    from femfib.output import _vtu_zlib_level
+
+    pts = np.random.default_rng(0).random((50, 3))
+    cells = [("triangle", np.array([[0, 1, 2], [2, 3, 4]]))]
+    vel = np.random.default_rng(1).standard_normal((50, 3))
+    with _vtu_zlib_level(1):
+        assert vtu.zlib is not zlib
+        meshio.write_points_cells(tmp_path / "a.vtu", pts, cells, point_data={"velocity": vel})
+    assert vtu.zlib is zlib  # restored
+    back = meshio.read(tmp_path / "a.vtu")
+    assert np.array_equal(back.points, pts) and np.array_equal(back.point_data["velocity"], vel)
