@@ -219,10 +219,11 @@ class Krylov:
     def _reused_preconditioner(self, network, P, C, slip, n2, dt):
         """The preconditioner built at an earlier call while it still works as it did when built
         (the last call needed at most one GMRES step more than the first call that used it) and
-        is at most ``reuse`` calls old, with the same dt (the dashpot may depend on it); else a fresh one. Building costs O(2N k²); the nodes move
+        is at most ``reuse`` calls old, with dt within 25 % of its own (the dashpot may depend on dt); else a
+        fresh one. Building costs O(2N k²); the nodes move
         little in a few steps, so an older one loses little."""
         c = self._cache
-        if (c is not None and c["n2"] == n2 and c["dt"] == dt and (slip is None) == (c["apply"].slip is None)
+        if (c is not None and c["n2"] == n2 and 0.8 <= dt / c["dt"] <= 1.25 and (slip is None) == (c["apply"].slip is None)
                 and self.calls - c["call"] < self.reuse and self._last_gmres <= c["gmres"] + 1):
             Q = np.asarray(P @ self._Y)[:, : self._filled] if self._filled else None
             return c["apply"], Q

@@ -135,7 +135,7 @@ def _build(scene: Scene) -> Model:
 def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
     """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder."""
     if rec.folder is not None:
-        rec.folder.snapshot = stepper.snapshot
+        rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # pickled at once
     rec.run.timings = stepper.timings  # wall time per phase of the loop
     rows = rec.run._rows
     if stepper.state is not None and rows and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t)):

@@ -190,12 +190,14 @@ class Stepper:
 
     # -- resumption --------------------------------------------------------------------------
 
-    def snapshot(self) -> Snapshot:
-        """A deep copy of the loop's state after the last state yielded."""
+    def snapshot(self, copy_state: bool = True) -> Snapshot:
+        """A deep copy of the loop's state after the last state yielded. ``copy_state=False``: the
+        live objects, for a caller that pickles them at once (a checkpoint), which copies anyway."""
         if self.state is None:
             raise RuntimeError("no state yet: iterate the stepper first")
-        return copy.deepcopy(Snapshot(self.state, self.scheme, set(self.applied), self.h, self.m_ref, self.t_ref,
-                                      self.accepted, self.rejected))
+        snap = Snapshot(self.state, self.scheme, set(self.applied), self.h, self.m_ref, self.t_ref,
+                        self.accepted, self.rejected)
+        return copy.deepcopy(snap) if copy_state else snap
 
     # -- pieces of one step ------------------------------------------------------------------
 
