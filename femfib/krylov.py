@@ -143,6 +143,7 @@ class Krylov:
         self._L = None  # (n_dofs, capacity): their loads ℓ = A y
         self._G = None  # (capacity, capacity): their energy Gram yᵢᵀ A yⱼ
         self._filled = 0  # slots in use
+        self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self._U_last = None
         self._U_older = None
@@ -155,11 +156,13 @@ class Krylov:
         return self._filled
 
     def __getstate__(self):
+        self._flush()
         state = dict(self.__dict__)
         if self._Y is not None:  # only the filled slots (the store is preallocated)
             state["_Y"] = self._Y[:, : self._filled].copy()
             state["_L"] = self._L[:, : self._filled].copy()
             state["_G"] = self._G[: self._filled, : self._filled].copy()
+            state["_buf_Y"] = state["_buf_L"] = None  # empty after the flush
         return state
 
     def __setstate__(self, state):
@@ -178,7 +181,8 @@ class Krylov:
             self._Y = np.zeros((n_dofs, cap))
             self._L = np.zeros((n_dofs, cap))
             self._G = np.zeros((cap, cap))
-            self._filled, self._next = 0, 0
+            self._buf_Y, self._buf_L = np.zeros((n_dofs, self.FLUSH)), np.zeros((n_dofs, self.FLUSH))
+            self._filled, self._next, self._pending = 0, 0, []
         return self._Y
 
     def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
@@ -198,9 +202,35 @@ class Krylov:
             self._G[:k, slots] = cross.T
         nn = F.T @ MF
         self._G[np.ix_(slots, slots)] = 0.5 * (nn + nn.T)
-        Y[:, slots] = np.column_stack(new_Y)  # consecutive slots: a block write, not column by column
-        self._L[:, slots] = np.column_stack(new_L)
+        for s_, y, l in zip(slots.tolist(), new_Y, new_L):
+            if len(self._pending) == self.FLUSH:
+                self._flush()
+            c = len(self._pending)
+            self._buf_Y[:, c], self._buf_L[:, c] = y, l
+            self._pending.append((s_, c))
         self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
+
+    #: harvested columns are written into the (n_dofs × rank) store this many at a time: a write
+    #: touches every row of the store, whatever the number of columns
+    FLUSH = 16
+
+    def _flush(self):
+        if self._pending:
+            slots = [s for s, _ in self._pending]
+            cols = [c for _, c in self._pending]
+            self._Y[:, slots] = self._buf_Y[:, cols]
+            self._L[:, slots] = self._buf_L[:, cols]
+            self._pending = []
+
+    def _at_nodes(self, P, which):
+        """P Y (which = "Y") or P L ("L") for the kept columns, pending ones included."""
+        k = self._filled
+        out = np.asarray(P @ (self._Y if which == "Y" else self._L))[:, :k]
+        if self._pending:
+            last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
+            buf = self._buf_Y if which == "Y" else self._buf_L
+            out[:, list(last)] = np.asarray(P @ buf)[:, list(last.values())]
+        return out
 
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
@@ -209,8 +239,8 @@ class Krylov:
         E = (P @ PT).tocsr()
         F = (P @ (network.operator @ PT)).tocsr()
         k = self._filled
-        Q = np.asarray(P @ self._Y)[:, :k] if k else np.zeros((P.shape[0], 0))
-        H = np.asarray(P @ self._L)[:, :k] if k else Q  # the shapes against the kept velocities: P A Y
+        Q = self._at_nodes(P, "Y") if k else np.zeros((P.shape[0], 0))
+        H = self._at_nodes(P, "L") if k else Q  # the shapes against the kept velocities: P A Y
         if not k:
             return _Preconditioner(E, F, C, slip, Q, Q, np.zeros((0, 0))), None
         sel = _independent(self._G[:k, :k])
@@ -225,7 +255,7 @@ class Krylov:
         c = self._cache
         if (c is not None and c["n2"] == n2 and 0.8 <= dt / c["dt"] <= 1.25 and (slip is None) == (c["apply"].slip is None)
                 and self.calls - c["call"] < self.reuse and self._last_gmres <= c["gmres"] + 1):
-            Q = np.asarray(P @ self._Y)[:, : self._filled] if self._filled else None
+            Q = self._at_nodes(P, "Y") if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)
         self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": np.inf}

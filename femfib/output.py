@@ -141,18 +141,24 @@ class Run:
 # ----------------------------------------------------------------------------- files
 
 
-def _atomic_write_bytes(path: Path, data: bytes):
+def _atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
+    """Write `path` whole or not at all (a temporary file renamed over it); ``durable``: on disk
+    (fsync) before the rename — not needed for files rewritten at every frame from state the
+    checkpoint keeps (the .pvd index)."""
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "wb") as fh:
         fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
+        if durable:
+            fh.flush()
+            os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
 def _atomic_savez(path: Path, **arrays):
+    """An .npz written atomically, uncompressed (float fields hardly compress, and it is
+    rewritten at every checkpoint)."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    np.savez(buf, **arrays)
     _atomic_write_bytes(path, buf.getvalue())
 
 
@@ -463,7 +469,7 @@ class OutputFolder:
         rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in self._pvd)
         xml = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                f"{rows}\n  </Collection>\n</VTKFile>\n")
-        _atomic_write_bytes(self.dir / "fields.pvd", xml.encode())
+        _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}

@@ -233,6 +233,7 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     k = Krylov(rank=10)
     _run(s, k, steps=40)
     assert k.kept == 10 and k.solves > 40 + 10
+    k._flush()  # the newest columns may still wait to be written into the store
     A = femfib.build_model(s).network.operator
     Y, L, G = k._Y, k._L, k._G
     assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
