@@ -10,6 +10,8 @@ so a crash never leaves a half-written file, and whatever was saved before a cra
 
 from __future__ import annotations
 
+import collections
+import concurrent.futures
 import contextlib
 import csv
 import io
@@ -402,6 +404,50 @@ def _vtu_zlib_level(level: int = VTU_ZLIB_LEVEL):
         vtu.zlib = zlib
 
 
+def _own(data: dict) -> dict:
+    """Copies of a frame's arrays (the writer thread must not see them change)."""
+    return {k: np.array(v) for k, v in data.items()}
+
+
+def _write_vtu(folder: Path, name: str, pts, cells, point_data, cell_data):
+    import meshio
+
+    tmp = folder / f".{name}.tmp.vtu"
+    with _vtu_zlib_level():
+        meshio.write_points_cells(tmp, pts, cells, point_data=point_data, cell_data=cell_data)
+    os.replace(tmp, folder / name)
+
+
+class _FrameWriter:
+    """Writes frame files in one background thread, in the order given, so that compressing a
+    frame overlaps the next steps (zlib works outside the interpreter lock). At most ``depth``
+    writes wait; an error in a write is raised in the caller's thread at the next call."""
+
+    def __init__(self, depth: int = 6):
+        self.depth = depth
+        self._pool = None
+        self._jobs: collections.deque = collections.deque()
+
+    def submit(self, fn, *args):
+        if self._pool is None:
+            self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="femfib-frames")
+        while self._jobs and (self._jobs[0].done() or len(self._jobs) >= self.depth):
+            self._jobs.popleft().result()
+        self._jobs.append(self._pool.submit(fn, *args))
+
+    def drain(self):
+        while self._jobs:
+            self._jobs.popleft().result()
+
+    def close(self):
+        try:
+            self.drain()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
+
+
 class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
@@ -411,9 +457,13 @@ class OutputFolder:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
         # a checkpoint (and fibers.npz) at the first saved frame, then every checkpoint_every frames
-        # or checkpoint_seconds of wall time, whichever comes first, and at the end
+        # (but not within checkpoint_min_seconds of the last: cheap frames do not make a run spend
+        # its time checkpointing) or checkpoint_seconds of wall time, whichever comes first, and at
+        # the end
         self.checkpoint_every = checkpoint_every
         self.checkpoint_seconds = checkpoint_seconds
+        self.checkpoint_min_seconds = min(5.0, checkpoint_seconds)
+        self._frames = _FrameWriter()
         self._last_checkpoint = -math.inf
         self.columns = series_columns(scene)
         self._pvd: list[tuple[float, str, int]] = []
@@ -433,17 +483,13 @@ class OutputFolder:
         _atomic_write_bytes(self.dir / "status.txt", (text.rstrip() + "\n").encode())
 
     def write(self, state: State, row: dict, run: Run):
-        import meshio
-
         self._writer.writerow({k: row[k] for k in self.columns})
         self._csv.flush()
         if self.model.network is not None:
             pts, cells, pdata, cdata = _frame_fields_p2(self.model, state)
             name = f"fields_{self._frame:05d}.vtu"
-            tmp = self.dir / f".{name}.tmp.vtu"
-            with _vtu_zlib_level():
-                meshio.write_points_cells(tmp, pts, cells, point_data=pdata, cell_data=cdata)
-            os.replace(tmp, self.dir / name)
+            self._frames.submit(_write_vtu, self.dir, name, pts, cells, _own(pdata),
+                                {k: [np.array(a) for a in v] for k, v in cdata.items()})
             self._pvd.append((state.t, name, 0))
         if state.fibers:
             name = f"fibers_{self._frame:05d}.vtu"
@@ -453,25 +499,25 @@ class OutputFolder:
                                     for a, b in zip(offsets[:-1], offsets[1:])])
             fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
             vel = np.concatenate([_xyz(U) for U in state.U])
-            tmp = self.dir / f".{name}.tmp.vtu"
-            with _vtu_zlib_level():
-                meshio.write_points_cells(tmp, pts, [("line", lines)], point_data={"velocity": vel},
-                                          cell_data={"fiber": [fiber_id]})
-            os.replace(tmp, self.dir / name)
+            self._frames.submit(_write_vtu, self.dir, name, pts, [("line", lines)], {"velocity": vel},
+                                {"fiber": [fiber_id]})
             self._pvd.append((state.t, name, 1))
-        self._write_pvd()
+        self._frames.submit(self._write_pvd, list(self._pvd))
         self._frame += 1
-        if (self._frame == 1 or self._frame % self.checkpoint_every == 0
-                or _time.monotonic() - self._last_checkpoint >= self.checkpoint_seconds):
+        since = _time.monotonic() - self._last_checkpoint
+        if (self._frame == 1 or since >= self.checkpoint_seconds
+                or (self._frame % self.checkpoint_every == 0 and since >= self.checkpoint_min_seconds)):
             self.checkpoint(state, run)
 
-    def _write_pvd(self):
-        rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in self._pvd)
+    def _write_pvd(self, entries=None):
+        entries = self._pvd if entries is None else entries
+        rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in entries)
         xml = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                f"{rows}\n  </Collection>\n</VTKFile>\n")
         _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
+        self._frames.drain()  # the frames (and .pvd) the checkpoint counts are on disk first
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
             arrays["velocity"] = state.u
@@ -525,6 +571,7 @@ class OutputFolder:
 
     def close(self, state: State | None, run: Run, status: str, checkpoint: bool = True):
         try:
+            self._frames.close()
             if state is not None and checkpoint:
                 self.checkpoint(state, run)
             else:

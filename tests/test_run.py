@@ -124,3 +124,20 @@ def test_frames_written_at_the_fast_zlib_level_read_back_exactly(tmp_path):
     assert vtu.zlib is zlib  # restored
     back = meshio.read(tmp_path / "a.vtu")
     assert np.array_equal(back.points, pts) and np.array_equal(back.point_data["velocity"], vel)
+
+
+def test_frame_writer_keeps_order_and_raises_a_failed_write_in_the_caller():
+    from femfib.output import _FrameWriter
+
+    w, done = _FrameWriter(depth=2), []
+    for i in range(5):
+        w.submit(done.append, i)
+    w.drain()
+    assert done == [0, 1, 2, 3, 4]
+
+    def fail():
+        raise OSError("disk full")
+    w.submit(fail)
+    with pytest.raises(OSError, match="disk full"):
+        w.drain()
+    w.close()
