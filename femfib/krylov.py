@@ -135,14 +135,15 @@ class Krylov:
     method_used = "krylov"
 
     def __init__(self, tol: float = 1e-5, rank: int = 200, restart: int = 60, memory: float = 4e8,
-                 reuse: int = 5):
-        self.tol, self.rank, self.restart, self.memory, self.reuse = tol, rank, restart, memory, reuse
+                 reuse: int = 50, rebuild_cost: float = 3.0):
+        self.tol, self.rank, self.restart, self.memory = tol, rank, restart, memory
+        self.reuse, self.rebuild_cost = reuse, rebuild_cost
         self._cache = None  # the last preconditioner built, and when
-        self._last_gmres = 0  # GMRES steps the last call took
         self._Y = None  # (n_dofs, capacity): kept network velocities y = A⁻¹ ℓ (slot order)
         self._L = None  # (n_dofs, capacity): their loads ℓ = A y
         self._G = None  # (capacity, capacity): their energy Gram yᵢᵀ A yⱼ
         self._filled = 0  # slots in use
+        self._harvested = 0  # columns harvested, all calls together
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self._U_last = None
@@ -209,6 +210,7 @@ class Krylov:
             self._buf_Y[:, c], self._buf_L[:, c] = y, l
             self._pending.append((s_, c))
         self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
+        self._harvested += m
 
     #: harvested columns are written into the (n_dofs × rank) store this many at a time: a write
     #: touches every row of the store, whatever the number of columns
@@ -247,18 +249,23 @@ class Krylov:
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
     def _reused_preconditioner(self, network, P, C, slip, n2, dt):
-        """The preconditioner built at an earlier call while it still works as it did when built
-        (the last call needed at most one GMRES step more than the first call that used it) and
-        is at most ``reuse`` calls old, with dt within 25 % of its own (the dashpot may depend on dt); else a
-        fresh one. Building costs O(2N k²); the nodes move
-        little in a few steps, so an older one loses little."""
+        """The preconditioner built at an earlier call, or a fresh one. A build costs about
+        ``rebuild_cost`` network solves' worth (O(2N k²)); an old preconditioner costs the GMRES
+        steps its calls take beyond the fewest any of them took. It is rebuilt once those extra
+        steps add up to a build (so neither cost can exceed the other by more than one build),
+        once ``FLUSH`` new columns are kept that it does not use, when dt has changed by more
+        than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
+        ``reuse`` calls."""
         c = self._cache
-        if (c is not None and c["n2"] == n2 and 0.8 <= dt / c["dt"] <= 1.25 and (slip is None) == (c["apply"].slip is None)
-                and self.calls - c["call"] < self.reuse and self._last_gmres <= c["gmres"] + 1):
+        if (c is not None and c["n2"] == n2 and 0.5 <= dt / c["dt"] <= 2.0
+                and (slip is None) == (c["apply"].slip is None)
+                and self.calls - c["call"] < self.reuse and c["extra"] < self.rebuild_cost
+                and self._harvested - c["harvested"] < self.FLUSH):
             Q = self._at_nodes(P, "Y") if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)
-        self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": np.inf}
+        self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": None, "extra": 0,
+                       "harvested": self._harvested}
         return apply, Q
 
     # -- the coupling --------------------------------------------------------------------------
@@ -310,9 +317,9 @@ class Krylov:
             X_next = np.linalg.norm(X + dt * G)
         self._harvest(Q, new_F, new_L, new_Y, new_MF)
         if precond is not None:
-            self._last_gmres = gmres_steps
-            if self._cache["gmres"] == np.inf:
-                self._cache["gmres"] = gmres_steps
+            c = self._cache
+            c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
+            c["extra"] += gmres_steps - c["gmres"]
         self._U_older, self._U_last = self._U_last, G.copy()
         self.solves += solves
         return Coupled(u, G, solves)

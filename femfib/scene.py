@@ -464,9 +464,10 @@ class Event:
             _fail("event", "an event needs an action (ablate = { fiber, after_node })")
 
 
-#: the default tolerance of the adaptive step; on the flagship (FD 128²) it gives the cut piece's final
-#: length to 0.004 % and its τ_L to 1.2 % of the fixed dt = 1e-3 run (studies/bench_flagship.py)
-ADAPTIVE_TOL = 1e-4
+#: the default tolerance of the adaptive step, chosen on the flagship (FD 128², studies/bench_flagship.py
+#: --work-precision): at 1e-4 the cut piece's τ_L came out 1.1–1.2 % above the fixed dt = 1e-3 run's
+#: (first order: the error goes as tol^½), at 5e-5 within 1 %; its final length within 0.02 % at both
+ADAPTIVE_TOL = 5e-5
 
 
 @dataclass(frozen=True)

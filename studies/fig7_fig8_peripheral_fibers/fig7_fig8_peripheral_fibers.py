@@ -28,6 +28,7 @@ import numpy as np
 
 import femfib
 from femfib.analysis import exponential_fit
+from femfib.scene import ADAPTIVE_TOL
 
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
@@ -75,7 +76,7 @@ PRESETS = {
                      passive_cut=0.2, fit_delay=1.0, save_every=0.1, coupling="implicit", stiff_forces="implicit"),
     "paper": Preset(),
     # the paper's scene with femfib's error-controlled step (implicit coupling and stiff forces)
-    "adaptive": Preset(coupling="implicit", stiff_forces="implicit", adaptive=1e-4),
+    "adaptive": Preset(coupling="implicit", stiff_forces="implicit", adaptive=ADAPTIVE_TOL),
 }
 
 
