@@ -253,11 +253,12 @@ class AutoImplicit:
         self.solve_flops = None  # flops of one network solve
         self.n_unknowns = 0
         self._calls = 0
+        self.expected_calls = None  # calls the run will make, when known (a fixed-step run sets it)
 
     def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
         """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""
         if method is self.direct:
-            refreshes, lu = before
+            refreshes, lu, _ = before
             w = out.iterations * 2.0 * n * n  # Newton corrections / matrix–vector work per solve
             if self.direct.refreshes > refreshes:  # a fresh mobility: M = P Z and a dense solve
                 w += 2.0 * nnz_P * n + (2.0 / 3.0) * n**3
@@ -265,16 +266,20 @@ class AutoImplicit:
                 w += (2.0 / 3.0) * n**3
             return w
         k = self.krylov.kept
-        # per GMRES vector: the low-rank preconditioner (V, W products) and the Arnoldi step;
-        # per call: the basis' re-orthonormalisation
-        return out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart)) + 4.0 * n * k * k
+        # per call: the kept columns at the nodes (P Y); per GMRES vector: the preconditioner's
+        # Schur correction and the Arnoldi step; per preconditioner build: its Schur complement
+        # (two n × k × k products) and LU
+        w = 2.0 * nnz_P * k + out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart))
+        if self.krylov.builds > before[2]:
+            w += 4.0 * n * k * k + (2.0 / 3.0) * k**3
+        return w
 
     def __call__(self, network, base, P, F_pos, C, U_prev, **options):
         if self.solve_flops is None:
             self.solve_flops = _solve_flops(network)
         name = self.method_used
         method = self.krylov if name == "krylov" else self.direct
-        before = (self.direct.refreshes, self.direct._J)
+        before = (self.direct.refreshes, self.direct._J, self.krylov.builds)
         out = method(network, base, P, F_pos, C, U_prev, **options)
         n = len(F_pos)
         work = out.iterations + self._dense_work(method, n, before, out, P.nnz) / (DENSE_SPEEDUP * self.solve_flops)
@@ -294,7 +299,11 @@ class AutoImplicit:
         if self.method_used == "krylov" and k[1] >= self.trial:
             n = self.n_unknowns
             direct_setup = (n + 1) + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
-            if direct_setup > self.horizon * k[0]:
+            # the direct solver could at best take one solve a step: what it could win back over the
+            # calls left (when the run says how many), or over `horizon` trials' worth of work
+            left = None if self.expected_calls is None else self.expected_calls - self._calls
+            gain = self.horizon * k[0] if left is None else left * max(k[0] / k[1] - 1.0, 0.0)
+            if direct_setup > gain:
                 self.decided = True  # the direct solver's set-up alone would cost more than it could win back
             else:
                 self.method_used = "direct"

@@ -144,6 +144,7 @@ class Krylov:
         self._G = None  # (capacity, capacity): their energy Gram yᵢᵀ A yⱼ
         self._filled = 0  # slots in use
         self._harvested = 0  # columns harvested, all calls together
+        self.builds = 0  # preconditioners built, all calls together
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self._U_last = None
@@ -237,6 +238,7 @@ class Krylov:
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
         there) for the harvest."""
+        self.builds += 1
         PT = P.T.tocsc()
         E = (P @ PT).tocsr()
         F = (P @ (network.operator @ PT)).tocsr()

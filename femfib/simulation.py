@@ -178,6 +178,8 @@ class Stepper:
             # dense mobility of 3N fiber unknowns costs 3N + 1 network solves to set up
             auto3d = scene.dimension == 3 and scene.solver.implicit_solver == "auto"
             self.scheme = coupler(scene.solver, implicit_solver="krylov" if auto3d else None)
+            if hasattr(self.scheme, "expected_calls") and self.adaptive is None:
+                self.scheme.expected_calls = scene.time.n_steps + 1  # the set-up at t = 0 and one per step
             self.applied: set[int] = set()
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0

@@ -214,9 +214,7 @@ def part4(grid=100):
 
 
 class scene_solver_keys:
-    """Run femfib.steps with the coupler the scene's solver keys choose (solver.implicit_solver,
-    solver.tol_measure): femfib.simulation builds it from the coupling name alone until it passes
-    the scene's Solver to femfib.coupling.coupler. Keeps the coupler in ``.used``."""
+    """Run femfib.steps keeping the coupler it builds (from the scene's solver keys) in ``.used``."""
 
     def __init__(self, s):
         self.s, self.used = s, None
@@ -227,8 +225,8 @@ class scene_solver_keys:
 
         self._orig = sim.coupler
 
-        def make(name):
-            self.used = coupler(self.s.solver)
+        def make(solver, **kw):
+            self.used = coupler(solver, **kw)
             return self.used
         sim.coupler = make
         return self
