@@ -97,6 +97,11 @@ def fiber_names(scene: Scene) -> list[str]:
 #: under adaptive steps, the coupling's own error in the fiber positions (per node, rms) is held
 #: to this fraction of the step's error tolerance, so that it does not pollute the estimate
 COUPLING_FRACTION = 0.1
+#: after a rejected adaptive step the coupling tolerance is multiplied by COUPLING_BOOST_STEP (down to
+#: COUPLING_BOOST_MIN of its value), and doubled back after each accepted one: a step whose estimate
+#: is dominated by the coupling's error (concentrated on a few nodes) is then not retried forever
+COUPLING_BOOST_STEP = 0.3
+COUPLING_BOOST_MIN = 1e-4
 
 # θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
@@ -134,6 +139,7 @@ class Snapshot:
     t_ref: float
     accepted: int = 0
     rejected: int = 0
+    coupling_boost: float = 1.0  # the adaptive loop's present tightening of the coupling tolerance
 
 
 def _outside(e: OutsideDomainError, fibers) -> OutsideDomainError:
@@ -184,11 +190,13 @@ class Stepper:
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0
             self.accepted = self.rejected = 0
+            self.coupling_boost = 1.0
         else:
             snap = copy.deepcopy(resume)
             self.state, self.scheme, self.applied = snap.state, snap.scheme, snap.applied
             self.h, self.m_ref, self.t_ref = snap.h, snap.m_ref, snap.t_ref
             self.accepted, self.rejected = snap.accepted, snap.rejected
+            self.coupling_boost = getattr(snap, "coupling_boost", 1.0)
 
     # -- resumption --------------------------------------------------------------------------
 
@@ -198,7 +206,7 @@ class Stepper:
         if self.state is None:
             raise RuntimeError("no state yet: iterate the stepper first")
         snap = Snapshot(self.state, self.scheme, set(self.applied), self.h, self.m_ref, self.t_ref,
-                        self.accepted, self.rejected)
+                        self.accepted, self.rejected, self.coupling_boost)
         return copy.deepcopy(snap) if copy_state else snap
 
     # -- pieces of one step ------------------------------------------------------------------
@@ -230,7 +238,7 @@ class Stepper:
             # the coupling's error in Xⁿ⁺¹ per node (root mean square; its test is on ‖ΔX‖₂/‖X‖₂)
             # at most COUPLING_FRACTION of the step's tolerance tol·ℓ
             rms = float(np.linalg.norm(X)) / math.sqrt(max(X.size, 1))
-            tol = min(tol, COUPLING_FRACTION * self.adaptive.tol * self._length / max(rms, 1e-300))
+            tol = min(tol, self.coupling_boost * COUPLING_FRACTION * self.adaptive.tol * self._length / max(rms, 1e-300))
         return tol
 
     def _velocity(self, m, fibers, U_prev, dt):
@@ -459,8 +467,13 @@ class Stepper:
                         f"even at dt_min = {dt_min:g} (estimated error {err:.3g} × tol); raise tol or lower dt_min",
                         self.state)
                 self.h = max(dt_min, h * max(0.25, 0.9 / math.sqrt(err)))
+                # the coupling's error in ΔU does not shrink with h (its test is on dt‖ΔU‖, and the
+                # per-node tolerance assumes the error spread over the nodes): tighten it on every
+                # rejection, relax it again on acceptance
+                self.coupling_boost = max(COUPLING_BOOST_MIN, COUPLING_BOOST_STEP * self.coupling_boost)
                 continue
             self.accepted += 1
+            self.coupling_boost = min(1.0, 2.0 * self.coupling_boost)
             state.rejected, wasted = self.rejected, 0
             self.h = tm.dt if done else self._next_step(h, err, lands)
             h_solved = h

@@ -134,3 +134,21 @@ def test_fixed_step_is_unchanged_by_the_stepper():
     tau, _, _ = exponential_fit(run.series["time"], run.series["length:f"])
     assert abs(tau / TAU - 1) < 0.006
     assert np.all(run.series["dt"] == 1e-3)
+
+
+def test_a_rejected_step_tightens_the_coupling_and_acceptance_relaxes_it():
+    """The coupling's own error in ΔU does not shrink with the step: after each rejection the
+    coupling tolerance is tightened (×0.3), after each accepted step relaxed (×2, up to 1)."""
+    from femfib import simulation as sim
+
+    s = femfib.load_scene(network_scene({"tol": 1e-5}, end=0.1, dt=0.05, cut=0.5))
+    stepper = Stepper(s, femfib.build_model(s))
+    boosts = []
+    for state in stepper:
+        boosts.append((state.step, state.rejected, stepper.coupling_boost))
+    assert stepper.rejected > 0  # the first step (dt = 0.05) is far too long for tol 1e-5
+    # after the first accepted step the boost is what the rejections and acceptances before it made
+    first = next(b for b in boosts if b[0] == 1)
+    expected = min(1.0, 2.0 * max(sim.COUPLING_BOOST_MIN, sim.COUPLING_BOOST_STEP ** first[1]))
+    assert first[2] == pytest.approx(expected)
+    assert boosts[-1][2] == 1.0  # relaxed again
