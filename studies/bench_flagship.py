@@ -221,11 +221,7 @@ def table(rows):
 
 
 def work_precision(quick: bool):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """Run the fixed steps and the tolerances, write work_precision.csv and draw the chart."""
     fixed = [_run_child("fd-fixed", quick, dt=dt) for dt in ((4e-3, 2e-3, 1e-3) if not quick else (2e-3, 1e-3))]
     adaptive = [_run_child("fd-adaptive", quick, tol=tol) for tol in (1e-3, 3e-4, 1e-4, 5e-5, 3e-5, 1e-5)]
     ref = [r for r in fixed if "error" not in r and r["dt"] == 1e-3][0]
@@ -234,32 +230,60 @@ def work_precision(quick: bool):
     for r in fixed + adaptive:
         if "error" in r:
             print(f"{r['config']}: FAILED {r['error']}")
+            rows.append({"config": r["config"], "dt": r.get("dt"), "tol": r.get("tol"), "failed": r["error"]})
             continue
         rows.append({k: r.get(k) for k in ("config", "dt", "tol", "total_wall", "cpu_s", "steps", "tau_L", "final_length")})
         rows[-1]["tau_L_rel_diff"] = r["tau_L"] / ref["tau_L"] - 1
         rows[-1]["final_length_rel_diff"] = r["final_length"] / ref["final_length"] - 1
     from studies.common import write_csv
 
-    write_csv(OUT / ("work_precision_quick.csv" if quick else "work_precision.csv"), rows)
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for key, a in (("tau_L", ax[0]), ("final_length", ax[1])):
-        for kind, marker in (("fd-fixed", "o-"), ("fd-adaptive", "s-")):
-            rr = [r for r in rows if r["config"] == kind]
-            a.plot([r["cpu_s"] for r in rr], [r[key] for r in rr], marker, label=kind)
-            for r in rr:
-                a.annotate(f"dt {r['dt']:g}" if kind == "fd-fixed" else f"tol {r['tol']:g}",
-                           (r["cpu_s"], r[key]), fontsize=7)
-        a.axhspan(ref[key] * 0.99, ref[key] * 1.01, color="0.9", label="±1 % of dt = 1e-3")
-        a.set_xscale("log")
-        a.set_xlabel("CPU time of the whole flagship (s; wall time on a quiet machine)")
-        a.set_ylabel(key)
-        a.legend(fontsize=8)
-    fig.suptitle("Flagship (FD 128²): cut piece's τ_L and final length against wall time")
-    fig.tight_layout()
-    fig.savefig(OUT / ("work_precision_quick.png" if quick else "work_precision.png"), dpi=110)
-    print(f"wrote {OUT}")
+    name = "work_precision_quick" if quick else "work_precision"
+    write_csv(OUT / f"{name}.csv", rows)
+    plot_work_precision(OUT / f"{name}.csv")
     for r in rows:
         print(r)
+
+
+def plot_work_precision(csv_path: Path):
+    """The chart of a work_precision CSV: the cut piece's τ_L and final length against the wall time of
+    the whole flagship, fixed step and adaptive; failed runs are named in the title."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    with open(csv_path) as fh:
+        rows = list(csv.DictReader(fh))
+    num = lambda v: float(v) if v not in ("", None) else None
+    ok = [r for r in rows if not r.get("failed")]
+    failed = [r for r in rows if r.get("failed")]
+    ref = [r for r in ok if r["config"] == "fd-fixed" and num(r["dt"]) == 1e-3][0]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for key, a in (("tau_L", ax[0]), ("final_length", ax[1])):
+        for kind, marker in (("fd-fixed", "o-"), ("fd-adaptive", "s-")):
+            rr = [r for r in ok if r["config"] == kind]
+            a.plot([num(r["total_wall"]) for r in rr], [num(r[key]) for r in rr], marker, label=kind)
+            for r in rr:
+                a.annotate(f"dt {num(r['dt']):g}" if kind == "fd-fixed" else f"tol {num(r['tol']):g}",
+                           (num(r["total_wall"]), num(r[key])), fontsize=7)
+        v = num(ref[key])
+        a.axhspan(v * 0.99, v * 1.01, color="0.9", label="±1 % of dt = 1e-3")
+        a.set_xscale("log")
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        a.set_xlabel("wall time of the whole flagship (s)")
+        a.set_ylabel(key)
+        a.legend(fontsize=8)
+    title = "Flagship (FD 128²): cut piece's τ_L and final length against wall time"
+    if failed:
+        title += "\nfailed: " + ", ".join(f"{r['config']} dt {num(r['dt']):g}" for r in failed) + \
+                 " (explicit stiff forces: nodes leave the domain)"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(csv_path.with_suffix(".png"), dpi=110)
+    print(f"wrote {csv_path.with_suffix('.png')}")
 
 
 def main(argv=None):
@@ -268,6 +292,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="pre-run and cut at t = 3, end at 8")
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
     ap.add_argument("--work-precision", action="store_true")
+    ap.add_argument("--replot", action="store_true", help="redraw the work-precision chart from its CSV")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
@@ -277,6 +302,9 @@ def main(argv=None):
         return
     if args.split:
         _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())
+        return
+    if args.replot:
+        plot_work_precision(OUT / ("work_precision_quick.csv" if args.quick else "work_precision.csv"))
         return
     if args.work_precision:
         work_precision(args.quick)
