@@ -183,7 +183,8 @@ class Krylov:
             self._Y = np.zeros((n_dofs, cap))
             self._L = np.zeros((n_dofs, cap))
             self._G = np.zeros((cap, cap))
-            self._buf_Y, self._buf_L = np.zeros((n_dofs, self.FLUSH)), np.zeros((n_dofs, self.FLUSH))
+            # pending columns as rows (a harvest writes contiguous memory)
+            self._buf_Y, self._buf_L = np.zeros((self.FLUSH, n_dofs)), np.zeros((self.FLUSH, n_dofs))
             self._filled, self._next, self._pending = 0, 0, []
         return self._Y
 
@@ -208,7 +209,7 @@ class Krylov:
             if len(self._pending) == self.FLUSH:
                 self._flush()
             c = len(self._pending)
-            self._buf_Y[:, c], self._buf_L[:, c] = y, l
+            self._buf_Y[c], self._buf_L[c] = y, l
             self._pending.append((s_, c))
         self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
         self._harvested += m
@@ -218,12 +219,17 @@ class Krylov:
     FLUSH = 16
 
     def _flush(self):
-        if self._pending:
-            slots = [s for s, _ in self._pending]
-            cols = [c for _, c in self._pending]
-            self._Y[:, slots] = self._buf_Y[:, cols]
-            self._L[:, slots] = self._buf_L[:, cols]
-            self._pending = []
+        """Write the pending columns into the store: runs of consecutive slots as blocks."""
+        i, pend = 0, self._pending
+        while i < len(pend):
+            j = i + 1
+            while j < len(pend) and pend[j][0] == pend[j - 1][0] + 1 and pend[j][1] == pend[j - 1][1] + 1:
+                j += 1
+            (s0, c0), r = pend[i], j - i
+            self._Y[:, s0:s0 + r] = self._buf_Y[c0:c0 + r].T
+            self._L[:, s0:s0 + r] = self._buf_L[c0:c0 + r].T
+            i = j
+        self._pending = []
 
     def _at_nodes(self, P, which):
         """P Y (which = "Y") or P L ("L") for the kept columns, pending ones included."""
@@ -232,7 +238,7 @@ class Krylov:
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
             buf = self._buf_Y if which == "Y" else self._buf_L
-            out[:, list(last)] = np.asarray(P @ buf)[:, list(last.values())]
+            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
         return out
 
     def _preconditioner(self, network, P, C, slip):

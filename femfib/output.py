@@ -457,12 +457,12 @@ class OutputFolder:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
         # a checkpoint (and fibers.npz) at the first saved frame, then every checkpoint_every frames
-        # (but not within checkpoint_min_seconds of the last: cheap frames do not make a run spend
+        # (but not within a third of checkpoint_seconds of the last: cheap frames do not make a run spend
         # its time checkpointing) or checkpoint_seconds of wall time, whichever comes first, and at
         # the end
         self.checkpoint_every = checkpoint_every
         self.checkpoint_seconds = checkpoint_seconds
-        self.checkpoint_min_seconds = min(5.0, checkpoint_seconds)
+        self.checkpoint_min_seconds = checkpoint_seconds / 3.0
         self._frames = _FrameWriter()
         self._last_checkpoint = -math.inf
         self.columns = series_columns(scene)
