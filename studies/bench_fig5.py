@@ -1,0 +1,63 @@
+"""Benchmark: the paper's Fig 5 edge-fiber run (200 steps of dt = 1e-3 to t = 0.2, FD 101², the
+fiber from (0.125, 0.1) to (0.875, 0.1), K_E = 2, ξ = 0.018, F_s = 0.5, v0 = 15, passive network)
+against the authors' own code.
+
+The authors' MATLAB code (mariyasavinov/ContractileStressFibers), configured for this run and run
+under Octave 7.3 on this machine in December 2026, gave L(0.2) = 0.62489695671732 in 526 s of CPU
+time (two runs, 525.7 and 527.0 s; see the closing note of issue 8). This script runs femfib's
+implicit coupling at several tolerances and implicit solvers and prints, for each, the CPU time of
+the run (model built outside the timer; the best of ``--reps``), the network solves a step,
+L(0.2), its difference from the authors' value and from femfib's own tightest result, and the
+speed-up against the authors' 526 s.
+
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_fig5 [--reps 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+AUTHORS_L = 0.62489695671732
+AUTHORS_CPU_S = 526.0
+
+SCENE = {"network": {"mu": 0.6, "lam": 0.4},
+         "fiber": [{"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": 60, "rest_length": 0.75,
+                    "KE": 2.0, "xi": 0.018, "Fs": 0.5, "v0": 15.0}],
+         "time": {"dt": 1e-3, "end": 0.2},
+         "solver": {"method": "fd", "grid": 101, "coupling": "implicit"}}
+
+
+def one(tol: float, solver: str, reps: int) -> dict:
+    import femfib
+
+    d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver}}
+    scene = femfib.load_scene(d)
+    best, run = np.inf, None
+    for _ in range(reps):
+        model = femfib.build_model(scene)
+        c = time.process_time()
+        run = femfib.simulate(scene, model=model, progress=False)
+        best = min(best, time.process_time() - c)
+    L = float(run.series["length:f"][-1])
+    return {"tol": tol, "solver": solver, "cpu_s": best, "solves_per_step": float(np.mean(run.series["iterations"][1:])),
+            "L": L, "vs_authors": L / AUTHORS_L - 1, "speedup": AUTHORS_CPU_S / best}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args(argv)
+    rows = [one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7) for solver in ("auto", "krylov", "direct")]
+    tight = rows[0]["L"]
+    print("| tol | implicit solver | CPU s | solves/step | L(0.2) | vs authors | vs femfib tol 1e-9 | speed-up |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['tol']:g} | {r['solver']} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {r['L']:.10f} | "
+              f"{r['vs_authors']:+.2e} | {r['L'] / tight - 1:+.1e} | {r['speedup']:.0f}× |")
+
+
+if __name__ == "__main__":
+    main()
