@@ -247,7 +247,7 @@ class Krylov:
         self.builds += 1
         PT = P.T.tocsc()
         E = (P @ PT).tocsr()
-        F = (P @ (network.operator @ PT)).tocsr()
+        F = ((P @ network.operator) @ PT).tocsr()  # P A first: A @ Pᵀ walks every row of A
         k = self._filled
         Q = self._at_nodes(P, "Y") if k else np.zeros((P.shape[0], 0))
         H = self._at_nodes(P, "L") if k else Q  # the shapes against the kept velocities: P A Y
