@@ -19,7 +19,9 @@ get the split before a change. ``--work-precision`` runs fixed steps and toleran
 τ_L and the final length against wall time.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
-        [--split] [--work-precision] [--quick]
+        [--split] [--work-precision] [--replot] [--pieces] [--quick]
+
+``--pieces`` draws the cut pieces' lengths of the FD and FEM adaptive flagships over time.
 """
 
 from __future__ import annotations
@@ -286,6 +288,45 @@ def plot_work_precision(csv_path: Path):
     print(f"wrote {csv_path.with_suffix('.png')}")
 
 
+def pieces(configs=("fd-adaptive", "fem-adaptive")):
+    """The cut pieces' and two intact fibers' lengths over time, FD against FEM (each config runs its
+    own pre-run), drawn to fem_fd_pieces.png: where the two discretisations part."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import femfib
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for config, style in zip(configs, ("-", "--")):
+        p = _preset(config, False)
+        method = "fem" if config.startswith("fem") else "fd"
+        with tempfile.TemporaryDirectory() as tmp:
+            myosin_file, info = flag.steady_myosin(p, method, Path(tmp))
+            scene = flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file,
+                                      p.t_cut, p.end)
+            run = femfib.simulate(scene, progress=False)
+        t, s = np.asarray(run.series["time"]), run.series
+        print(f"{config}: pre-run max bound myosin {info['max_bound_myosin']:.3g}; cut piece left.0 at t = 31, 35, "
+              f"40, 50: " + ", ".join(f"{np.interp(x, t, np.nan_to_num(s['length:left.0'])):.5f}" for x in (31, 35, 40, 50)))
+        for name in ("left.0", "left.1"):
+            v = np.asarray(s[f"length:{name}"], float)
+            ok = np.isfinite(v)
+            ax[0].plot(t[ok], v[ok], style, label=f"{config} {name}")
+        for name in ("bottom", "right"):
+            ax[1].plot(t, s[f"length:{name}"], style, label=f"{config} {name}")
+    ax[0].set_ylabel("cut pieces' length")
+    ax[1].set_ylabel("intact fibers' length")
+    for a in ax:
+        a.set_xlabel("t")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    OUT.mkdir(parents=True, exist_ok=True)
+    fig.savefig(OUT / "fem_fd_pieces.png", dpi=100)
+    print(f"wrote {OUT / 'fem_fd_pieces.png'}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", default="fd-fixed,fd-adaptive,fem-adaptive")
@@ -293,6 +334,7 @@ def main(argv=None):
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
     ap.add_argument("--work-precision", action="store_true")
     ap.add_argument("--replot", action="store_true", help="redraw the work-precision chart from its CSV")
+    ap.add_argument("--pieces", action="store_true", help="the cut pieces' lengths, FD adaptive against FEM adaptive")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
@@ -302,6 +344,9 @@ def main(argv=None):
         return
     if args.split:
         _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())
+        return
+    if args.pieces:
+        pieces()
         return
     if args.replot:
         plot_work_precision(OUT / ("work_precision_quick.csv" if args.quick else "work_precision.csv"))
