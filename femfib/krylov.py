@@ -226,8 +226,9 @@ class Krylov:
             while j < len(pend) and pend[j][0] == pend[j - 1][0] + 1 and pend[j][1] == pend[j - 1][1] + 1:
                 j += 1
             (s0, c0), r = pend[i], j - i
-            self._Y[:, s0:s0 + r] = self._buf_Y[c0:c0 + r].T
-            self._L[:, s0:s0 + r] = self._buf_L[c0:c0 + r].T
+            for store, buf in ((self._Y, self._buf_Y), (self._L, self._buf_L)):
+                for a in range(0, store.shape[0], 2048):  # in row blocks: a transposed copy stays in cache
+                    store[a:a + 2048, s0:s0 + r] = buf[c0:c0 + r, a:a + 2048].T
             i = j
         self._pending = []
 
