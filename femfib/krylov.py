@@ -15,24 +15,24 @@ the answer comes out consistent (U = P u + S F) without an extra solve.
 Preconditioner: a Galerkin approximation of the network's inverse, recycled from step to step.
 Every product gives an exact pair (ℓ, y = A⁻¹ ℓ) in the *network* space, with the load
 ℓ = Pᵀ f spread from the nodes where they were then. The network operator A does not change as
-the fibers move, so these pairs never go stale. With Y the kept velocities and
-G = Yᵀ A Y = Yᵀ L their energy Gram matrix (symmetric positive definite: A is), A⁻¹ is
-approximated on span Y by its energy-optimal (Galerkin) projection A⁻¹ ≈ Y G⁻¹ Yᵀ, and the
-mobility at the nodes' *present* positions by
+the fibers move, so these pairs never go stale (and an ablation, which changes P and the number
+of nodes but not A, keeps them). The mobility at the nodes' *present* positions is approximated
+by the Galerkin (energy-optimal) one on the union of two subspaces: the present load shapes Pᵀ
+(local, and exact in where each node sits in its element, which changes M quickly as the nodes
+move) and the kept velocities Y (the long-range part, from the solves so far):
 
-    M̃ = P Y G⁻¹ (P Y)ᵀ,
+    M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ,   E = P Pᵀ,  Q = P Y,   Gz = [[P A Pᵀ, P A Y], [Yᵀ A Pᵀ, Yᵀ A Y]].
 
-with P the present interpolation. The nodes' motion relative to the mesh, which changes M
-quickly (the self-mobility depends on where a node sits in its element), is therefore exact in
-M̃; only A⁻¹ is approximated, and only outside the span of the loads seen so far. (An earlier
-version kept fiber-space pairs (f, M f): those go stale as the nodes move, and on the issue's
-188-node ring GMRES needed twice the iterations.) (I + (M̃ + S) C)⁻¹ is applied through the
-Woodbury identity on the sparse I + S C, so there is no dense 2N × 2N matrix; the work per
-step is O(2N k²) for k kept columns. The entries of G come at no cost: yᵢᵀ ℓⱼ = (P yᵢ) · fⱼ,
-and P yᵢ is the column the preconditioner already needs. Columns that depend on others are
-left out of M̃ by a pivoted Cholesky factorisation of G; when the store is full the oldest
-column is overwritten. An ablation changes P and the number of nodes, not A: the kept pairs
-stay valid.
+Measured on the issue's 188-node ring: the kept velocities alone need 3.9 solves a step late in
+the run, the load shapes alone 5.0, their Galerkin union 2.4–3.0 (a sum of the two separate
+approximations 4.4; the fiber-space pairs (f, M f) of an earlier version, which go stale as the
+nodes move, 6.9). (I + (M̃ + S) C)⁻¹ is applied through a sparse 2N × 2N block for the load
+shapes (:func:`_shape_block`) and a Schur complement for the k kept columns (:class:`_Preconditioner`):
+no dense 2N × 2N matrix, O(2N k²) per build. The Gram entries come at no cost:
+yᵢᵀ ℓⱼ = (P yᵢ) · fⱼ, and P yᵢ is a column the preconditioner needs anyway; columns that depend
+on others are left out by a pivoted Cholesky factorisation of Yᵀ A Y; when the store is full
+the oldest column is overwritten. A preconditioner is reused over calls until its extra GMRES
+steps add up to about a build (see :meth:`Krylov._reused_preconditioner`).
 
 The iteration starts from the last fiber velocity, or its linear extrapolation when tol ≤ 1e-7
 (as :class:`femfib.coupling.Implicit` does). It stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same
