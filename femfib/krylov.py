@@ -232,28 +232,28 @@ class Krylov:
             i = j
         self._pending = []
 
-    def _at_nodes(self, P, which):
-        """P Y (which = "Y") or P L ("L") for the kept columns, pending ones included."""
-        k = self._filled
-        out = np.asarray(P @ (self._Y if which == "Y" else self._L))[:, :k]
+    def _at_nodes(self, P, store, buf):
+        """P times the kept columns of `store` (_Y or _L), the pending ones (in `buf`, its
+        buffer) included."""
+        out = np.asarray(P @ store)[:, : self._filled]
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
-            buf = self._buf_Y if which == "Y" else self._buf_L
             out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
         return out
 
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
-        there) for the harvest."""
+        there; None when none are kept) for the harvest."""
         self.builds += 1
         PT = P.T.tocsc()
         E = (P @ PT).tocsr()
         F = ((P @ network.operator) @ PT).tocsr()  # P A first: A @ Pᵀ walks every row of A
         k = self._filled
-        Q = self._at_nodes(P, "Y") if k else np.zeros((P.shape[0], 0))
-        H = self._at_nodes(P, "L") if k else Q  # the shapes against the kept velocities: P A Y
         if not k:
-            return _Preconditioner(E, F, C, slip, Q, Q, np.zeros((0, 0))), None
+            none = np.zeros((P.shape[0], 0))
+            return _Preconditioner(E, F, C, slip, none, none, np.zeros((0, 0))), None
+        Q = self._at_nodes(P, self._Y, self._buf_Y)
+        H = self._at_nodes(P, self._L, self._buf_L)  # the shapes against the kept velocities: P A Y
         sel = _independent(self._G[:k, :k])
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
@@ -270,7 +270,7 @@ class Krylov:
                 and (slip is None) == (c["apply"].slip is None)
                 and self.calls - c["call"] < self.reuse and c["extra"] < self.rebuild_cost
                 and self._harvested - c["harvested"] < self.FLUSH):
-            Q = self._at_nodes(P, "Y") if self._filled else None
+            Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)
         self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": None, "extra": 0,

@@ -405,8 +405,9 @@ def _vtu_zlib_level(level: int = VTU_ZLIB_LEVEL):
 
 
 def _own(data: dict) -> dict:
-    """Copies of a frame's arrays (the writer thread must not see them change)."""
-    return {k: np.array(v) for k, v in data.items()}
+    """Copies of a frame's arrays, or lists of arrays (cell data), for the writer thread, which
+    must not see them change."""
+    return {k: [np.array(a) for a in v] if isinstance(v, list) else np.array(v) for k, v in data.items()}
 
 
 def _write_vtu(folder: Path, name: str, pts, cells, point_data, cell_data):
@@ -488,8 +489,7 @@ class OutputFolder:
         if self.model.network is not None:
             pts, cells, pdata, cdata = _frame_fields_p2(self.model, state)
             name = f"fields_{self._frame:05d}.vtu"
-            self._frames.submit(_write_vtu, self.dir, name, pts, cells, _own(pdata),
-                                {k: [np.array(a) for a in v] for k, v in cdata.items()})
+            self._frames.submit(_write_vtu, self.dir, name, pts, cells, _own(pdata), _own(cdata))
             self._pvd.append((state.t, name, 0))
         if state.fibers:
             name = f"fibers_{self._frame:05d}.vtu"
