@@ -106,18 +106,27 @@ def _timed_run(scene_dict, out: Path | None):
     return run, model, solves, ph, wall
 
 
+def _fiber_run_scene(config: str, p, tmp: Path):
+    """The myosin pre-run of `config` (written into tmp), then the fiber run's scene starting from it:
+    (scene, the pre-run's info)."""
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    method = "fem" if config.startswith("fem") else "fd"
+    myosin_file, info = flag.steady_myosin(p, method, tmp)
+    return flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut,
+                             p.end), info
+
+
 def child(config: str, quick: bool, tol=None, dt=None) -> dict:
     """One whole flagship; returns its numbers (run in a fresh process by main)."""
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     p = _preset(config, quick, tol, dt)
-    method = "fem" if config.startswith("fem") else "fd"
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        myosin_file, info = flag.steady_myosin(p, method, tmp)
+        scene, info = _fiber_run_scene(config, p, tmp)
         pre = time.perf_counter() - t0
-        scene = flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut, p.end)
         run, model, solves, ph, wall = _timed_run(scene, tmp / "active")
         fit = flag._piece_fit(run, p, p.t_cut)
         n_steps = run.final.step
@@ -296,16 +305,11 @@ def pieces(configs=("fd-adaptive", "fem-adaptive")):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import femfib
-    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for config, style in zip(configs, ("-", "--")):
-        p = _preset(config, False)
-        method = "fem" if config.startswith("fem") else "fd"
         with tempfile.TemporaryDirectory() as tmp:
-            myosin_file, info = flag.steady_myosin(p, method, Path(tmp))
-            scene = flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file,
-                                      p.t_cut, p.end)
+            scene, info = _fiber_run_scene(config, _preset(config, False), Path(tmp))
             run = femfib.simulate(scene, progress=False)
         t, s = np.asarray(run.series["time"]), run.series
         print(f"{config}: pre-run max bound myosin {info['max_bound_myosin']:.3g}; cut piece left.0 at t = 31, 35, "
