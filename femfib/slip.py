@@ -70,17 +70,23 @@ def rh_ratio_3d(mu: float, lam: float) -> float:
     return r0 + (r1 - r0) * (x - x0) / (x1 - x0)
 
 
-def slip_coefficient(a: float, r_h: float, mu: float, lam: float, zeta: float) -> float:
-    """γ with 1/γ = 1/D(a) − 1/D(r_h): the slip drag of a fiber node of physical radius a
-    represented by a discretisation of hydrodynamic radius r_h (requires r_h > a > 0)."""
+def _slip_radii(a: float, r_h: float, discretisation: str) -> tuple[float, float]:
+    """(a, r_h) as floats, or the error the slip law gives unless r_h > a > 0."""
     a, r_h = float(a), float(r_h)
     if not a > 0:
         raise ValueError(f"fiber.radius must be > 0 for the slip law, got {a}")
     if not r_h > a:
         raise ValueError(f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
                          f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
-                         f"grid/mesh near the fiber so that r_h ≈ a and use motion = \"no-slip\", "
+                         f"{discretisation} near the fiber so that r_h ≈ a and use motion = \"no-slip\", "
                          f"or coarsen it")
+    return a, r_h
+
+
+def slip_coefficient(a: float, r_h: float, mu: float, lam: float, zeta: float) -> float:
+    """γ with 1/γ = 1/D(a) − 1/D(r_h): the slip drag of a fiber node of physical radius a
+    represented by a discretisation of hydrodynamic radius r_h (requires r_h > a > 0)."""
+    a, r_h = _slip_radii(a, r_h, "grid/mesh")
     inv = 1.0 / disk_drag(a, mu, lam, zeta) - 1.0 / disk_drag(r_h, mu, lam, zeta)
     return 1.0 / inv
 
@@ -175,11 +181,5 @@ def slip_coefficient_3d(a: float, r_h: float, mu: float, lam: float) -> float:
     """3D: γ with 1/γ = 1/D(a) − 1/D(r_h), D = sphere_drag_3d (linear in the radius), i.e.
     γ = D(1) r_h a / (r_h − a): the appendix's split with the correct drag D(1) =
     12πμ(3λ + 4μ)/(6λ + 11μ) in place of its 108πη (requires r_h > a > 0)."""
-    a, r_h = float(a), float(r_h)
-    if not a > 0:
-        raise ValueError(f"fiber.radius must be > 0 for the slip law, got {a}")
-    if not r_h > a:
-        raise ValueError(f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
-                         f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
-                         f"mesh near the fiber so that r_h ≈ a and use motion = \"no-slip\", or coarsen it")
+    a, r_h = _slip_radii(a, r_h, "mesh")
     return 1.0 / (1.0 / sphere_drag_3d(mu, lam, a) - 1.0 / sphere_drag_3d(mu, lam, r_h))
