@@ -68,21 +68,24 @@ def gaussian_profile(width: float = 0.1, amplitude: float = 1.0):
 
 
 class RadialFlow:
-    """u(r) of the radial BVP (callable); attributes ``du`` (u'), ``div`` (u' + u/r),
-    ``sigma_rr``, ``max_speed`` (max |u| over [0, R]), ``r_max`` (where), ``solution`` (the
-    solve_bvp result) and the parameters."""
+    """u(r) of the radial BVP (callable); attributes ``du`` (u'), ``div`` (u' + (d − 1) u/r in d
+    dimensions), ``sigma_rr``, ``max_speed`` (max |u| over [0, R]), ``r_max`` (where),
+    ``solution`` (the solve_bvp result) and the parameters."""
+
+    dim = 2
+    _name = "radial_flow"
 
     def __init__(self, sol, m, R, mu, lam, zeta):
         self.solution, self.m, self.R = sol, m, float(R)
         self.mu, self.lam, self.zeta = float(mu), float(lam), float(zeta)
         self.K = lam + 4.0 * mu / 3.0
-        # u is interpolated by the C¹ Hermite spline of (u, u') on the solver's mesh: u' = w − u/r
-        # there (at r = 0, u'(0) = w(0)/2 since u ≈ u'(0) r), so that the interpolant keeps the
+        # u is interpolated by the C¹ Hermite spline of (u, u') on the solver's mesh: u' = w − (d − 1)u/r
+        # there (at r = 0, u'(0) = w(0)/d since u ≈ u'(0) r), so that the interpolant keeps the
         # BVP's accuracy (solve_bvp's own sol() is a cubic of the same order).
         x, y = sol.x, sol.y
         du = np.empty_like(x)
-        du[1:] = y[1, 1:] - y[0, 1:] / x[1:]
-        du[0] = 0.5 * y[1, 0] if x[0] == 0 else y[1, 0] - y[0, 0] / x[0]
+        du[1:] = y[1, 1:] - (self.dim - 1) * y[0, 1:] / x[1:]
+        du[0] = y[1, 0] / self.dim if x[0] == 0 else y[1, 0] - (self.dim - 1) * y[0, 0] / x[0]
         self._u = CubicHermiteSpline(x, y[0], du)
         self._du = self._u.derivative()
         rr = np.linspace(0.0, self.R, 20001)
@@ -93,7 +96,7 @@ class RadialFlow:
     def __call__(self, r):
         r = np.asarray(r, dtype=float)
         if np.any(r < 0) or np.any(r > self.R * (1 + 1e-12)):
-            raise ValueError(f"radial_flow: r must lie in [0, {self.R}]")
+            raise ValueError(f"{self._name}: r must lie in [0, {self.R}]")
         return self._u(np.minimum(r, self.R))
 
     def du(self, r):
@@ -102,7 +105,8 @@ class RadialFlow:
     def div(self, r):
         r = np.asarray(r, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(r > 0, self.du(r) + self(r) / np.where(r > 0, r, 1.0), 2.0 * self.du(r))
+            return np.where(r > 0, self.du(r) + (self.dim - 1) * self(r) / np.where(r > 0, r, 1.0),
+                            self.dim * self.du(r))
 
     def sigma_rr(self, r):
         r = np.asarray(r, dtype=float)
@@ -187,42 +191,12 @@ def radial_flow_bessel(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0
 # i₁(x) = (x cosh x − sinh x)/x², k₁(x) ∝ e^{−x}(1 + 1/x)/x (radial_flow_3d_bessel).
 
 
-class RadialFlow3D:
+class RadialFlow3D(RadialFlow):
     """u(r) of the 3D radial BVP (callable); ``du``, ``div`` (u' + 2u/r), ``sigma_rr``,
     ``max_speed``, ``r_max``, ``solution`` and the parameters."""
 
-    def __init__(self, sol, m, R, mu, lam, zeta):
-        self.solution, self.m, self.R = sol, m, float(R)
-        self.mu, self.lam, self.zeta = float(mu), float(lam), float(zeta)
-        self.K = lam + 4.0 * mu / 3.0
-        x, y = sol.x, sol.y
-        du = np.empty_like(x)
-        du[1:] = y[1, 1:] - 2.0 * y[0, 1:] / x[1:]
-        du[0] = y[1, 0] / 3.0 if x[0] == 0 else y[1, 0] - 2.0 * y[0, 0] / x[0]  # u ≈ u'(0) r: w(0) = 3u'(0)
-        self._u = CubicHermiteSpline(x, y[0], du)
-        self._du = self._u.derivative()
-        rr = np.linspace(0.0, self.R, 20001)
-        uu = np.abs(self(rr))
-        k = int(np.argmax(uu))
-        self.r_max, self.max_speed = float(rr[k]), float(uu[k])
-
-    def __call__(self, r):
-        r = np.asarray(r, dtype=float)
-        if np.any(r < 0) or np.any(r > self.R * (1 + 1e-12)):
-            raise ValueError(f"radial_flow_3d: r must lie in [0, {self.R}]")
-        return self._u(np.minimum(r, self.R))
-
-    def du(self, r):
-        return self._du(np.asarray(r, dtype=float))
-
-    def div(self, r):
-        r = np.asarray(r, dtype=float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(r > 0, self.du(r) + 2.0 * self(r) / np.where(r > 0, r, 1.0), 3.0 * self.du(r))
-
-    def sigma_rr(self, r):
-        r = np.asarray(r, dtype=float)
-        return self.m(r) + (self.lam - 2 * self.mu / 3) * self.div(r) + 2 * self.mu * self.du(r)
+    dim = 3
+    _name = "radial_flow_3d"
 
 
 def radial_flow_3d(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9,
