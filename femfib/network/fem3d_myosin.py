@@ -29,25 +29,13 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import Basis, BilinearForm, ElementTetP0, ElementTetP1, asm
-from skfem.helpers import dot, grad
+from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
 from . import substep_count
+# the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
+from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass
 
 __all__ = ["FEMMyosin3D"]
-
-#: CG iterations after which the exchange–diffusion step is solved by sparse LU instead
-CG_MAX_ITERATIONS = 500
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
-
-
-@BilinearForm
-def _laplace(u, v, w):
-    return dot(grad(u), grad(v))
 
 
 def _edge_index(edges: np.ndarray, a: np.ndarray, b: np.ndarray, nv: int) -> np.ndarray:
