@@ -33,7 +33,7 @@ from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
 from . import substep_count
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
-from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass
+from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, upwind_p0_step
 
 __all__ = ["FEMMyosin3D"]
 
@@ -154,14 +154,8 @@ class FEMMyosin3D:
 
     def advect(self, m, u, dt, phi=None):
         """m after one forward Euler upwind step (no stability check)."""
-        m = np.asarray(m, dtype=float)
         phi = self.facet_fluxes(u) if phi is None else phi
-        t0, t1 = self.f2t
-        mup = np.where(phi > 0, m[t0], np.where(self.interior, m[np.maximum(t1, 0)], 0.0))
-        F = phi * mup
-        dm = -np.bincount(t0, F, minlength=self.n_cells)
-        dm += np.bincount(t1[self.interior], F[self.interior], minlength=self.n_cells)
-        return m + dt * dm / self.volumes
+        return upwind_p0_step(np.asarray(m, dtype=float), phi, self.f2t, self.interior, self.volumes, dt)
 
     def advect_subcycled(self, m, u, dt):
         """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""

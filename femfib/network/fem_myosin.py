@@ -67,6 +67,18 @@ def _laplace(u, v, w):
     return dot(grad(u), grad(v))
 
 
+def upwind_p0_step(m, phi, f2t, interior, measure, dt):
+    """m after one forward Euler upwind step of P0 myosin (2D or 3D): facet fluxes phi (outward from
+    the facet's first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in),
+    cell areas or volumes ``measure``."""
+    t0, t1 = f2t
+    mup = np.where(phi > 0, m[t0], np.where(interior, m[np.maximum(t1, 0)], 0.0))
+    F = phi * mup
+    dm = -np.bincount(t0, F, minlength=len(measure))
+    dm += np.bincount(t1[interior], F[interior], minlength=len(measure))
+    return m + dt * dm / measure
+
+
 class FEMMyosin:
     """Bound (DG) and free (continuous) myosin on a skfem.MeshTri.
 
@@ -222,12 +234,7 @@ class FEMMyosin:
 
     def _advect_p0(self, m, u, dt, phi=None):
         phi = self.facet_fluxes(u) if phi is None else phi
-        t0, t1 = self.f2t
-        mup = np.where(phi > 0, m[t0], np.where(self.interior, m[np.maximum(t1, 0)], 0.0))
-        F = phi * mup
-        dm = -np.bincount(t0, F, minlength=self.n_cells)
-        dm += np.bincount(t1[self.interior], F[self.interior], minlength=self.n_cells)
-        return m + dt * dm / self.areas
+        return upwind_p0_step(m, phi, self.f2t, self.interior, self.areas, dt)
 
     def advection_matrix(self, u) -> sp.csr_matrix:
         """P1-DG: G with (M dm/dt) = G m for the upwind discretisation of −div(u m)."""
