@@ -186,7 +186,47 @@ class PointLocator:
 # ----------------------------------------------------------------------------- network
 
 
-class FEMNetwork:
+class LagrangePoints:
+    """What a vector Lagrange network (2D or 3D, ``dim`` components) does with points: the
+    interpolation matrix from located cells, spreading point forces, values and speeds at the
+    Lagrange nodes, sampling. Needs ``basis``, ``scalar_basis``, ``scalar_element``, ``n_dofs``,
+    ``component_dofs`` and ``nodes``."""
+
+    dim = 2
+
+    def _point_matrix(self, cells: np.ndarray, xi: np.ndarray) -> sp.csr_matrix:
+        """P (dim N × n_dofs) for points at reference coordinates xi in `cells`: row dim·i + c
+        holds the nloc basis functions of point i's cell (a fixed pattern, filled directly)."""
+        d, n = self.dim, len(cells)
+        nloc = self.scalar_basis.element_dofs.shape[0]
+        phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
+        vd = self.basis.element_dofs  # (d nloc, n_elements), rows d k + c
+        cols = vd[:, cells].reshape(nloc, d, n).transpose(2, 1, 0)  # (n, d, nloc)
+        data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
+        indptr = np.arange(0, d * n * nloc + 1, nloc, dtype=np.int64)
+        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols).ravel(), indptr),
+                             shape=(d * n, self.n_dofs), copy=False)
+
+    def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Load vector of point forces F (N, dim) at X (N, dim): Σ_k F_k · v(X_k)."""
+        return self.interpolation(X).T @ np.asarray(F, dtype=float).ravel()
+
+    def nodal_values(self, u: np.ndarray) -> np.ndarray:
+        """(n_nodes, dim) velocity at the Lagrange nodes (vertices, and edge midpoints for P2)."""
+        return np.asarray(u)[self.component_dofs]
+
+    def max_speed(self, u: np.ndarray) -> float:
+        return float(np.max(np.linalg.norm(self.nodal_values(u), axis=1)))
+
+    def node_speeds(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (n, dim), |u| (n,)) at the Lagrange nodes, as max_speed measures them."""
+        return self.nodes, np.linalg.norm(self.nodal_values(u), axis=1)
+
+    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
+        return (self.interpolation(points) @ u).reshape(-1, self.dim)
+
+
+class FEMNetwork(LagrangePoints):
     """The network force balance on a skfem.MeshTri with vector P2 (order=2) or P1 velocity.
 
     Attributes: ``basis`` (vector CellBasis), ``scalar_basis``, ``operator`` (A, CSR),
@@ -267,33 +307,7 @@ class FEMNetwork:
         hint = self._last_cells if self._last_cells is not None and len(self._last_cells) == n else None
         cells, xi = self.locator(X, hint=hint)
         self._last_cells = cells
-        nloc = self.scalar_basis.element_dofs.shape[0]
-        phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
-        # fixed pattern: row 2i + c holds the nloc basis functions of point i's triangle
-        vd = self.basis.element_dofs  # (2 nloc, n_elements), rows 2k + c
-        cols = vd[:, cells].reshape(nloc, 2, n).transpose(2, 1, 0)  # (n, 2, nloc)
-        data = np.broadcast_to(phi.T[:, None, :], (n, 2, nloc))
-        indptr = np.arange(0, 2 * n * nloc + 1, nloc, dtype=np.int64)
-        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols).ravel(), indptr),
-                             shape=(2 * n, self.n_dofs), copy=False)
-
-    def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Load vector of point forces F (N, 2) at X (N, 2): Σ_k F_k · v(X_k)."""
-        return self.interpolation(X).T @ np.asarray(F, dtype=float).ravel()
-
-    def nodal_values(self, u: np.ndarray) -> np.ndarray:
-        """(n_nodes, 2) velocity at the Lagrange nodes (vertices, and edge midpoints for P2)."""
-        return np.asarray(u)[self.component_dofs]
-
-    def max_speed(self, u: np.ndarray) -> float:
-        return float(np.max(np.linalg.norm(self.nodal_values(u), axis=1)))
-
-    def node_speeds(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(positions (n, 2), |u| (n,)) at the Lagrange nodes, as max_speed measures them."""
-        return self.nodes, np.linalg.norm(self.nodal_values(u), axis=1)
-
-    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
-        return (self.interpolation(points) @ u).reshape(-1, 2)
+        return self._point_matrix(cells, xi)
 
     def velocity_at_vertices(self, u: np.ndarray) -> np.ndarray:
         return np.asarray(u)[self.vertex_dofs]

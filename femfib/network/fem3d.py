@@ -34,7 +34,7 @@ import skfem
 from skfem import Basis, ElementTetP0, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, asm
 
 from . import OutsideDomainError
-from .fem import bulk_form, drag_form, myosin_form, viscous_form
+from .fem import LagrangePoints, bulk_form, drag_form, myosin_form, viscous_form
 
 __all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "dg_element_3d", "rigid_body_modes"]
 
@@ -187,7 +187,7 @@ def traction_form_3d(g) -> LinearForm:
     return traction
 
 
-class FEMNetwork3D:
+class FEMNetwork3D(LagrangePoints):
     """The network force balance on a skfem.MeshTet (or a CellMesh3D) with vector P2/P1 velocity.
 
     Same interface as :class:`femfib.network.fem.FEMNetwork` with three components:
@@ -197,6 +197,8 @@ class FEMNetwork3D:
     ``solver_used`` says which was chosen; ``setup_time`` is the factorisation or AMG setup (s);
     ``last_iterations`` the CG iterations of the last solve (0 for direct).
     """
+
+    dim = 3
 
     def __init__(self, mesh, network, order: int = 2, basal_friction: float = 0.0, solver: str = "auto",
                  rtol: float = 1e-10, basal_contact: str = "friction"):
@@ -318,33 +320,8 @@ class FEMNetwork3D:
     def interpolation(self, X: np.ndarray) -> sp.csr_matrix:
         """P (3N × n_dofs): rows 3i, 3i+1, 3i+2 give u_x, u_y, u_z at point i."""
         X = np.atleast_2d(np.asarray(X, dtype=float)).reshape(-1, 3)
-        n = X.shape[0]
         cells, xi = self.locator(X)
-        nloc = self.scalar_basis.element_dofs.shape[0]
-        phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
-        vd = self.basis.element_dofs  # (3 nloc, n_elements), rows 3k + c
-        cols = vd[:, cells].reshape(nloc, 3, n).transpose(2, 1, 0)  # (n, 3, nloc)
-        data = np.broadcast_to(phi.T[:, None, :], (n, 3, nloc))
-        indptr = np.arange(0, 3 * n * nloc + 1, nloc, dtype=np.int64)
-        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols).ravel(), indptr),
-                             shape=(3 * n, self.n_dofs), copy=False)
-
-    def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Load vector of point forces F (N, 3) at X (N, 3): Σ_k F_k · v(X_k)."""
-        return self.interpolation(X).T @ np.asarray(F, dtype=float).ravel()
-
-    def nodal_values(self, u: np.ndarray) -> np.ndarray:
-        """(n_nodes, 3) velocity at the Lagrange nodes."""
-        return np.asarray(u)[self.component_dofs]
-
-    def max_speed(self, u: np.ndarray) -> float:
-        return float(np.max(np.linalg.norm(self.nodal_values(u), axis=1)))
-
-    def node_speeds(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.nodes, np.linalg.norm(self.nodal_values(u), axis=1)
-
-    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
-        return (self.interpolation(points) @ u).reshape(-1, 3)
+        return self._point_matrix(cells, xi)
 
     def spacing_near(self, X: np.ndarray) -> float:
         """Mean edge length of the tetrahedra containing the points X."""
