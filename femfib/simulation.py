@@ -532,8 +532,6 @@ def network_speed(model: Model, state: State) -> float:
         return np.nan
     if not state.fibers:
         return net.max_speed(state.u)
-    from scipy.spatial import cKDTree
-
     X = np.vstack([f.X for f in state.fibers])
     h = float(net.spacing_near(X)) if hasattr(net, "spacing_near") else float(net.spacing)
     d = FIBER_EXCLUSION * h
@@ -547,15 +545,26 @@ def network_speed(model: Model, state: State) -> float:
             sel = k > s
             pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
     xy, speed = net.node_speeds(state.u)
+    mask = ~near_mask(net, xy, np.vstack(pts), d)
+    return float(speed[mask].max()) if mask.any() else np.nan
+
+
+def near_mask(net, xy: np.ndarray, points: np.ndarray, d: float) -> np.ndarray:
+    """Which of the network's velocity unknowns (at `xy`, node_speeds' order) lie within d of any
+    of `points`: the network's own ``near_mask`` (FD: index arithmetic on the grid), else a k-d
+    tree of the unknowns kept on the network."""
+    if hasattr(net, "near_mask"):
+        return net.near_mask(points, d)
+    from scipy.spatial import cKDTree
+
     tree = getattr(net, "_node_tree", None)
     if tree is None:
         tree = net._node_tree = cKDTree(xy)
-    near = tree.query_ball_point(np.vstack(pts), d, return_sorted=False)
-    mask = np.ones(len(xy), bool)
-    idx = [np.asarray(lst, dtype=np.int64) for lst in near if lst]
+    mask = np.zeros(len(xy), bool)
+    idx = [np.asarray(lst, dtype=np.int64) for lst in tree.query_ball_point(points, d, return_sorted=False) if lst]
     if idx:
-        mask[np.concatenate(idx)] = False
-    return float(speed[mask].max()) if mask.any() else np.nan
+        mask[np.concatenate(idx)] = True
+    return mask
 
 
 def fiber_speed(state: State) -> float:

@@ -130,3 +130,20 @@ def test_velocity_at_nodes_is_the_bilinear_sample_at_the_nodes():
     X, Y = np.meshgrid(x, y, indexing="ij")
     ref = net.sample(w, np.column_stack([X.ravel(), Y.ravel()])).reshape(len(x), len(y), 2)
     assert np.abs(net.velocity_at_nodes(w) - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_near_mask_is_the_set_within_d_of_the_points():
+    """The network-speed series' exclusion zone by index arithmetic equals the brute-force set of
+    velocity unknowns within d of the points (a non-square grid, points outside it included)."""
+    s = femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
+                           "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
+                           "solver": {"method": "fd", "grid": 37}})
+    net = femfib.build_model(s).network
+    xy, _ = net.node_speeds(np.zeros(net.n_dofs))
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        pts = rng.uniform([-0.1, -0.1], [1.4, 1.0], size=(int(rng.integers(1, 40)), 2))
+        d = float(rng.uniform(0.3, 5.0)) * net.spacing
+        brute = (((xy[:, None, :] - pts[None, :, :]) ** 2).sum(-1) <= d * d).any(axis=1)
+        mask = net.near_mask(pts, d)
+        assert brute.any() and (mask == brute).all()

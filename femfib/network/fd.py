@@ -214,6 +214,27 @@ class FDNetwork:
             self._face_xy = np.concatenate(xy)
         return self._face_xy, np.concatenate([su, sv])
 
+    def near_mask(self, points: np.ndarray, d: float) -> np.ndarray:
+        """Which velocity unknowns (in :meth:`node_speeds`' order) lie within distance d (inclusive)
+        of any of `points` (k, 2): each point's box of faces by index arithmetic on the grid."""
+        g = self.grid
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        masks = []
+        for (fx, fy) in (g.u_faces(), g.v_faces()):
+            nx, ny = len(fx), len(fy)
+            mask = np.zeros((nx, ny), bool)
+            kx, ky = int(np.ceil(d / g.hx)) + 1, int(np.ceil(d / g.hy)) + 1
+            ix = np.rint((points[:, 0] - fx[0]) / g.hx).astype(np.int64)[:, None] + np.arange(-kx, kx + 1)
+            iy = np.rint((points[:, 1] - fy[0]) / g.hy).astype(np.int64)[:, None] + np.arange(-ky, ky + 1)
+            okx, oky = (ix >= 0) & (ix < nx), (iy >= 0) & (iy < ny)
+            dx = fx[0] + np.clip(ix, 0, nx - 1) * g.hx - points[:, :1]  # (k, 2kx + 1)
+            dy = fy[0] + np.clip(iy, 0, ny - 1) * g.hy - points[:, 1:]
+            hit = ((dx**2)[:, :, None] + (dy**2)[:, None, :] <= d * d) & okx[:, :, None] & oky[:, None, :]
+            p, a, b = np.nonzero(hit)
+            mask[ix[p, a], iy[p, b]] = True
+            masks.append(mask.ravel())
+        return np.concatenate(masks)
+
     def sample(self, w: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Velocity at arbitrary points in Ω by bilinear interpolation of each component."""
         from scipy.interpolate import RegularGridInterpolator
