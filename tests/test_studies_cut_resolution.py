@@ -1,0 +1,29 @@
+"""The cut-resolution study at its coarse preset: a cut whose gap (one segment, Δq = 0.05 here) is
+narrower than the discretisation's kernel leaves the two pieces' opposite pulls on the same grid
+faces, and the pieces hardly retract; resolve the gap and they do. FEM P2 with the hydrodynamic
+radius of the resolving grid has an element 2.3 gaps wide, and retracts between the two."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from studies.cut_resolution import cut_resolution as study  # noqa: E402
+
+
+def test_an_unresolved_cut_barely_retracts_and_a_resolved_one_does(tmp_path):
+    res = study.run("coarse")
+    rows = {r["run"]: r for r in res["rows"]}
+    assert all(r["status"] == "completed" for r in rows.values())
+    end = f"retraction_t{res['preset'].end:g}"
+    coarse, fine, fem = rows["FD 16²"], rows["FD 48²"], rows["FEM P2, r_h of 48²"]
+    assert coarse["kernel_over_gap"] > 4 and fine["kernel_over_gap"] < 2
+    assert 0 < coarse[end] < 0.25 * fine[end]  # measured 0.00085 against 0.00742
+    assert coarse[end] < fem[end] < fine[end]   # measured 0.00323
+    assert abs(fem["r_h"] - fine["r_h"]) < 1e-12  # the same self-mobility: the difference is the kernel's width
+    study.write(res, tmp_path)
+    assert (tmp_path / "retraction.csv").exists() and (tmp_path / "retraction.png").exists()
