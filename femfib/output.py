@@ -49,7 +49,12 @@ def series_columns(scene: Scene) -> list[str]:
 
 
 def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
-    row = {"time": state.t, "max_speed": max_speed(model, state), "iterations": state.iterations}
+    speeds = None
+    if scene.network is not None and scene.fibers and state.u is not None:
+        speeds = model.network.node_speeds(state.u)  # max_speed's measure, shared with network_speed
+        row = {"time": state.t, "max_speed": float(speeds[1].max()), "iterations": state.iterations}
+    else:
+        row = {"time": state.t, "max_speed": max_speed(model, state), "iterations": state.iterations}
     if scene.myosin is not None:
         mb, mf = model.transport.maxima(state.m, state.b)
         row.update(max_bound_myosin=mb, max_free_myosin=mf, total_myosin=model.transport.total(state.m, state.b))
@@ -61,7 +66,7 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
     if scene.myosin is not None:
         row["myosin_substeps"] = state.substeps
     if scene.network is not None and scene.fibers:
-        row["network_speed"] = network_speed(model, state)
+        row["network_speed"] = network_speed(model, state, speeds)
         row["fiber_speed"] = fiber_speed(state)
     return row
 

@@ -524,9 +524,10 @@ def max_speed(model: Model, state: State) -> float:
 FIBER_EXCLUSION = 4.0
 
 
-def network_speed(model: Model, state: State) -> float:
+def network_speed(model: Model, state: State, speeds=None) -> float:
     """Largest network speed farther than FIBER_EXCLUSION local spacings from every fiber (the
-    network's own flow, a smooth series on FEM as on FD); max_speed when there are no fibers."""
+    network's own flow, a smooth series on FEM as on FD); max_speed when there are no fibers.
+    ``speeds``: the network's ``node_speeds(state.u)`` when the caller has them already."""
     net = model.network
     if net is None:
         return np.nan
@@ -544,7 +545,7 @@ def network_speed(model: Model, state: State) -> float:
         for s in range(1, int(k.max())):
             sel = k > s
             pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
-    xy, speed = net.node_speeds(state.u)
+    xy, speed = net.node_speeds(state.u) if speeds is None else speeds
     mask = ~near_mask(net, xy, np.vstack(pts), d)
     return float(speed[mask].max()) if mask.any() else np.nan
 
