@@ -6,8 +6,9 @@ For each configuration (each run in its own process, so that its peak memory is 
     fd-fixed       FD 128², the paper's dt = 1e-3, FPI, explicit stiff forces (the paper's scheme)
     fd-adaptive    FD 128², error-controlled step (time.adaptive, default tol), implicit coupling
                    and stiff forces
-    fem-adaptive   FEM P2 with the FD grid's hydrodynamic radius (uniform mesh 1.05/128/0.19),
-                   the same adaptive scheme
+    fem-adaptive   FEM P2 with the FD grid's hydrodynamic radius (mesh 1.05/grid/0.19 near the
+                   fibers, graded to the 128² value 0.043 elsewhere: uniform at 128²), the same
+                   adaptive scheme (fem-uniform: that size everywhere)
 
 it prints the wall time (pre-run and fiber run), the steps, the network solves per step, the
 wall time per step split by phase (fiber forces, interpolation, network solves, the rest of the
@@ -21,7 +22,9 @@ get the split before a change. ``--work-precision`` runs fixed steps and toleran
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
         [--split] [--work-precision] [--replot] [--pieces] [--quick]
 
-``--pieces`` draws the cut pieces' lengths of the FD and FEM adaptive flagships over time.
+``--pieces`` draws the cut pieces' lengths of the FD and FEM adaptive flagships over time, at the
+paper's grid 128 and at 256 (FEM with the hydrodynamic radius of each grid); ``--pieces --replot``
+redraws them from pieces.json.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PHASES = ("fibers", "interpolation", "solves", "coupling", "myosin", "control", "output")
 
 
-def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None):
+def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None, grid: int | None = None):
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     p = flag.PRESETS["paper"]
@@ -54,9 +57,15 @@ def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None
         p = dataclasses.replace(p, dt=dt or p.dt)
     else:
         p = dataclasses.replace(flag.PRESETS["adaptive"], adaptive=tol or flag.PRESETS["adaptive"].adaptive)
+    if grid is not None:
+        p = dataclasses.replace(p, grid=grid)
     if config.startswith("fem"):
+        # near the fibers the r_h of the grid; elsewhere no finer than the r_h of the paper's 128²
+        # (uniform at 128², graded above it)
         h = flag.matched_fem_mesh_size(p.grid)
-        p = dataclasses.replace(p, fem_mesh_size=h, fem_fiber_mesh_size=h)
+        p = dataclasses.replace(p, fem_mesh_size=max(h, flag.matched_fem_mesh_size(128)), fem_fiber_mesh_size=h)
+        if config == "fem-uniform":
+            p = dataclasses.replace(p, fem_mesh_size=h)
     if quick:
         p = dataclasses.replace(p, myosin_cap=3.0, t_cut=3.0, end=8.0)
     return p
@@ -117,11 +126,11 @@ def _fiber_run_scene(config: str, p, tmp: Path):
                              p.end), info
 
 
-def child(config: str, quick: bool, tol=None, dt=None) -> dict:
+def child(config: str, quick: bool, tol=None, dt=None, grid=None) -> dict:
     """One whole flagship; returns its numbers (run in a fresh process by main)."""
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
-    p = _preset(config, quick, tol, dt)
+    p = _preset(config, quick, tol, dt, grid)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
@@ -132,7 +141,7 @@ def child(config: str, quick: bool, tol=None, dt=None) -> dict:
         n_steps = run.final.step
         one = _one_solve(model)
     s = run.series
-    return {"config": config, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
+    return {"config": config, "grid": p.grid, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
             "total_wall": pre + wall, "pre_run_end": info["t_end"], "steps": n_steps,
             "solves_per_step": solves.columns / max(n_steps, 1), "one_solve_ms": one * 1e3,
             "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
@@ -142,7 +151,22 @@ def child(config: str, quick: bool, tol=None, dt=None) -> dict:
             "apparent_Fs_over_KE": fit["apparent_Fs_over_KE"], "length_at_end": fit["length_at_end"],
             "max_myosin_substeps": float(np.nanmax(s["myosin_substeps"])) if "myosin_substeps" in s else 1.0,
             "dt_min": float(np.min(s["dt"][1:])) if "dt" in s else p.dt,
-            "dt_max": float(np.max(s["dt"])) if "dt" in s else p.dt}
+            "dt_max": float(np.max(s["dt"])) if "dt" in s else p.dt,
+            "lengths": _lengths(s)}
+
+
+#: the fibers (and cut pieces) whose lengths child() returns, for the --pieces chart
+PIECES = ("left.0", "left.1", "bottom", "right")
+
+
+def _lengths(series) -> dict:
+    """The series' time and the lengths of PIECES at the saved rows (NaN before the cut: null)."""
+    t = np.asarray(series["time"], float)
+    out = {"time": t.tolist()}
+    for name in PIECES:
+        v = np.asarray(series[f"length:{name}"], float)
+        out[name] = [None if not np.isfinite(x) else float(x) for x in v]
+    return out
 
 
 def split_old_or_new(steps: int = 300) -> dict:
@@ -198,8 +222,10 @@ def _print_split(label, r):
     print("   " + "  ".join(f"{k} {v:.2f} ({v / one:.2f})" for k, v in ph.items()))
 
 
-def _run_child(config, quick, tol=None, dt=None) -> dict:
+def _run_child(config, quick, tol=None, dt=None, grid=None) -> dict:
     cmd = [sys.executable, "-m", "studies.bench_flagship", "--child", config]
+    if grid is not None:
+        cmd += ["--grid", str(grid)]
     if quick:
         cmd.append("--quick")
     if tol is not None:
@@ -297,31 +323,53 @@ def plot_work_precision(csv_path: Path):
     print(f"wrote {csv_path.with_suffix('.png')}")
 
 
-def pieces(configs=("fd-adaptive", "fem-adaptive")):
-    """The cut pieces' and two intact fibers' lengths over time, FD against FEM (each config runs its
-    own pre-run), drawn to fem_fd_pieces.png: where the two discretisations part."""
+#: the --pieces runs: FD and FEM (P2 with the FD grid's hydrodynamic radius) adaptive at two grids
+PIECE_RUNS = (("fd-adaptive", 128), ("fem-adaptive", 128), ("fd-adaptive", 256), ("fem-adaptive", 256))
+
+
+def pieces(replot: bool = False):
+    """The cut pieces' and two intact fibers' lengths over time, FD against FEM at the paper's grid and
+    at twice its resolution (each run a whole flagship with its own pre-run, in its own process);
+    rows in pieces.json, chart fem_fd_pieces.png, and a table of τ_L and the final length."""
+    path = OUT / "pieces.json"
+    if replot:
+        rows = json.loads(path.read_text())
+    else:
+        rows = [_run_child(c, False, grid=g) for c, g in PIECE_RUNS]
+        OUT.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(rows))
+    plot_pieces(rows)
+
+
+def plot_pieces(rows):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import femfib
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for config, style in zip(configs, ("-", "--")):
-        with tempfile.TemporaryDirectory() as tmp:
-            scene, info = _fiber_run_scene(config, _preset(config, False), Path(tmp))
-            run = femfib.simulate(scene, progress=False)
-        t, s = np.asarray(run.series["time"]), run.series
-        print(f"{config}: pre-run max bound myosin {info['max_bound_myosin']:.3g}; cut piece left.0 at t = 31, 35, "
-              f"40, 50: " + ", ".join(f"{np.interp(x, t, np.nan_to_num(s['length:left.0'])):.5f}" for x in (31, 35, 40, 50)))
-        for name in ("left.0", "left.1"):
-            v = np.asarray(s[f"length:{name}"], float)
-            ok = np.isfinite(v)
-            ax[0].plot(t[ok], v[ok], style, label=f"{config} {name}")
-        for name in ("bottom", "right"):
-            ax[1].plot(t, s[f"length:{name}"], style, label=f"{config} {name}")
-    ax[0].set_ylabel("cut pieces' length")
-    ax[1].set_ylabel("intact fibers' length")
+    fd = {r["grid"]: r for r in rows if "error" not in r and r["config"].startswith("fd")}
+    print("| run | grid | tau_L | final length | tau_L vs FD same grid | final length vs FD same grid |")
+    print("|---|---|---|---|---|---|")
+    for r, color in zip(rows, ("C0", "C1", "C2", "C3", "C4", "C5")):
+        if "error" in r:
+            print(f"| {r['config']} | {r.get('grid', '')} | FAILED: {r['error']} | | | |")
+            continue
+        ref = fd.get(r["grid"])
+        dtau = r["tau_L"] / ref["tau_L"] - 1 if ref else np.nan
+        dL = r["final_length"] / ref["final_length"] - 1 if ref else np.nan
+        print(f"| {r['config']} | {r['grid']} | {r['tau_L']:.4f} | {r['final_length']:.5f} | {dtau:+.2%} | {dL:+.3%} |")
+        L = r["lengths"]
+        t = np.asarray(L["time"], float)
+        style = "-" if r["config"].startswith("fd") else "--"
+        label = (f"FD {r['grid']}²" if r["config"].startswith("fd") else
+                 f"FEM P2, r_h of {r['grid']}²" + (", uniform" if r["config"] == "fem-uniform" else ""))
+        v = np.array([np.nan if x is None else x for x in L["left.0"]], float)
+        ok = np.isfinite(v)
+        ax[0].plot(t[ok], v[ok], style, color=color, label=label)
+        ax[1].plot(t, np.array(L["bottom"], float), style, color=color, label=label)
+    ax[0].set_ylabel("cut piece left.0: length")
+    ax[1].set_ylabel("intact bottom fiber: length")
     for a in ax:
         a.set_xlabel("t")
         a.legend(fontsize=7)
@@ -338,19 +386,22 @@ def main(argv=None):
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
     ap.add_argument("--work-precision", action="store_true")
     ap.add_argument("--replot", action="store_true", help="redraw the work-precision chart from its CSV")
-    ap.add_argument("--pieces", action="store_true", help="the cut pieces' lengths, FD adaptive against FEM adaptive")
+    ap.add_argument("--pieces", action="store_true",
+                    help="the cut pieces' lengths, FD adaptive against FEM adaptive at grids 128 and 256")
+    ap.add_argument("--grid", type=int, default=None,
+                    help="FD grid (default the paper's 128); the FEM configs take its hydrodynamic radius")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child, args.quick, args.tol, args.dt)))
+        print(json.dumps(child(args.child, args.quick, args.tol, args.dt, args.grid)))
         return
     if args.split:
         _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())
         return
     if args.pieces:
-        pieces()
+        pieces(replot=args.replot)
         return
     if args.replot:
         plot_work_precision(OUT / ("work_precision_quick.csv" if args.quick else "work_precision.csv"))
@@ -358,10 +409,11 @@ def main(argv=None):
     if args.work_precision:
         work_precision(args.quick)
         return
-    rows = [_run_child(c, args.quick) for c in args.configs.split(",")]
+    rows = [_run_child(c, args.quick, grid=args.grid) for c in args.configs.split(",")]
     table(rows)
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / ("flagship_quick.json" if args.quick else "flagship.json")).write_text(json.dumps(rows, indent=1))
+    name = "flagship" + ("" if args.grid in (None, 128) else f"_grid{args.grid}") + ("_quick" if args.quick else "")
+    (OUT / f"{name}.json").write_text(json.dumps(rows, indent=1))
 
 
 if __name__ == "__main__":
