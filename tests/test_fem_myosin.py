@@ -222,6 +222,30 @@ def test_cg_crank_nicolson_agrees_with_the_direct_solve(dg, free_order):
         assert 0 < cg.last_cg_iterations < 100
 
 
+def test_jacobi_cg_is_scipys_preconditioned_cg():
+    """The free-myosin CG (femfib's loop, no LinearOperator) takes scipy's iterations to scipy's answer."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from femfib.network.fem_myosin import jacobi_cg
+
+    rng = np.random.default_rng(4)
+    n = 300
+    B = sp.random(n, n, density=0.02, random_state=5)
+    S = (B @ B.T + sp.diags(rng.uniform(0.5, 2.0, n))).tocsr()
+    g, x0 = rng.standard_normal(n), rng.standard_normal(n)
+    dinv = 1.0 / S.diagonal()
+    x, k, ok = jacobi_cg(S, g, x0, dinv, 1e-10, 500)
+    count = [0]
+    pre = spla.LinearOperator(S.shape, matvec=lambda v: dinv * v, dtype=float)
+    y, info = spla.cg(S, g, x0=x0, rtol=1e-10, atol=0.0, M=pre, maxiter=500,
+                      callback=lambda _: count.__setitem__(0, count[0] + 1))
+    assert ok and info == 0 and k == count[0] > 5
+    assert np.linalg.norm(g - S @ x) <= 1e-10 * np.linalg.norm(g)
+    assert np.abs(x - y).max() <= 1e-12 * np.abs(y).max()
+    assert jacobi_cg(S, g, x0, dinv, 1e-10, 3)[1:] == (3, False)  # out of iterations: reported
+
+
 def test_unknown_free_solver_and_bad_tolerance_are_refused():
     net = network(1)
     with pytest.raises(ValueError, match="cg, direct"):

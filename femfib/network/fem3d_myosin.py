@@ -33,7 +33,7 @@ from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
 from . import substep_count
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
-from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, upwind_p0_step
+from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_step
 
 __all__ = ["FEMMyosin3D"]
 
@@ -120,6 +120,7 @@ class FEMMyosin3D:
         pattern = (abs(self.Mb) + abs(self.Kb) + abs(Q)).tocsr()
         pattern.sort_indices()
         self._pattern = pattern
+        self._schur_ops = {}  # dt -> (S, T, 1/diag S) of the CN Schur complement
         self._parts = [self._on_pattern(X) for X in (self.Mb, self.Kb, Q)]
         self._diag = self._on_pattern(sp.identity(self.n_b, format="csr")) > 0
         self._lu: dict[float, tuple] = {}
@@ -188,24 +189,12 @@ class FEMMyosin3D:
         if self.alpha == 0 and self.beta == 0 and self.d0 == 0:
             return m, b
         m, b = np.asarray(m, dtype=float), np.asarray(b, dtype=float)
-        a, be, d0 = 0.5 * dt * self.alpha, 0.5 * dt * self.beta, 0.5 * dt * self.d0
-        dM, dK, dQ = self._parts
-        P = self._pattern
-        c = a * be / (1 + a)
-        S = sp.csr_matrix(((1 + be) * dM + d0 * dK - c * dQ, P.indices, P.indptr), shape=P.shape)
-        T = sp.csr_matrix(((1 - be) * dM - d0 * dK + c * dQ, P.indices, P.indptr), shape=P.shape)
+        a, be = 0.5 * dt * self.alpha, 0.5 * dt * self.beta
+        S, T, dinv = schur_cn_operators(self._schur_ops, self._pattern, *self._parts, self._diag, dt,
+                                        self.alpha, self.beta, self.d0)
         g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
-        dinv = 1.0 / S.data[self._diag]
-        pre = spla.LinearOperator(S.shape, matvec=lambda x: dinv * x, dtype=float)
-        count = [0]
-
-        def counter(_):
-            count[0] += 1
-
-        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=CG_MAX_ITERATIONS,
-                           callback=counter)
-        self.last_cg_iterations = count[0]
-        if info == 0:
+        b1, self.last_cg_iterations, ok = jacobi_cg(S, g, b, dinv, self.free_tol, CG_MAX_ITERATIONS)
+        if ok:
             m1 = ((1 - a) * m + be * (self.Cmb @ (b + b1)) / self.volumes) / (1 + a)
         else:
             m1, b1 = self._direct(m, b, dt)

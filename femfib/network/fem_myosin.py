@@ -67,6 +67,51 @@ def _laplace(u, v, w):
     return dot(grad(u), grad(v))
 
 
+def jacobi_cg(S, g, x0, dinv, rtol, maxiter):
+    """Jacobi-preconditioned CG on the symmetric positive definite S from x0, until
+    ‖g − S x‖ ≤ rtol ‖g‖ (scipy's test): (x, iterations, converged)."""
+    x = np.array(x0, dtype=float)
+    r = g - S @ x
+    target = rtol * np.linalg.norm(g)
+    if np.linalg.norm(r) <= target:
+        return x, 0, True
+    z = dinv * r
+    p = z.copy()
+    rz = r @ z
+    for k in range(1, maxiter + 1):
+        q = S @ p
+        step = rz / (p @ q)
+        x += step * p
+        r -= step * q
+        if np.linalg.norm(r) <= target:
+            return x, k, True
+        z = dinv * r
+        rz, rz_old = r @ z, rz
+        p *= rz / rz_old
+        p += z
+    return x, maxiter, False
+
+
+def schur_cn_operators(cache, pattern, dM, dK, dQ, diag, dt, alpha, beta, d0):
+    """The Crank–Nicolson step's Schur complement on the free myosin and its right-hand side
+    operator, with a = dt α/2, β' = dt β/2, d' = dt d0/2, c = a β'/(1 + a):
+
+        S = (1 + β') Mb + d' Kb − c Q,     T = (1 − β') Mb − d' Kb + c Q,
+
+    on one sparsity pattern (data dM, dK, dQ), and S's inverse diagonal (entries `diag`):
+    (S, T, 1/diag S), kept in `cache` per dt."""
+    key = float(dt)
+    if key not in cache:
+        a, be, dd = 0.5 * dt * alpha, 0.5 * dt * beta, 0.5 * dt * d0
+        c = a * be / (1 + a)
+        S = sp.csr_matrix(((1 + be) * dM + dd * dK - c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        T = sp.csr_matrix(((1 - be) * dM - dd * dK + c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        if len(cache) > 8:
+            cache.clear()
+        cache[key] = (S, T, 1.0 / S.data[diag])
+    return cache[key]
+
+
 def upwind_p0_step(m, phi, f2t, interior, measure, dt):
     """m after one forward Euler upwind step of P0 myosin (2D or 3D): facet fluxes phi (outward from
     the facet's first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in),
@@ -103,6 +148,7 @@ class FEMMyosin:
         self.last_substeps = 1
         self.last_cg_iterations = 0
         self._schur = None
+        self._schur_ops = {}  # dt -> (S, T, 1/diag S) of the CN Schur complement
         if dg_order not in (0, 1):
             raise ValueError(f"bound-myosin DG order must be 0 or 1, got {dg_order}")
         if free_order not in (1, 2):
@@ -351,22 +397,11 @@ class FEMMyosin:
         return sp.csr_matrix((self._Minv_local.ravel(), (rows, cols)), shape=(3 * nt, 3 * nt))
 
     def _react_diffuse_cg(self, m, b, dt):
-        a, be, d0 = 0.5 * dt * self.alpha, 0.5 * dt * self.beta, 0.5 * dt * self.d0
-        pattern, dM, dK, dQ, diag = self._schur_parts()
-        c = a * be / (1 + a)
-        S = sp.csr_matrix(((1 + be) * dM + d0 * dK - c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
-        T = sp.csr_matrix(((1 - be) * dM - d0 * dK + c * dQ, pattern.indices, pattern.indptr), shape=pattern.shape)
+        a, be = 0.5 * dt * self.alpha, 0.5 * dt * self.beta
+        S, T, dinv = schur_cn_operators(self._schur_ops, *self._schur_parts(), dt, self.alpha, self.beta, self.d0)
         g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
-        dinv = 1.0 / S.data[diag]
-        pre = spla.LinearOperator(S.shape, matvec=lambda x: dinv * x, dtype=float)
-        count = [0]
-
-        def counter(_):
-            count[0] += 1
-
-        b1, info = spla.cg(S, g, x0=b, rtol=self.free_tol, atol=0.0, M=pre, maxiter=CG_MAX_ITERATIONS, callback=counter)
-        self.last_cg_iterations = count[0]
-        if info == 0:
+        b1, self.last_cg_iterations, ok = jacobi_cg(S, g, b, dinv, self.free_tol, CG_MAX_ITERATIONS)
+        if ok:
             m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
         else:  # only for dt d0 / h² in the hundreds: solve that step directly
             lu, rhs = self._cn_system(dt)
