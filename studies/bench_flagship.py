@@ -159,12 +159,14 @@ def child(config: str, quick: bool, tol=None, dt=None, grid=None) -> dict:
 PIECES = ("left.0", "left.1", "bottom", "right")
 
 
-def _lengths(series) -> dict:
-    """The series' time and the lengths of PIECES at the saved rows (NaN before the cut: null)."""
+def _lengths(series, most: int = 1000) -> dict:
+    """The series' time and the lengths of PIECES (NaN before the cut: null), at no more than about
+    `most` of its rows (every k-th and the last)."""
     t = np.asarray(series["time"], float)
-    out = {"time": t.tolist()}
+    keep = np.unique(np.r_[np.arange(0, len(t), max(1, -(-len(t) // most))), len(t) - 1])
+    out = {"time": t[keep].tolist()}
     for name in PIECES:
-        v = np.asarray(series[f"length:{name}"], float)
+        v = np.asarray(series[f"length:{name}"], float)[keep]
         out[name] = [None if not np.isfinite(x) else float(x) for x in v]
     return out
 
@@ -324,7 +326,8 @@ def plot_work_precision(csv_path: Path):
 
 
 #: the --pieces runs: FD and FEM (P2 with the FD grid's hydrodynamic radius) adaptive at two grids
-PIECE_RUNS = (("fd-adaptive", 128), ("fem-adaptive", 128), ("fd-adaptive", 256), ("fem-adaptive", 256))
+PIECE_RUNS = (("fd-adaptive", 128), ("fem-adaptive", 128), ("fd-adaptive", 256), ("fem-adaptive", 256),
+              ("fem-uniform", 256))
 
 
 def pieces(replot: bool = False):
@@ -363,7 +366,8 @@ def plot_pieces(rows):
         t = np.asarray(L["time"], float)
         style = "-" if r["config"].startswith("fd") else "--"
         label = (f"FD {r['grid']}²" if r["config"].startswith("fd") else
-                 f"FEM P2, r_h of {r['grid']}²" + (", uniform" if r["config"] == "fem-uniform" else ""))
+                 f"FEM P2, r_h of {r['grid']}²" + (", uniform" if r["config"] == "fem-uniform" else
+                                                   " near the fibers" if r["grid"] != 128 else ""))
         v = np.array([np.nan if x is None else x for x in L["left.0"]], float)
         ok = np.isfinite(v)
         ax[0].plot(t[ok], v[ok], style, color=color, label=label)
