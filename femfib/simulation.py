@@ -292,6 +292,7 @@ class Stepper:
                 parent, Up = fibers[j], U[j]
                 pieces = fib.ablate(parent, ev.ablate.after_node)
                 cut = ev.ablate.after_node + 1
+                _warn_unresolved_cut(self.model.network, parent, ev.ablate.after_node, ev.time)
                 Ups = (Up[:cut], Up[cut:]) if len(pieces) == 2 else (np.roll(Up, -cut, axis=0),)
                 fibers[j:j + 1] = list(pieces)
                 U[j:j + 1] = [u.copy() for u in Ups]
@@ -508,6 +509,44 @@ def steps(scene: Scene, model: Model | None = None) -> Iterator[State]:
     Raises :class:`SimulationError` (with the last good state attached) when the run cannot go on.
     """
     return iter(Stepper(scene, model))
+
+
+#: a cut is flagged as unresolved when the network's kernel near it is wider than this many times
+#: the gap it leaves (studies/cut_resolution: FD 128² at 2.6 retracts 59 % of FD 256² three time
+#: units after the cut, FD 192² at 1.75 90 %; FEM P2 at 1.8 agrees with FD 256² to 0.1 %)
+CUT_KERNEL_OVER_GAP = 2.0
+
+
+def kernel_width(network, X) -> float:
+    """How wide a point force at X lands on the network: the 4-point delta's support 4 h on FD,
+    the mean edge length of the elements around X on FEM."""
+    if hasattr(network, "spacing_near"):
+        return float(network.spacing_near(np.atleast_2d(X)))
+    return 4.0 * float(network.spacing)
+
+
+def _warn_unresolved_cut(network, fiber, after_node: int, t: float) -> None:
+    """Warn when a cut's gap (the removed segment) is narrower than the network resolves: the two new
+    ends' opposite pulls then land on the same unknowns, and the pieces' early retraction depends on
+    the grid (studies/cut_resolution)."""
+    if network is None:
+        return
+    X = np.asarray(fiber.X, float)
+    a, b = X[after_node], X[(after_node + 1) % len(X)]
+    gap = float(np.linalg.norm(b - a))
+    width = kernel_width(network, np.vstack([a, b]))
+    if gap > 0 and width > CUT_KERNEL_OVER_GAP * gap:
+        import warnings
+
+        warnings.warn(f"ablation of fiber '{fiber.name}' at t = {t:g}: the cut leaves a gap of {gap:.3g}, "
+                      f"narrower than the network resolves there (kernel width {width:.3g} = {width / gap:.1f} "
+                      f"gaps); the pieces' early retraction will depend on the grid or mesh — refine it near "
+                      f"the cut (kernel ≤ {CUT_KERNEL_OVER_GAP:g} gaps; see studies/cut_resolution)",
+                      UnresolvedCutWarning, stacklevel=2)
+
+
+class UnresolvedCutWarning(UserWarning):
+    """A cut narrower than the network's resolution (see :func:`_warn_unresolved_cut`)."""
 
 
 def max_speed(model: Model, state: State) -> float:

@@ -27,3 +27,19 @@ def test_an_unresolved_cut_barely_retracts_and_a_resolved_one_does(tmp_path):
     assert abs(fem["r_h"] - fine["r_h"]) < 1e-12  # the same self-mobility: the difference is the kernel's width
     study.write(res, tmp_path)
     assert (tmp_path / "retraction.csv").exists() and (tmp_path / "retraction.png").exists()
+
+
+def test_a_cut_narrower_than_the_kernel_is_flagged():
+    import dataclasses
+    import warnings
+
+    import pytest
+
+    from femfib.simulation import UnresolvedCutWarning
+
+    p = dataclasses.replace(study.PRESETS["coarse"], end=0.25)
+    with pytest.warns(UnresolvedCutWarning, match=r"gap of 0\.0499.*5\.0 gaps"):
+        study.femfib.simulate(study.scene(p, {"method": "fd", "grid": 16}), progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnresolvedCutWarning)
+        study.femfib.simulate(study.scene(p, {"method": "fd", "grid": 48}), progress=False)  # 1.7 gaps: resolved
