@@ -139,8 +139,8 @@ class Krylov:
         self.tol, self.rank, self.restart, self.memory = tol, rank, restart, memory
         self.reuse, self.rebuild_cost = reuse, rebuild_cost
         self._cache = None  # the last preconditioner built, and when
-        self._Y = None  # (capacity, n_dofs): kept network velocities y = A⁻¹ ℓ, a row per slot
-        self._L = None  # (capacity, n_dofs): their loads ℓ = A y
+        self._Y = None  # (n_dofs, capacity): kept network velocities y = A⁻¹ ℓ (slot order)
+        self._L = None  # (n_dofs, capacity): their loads ℓ = A y
         self._G = None  # (capacity, capacity): their energy Gram yᵢᵀ A yⱼ
         self._filled = 0  # slots in use
         self._harvested = 0  # columns harvested, all calls together
@@ -159,29 +159,27 @@ class Krylov:
     def __getstate__(self):
         state = dict(self.__dict__)
         if self._Y is not None:  # only the filled slots (the store is preallocated)
-            state["_Y"] = self._Y[: self._filled].copy()
-            state["_L"] = self._L[: self._filled].copy()
+            state["_Y"] = self._Y[:, : self._filled].copy()
+            state["_L"] = self._L[:, : self._filled].copy()
             state["_G"] = self._G[: self._filled, : self._filled].copy()
         return state
 
     def __setstate__(self, state):
-        state = {k: v for k, v in state.items() if k not in ("_pending", "_buf_Y", "_buf_L")}  # older layout
+        state = {k: v for k, v in state.items() if k not in ("_pending", "_buf_Y", "_buf_L")}  # older versions
         self.__dict__.update(state)
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
-            if Y.shape[1] == filled and Y.shape[0] != filled:  # a checkpoint of the column layout
-                Y, L = Y.T, L.T
             self._Y = None
-            self._store(Y.shape[1])
-            self._Y[:filled], self._L[:filled], self._G[:filled, :filled] = Y, L, G
+            self._store(Y.shape[0])
+            self._Y[:, :filled], self._L[:, :filled], self._G[:filled, :filled] = Y, L, G
             self._filled, self._next = filled, nxt
 
     # -- the recycled Galerkin inverse ------------------------------------------------------------
     def _store(self, n_dofs):
-        if self._Y is None or self._Y.shape[1] != n_dofs:
+        if self._Y is None or self._Y.shape[0] != n_dofs:
             cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
-            self._Y = np.zeros((cap, n_dofs))
-            self._L = np.zeros((cap, n_dofs))
+            self._Y = np.zeros((n_dofs, cap))
+            self._L = np.zeros((n_dofs, cap))
             self._G = np.zeros((cap, cap))
             self._filled, self._next = 0, 0
         return self._Y
@@ -193,7 +191,7 @@ class Krylov:
             return
         F, MF = np.column_stack(new_F), np.column_stack(new_MF)
         Y = self._store(len(new_Y[0]))
-        cap, k = Y.shape[0], self._filled
+        cap, k = Y.shape[1], self._filled
         m = min(F.shape[1], cap)
         F, MF, new_L, new_Y = F[:, -m:], MF[:, -m:], new_L[-m:], new_Y[-m:]
         slots = (self._next + np.arange(m)) % cap
@@ -203,8 +201,8 @@ class Krylov:
             self._G[:k, slots] = cross.T
         nn = F.T @ MF
         self._G[np.ix_(slots, slots)] = 0.5 * (nn + nn.T)
-        for s_, y, l in zip(slots.tolist(), new_Y, new_L):
-            self._Y[s_], self._L[s_] = y, l
+        for s_, y, l in zip(slots.tolist(), new_Y, new_L):  # a strided write: 0.1 ms a column at 33k dofs
+            self._Y[:, s_], self._L[:, s_] = y, l
         self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
         self._harvested += m
 
@@ -212,12 +210,9 @@ class Krylov:
     REBUILD_COLUMNS = 16
 
     def _at_nodes(self, P, *stores):
-        """P times the kept columns of each of `stores` (_Y, _L): (2N, kept) arrays. Only the
-        unknowns P touches are read (the store keeps a row per column)."""
-        touched, local = np.unique(P.indices, return_inverse=True)
-        Pt = sp.csr_matrix((P.data, local.reshape(-1), P.indptr), shape=(P.shape[0], len(touched)))
-        k = self._filled
-        return [np.asarray(Pt @ np.ascontiguousarray(store[:k, touched].T)) for store in stores]
+        """P times the kept columns of each of `stores` (_Y, _L): (2N, kept) arrays (the sparse
+        product reads only the rows of the store that P touches, each row contiguous)."""
+        return [np.asarray(P @ store)[:, : self._filled] for store in stores]
 
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns

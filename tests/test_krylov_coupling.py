@@ -168,7 +168,7 @@ def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
     again = pickle.loads(pickle.dumps(auto))
     assert again.method_used == auto.method_used and again.krylov.kept == auto.krylov.kept > 0
     k = auto.krylov.kept
-    assert np.array_equal(again.krylov._Y[:k], auto.krylov._Y[:k])
+    assert np.array_equal(again.krylov._Y[:, :k], auto.krylov._Y[:, :k])
 
 
 def test_coupler_reads_the_scene_solver_keys():
@@ -234,7 +234,7 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     _run(s, k, steps=40)
     assert k.kept == 10 and k.solves > 40 + 10
     A = femfib.build_model(s).network.operator
-    Y, L, G = k._Y.T, k._L.T, k._G  # the store keeps a row per column
+    Y, L, G = k._Y, k._L, k._G
     assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
     assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
 
@@ -249,18 +249,17 @@ def test_krylov_preconditioner_pickles_and_refactors_identically():
     assert np.array_equal(again(x), pre(x))
 
 
-def test_krylov_state_of_the_earlier_column_layout_still_loads():
-    """A checkpoint written before the store kept a row per column (columns in an (n_dofs, kept)
-    array, with pending-column buffers) restores the same kept pairs."""
+def test_krylov_state_of_the_earlier_buffered_store_still_loads():
+    """A checkpoint written when harvested columns waited in row buffers (flushed before pickling)
+    restores the same kept pairs."""
     s = scene([straight()])
     k = Krylov()
     _run(s, k, steps=5)
     state = k.__getstate__()
-    old = {**state, "_Y": state["_Y"].T.copy(), "_L": state["_L"].T.copy(), "_pending": [],
-           "_buf_Y": None, "_buf_L": None}
+    old = {**state, "_pending": [], "_buf_Y": None, "_buf_L": None}
     again = Krylov.__new__(Krylov)
     again.__setstate__(old)
     n = k.kept
     assert n > 0 and again.kept == n
-    assert np.array_equal(again._Y[:n], k._Y[:n]) and np.array_equal(again._L[:n], k._L[:n])
+    assert np.array_equal(again._Y[:, :n], k._Y[:, :n]) and np.array_equal(again._L[:, :n], k._L[:, :n])
     assert not hasattr(again, "_pending")
