@@ -145,6 +145,7 @@ class Krylov:
         self._filled = 0  # slots in use
         self._harvested = 0  # columns harvested, all calls together
         self.builds = 0  # preconditioners built, all calls together
+        self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self._U_last = None
         self._U_older = None
@@ -157,15 +158,16 @@ class Krylov:
         return self._filled
 
     def __getstate__(self):
+        self._flush()
         state = dict(self.__dict__)
         if self._Y is not None:  # only the filled slots (the store is preallocated)
             state["_Y"] = self._Y[:, : self._filled].copy()
             state["_L"] = self._L[:, : self._filled].copy()
             state["_G"] = self._G[: self._filled, : self._filled].copy()
+            state["_buf_Y"] = state["_buf_L"] = None  # empty after the flush
         return state
 
     def __setstate__(self, state):
-        state = {k: v for k, v in state.items() if k not in ("_pending", "_buf_Y", "_buf_L")}  # older versions
         self.__dict__.update(state)
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
@@ -181,7 +183,9 @@ class Krylov:
             self._Y = np.zeros((n_dofs, cap))
             self._L = np.zeros((n_dofs, cap))
             self._G = np.zeros((cap, cap))
-            self._filled, self._next = 0, 0
+            # pending columns as rows (a harvest writes contiguous memory)
+            self._buf_Y, self._buf_L = np.zeros((self.FLUSH, n_dofs)), np.zeros((self.FLUSH, n_dofs))
+            self._filled, self._next, self._pending = 0, 0, []
         return self._Y
 
     def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
@@ -201,18 +205,41 @@ class Krylov:
             self._G[:k, slots] = cross.T
         nn = F.T @ MF
         self._G[np.ix_(slots, slots)] = 0.5 * (nn + nn.T)
-        for s_, y, l in zip(slots.tolist(), new_Y, new_L):  # a strided write: 0.1 ms a column at 33k dofs
-            self._Y[:, s_], self._L[:, s_] = y, l
+        for s_, y, l in zip(slots.tolist(), new_Y, new_L):
+            if len(self._pending) == self.FLUSH:
+                self._flush()
+            c = len(self._pending)
+            self._buf_Y[c], self._buf_L[c] = y, l
+            self._pending.append((s_, c))
         self._filled, self._next = min(cap, k + m), int((self._next + m) % cap)
         self._harvested += m
 
-    #: a preconditioner is rebuilt once this many columns have been kept that it does not use
-    REBUILD_COLUMNS = 16
+    #: harvested columns are written into the (n_dofs × rank) store this many at a time: a write
+    #: touches every row of the store, whatever the number of columns
+    FLUSH = 16
 
-    def _at_nodes(self, P, *stores):
-        """P times the kept columns of each of `stores` (_Y, _L): (2N, kept) arrays (the sparse
-        product reads only the rows of the store that P touches, each row contiguous)."""
-        return [np.asarray(P @ store)[:, : self._filled] for store in stores]
+    def _flush(self):
+        """Write the pending columns into the store: runs of consecutive slots as blocks."""
+        i, pend = 0, self._pending
+        while i < len(pend):
+            j = i + 1
+            while j < len(pend) and pend[j][0] == pend[j - 1][0] + 1 and pend[j][1] == pend[j - 1][1] + 1:
+                j += 1
+            (s0, c0), r = pend[i], j - i
+            for store, buf in ((self._Y, self._buf_Y), (self._L, self._buf_L)):
+                for a in range(0, store.shape[0], 2048):  # in row blocks: a transposed copy stays in cache
+                    store[a:a + 2048, s0:s0 + r] = buf[c0:c0 + r, a:a + 2048].T
+            i = j
+        self._pending = []
+
+    def _at_nodes(self, P, store, buf):
+        """P times the kept columns of `store` (_Y or _L), the pending ones (in `buf`, its
+        buffer) included."""
+        out = np.asarray(P @ store)[:, : self._filled]
+        if self._pending:
+            last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
+            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
+        return out
 
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
@@ -225,7 +252,8 @@ class Krylov:
         if not k:
             none = np.zeros((P.shape[0], 0))
             return _Preconditioner(E, F, C, slip, none, none, np.zeros((0, 0))), None
-        Q, H = self._at_nodes(P, self._Y, self._L)  # H: the shapes against the kept velocities, P A Y
+        Q = self._at_nodes(P, self._Y, self._buf_Y)
+        H = self._at_nodes(P, self._L, self._buf_L)  # the shapes against the kept velocities: P A Y
         sel = _independent(self._G[:k, :k])
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
@@ -234,15 +262,15 @@ class Krylov:
         ``rebuild_cost`` network solves' worth (O(2N k²)); an old preconditioner costs the GMRES
         steps its calls take beyond the fewest any of them took. It is rebuilt once those extra
         steps add up to a build (so neither cost can exceed the other by more than one build),
-        once ``REBUILD_COLUMNS`` new columns are kept that it does not use, when dt has changed by more
+        once ``FLUSH`` new columns are kept that it does not use, when dt has changed by more
         than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
         ``reuse`` calls."""
         c = self._cache
         if (c is not None and c["n2"] == n2 and 0.5 <= dt / c["dt"] <= 2.0
                 and (slip is None) == (c["apply"].slip is None)
                 and self.calls - c["call"] < self.reuse and c["extra"] < self.rebuild_cost
-                and self._harvested - c["harvested"] < self.REBUILD_COLUMNS):
-            Q = self._at_nodes(P, self._Y)[0] if self._filled else None
+                and self._harvested - c["harvested"] < self.FLUSH):
+            Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)
         self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": None, "extra": 0,

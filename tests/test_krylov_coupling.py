@@ -233,6 +233,7 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     k = Krylov(rank=10)
     _run(s, k, steps=40)
     assert k.kept == 10 and k.solves > 40 + 10
+    k._flush()  # the newest columns may still wait to be written into the store
     A = femfib.build_model(s).network.operator
     Y, L, G = k._Y, k._L, k._G
     assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
@@ -247,19 +248,3 @@ def test_krylov_preconditioner_pickles_and_refactors_identically():
     x = np.random.default_rng(0).normal(size=pre.C.shape[0])
     again = pickle.loads(pickle.dumps(pre))
     assert np.array_equal(again(x), pre(x))
-
-
-def test_krylov_state_of_the_earlier_buffered_store_still_loads():
-    """A checkpoint written when harvested columns waited in row buffers (flushed before pickling)
-    restores the same kept pairs."""
-    s = scene([straight()])
-    k = Krylov()
-    _run(s, k, steps=5)
-    state = k.__getstate__()
-    old = {**state, "_pending": [], "_buf_Y": None, "_buf_L": None}
-    again = Krylov.__new__(Krylov)
-    again.__setstate__(old)
-    n = k.kept
-    assert n > 0 and again.kept == n
-    assert np.array_equal(again._Y[:, :n], k._Y[:, :n]) and np.array_equal(again._L[:, :n], k._L[:, :n])
-    assert not hasattr(again, "_pending")
