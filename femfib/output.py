@@ -454,6 +454,12 @@ class _FrameWriter:
                 self._pool = None
 
 
+#: checkpoints due by frame count wait until they would take at most this fraction of the wall time
+#: (a checkpoint carries the coupler's kept network velocities: 0.3–0.5 s at FD 128²); the wall-time
+#: bound (checkpoint_seconds, 30 s) holds whatever they cost
+CHECKPOINT_BUDGET = 0.02
+
+
 class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
@@ -463,12 +469,14 @@ class OutputFolder:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
         # a checkpoint (and fibers.npz) at the first saved frame, then every checkpoint_every frames
-        # (but not within a third of checkpoint_seconds of the last: cheap frames do not make a run spend
-        # its time checkpointing) or checkpoint_seconds of wall time, whichever comes first, and at
-        # the end
+        # (but not within a third of checkpoint_seconds of the last, nor so soon that checkpoints
+        # would take more than CHECKPOINT_BUDGET of the wall time: cheap frames do not make a run
+        # spend its time checkpointing) or checkpoint_seconds of wall time, whichever comes first,
+        # and at the end
         self.checkpoint_every = checkpoint_every
         self.checkpoint_seconds = checkpoint_seconds
         self.checkpoint_min_seconds = checkpoint_seconds / 3.0
+        self._checkpoint_cost = 0.0  # wall time the last checkpoint took
         self._frames = _FrameWriter()
         self._last_checkpoint = -math.inf
         self.columns = series_columns(scene)
@@ -510,8 +518,9 @@ class OutputFolder:
         self._frames.submit(self._write_pvd, list(self._pvd))
         self._frame += 1
         since = _time.monotonic() - self._last_checkpoint
+        spacing = max(self.checkpoint_min_seconds, self._checkpoint_cost / CHECKPOINT_BUDGET)
         if (self._frame == 1 or since >= self.checkpoint_seconds
-                or (self._frame % self.checkpoint_every == 0 and since >= self.checkpoint_min_seconds)):
+                or (self._frame % self.checkpoint_every == 0 and since >= spacing)):
             self.checkpoint(state, run)
 
     def _write_pvd(self, entries=None):
@@ -522,6 +531,7 @@ class OutputFolder:
         _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
+        start = _time.monotonic()
         self._frames.drain()  # the frames (and .pvd) the checkpoint counts are on disk first
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
@@ -539,6 +549,7 @@ class OutputFolder:
         _atomic_savez(self.dir / "checkpoint.npz", **arrays)
         self.write_fibers(run)
         self._last_checkpoint = _time.monotonic()
+        self._checkpoint_cost = self._last_checkpoint - start
 
     def _resume_data(self, run: Run) -> dict:
         """What `restart` needs: the loop's snapshot, the scene, and the recorder's rows and frames."""

@@ -141,3 +141,47 @@ def test_frame_writer_keeps_order_and_raises_a_failed_write_in_the_caller():
     with pytest.raises(OSError, match="disk full"):
         w.drain()
     w.close()
+
+
+def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monkeypatch):
+    """Every checkpoint_every (20) frames a checkpoint is due, at least a third of checkpoint_seconds
+    (here 90 s) after the last — and not before its own cost fits in CHECKPOINT_BUDGET (2 %) of the
+    time since: on a fake clock where a frame takes 0.5 s and a checkpoint 1 s, frame checkpoints come
+    50 s apart (frames 120, 220, 320) instead of 30 s (80, 140, ...)."""
+    import time as real_time
+    from femfib import output
+
+    class Clock:
+        t = 0.0
+
+        def monotonic(self):
+            return self.t
+
+        def perf_counter(self):
+            return real_time.perf_counter()
+
+    clock = Clock()
+    monkeypatch.setattr(output, "_time", clock)
+    done = []
+    orig_write, orig_checkpoint, orig_savez = output.OutputFolder.write, output.OutputFolder.checkpoint, output._atomic_savez
+
+    def write(self, state, row, run):
+        clock.t += 0.5
+        orig_write(self, state, row, run)
+
+    def checkpoint(self, state, run):
+        done.append(self._frame)
+        orig_checkpoint(self, state, run)
+
+    def savez(path, **arrays):  # twice inside checkpoint() (checkpoint.npz, fibers.npz): it takes 1 s
+        clock.t += 0.5
+        orig_savez(path, **arrays)
+
+    monkeypatch.setattr(output.OutputFolder, "write", write)
+    monkeypatch.setattr(output.OutputFolder, "checkpoint", checkpoint)
+    monkeypatch.setattr(output, "_atomic_savez", savez)
+    scene = spot_scene(grid=8)
+    scene["time"] = {"dt": 1e-3, "end": 0.4, "save_every": 0.001}
+    femfib.simulate(scene, out=tmp_path, checkpoint_seconds=90.0, progress=False)
+    assert output.CHECKPOINT_BUDGET == 0.02
+    assert done[0] == 1 and done[-1] == 401 and done[1:-1] == [120, 220, 320], done
