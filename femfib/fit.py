@@ -165,12 +165,12 @@ def _node_counts(scene) -> dict[str, int]:
     counts = {f.name: f.n_points for f in scene.fibers}
     for ev in scene.events:
         if ev.ablate is not None and ev.ablate.fiber in counts:
-            n, a = counts[ev.ablate.fiber], ev.ablate.after_node
+            n, a, r = counts[ev.ablate.fiber], ev.ablate.after_node, ev.ablate.remove
             closed = next((f.closed for f in scene.fibers if f.name == ev.ablate.fiber), False)
             if closed:
-                counts[f"{ev.ablate.fiber}.0"] = n
+                counts[f"{ev.ablate.fiber}.0"] = n - r
             else:
-                counts[f"{ev.ablate.fiber}.0"], counts[f"{ev.ablate.fiber}.1"] = a + 1, n - a - 1
+                counts[f"{ev.ablate.fiber}.0"], counts[f"{ev.ablate.fiber}.1"] = a + 1, n - a - 1 - r
     return counts
 
 
@@ -385,7 +385,7 @@ def rest_length(scene, piece: str) -> float | None:
     states = {f.name: fib.initial_state(f) for f in scene.fibers}
     for ev in scene.events:
         if ev.ablate is not None and ev.ablate.fiber in states:
-            for p in fib.ablate(states[ev.ablate.fiber], ev.ablate.after_node):
+            for p in fib.ablate(states[ev.ablate.fiber], ev.ablate.after_node, ev.ablate.remove):
                 states[p.name] = p
     s = states.get(piece)
     return float(s.rest_length) if s is not None else None

@@ -447,10 +447,16 @@ class Fiber:
 
 @dataclass(frozen=True)
 class Ablation:
-    """Cut fiber `fiber` between nodes after_node and after_node + 1 (0-based)."""
+    """Cut fiber `fiber` between nodes after_node and after_node + 1 (0-based); ``remove`` more
+    nodes after after_node go with the cut (a wider cut: the gap is remove + 1 segments)."""
 
     fiber: str = ""
     after_node: int = 0
+    remove: int = 0
+
+    def __post_init__(self):
+        if self.remove < 0:
+            _fail("event.ablate.remove", f"must be >= 0, got {self.remove}")
 
 
 @dataclass(frozen=True)
@@ -633,9 +639,14 @@ class Scene:
                     extra = f" (did you mean '{hint[0]}'?)" if hint else ""
                     _fail(f"event[{i}].ablate.fiber", f"no fiber named '{ev.ablate.fiber}'{extra}")
                 fib = self.fibers[names.index(ev.ablate.fiber)]
-                if not 0 <= ev.ablate.after_node < fib.n_points - 1:
+                last = fib.n_points - 1 if fib.closed else fib.n_points - 2
+                if not 0 <= ev.ablate.after_node <= last:
                     _fail(f"event[{i}].ablate.after_node",
-                          f"must be in 0..{fib.n_points - 2} for fiber '{fib.name}', got {ev.ablate.after_node}")
+                          f"must be in 0..{last} for fiber '{fib.name}', got {ev.ablate.after_node}")
+                room = fib.n_points - 1 if fib.closed else fib.n_points - 2 - ev.ablate.after_node
+                if ev.ablate.remove > room:
+                    _fail(f"event[{i}].ablate.remove", f"fiber '{fib.name}' has only {room} node(s) to remove "
+                          f"after node {ev.ablate.after_node}, got {ev.ablate.remove}")
 
     @property
     def dimension(self) -> int:
@@ -846,12 +857,15 @@ def _event_from(key: str, value: Any) -> Event:
     kw["time"] = _number(f"{key}.time", t["time"])
     if "ablate" in t:
         a = _table(f"{key}.ablate", t["ablate"])
-        _known_keys(f"{key}.ablate", a, ("fiber", "after_node"))
+        _known_keys(f"{key}.ablate", a, ("fiber", "after_node", "remove"))
         for req in ("fiber", "after_node"):
             if req not in a:
                 _fail(f"{key}.ablate.{req}", "missing")
+        remove = _integer(f"{key}.ablate.remove", a.get("remove", 0))
+        if remove < 0:
+            _fail(f"{key}.ablate.remove", f"must be >= 0, got {remove}")
         kw["ablate"] = Ablation(fiber=_string(f"{key}.ablate.fiber", a["fiber"]),
-                                after_node=_integer(f"{key}.ablate.after_node", a["after_node"]))
+                                after_node=_integer(f"{key}.ablate.after_node", a["after_node"]), remove=remove)
     return _build(key, Event, kw)
 
 
@@ -1020,7 +1034,8 @@ def scene_to_dict(scene: Scene) -> dict:
     if fibers:
         d["fiber"] = fibers
     if scene.events:
-        d["event"] = [{"time": e.time, "ablate": {"fiber": e.ablate.fiber, "after_node": e.ablate.after_node}}
+        d["event"] = [{"time": e.time, "ablate": {"fiber": e.ablate.fiber, "after_node": e.ablate.after_node,
+                                                  **({"remove": e.ablate.remove} if e.ablate.remove else {})}}
                       for e in scene.events if e.ablate is not None]
     d["time"] = {k: v for k, v in dataclasses.asdict(scene.time).items() if v is not None and k != "adaptive"}
     if scene.time.adaptive is not None:

@@ -290,13 +290,15 @@ class Stepper:
                     raise SimulationError(f"event at t = {ev.time:g}: fiber '{ev.ablate.fiber}' does not exist any more")
                 j = names.index(ev.ablate.fiber)
                 parent, Up = fibers[j], U[j]
-                pieces = fib.ablate(parent, ev.ablate.after_node)
-                cut = ev.ablate.after_node + 1
-                _warn_unresolved_cut(self.model.network, parent, ev.ablate.after_node, ev.time)
-                Ups = (Up[:cut], Up[cut:]) if len(pieces) == 2 else (np.roll(Up, -cut, axis=0),)
+                a, r = ev.ablate.after_node, ev.ablate.remove
+                pieces = fib.ablate(parent, a, r)
+                cut = a + 1
+                _warn_unresolved_cut(self.model.network, parent, a, ev.time, r)
+                Ups = ((Up[:cut], Up[cut + r:]) if len(pieces) == 2
+                       else (np.roll(Up, -(cut + r), axis=0)[: len(Up) - r],))
                 fibers[j:j + 1] = list(pieces)
                 U[j:j + 1] = [u.copy() for u in Ups]
-                done.append(f"ablate {parent.name} after node {ev.ablate.after_node}")
+                done.append(f"ablate {parent.name} after node {a}" + (f", removing {r} node(s)" if r else ""))
         return tuple(fibers), tuple(U), tuple(done)
 
     def _advance(self, state: State, h: float):
@@ -525,14 +527,14 @@ def kernel_width(network, X) -> float:
     return 4.0 * float(network.spacing)
 
 
-def _warn_unresolved_cut(network, fiber, after_node: int, t: float) -> None:
-    """Warn when a cut's gap (the removed segment) is narrower than the network resolves: the two new
-    ends' opposite pulls then land on the same unknowns, and the pieces' early retraction depends on
-    the grid (studies/cut_resolution)."""
+def _warn_unresolved_cut(network, fiber, after_node: int, t: float, remove: int = 0) -> None:
+    """Warn when a cut's gap (between the two new ends) is narrower than the network resolves: the two
+    new ends' opposite pulls then land on the same unknowns, and the pieces' early retraction depends
+    on the grid (studies/cut_resolution)."""
     if network is None:
         return
     X = np.asarray(fiber.X, float)
-    a, b = X[after_node], X[(after_node + 1) % len(X)]
+    a, b = X[after_node], X[(after_node + 1 + remove) % len(X)]
     gap = float(np.linalg.norm(b - a))
     width = kernel_width(network, np.vstack([a, b]))
     if gap > 0 and width > CUT_KERNEL_OVER_GAP * gap:
@@ -541,7 +543,8 @@ def _warn_unresolved_cut(network, fiber, after_node: int, t: float) -> None:
         warnings.warn(f"ablation of fiber '{fiber.name}' at t = {t:g}: the cut leaves a gap of {gap:.3g}, "
                       f"narrower than the network resolves there (kernel width {width:.3g} = {width / gap:.1f} "
                       f"gaps); the pieces' early retraction will depend on the grid or mesh — refine it near "
-                      f"the cut (kernel ≤ {CUT_KERNEL_OVER_GAP:g} gaps; see studies/cut_resolution)",
+                      f"the cut (kernel ≤ {CUT_KERNEL_OVER_GAP:g} gaps) or cut wider (ablate.remove); see "
+                      f"studies/cut_resolution",
                       UnresolvedCutWarning, stacklevel=2)
 
 

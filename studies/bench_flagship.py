@@ -49,7 +49,8 @@ ROOT = Path(__file__).resolve().parent.parent
 PHASES = ("fibers", "interpolation", "solves", "coupling", "myosin", "control", "output")
 
 
-def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None, grid: int | None = None):
+def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None, grid: int | None = None,
+            remove: int = 0):
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     p = flag.PRESETS["paper"]
@@ -59,6 +60,8 @@ def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None
         p = dataclasses.replace(flag.PRESETS["adaptive"], adaptive=tol or flag.PRESETS["adaptive"].adaptive)
     if grid is not None:
         p = dataclasses.replace(p, grid=grid)
+    if remove:
+        p = dataclasses.replace(p, cut_remove=remove)
     if config.startswith("fem"):
         # near the fibers the r_h of the grid; elsewhere no finer than the r_h of the paper's 128²
         # (uniform at 128², graded above it)
@@ -126,11 +129,11 @@ def _fiber_run_scene(config: str, p, tmp: Path):
                              p.end), info
 
 
-def child(config: str, quick: bool, tol=None, dt=None, grid=None) -> dict:
+def child(config: str, quick: bool, tol=None, dt=None, grid=None, remove=0) -> dict:
     """One whole flagship; returns its numbers (run in a fresh process by main)."""
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
-    p = _preset(config, quick, tol, dt, grid)
+    p = _preset(config, quick, tol, dt, grid, remove)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
@@ -141,7 +144,7 @@ def child(config: str, quick: bool, tol=None, dt=None, grid=None) -> dict:
         n_steps = run.final.step
         one = _one_solve(model)
     s = run.series
-    return {"config": config, "grid": p.grid, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
+    return {"config": config, "grid": p.grid, "cut_remove": p.cut_remove, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
             "total_wall": pre + wall, "pre_run_end": info["t_end"], "steps": n_steps,
             "solves_per_step": solves.columns / max(n_steps, 1), "one_solve_ms": one * 1e3,
             "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
@@ -224,10 +227,12 @@ def _print_split(label, r):
     print("   " + "  ".join(f"{k} {v:.2f} ({v / one:.2f})" for k, v in ph.items()))
 
 
-def _run_child(config, quick, tol=None, dt=None, grid=None) -> dict:
+def _run_child(config, quick, tol=None, dt=None, grid=None, remove=0) -> dict:
     cmd = [sys.executable, "-m", "studies.bench_flagship", "--child", config]
     if grid is not None:
         cmd += ["--grid", str(grid)]
+    if remove:
+        cmd += ["--remove", str(remove)]
     if quick:
         cmd.append("--quick")
     if tol is not None:
@@ -394,12 +399,14 @@ def main(argv=None):
                     help="the cut pieces' lengths, FD adaptive against FEM adaptive at grids 128 and 256")
     ap.add_argument("--grid", type=int, default=None,
                     help="FD grid (default the paper's 128); the FEM configs take its hydrodynamic radius")
+    ap.add_argument("--remove", type=int, default=0,
+                    help="nodes the cut takes out besides its segment (a wider cut; the paper's: 0)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child, args.quick, args.tol, args.dt, args.grid)))
+        print(json.dumps(child(args.child, args.quick, args.tol, args.dt, args.grid, args.remove)))
         return
     if args.split:
         _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())

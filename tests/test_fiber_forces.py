@@ -314,6 +314,39 @@ def test_ablate_closed_fiber_opens_it():
     np.testing.assert_allclose(p.dq, dq[:7])
 
 
+def test_ablate_with_remove_takes_nodes_out_of_the_cut():
+    fib = Fiber(name="left", points=((0, 0), (1, 0)), n_points=10, rest_length=0.9,
+                adhesion=Adhesion(k=5.0, nodes=(0, 4, 5, 9)))
+    s = fs.initial_state(fib)
+    dq = np.linspace(0.05, 0.15, 9)
+    s = dataclasses_replace(s, dq=dq)
+    p0, p1 = fs.ablate(s, 3, remove=2)  # nodes 4 and 5 go: a gap of three segments, 3 -> 6
+    assert (p0.n, p1.n) == (4, 4)
+    np.testing.assert_allclose(p0.X, s.X[:4])
+    np.testing.assert_allclose(p1.X, s.X[6:])
+    np.testing.assert_allclose(p0.dq, dq[:3])
+    np.testing.assert_allclose(p1.dq, dq[6:])
+    assert p0.adhesion_nodes == (0,) and p1.adhesion_nodes == (3,)  # the removed nodes' adhesions go
+    np.testing.assert_allclose(p1.Z, s.Z[3:])
+    assert [q.n for q in fs.ablate(s, 3, remove=0)] == [4, 6]  # remove = 0: the plain cut
+    assert [q.n for q in fs.ablate(s, 0, remove=8)] == [1, 1]
+    for a, r in ((1, 8), (3, -1)):
+        with pytest.raises(ValueError):
+            fs.ablate(s, a, remove=r)
+    ring = fs.initial_state(Fiber(name="ring", points=((0, 0), (1, 0), (1, 1), (0, 1)), n_points=8, closed=True,
+                                  adhesion=Adhesion(k=5.0, nodes=(1, 6))))
+    ring = dataclasses_replace(ring, dq=np.arange(1, 9) * 0.1)
+    (p,) = fs.ablate(ring, 5, remove=2)  # nodes 6 and 7 go; the piece runs 0, 1, ..., 5
+    assert p.n == 6 and not p.closed
+    np.testing.assert_allclose(p.X, ring.X[:6])
+    np.testing.assert_allclose(p.dq, ring.dq[:5])
+    assert p.adhesion_nodes == (1,)
+    (p,) = fs.ablate(ring, 6, remove=3)  # nodes 7, 0, 1 go; the piece runs 2 .. 6
+    np.testing.assert_allclose(p.X, ring.X[2:7])
+    np.testing.assert_allclose(p.dq, ring.dq[2:6])
+    assert p.adhesion_nodes == (4,)
+
+
 def dataclasses_replace(s, **kw):
     import dataclasses
 

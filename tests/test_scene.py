@@ -99,6 +99,23 @@ def test_ablation_of_unknown_fiber():
         load_scene(d)
 
 
+def test_ablation_remove_is_checked_and_round_trips():
+    from femfib.scene import scene_to_dict
+
+    fiber = {"name": "left", "points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 10}
+    ok = load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3,
+                                                                                   "remove": 5}}]))
+    assert ok.events[0].ablate.remove == 5
+    again = load_scene(scene_to_dict(ok))
+    assert again.events[0].ablate == ok.events[0].ablate
+    plain = load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3}}]))
+    assert plain.events[0].ablate.remove == 0 and "remove" not in scene_to_dict(plain)["event"][0]["ablate"]
+    for remove, msg in ((6, r"event\[0\]\.ablate\.remove.*only 5 node"), (-1, r"ablate\.remove.*>= 0")):
+        with pytest.raises(SceneError, match=msg):
+            load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3,
+                                                                                      "remove": remove}}]))
+
+
 def test_fd_needs_a_rectangle():
     d = spot_scene(domain={"shape": "disk", "center": [0.5, 0.5], "radius": 0.5})
     with pytest.raises(SceneError, match="solver.method"):

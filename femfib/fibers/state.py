@@ -208,35 +208,43 @@ def _piece(state: FiberState, name: str, node_map: np.ndarray, X, dq) -> FiberSt
                       closed=False)
 
 
-def ablate(state: FiberState, after_node: int) -> tuple[FiberState, ...]:
-    """Cut the fiber between nodes `after_node` and `after_node + 1` (0-based).
+def ablate(state: FiberState, after_node: int, remove: int = 0) -> tuple[FiberState, ...]:
+    """Cut the fiber between nodes `after_node` and `after_node + 1` (0-based), removing `remove`
+    more nodes after after_node with the cut (a gap of remove + 1 segments).
 
     Open fiber: returns two pieces ``(piece0, piece1)`` named ``<name>.0`` (nodes 0..after_node)
-    and ``<name>.1`` (nodes after_node+1..N−1), each with its own nodes, rest spacings and
-    adhesions (indices remapped, the other piece's dropped). after_node must be in 0..N−2; a piece
-    may have a single node.
+    and ``<name>.1`` (nodes after_node+1+remove..N−1), each with its own nodes, rest spacings and
+    adhesions (indices remapped, the other piece's and the removed nodes' dropped). after_node must
+    be in 0..N−2−remove; a piece may have a single node.
     Closed loop: the cut opens the loop, so it returns one piece ``(piece0,)`` named
-    ``<name>.0``: an open fiber of the same N nodes, rotated to start at node after_node+1 (mod N)
-    and end at node after_node, keeping every rest spacing but that of the cut segment.
-    after_node may be 0..N−1 (N−1 cuts the closing segment).
+    ``<name>.0``: an open fiber of the N − remove nodes left, rotated to start at node
+    after_node+1+remove (mod N) and end at node after_node, keeping every rest spacing but those of
+    the cut segments. after_node may be 0..N−1 (N−1 cuts the closing segment), remove ≤ N − 1.
     """
     n = state.n
-    a = int(after_node)
+    a, r = int(after_node), int(remove)
+    if r < 0:
+        raise ValueError(f"fiber '{state.name}': remove must be >= 0, got {remove}")
     if state.closed:
         if not 0 <= a <= n - 1:
             raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 1}, got {after_node}")
-        shift = (a + 1) % n
-        X = np.roll(state.X, -shift, axis=0)
-        dq = np.roll(state.dq, -shift)[:-1]  # the last one is the cut segment a -> a+1
+        if r > n - 1:
+            raise ValueError(f"fiber '{state.name}': at most {n - 1} nodes can be removed, got {remove}")
+        shift = (a + 1 + r) % n
+        X = np.roll(state.X, -shift, axis=0)[: n - r]
+        dq = np.roll(state.dq, -shift)[: n - r - 1]  # the cut segments a -> a+1 -> ... -> a+1+r go
         node_map = (np.arange(n) - shift) % n
+        node_map = np.where(node_map < n - r, node_map, -1)
         return (_piece(state, f"{state.name}.0", node_map, X, dq),)
-    if not 0 <= a <= n - 2:
-        raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 2}, got {after_node}")
+    if not 0 <= a <= n - 2 - r:
+        raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 2 - r}"
+                         + (f" with remove = {r}" if r else "") + f", got {after_node}")
     idx = np.arange(n)
+    b = a + 1 + r  # the first node of the second piece
     map0 = np.where(idx <= a, idx, -1)
-    map1 = np.where(idx > a, idx - (a + 1), -1)
+    map1 = np.where(idx >= b, idx - b, -1)
     p0 = _piece(state, f"{state.name}.0", map0, state.X[: a + 1], state.dq[:a])
-    p1 = _piece(state, f"{state.name}.1", map1, state.X[a + 1:], state.dq[a + 1:])
+    p1 = _piece(state, f"{state.name}.1", map1, state.X[b:], state.dq[b:])
     return (p0, p1)
 
 

@@ -55,6 +55,7 @@ class Preset:
     adaptive: float | None = None  # time.adaptive.tol (None: the fixed step dt)
     fem_mesh_size: float | None = None  # FEM: None → 4/grid, graded to fem_fiber_mesh_size near the fibers
     fem_fiber_mesh_size: float | None = None  # None → 1.3/grid
+    cut_remove: int = 0  # nodes the cut takes out besides its segment (the paper's cut: 0)
 
     def time(self, end: float, save_every: float, **extra) -> dict:
         t = {"dt": self.dt, "end": end, "save_every": save_every, **extra}
@@ -117,7 +118,7 @@ def steady_myosin(p: Preset, method: str, out: Path) -> tuple[Path, dict]:
 def _fiber_scene(p: Preset, method: str, name: str, fibers: list[dict], myosin_file: Path | None,
                  t_cut: float, end: float) -> dict:
     d = {"name": name, "network": NETWORK, "fiber": fibers,
-         "event": [{"time": t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
+         "event": [{"time": t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1, "remove": p.cut_remove}}],
          "time": p.time(end, p.save_every), "solver": _solver(p, method)}
     if myosin_file is not None:
         d["myosin"] = {**MYOSIN, "from_file": str(myosin_file)}
