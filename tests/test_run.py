@@ -185,3 +185,20 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
     femfib.simulate(scene, out=tmp_path, checkpoint_seconds=90.0, progress=False)
     assert output.CHECKPOINT_BUDGET == 0.02
     assert done[0] == 1 and done[-1] == 401 and done[1:-1] == [120, 220, 320], done
+
+
+def test_a_wide_cut_opens_a_ring_without_the_removed_nodes():
+    """ablate.remove on a closed fiber, through the time loop: the piece keeps the other nodes, starting
+    after the removed ones, with their velocities (nodes 19, 0, 1 of 20 go when cutting after 18)."""
+    d = {"name": "ring-cut", "fiber": [{"name": "r", "points": [[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]],
+                                        "n_points": 20, "closed": True, "drag": 1.0, "KE": 0.1, "rest_length": 1.5}],
+         "event": [{"time": 0.002, "ablate": {"fiber": "r", "after_node": 18, "remove": 3}}],
+         "time": {"dt": 1e-3, "end": 0.004, "save_every": 0.001}}
+    run = femfib.simulate(d, progress=False)
+    ring, piece = run.fibers["r"], run.fibers["r.0"]
+    assert piece.shape[1] == 17 and ring.shape[1] == 20
+    # the piece's first frame is the cut's, one step after the ring's last: the ring's nodes 2..18
+    assert run.fiber_times["r.0"][0] == pytest.approx(run.fiber_times["r"][-1] + 1e-3)
+    assert np.abs(piece[0] - ring[-1][2:19]).max() < 0.01
+    assert np.abs(piece[0] - ring[-1][np.r_[3:20, 0:0]]).max() > 0.01  # (not shifted by one node)
+    assert any("removing 3 node(s)" in e for st in run.states for e in st.events)
