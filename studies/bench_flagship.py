@@ -20,7 +20,10 @@ get the split before a change. ``--work-precision`` runs fixed steps and toleran
 τ_L and the final length against wall time.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
-        [--split] [--work-precision] [--replot] [--pieces] [--quick]
+        [--grid 256] [--remove 3] [--split] [--work-precision] [--replot] [--pieces] [--quick]
+
+``--grid`` runs the FD configs on another grid and gives the FEM ones its hydrodynamic radius;
+``--remove`` widens the cut by that many nodes (``ablate.remove``; the paper's cut: 0).
 
 ``--pieces`` draws the cut pieces' lengths of the FD and FEM adaptive flagships over time, at the
 paper's grid 128 and at 256 (FEM with the hydrodynamic radius of each grid); ``--pieces --replot``
