@@ -21,7 +21,7 @@ BASES = [
     {"name": "fiber", "network": {"mu": 0.6, "lam": 0.4},
      "fiber": [{"name": "a", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": 20, "rest_length": 0.75, "KE": 2.0,
                 "KB": 0.01, "xi": 0.018, "Fs": 0.5, "v0": 15.0, "adhesion": {"k": 100.0, "nodes": "ends"}}],
-     "event": [{"time": 0.005, "ablate": {"fiber": "a", "after_node": 9}}],
+     "event": [{"time": 0.005, "ablate": {"fiber": "a", "after_node": 9, "remove": 1}}],
      "time": {"dt": 1e-3, "end": 0.01}, "solver": {"method": "fd", "grid": 16, "coupling": "implicit",
                                                     "stiff_forces": "implicit"}},
     {"name": "isolated", "fiber": [{"name": "b", "points": [[0.2, 0.5], [0.5, 0.6], [0.8, 0.5]], "n_points": 12,
