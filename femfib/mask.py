@@ -57,7 +57,8 @@ def read_mask_image(path) -> np.ndarray:
     try:
         with warnings.catch_warnings():  # imageio tries its legacy plugins on a file it cannot place
             warnings.simplefilter("ignore", DeprecationWarning)
-            img = np.asarray(iio.imread(p))
+            # from the bytes: a file imageio cannot place is then never left open behind it
+            img = np.asarray(iio.imread(p.read_bytes(), extension=p.suffix or None))
     except Exception as e:  # noqa: BLE001 - any read failure is the same user error
         _fail(f"mask file '{p}' cannot be read as an image (PNG or TIFF): {e}")
     if img.dtype == bool:

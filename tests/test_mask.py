@@ -147,7 +147,7 @@ def _warnings_of(path, **kw):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         load_scene(spot_scene({"shape": "mask", "file": str(path), "pixel_size": 0.01, **kw}, h=0.05))
-    return [str(w.message) for w in caught]
+    return [str(w.message) for w in caught if issubclass(w.category, UserWarning)]  # not a ResourceWarning of GC
 
 
 def test_warnings_several_regions_holes_and_border(tmp_path):
