@@ -456,7 +456,7 @@ class Ablation:
 
     def __post_init__(self):
         if self.remove < 0:
-            _fail("event.ablate.remove", f"must be >= 0, got {self.remove}")
+            _fail("ablate.remove", f"must be >= 0, got {self.remove}")
 
 
 @dataclass(frozen=True)
@@ -861,11 +861,10 @@ def _event_from(key: str, value: Any) -> Event:
         for req in ("fiber", "after_node"):
             if req not in a:
                 _fail(f"{key}.ablate.{req}", "missing")
-        remove = _integer(f"{key}.ablate.remove", a.get("remove", 0))
-        if remove < 0:
-            _fail(f"{key}.ablate.remove", f"must be >= 0, got {remove}")
-        kw["ablate"] = Ablation(fiber=_string(f"{key}.ablate.fiber", a["fiber"]),
-                                after_node=_integer(f"{key}.ablate.after_node", a["after_node"]), remove=remove)
+        kw["ablate"] = _build(f"{key}.ablate", Ablation,
+                              {"fiber": _string(f"{key}.ablate.fiber", a["fiber"]),
+                               "after_node": _integer(f"{key}.ablate.after_node", a["after_node"]),
+                               "remove": _integer(f"{key}.ablate.remove", a.get("remove", 0))})
     return _build(key, Event, kw)
 
 
