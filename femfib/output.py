@@ -49,12 +49,11 @@ def series_columns(scene: Scene) -> list[str]:
 
 
 def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
-    speeds = None
-    if scene.network is not None and scene.fibers and state.u is not None:
-        speeds = model.network.node_speeds(state.u)  # max_speed's measure, shared with network_speed
-        row = {"time": state.t, "max_speed": float(speeds[1].max()), "iterations": state.iterations}
-    else:
-        row = {"time": state.t, "max_speed": max_speed(model, state), "iterations": state.iterations}
+    # the network's node speeds (max_speed's measure), shared with network_speed when there are fibers
+    speeds = (model.network.node_speeds(state.u) if scene.network is not None and scene.fibers and state.u is not None
+              else None)
+    row = {"time": state.t, "max_speed": float(speeds[1].max()) if speeds is not None else max_speed(model, state),
+           "iterations": state.iterations}
     if scene.myosin is not None:
         mb, mf = model.transport.maxima(state.m, state.b)
         row.update(max_bound_myosin=mb, max_free_myosin=mf, total_myosin=model.transport.total(state.m, state.b))
@@ -531,8 +530,8 @@ class OutputFolder:
         _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
-        start = _time.monotonic()
         self._frames.drain()  # the frames (and .pvd) the checkpoint counts are on disk first
+        start = _time.monotonic()  # its own cost, not the frames' (which overlap the steps anyway)
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
             arrays["velocity"] = state.u
