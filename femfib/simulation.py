@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import math
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 from typing import Iterator
 
@@ -538,8 +539,6 @@ def _warn_unresolved_cut(network, fiber, after_node: int, t: float, remove: int 
     gap = float(np.linalg.norm(b - a))
     width = kernel_width(network, np.vstack([a, b]))
     if gap > 0 and width > CUT_KERNEL_OVER_GAP * gap:
-        import warnings
-
         warnings.warn(f"ablation of fiber '{fiber.name}' at t = {t:g}: the cut leaves a gap of {gap:.3g}, "
                       f"narrower than the network resolves there (kernel width {width:.3g} = {width / gap:.1f} "
                       f"gaps); the pieces' early retraction will depend on the grid or mesh — refine it near "

@@ -362,7 +362,8 @@ def plot_pieces(rows):
     fd = {r["grid"]: r for r in rows if "error" not in r and r["config"].startswith("fd")}
     print("| run | grid | tau_L | final length | tau_L vs FD same grid | final length vs FD same grid |")
     print("|---|---|---|---|---|---|")
-    for r, color in zip(rows, ("C0", "C1", "C2", "C3", "C4", "C5")):
+    for i, r in enumerate(rows):
+        color = f"C{i}"
         if "error" in r:
             print(f"| {r['config']} | {r.get('grid', '')} | FAILED: {r['error']} | | | |")
             continue

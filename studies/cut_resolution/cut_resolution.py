@@ -76,14 +76,14 @@ def scene(p: Preset, solver: dict, remove: int = 0) -> dict:
             "solver": {**solver, "coupling": "implicit", "stiff_forces": "implicit"}}
 
 
-def configurations(p: Preset) -> list[tuple[str, dict, float, float]]:
-    """(label, solver, r_h, kernel width) of every run; the kernel width is 4 h on FD, the mesh size
-    near the fiber on FEM."""
+def configurations(p: Preset, graded: bool = True) -> list[tuple[str, dict, float, float]]:
+    """(label, solver, r_h, kernel width) of every run (``graded``: with the FEM meshes graded to a
+    fine size near the fiber); the kernel width is 4 h on FD, the mesh size near the fiber on FEM."""
     out = [(f"FD {g}²", {"method": "fd", "grid": g}, RH_RATIO["fd"] / g, 4.0 / g) for g in p.fd_grids]
     for g in p.fem_rh_of_grids:
         h = RH_RATIO["fd"] / g / RH_RATIO["fem2"]
         out.append((f"FEM P2, r_h of {g}²", {"method": "fem", "mesh_size": h}, RH_RATIO["fem2"] * h, h))
-    for h, hf in p.fem_graded:
+    for h, hf in p.fem_graded if graded else ():
         out.append((f"FEM P2, {hf:g} near the fiber", {"method": "fem", "mesh_size": h, "fiber_mesh_size": hf},
                     RH_RATIO["fem2"] * hf, hf))
     return out
@@ -92,9 +92,8 @@ def configurations(p: Preset) -> list[tuple[str, dict, float, float]]:
 def run(preset: str = "coarse") -> dict:
     p = PRESETS[preset]
     rows, curves = [], {}
-    for remove, (label, solver, r_h, width) in ((k, c) for k in p.removes for c in configurations(p)):
-        if remove and label.endswith("near the fiber"):
-            continue
+    # the graded meshes (already thinner than the one-segment gap) only for the paper's cut
+    for remove, (label, solver, r_h, width) in ((k, c) for k in p.removes for c in configurations(p, graded=k == 0)):
         gap = (remove + 1) * p.gap
         t0 = time.perf_counter()
         with warnings.catch_warnings():  # the unresolved cuts are the point here
