@@ -218,6 +218,9 @@ class Krylov:
     #: touches every row of the store, whatever the number of columns
     FLUSH = 16
 
+    #: a preconditioner is rebuilt once this many columns are kept that it does not use
+    FRESH = 16
+
     def _flush(self):
         """Write the pending columns into the store: runs of consecutive slots as blocks."""
         i, pend = 0, self._pending
@@ -262,14 +265,14 @@ class Krylov:
         ``rebuild_cost`` network solves' worth (O(2N k²)); an old preconditioner costs the GMRES
         steps its calls take beyond the fewest any of them took. It is rebuilt once those extra
         steps add up to a build (so neither cost can exceed the other by more than one build),
-        once ``FLUSH`` new columns are kept that it does not use, when dt has changed by more
+        once ``FRESH`` new columns are kept that it does not use, when dt has changed by more
         than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
         ``reuse`` calls."""
         c = self._cache
         if (c is not None and c["n2"] == n2 and 0.5 <= dt / c["dt"] <= 2.0
                 and (slip is None) == (c["apply"].slip is None)
                 and self.calls - c["call"] < self.reuse and c["extra"] < self.rebuild_cost
-                and self._harvested - c["harvested"] < self.FLUSH):
+                and self._harvested - c["harvested"] < self.FRESH):
             Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)

@@ -75,6 +75,7 @@ class State:
     substeps: int = 0  # bound-myosin advection substeps in that step
     save: bool = True  # a saved frame (fixed dt: every save_stride steps; adaptive: on save times)
     rejected: int = 0  # adaptive steps rejected before this one was accepted
+    dt_solved: float | None = None  # the step the θ-method dashpot in U was taken for (None: dt)
 
     def fiber(self, name: str):
         for f in self.fibers:
@@ -397,6 +398,9 @@ class Stepper:
     def _advection_rate_change(self, m, u_old, u_new, h) -> float:
         """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above)."""
         tr = self.model.transport
+        if hasattr(tr, "advection_rate"):  # the semi-discrete rate itself (FD)
+            return 0.5 * h * float(np.abs(tr.advection_rate(m, u_new) - tr.advection_rate(m, u_old)).max())
+        # otherwise the rate of one short explicit step (exact for P0 upwinding, which is linear in dt)
         delta = 0.5 * min(h, tr.stable_dt(u_old), tr.stable_dt(u_new))
         if not np.isfinite(delta) or delta <= 0:
             return 0.0
@@ -421,13 +425,15 @@ class Stepper:
         landings, save_times, window_times = self._landings()
         event_times = [ev.time for ev in scene.events]
         last = self.state
-        h_solved = last.dt  # the step the velocity of `last` was solved for (matters when θ > 0)
+        # the step the velocity of `last` was solved for (matters when θ > 0)
+        h_solved = last.dt if last.dt_solved is None else last.dt_solved
         wasted = 0  # network solves of rejected attempts, charged to the next accepted step
         eps = 1e-9
         while last.t < tm.end - eps * max(tm.end, 1.0):
             h = min(max(self.h, dt_min), dt_max)
             if not subcycles and last.u is not None:
                 h = min(h, 0.999 * transport.stable_dt(last.u))
+            h_free = h  # the step before it is shortened to land on a time
             nxt = landings[landings > last.t + eps * max(abs(last.t), 1.0)]
             target = float(nxt[0]) if len(nxt) else tm.end
             lands = last.t + h >= target - eps * max(target, 1.0)
@@ -439,17 +445,24 @@ class Stepper:
             n = last.step + 1
             solves = 0
             try:
-                if self.theta and last.fibers and not math.isclose(h, h_solved, rel_tol=1e-12):
-                    # θ-method stiff forces: the velocity of `last` depends on the step size
+                if self.theta and last.fibers and h > h_solved * (1 + 1e-12):
+                    # θ-method stiff forces: the velocity of `last` depends on the step size. One solved
+                    # for a longer step h' serves a shorter one (a landing, a retry): X + h U with the
+                    # dashpot −θ h' J is damped at least as strongly (the stiff limit of its
+                    # amplification factor is 1 − h/h' ∈ [0, 1)) and still first order
                     u0, U0, it = self._velocity(last.m, last.fibers, last.U, h)
                     last = State(**{**last.__dict__, "u": u0, "U": U0})
                     solves += it
                     h_solved = h
                 fibers, m, b, sub = self._advance(last, h)
                 fibers, U_in, done = self._apply_events(t_new, h, fibers, last.U)
-                u, U, it = self._velocity(m, fibers, U_in, h)
+                # the new level's velocity is taken for the step before any shortening, so that
+                # the step after a landing does not need it again
+                h_vel = max(h, h_free) if self.theta and fibers else h
+                u, U, it = self._velocity(m, fibers, U_in, h_vel)
                 solves += it
                 state = State(t_new, n, u, m, b, fibers, U, solves + wasted, events=done, dt=h, substeps=sub,
+                              dt_solved=h_vel,
                               save=tm.save_every is None or (lands and round(target, 12) in save_times))
                 _check_finite(state)
             except (OutsideDomainError, CouplingError, CFLError) as e:
@@ -480,7 +493,7 @@ class Stepper:
             self.coupling_boost = min(1.0, 2.0 * self.coupling_boost)
             state.rejected, wasted = self.rejected, 0
             self.h = tm.dt if done else self._next_step(h, err, lands)
-            h_solved = h
+            h_solved = h_vel
             steady = lands and round(target, 12) in window_times and self._steady(state)
             if steady:
                 state.steady = state.save = True

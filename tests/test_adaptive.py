@@ -152,3 +152,30 @@ def test_a_rejected_step_tightens_the_coupling_and_acceptance_relaxes_it():
     expected = min(1.0, 2.0 * max(sim.COUPLING_BOOST_MIN, sim.COUPLING_BOOST_STEP ** first[1]))
     assert first[2] == pytest.approx(expected)
     assert boosts[-1][2] == 1.0  # relaxed again
+
+
+def test_shortened_steps_reuse_the_velocity_solved_for_a_longer_one(monkeypatch):
+    """With θ-method stiff forces the velocity depends on the step it is solved for. A landing on a
+    saved frame, the even split before one and a retry after a rejection are shorter than the
+    step the velocity was taken for: they reuse it (a dashpot for a longer step damps at least as
+    strongly); only a step longer than that one solves the velocity again. So with a frame every
+    few steps the re-solves stay far fewer than the landings, and the run still agrees with a fine
+    fixed step."""
+    calls = []
+    orig = Stepper._velocity
+    monkeypatch.setattr(Stepper, "_velocity", lambda self, *a: calls.append(1) or orig(self, *a))
+    s = femfib.load_scene(network_scene({"tol": 1e-5}, save_every=0.01))
+    stepper = Stepper(s, femfib.build_model(s))
+    states = list(stepper)
+    landings = 0.6 / 0.01
+    resolves = len(calls) - 1 - stepper.accepted - stepper.rejected
+    assert stepper.accepted > 2 * landings  # several steps between frames
+    assert 0 <= resolves < 0.25 * landings, (resolves, landings)
+    # each re-solve is a step longer than the one the last velocity was taken for
+    longer = sum(b.dt > (a.dt_solved or a.dt) * (1 + 1e-12) for a, b in zip(states, states[1:]))
+    assert resolves <= longer + stepper.rejected
+    assert all(st.dt_solved >= st.dt for st in states[1:])
+    fine = femfib.simulate(network_scene(None, dt=2.5e-4))
+    for col in ("length:bottom", "length:left.0", "length:left.1"):
+        a, b = states[-1].fiber(col.split(":")[1]).X, fine.final.fiber(col.split(":")[1]).X
+        assert np.abs(a - b).max() < 2e-3, col

@@ -217,3 +217,25 @@ def test_unknown_free_solver_is_refused():
     g = StaggeredGrid((0, 0), (1, 1), 8)
     with pytest.raises(ValueError, match="dct, direct"):
         FDMyosin(g, Myosin(), free_solver="lu")
+
+
+def test_advection_rate_is_the_limit_of_the_ctu_step():
+    """The adaptive step's myosin error estimate uses the donor-cell rate −div(u m): the CTU step's
+    (advect(m, u, δ) − m)/δ tends to it linearly in δ (its corner terms are O(δ)), in a flow that
+    leaves through part of the boundary (inflow m = 0 elsewhere)."""
+    g = StaggeredGrid((0, 0), (1, 1), 40)
+    tr = FDMyosin(g, Myosin(alpha=0, beta=0, d0=0))
+    xc, yc = np.meshgrid(*g.cell_centres(), indexing="ij")
+    m = Spot(center=(0.45, 0.55), width=0.2)(xc, yc) + 0.1
+    xu, yu = np.meshgrid(*g.u_faces(), indexing="ij")
+    xv, yv = np.meshgrid(*g.v_faces(), indexing="ij")
+    w = g.join(np.sin(3 * xu + yu), np.cos(2 * yv - xv))
+    rate = tr.advection_rate(m, w)
+    gaps = [np.abs((tr.advect(m, w, d) - m) / d - rate).max() for d in (1e-3, 1e-4)]
+    assert gaps[0] > 1e-6 * np.abs(rate).max()  # the corner terms are there
+    assert 9.0 < gaps[0] / gaps[1] < 11.0  # and first order in δ
+    # the total changes only by what the boundary fluxes carry out
+    u, v = g.split(w)
+    out = (np.maximum(u[-1], 0) * m[-1] - np.minimum(u[0], 0) * m[0]).sum() * g.hy \
+        + (np.maximum(v[:, -1], 0) * m[:, -1] - np.minimum(v[:, 0], 0) * m[:, 0]).sum() * g.hx
+    assert abs(rate.sum() * g.hx * g.hy + out) < 1e-12 * np.abs(rate).sum() * g.hx * g.hy

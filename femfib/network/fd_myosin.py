@@ -135,6 +135,19 @@ class FDMyosin:
         G = (vp * (below - 0.5 * dt * below_t) + vm * (above - 0.5 * dt * above_t))
         return m - dt * ((F[1:, :] - F[:-1, :]) / hx + (G[:, 1:] - G[:, :-1]) / hy)
 
+    def advection_rate(self, m: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """−div(u m) of the donor-cell fluxes (inflow m = 0): the rate of change the CTU step tends to
+        as dt → 0 (its corner corrections are O(dt))."""
+        g = self.grid
+        u, v = g.split(w)
+        F = np.zeros((g.Nx + 1, g.Ny))
+        F[1:] = np.maximum(u[1:], 0.0) * m
+        F[:-1] += np.minimum(u[:-1], 0.0) * m
+        G = np.zeros((g.Nx, g.Ny + 1))
+        G[:, 1:] = np.maximum(v[:, 1:], 0.0) * m
+        G[:, :-1] += np.minimum(v[:, :-1], 0.0) * m
+        return -((F[1:] - F[:-1]) / g.hx + (G[:, 1:] - G[:, :-1]) / g.hy)
+
     def advect_subcycled(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
         """m after time dt of CTU advection in n = ⌈dt / stable_dt(w)⌉ equal substeps (``last_substeps``)."""
         n = substep_count(dt, self.stable_dt(w), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
