@@ -108,6 +108,10 @@ COUPLING_BOOST_MIN = 1e-4
 # θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
 
+#: an adaptive step reuses the velocity solved for a step up to this many times longer (θ-method
+#: stiff forces; see Stepper._adaptive)
+REUSE_VELOCITY_RATIO = 2.0
+
 
 class PhaseTimes(dict):
     """Wall time per phase of the loop (seconds), accumulated: ``with times("myosin"): ...``."""
@@ -445,11 +449,12 @@ class Stepper:
             n = last.step + 1
             solves = 0
             try:
-                if self.theta and last.fibers and h > h_solved * (1 + 1e-12):
+                if self.theta and last.fibers and not h_solved / REUSE_VELOCITY_RATIO <= h <= h_solved * (1 + 1e-12):
                     # θ-method stiff forces: the velocity of `last` depends on the step size. One solved
-                    # for a longer step h' serves a shorter one (a landing, a retry): X + h U with the
-                    # dashpot −θ h' J is damped at least as strongly (the stiff limit of its
-                    # amplification factor is 1 − h/h' ∈ [0, 1)) and still first order
+                    # for a step h' serves a shorter step h ≥ h'/REUSE_VELOCITY_RATIO (a landing, the
+                    # even split before one, a mild retry): X + h U with the dashpot −θ h' J damps the
+                    # stiff modes (the stiff limit of its amplification factor is 1 − h/h' ∈ [0, ½])
+                    # and its local error, O(h h'), stays within twice that of h' = h
                     u0, U0, it = self._velocity(last.m, last.fibers, last.U, h)
                     last = State(**{**last.__dict__, "u": u0, "U": U0})
                     solves += it

@@ -50,7 +50,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
     args = ap.parse_args(argv)
-    rows = [one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7) for solver in ("auto", "krylov", "direct")]
+    rows = [one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")]
     tight = rows[0]["L"]
     print("| tol | implicit solver | CPU s | solves/step | L(0.2) | vs authors | vs femfib tol 1e-9 | speed-up |")
     print("|---|---|---|---|---|---|---|---|")

@@ -158,7 +158,8 @@ def test_shortened_steps_reuse_the_velocity_solved_for_a_longer_one(monkeypatch)
     """With θ-method stiff forces the velocity depends on the step it is solved for. A landing on a
     saved frame, the even split before one and a retry after a rejection are shorter than the
     step the velocity was taken for: they reuse it (a dashpot for a longer step damps at least as
-    strongly); only a step longer than that one solves the velocity again. So with a frame every
+    strongly) when at least half as long; only a step longer than that one, or less than half as
+    long, solves the velocity again. So with a frame every
     few steps the re-solves stay far fewer than the landings, and the run still agrees with a fine
     fixed step."""
     calls = []
@@ -171,9 +172,14 @@ def test_shortened_steps_reuse_the_velocity_solved_for_a_longer_one(monkeypatch)
     resolves = len(calls) - 1 - stepper.accepted - stepper.rejected
     assert stepper.accepted > 2 * landings  # several steps between frames
     assert 0 <= resolves < 0.25 * landings, (resolves, landings)
-    # each re-solve is a step longer than the one the last velocity was taken for
-    longer = sum(b.dt > (a.dt_solved or a.dt) * (1 + 1e-12) for a, b in zip(states, states[1:]))
-    assert resolves <= longer + stepper.rejected
+    # each re-solve is for a step longer than the one the last velocity was taken for, or less than
+    # half as long (or a retry)
+    from femfib.simulation import REUSE_VELOCITY_RATIO
+
+    solved = lambda a: a.dt_solved or a.dt
+    other = sum(not solved(a) / REUSE_VELOCITY_RATIO <= b.dt <= solved(a) * (1 + 1e-12)
+                for a, b in zip(states, states[1:]))
+    assert resolves <= other + stepper.rejected
     assert all(st.dt_solved >= st.dt for st in states[1:])
     fine = femfib.simulate(network_scene(None, dt=2.5e-4))
     for col in ("length:bottom", "length:left.0", "length:left.1"):
