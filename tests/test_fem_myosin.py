@@ -340,3 +340,22 @@ def test_a_scene_with_dt_above_the_myosin_limit_runs(method):
     assert np.abs(s["total_myosin"] / s["total_myosin"][0] - 1).max() < 1e-12
     assert s["max_bound_myosin"][-1] > 4 * s["max_bound_myosin"][0]  # it contracted
     assert run.model.transport.last_substeps >= 2
+
+
+def test_p0_advection_rate_is_the_rate_of_the_upwind_step():
+    """The adaptive step's myosin error estimate reads −div(u m) from ``advection_rate`` (P0 only):
+    the forward Euler upwind step is linear in dt, so (advect(m, u, δ) − m)/δ is that rate for any δ;
+    it integrates to minus the outflow (here the flow leaves through part of the boundary)."""
+    net = network(3)
+    u = p2_field(net, lambda x, y: np.array([np.sin(3 * x + y), np.cos(2 * y - x)]))
+    my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=0)
+    m = my.project_bound(lambda x, y: bump(x, y, (0.45, 0.55)) + 0.1)
+    rate = my.advection_rate(m, u)
+    for d in (1e-2, 1e-4):
+        assert np.abs((my.advect(m, u, d) - m) / d - rate).max() < 1e-9 * np.abs(rate).max()
+    phi = my.facet_fluxes(u)
+    boundary = ~my.interior
+    outflow = (np.maximum(phi[boundary], 0) * m[my.f2t[0][boundary]]).sum()
+    assert outflow > 0
+    assert abs(rate @ my.areas + outflow) < 1e-12 * np.abs(rate) @ my.areas
+    assert not hasattr(FEMMyosin(net.mesh, PASSIVE, net, dg_order=1), "advection_rate")

@@ -112,16 +112,28 @@ def schur_cn_operators(cache, pattern, dM, dK, dQ, diag, dt, alpha, beta, d0):
     return cache[key]
 
 
-def upwind_p0_step(m, phi, f2t, interior, measure, dt):
-    """m after one forward Euler upwind step of P0 myosin (2D or 3D): facet fluxes phi (outward from
-    the facet's first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in),
-    cell areas or volumes ``measure``."""
+def _upwind_p0_change(m, phi, f2t, interior, measure):
+    """Σ over a cell's facets of the upwind fluxes into it (facet fluxes phi outward from the facet's
+    first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in)."""
     t0, t1 = f2t
     mup = np.where(phi > 0, m[t0], np.where(interior, m[np.maximum(t1, 0)], 0.0))
     F = phi * mup
     dm = -np.bincount(t0, F, minlength=len(measure))
     dm += np.bincount(t1[interior], F[interior], minlength=len(measure))
-    return m + dt * dm / measure
+    return dm
+
+
+def upwind_p0_step(m, phi, f2t, interior, measure, dt):
+    """m after one forward Euler upwind step of P0 myosin (2D or 3D): facet fluxes phi (outward from
+    the facet's first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in),
+    cell areas or volumes ``measure``."""
+    return m + dt * _upwind_p0_change(m, phi, f2t, interior, measure) / measure
+
+
+def upwind_p0_rate(m, phi, f2t, interior, measure):
+    """−div(u m) of the upwind P0 fluxes per unit area or volume: the rate of change the forward
+    Euler step takes (exactly: the step is linear in dt)."""
+    return _upwind_p0_change(m, phi, f2t, interior, measure) / measure
 
 
 class FEMMyosin:
@@ -329,6 +341,15 @@ class FEMMyosin:
             self._G_cache = (u.copy(), G)
         m1 = m + dt * self._minv(G @ m)
         return 0.5 * m + 0.5 * (m1 + dt * self._minv(G @ m1))
+
+    @property
+    def advection_rate(self):
+        """P0: (m, u) ↦ −div(u m) of the upwind facet fluxes per unit area (:func:`upwind_p0_rate`).
+        Absent for P1-DG, whose SSP-RK2 step is not linear in dt."""
+        if self.dg_order != 0:
+            raise AttributeError("advection_rate: P0 bound myosin only")
+        return lambda m, u: upwind_p0_rate(np.asarray(m, float), self.facet_fluxes(u), self.f2t, self.interior,
+                                           self.areas)
 
     def advect(self, m, u, dt):
         """m after one explicit advection step (no CFL check)."""
