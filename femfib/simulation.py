@@ -20,10 +20,14 @@ Time steps
     err = max(e_X/(tol ℓ), e_m/(tol max m)) with ℓ the domain size. A step with err > 1 is
     rejected and retried smaller; the next step is h (0.9/√err), clipped to [¼ h, 4 h] and to
     [dt_min, dt_max], changed only when the change is worth a re-solve (with the θ-method stiff
-    forces the velocity depends on the step size). The estimate costs no extra network solve: the
-    velocity at the new level is needed for the next step anyway. Steps land exactly on saved
-    frames, events and the end; the step after an event (an ablation changes the forces at once)
-    restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a tenth of the
+    forces the velocity depends on the step size: it is solved for the step before any shortening
+    to land on a time, and serves any step from half to all of that one — a landing, the even split
+    before it, a mild retry —; only a longer step, or one less than half as long, solves it again).
+    The estimate costs no extra network solve: the velocity at the new level is needed for the next
+    step anyway. The myosin term reads the transport's semi-discrete rate where it has one
+    (``advection_rate``: FD, FEM P0) and the rate of a short explicit step otherwise. Steps land
+    exactly on saved frames, events and the end; the step after an event (an ablation changes the
+    forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a tenth of the
     step tolerance (per node), so its own error does not pollute the estimate.
 """
 

@@ -267,9 +267,31 @@ def table(rows):
                                                                   "phases_ms_per_step": r["phases_ms_per_step"]})
 
 
-def work_precision(quick: bool):
-    """Run the fixed steps and the tolerances, write work_precision.csv and draw the chart."""
-    fixed = [_run_child("fd-fixed", quick, dt=dt) for dt in ((4e-3, 2e-3, 1e-3) if not quick else (2e-3, 1e-3))]
+def _fixed_rows_from(csv_path: Path) -> list[dict]:
+    """The fixed-step rows of an earlier work-precision CSV, as _run_child returns them."""
+    import csv
+
+    out = []
+    for r in csv.DictReader(open(csv_path)):
+        if r["config"] != "fd-fixed":
+            continue
+        if r.get("failed"):
+            out.append({"config": "fd-fixed", "dt": float(r["dt"]), "error": r["failed"]})
+            continue
+        out.append({"config": "fd-fixed", "dt": float(r["dt"]), "tol": None,
+                    **{k: float(r[k]) for k in ("total_wall", "cpu_s", "tau_L", "final_length")},
+                    "steps": int(float(r["steps"]))})
+    return out
+
+
+def work_precision(quick: bool, adaptive_only: bool = False):
+    """Run the fixed steps and the tolerances, write work_precision.csv and draw the chart
+    (``adaptive_only``: the fixed-step rows are taken from the CSV already there; they take 10–20 min)."""
+    name = "work_precision_quick" if quick else "work_precision"
+    if adaptive_only:
+        fixed = _fixed_rows_from(OUT / f"{name}.csv")
+    else:
+        fixed = [_run_child("fd-fixed", quick, dt=dt) for dt in ((4e-3, 2e-3, 1e-3) if not quick else (2e-3, 1e-3))]
     adaptive = [_run_child("fd-adaptive", quick, tol=tol) for tol in (1e-3, 3e-4, 1e-4, 5e-5, 3e-5, 1e-5)]
     ref = [r for r in fixed if "error" not in r and r["dt"] == 1e-3][0]
     OUT.mkdir(parents=True, exist_ok=True)
@@ -284,7 +306,6 @@ def work_precision(quick: bool):
         rows[-1]["final_length_rel_diff"] = r["final_length"] / ref["final_length"] - 1
     from studies.common import write_csv
 
-    name = "work_precision_quick" if quick else "work_precision"
     write_csv(OUT / f"{name}.csv", rows)
     plot_work_precision(OUT / f"{name}.csv")
     for r in rows:
@@ -398,6 +419,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="pre-run and cut at t = 3, end at 8")
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
     ap.add_argument("--work-precision", action="store_true")
+    ap.add_argument("--adaptive-only", action="store_true",
+                    help="--work-precision: rerun the adaptive rows only, the fixed ones from the CSV")
     ap.add_argument("--replot", action="store_true", help="redraw the work-precision chart from its CSV")
     ap.add_argument("--pieces", action="store_true",
                     help="the cut pieces' lengths, FD adaptive against FEM adaptive at grids 128 and 256")
@@ -422,7 +445,7 @@ def main(argv=None):
         plot_work_precision(OUT / ("work_precision_quick.csv" if args.quick else "work_precision.csv"))
         return
     if args.work_precision:
-        work_precision(args.quick)
+        work_precision(args.quick, args.adaptive_only)
         return
     rows = [_run_child(c, args.quick, grid=args.grid) for c in args.configs.split(",")]
     table(rows)
