@@ -160,9 +160,10 @@ class Krylov:
     def __getstate__(self):
         self._flush()
         state = dict(self.__dict__)
-        if self._Y is not None:  # only the filled slots (the store is preallocated)
-            state["_Y"] = self._Y[:, : self._filled].copy()
-            state["_L"] = self._L[:, : self._filled].copy()
+        if self._Y is not None:  # only the filled slots (the store is preallocated; full: no copy)
+            k, full = self._filled, self._filled == self._Y.shape[1]
+            state["_Y"] = self._Y if full else self._Y[:, :k].copy()
+            state["_L"] = self._L if full else self._L[:, :k].copy()
             state["_G"] = self._G[: self._filled, : self._filled].copy()
             state["_buf_Y"] = state["_buf_L"] = None  # empty after the flush
         return state

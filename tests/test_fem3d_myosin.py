@@ -132,3 +132,16 @@ def test_no_penetration_basal_contact():
     assert out["friction"][0] > 1e-3 * out["friction"][1]
     assert out["no-penetration"][0] < 1e-5 * out["no-penetration"][1]
     assert out["no-penetration"][1] > 0.1 * out["friction"][1]
+
+
+def test_advection_rate_is_the_rate_of_the_upwind_step(net):
+    """``advection_rate`` (read by the adaptive step's myosin error estimate) is the rate the forward
+    Euler upwind step takes for any dt; with no flux through the boundary it integrates to zero."""
+    tr = FEMMyosin3D(net.mesh, spots(), net)
+    m, _ = tr.initial()
+    u = swirl(net)
+    rate = tr.advection_rate(m, u)
+    assert np.abs(rate).max() > 0
+    for d in (1e-2, 1e-4):
+        assert np.abs((tr.advect(m, u, d) - m) / d - rate).max() < 1e-9 * np.abs(rate).max()
+    assert abs(rate @ tr.volumes) < 1e-12 * np.abs(rate) @ tr.volumes

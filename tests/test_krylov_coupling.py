@@ -240,6 +240,19 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
 
 
+def test_krylov_with_a_full_store_pickles_and_continues_identically():
+    """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
+    s = scene([straight(n=12)])
+    k = Krylov(rank=10)
+    _run(s, k, steps=30)
+    assert k.kept == 10
+    again = pickle.loads(pickle.dumps(k))
+    assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
+    args, opts = pieces(s)
+    a, b = k(**args, **opts, tol=1e-10), again(**args, **opts, tol=1e-10)
+    assert np.array_equal(a.U, b.U) and a.iterations == b.iterations
+
+
 def test_krylov_preconditioner_pickles_and_refactors_identically():
     s = scene([straight(motion="slip", radius=0.003)])
     k = Krylov()

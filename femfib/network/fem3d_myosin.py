@@ -33,7 +33,7 @@ from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
 from . import substep_count
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
-from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_step
+from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_rate, upwind_p0_step
 
 __all__ = ["FEMMyosin3D"]
 
@@ -152,6 +152,10 @@ class FEMMyosin3D:
         out = self._outflow(self.facet_fluxes(u) if phi is None else phi)
         pos = out > 0
         return float((self.volumes[pos] / out[pos]).min()) if pos.any() else float("inf")
+
+    def advection_rate(self, m, u) -> np.ndarray:
+        """−div(u m) of the upwind face fluxes per unit volume (the forward Euler step's exact rate)."""
+        return upwind_p0_rate(np.asarray(m, dtype=float), self.facet_fluxes(u), self.f2t, self.interior, self.volumes)
 
     def advect(self, m, u, dt, phi=None):
         """m after one forward Euler upwind step (no stability check)."""
