@@ -27,8 +27,8 @@ Time steps
     step anyway. The myosin term reads the transport's semi-discrete rate where it has one
     (``advection_rate``: FD, FEM P0) and the rate of a short explicit step otherwise. Steps land
     exactly on saved frames, events and the end; the step after an event (an ablation changes the
-    forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a tenth of the
-    step tolerance (per node), so its own error does not pollute the estimate.
+    forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a
+    tenth of the step tolerance (per node), so its own error does not pollute the estimate.
 """
 
 from __future__ import annotations
@@ -406,7 +406,7 @@ class Stepper:
     def _advection_rate_change(self, m, u_old, u_new, h) -> float:
         """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above)."""
         tr = self.model.transport
-        if hasattr(tr, "advection_rate"):  # the semi-discrete rate itself (FD)
+        if hasattr(tr, "advection_rate"):  # the semi-discrete rate itself (FD, FEM P0)
             return 0.5 * h * float(np.abs(tr.advection_rate(m, u_new) - tr.advection_rate(m, u_old)).max())
         # otherwise the rate of one short explicit step (exact for P0 upwinding, which is linear in dt)
         delta = 0.5 * min(h, tr.stable_dt(u_old), tr.stable_dt(u_new))
@@ -453,7 +453,8 @@ class Stepper:
             n = last.step + 1
             solves = 0
             try:
-                if self.theta and last.fibers and not h_solved / REUSE_VELOCITY_RATIO <= h <= h_solved * (1 + 1e-12):
+                reusable = h_solved / REUSE_VELOCITY_RATIO <= h <= h_solved * (1 + 1e-12)
+                if self.theta and last.fibers and not reusable:
                     # θ-method stiff forces: the velocity of `last` depends on the step size. One solved
                     # for a step h' serves a shorter step h ≥ h'/REUSE_VELOCITY_RATIO (a landing, the
                     # even split before one, a mild retry): X + h U with the dashpot −θ h' J damps the
