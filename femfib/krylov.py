@@ -164,7 +164,7 @@ class Krylov:
             k, full = self._filled, self._filled == self._Y.shape[1]
             state["_Y"] = self._Y if full else self._Y[:, :k].copy()
             state["_L"] = self._L if full else self._L[:, :k].copy()
-            state["_G"] = self._G[: self._filled, : self._filled].copy()
+            state["_G"] = self._G[:k, :k].copy()
             state["_buf_Y"] = state["_buf_L"] = None  # empty after the flush
         return state
 

@@ -271,8 +271,10 @@ def _fixed_rows_from(csv_path: Path) -> list[dict]:
     """The fixed-step rows of an earlier work-precision CSV, as _run_child returns them."""
     import csv
 
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
     out = []
-    for r in csv.DictReader(open(csv_path)):
+    for r in rows:
         if r["config"] != "fd-fixed":
             continue
         if r.get("failed"):

@@ -33,7 +33,8 @@ from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
 from . import substep_count
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
-from .fem_myosin import CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_rate, upwind_p0_step
+from .fem_myosin import (CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_rate,
+                         upwind_p0_step)
 
 __all__ = ["FEMMyosin3D"]
 
