@@ -6,7 +6,7 @@ import femfib
 import pytest
 
 import manufactured as ms
-from femfib.network.fd import FDNetwork, StaggeredGrid, peskin_phi
+from femfib.network.fd import FDNetwork, StaggeredGrid, peskin_phi, peskin_weights
 from femfib.network import OutsideDomainError
 from femfib.scene import Network, Spot
 
@@ -85,6 +85,16 @@ def test_peskin_kernel_moments():
         assert abs((k * peskin_phi(k)).sum()) < 1e-12
         assert abs((peskin_phi(k) ** 2).sum() - 3 / 8) < 1e-12
     assert peskin_phi(r[np.abs(r) >= 2]).max() == 0
+
+
+def test_peskin_weights_are_the_kernel_at_the_four_nearest_indices():
+    s = np.concatenate([np.random.default_rng(3).uniform(-5, 140, 500), [0.0, 1.0, 2.5, 7.999999999, 3.0]])
+    first, w = peskin_weights(s)
+    i = first[:, None] + np.arange(4)
+    assert np.array_equal(first, np.floor(s).astype(int) - 1)
+    assert np.max(np.abs(w - peskin_phi(s[:, None] - i))) < 1e-15
+    assert np.max(np.abs(w.sum(axis=1) - 1)) < 1e-14
+    assert np.max(np.abs((w * (s[:, None] - i)).sum(axis=1))) < 1e-12
 
 
 def test_spreading_is_the_adjoint_of_interpolation():

@@ -262,9 +262,14 @@ def test_initial_state_resamples_equal_spacing_and_length():
 
 def test_with_positions_copies_and_checks_shape():
     s = fs.initial_state(Fiber(n_points=5))
-    s2 = fs.with_positions(s, s.X * 2)
+    X = s.X * 2
+    s2 = fs.with_positions(s, X)
     np.testing.assert_allclose(s2.X, s.X * 2)
-    assert s2.dq is not s.dq and np.array_equal(s2.dq, s.dq) and s2.name == s.name
+    X[0, 0] = 99.0  # the new state holds its own copy of the positions
+    assert s2.X[0, 0] != 99.0
+    # the rest is shared, which is safe because it is read-only
+    assert np.array_equal(s2.dq, s.dq) and s2.name == s.name and not s2.dq.flags.writeable
+    assert not s2.X.flags.writeable
     with pytest.raises(ValueError):
         fs.with_positions(s, np.zeros((4, 2)))
     with pytest.raises(ValueError):

@@ -103,8 +103,10 @@ class FiberSet:
         self._slot = slot.ravel()
         self._nnz = len(uniq)
         urows, self._indices = np.divmod(uniq, max(n2, 1))
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(np.int64)
-        self._indices = self._indices.astype(np.int64)
+        # int32 where it fits, as scipy keeps them: a matrix made on this pattern then copies nothing
+        itype = np.int32 if max(n2, len(uniq)) < np.iinfo(np.int32).max else np.int64
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(itype)
+        self._indices = self._indices.astype(itype)
         self._n_seg_entries = seg_rows.size
         self._n_bend_entries = 0 if self.bending is None else d * self.bending.nnz
 

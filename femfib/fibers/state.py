@@ -187,7 +187,12 @@ def with_positions(state: FiberState, X) -> FiberState:
     X = np.asarray(X, dtype=float)
     if X.shape != state.X.shape:
         raise ValueError(f"fiber '{state.name}': new positions have shape {X.shape}, expected {state.X.shape}")
-    return dataclasses.replace(state, X=X)
+    # everything but X was validated when `state` was made: copy it as it is (dataclasses.replace
+    # would check it all again, on every fiber at every step)
+    new = object.__new__(type(state))
+    new.__dict__.update(state.__dict__)
+    object.__setattr__(new, "X", _frozen(X))
+    return new
 
 
 # ----------------------------------------------------------------------------- ablation

@@ -133,6 +133,20 @@ def peskin_phi(r: np.ndarray) -> np.ndarray:
     return out
 
 
+def peskin_weights(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For positions s in grid-index units, (first index floor(s) − 1, the four weights
+    φ(s − i) of the indices floor(s) − 1 … floor(s) + 2, shape s.shape + (4,)).
+
+    With f = s − floor(s) the four distances are 1 + f, f, 1 − f, 2 − f, and both branches of φ
+    share one root q = √(1 + 4f − 4f²): φ = (3 − 2f − q, 3 − 2f + q, 1 + 2f + q, 1 + 2f − q)/8."""
+    base = np.floor(s)
+    f = s - base
+    q = np.sqrt(np.maximum(1.0 + 4.0 * f * (1.0 - f), 0.0))
+    a, c = 3.0 - 2.0 * f, 1.0 + 2.0 * f
+    w = np.stack([a - q, a + q, c + q, c - q], axis=-1) * 0.125
+    return base.astype(np.int64) - 1, w
+
+
 class FDNetwork:
     """Network solver on the staggered grid; assembled and factored once (see module docstring)."""
 
@@ -155,6 +169,11 @@ class FDNetwork:
                              options=dict(SymmetricMode=True), diag_pivot_thresh=0.0)
         self.n_dofs = grid.n_dofs
         self.spacing = min(grid.hx, grid.hy)
+        # per component (u, v): the first face's coordinates, the face counts in x and y, the offset
+        (ux, uy), (vx, vy) = grid.u_faces(), grid.v_faces()
+        self._face_x0, self._face_y0 = np.array([ux[0], vx[0]]), np.array([uy[0], vy[0]])
+        self._face_nx, self._face_ny = np.array([len(ux), len(vx)]), np.array([len(uy), len(vy)])
+        self._face_offset = np.array([0, grid.nu])
 
     # the interface ------------------------------------------------------------------
     def solve(self, load: np.ndarray) -> np.ndarray:
@@ -175,24 +194,22 @@ class FDNetwork:
         N = len(X)
         # every row holds the 4 × 4 stencil of its point (weights of faces outside the grid are
         # 0), so the CSR pattern is fixed: 16 entries per row, filled directly
-        data = np.empty((N, 2, 16))
-        cols = np.empty((N, 2, 16), dtype=np.int64)
-        for comp, (faces, offset, shape) in enumerate(
-                [(g.u_faces(), 0, (g.Nx + 1, g.Ny)), (g.v_faces(), g.nu, (g.Nx, g.Ny + 1))]):
-            fx, fy = faces
-            sx = (X[:, 0] - fx[0]) / g.hx  # position in face-index units
-            sy = (X[:, 1] - fy[0]) / g.hy
-            ix = np.floor(sx).astype(int)[:, None] + np.arange(-1, 3)[None, :]
-            iy = np.floor(sy).astype(int)[:, None] + np.arange(-1, 3)[None, :]
-            wx = peskin_phi(sx[:, None] - ix)
-            wy = peskin_phi(sy[:, None] - iy)
-            okx = (ix >= 0) & (ix < shape[0])
-            oky = (iy >= 0) & (iy < shape[1])
-            data[:, comp] = ((wx * okx)[:, :, None] * (wy * oky)[:, None, :]).reshape(N, 16)
-            cols[:, comp] = (offset + np.clip(ix, 0, shape[0] - 1)[:, :, None] * shape[1]
-                             + np.clip(iy, 0, shape[1] - 1)[:, None, :]).reshape(N, 16)
-        indptr = np.arange(0, 32 * N + 1, 16, dtype=np.int64)
-        return sp.csr_matrix((data.ravel(), cols.ravel(), indptr), shape=(2 * N, g.n_dofs), copy=False)
+        # both components at once, axis 1 = (u, v): positions in face-index units, (N, 2)
+        sx = (X[:, :1] - self._face_x0) / g.hx
+        sy = (X[:, 1:2] - self._face_y0) / g.hy
+        ix0, wx = peskin_weights(sx)  # (N, 2), (N, 2, 4)
+        iy0, wy = peskin_weights(sy)
+        ix = ix0[:, :, None] + np.arange(4)  # (N, 2, 4)
+        iy = iy0[:, :, None] + np.arange(4)
+        nx, ny = self._face_nx[:, None], self._face_ny[:, None]
+        wx *= (ix >= 0) & (ix < nx)  # weights of faces outside the grid are 0
+        wy *= (iy >= 0) & (iy < ny)
+        data = wx[:, :, :, None] * wy[:, :, None, :]  # (N, 2, 4, 4)
+        cols = (self._face_offset[:, None, None] + np.clip(ix, 0, nx - 1)[:, :, :, None] * ny[:, :, None]
+                + np.clip(iy, 0, ny - 1)[:, :, None, :])
+        itype = np.int32 if max(g.n_dofs, 32 * N) < np.iinfo(np.int32).max else np.int64  # as scipy keeps them
+        indptr = np.arange(0, 32 * N + 1, 16, dtype=itype)
+        return sp.csr_matrix((data.ravel(), cols.astype(itype).ravel(), indptr), shape=(2 * N, g.n_dofs), copy=False)
 
     def max_speed(self, w: np.ndarray) -> float:
         """Largest |u| at the velocity unknowns (the other component averaged from its neighbours)."""

@@ -38,6 +38,18 @@ __all__ = ["FDMyosin", "FREE_SOLVERS"]
 FREE_SOLVERS = ("dct", "direct")
 
 
+def _donor_fluxes(plus: np.ndarray, minus: np.ndarray, c: np.ndarray, axis: int) -> np.ndarray:
+    """Upwind fluxes u⁺ c_left + u⁻ c_right through the faces normal to `axis` (one more face than
+    cells along it), with c = 0 beyond the boundary: plus, minus the face velocity's parts."""
+    if axis == 0:
+        F = minus * np.vstack([c, np.zeros((1, c.shape[1]))])
+        F[1:] += plus[1:] * c
+    else:
+        F = minus * np.hstack([c, np.zeros((c.shape[0], 1))])
+        F[:, 1:] += plus[:, 1:] * c
+    return F
+
+
 def _neumann_laplacian_1d(n: int, h: float) -> sp.csr_matrix:
     main = -2.0 * np.ones(n)
     main[0] = main[-1] = -1.0
@@ -117,23 +129,20 @@ class FDMyosin:
         g = self.grid
         up, um, vp, vm = self._upwind_parts(w) if parts is None else parts
         hx, hy = g.hx, g.hy
-        mp = np.zeros((g.Nx + 2, g.Ny + 2))  # zero ghost cells: inflow brings no myosin
-        mp[1:-1, 1:-1] = m
-        # donor-cell fluxes through every face
-        left, right = mp[:-1, 1:-1], mp[1:, 1:-1]  # cells either side of each x-face, (Nx+1, Ny)
-        below, above = mp[1:-1, :-1], mp[1:-1, 1:]  # cells either side of each y-face, (Nx, Ny+1)
-        F = up * left + um * right
-        G = vp * below + vm * above
-        # transverse (corner) corrections: the upwind state moved by half the transverse flux difference
-        dGy = np.zeros_like(mp)  # per cell, zero in ghosts
-        dGy[1:-1, 1:-1] = (G[:, 1:] - G[:, :-1]) / hy
-        dFx = np.zeros_like(mp)
-        dFx[1:-1, 1:-1] = (F[1:, :] - F[:-1, :]) / hx
-        left_t, right_t = dGy[:-1, 1:-1], dGy[1:, 1:-1]
-        below_t, above_t = dFx[1:-1, :-1], dFx[1:-1, 1:]
-        F = (up * (left - 0.5 * dt * left_t) + um * (right - 0.5 * dt * right_t))
-        G = (vp * (below - 0.5 * dt * below_t) + vm * (above - 0.5 * dt * above_t))
-        return m - dt * ((F[1:, :] - F[:-1, :]) / hx + (G[:, 1:] - G[:, :-1]) / hy)
+        # donor-cell fluxes through every face; the cell beyond a boundary face holds m = 0
+        F = _donor_fluxes(up, um, m, axis=0)  # (Nx+1, Ny)
+        G = _donor_fluxes(vp, vm, m, axis=1)  # (Nx, Ny+1)
+        # transverse (corner) corrections: the upwind state moved by half the transverse flux
+        # difference of its cell (zero beyond the boundary)
+        dGy = np.diff(G, axis=1) * (0.5 * dt / hy)
+        dFx = np.diff(F, axis=0) * (0.5 * dt / hx)
+        F -= _donor_fluxes(up, um, dGy, axis=0)
+        G -= _donor_fluxes(vp, vm, dFx, axis=1)
+        out = np.diff(F, axis=0)
+        out *= -dt / hx
+        out -= np.diff(G, axis=1) * (dt / hy)
+        out += m
+        return out
 
     def advection_rate(self, m: np.ndarray, w: np.ndarray) -> np.ndarray:
         """−div(u m) of the donor-cell fluxes (inflow m = 0): the rate of change the CTU step tends to

@@ -203,8 +203,9 @@ class LagrangePoints:
         vd = self.basis.element_dofs  # (d nloc, n_elements), rows d k + c
         cols = vd[:, cells].reshape(nloc, d, n).transpose(2, 1, 0)  # (n, d, nloc)
         data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
-        indptr = np.arange(0, d * n * nloc + 1, nloc, dtype=np.int64)
-        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols).ravel(), indptr),
+        itype = np.int32 if max(self.n_dofs, d * n * nloc) < np.iinfo(np.int32).max else np.int64  # as scipy keeps them
+        indptr = np.arange(0, d * n * nloc + 1, nloc, dtype=itype)
+        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols, dtype=itype).ravel(), indptr),
                              shape=(d * n, self.n_dofs), copy=False)
 
     def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
