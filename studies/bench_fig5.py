@@ -11,6 +11,16 @@ L(0.2), its difference from the authors' value and from femfib's own tightest re
 speed-up against the authors' 526 s.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_fig5 [--reps 3]
+
+``--convergence`` measures instead how far L(0.2) is from its dt → 0 limit. femfib's explicit
+scheme (the paper's, as the authors' code runs it) converges to first order in dt; Richardson
+extrapolation of its runs at dt = 2.5e-4 and 1.25e-4 gives the limit L*, and every run (the authors'
+included) is then quoted by its own time error L/L* − 1. It prints the convergence table (explicit,
+and the stiff forces by the linearised trapezoidal rule and by backward Euler) and the equal-accuracy
+table: the fewest steps of the trapezoidal rule whose error stays below the authors' own, with CPU
+time and speed-up.
+
+    OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_fig5 --convergence [--reps 3]
 """
 
 from __future__ import annotations
@@ -30,10 +40,11 @@ SCENE = {"network": {"mu": 0.6, "lam": 0.4},
          "solver": {"method": "fd", "grid": 101, "coupling": "implicit"}}
 
 
-def one(tol: float, solver: str, reps: int) -> dict:
+def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "explicit") -> dict:
     import femfib
 
-    d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver}}
+    d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver, "stiff_forces": stiff},
+         "time": {"dt": dt, "end": 0.2}}
     scene = femfib.load_scene(d)
     best, run = np.inf, None
     for _ in range(reps):
@@ -42,14 +53,50 @@ def one(tol: float, solver: str, reps: int) -> dict:
         run = femfib.simulate(scene, model=model, progress=False)
         best = min(best, time.process_time() - c)
     L = float(run.series["length:f"][-1])
-    return {"tol": tol, "solver": solver, "cpu_s": best, "solves_per_step": float(np.mean(run.series["iterations"][1:])),
+    return {"tol": tol, "solver": solver, "dt": dt, "stiff": stiff, "cpu_s": best,
+            "solves_per_step": float(np.mean(run.series["iterations"][1:])),
             "L": L, "vs_authors": L / AUTHORS_L - 1, "speedup": AUTHORS_CPU_S / best}
+
+
+def convergence(reps: int) -> None:
+    """The time error of L(0.2): femfib's own dt → 0 limit, and each run's (the authors' too) distance
+    from it; then the trapezoidal rule at the authors' accuracy."""
+    explicit = [one(1e-9, "krylov", 1, dt) for dt in (1e-3, 5e-4, 2.5e-4, 1.25e-4)]
+    a, b = explicit[-2]["L"], explicit[-1]["L"]
+    limit = 2 * b - a  # first order: the differences halve with dt (printed below)
+    rows = explicit + [one(1e-9, "krylov", 1, dt, "trapezoidal") for dt in (8e-3, 4e-3, 2e-3, 1e-3, 5e-4)]
+    rows += [one(1e-9, "krylov", 1, dt, "implicit") for dt in (1e-3, 5e-4)]
+    authors_err = AUTHORS_L / limit - 1
+    print(f"L* (Richardson, explicit dt = 2.5e-4 and 1.25e-4) = {limit:.10f}; the authors' L(0.2) at dt = 1e-3 "
+          f"is {authors_err:+.2e} from it; femfib's spatial offset from theirs at dt = 1e-3: "
+          f"{explicit[0]['vs_authors']:+.2e}")
+    print("| stiff forces | dt | steps | L(0.2) | time error L/L* − 1 | vs authors | change from the dt twice as long |")
+    print("|---|---|---|---|---|---|---|")
+    prev = {}
+    for r in rows:
+        change = r["L"] - prev[r["stiff"]] if r["stiff"] in prev else np.nan
+        prev[r["stiff"]] = r["L"]
+        print(f"| {r['stiff']} | {r['dt']:g} | {round(0.2 / r['dt'])} | {r['L']:.10f} | {r['L'] / limit - 1:+.2e} | "
+              f"{r['vs_authors']:+.2e} | {change:+.2e} |")
+    print(f"\nAt the authors' accuracy (|time error| ≤ {abs(authors_err):.2e}), timed (best of {reps}):")
+    print("| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up |")
+    print("|---|---|---|---|---|---|---|---|")
+    for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
+        r = one(tol, "krylov", reps, dt, "trapezoidal")
+        err = r["L"] / limit - 1
+        mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
+        print(f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {err:+.2e}{mark} | "
+              f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× |")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--convergence", action="store_true", help="the time error of L(0.2) and the equal-accuracy runs")
     args = ap.parse_args(argv)
+    if args.convergence:
+        convergence(args.reps)
+        return
     rows = [one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")]
     tight = rows[0]["L"]
     print("| tol | implicit solver | CPU s | solves/step | L(0.2) | vs authors | vs femfib tol 1e-9 | speed-up |")
