@@ -247,3 +247,14 @@ def test_build_fem_from_scene():
     m, b = myo.initial()
     u = net.solve(net.myosin_load(m))
     assert m.shape == (3 * net.mesh.t.shape[1],) and net.max_speed(u) > 0
+
+
+def test_reference_basis_in_closed_form_is_scikit_fems():
+    from skfem import ElementTriP1, ElementTriP2
+
+    from femfib.network.fem import reference_basis
+
+    xi = np.random.default_rng(4).dirichlet(np.ones(3), size=50)[:, :2]
+    for element, nloc in ((ElementTriP1(), 3), (ElementTriP2(), 6)):
+        ref = np.array([element.lbasis(xi.T, k)[0] for k in range(nloc)])
+        assert np.max(np.abs(reference_basis(element, xi, nloc) - ref)) < 1e-14

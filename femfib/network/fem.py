@@ -186,6 +186,21 @@ class PointLocator:
 # ----------------------------------------------------------------------------- network
 
 
+def reference_basis(element, xi: np.ndarray, nloc: int) -> np.ndarray:
+    """The values (nloc, n) of `element`'s local basis at reference points xi (n, dim): P1 and P2
+    on triangles in closed form (scikit-fem's polynomials and order, without their gradients),
+    any other element through its ``lbasis``."""
+    if isinstance(element, (ElementTriP1, ElementTriP2)):
+        x, y = xi[:, 0], xi[:, 1]
+        l0 = 1.0 - x - y
+        if isinstance(element, ElementTriP1):
+            return np.stack([l0, x, y])
+        # vertices λ(2λ − 1), then the edges 0–1, 1–2, 0–2: 4 λᵢ λⱼ
+        return np.stack([l0 * (2.0 * l0 - 1.0), x * (2.0 * x - 1.0), y * (2.0 * y - 1.0),
+                         4.0 * l0 * x, 4.0 * x * y, 4.0 * l0 * y])
+    return np.array([element.lbasis(xi.T, k)[0] for k in range(nloc)])
+
+
 class LagrangePoints:
     """What a vector Lagrange network (2D or 3D, ``dim`` components) does with points: the
     interpolation matrix from located cells, spreading point forces, values and speeds at the
@@ -199,7 +214,7 @@ class LagrangePoints:
         holds the nloc basis functions of point i's cell (a fixed pattern, filled directly)."""
         d, n = self.dim, len(cells)
         nloc = self.scalar_basis.element_dofs.shape[0]
-        phi = np.array([self.scalar_element.lbasis(xi.T, k)[0] for k in range(nloc)])  # (nloc, n)
+        phi = reference_basis(self.scalar_element, xi, nloc)  # (nloc, n)
         vd = self.basis.element_dofs  # (d nloc, n_elements), rows d k + c
         cols = vd[:, cells].reshape(nloc, d, n).transpose(2, 1, 0)  # (n, d, nloc)
         data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
