@@ -94,15 +94,15 @@ class FDMyosin:
         return density(myosin.bound, x, y), density(myosin.free, x, y)
 
     # transport --------------------------------------------------------------------------
-    def outflow_rates(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def outflow_rates(self, w: np.ndarray, parts=None) -> tuple[np.ndarray, np.ndarray]:
         """Per cell, the x- and y-outflow rates (u⁺ on its right face + u⁻ on its left face)/hx
-        and the same in y: shapes (Nx, Ny)."""
-        u, v = self.grid.split(w)
-        ox = (np.maximum(u[1:, :], 0.0) + np.maximum(-u[:-1, :], 0.0)) / self.grid.hx
-        oy = (np.maximum(v[:, 1:], 0.0) + np.maximum(-v[:, :-1], 0.0)) / self.grid.hy
+        and the same in y: shapes (Nx, Ny) (``parts``: ``_upwind_parts(w)``, if at hand)."""
+        up, um, vp, vm = self._upwind_parts(w) if parts is None else parts
+        ox = (up[1:, :] - um[:-1, :]) / self.grid.hx
+        oy = (vp[:, 1:] - vm[:, :-1]) / self.grid.hy
         return ox, oy
 
-    def stable_dt(self, w: np.ndarray) -> float:
+    def stable_dt(self, w: np.ndarray, parts=None) -> float:
         """The largest dt for which one CTU step keeps every m ≥ 0 non-negative:
 
             dt · max over cells of max(out_x, out_y) ≤ 1,
@@ -116,7 +116,7 @@ class FDMyosin:
         flow converges (contraction) and tighter where it diverges, where the paper's bound lets
         donor cells go negative.
         """
-        ox, oy = self.outflow_rates(w)
+        ox, oy = self.outflow_rates(w, parts)
         rate = max(ox.max(), oy.max())
         return np.inf if rate == 0 else 1.0 / rate
 
@@ -159,9 +159,9 @@ class FDMyosin:
 
     def advect_subcycled(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
         """m after time dt of CTU advection in n = ⌈dt / stable_dt(w)⌉ equal substeps (``last_substeps``)."""
-        n = substep_count(dt, self.stable_dt(w), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
-        self.last_substeps = n
         parts = self._upwind_parts(w)
+        n = substep_count(dt, self.stable_dt(w, parts), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
+        self.last_substeps = n
         for _ in range(n):
             m = self.advect(m, w, dt / n, parts)
         return m
