@@ -204,6 +204,7 @@ class FEMMyosin:
         self.Mb = asm(_mass, self.b_basis).tocsr()
         self.Kb = asm(_laplace, self.b_basis).tocsr()
         self.Cmb = asm(_mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
+        self._CmbT = self.Cmb.T.tocsr()  # b tests, m trials: used every step
         self.wm = np.asarray(self.Mm.sum(axis=0)).ravel()  # ∫ m = wm · m
         self.wb = np.asarray(self.Mb.sum(axis=0)).ravel()
         self.n_m, self.n_b = self.m_basis.N, self.b_basis.N
@@ -420,7 +421,7 @@ class FEMMyosin:
     def _react_diffuse_cg(self, m, b, dt):
         a, be = 0.5 * dt * self.alpha, 0.5 * dt * self.beta
         S, T, dinv = schur_cn_operators(self._schur_ops, *self._schur_parts(), dt, self.alpha, self.beta, self.d0)
-        g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
+        g = T @ b + (2 * a / (1 + a)) * (self._CmbT @ m)
         b1, self.last_cg_iterations, ok = jacobi_cg(S, g, b, dinv, self.free_tol, CG_MAX_ITERATIONS)
         if ok:
             m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
