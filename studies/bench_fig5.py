@@ -46,14 +46,15 @@ def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "expl
     d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver, "stiff_forces": stiff},
          "time": {"dt": dt, "end": 0.2}}
     scene = femfib.load_scene(d)
-    best, run = np.inf, None
+    best, best_build, run = np.inf, np.inf, None
     for _ in range(reps):
-        model = femfib.build_model(scene)
         c = time.process_time()
+        model = femfib.build_model(scene)
+        b = time.process_time()
         run = femfib.simulate(scene, model=model, progress=False)
-        best = min(best, time.process_time() - c)
+        best, best_build = min(best, time.process_time() - b), min(best_build, time.process_time() - c)
     L = float(run.series["length:f"][-1])
-    return {"tol": tol, "solver": solver, "dt": dt, "stiff": stiff, "cpu_s": best,
+    return {"tol": tol, "solver": solver, "dt": dt, "stiff": stiff, "cpu_s": best, "cpu_with_build_s": best_build,
             "solves_per_step": float(np.mean(run.series["iterations"][1:])),
             "L": L, "vs_authors": L / AUTHORS_L - 1, "speedup": AUTHORS_CPU_S / best}
 
@@ -79,14 +80,15 @@ def convergence(reps: int) -> None:
         print(f"| {r['stiff']} | {r['dt']:g} | {round(0.2 / r['dt'])} | {r['L']:.10f} | {r['L'] / limit - 1:+.2e} | "
               f"{r['vs_authors']:+.2e} | {change:+.2e} |")
     print(f"\nAt the authors' accuracy (|time error| ≤ {abs(authors_err):.2e}), timed (best of {reps}):")
-    print("| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up | with the model build |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
         r = one(tol, "krylov", reps, dt, "trapezoidal")
         err = r["L"] / limit - 1
         mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
         print(f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {err:+.2e}{mark} | "
-              f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× |")
+              f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× | {r['cpu_with_build_s']:.3f} s, "
+              f"{AUTHORS_CPU_S / r['cpu_with_build_s']:.0f}× |")
 
 
 def main(argv=None):
