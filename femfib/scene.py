@@ -471,9 +471,11 @@ class Event:
 
 
 #: the default tolerance of the adaptive step, chosen on the flagship (FD 128², studies/bench_flagship.py
-#: --work-precision): at 1e-4 the cut piece's τ_L came out 1.1–1.2 % above the fixed dt = 1e-3 run's
-#: (first order: the error goes as tol^½), at 5e-5 within 1 %; its final length within 0.02 % at both
-ADAPTIVE_TOL = 5e-5
+#: --work-precision): the cut piece's τ_L comes out above the fixed dt = 1e-3 run's by 1.4 % at 1e-4,
+#: 1.0 % at 5e-5 and 0.9 % at 4e-5 (first order: the error goes as tol^½); its final length within
+#: 0.01 % at all three. (5e-5 until the coupling was solved to a fiftieth of tol: the rejections its
+#: error set off had shortened the steps.)
+ADAPTIVE_TOL = 4e-5
 
 
 @dataclass(frozen=True)

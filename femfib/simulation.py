@@ -28,7 +28,7 @@ Time steps
     (``advection_rate``: FD, FEM P0) and the rate of a short explicit step otherwise. Steps land
     exactly on saved frames, events and the end; the step after an event (an ablation changes the
     forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a
-    tenth of the step tolerance (per node), so its own error does not pollute the estimate.
+    fiftieth of the step tolerance (per node), so its own error does not pollute the estimate.
 """
 
 from __future__ import annotations
@@ -101,8 +101,12 @@ def fiber_names(scene: Scene) -> list[str]:
 
 
 #: under adaptive steps, the coupling's own error in the fiber positions (per node, rms) is held
-#: to this fraction of the step's error tolerance, so that it does not pollute the estimate
-COUPLING_FRACTION = 0.1
+#: to this fraction of the step's error tolerance, so that it does not pollute the estimate. The
+#: myosin term of the estimate sees that error too, through the network velocity next to the point
+#: loads (in the max norm): at 0.1 it set off 208 rejections in 1447 steps on the FEM flagship
+#: (P2, mesh 0.0216, to t = 36) and 32 in 1207 on FD 128²; at 0.02, 21 in 1104 and none in 1178,
+#: for 23 % and 3 % fewer network solves
+COUPLING_FRACTION = 0.02
 #: after a rejected adaptive step the coupling tolerance is multiplied by COUPLING_BOOST_STEP (down to
 #: COUPLING_BOOST_MIN of its value), and doubled back after each accepted one: a step whose estimate
 #: is dominated by the coupling's error (concentrated on a few nodes) is then not retried forever

@@ -294,7 +294,7 @@ def work_precision(quick: bool, adaptive_only: bool = False):
         fixed = _fixed_rows_from(OUT / f"{name}.csv")
     else:
         fixed = [_run_child("fd-fixed", quick, dt=dt) for dt in ((4e-3, 2e-3, 1e-3) if not quick else (2e-3, 1e-3))]
-    adaptive = [_run_child("fd-adaptive", quick, tol=tol) for tol in (1e-3, 3e-4, 1e-4, 5e-5, 3e-5, 1e-5)]
+    adaptive = [_run_child("fd-adaptive", quick, tol=tol) for tol in (1e-3, 3e-4, 1e-4, 5e-5, 4e-5, 3e-5, 1e-5)]
     ref = [r for r in fixed if "error" not in r and r["dt"] == 1e-3][0]
     OUT.mkdir(parents=True, exist_ok=True)
     rows = []
