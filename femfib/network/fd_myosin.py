@@ -147,15 +147,10 @@ class FDMyosin:
     def advection_rate(self, m: np.ndarray, w: np.ndarray) -> np.ndarray:
         """−div(u m) of the donor-cell fluxes (inflow m = 0): the rate of change the CTU step tends to
         as dt → 0 (its corner corrections are O(dt))."""
-        g = self.grid
-        u, v = g.split(w)
-        F = np.zeros((g.Nx + 1, g.Ny))
-        F[1:] = np.maximum(u[1:], 0.0) * m
-        F[:-1] += np.minimum(u[:-1], 0.0) * m
-        G = np.zeros((g.Nx, g.Ny + 1))
-        G[:, 1:] = np.maximum(v[:, 1:], 0.0) * m
-        G[:, :-1] += np.minimum(v[:, :-1], 0.0) * m
-        return -((F[1:] - F[:-1]) / g.hx + (G[:, 1:] - G[:, :-1]) / g.hy)
+        up, um, vp, vm = self._upwind_parts(w)
+        F = _donor_fluxes(up, um, m, axis=0)
+        G = _donor_fluxes(vp, vm, m, axis=1)
+        return -(np.diff(F, axis=0) / self.grid.hx + np.diff(G, axis=1) / self.grid.hy)
 
     def advect_subcycled(self, m: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
         """m after time dt of CTU advection in n = ⌈dt / stable_dt(w)⌉ equal substeps (``last_substeps``)."""
