@@ -578,6 +578,9 @@ class Solver:
     # FPI's stopping test: "position" (relative change of Xⁿ⁺¹, the paper's text) or "velocity"
     # (|U⁽ᵐ⁾ − U⁽ᵐ⁻¹⁾| / |U⁽ᵐ⁾|, the authors' MATLAB code)
     tol_measure: str = "position"
+    # BLAS threads while steps are computed (femfib.threads: more than one slows small BLAS calls
+    # and the solves beside them on a busy machine; raise it for large dense direct mobilities)
+    blas_threads: int = 1
 
     def __post_init__(self):
         _choice("solver.method", self.method, SOLVER_METHODS)
@@ -601,6 +604,8 @@ class Solver:
         _choice("solver.tol_measure", self.tol_measure, TOL_MEASURES)
         if _integer("solver.max_iterations", self.max_iterations) < 1:
             _fail("solver.max_iterations", f"must be >= 1, got {self.max_iterations}")
+        if _integer("solver.blas_threads", self.blas_threads) < 1:
+            _fail("solver.blas_threads", f"must be >= 1, got {self.blas_threads}")
 
 
 @dataclass(frozen=True)
@@ -955,7 +960,7 @@ def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
             "method": _string, "mesh_size": _number, "order": _integer, "myosin_order": _integer,
             "fiber_mesh_size": _optional_number, "mesh_file": _string, "grid": _integer, "coupling": _string,
             "stiff_forces": _string, "tol": _number, "max_iterations": _integer,
-            "implicit_solver": _string, "tol_measure": _string})
+            "implicit_solver": _string, "tol_measure": _string, "blas_threads": _integer})
     domain = kw.get("domain", Domain())
     mesh_size = kw.get("solver", Solver()).mesh_size
     if domain.shape == "mask":  # trace it now: an unreadable or empty mask is a scene error

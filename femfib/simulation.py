@@ -48,6 +48,7 @@ from .fibers import FiberSet
 from .model import Model, build_model
 from .network import CFLError, OutsideDomainError
 from .scene import Scene
+from .threads import blas_threads
 
 __all__ = ["State", "SimulationError", "Stepper", "Snapshot", "steps", "fiber_names", "STIFF_THETA"]
 
@@ -355,6 +356,17 @@ class Stepper:
     # -- the loops -----------------------------------------------------------------------------
 
     def __iter__(self) -> Iterator[State]:
+        """The states from the present one on. Each is computed with ``solver.blas_threads`` BLAS
+        threads (:mod:`femfib.threads`); between them the caller's code runs with its own."""
+        states = self._states()
+        while True:
+            with blas_threads(self.scene.solver.blas_threads):
+                state = next(states, None)
+            if state is None:
+                return
+            yield state
+
+    def _states(self) -> Iterator[State]:
         if self.state is None:
             self.state = self._start()
             yield self.state

@@ -202,3 +202,33 @@ def test_a_wide_cut_opens_a_ring_without_the_removed_nodes():
     assert np.abs(piece[0] - ring[-1][2:19]).max() < 0.01
     assert np.abs(piece[0] - ring[-1][np.r_[3:20, 0:0]]).max() > 0.01  # (not shifted by one node)
     assert any("removing 3 node(s)" in e for st in run.states for e in st.events)
+
+
+def _blas_threads_now() -> int:
+    from threadpoolctl import threadpool_info
+
+    return max(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+
+
+@pytest.mark.parametrize("scene_threads, caller_threads", [(1, 2), (2, 1)])
+def test_steps_are_computed_with_the_scenes_blas_threads_and_the_caller_keeps_its_own(scene_threads, caller_threads):
+    from threadpoolctl import threadpool_limits
+
+    scene = femfib.load_scene(spot_scene(end=0.005, blas_threads=scene_threads))
+    model = femfib.build_model(scene)
+    inner, inside = model.network.solve, []
+
+    def solve(load):
+        inside.append(_blas_threads_now())
+        return inner(load)
+
+    model.network.solve = solve
+    with threadpool_limits(limits=caller_threads, user_api="blas"):
+        between = [_blas_threads_now() for _ in femfib.steps(scene, model)]
+    assert len(inside) >= 5 and set(inside) == {scene_threads}
+    assert len(between) == 6 and set(between) == {caller_threads}
+
+
+def test_blas_threads_below_one_is_a_scene_error_naming_the_key():
+    with pytest.raises(femfib.SceneError, match="solver.blas_threads"):
+        femfib.load_scene(spot_scene(blas_threads=0))

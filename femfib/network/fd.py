@@ -180,8 +180,18 @@ class FDNetwork:
         return self._lu.solve(np.asarray(load, dtype=float))
 
     def myosin_load(self, m: np.ndarray) -> np.ndarray:
-        """Load of −∫ m div v for m at the cell centres (shape (Nx, Ny) or flat)."""
-        return self._myosin_matrix @ np.ravel(m)
+        """Load of −∫ m div v for m at the cell centres (shape (Nx, Ny) or flat): −hx hy divᵀ m,
+        that is hy (m[i] − m[i−1]) on the x-faces and hx (m[j] − m[j−1]) on the y-faces, with
+        m = 0 beyond the boundary (``_myosin_matrix`` by differences)."""
+        g = self.grid
+        m = np.reshape(m, (g.Nx, g.Ny))
+        out = np.empty(g.n_dofs)
+        u, v = g.split(out)
+        u[0], u[-1], u[1:-1] = m[0], -m[-1], np.diff(m, axis=0)
+        v[:, 0], v[:, -1], v[:, 1:-1] = m[:, 0], -m[:, -1], np.diff(m, axis=1)
+        u *= g.hy
+        v *= g.hx
+        return out
 
     def interpolation(self, X: np.ndarray) -> sp.csr_matrix:
         """4-point-delta interpolation: rows 2k (x) from u-faces, 2k+1 (y) from v-faces."""

@@ -11,8 +11,9 @@ Each step is split (Lie, first order, the splitting the FD reference was validat
    step dt is taken as n = ⌈dt / stable_dt⌉ equal substeps (``last_substeps`` = n);
 2. the linear exchange–diffusion system for (m, b) is advanced over the whole dt by one
    Crank–Nicolson step with the no-flux five-point Laplacian. That Laplacian is diagonalised by
-   the orthonormal DCT-II, and the exchange is pointwise, so the CN system splits into one 2×2
-   system per cosine mode, solved exactly for any dt in O(N log N) (``free_solver="dct"``);
+   the orthonormal DCT-II, and the exchange is pointwise: the bound row gives m¹ cell by cell from
+   b¹, which leaves one diagonal system per cosine mode for b¹, solved exactly for any dt in
+   O(N log N) with one transform each way (``free_solver="dct"``);
    ``free_solver="direct"`` keeps the sparse LU of the block system, factored per dt value, for
    comparison.
 
@@ -174,34 +175,40 @@ class FDMyosin:
             self._cn_dt = dt
         return self._cn
 
-    def _cn_modes(self, dt: float):
-        """Per cosine mode, the 2×2 CN matrix R = (I − dt K/2)⁻¹ (I + dt K/2) of
-        K = [[−α, β], [α, d0 λ − β]]: four arrays of shape (Nx, Ny)."""
+    def _cn_free_modes(self, dt: float):
+        """The scalars and the per-mode divisor of the CN step written for b alone (see
+        :meth:`react_diffuse`): (c, 2hαc, 1 − hβc, 1 + hβc − h d0 λ) with h = dt/2, c = 1/(1 + hα)."""
         if self._cn_dt != dt:
             my = self.myosin
             h = 0.5 * dt
-            k11, k12 = -my.alpha, my.beta
-            k21, k22 = my.alpha, my.d0 * self.laplacian_eigenvalues - my.beta
-            a11, a12, a21, a22 = 1 - h * k11, -h * k12, -h * k21, 1 - h * k22  # I − dt K/2
-            b11, b12, b21, b22 = 1 + h * k11, h * k12, h * k21, 1 + h * k22  # I + dt K/2
-            det = a11 * a22 - a12 * a21  # > 0: K has real eigenvalues ≤ 0
-            self._cn = ((a22 * b11 - a12 * b21) / det, (a22 * b12 - a12 * b22) / det,
-                        (a11 * b21 - a21 * b11) / det, (a11 * b22 - a21 * b12) / det)
+            c = 1.0 / (1.0 + h * my.alpha)
+            self._cn = (c, 2.0 * h * my.alpha * c, 1.0 - h * my.beta * c,
+                        1.0 + h * my.beta * c - h * my.d0 * self.laplacian_eigenvalues)
             self._cn_dt = dt
         return self._cn
 
     def react_diffuse(self, m: np.ndarray, b: np.ndarray, dt: float):
-        """One Crank–Nicolson step of the exchange and the free-myosin diffusion."""
+        """One Crank–Nicolson step of the exchange and the free-myosin diffusion.
+
+        The bound row of the CN system, (1 + hα) m¹ − hβ b¹ = (1 − hα) m + hβ b (h = dt/2), holds
+        cell by cell: m¹ = c((1 − hα) m + hβ (b + b¹)) with c = 1/(1 + hα). Put into the free row
+        it leaves one equation for b¹,
+
+            (1 + hβc − h d0 Δ) b¹ = 2hαc m + (1 − hβc) b + h d0 Δb,
+
+        diagonal on the cosine modes: one transform there and one back (the 2×2 per-mode system
+        it replaces took four), then m¹ cell by cell. The same CN step, to round-off."""
         if self.free_solver == "direct":
             lu, rhs = self._crank_nicolson(dt)
             y = lu.solve(rhs @ np.concatenate([m.ravel(), b.ravel()]))
             n = self.grid.n_cells
             return y[:n].reshape(m.shape), y[n:].reshape(b.shape)
-        r11, r12, r21, r22 = self._cn_modes(dt)
-        mh = scipy.fft.dctn(m, type=2, norm="ortho")
-        bh = scipy.fft.dctn(b, type=2, norm="ortho")
-        m1 = scipy.fft.idctn(r11 * mh + r12 * bh, type=2, norm="ortho")
-        b1 = scipy.fft.idctn(r21 * mh + r22 * bh, type=2, norm="ortho")
+        c, a_m, a_b, divisor = self._cn_free_modes(dt)
+        h_d0 = 0.5 * dt * self.myosin.d0
+        rhs = a_m * m + a_b * b + h_d0 * (self.laplacian @ b.ravel()).reshape(b.shape)
+        b1 = scipy.fft.idctn(scipy.fft.dctn(rhs, type=2, norm="ortho") / divisor, type=2, norm="ortho")
+        h = 0.5 * dt
+        m1 = c * ((1.0 - h * self.myosin.alpha) * m + (h * self.myosin.beta) * (b + b1))
         # the constant mode keeps Σ (m + b) exactly; remove the transforms' round-off from it
         b1 += (np.sum(m) + np.sum(b) - np.sum(m1) - np.sum(b1)) / b1.size
         return m1, b1
