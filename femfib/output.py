@@ -28,7 +28,7 @@ import numpy as np
 
 from . import fibers as fib
 from .model import Model
-from .scene import Scene, scene_to_dict
+from .scene import Scene, load_scene, scene_to_dict
 from .simulation import State, fiber_names, fiber_speed, max_speed, network_speed
 
 __all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns", "to_toml"]
@@ -331,9 +331,16 @@ def _resolved(scene: Scene) -> dict:
 
 
 def _same_run(a: dict, b: dict) -> bool:
-    """Two scene.toml contents describe the same scene (package versions and the name aside)."""
+    """Two scene.toml contents describe the same scene (package versions aside). A file written
+    by an older femfib lacks the keys added since; it is read again with their defaults."""
     strip = lambda d: {k: v for k, v in d.items() if k not in ("versions",)}
-    return strip(a) == strip(b)
+    if strip(a) == strip(b):
+        return True
+    try:
+        a_now = _resolved(load_scene({k: v for k, v in a.items() if k not in ("versions", "physics")}))
+    except Exception:  # noqa: BLE001 — an unreadable or refused old scene is simply another scene
+        return False
+    return strip(a_now) == strip(b)
 
 
 def prepare_folder(out: str | Path, scene: Scene, overwrite: bool = False) -> str | None:

@@ -232,3 +232,28 @@ def test_steps_are_computed_with_the_scenes_blas_threads_and_the_caller_keeps_it
 def test_blas_threads_below_one_is_a_scene_error_naming_the_key():
     with pytest.raises(femfib.SceneError, match="solver.blas_threads"):
         femfib.load_scene(spot_scene(blas_threads=0))
+
+
+def test_a_folder_from_an_older_femfib_is_the_same_scene_when_only_new_keys_are_missing(tmp_path):
+    """scene.toml written before a key existed (here solver.blas_threads): the same scene, read
+    with that key's default; a real change is still another scene."""
+    import tomllib
+
+    import tomli_w
+
+    from femfib.output import OutputError, prepare_folder
+
+    scene = femfib.load_scene(spot_scene(end=0.004))
+    femfib.simulate(scene, out=tmp_path / "o", progress=False)
+    toml = tmp_path / "o" / "scene.toml"
+    old = tomllib.loads(toml.read_text())
+    del old["solver"]["blas_threads"]
+    toml.write_text(tomli_w.dumps(old))
+    assert "replacing the earlier run" in prepare_folder(tmp_path / "o", scene)
+    femfib.simulate(scene, out=tmp_path / "o", progress=False)
+    old = tomllib.loads(toml.read_text())
+    del old["solver"]["blas_threads"]
+    old["solver"]["grid"] = 24
+    toml.write_text(tomli_w.dumps(old))
+    with pytest.raises(OutputError, match="different scene"):
+        prepare_folder(tmp_path / "o", scene)
