@@ -43,6 +43,8 @@ import numpy as np
 import femfib
 from femfib.simulation import SimulationError
 
+from studies.common import paired_step_cost
+
 OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
 
 
@@ -313,9 +315,12 @@ def part6(quick=False):
         st = r.pop("state")
         t_solve = solve_time(ring_scene())
         R = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
+        # the same run again, its steps timed against solves measured between chunks of them
+        pr = paired_step_cost(femfib.load_scene(ring_scene(solver=solver, end=end)), chunk=10 if quick else 20)
         rows.append({"solver": solver, "used": r["used"], "setup_solves": r["setup_solves"], "setup_s": r["setup_s"],
                      "solves_per_step": r["solves_per_step"], "ms_per_step": r["ms_per_step"],
                      "step_over_one_solve": r["ms_per_step"] / (1e3 * t_solve), "one_solve_ms": 1e3 * t_solve,
+                     "paired_step_over_solve": pr["step_over_solve"], "paired_quartiles": f"{pr['q1']:.2f}–{pr['q3']:.2f}",
                      "steps": int(round(end / 1e-3)), "mean_radius_end": R})
     for r in rows:
         r["radius_vs_direct"] = abs(r["mean_radius_end"] - rows[0]["mean_radius_end"]) / rows[0]["mean_radius_end"]

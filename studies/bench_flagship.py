@@ -177,19 +177,45 @@ def _lengths(series, most: int = 1000) -> dict:
     return out
 
 
+def _fixed_step_scene(method: str, steps: int, grid: int = 128) -> dict:
+    """The flagship's four fibers from the myosin spot at the paper's dt = 1e-3: FD (the paper's
+    grid, FPI) or FEM P2 with the hydrodynamic radius of `grid` everywhere (implicit coupling: FPI
+    diverges there, its node mobility being larger)."""
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    p = flag.PRESETS["paper"]
+    solver = ({"method": "fd", "grid": p.grid, "coupling": "fpi"} if method == "fd" else
+              {"method": "fem", "mesh_size": flag.matched_fem_mesh_size(grid), "coupling": "implicit",
+               "stiff_forces": "explicit"})
+    return {"name": "split", "network": flag.NETWORK, "fiber": flag.peripheral_fibers(p.n_points),
+            "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
+            "time": {"dt": p.dt, "end": steps * p.dt, "save_every": 0.1}, "solver": solver}
+
+
+def paired(steps: int = 3000, fem_steps: int = 1000) -> list[dict]:
+    """A fixed step in network solves, measured against solves timed between chunks of steps
+    (studies.common.paired_step_cost): FD 128² and FEM P2 with the r_h of 128² and of 256²."""
+    import femfib
+    from studies.common import paired_step_cost
+
+    rows = []
+    for label, method, n, grid in (("FD 128², FPI", "fd", steps, 128), ("FEM P2, r_h of 128²", "fem", fem_steps, 128),
+                                   ("FEM P2, r_h of 256²", "fem", fem_steps, 256)):
+        r = paired_step_cost(femfib.load_scene(_fixed_step_scene(method, n, grid)))
+        rows.append({"config": label, **r})
+        print(f"{label:22s} step {r['step_ms']:6.2f} ms = {r['step_over_solve']:.3f} solves (quartiles "
+              f"{r['q1']:.3f}–{r['q3']:.3f}, {r['chunks']} chunks); one solve {r['solve_ms']:.2f} ms; "
+              f"{r['solves_per_step']:.3f} solves a step", flush=True)
+    return rows
+
+
 def split_old_or_new(steps: int = 300) -> dict:
     """Per-step phase split over the first `steps` steps of the fixed-dt fiber run (FD 128², FPI,
     myosin from the spot), by profiling the functions that do each phase: works for the code
     before the Stepper (which has no phase timers) as well as after."""
     import femfib
-    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
-    p = flag.PRESETS["paper"]
-    d = {"name": "split", "network": flag.NETWORK, "fiber": flag.peripheral_fibers(p.n_points),
-         "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
-         "time": {"dt": p.dt, "end": steps * p.dt, "save_every": 0.1},
-         "solver": {"method": "fd", "grid": p.grid, "coupling": "fpi"}}
-    scene = femfib.load_scene(d)
+    scene = femfib.load_scene(_fixed_step_scene("fd", steps))
     model = femfib.build_model(scene)
     one = _one_solve(model)
     with tempfile.TemporaryDirectory() as tmp:
@@ -420,6 +446,8 @@ def main(argv=None):
     ap.add_argument("--configs", default="fd-fixed,fd-adaptive,fem-adaptive")
     ap.add_argument("--quick", action="store_true", help="pre-run and cut at t = 3, end at 8")
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
+    ap.add_argument("--paired", action="store_true",
+                    help="a fixed step in network solves, timed against solves between chunks of steps")
     ap.add_argument("--work-precision", action="store_true")
     ap.add_argument("--adaptive-only", action="store_true",
                     help="--work-precision: rerun the adaptive rows only, the fixed ones from the CSV")
@@ -439,6 +467,11 @@ def main(argv=None):
         return
     if args.split:
         _print_split("per-step split (FD 128², 4 fibers, FPI, dt 1e-3)", split_old_or_new())
+        return
+    if args.paired:
+        rows = paired(300 if args.quick else 3000, 200 if args.quick else 1000)
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / ("paired_quick.json" if args.quick else "paired.json")).write_text(json.dumps(rows, indent=1))
         return
     if args.pieces:
         pieces(replot=args.replot)

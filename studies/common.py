@@ -62,3 +62,70 @@ def fd_study_main(study_file, doc: str, presets, run, write, summary, argv=None)
 def public(row: dict) -> dict:
     """A result row without its private (underscore) entries: arrays kept for plots, not CSVs."""
     return {k: v for k, v in row.items() if not k.startswith("_")}
+
+
+def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> dict:
+    """A run's wall time per step in units of one network solve, measured so that a machine whose
+    speed drifts (this one's solve varies 3–9 ms with its neighbours' load) cancels out.
+
+    The steps of `scene` (``femfib.steps``: no output folder, no frames) are taken in chunks of
+    `chunk`; before the first and after each chunk, `probes` solves of one fixed load are timed,
+    under the scene's BLAS threads as the steps are. Each chunk's ms per step is divided by the
+    mean of the solve times measured on either side of it. Returns the median of those ratios
+    (``step_over_solve``), their quartiles, the median step and solve times (ms), the network
+    solves per step the run made (the probes not counted), and the number of chunks."""
+    import time
+
+    import numpy as np
+
+    import femfib
+    from femfib.threads import blas_threads
+
+    model = model or femfib.build_model(scene)
+    net = model.network
+    solve = net.solve
+    count = [0]
+
+    def counted(load):
+        count[0] += 1 if np.ndim(load) == 1 else np.shape(load)[1]
+        return solve(load)
+
+    b = np.random.default_rng(0).normal(size=net.n_dofs)
+
+    def probe():
+        with blas_threads(scene.solver.blas_threads):
+            solve(b)
+            t = time.perf_counter()
+            for _ in range(probes):
+                solve(b)
+            return (time.perf_counter() - t) / probes
+
+    net.solve = counted
+    try:
+        states = femfib.steps(scene, model)
+        next(states)  # the set-up at t = 0 is not a step
+        count[0] = 0
+        before, ratios, steps_ms, solves_ms, n_steps = probe(), [], [], [], 0
+        while True:
+            t, n = time.perf_counter(), 0
+            for _ in states:
+                n += 1
+                if n == chunk:
+                    break
+            if n == 0:
+                break
+            step = (time.perf_counter() - t) / n
+            after = probe()
+            ratios.append(step / (0.5 * (before + after)))
+            steps_ms.append(1e3 * step)
+            solves_ms.append(1e3 * after)
+            n_steps += n
+            before = after
+            if n < chunk:
+                break
+    finally:
+        net.solve = solve
+    q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+    return {"step_over_solve": float(med), "q1": float(q1), "q3": float(q3),
+            "step_ms": float(np.median(steps_ms)), "solve_ms": float(np.median(solves_ms)),
+            "solves_per_step": count[0] / max(n_steps, 1), "chunks": len(ratios), "steps": n_steps}
