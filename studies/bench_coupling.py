@@ -25,7 +25,9 @@ and wall time per step, and the t = 0 set-up separately.
 
 Part 6 — the closed Kelvin–Voigt ring of issue 13: 188 nodes, ξ = 0.5, K_E = 1, rest radius 0.2,
 radius 0.3, in a disk of radius 0.5 (FEM P2, mesh 0.02, implicit, tol 1e-9, dt = 1e-3, 100 steps):
-solves and wall time per step, set-up, and the mean radius at the end for each solver.
+solves and wall time per step, set-up, and the mean radius at the end for each solver; the step
+also against solves timed between chunks of 20 steps (``paired_step_over_solve``,
+studies.common.paired_step_cost), which the machine's drifting speed does not move.
 
     python studies/bench_coupling.py [--part 1|2|3|4|5|6] [--quick]
 

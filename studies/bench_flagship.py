@@ -19,8 +19,13 @@ in Fig S4). ``--split`` measures only the per-step split over the first steps of
 get the split before a change. ``--work-precision`` runs fixed steps and tolerances and draws
 τ_L and the final length against wall time.
 
-    OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
-        [--grid 256] [--remove 3] [--split] [--work-precision] [--replot] [--pieces] [--quick]
+    .venv/bin/python -m studies.bench_flagship [--configs fd-fixed,fd-adaptive]
+        [--grid 256] [--remove 3] [--split] [--paired] [--work-precision] [--replot] [--pieces] [--quick]
+
+(The steps run with one BLAS thread whatever the environment: solver.blas_threads, femfib/threads.py.)
+``--paired`` times fixed FD and FEM steps against solves measured between chunks of them
+(studies.common.paired_step_cost), the measure of "a step in network solves" that the machine's
+drifting speed does not move.
 
 ``--grid`` runs the FD configs on another grid and gives the FEM ones its hydrodynamic radius;
 ``--remove`` widens the cut by that many nodes (``ablate.remove``; the paper's cut: 0).
@@ -95,12 +100,16 @@ class _TimedSolves:
         return out
 
 
-def _one_solve(model) -> float:
+def _one_solve(model, blas_threads: int = 1) -> float:
+    """One network solve (s), timed with the BLAS threads the time loop uses (solver.blas_threads)."""
+    from femfib.threads import blas_threads as threads
+
     b = np.random.default_rng(0).normal(size=model.network.n_dofs)
-    model.network.solve(b)
-    t = time.perf_counter()
-    for _ in range(20):
+    with threads(blas_threads):
         model.network.solve(b)
+        t = time.perf_counter()
+        for _ in range(20):
+            model.network.solve(b)
     return (time.perf_counter() - t) / 20
 
 
