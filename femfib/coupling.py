@@ -54,9 +54,17 @@ class Coupled:
     iterations: int
 
 
+def _no_dashpot(C) -> bool:
+    """The fibers' velocity does not enter their forces: no dashpot, or one whose entries are all
+    zero (passive fibers keep the pattern with zeros in it). Then one network solve is exact, and
+    the iterative schemes have nothing to iterate on (the Krylov preconditioner's load-shape block
+    P A Pᵀ may even be singular, when nodes crowd closer than the grid resolves)."""
+    return C is None or C.nnz == 0 or not np.any(C.data)
+
+
 def solve_isolated(F_pos: np.ndarray, C: sp.spmatrix, drag: np.ndarray) -> Coupled:
     """(ν I + C) U = F_pos for fibers with linear drag ν per node (drag: (2N,) array)."""
-    if C is None or C.nnz == 0:
+    if _no_dashpot(C):
         return Coupled(None, F_pos / drag, 0)
     U = spla.spsolve((sp.diags(drag) + C).tocsc(), F_pos)
     return Coupled(None, np.asarray(U), 1)
@@ -80,7 +88,7 @@ def _fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_itera
          tol_measure="position", **_):
     if tol_measure not in TOL_MEASURES:
         raise ValueError(f"unknown tol_measure '{tol_measure}'; known: {', '.join(TOL_MEASURES)}")
-    if C is None or C.nnz == 0:
+    if _no_dashpot(C):
         return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
     U = U_prev.copy()
     scale = None
@@ -154,7 +162,7 @@ class Implicit:
                 or np.abs(X - self._X).max() > self.refresh * h)
 
     def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None, **_):
-        if C is None or C.nnz == 0:
+        if _no_dashpot(C):
             return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         tol = self.tol if tol is None else tol
         h = getattr(network, "spacing", 1.0)

@@ -64,6 +64,16 @@ def _independent(G, drop=1e-10):
     return np.sort(piv[:rank] - 1)
 
 
+#: the load-shape block's F is shifted by this fraction of its largest diagonal entry (see _shape_block)
+SHAPE_SHIFT = 1e-12
+
+
+def _factor_shifted(matrix, F):
+    """splu of matrix(ε I), ε = SHAPE_SHIFT max diag F (see :func:`_shape_block`)."""
+    eps = SHAPE_SHIFT * max(float(np.abs(F.diagonal()).max()), 1e-300)
+    return spla.splu(matrix(eps * sp.identity(F.shape[0], format="csr")))
+
+
 def _shape_block(E, F, C, slip):
     """Solver of the load-shape block of the preconditioner,
 
@@ -71,10 +81,17 @@ def _shape_block(E, F, C, slip):
         [  −E C      F ] [w] = [b],      E = P Pᵀ,  F = P A Pᵀ  (both sparse, 2N × 2N),
 
     returning (x, w) for a (and b, default 0), vectors or matrices. Without slip x is eliminated:
-    (F + E C E) w = b + E C a, x = a − E w; with slip the whole 4N × 4N block is factored."""
+    (F + E C E) w = b + E C a, x = a − E w; with slip the whole 4N × 4N block is factored.
+
+    F and E share the null space of Pᵀ, which is not empty when nodes crowd closer than the network
+    resolves (more nodes than the unknowns their kernels reach). w is then fixed only up to that
+    null space, which E maps to zero, so x does not depend on it; but a factor of the singular block
+    is wrong in x too (1e-4 when two fibers lie on each other). F is therefore shifted by
+    ``SHAPE_SHIFT`` (1e-12) of its largest diagonal entry, which leaves a resolved block unchanged to
+    that order and keeps the null space's components of w at round-off over the shift."""
     EC = (E @ C).tocsr()
     if slip is None:
-        lu = spla.splu((F + EC @ E).tocsc())
+        lu = _factor_shifted(lambda shift: (F + shift + EC @ E).tocsc(), F)
 
         def solve(a, b=None):
             w = lu.solve(np.asarray(EC @ a if b is None else b + EC @ a, dtype=float))
@@ -82,7 +99,7 @@ def _shape_block(E, F, C, slip):
         return solve
     n2 = C.shape[0]
     Bs = sp.identity(n2, format="csr") + sp.diags(np.broadcast_to(slip, n2)) @ C
-    lu = spla.splu(sp.bmat([[Bs, E], [-EC, F]], format="csc"))
+    lu = _factor_shifted(lambda shift: sp.bmat([[Bs, E], [-EC, F + shift]], format="csc"), F)
 
     def solve_full(a, b=None):
         rhs = np.concatenate([a, np.zeros_like(a) if b is None else b])
@@ -284,9 +301,9 @@ class Krylov:
     # -- the coupling --------------------------------------------------------------------------
     def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None,
                  max_iterations=200, **_):
-        from .coupling import Coupled, CouplingError, _explicit, _fiber_velocity
+        from .coupling import Coupled, CouplingError, _explicit, _fiber_velocity, _no_dashpot
 
-        if C is None or C.nnz == 0:
+        if _no_dashpot(C):
             return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         self.calls += 1
         tol = self.tol if tol is None else tol

@@ -261,3 +261,48 @@ def test_krylov_preconditioner_pickles_and_refactors_identically():
     x = np.random.default_rng(0).normal(size=pre.C.shape[0])
     again = pickle.loads(pickle.dumps(pre))
     assert np.array_equal(again(x), pre(x))
+
+
+def test_passive_fibers_take_one_network_solve_in_every_scheme():
+    """Fibers without forces keep a dashpot pattern full of zeros (here with implicit stiff forces
+    and the slip law, as a cell-outline study's myosin pre-run has them): one solve is exact."""
+    passive = dict(KE=0.0, xi=0.0, Fs=0.0, adhesion={"k": 0.0, "nodes": "ends"})
+    for fibers in ([straight(), straight("g", y=0.31)], [straight(motion="slip", radius=0.003)]):
+        args, opts = pieces(scene([{**f, **passive} for f in fibers], stiff="implicit"))
+        # the time loop's dashpot keeps the active fibers' pattern (femfib.fibers.FiberSet)
+        C = pieces(scene(fibers, stiff="implicit"))[0]["C"].copy()
+        C.data[:] = 0.0
+        args["C"] = C
+        assert C.nnz > 0
+        # the network flows (a myosin load stands in): the fibers move with it
+        args["base"] = np.random.default_rng(1).normal(size=args["network"].n_dofs)
+        u = args["network"].solve(args["base"] + args["P"].T @ args["F_pos"])
+        U = args["P"] @ u + (0.0 if opts["slip"] is None else opts["slip"] * args["F_pos"])
+        for method in (FPI(), Implicit(), Krylov()):
+            out = method(**args, **opts, tol=1e-10)
+            assert out.iterations == 1, type(method).__name__
+            assert np.abs(U).max() > 1e-3 and np.allclose(out.U, U, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("slip", [False, True])
+def test_krylov_shape_block_with_crowded_nodes(slip):
+    """Two fibers on top of each other: P has repeated rows, so P A Pᵀ and P Pᵀ are singular. The
+    load-shape block still factors and gives a finite preconditioner, and the coupling agrees with
+    the direct solve in fewer solves than one mobility."""
+    from femfib.krylov import _shape_block
+
+    extra = dict(motion="slip", radius=0.003) if slip else {}
+    s = scene([straight(**extra), straight("g", **extra)])
+    args, opts = pieces(s)
+    P, C, net = args["P"], args["C"], args["network"]
+    E = (P @ P.T).tocsr()
+    F = ((P @ net.operator) @ P.T).tocsr()
+    assert np.linalg.matrix_rank(F.toarray()) < F.shape[0]
+    a = np.random.default_rng(0).normal(size=P.shape[0])
+    x, w = _shape_block(E, F, C, opts["slip"])(a)
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(w))
+    ref = exact(args, opts)
+    out = Krylov()(**args, **opts, tol=1e-10)
+    err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
+    assert err < 1e-9, err
+    assert out.iterations < 2 * len(opts["X"]) + 1
