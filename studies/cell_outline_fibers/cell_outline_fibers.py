@@ -39,7 +39,7 @@ pipeline), ``medium`` (pre-run 5, cut at 5, end 20, dt = 1e-2 with trapezoidal s
 flagship's meshes and nodes; minutes) and ``paper`` (the flagship's times: pre-run to t = 30, cut at
 30, end 50, dt = 1e-3). The paper preset is long on FEM with a fixed step (≈ 50 000 steps per cell);
 ``adaptive`` runs the paper's times with the error-controlled step (``time.adaptive.tol = 1e-4``:
-steps of 0.02–0.1, 6–18 min per run on a loaded 2-core machine) and the implicit (L-stable) stiff forces.
+steps of 0.02–0.1; 12–68 s per run on this 2-core machine, 6–18 min when all ran at once on a loaded one) and the implicit (L-stable) stiff forces.
 ``coarse-adaptive`` is the coarse preset with adaptive steps: it reproduces the fixed-step coarse
 numbers within 0.5 % (τ_L, final lengths, myosin shift, flow speeds).
 
