@@ -626,8 +626,34 @@ def network_speed(model: Model, state: State, speeds=None) -> float:
             sel = k > s
             pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
     xy, speed = net.node_speeds(state.u) if speeds is None else speeds
-    mask = ~near_mask(net, xy, np.vstack(pts), d)
-    return float(speed[mask].max()) if mask.any() else np.nan
+    if hasattr(net, "near_mask"):  # FD: index arithmetic on the grid
+        mask = ~net.near_mask(np.vstack(pts), d)
+        return float(speed[mask].max()) if mask.any() else np.nan
+    return fastest_away(xy, speed, np.vstack(pts), d)
+
+
+def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float) -> float:
+    """The largest of `speed` over the unknowns at `xy` farther than d from every one of `points`
+    (those :func:`near_mask` leaves out), NaN when there is none. The fastest unknowns are looked
+    at first, their distance to the nearest point read off a k-d tree of the points, in blocks
+    that double until one holds a far unknown: any unknown outside the block is slower than all
+    in it. (A ball around every point on a tree of the unknowns took 8–10 ms a frame on FEM P2 at
+    mesh 0.0216; this takes under 1 ms.)"""
+    from scipy.spatial import cKDTree
+
+    n = len(speed)
+    if n == 0:
+        return np.nan
+    tree = cKDTree(points)
+    k = min(n, 256)
+    while True:
+        top = np.argpartition(speed, n - k)[n - k:] if k < n else np.arange(n)
+        far = tree.query(xy[top])[0] > d
+        if far.any():
+            return float(speed[top[far]].max())
+        if k == n:
+            return np.nan
+        k = min(n, 4 * k)
 
 
 def near_mask(net, xy: np.ndarray, points: np.ndarray, d: float) -> np.ndarray:

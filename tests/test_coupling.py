@@ -93,3 +93,24 @@ def test_stiff_forces_implicit_allow_a_large_step_for_a_bent_fiber():
     d["solver"]["coupling"] = "explicit"
     with pytest.raises(SimulationError):
         femfib.simulate(d)  # the same step with explicit forces blows up
+
+
+def test_fastest_away_is_the_maximum_outside_the_near_mask():
+    """network_speed's search (fastest unknowns first, nearest fiber point by a k-d tree) against
+    the mask of every unknown within d of a point, on scattered unknowns and clustered points."""
+    from types import SimpleNamespace
+
+    from femfib.simulation import fastest_away, near_mask
+
+    rng = np.random.default_rng(3)
+    for trial in range(20):
+        xy = rng.random((4000, 2))
+        pts = 0.5 + 0.1 * rng.normal(size=(rng.integers(1, 300), 2))
+        # the fastest unknowns sit next to the points, as next to a point load
+        dist = np.min(np.linalg.norm(xy[:, None] - pts[None], axis=2), axis=1)
+        speed = np.exp(-dist / 0.05) + 1e-3 * rng.random(len(xy))
+        d = float(rng.choice([0.01, 0.05, 0.2, 2.0]))
+        mask = ~near_mask(SimpleNamespace(), xy, pts, d)
+        ref = float(speed[mask].max()) if mask.any() else np.nan
+        got = fastest_away(xy, speed, pts, d)
+        assert (np.isnan(ref) and np.isnan(got)) or got == ref, (trial, d, got, ref)
