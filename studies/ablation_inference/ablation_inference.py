@@ -28,7 +28,7 @@ other cases a draw reuses the noise-free case's Jacobian J at the truth: the lin
 
 Forward runs use adaptive time stepping (time.adaptive.tol). Presets: ``coarse`` (coarse grids,
 short runs, few draws: what the test runs), ``paper`` (the cases above at moderate resolution, 20
-draws; about 20–30 minutes on the 2 shared cores here).
+draws; about 9 minutes on the 2 shared cores here, 20–30 before stop 19).
 
     python -m studies.ablation_inference.ablation_inference --preset paper
 """
