@@ -160,12 +160,17 @@ def _atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
     os.replace(tmp, path)
 
 
-def _atomic_savez(path: Path, **arrays):
-    """An .npz written atomically, uncompressed (float fields hardly compress, and it is
-    rewritten at every checkpoint)."""
+def _npz_bytes(**arrays) -> bytes:
+    """The bytes of an uncompressed .npz (float fields hardly compress, and it is rewritten at
+    every checkpoint)."""
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    _atomic_write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def _atomic_savez(path: Path, **arrays):
+    """An .npz written atomically (:func:`_npz_bytes`)."""
+    _atomic_write_bytes(path, _npz_bytes(**arrays))
 
 
 def _plain(v):
@@ -483,6 +488,7 @@ class OutputFolder:
         self.checkpoint_seconds = checkpoint_seconds
         self.checkpoint_min_seconds = checkpoint_seconds / 3.0
         self._checkpoint_cost = 0.0  # wall time the last checkpoint took
+        self._checkpoint_write_cost = 0.0  # of which its files' writing, on the frame thread
         self._frames = _FrameWriter()
         self._last_checkpoint = -math.inf
         self.columns = series_columns(scene)
@@ -537,7 +543,12 @@ class OutputFolder:
         _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
-        self._frames.drain()  # the frames (and .pvd) the checkpoint counts are on disk first
+        """Serialise the checkpoint here (checkpoint.pkl, checkpoint.npz, fibers.npz) and write it on
+        the frame thread while the steps go on: after the frames and .pvd queued before it (first in,
+        first out), so that what it counts is on disk first, and each file whole or not at all. Its
+        cost, which CHECKPOINT_BUDGET weighs, is the time spent here plus the last write's (a
+        checkpoint holding the Krylov coupler's store is 0.1 GB at FD 128², 0.4 GB at 256²: pickling
+        it takes a quarter of the time, writing it the rest)."""
         start = _time.monotonic()  # its own cost, not the frames' (which overlap the steps anyway)
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
@@ -548,14 +559,21 @@ class OutputFolder:
             arrays[f"fiber:{f.name}:X"] = np.array(f.X)
             arrays[f"fiber:{f.name}:U"] = np.array(U)
             arrays[f"fiber:{f.name}:rest_spacings"] = np.array(f.dq)
-        if self.snapshot is not None:
-            # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
-            # state as plain arrays) is for people and other tools
-            _atomic_write_bytes(self.dir / "checkpoint.pkl", pickle.dumps(self._resume_data(run), protocol=5))
-        _atomic_savez(self.dir / "checkpoint.npz", **arrays)
-        self.write_fibers(run)
+        # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
+        # state as plain arrays) is for people and other tools
+        pkl = pickle.dumps(self._resume_data(run), protocol=5) if self.snapshot is not None else None
+        files = [("checkpoint.pkl", pkl), ("checkpoint.npz", _npz_bytes(**arrays)),
+                 ("fibers.npz", _npz_bytes(**self._fiber_arrays(run)))]
+        self._frames.submit(self._write_checkpoint, [(n, b) for n, b in files if b is not None])
         self._last_checkpoint = _time.monotonic()
-        self._checkpoint_cost = self._last_checkpoint - start
+        self._checkpoint_cost = self._last_checkpoint - start + self._checkpoint_write_cost
+
+    def _write_checkpoint(self, files):
+        """On the frame thread: the checkpoint's files, in order, each atomically and on disk."""
+        t = _time.perf_counter()
+        for name, data in files:
+            _atomic_write_bytes(self.dir / name, data)
+        self._checkpoint_write_cost = _time.perf_counter() - t
 
     def _resume_data(self, run: Run) -> dict:
         """What `restart` needs: the loop's snapshot, the scene, and the recorder's rows and frames."""
@@ -584,20 +602,27 @@ class OutputFolder:
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._last_checkpoint = _time.monotonic()
 
-    def write_fibers(self, run: Run):
+    @staticmethod
+    def _fiber_arrays(run: Run) -> dict:
         arrays = {}
         for name, X in run.fibers.items():
             arrays[name] = X
             arrays[f"{name}:time"] = run.fiber_times[name]
-        _atomic_savez(self.dir / "fibers.npz", **arrays)
+        return arrays
+
+    def write_fibers(self, run: Run):
+        _atomic_savez(self.dir / "fibers.npz", **self._fiber_arrays(run))
 
     def close(self, state: State | None, run: Run, status: str, checkpoint: bool = True):
         try:
-            self._frames.close()
-            if state is not None and checkpoint:
-                self.checkpoint(state, run)
-            else:
-                self.write_fibers(run)
+            try:
+                self._frames.drain()  # a failed frame write is raised here, before the checkpoint
+                if state is not None and checkpoint:
+                    self.checkpoint(state, run)
+                else:
+                    self.write_fibers(run)
+            finally:
+                self._frames.close()  # everything on disk before the status says the run ended
         finally:
             self._csv.close()
             self._status(status)

@@ -163,7 +163,7 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
     clock = Clock()
     monkeypatch.setattr(output, "_time", clock)
     done = []
-    orig_write, orig_checkpoint, orig_savez = output.OutputFolder.write, output.OutputFolder.checkpoint, output._atomic_savez
+    orig_write, orig_checkpoint, orig_npz = output.OutputFolder.write, output.OutputFolder.checkpoint, output._npz_bytes
 
     def write(self, state, row, run):
         clock.t += 0.5
@@ -173,13 +173,20 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
         done.append(self._frame)
         orig_checkpoint(self, state, run)
 
-    def savez(path, **arrays):  # twice inside checkpoint() (checkpoint.npz, fibers.npz): it takes 1 s
+    def npz(**arrays):  # twice inside checkpoint() (checkpoint.npz, fibers.npz): it takes 1 s
         clock.t += 0.5
-        orig_savez(path, **arrays)
+        return orig_npz(**arrays)
 
     monkeypatch.setattr(output.OutputFolder, "write", write)
     monkeypatch.setattr(output.OutputFolder, "checkpoint", checkpoint)
-    monkeypatch.setattr(output, "_atomic_savez", savez)
+    monkeypatch.setattr(output, "_npz_bytes", npz)
+    orig_files = output.OutputFolder._write_checkpoint
+
+    def write_files(self, files):  # on the frame thread; no time on the fake clock
+        orig_files(self, files)
+        self._checkpoint_write_cost = 0.0
+
+    monkeypatch.setattr(output.OutputFolder, "_write_checkpoint", write_files)
     scene = spot_scene(grid=8)
     scene["time"] = {"dt": 1e-3, "end": 0.4, "save_every": 0.001}
     femfib.simulate(scene, out=tmp_path, checkpoint_seconds=90.0, progress=False)
@@ -257,3 +264,27 @@ def test_a_folder_from_an_older_femfib_is_the_same_scene_when_only_new_keys_are_
     toml.write_text(tomli_w.dumps(old))
     with pytest.raises(OutputError, match="different scene"):
         prepare_folder(tmp_path / "o", scene)
+
+
+def test_checkpoints_are_written_on_the_frame_thread_and_are_on_disk_when_the_run_ends(tmp_path, monkeypatch):
+    """The steps do not wait for a checkpoint's files: they are written on the frame thread, after
+    the frames queued before them, and the folder is complete when simulate returns."""
+    import threading
+
+    from femfib import output
+    from femfib.output import read_checkpoint
+
+    writers = []
+    orig = output._atomic_write_bytes
+
+    def write(path, data, durable=True):
+        if path.name == "checkpoint.pkl":
+            writers.append(threading.current_thread().name)
+        orig(path, data, durable)
+
+    monkeypatch.setattr(output, "_atomic_write_bytes", write)
+    run = femfib.simulate(spot_scene(end=0.02), out=tmp_path / "o", progress=False)
+    assert len(writers) >= 2 and all(w.startswith("femfib-frames") for w in writers), writers
+    data = read_checkpoint(tmp_path / "o")
+    assert data["snapshot"].state.step == run.final.step
+    assert (tmp_path / "o" / "status.txt").read_text().strip() == "completed"
