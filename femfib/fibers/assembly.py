@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from femfib.fibers.forces import _adhesion_scale, _adhesion_dq, bending_stiffness, dashpot_coefficient
 from femfib.fibers.state import FiberState, dimension, velocity_slices
+from femfib.network import index_dtype
 
 __all__ = ["FiberSet"]
 
@@ -103,8 +104,7 @@ class FiberSet:
         self._slot = slot.ravel()
         self._nnz = len(uniq)
         urows, self._indices = np.divmod(uniq, max(n2, 1))
-        # int32 where it fits, as scipy keeps them: a matrix made on this pattern then copies nothing
-        itype = np.int32 if max(n2, len(uniq)) < np.iinfo(np.int32).max else np.int64
+        itype = index_dtype(n2, len(uniq))
         self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(itype)
         self._indices = self._indices.astype(itype)
         self._n_seg_entries = seg_rows.size

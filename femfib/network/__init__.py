@@ -76,6 +76,12 @@ class CFLError(ValueError):
 MAX_SUBSTEPS = 100_000
 
 
+def index_dtype(*sizes: int):
+    """The index type of a CSR pattern filled directly whose indices and entry count stay below
+    max(sizes): int32 where it fits, as scipy keeps them (a matrix made on it then copies nothing)."""
+    return np.int32 if max(sizes) < np.iinfo(np.int32).max else np.int64
+
+
 def substep_count(dt: float, stable_dt: float, where: str = "") -> int:
     """n = ⌈dt / stable_dt⌉ equal explicit substeps (1 when dt ≤ stable_dt to a relative 1e-12).
     Raises CFLError when stable_dt is not positive (a non-finite velocity) or n > MAX_SUBSTEPS."""

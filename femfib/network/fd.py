@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import OutsideDomainError
+from . import OutsideDomainError, index_dtype
 
 __all__ = ["StaggeredGrid", "FDNetwork", "peskin_phi"]
 
@@ -217,7 +217,7 @@ class FDNetwork:
         data = wx[:, :, :, None] * wy[:, :, None, :]  # (N, 2, 4, 4)
         cols = (self._face_offset[:, None, None] + np.clip(ix, 0, nx - 1)[:, :, :, None] * ny[:, :, None]
                 + np.clip(iy, 0, ny - 1)[:, :, None, :])
-        itype = np.int32 if max(g.n_dofs, 32 * N) < np.iinfo(np.int32).max else np.int64  # as scipy keeps them
+        itype = index_dtype(g.n_dofs, 32 * N)
         indptr = np.arange(0, 32 * N + 1, 16, dtype=itype)
         return sp.csr_matrix((data.ravel(), cols.astype(itype).ravel(), indptr), shape=(2 * N, g.n_dofs), copy=False)
 

@@ -30,7 +30,7 @@ import skfem
 from skfem import Basis, BilinearForm, ElementTriP0, ElementTriP1, ElementTriP2, ElementVector, LinearForm, asm
 from skfem.helpers import ddot, div, dot, sym_grad
 
-from . import OutsideDomainError
+from . import OutsideDomainError, index_dtype
 
 __all__ = ["FEMNetwork", "build_fem", "viscous_form", "bulk_form", "drag_form", "myosin_form",
            "traction_form", "body_force_form", "PointLocator", "dg_element"]
@@ -218,7 +218,7 @@ class LagrangePoints:
         vd = self.basis.element_dofs  # (d nloc, n_elements), rows d k + c
         cols = vd[:, cells].reshape(nloc, d, n).transpose(2, 1, 0)  # (n, d, nloc)
         data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
-        itype = np.int32 if max(self.n_dofs, d * n * nloc) < np.iinfo(np.int32).max else np.int64  # as scipy keeps them
+        itype = index_dtype(self.n_dofs, d * n * nloc)
         indptr = np.arange(0, d * n * nloc + 1, nloc, dtype=itype)
         return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols, dtype=itype).ravel(), indptr),
                              shape=(d * n, self.n_dofs), copy=False)
