@@ -625,20 +625,21 @@ def network_speed(model: Model, state: State, speeds=None) -> float:
         for s in range(1, int(k.max())):
             sel = k > s
             pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
+    pts = np.vstack(pts)
     xy, speed = net.node_speeds(state.u) if speeds is None else speeds
     if hasattr(net, "near_mask"):  # FD: index arithmetic on the grid
-        mask = ~net.near_mask(np.vstack(pts), d)
+        mask = ~net.near_mask(pts, d)
         return float(speed[mask].max()) if mask.any() else np.nan
-    return fastest_away(xy, speed, np.vstack(pts), d)
+    return fastest_away(xy, speed, pts, d)
 
 
 def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float) -> float:
-    """The largest of `speed` over the unknowns at `xy` farther than d from every one of `points`
-    (those :func:`near_mask` leaves out), NaN when there is none. The fastest unknowns are looked
-    at first, their distance to the nearest point read off a k-d tree of the points, in blocks
-    that double until one holds a far unknown: any unknown outside the block is slower than all
-    in it. (A ball around every point on a tree of the unknowns took 8–10 ms a frame on FEM P2 at
-    mesh 0.0216; this takes under 1 ms.)"""
+    """The largest of `speed` over the unknowns at `xy` farther than d from every one of `points`,
+    NaN when there is none. The fastest unknowns are looked at first, their distance to the
+    nearest point read off a k-d tree of the points, in blocks that grow fourfold until one holds
+    a far unknown: any unknown outside the block is slower than all in it. (A ball around every
+    point on a tree of the unknowns took 8–10 ms a frame on FEM P2 at mesh 0.0216; this takes
+    under 1 ms.)"""
     from scipy.spatial import cKDTree
 
     n = len(speed)
@@ -654,24 +655,6 @@ def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float
         if k == n:
             return np.nan
         k = min(n, 4 * k)
-
-
-def near_mask(net, xy: np.ndarray, points: np.ndarray, d: float) -> np.ndarray:
-    """Which of the network's velocity unknowns (at `xy`, node_speeds' order) lie within d of any
-    of `points`: the network's own ``near_mask`` (FD: index arithmetic on the grid), else a k-d
-    tree of the unknowns kept on the network."""
-    if hasattr(net, "near_mask"):
-        return net.near_mask(points, d)
-    from scipy.spatial import cKDTree
-
-    tree = getattr(net, "_node_tree", None)
-    if tree is None:
-        tree = net._node_tree = cKDTree(xy)
-    mask = np.zeros(len(xy), bool)
-    idx = [np.asarray(lst, dtype=np.int64) for lst in tree.query_ball_point(points, d, return_sorted=False) if lst]
-    if idx:
-        mask[np.concatenate(idx)] = True
-    return mask
 
 
 def fiber_speed(state: State) -> float:

@@ -97,10 +97,9 @@ def test_stiff_forces_implicit_allow_a_large_step_for_a_bent_fiber():
 
 def test_fastest_away_is_the_maximum_outside_the_near_mask():
     """network_speed's search (fastest unknowns first, nearest fiber point by a k-d tree) against
-    the mask of every unknown within d of a point, on scattered unknowns and clustered points."""
-    from types import SimpleNamespace
-
-    from femfib.simulation import fastest_away, near_mask
+    the mask of every unknown within d of a point, by all distances, on scattered unknowns and
+    clustered points."""
+    from femfib.simulation import fastest_away
 
     rng = np.random.default_rng(3)
     for trial in range(20):
@@ -110,7 +109,7 @@ def test_fastest_away_is_the_maximum_outside_the_near_mask():
         dist = np.min(np.linalg.norm(xy[:, None] - pts[None], axis=2), axis=1)
         speed = np.exp(-dist / 0.05) + 1e-3 * rng.random(len(xy))
         d = float(rng.choice([0.01, 0.05, 0.2, 2.0]))
-        mask = ~near_mask(SimpleNamespace(), xy, pts, d)
+        mask = dist > d  # farther than d from every point
         ref = float(speed[mask].max()) if mask.any() else np.nan
         got = fastest_away(xy, speed, pts, d)
         assert (np.isnan(ref) and np.isnan(got)) or got == ref, (trial, d, got, ref)
