@@ -176,14 +176,17 @@ class FDMyosin:
         return self._cn
 
     def _cn_free_modes(self, dt: float):
-        """The scalars and the per-mode divisor of the CN step written for b alone (see
-        :meth:`react_diffuse`): (c, 2hαc, 1 − hβc, 1 + hβc − h d0 λ) with h = dt/2, c = 1/(1 + hα)."""
+        """The coefficients of the CN step written for b alone (see :meth:`react_diffuse`), with
+        h = dt/2 and c = 1/(1 + hα): those of m and b in b¹'s right-hand side (2hαc, 1 − hβc),
+        of its Laplacian (h d0), the per-mode divisor 1 + hβc − h d0 λ, and those of m and b + b¹
+        in m¹ (c(1 − hα), c hβ)."""
         if self._cn_dt != dt:
             my = self.myosin
             h = 0.5 * dt
             c = 1.0 / (1.0 + h * my.alpha)
-            self._cn = (c, 2.0 * h * my.alpha * c, 1.0 - h * my.beta * c,
-                        1.0 + h * my.beta * c - h * my.d0 * self.laplacian_eigenvalues)
+            self._cn = (2.0 * h * my.alpha * c, 1.0 - h * my.beta * c, h * my.d0,
+                        1.0 + h * my.beta * c - h * my.d0 * self.laplacian_eigenvalues,
+                        c * (1.0 - h * my.alpha), c * h * my.beta)
             self._cn_dt = dt
         return self._cn
 
@@ -203,12 +206,10 @@ class FDMyosin:
             y = lu.solve(rhs @ np.concatenate([m.ravel(), b.ravel()]))
             n = self.grid.n_cells
             return y[:n].reshape(m.shape), y[n:].reshape(b.shape)
-        c, a_m, a_b, divisor = self._cn_free_modes(dt)
-        h_d0 = 0.5 * dt * self.myosin.d0
-        rhs = a_m * m + a_b * b + h_d0 * (self.laplacian @ b.ravel()).reshape(b.shape)
+        r_m, r_b, r_lap, divisor, keep_m, gain_m = self._cn_free_modes(dt)
+        rhs = r_m * m + r_b * b + r_lap * (self.laplacian @ b.ravel()).reshape(b.shape)
         b1 = scipy.fft.idctn(scipy.fft.dctn(rhs, type=2, norm="ortho") / divisor, type=2, norm="ortho")
-        h = 0.5 * dt
-        m1 = c * ((1.0 - h * self.myosin.alpha) * m + (h * self.myosin.beta) * (b + b1))
+        m1 = keep_m * m + gain_m * (b + b1)
         # the constant mode keeps Σ (m + b) exactly; remove the transforms' round-off from it
         b1 += (np.sum(m) + np.sum(b) - np.sum(m1) - np.sum(b1)) / b1.size
         return m1, b1
