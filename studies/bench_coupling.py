@@ -45,7 +45,7 @@ import numpy as np
 import femfib
 from femfib.simulation import SimulationError
 
-from studies.common import paired_step_cost
+from studies.common import one_solve_time, paired_step_cost
 
 OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
 
@@ -75,13 +75,9 @@ def scene(fibers, coupling, tol, dt=1e-3, end=0.5, grid=100, method="fd", myosin
 
 
 def solve_time(d) -> float:
+    """One network solve of scene `d` (s), with the BLAS threads the time loop uses."""
     model = femfib.build_model(femfib.load_scene(d))
-    b = np.random.default_rng(0).normal(size=model.network.n_dofs)
-    model.network.solve(b)
-    t = time.perf_counter()
-    for _ in range(20):
-        model.network.solve(b)
-    return (time.perf_counter() - t) / 20
+    return one_solve_time(model.network.solve, model.network.n_dofs)
 
 
 def timed(d):

@@ -51,6 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
+from studies.common import TimedSolves, one_solve_time
+
 OUT = Path(__file__).resolve().parent / "bench_flagship" / "output"
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -82,35 +84,9 @@ def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None
     return p
 
 
-class _TimedSolves:
-    """Wraps a network's solve to count and time it."""
-
-    def __init__(self, network):
-        self.network, self.inner = network, network.solve
-        self.calls = self.columns = 0
-        self.time = 0.0
-        network.solve = self
-
-    def __call__(self, load):
-        t = time.perf_counter()
-        out = self.inner(load)
-        self.time += time.perf_counter() - t
-        self.calls += 1
-        self.columns += 1 if np.ndim(load) == 1 else np.shape(load)[1]
-        return out
-
-
 def _one_solve(model, blas_threads: int = 1) -> float:
     """One network solve (s), timed with the BLAS threads the time loop uses (solver.blas_threads)."""
-    from femfib.threads import blas_threads as threads
-
-    b = np.random.default_rng(0).normal(size=model.network.n_dofs)
-    with threads(blas_threads):
-        model.network.solve(b)
-        t = time.perf_counter()
-        for _ in range(20):
-            model.network.solve(b)
-    return (time.perf_counter() - t) / 20
+    return one_solve_time(model.network.solve, model.network.n_dofs, blas_threads)
 
 
 def _timed_run(scene_dict, out: Path | None):
@@ -119,7 +95,7 @@ def _timed_run(scene_dict, out: Path | None):
 
     scene = femfib.load_scene(scene_dict)
     model = femfib.build_model(scene)
-    solves = _TimedSolves(model.network)
+    solves = TimedSolves(model.network)
     t = time.perf_counter()
     run = femfib.simulate(scene, out=out, progress=False, model=model)
     wall = time.perf_counter() - t

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import csv
+import time
 import tomllib
 from pathlib import Path
+
+import numpy as np
 
 STUDIES = Path(__file__).resolve().parent
 
@@ -64,6 +67,42 @@ def public(row: dict) -> dict:
     return {k: v for k, v in row.items() if not k.startswith("_")}
 
 
+class TimedSolves:
+    """Wraps a network's solve to count (right-hand sides) and time it; ``restore()`` puts the
+    network's own solve back."""
+
+    def __init__(self, network):
+        self.network, self.inner = network, network.solve
+        self.calls = self.columns = 0
+        self.time = 0.0
+        network.solve = self
+
+    def __call__(self, load):
+        t = time.perf_counter()
+        out = self.inner(load)
+        self.time += time.perf_counter() - t
+        self.calls += 1
+        self.columns += 1 if np.ndim(load) == 1 else np.shape(load)[1]
+        return out
+
+    def restore(self):
+        self.network.solve = self.inner
+
+
+def one_solve_time(solve, n_dofs: int, blas_threads: int = 1, repeats: int = 20) -> float:
+    """One network solve (s): `repeats` solves of one fixed load after a warm one, with the BLAS
+    threads the time loop uses (solver.blas_threads, femfib.threads)."""
+    from femfib.threads import blas_threads as threads
+
+    b = np.random.default_rng(0).normal(size=n_dofs)
+    with threads(blas_threads):
+        solve(b)
+        t = time.perf_counter()
+        for _ in range(repeats):
+            solve(b)
+        return (time.perf_counter() - t) / repeats
+
+
 def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> dict:
     """A run's wall time per step in units of one network solve, measured so that a machine whose
     speed drifts (this one's solve varies 3–9 ms with its neighbours' load) cancels out.
@@ -74,37 +113,19 @@ def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> d
     mean of the solve times measured on either side of it. Returns the median of those ratios
     (``step_over_solve``), their quartiles, the median step and solve times (ms), the network
     solves per step the run made (the probes not counted), and the number of chunks."""
-    import time
-
-    import numpy as np
-
     import femfib
-    from femfib.threads import blas_threads
 
     model = model or femfib.build_model(scene)
     net = model.network
-    solve = net.solve
-    count = [0]
-
-    def counted(load):
-        count[0] += 1 if np.ndim(load) == 1 else np.shape(load)[1]
-        return solve(load)
-
-    b = np.random.default_rng(0).normal(size=net.n_dofs)
+    timed = TimedSolves(net)  # the steps' solves counted; the probes call the solve itself
 
     def probe():
-        with blas_threads(scene.solver.blas_threads):
-            solve(b)
-            t = time.perf_counter()
-            for _ in range(probes):
-                solve(b)
-            return (time.perf_counter() - t) / probes
+        return one_solve_time(timed.inner, net.n_dofs, scene.solver.blas_threads, probes)
 
-    net.solve = counted
     try:
         states = femfib.steps(scene, model)
         next(states)  # the set-up at t = 0 is not a step
-        count[0] = 0
+        timed.columns = 0
         before, ratios, steps_ms, solves_ms, n_steps = probe(), [], [], [], 0
         while True:
             t, n = time.perf_counter(), 0
@@ -124,8 +145,8 @@ def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> d
             if n < chunk:
                 break
     finally:
-        net.solve = solve
+        timed.restore()
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
     return {"step_over_solve": float(med), "q1": float(q1), "q3": float(q3),
             "step_ms": float(np.median(steps_ms)), "solve_ms": float(np.median(solves_ms)),
-            "solves_per_step": count[0] / max(n_steps, 1), "chunks": len(ratios), "steps": n_steps}
+            "solves_per_step": timed.columns / max(n_steps, 1), "chunks": len(ratios), "steps": n_steps}
