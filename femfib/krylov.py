@@ -68,10 +68,10 @@ def _independent(G, drop=1e-10):
 SHAPE_SHIFT = 1e-12
 
 
-def _factor_shifted(matrix, F):
-    """splu of matrix(ε I), ε = SHAPE_SHIFT max diag F (see :func:`_shape_block`)."""
+def _shifted(F):
+    """F + ε I, ε = SHAPE_SHIFT max |diag F| (see :func:`_shape_block`)."""
     eps = SHAPE_SHIFT * max(float(np.abs(F.diagonal()).max()), 1e-300)
-    return spla.splu(matrix(eps * sp.identity(F.shape[0], format="csr")))
+    return F + eps * sp.identity(F.shape[0], format="csr")
 
 
 def _shape_block(E, F, C, slip):
@@ -90,8 +90,9 @@ def _shape_block(E, F, C, slip):
     ``SHAPE_SHIFT`` (1e-12) of its largest diagonal entry, which leaves a resolved block unchanged to
     that order and keeps the null space's components of w at round-off over the shift."""
     EC = (E @ C).tocsr()
+    F = _shifted(F)
     if slip is None:
-        lu = _factor_shifted(lambda shift: (F + shift + EC @ E).tocsc(), F)
+        lu = spla.splu((F + EC @ E).tocsc())
 
         def solve(a, b=None):
             w = lu.solve(np.asarray(EC @ a if b is None else b + EC @ a, dtype=float))
@@ -99,7 +100,7 @@ def _shape_block(E, F, C, slip):
         return solve
     n2 = C.shape[0]
     Bs = sp.identity(n2, format="csr") + sp.diags(np.broadcast_to(slip, n2)) @ C
-    lu = _factor_shifted(lambda shift: sp.bmat([[Bs, E], [-EC, F + shift]], format="csc"), F)
+    lu = spla.splu(sp.bmat([[Bs, E], [-EC, F]], format="csc"))
 
     def solve_full(a, b=None):
         rhs = np.concatenate([a, np.zeros_like(a) if b is None else b])
