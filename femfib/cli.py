@@ -7,14 +7,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from .output import OutputError, to_toml
-from .scene import SceneError, load_scene, scene_to_dict
-from .simulation import SimulationError
-from .sweep import SweepError
+from femfib.io.output import OutputError
+from femfib.model import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.toml import scene_to_dict, to_toml
+from femfib.stepping.stepper import SimulationError
+from femfib.tools.sweep import SweepError
 
 
 def _resolve_scene(name: str | None):
-    from .run import builtin_scenes
+    from femfib.io.run import builtin_scenes
 
     if name is None:
         return load_scene(builtin_scenes()["default"]), "default"
@@ -25,7 +27,7 @@ def _resolve_scene(name: str | None):
 
 
 def _cmd_run(args) -> int:
-    from .run import simulate
+    from femfib.io.run import simulate
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / stem
@@ -48,7 +50,7 @@ def _cmd_run(args) -> int:
           + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:")))
     if not args.no_plot:
         try:
-            from .plots import overview
+            from femfib.tools.plots import overview
 
             png = overview(run, out / "overview.png")
             print(f"femfib: picture of the final state: {png.resolve()}")
@@ -67,7 +69,7 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_scenes(args) -> int:
-    from .run import builtin_scenes
+    from femfib.io.run import builtin_scenes
 
     for name, path in sorted(builtin_scenes().items()):
         first = next((ln.lstrip("# ").strip() for ln in path.read_text().splitlines() if ln.startswith("#")), "")
@@ -76,7 +78,7 @@ def _cmd_scenes(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from . import plots
+    from femfib.tools import plots
 
     folder = Path(args.folder)
     if not (folder / "series.csv").exists():
@@ -104,9 +106,9 @@ def _cmd_plot(args) -> int:
 def _cmd_mask(args) -> int:
     import warnings
 
-    from .mask import outline_points, read_mask_image, trace_mask
-    from .plots import mask_preview
-    from .scene import Domain
+    from femfib.geometry.mask import outline_points, read_mask_image, trace_mask
+    from femfib.scene.data import Domain
+    from femfib.tools.plots import mask_preview
 
     dom = Domain(shape="mask", file=str(Path(args.image).resolve()), pixel_size=args.pixel_size,
                  origin=tuple(args.origin), threshold=args.threshold, invert=args.invert)
@@ -120,7 +122,7 @@ def _cmd_mask(args) -> int:
     H, W = img.shape
     s, (x0, y0) = dom.pixel_size, dom.origin
     out = Path(args.out) if args.out else Path(args.image).with_suffix(".outline.png")
-    from .outline import signed_area
+    from femfib.geometry.outline import signed_area
 
     area = signed_area(pts)
     spacing = args.mesh_size if args.mesh_size is not None else 4 * s
@@ -138,7 +140,7 @@ def _cmd_mask(args) -> int:
 
 def _midline(folder: Path) -> list[float]:
     """The horizontal line through the middle of the domain's bounding box of the last frame."""
-    from .plots import read_frame
+    from femfib.tools.plots import read_frame
 
     _, pts, *_ = read_frame(folder, -1)
     if pts is None:
@@ -151,8 +153,8 @@ def _midline(folder: Path) -> list[float]:
 
 
 def _cmd_validate(args) -> int:
-    from .run import builtin_scenes
-    from .validate import validate
+    from femfib.io.run import builtin_scenes
+    from femfib.validate import validate
 
     src = args.scene
     if not Path(src).exists() and src in builtin_scenes():
@@ -165,7 +167,7 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep
+    from femfib.tools.sweep import run_sweep
 
     if args.workers is not None and args.scheduler:
         print("femfib: give --workers or --scheduler, not both", file=sys.stderr)
@@ -181,7 +183,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_movie(args) -> int:
-    from .plots import movie
+    from femfib.tools.plots import movie
 
     folder = Path(args.folder)
     if not (folder / "series.csv").exists():
@@ -193,7 +195,7 @@ def _cmd_movie(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import compare, table_text
+    from femfib.tools.compare import compare, table_text
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / f"{stem}-compare"
@@ -206,7 +208,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_restart(args) -> int:
-    from .run import NothingToDo, restart
+    from femfib.io.run import NothingToDo, restart
 
     folder = Path(args.folder)
     try:
@@ -270,7 +272,8 @@ _FIT_EPILOG = ("example:\n  femfib fit studies/ablation_inference/passive_recoil
 
 
 def _cmd_fit(args) -> int:
-    from .fit import FitError, fit, parse_bounds, summary_text, write_fit
+    from femfib.tools.fit import FitError, fit, parse_bounds
+    from femfib.tools.fit_report import summary_text, write_fit
 
     if args.workers is not None and args.scheduler:
         print("femfib: give --workers or --scheduler, not both", file=sys.stderr)

@@ -1,4 +1,8 @@
-"""From a scene to its discretisation: the network solver and myosin transport it needs.
+"""From a scene to its discretisation: :func:`load_scene` and :func:`build_model`.
+
+:func:`load_scene` reads and validates a scene (:func:`femfib.scene.parse_scene`) and resolves what
+needs its geometry (:func:`femfib.geometry.resolve_scene`); :func:`build_model` makes the network
+solver and the myosin transport the scene needs.
 
 A scene switches on only the physics it needs: no network for isolated fibers, no myosin
 transport without [myosin]. Building factors the network operator once; a sweep that reuses a
@@ -10,10 +14,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from femfib.geometry import resolve_scene
+from femfib.scene import Scene, parse_scene
 
-from .scene import Scene
+__all__ = ["Model", "build_model", "load_scene"]
 
-__all__ = ["Model", "build_model"]
+
+def load_scene(source) -> Scene:
+    """Read, validate and resolve a scene from a TOML path, a dict or a Scene.
+
+    Raises :class:`~femfib.scene.SceneError` naming the key at fault; nothing is computed or written
+    before. Fibers along the outline come back with their points, a mask domain traced.
+    """
+    return resolve_scene(parse_scene(source))
 
 
 @dataclass
@@ -22,16 +35,18 @@ class Model:
     network: Any = None  # NetworkSolver or None
     transport: Any = None  # MyosinTransport or None
     grid: Any = None  # the FD StaggeredGrid or the FEM mesh
-    mesh: Any = None  # the femfib.meshes.CellMesh for FEM (femfib.meshes3d.CellMesh3D in 3D)
+    mesh: Any = None  # the femfib.geometry.mesh.CellMesh for FEM (femfib.geometry.mesh3d.CellMesh3D in 3D)
     dimension: int = 2
 
 
 def build_model(scene: Scene) -> Model:
+    """The discretisation of a scene (loaded by :func:`load_scene` or resolved here)."""
+    scene = resolve_scene(scene)
     if scene.network is None:
         return Model(kind="isolated")
     if scene.solver.method == "fd":
-        from .network.fd import FDNetwork, StaggeredGrid
-        from .network.fd_myosin import FDMyosin
+        from femfib.network.fd import FDNetwork, StaggeredGrid
+        from femfib.network.fd_myosin import FDMyosin
 
         d = scene.domain
         grid = StaggeredGrid(d.origin, d.size, scene.solver.grid)
@@ -40,8 +55,8 @@ def build_model(scene: Scene) -> Model:
         return Model(kind="fd", network=network, transport=transport, grid=grid)
     if scene.dimension == 3:
         return _build_model_3d(scene)
-    from .meshes import mesh_for_scene
-    from .network.fem import build_fem
+    from femfib.geometry.mesh import mesh_for_scene
+    from femfib.network.fem import build_fem
 
     cell_mesh = mesh_for_scene(scene)
     network, transport = build_fem(cell_mesh, scene)
@@ -54,10 +69,10 @@ def mesh_for_scene_3d(scene: Scene):
     Raises SceneError naming ``fiber[i].points`` if a fiber point lies outside the domain."""
     import numpy as np
 
-    from . import meshes3d
-    from .network import OutsideDomainError
-    from .network.fem3d import PointLocator3D
-    from .scene import SceneError
+    from femfib.geometry import mesh3d as meshes3d
+    from femfib.network import OutsideDomainError
+    from femfib.network.fem3d import PointLocator3D
+    from femfib.scene.checks import SceneError
 
     d, solver = scene.domain, scene.solver
     if solver.mesh_file:
@@ -90,9 +105,9 @@ def mesh_for_scene_3d(scene: Scene):
 
 
 def _build_model_3d(scene: Scene) -> Model:
-    from .network.fem3d import FEMNetwork3D
-    from .network.fem3d_myosin import FEMMyosin3D
-    from .scene import SceneError
+    from femfib.network.fem3d import FEMNetwork3D
+    from femfib.network.fem3d_myosin import FEMMyosin3D
+    from femfib.scene.checks import SceneError
 
     if scene.solver.myosin_order != 0:
         raise SceneError("scene key 'solver.myosin_order': 3D bound myosin is P0 (myosin_order = 0), "

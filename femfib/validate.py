@@ -13,12 +13,14 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .scene import Scene, SceneError, load_scene
+from femfib.geometry.curves import domain_points, inside_polygon
+from femfib.model import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.data import Scene
 
 __all__ = ["Finding", "validate", "memory_estimate", "machine_memory", "MAX_STEPS"]
 
@@ -71,9 +73,8 @@ def _polygon(scene: Scene):
     """The polygon/outline points (checked by the mesh module's own rules), or None for other shapes."""
     if scene.domain.shape not in ("polygon", "outline"):
         return None
-    from .meshes import _domain_points
 
-    pts, _ = _domain_points(scene.domain)
+    pts, _ = domain_points(scene.domain)
     return pts
 
 
@@ -92,16 +93,15 @@ def _contains(scene: Scene, X: np.ndarray) -> np.ndarray | None:
         xr, yr = c * dx + s * dy, -s * dx + c * dy
         return (xr / d.semi_axes[0]) ** 2 + (yr / d.semi_axes[1]) ** 2 <= 1 + 1e-12
     if d.shape == "polygon":  # an outline is a smooth curve through its points: the mesh checks it
-        from .meshes import _inside
 
         pts = _polygon(scene)
         n = len(pts)
-        return _inside(X, pts, np.column_stack([np.arange(n), (np.arange(n) + 1) % n]))
+        return inside_polygon(X, pts, np.column_stack([np.arange(n), (np.arange(n) + 1) % n]))
     return None
 
 
 def _fiber_checks(scene: Scene, scale: float, out: list[Finding]):
-    from .fibers.state import resample_polyline
+    from femfib.fibers.state import resample_polyline
 
     for i, f in enumerate(scene.fibers):
         P = np.asarray(f.points, float)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.meshes import build_mesh, read_mesh, write_mesh
-from femfib.scene import Domain
+from femfib.geometry.mesh import build_mesh, read_mesh, write_mesh
+from femfib.scene.data import Domain
 
 HERE = Path(__file__).resolve().parent
 H = 1.0 / 32

@@ -1,6 +1,6 @@
 """Draw the sample microscopy mask: a fibroblast-like cell, as a segmentation tool would save it.
 
-    python meshes/sample_cell_mask.py            # write meshes/sample-cell-mask.png (and the copy in femfib/scenes/)
+    python meshes/sample_cell_mask.py            # write meshes/sample-cell-mask.png (and the copy in femfib/scene/builtin/)
     python meshes/sample_cell_mask.py --check    # verify the committed files match a fresh drawing
 
 The cell is a smooth closed curve r(θ) = R (1 + Σ a_k cos(kθ − φ_k)) around (0.5, 0.5), drawn on a
@@ -20,7 +20,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "sample-cell-mask.png"
-PACKAGE_COPY = HERE.parent / "femfib" / "scenes" / "sample-cell-mask.png"
+PACKAGE_COPY = HERE.parent / "femfib" / "scene" / "builtin" / "sample-cell-mask.png"
 SIZE = 256
 SUPERSAMPLE = 4
 RADIUS = 0.33

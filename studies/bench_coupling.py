@@ -43,8 +43,7 @@ from pathlib import Path
 import numpy as np
 
 import femfib
-from femfib.simulation import SimulationError
-
+from femfib.stepping.stepper import SimulationError
 from studies.common import one_solve_time, paired_step_cost
 
 OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
@@ -178,7 +177,7 @@ def part4(grid=100):
     import scipy.sparse.linalg as spla
 
     from femfib import fibers as fib
-    from femfib.coupling import mobility
+    from femfib.coupling.base import mobility
 
     rows = []
     for label, fibers in (("1 fiber", [four_fibers()[0]]), ("4 fibers", four_fibers()), ("8 fibers", eight_fibers())):
@@ -220,7 +219,7 @@ class scene_solver_keys:
         self.s, self.used = s, None
 
     def __enter__(self):
-        import femfib.simulation as sim
+        import femfib.stepping.stepper as sim
         from femfib.coupling import coupler
 
         self._orig = sim.coupler
@@ -232,7 +231,7 @@ class scene_solver_keys:
         return self
 
     def __exit__(self, *exc):
-        import femfib.simulation as sim
+        import femfib.stepping.stepper as sim
 
         sim.coupler = self._orig
 

@@ -33,7 +33,6 @@ import numpy as np
 
 import femfib
 from femfib.model import build_model
-
 from studies.common import write_csv
 
 OUT = Path(__file__).resolve().parent / "bench_myosin" / "output"

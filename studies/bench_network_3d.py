@@ -39,7 +39,7 @@ def _case(h: float, method: str, repeats: int) -> dict:
     import numpy as np
     import skfem
 
-    from femfib.meshes3d import box
+    from femfib.geometry.mesh3d import box
     from femfib.network.fem3d import FEMNetwork3D, dg_element_3d
     from femfib.scene import Network
 

@@ -83,7 +83,7 @@ _MESHES: dict[float, object] = {}
 
 def square_mesh(h: float):
     """skfem mesh of the unit square (gmsh, size h), cached per process; (mesh, meshing seconds)."""
-    from femfib.meshes import build_mesh
+    from femfib.geometry.mesh import build_mesh
     from femfib.scene import Domain
 
     if h not in _MESHES:

@@ -92,7 +92,7 @@ class TimedSolves:
 def one_solve_time(solve, n_dofs: int, blas_threads: int = 1, repeats: int = 20) -> float:
     """One network solve (s): `repeats` solves of one fixed load after a warm one, with the BLAS
     threads the time loop uses (solver.blas_threads, femfib.threads)."""
-    from femfib.threads import blas_threads as threads
+    from femfib.stepping.threads import blas_threads as threads
 
     b = np.random.default_rng(0).normal(size=n_dofs)
     with threads(blas_threads):

@@ -22,9 +22,9 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from femfib.meshes3d import ball
+from femfib.fibers.slip import sphere_drag_3d
+from femfib.geometry.mesh3d import ball
 from femfib.network.fem3d import FEMNetwork3D
-from femfib.slip import sphere_drag_3d
 
 MU = 1.0
 LAMBDAS = {"lam=2mu/3": 2.0 / 3.0, "lam=10mu": 10.0}

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import femfib
-from femfib.analysis import exponential_fit
-from femfib.scene import SceneError
-from femfib.simulation import Stepper
+from femfib.scene.checks import SceneError
+from femfib.stepping.stepper import Stepper
+from femfib.tools.analysis import exponential_fit
 
 TAU = (0.3 + 1.0 / 15.0) / 4.0  # Fig 4a: (ξ + F_s/v0)/K_E
 
@@ -139,7 +139,7 @@ def test_fixed_step_is_unchanged_by_the_stepper():
 def test_a_rejected_step_tightens_the_coupling_and_acceptance_relaxes_it():
     """The coupling's own error in ΔU does not shrink with the step: after each rejection the
     coupling tolerance is tightened (×0.3), after each accepted step relaxed (×2, up to 1)."""
-    from femfib import simulation as sim
+    from femfib.stepping import stepper as sim
 
     s = femfib.load_scene(network_scene({"tol": 1e-5}, end=0.1, dt=0.05, cut=0.5))
     stepper = Stepper(s, femfib.build_model(s))
@@ -174,7 +174,7 @@ def test_shortened_steps_reuse_the_velocity_solved_for_a_longer_one(monkeypatch)
     assert 0 <= resolves < 0.25 * landings, (resolves, landings)
     # each re-solve is for a step longer than the one the last velocity was taken for, or less than
     # half as long (or a retry)
-    from femfib.simulation import REUSE_VELOCITY_RATIO
+    from femfib.stepping.stepper import REUSE_VELOCITY_RATIO
 
     solved = lambda a: a.dt_solved or a.dt
     other = sum(not solved(a) / REUSE_VELOCITY_RATIO <= b.dt <= solved(a) * (1 + 1e-12)

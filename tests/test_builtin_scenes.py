@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import femfib
+from femfib import load_scene
 from femfib.cli import _resolve_scene
-from femfib.scene import load_scene
 
 PAPER = ("fig2-spot-flow", "fig5-edge", "fig5-centre", "fig6-bending", "fig7-fig8-peripheral")
 CELL_OUTLINES = ("default", "disk-ring", "motile-cell", "mask-cell")
@@ -74,7 +74,7 @@ def test_default_is_fem_on_a_cell_outline_with_peripheral_fibers_and_runs(tmp_pa
     import matplotlib
 
     matplotlib.use("Agg")
-    from femfib.plots import overview
+    from femfib.tools.plots import overview
 
     s = femfib.default_scene()
     assert s.solver.method == "fem" and not s.domain.is_rectangle and s.myosin is not None
@@ -99,7 +99,7 @@ def test_draw_frame_shows_the_outline_and_a_colour_per_fiber():
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
-    from femfib.plots import FIBER_COLOURS, draw_frame
+    from femfib.tools.plots import FIBER_COLOURS, draw_frame
 
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
     cells = [("triangle", np.array([[0, 1, 2], [0, 2, 3]]))]

@@ -85,7 +85,7 @@ BROKEN = [
 
 
 def test_validate_prints_one_clear_line_per_broken_scene(tmp_path):
-    from femfib.output import to_toml
+    from femfib.scene.toml import to_toml
 
     for i, (over, key) in enumerate(BROKEN):
         p = tmp_path / f"broken{i}.toml"
@@ -215,7 +215,7 @@ def check_folder_readable(out: Path):
     """Every file of a killed run's folder reads; series and frames agree up to the last saved frame."""
     import meshio
 
-    from femfib.plots import frames, read_series
+    from femfib.tools.plots import frames, read_series
 
     s = read_series(out)
     fr = frames(out)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import femfib
-from femfib.simulation import SimulationError
+from femfib.stepping.stepper import SimulationError
 
 
 def fiber_scene(coupling="fpi", xi=0.018, Fs=0.5, v0=15.0, KE=2.0, end=0.1, grid=32, method="fd", tol=1e-5,
@@ -99,7 +99,7 @@ def test_fastest_away_is_the_maximum_outside_the_near_mask():
     """network_speed's search (fastest unknowns first, nearest fiber point by a k-d tree) against
     the mask of every unknown within d of a point, by all distances, on scattered unknowns and
     clustered points."""
-    from femfib.simulation import fastest_away
+    from femfib.stepping.diagnostics import fastest_away
 
     rng = np.random.default_rng(3)
     for trial in range(20):

@@ -1,13 +1,12 @@
 """The finite-difference reference solver: convergence, structure, symmetry, spreading."""
 
+import manufactured as ms
 import numpy as np
-
-import femfib
 import pytest
 
-import manufactured as ms
-from femfib.network.fd import FDNetwork, StaggeredGrid, peskin_phi, peskin_weights
+import femfib
 from femfib.network import OutsideDomainError
+from femfib.network.fd import FDNetwork, StaggeredGrid, peskin_phi, peskin_weights
 from femfib.scene import Network, Spot
 
 

@@ -5,16 +5,17 @@ interpolation/spreading adjointness, basal friction, solvers, a ball with a cent
 Coarse levels run by default; finer ones are marked slow (their numbers are in notes/3d.md).
 """
 
+import manufactured3d as M3
 import numpy as np
 import pytest
 import skfem
 
-import manufactured3d as M3
-from femfib.meshes3d import ball, box
+from femfib.geometry.mesh3d import ball, box
 from femfib.network import OutsideDomainError
+from femfib.network.dg import dg_element_3d
 from femfib.network.fem import FEMNetwork, bulk_form, drag_form, viscous_form
-from femfib.network.fem3d import FEMNetwork3D, dg_element_3d, elasticity_matrix
-from femfib.radial import gaussian_profile, radial_flow_3d
+from femfib.network.fem3d import FEMNetwork3D, elasticity_matrix
+from femfib.reference.radial import gaussian_profile, radial_flow_3d
 from femfib.scene import Network
 
 MU, LAM, ZETA = 0.6, 0.4, 1.0
@@ -239,7 +240,7 @@ def slab_vs_plane_strain(h):
     sd = np.unique(net.scalar_basis.get_dofs(faces).flatten())
     u = skfem.solve(*skfem.condense(net.operator, b, D=net.component_dofs[sd, 2]))
 
-    from femfib.meshes import build_mesh
+    from femfib.geometry.mesh import build_mesh
     from femfib.scene import Domain
 
     net2 = FEMNetwork(build_mesh(Domain(shape="rectangle"), 1 / 48).to_skfem(), NET)

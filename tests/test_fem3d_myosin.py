@@ -5,7 +5,7 @@ its exact solution, CG agrees with the direct Crank–Nicolson solve, and a 3D s
 import numpy as np
 import pytest
 
-from femfib import meshes3d
+from femfib.geometry import mesh3d as meshes3d
 from femfib.network.fem3d import FEMNetwork3D
 from femfib.network.fem3d_myosin import FEMMyosin3D
 from femfib.scene import Myosin, Network, Spot

@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 import skfem
 
+from femfib import load_scene
 from femfib.network import OutsideDomainError
-from femfib.network.fem import FEMNetwork, build_fem, dg_element
-from femfib.scene import Network, Spot, load_scene
+from femfib.network.dg import dg_element
+from femfib.network.fem import FEMNetwork, build_fem
+from femfib.scene import Network, Spot
 
 MU, LAM, ZETA = 0.6, 0.4, 1.0
 C = LAM - 2 * MU / 3

@@ -9,9 +9,9 @@ import pytest
 
 import femfib
 from femfib import fibers as fib
-from femfib.analysis import exponential_fit
 from femfib.fibers.assembly import FiberSet
-from femfib.scene import Adhesion, Fiber
+from femfib.scene import Fiber
+from femfib.tools.analysis import exponential_fit
 
 
 def rotation(seed=0):
@@ -149,8 +149,8 @@ def test_fiber_in_3d_network_contracts_and_drags_the_network():
 
 
 def test_3d_slip_law_adds_F_over_gamma():
+    from femfib.fibers.slip import node_slip, rh_ratio_3d, slip_coefficient_3d, sphere_drag_3d
     from femfib.model import build_model
-    from femfib.slip import node_slip, rh_ratio_3d, slip_coefficient_3d, sphere_drag_3d
 
     d = network_fiber_3d()
     d["fiber"][0].update(motion="slip", radius=0.005)
@@ -194,8 +194,8 @@ def test_ablated_3d_fiber_pieces_retract_and_are_written(tmp_path):
 
 
 def test_3d_implicit_coupling_defaults_to_krylov():
-    from femfib.krylov import Krylov
-    from femfib.simulation import Stepper
+    from femfib.coupling.krylov import Krylov
+    from femfib.stepping.stepper import Stepper
 
     d = network_fiber_3d()
     del d["solver"]["implicit_solver"]  # "auto"

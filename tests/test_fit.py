@@ -11,7 +11,9 @@ import pytest
 
 import femfib
 from femfib.cli import main
-from femfib.fit import FitError, fit, model_series, naive_fit, parse_bounds, read_data, resolve_parameters, write_fit
+from femfib.tools.fit import FitError, fit, model_series, naive_fit, parse_bounds, read_data, resolve_parameters
+from femfib.tools.fit_report import write_fit
+from femfib.tools.sweep import dask_client
 
 PASSIVE = """name = "passive-recoil"
 [network]
@@ -165,7 +167,7 @@ def test_naive_fit_is_unbiased_on_an_isolated_fiber():
     KE, xi, Fs = 4.0, 0.3, 1.0
     run = femfib.simulate(isolated(KE, xi, Fs), progress=False)
     sc = femfib.load_scene(isolated(KE, xi, Fs))
-    from femfib.fit import rest_length
+    from femfib.tools.fit import rest_length
 
     rest = rest_length(sc, "f.1")
     assert rest == pytest.approx(0.5 * 22 / 23)
@@ -183,9 +185,8 @@ def test_naive_fit_is_unbiased_on_an_isolated_fiber():
 
 @pytest.fixture(scope="module")
 def client():
-    from femfib.sweep import _client
 
-    c, cluster = _client(2, None)
+    c, cluster = dask_client(2, None)
     yield c
     c.close()
     cluster.close()

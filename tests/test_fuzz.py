@@ -3,13 +3,13 @@ error names its key. Property-based (hypothesis): wrong types, missing and unkno
 non-finite numbers, degenerate geometry, mutated from valid scenes of every kind."""
 
 import copy
-import math
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from femfib.scene import SceneError, load_scene
+from femfib import load_scene
+from femfib.scene.checks import SceneError
 from femfib.validate import validate
 
 SPOT = {"gaussian": {"center": [0.5, 0.5], "width": 0.1, "amplitude": 1.0}}

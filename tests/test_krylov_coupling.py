@@ -8,11 +8,15 @@ import scipy.sparse as sp
 
 import femfib
 from femfib import fibers as fib
-from femfib.coupling import AutoImplicit, CouplingError, FPI, Implicit, coupler, solve_coupled
-from femfib.krylov import Krylov
-from femfib.scene import SceneError
-from femfib.simulation import STIFF_THETA
-from femfib.slip import node_slip
+from femfib.coupling import coupler, solve_coupled
+from femfib.coupling.auto import AutoImplicit
+from femfib.coupling.base import CouplingError
+from femfib.coupling.direct import Implicit
+from femfib.coupling.fpi import FPI
+from femfib.coupling.krylov import Krylov
+from femfib.fibers.slip import node_slip
+from femfib.scene.checks import SceneError
+from femfib.stepping.stepper import STIFF_THETA
 
 
 def straight(name="f", y=0.3, n=24, **extra):
@@ -289,7 +293,7 @@ def test_krylov_shape_block_with_crowded_nodes(slip):
     """Two fibers on top of each other: P has repeated rows, so P A Pᵀ and P Pᵀ are singular. The
     load-shape block still factors and gives a finite preconditioner, and the coupling agrees with
     the direct solve in fewer solves than one mobility."""
-    from femfib.krylov import _shape_block
+    from femfib.coupling.krylov import _shape_block
 
     extra = dict(motion="slip", radius=0.003) if slip else {}
     s = scene([straight(**extra), straight("g", **extra)])

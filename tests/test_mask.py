@@ -19,8 +19,11 @@ import numpy as np
 import pytest
 
 import femfib
-from femfib.mask import read_mask_image, trace_mask
-from femfib.scene import Domain, SceneError, load_scene, scene_to_dict
+from femfib import load_scene
+from femfib.geometry.mask import read_mask_image, trace_mask
+from femfib.scene.checks import SceneError
+from femfib.scene import Domain
+from femfib.scene.toml import scene_to_dict
 
 REPO = Path(__file__).resolve().parents[1]
 N, R_PX = 100, 40  # the rasterised disk: 100 × 100 pixels of size 1/100, radius 40 pixels (0.4)
@@ -100,7 +103,7 @@ def test_formats_colour_16_bit_tiff_and_invert(tmp_path):
 
 
 def test_mask_scene_round_trips_and_refers_to_its_file_relative_to_the_scene(tmp_path):
-    from femfib.output import to_toml
+    from femfib.scene.toml import to_toml
 
     iio.imwrite(tmp_path / "cell.png", disk_image())
     (tmp_path / "s.toml").write_text(

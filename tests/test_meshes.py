@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from femfib.meshes import CellMesh, build_mesh, mesh_for_scene, read_mesh, write_mesh
-from femfib.scene import Domain, Fiber, Network, Scene, SceneError, Solver
+from femfib.geometry.mesh import CellMesh, build_mesh, mesh_for_scene, read_mesh, write_mesh
+from femfib.scene.checks import SceneError
+from femfib.scene import Domain, Fiber, Network, Scene, Solver
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 1 / 16

@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from femfib import meshes3d
-from femfib.meshes3d import CellMesh3D, ball, box, dome_height, extruded, sphere_in_ball, spread_cell
-from femfib.scene import Domain, SceneError
+from femfib.geometry import mesh3d as meshes3d
+from femfib.geometry.mesh3d import CellMesh3D, ball, box, dome_height, extruded, sphere_in_ball, spread_cell
+from femfib.scene.checks import SceneError
+from femfib.scene import Domain
 
 CELL_FACES = ("basal", "apical", "side")
 

@@ -14,10 +14,13 @@ import numpy as np
 import pytest
 
 import femfib
+from femfib import load_scene
 from femfib.fibers.state import initial_state, segment_lengths
-from femfib.meshes import mesh_for_scene
-from femfib.outline import _distance_to_polyline, boundary_curve, boundary_fiber, signed_area
-from femfib.scene import Domain, SceneError, load_scene, scene_to_dict
+from femfib.geometry.mesh import mesh_for_scene
+from femfib.geometry.outline import _distance_to_polyline, boundary_curve, boundary_fiber, signed_area
+from femfib.scene.checks import SceneError
+from femfib.scene import Domain
+from femfib.scene.toml import scene_to_dict
 
 REPO = Path(__file__).resolve().parents[1]
 CONCAVE = tuple(map(tuple, tomllib.loads((REPO / "meshes" / "concave-cell.toml").read_text())["domain"]["points"]))
@@ -34,7 +37,7 @@ DOMAINS = {
 
 def arc_positions(X, curve):
     """Arc-length coordinate along the closed polyline `curve` of each point of X (lying on it)."""
-    from femfib.outline import arc_length, project
+    from femfib.geometry.outline import arc_length, project
 
     s = arc_length(curve)
     out = []
@@ -136,7 +139,7 @@ def test_mesh_is_refined_near_a_boundary_fiber():
 
 
 def test_round_trip_keeps_the_boundary_table(tmp_path):
-    from femfib.output import to_toml
+    from femfib.scene.toml import to_toml
 
     d = fiber_scene(DOMAINS["outline"], {"from": [0.85, 0.6], "to": [0.15, 0.62], "offset": 0.08})
     d["fiber"].append({"name": "ring", "boundary": {"offset": 0.03}, "n_points": 40})

@@ -21,10 +21,10 @@ import pytest
 from skfem import Basis, LinearForm, asm
 from skfem.helpers import div
 
-from femfib.meshes import build_mesh
+from femfib.geometry.mesh import build_mesh
 from femfib.network.fem import FEMNetwork
 from femfib.network.fem_myosin import FEMMyosin
-from femfib.radial import gaussian_profile, radial_flow, radial_flow_bessel
+from femfib.reference.radial import gaussian_profile, radial_flow, radial_flow_bessel
 from femfib.scene import Domain, Myosin, Network, Spot
 
 C = np.array([0.5, 0.5])

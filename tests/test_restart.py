@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from femfib.plots import frames, read_series
+from femfib.tools.plots import frames, read_series
 
 SCENE = """name = "{name}"
 [network]
@@ -164,8 +164,8 @@ def test_corrupt_checkpoint_and_not_a_run_get_one_line(tmp_path, reference):
 
 def test_checkpoint_carries_the_implicit_couplers_mobility_and_a_finished_snapshot_adds_nothing(tmp_path):
     import femfib
-    from femfib.output import read_checkpoint
-    from femfib.run import restart
+    from femfib.io.output import read_checkpoint
+    from femfib.io.run import restart
 
     d = __import__("tomllib").loads(SCENE.format(name="py", end=0.05, adaptive=""))
     d["solver"]["implicit_solver"] = "direct"  # the coupler that stores a dense mobility

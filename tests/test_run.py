@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import femfib
-from femfib.simulation import SimulationError
+from femfib.stepping.stepper import SimulationError
 
 
 def spot_scene(end=0.02, **solver):
@@ -98,13 +98,17 @@ def test_cli_reports_a_bad_scene_by_key(tmp_path):
 
 
 def test_package_does_not_import_matplotlib():
-    code = ("import sys, femfib, femfib.cli, femfib.output, femfib.coupling, femfib.network.fd, "
-            "femfib.network.fd_myosin, femfib.analysis; femfib.simulate({'network': {'mu': 0.6}, "
-            "'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, 'time': {'end': 0.002}, "
-            "'solver': {'grid': 8}}); print('matplotlib' in sys.modules)")
+    """Every module of femfib imports (and a run runs) without matplotlib: only femfib.tools.plots draws."""
+    code = ("import sys, pkgutil, importlib, femfib\n"
+            "for m in pkgutil.walk_packages(femfib.__path__, 'femfib.'):\n"
+            "    importlib.import_module(m.name)\n"
+            "assert 'femfib.tools.plots' in sys.modules\n"
+            "print('matplotlib' in sys.modules)\n"
+            "femfib.simulate({'network': {'mu': 0.6}, 'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, "
+            "'time': {'end': 0.002}, 'solver': {'grid': 8}}); print('matplotlib' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "False"
+    assert r.stdout.split() == ["False", "False"]
 
 
 def test_frames_written_at_the_fast_zlib_level_read_back_exactly(tmp_path):
@@ -113,7 +117,7 @@ def test_frames_written_at_the_fast_zlib_level_read_back_exactly(tmp_path):
     import meshio
     import meshio.vtu._vtu as vtu
 
-    from femfib.output import _vtu_zlib_level
+    from femfib.io.output import _vtu_zlib_level
 
     pts = np.random.default_rng(0).random((50, 3))
     cells = [("triangle", np.array([[0, 1, 2], [2, 3, 4]]))]
@@ -127,7 +131,7 @@ def test_frames_written_at_the_fast_zlib_level_read_back_exactly(tmp_path):
 
 
 def test_frame_writer_keeps_order_and_raises_a_failed_write_in_the_caller():
-    from femfib.output import _FrameWriter
+    from femfib.io.output import _FrameWriter
 
     w, done = _FrameWriter(depth=2), []
     for i in range(5):
@@ -149,7 +153,8 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
     time since: on a fake clock where a frame takes 0.5 s and a checkpoint 1 s, frame checkpoints come
     50 s apart (frames 120, 220, 320) instead of 30 s (80, 140, ...)."""
     import time as real_time
-    from femfib import output
+
+    from femfib.io import output
 
     class Clock:
         t = 0.0
@@ -163,7 +168,7 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
     clock = Clock()
     monkeypatch.setattr(output, "_time", clock)
     done = []
-    orig_write, orig_checkpoint, orig_npz = output.OutputFolder.write, output.OutputFolder.checkpoint, output._npz_bytes
+    orig_write, orig_checkpoint, orig_npz = output.OutputFolder.write, output.OutputFolder.checkpoint, output.npz_bytes
 
     def write(self, state, row, run):
         clock.t += 0.5
@@ -179,7 +184,7 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
 
     monkeypatch.setattr(output.OutputFolder, "write", write)
     monkeypatch.setattr(output.OutputFolder, "checkpoint", checkpoint)
-    monkeypatch.setattr(output, "_npz_bytes", npz)
+    monkeypatch.setattr(output, "npz_bytes", npz)
     orig_files = output.OutputFolder._write_checkpoint
 
     def write_files(self, files):  # on the frame thread; no time on the fake clock
@@ -248,7 +253,7 @@ def test_a_folder_from_an_older_femfib_is_the_same_scene_when_only_new_keys_are_
 
     import tomli_w
 
-    from femfib.output import OutputError, prepare_folder
+    from femfib.io.output import OutputError, prepare_folder
 
     scene = femfib.load_scene(spot_scene(end=0.004))
     femfib.simulate(scene, out=tmp_path / "o", progress=False)
@@ -271,18 +276,18 @@ def test_checkpoints_are_written_on_the_frame_thread_and_are_on_disk_when_the_ru
     the frames queued before them, and the folder is complete when simulate returns."""
     import threading
 
-    from femfib import output
-    from femfib.output import read_checkpoint
+    from femfib.io import output
+    from femfib.io.output import read_checkpoint
 
     writers = []
-    orig = output._atomic_write_bytes
+    orig = output.atomic_write
 
     def write(path, data, durable=True):
         if path.name == "checkpoint.pkl":
             writers.append(threading.current_thread().name)
         orig(path, data, durable)
 
-    monkeypatch.setattr(output, "_atomic_write_bytes", write)
+    monkeypatch.setattr(output, "atomic_write", write)
     run = femfib.simulate(spot_scene(end=0.02), out=tmp_path / "o", progress=False)
     assert len(writers) >= 2 and all(w.startswith("femfib-frames") for w in writers), writers
     data = read_checkpoint(tmp_path / "o")

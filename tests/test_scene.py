@@ -5,7 +5,9 @@ import dataclasses
 import pytest
 
 import femfib
-from femfib.scene import SceneError, load_scene, scene_to_dict
+from femfib import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.toml import scene_to_dict
 
 
 def spot_scene(**over):
@@ -29,7 +31,7 @@ def test_defaults_are_filled_in():
 
 
 def test_round_trip_through_dict_and_toml(tmp_path):
-    from femfib.output import to_toml
+    from femfib.scene.toml import to_toml
 
     s = load_scene(femfib.default_scene())
     again = load_scene(scene_to_dict(s))
@@ -100,7 +102,7 @@ def test_ablation_of_unknown_fiber():
 
 
 def test_ablation_remove_is_checked_and_round_trips():
-    from femfib.scene import scene_to_dict
+    from femfib.scene.toml import scene_to_dict
 
     fiber = {"name": "left", "points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 10}
     ok = load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3,

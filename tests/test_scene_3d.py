@@ -5,7 +5,10 @@ import dataclasses
 
 import pytest
 
-from femfib.scene import Domain, SceneError, load_scene, scene_to_dict
+from femfib import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene import Domain
+from femfib.scene.toml import scene_to_dict
 
 SQUARE = {"shape": "polygon", "points": [[0, 0], [1, 0], [1, 1], [0, 1]]}
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from femfib.slip import appendix_sphere_drag_3d, sphere_drag_3d
+from femfib.fibers.slip import appendix_sphere_drag_3d, sphere_drag_3d
 from studies.sphere_drag_3d import sphere_drag_3d as study
 
 

@@ -41,7 +41,7 @@ def test_a_cut_narrower_than_the_kernel_is_flagged():
 
     import pytest
 
-    from femfib.simulation import UnresolvedCutWarning
+    from femfib.stepping.stepper import UnresolvedCutWarning
 
     p = dataclasses.replace(study.PRESETS["coarse"], end=0.25)
     with pytest.warns(UnresolvedCutWarning, match=r"gap of 0\.0499.*5\.0 gaps"):

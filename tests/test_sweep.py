@@ -1,7 +1,6 @@
 """Sweeps: the file format and its errors, points on 2 local dask workers and on a separately started
 scheduler, failed points recorded, reruns skipping finished points, FEM meshes shipped, Fig 3a coarse."""
 
-import csv
 import json
 import os
 import subprocess
@@ -12,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from femfib.sweep import SweepError, load_sweep, read_summary, run_sweep, set_key
+from femfib.tools.sweep import SweepError, load_sweep, read_summary, run_sweep, set_key
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {
@@ -134,7 +133,7 @@ def test_four_points_on_a_separately_started_scheduler(tmp_path):
 
 
 def test_fem_points_get_their_mesh_from_the_main_process(tmp_path):
-    import femfib.meshes as meshes
+    import femfib.geometry.mesh as meshes
 
     base = {**BASE, "solver": {"method": "fem", "mesh_size": 0.15}}
     sw = load_sweep({"base": base, "vary": [{"key": "network.mu", "values": [0.3, 0.6]}]})

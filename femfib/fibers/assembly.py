@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from femfib.fibers.forces import _adhesion_scale, _adhesion_dq, bending_stiffness, dashpot_coefficient
+from femfib.fibers.forces import adhesion_dq, adhesion_scale, bending_stiffness, dashpot_coefficient
 from femfib.fibers.state import FiberState, dimension, velocity_slices
 from femfib.network import index_dtype
 
@@ -62,7 +62,7 @@ class FiberSet:
                 bend.append(sp.csr_matrix((m, m)))
             if f.has_adhesion:
                 nodes = np.asarray(f.adhesion_nodes, dtype=int)
-                s = _adhesion_scale(m, nodes, _adhesion_dq(f), f.closed)
+                s = adhesion_scale(m, nodes, adhesion_dq(f), f.closed)
                 adh_nodes.append(sl.start + nodes)
                 adh_Z.append(f.Z)
                 adh_k.append(f.adhesion_k * s)

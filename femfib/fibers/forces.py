@@ -22,9 +22,8 @@ linear in U: F_vel = −C U with C the symmetric positive semidefinite dashpot m
 
 from __future__ import annotations
 
-import math
-
 import functools
+import math
 
 import numpy as np
 import scipy.sparse as sp
@@ -289,7 +288,7 @@ def dashpot_matrix(X, dq, xi, Fs, v0, closed=None) -> sp.csr_matrix:
 # ----------------------------------------------------------------------------- adhesion
 
 
-def _adhesion_scale(n, nodes, dq, closed):
+def adhesion_scale(n, nodes, dq, closed):
     if dq is None:
         return np.ones(len(nodes))
     closed = _closed(n, dq, closed)
@@ -309,7 +308,7 @@ def adhesion_force(X, nodes, Z, k, dq=None, closed=None):
     if len(nodes) == 0 or k == 0:
         return F
     nodes = np.asarray(nodes, dtype=int)
-    s = _adhesion_scale(X.shape[0], nodes, dq, closed)
+    s = adhesion_scale(X.shape[0], nodes, dq, closed)
     np.add.at(F, nodes, -k * s[:, None] * (X[nodes] - np.asarray(Z, dtype=float)))
     return F
 
@@ -320,14 +319,14 @@ def adhesion_energy(X, nodes, Z, k, dq=None, closed=None) -> float:
     if len(nodes) == 0:
         return 0.0
     nodes = np.asarray(nodes, dtype=int)
-    s = _adhesion_scale(X.shape[0], nodes, dq, closed)
+    s = adhesion_scale(X.shape[0], nodes, dq, closed)
     return float(0.5 * k * np.sum(s * np.sum((X[nodes] - np.asarray(Z, dtype=float)) ** 2, axis=1)))
 
 
 # ----------------------------------------------------------------------------- a whole fiber
 
 
-def _adhesion_dq(state: FiberState):
+def adhesion_dq(state: FiberState):
     return state.dq if state.adhesion_along_length else None
 
 
@@ -343,7 +342,7 @@ def position_forces(state: FiberState) -> np.ndarray:
     if p.Fs > 0:
         F += myosin_stall_force(X, p.Fs, closed)
     if state.has_adhesion:
-        F += adhesion_force(X, state.adhesion_nodes, state.Z, state.adhesion_k, _adhesion_dq(state), closed)
+        F += adhesion_force(X, state.adhesion_nodes, state.Z, state.adhesion_k, adhesion_dq(state), closed)
     return F
 
 
@@ -358,7 +357,7 @@ def position_energy(state: FiberState) -> float:
     if p.Fs > 0:
         E += myosin_stall_energy(X, p.Fs, closed)
     if state.has_adhesion:
-        E += adhesion_energy(X, state.adhesion_nodes, state.Z, state.adhesion_k, _adhesion_dq(state), closed)
+        E += adhesion_energy(X, state.adhesion_nodes, state.Z, state.adhesion_k, adhesion_dq(state), closed)
     return E
 
 
@@ -384,7 +383,7 @@ def position_force_jacobian(state: FiberState) -> sp.csr_matrix:
         J = J - sp.kron(bending_stiffness(n, dq, p.KB, closed), sp.eye(d), format="csr")
     if state.has_adhesion:
         nodes = np.asarray(state.adhesion_nodes, dtype=int)
-        s = _adhesion_scale(n, nodes, _adhesion_dq(state), closed)
+        s = adhesion_scale(n, nodes, adhesion_dq(state), closed)
         diag = np.zeros((n, d))
         np.add.at(diag, nodes, (state.adhesion_k * s)[:, None])
         J = J - sp.diags(diag.ravel())

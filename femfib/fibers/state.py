@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from femfib.scene import Fiber
+from femfib.scene.data import Fiber
 
 __all__ = [
     "FiberState", "initial_state", "with_positions", "length", "segment_lengths", "node_spacing",

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import OutsideDomainError, index_dtype
+from femfib.network import OutsideDomainError, index_dtype
 
 __all__ = ["StaggeredGrid", "FDNetwork", "peskin_phi"]
 
@@ -165,7 +165,7 @@ class FDNetwork:
         self._div = div
         self._DX, self._DY, self._S = DX, DY, S
         self._myosin_matrix = (-cell_area) * div.T.tocsr()
-        self._lu = spla.splu(self.operator, permc_spec="MMD_AT_PLUS_A",
+        self.lu = spla.splu(self.operator, permc_spec="MMD_AT_PLUS_A",
                              options=dict(SymmetricMode=True), diag_pivot_thresh=0.0)
         self.n_dofs = grid.n_dofs
         self.spacing = min(grid.hx, grid.hy)
@@ -177,7 +177,7 @@ class FDNetwork:
 
     # the interface ------------------------------------------------------------------
     def solve(self, load: np.ndarray) -> np.ndarray:
-        return self._lu.solve(np.asarray(load, dtype=float))
+        return self.lu.solve(np.asarray(load, dtype=float))
 
     def myosin_load(self, m: np.ndarray) -> np.ndarray:
         """Load of −∫ m div v for m at the cell centres (shape (Nx, Ny) or flat): −hx hy divᵀ m,

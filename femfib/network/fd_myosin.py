@@ -29,9 +29,9 @@ import scipy.fft
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import read_saved_myosin, substep_count
-from .fd import StaggeredGrid
-from ..scene import density
+from femfib.network import read_saved_myosin, substep_count
+from femfib.network.fd import StaggeredGrid
+from femfib.scene.data import density
 
 __all__ = ["FDMyosin", "FREE_SOLVERS"]
 

@@ -25,15 +25,17 @@ import time as _time
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.spatial import cKDTree
 import skfem
-from skfem import Basis, BilinearForm, ElementTriP0, ElementTriP1, ElementTriP2, ElementVector, LinearForm, asm
+from scipy.spatial import cKDTree
+from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, LinearForm, asm
 from skfem.helpers import ddot, div, dot, sym_grad
 
-from . import OutsideDomainError, index_dtype
+from femfib.network import OutsideDomainError, index_dtype
+from femfib.network.dg import dg_element
+from femfib.network.fem_myosin import FEMMyosin
 
 __all__ = ["FEMNetwork", "build_fem", "viscous_form", "bulk_form", "drag_form", "myosin_form",
-           "traction_form", "body_force_form", "PointLocator", "dg_element"]
+           "traction_form", "body_force_form", "PointLocator"]
 
 
 # ----------------------------------------------------------------------------- weak forms
@@ -98,13 +100,6 @@ def traction_form(g) -> LinearForm:
     return traction
 
 
-def dg_element(order: int):
-    """The bound-myosin space: P0 (order 0) or discontinuous P1 (order 1)."""
-    if order == 0:
-        return ElementTriP0()
-    if order == 1:
-        return skfem.ElementTriDG(ElementTriP1())
-    raise ValueError(f"bound-myosin DG order must be 0 or 1, got {order}")
 
 
 # ----------------------------------------------------------------------------- point location
@@ -270,9 +265,9 @@ class FEMNetwork(LagrangePoints):
         self.operator = A.tocsr()
         t0 = _time.perf_counter()
         if permc_spec in ("MMD_AT_PLUS_A",):
-            self._lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec, options=dict(SymmetricMode=True))
+            self.lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec, options=dict(SymmetricMode=True))
         else:
-            self._lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec)
+            self.lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec)
         self.factor_time = _time.perf_counter() - t0
 
         # (scalar node, component) -> vector dof, from the element dof tables
@@ -296,7 +291,7 @@ class FEMNetwork(LagrangePoints):
     # -- the interface -------------------------------------------------------------------
 
     def solve(self, load: np.ndarray) -> np.ndarray:
-        return self._lu.solve(np.asarray(load, dtype=float))
+        return self.lu.solve(np.asarray(load, dtype=float))
 
     def coupling_matrix(self, dg_order: int = 0) -> sp.csr_matrix:
         """B (n_dofs × n_m) with B @ m = −∫ m div v, m in P0 (dg_order 0) or P1-DG (1)."""
@@ -364,8 +359,6 @@ class FEMNetwork(LagrangePoints):
 
 def build_fem(mesh, scene):
     """(FEMNetwork, FEMMyosin or None) for a scene, on a skfem.MeshTri (or an object with .to_skfem())."""
-    from .fem_myosin import FEMMyosin
-
     if hasattr(mesh, "to_skfem"):
         mesh = mesh.to_skfem()
     if scene.network is None:

@@ -30,13 +30,13 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
-import skfem
-from skfem import Basis, ElementTetP0, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, asm
+from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, LinearForm, asm
 
-from . import OutsideDomainError
-from .fem import LagrangePoints, bulk_form, drag_form, myosin_form, viscous_form
+from femfib.network import OutsideDomainError
+from femfib.network.dg import dg_element_3d
+from femfib.network.fem import LagrangePoints, bulk_form, drag_form, myosin_form, viscous_form
 
-__all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "dg_element_3d", "rigid_body_modes"]
+__all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "rigid_body_modes"]
 
 # Above this many velocity unknowns "auto" uses AMG-preconditioned CG instead of SuperLU.
 # Measured (studies/bench_network_3d.py, slab meshes, P2, loaded 2-core machine): SuperLU factors
@@ -65,13 +65,6 @@ def _contact_form(k: float, kn: float):
     return contact
 
 
-def dg_element_3d(order: int):
-    """The bound-myosin space on tetrahedra: P0 (order 0) or discontinuous P1 (order 1)."""
-    if order == 0:
-        return ElementTetP0()
-    if order == 1:
-        return skfem.ElementTetDG(ElementTetP1())
-    raise ValueError(f"bound-myosin DG order must be 0 or 1, got {order}")
 
 
 def rigid_body_modes(nodes: np.ndarray, component_dofs: np.ndarray, n_dofs: int) -> np.ndarray:
@@ -261,7 +254,7 @@ class FEMNetwork3D(LagrangePoints):
         if self.solver_used == "none":
             pass
         elif self.solver_used == "direct":
-            self._lu = spla.splu(self.operator.tocsc(), permc_spec="MMD_AT_PLUS_A",
+            self.lu = spla.splu(self.operator.tocsc(), permc_spec="MMD_AT_PLUS_A",
                                  options=dict(SymmetricMode=True))
         else:
             import pyamg
@@ -283,7 +276,7 @@ class FEMNetwork3D(LagrangePoints):
         if self.solver_used == "none":
             raise RuntimeError("this FEMNetwork3D was built with solver='none': it has no factorisation")
         if self.solver_used == "direct":
-            return self._lu.solve(b)
+            return self.lu.solve(b)
         count = [0]
 
         def cb(_):

@@ -31,10 +31,18 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem import Basis, ElementTetP0, ElementTetP1, asm
 
-from . import substep_count
+from femfib.network import substep_count
+
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
-from .fem_myosin import (CG_MAX_ITERATIONS, _laplace, _mass, jacobi_cg, schur_cn_operators, upwind_p0_rate,
-                         upwind_p0_step)
+from femfib.network.fem_myosin import (
+    CG_MAX_ITERATIONS,
+    jacobi_cg,
+    laplace,
+    mass,
+    schur_cn_operators,
+    upwind_p0_rate,
+    upwind_p0_step,
+)
 
 __all__ = ["FEMMyosin3D"]
 
@@ -110,9 +118,9 @@ class FEMMyosin3D:
 
         self.m_basis = Basis(mesh, ElementTetP0(), intorder=2)
         self.b_basis = Basis(mesh, ElementTetP1(), intorder=2)
-        self.Mb = asm(_mass, self.b_basis).tocsr()
-        self.Kb = asm(_laplace, self.b_basis).tocsr()
-        self.Cmb = asm(_mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
+        self.Mb = asm(mass, self.b_basis).tocsr()
+        self.Kb = asm(laplace, self.b_basis).tocsr()
+        self.Cmb = asm(mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
         self.wm = self.volumes.copy()
         self.wb = np.asarray(self.Mb.sum(axis=0)).ravel()
         self.n_m, self.n_b = nt, self.b_basis.N
@@ -218,7 +226,7 @@ class FEMMyosin3D:
     def initial(self, myosin=None):
         """(m, b): m the cell averages of the bound spots, b the free spots at the vertices; or
         read from myosin.from_file."""
-        from femfib.scene import density
+        from femfib.scene.data import density
 
         myosin = self.myosin if myosin is None else myosin
         if getattr(myosin, "from_file", None):

@@ -40,8 +40,8 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
 from skfem.helpers import dot, grad
 
-from . import substep_count
-from .fem import dg_element
+from femfib.network import substep_count
+from femfib.network.dg import dg_element
 
 __all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "FREE_SOLVERS"]
 
@@ -58,12 +58,12 @@ _GAUSS_W = np.array([5 / 18, 8 / 18, 5 / 18])
 
 
 @BilinearForm
-def _mass(u, v, w):
+def mass(u, v, w):
     return u * v
 
 
 @BilinearForm
-def _laplace(u, v, w):
+def laplace(u, v, w):
     return dot(grad(u), grad(v))
 
 
@@ -200,10 +200,10 @@ class FEMMyosin:
         self.m_basis = Basis(mesh, dg_element(dg_order), intorder=4)
         self.b_basis = Basis(mesh, ElementTriP1() if free_order == 1 else ElementTriP2(), intorder=4)
         self._vq = Basis(mesh, vb.elem, intorder=4)  # velocity at the DG quadrature points
-        self.Mm = asm(_mass, self.m_basis).tocsr()
-        self.Mb = asm(_mass, self.b_basis).tocsr()
-        self.Kb = asm(_laplace, self.b_basis).tocsr()
-        self.Cmb = asm(_mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
+        self.Mm = asm(mass, self.m_basis).tocsr()
+        self.Mb = asm(mass, self.b_basis).tocsr()
+        self.Kb = asm(laplace, self.b_basis).tocsr()
+        self.Cmb = asm(mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
         self._CmbT = self.Cmb.T.tocsr()  # b tests, m trials: used every step
         self.wm = np.asarray(self.Mm.sum(axis=0)).ravel()  # ∫ m = wm · m
         self.wb = np.asarray(self.Mb.sum(axis=0)).ravel()
@@ -457,7 +457,7 @@ class FEMMyosin:
         """(m, b): m the L2 projection of the bound spots onto the DG space (cell averages for
         P0), b the free spots interpolated at the Lagrange nodes; or read from myosin.from_file
         (a femfib checkpoint.npz in this representation)."""
-        from femfib.scene import density
+        from femfib.scene.data import density
 
         myosin = self.myosin if myosin is None else myosin
         if getattr(myosin, "from_file", None):

@@ -37,14 +37,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 import femfib
-from femfib.fit import FitError, fit, model_series, naive_fit, rest_length, write_fit
-
+from femfib.tools.fit import FitError, fit, model_series, naive_fit, rest_length
+from femfib.tools.fit_report import write_fit
+from femfib.tools.sweep import dask_client
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 TRUTH = {"passive": dict(KE=1.0, xi=0.035, Fs=0.2), "flagship": dict(KE=0.25, xi=0.035, Fs=0.05),
@@ -273,7 +274,7 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
 
 def _jacobian(scene, names, x, t, t_cut, col, client, rel_step=5e-3) -> np.ndarray:
     """Forward-difference Jacobian (unweighted) of the model series at x, p + 1 runs on the sweep engine."""
-    from femfib.fit import _Forward, read_data, resolve_parameters
+    from femfib.tools.fit import _Forward, read_data, resolve_parameters
 
     base = femfib.scene_to_dict(femfib.load_scene(scene))
     params = resolve_parameters(base, list(names))
@@ -290,12 +291,11 @@ def _jacobian(scene, names, x, t, t_cut, col, client, rel_step=5e-3) -> np.ndarr
 
 def run(preset="coarse", out=None, seed: int = 11) -> dict:
     """Run a preset (a name, or a Preset with `out` given) and write its tables and figures."""
-    from femfib.sweep import _client
 
     p = PRESETS[preset] if isinstance(preset, str) else preset
     outdir = output_dir(__file__, out, preset if isinstance(preset, str) else "custom")
     rng = np.random.default_rng(seed)
-    client, cluster = _client(p.workers, None)
+    client, cluster = dask_client(p.workers, None)
     cases = {}
     try:
         for case in p.cases:
@@ -326,7 +326,7 @@ def _write(outdir: Path, cases: dict):
 
 
 def _figure(path: Path, case, t, L, res, truth):
-    from femfib.plots import fit_figure
+    from femfib.tools.plots import fit_figure
 
     fit_figure(res, path, title=f"ablation_inference: {case} (noise-free synthetic recoil; start 50 % off)", truth=truth)
 

@@ -65,8 +65,8 @@ from pathlib import Path
 import numpy as np
 
 import femfib
-from femfib.analysis import exponential_fit
-
+from femfib.io.fields import frame_fields
+from femfib.tools.analysis import exponential_fit
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 REPO = Path(__file__).resolve().parents[2]
@@ -401,8 +401,7 @@ def _figures(outdir: Path, res: dict, p: Preset):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from femfib.output import _frame_fields
-    from femfib.plots import draw_frame
+    from femfib.tools.plots import draw_frame
 
     rows = [r for r in res["cells"] if "_run" in r]  # snapshots: the runs of this invocation
     if rows:
@@ -412,7 +411,7 @@ def _figures(outdir: Path, res: dict, p: Preset):
             for i, target in enumerate((p.t_cut - p.save_every / 2, p.end)):
                 k = int(np.argmin(np.abs(run.times - target)))
                 st = run.states[k]
-                pts, cells, pdata, cdata = _frame_fields(run.model, st)
+                pts, cells, pdata, cdata = frame_fields(run.model, st)
                 draw_frame(axes[i, j], pts, cells, pdata, cdata,
                            [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in st.fibers],
                            title=f"{r['cell']}, t = {st.t:.2f}", fiber_names=[f.name for f in st.fibers])

@@ -38,10 +38,10 @@ from pathlib import Path
 import numpy as np
 
 import femfib
-from femfib.analysis import power_law_exponent
-from femfib.meshes import read_mesh
-from femfib.output import _frame_fields
-from femfib.simulation import SimulationError
+from femfib.geometry.mesh import read_mesh
+from femfib.io.fields import frame_fields
+from femfib.stepping.stepper import SimulationError
+from femfib.tools.analysis import power_law_exponent
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 MESHES = Path(__file__).resolve().parents[2] / "meshes"
@@ -167,7 +167,7 @@ def flow_case(shape: str, label: str, center, mu: float, method: str, h: float, 
 
 
 def frame(model, state) -> dict:
-    pts, cells, pdata, cdata = _frame_fields(model, state)
+    pts, cells, pdata, cdata = frame_fields(model, state)
     if model.kind == "fem" and state.m is not None and model.transport.dg_order == 0:
         # P0: draw the cell values themselves (vertex averages would lower the peak)
         pdata = {k: v for k, v in pdata.items() if k == "velocity"}
@@ -316,7 +316,7 @@ def _fmt_delta(rows):
 
 
 def _draw(ax, fr: dict, title: str, quiver_scale=None):
-    from femfib.plots import draw_frame
+    from femfib.tools.plots import draw_frame
 
     draw_frame(ax, fr["points"], fr["cells"], fr["point_data"], fr["cell_data"], quiver_scale=quiver_scale)
     ax.set_title(title, fontsize=8)

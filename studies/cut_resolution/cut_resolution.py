@@ -28,8 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import femfib
-from femfib.slip import RH_RATIO
-
+from femfib.fibers.slip import RH_RATIO
 from studies.common import cli, output_dir, write_csv
 
 FIBER = dict(KE=0.25, KB=0.001, xi=0.035, Fs=0.05, v0=15.0)

@@ -37,13 +37,12 @@ import numpy as np
 
 import femfib
 from femfib import fibers as fib
-from femfib.analysis import exponential_fit
-from femfib.coupling import mobility
+from femfib.coupling.base import mobility
+from femfib.fibers.slip import RH_RATIO
 from femfib.fibers.state import initial_state
 from femfib.model import build_model
-from femfib.slip import RH_RATIO
-
-from studies.common import cli, output_dir, paper_numbers, write_csv, public
+from femfib.tools.analysis import exponential_fit
+from studies.common import cli, output_dir, paper_numbers, public, write_csv
 
 H_FD = 0.01
 

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.analysis import power_law_exponent
 from femfib.network.fd import FDNetwork, StaggeredGrid
 from femfib.scene import Network, Spot, density
+from femfib.tools.analysis import power_law_exponent
 from studies.common import fd_study_main, paper_numbers, write_csv
 
 PRESETS = {

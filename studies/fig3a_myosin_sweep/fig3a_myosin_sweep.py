@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.sweep import Vary, load_sweep, run_sweep
-from studies.common import output_dir, paper_numbers, write_csv
+from femfib.tools.sweep import Vary, load_sweep, run_sweep
+from studies.common import output_dir, paper_numbers
 
 HERE = Path(__file__).resolve().parent
 ROWS = {"top": HERE / "top.sweep.toml", "bottom": HERE / "bottom.sweep.toml"}
@@ -146,7 +146,7 @@ def summary(res: dict) -> str:
 
 def from_summaries(out: Path, preset: str) -> dict:
     """The results read back from ``<row>_summary.csv`` (to redraw without rerunning)."""
-    from femfib.sweep import read_summary
+    from femfib.tools.sweep import read_summary
 
     res = {"paper": paper_numbers(__file__), "femfib-fd": {}, "preset": {"name": preset, **PRESETS[preset]}}
     for row in ROWS:
@@ -162,7 +162,7 @@ def collect(out: Path, preset: str) -> dict:
     stopped before its end; points not run are listed with status "not run"."""
     import json
 
-    from femfib.sweep import write_summary
+    from femfib.tools.sweep import write_summary
 
     out = Path(out)
     for row in ROWS:

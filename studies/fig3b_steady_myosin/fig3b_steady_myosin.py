@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.analysis import full_width_half_max
+from femfib import load_scene
 from femfib.model import build_model
-from femfib.scene import load_scene
-from femfib.simulation import SimulationError, steps
+from femfib.stepping.stepper import SimulationError, steps
+from femfib.tools.analysis import full_width_half_max
 from studies.common import fd_study_main, paper_numbers, write_csv
 
 SCENE = Path(__file__).with_suffix(".toml")

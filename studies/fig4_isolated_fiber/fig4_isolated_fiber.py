@@ -32,9 +32,8 @@ from scipy.optimize import brentq, curve_fit
 
 import femfib
 from femfib import fibers as fib
-from femfib.analysis import exponential_fit, power_law_exponent
-
-from studies.common import cli, output_dir, paper_numbers, write_csv, public
+from femfib.tools.analysis import exponential_fit, power_law_exponent
+from studies.common import cli, output_dir, paper_numbers, public, write_csv
 
 # ----------------------------------------------------------------------------- parameters
 

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import femfib
-from femfib.analysis import exponential_fit, power_law_exponent
-from femfib.output import Recorder
-from studies.common import cli, output_dir, paper_numbers, write_csv, public
+from femfib.io.output import Recorder
+from femfib.tools.analysis import exponential_fit, power_law_exponent
+from studies.common import cli, output_dir, paper_numbers, public, write_csv
 from studies.fig4_isolated_fiber.fig4_isolated_fiber import linear_r2, telescopic_profile
 
 # ----------------------------------------------------------------------------- parameters

@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femfib.analysis import exponential_fit, power_law_exponent
-from studies.common import cli, output_dir, paper_numbers, write_csv, public
+from femfib.tools.analysis import exponential_fit, power_law_exponent
+from studies.common import cli, output_dir, paper_numbers, public, write_csv
 from studies.fig4_isolated_fiber.fig4_isolated_fiber import BEND_KE, BEND_LENGTH, bent_shape, max_curvature
 from studies.fig5_fiber_in_network.fig5_fiber_in_network import quiver_field, simulate_counting
 

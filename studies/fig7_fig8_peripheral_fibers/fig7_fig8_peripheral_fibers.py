@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 import femfib
-from femfib.analysis import exponential_fit
-from femfib.scene import ADAPTIVE_TOL
-
+from femfib.io.fields import frame_fields
+from femfib.scene.data import ADAPTIVE_TOL
+from femfib.tools.analysis import exponential_fit
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 FIBER = dict(KE=0.25, KB=0.001, xi=0.035, Fs=0.05, v0=15.0)
@@ -66,7 +66,7 @@ class Preset:
 
 #: FEM P2 mesh size with the hydrodynamic radius of the FD grid: r_h = 1.05 h_FD = 0.19 h_FEM
 def matched_fem_mesh_size(grid: int) -> float:
-    from femfib.slip import RH_RATIO
+    from femfib.fibers.slip import RH_RATIO
 
     return RH_RATIO["fd"] / grid / RH_RATIO["fem2"]
 
@@ -222,8 +222,7 @@ def _figures(outdir: Path, run, p: Preset):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from femfib.output import _frame_fields
-    from femfib.plots import draw_frame
+    from femfib.tools.plots import draw_frame
 
     times = [0.0, p.t_cut / 3, 2 * p.t_cut / 3, p.t_cut - p.dt, p.t_cut + 0.025 * (p.end - p.t_cut),
              p.t_cut + 0.15 * (p.end - p.t_cut), p.t_cut + 0.335 * (p.end - p.t_cut), p.end]
@@ -232,7 +231,7 @@ def _figures(outdir: Path, run, p: Preset):
     for ax, target in zip(axes.ravel(), times):
         k = int(np.argmin(np.abs(t - target)))
         st = run.states[k]
-        pts, cells, pdata, cdata = _frame_fields(run.model, st)
+        pts, cells, pdata, cdata = frame_fields(run.model, st)
         draw_frame(ax, pts, cells, pdata, cdata, [f.X for f in st.fibers], title=f"t = {st.t:.2f}")
     fig.suptitle("Figs 7–8: peripheral fibers in a contractile network; the left fiber cut at t = %g" % p.t_cut)
     fig.tight_layout()

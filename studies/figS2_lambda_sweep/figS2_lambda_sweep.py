@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.analysis import power_law_exponent
+from femfib.tools.analysis import power_law_exponent
 from studies.common import fd_study_main, paper_numbers, write_csv
 from studies.fig2_spot_flow.fig2_spot_flow import profile_rows, spot_flow, stagnation_x, sweep_rows
 

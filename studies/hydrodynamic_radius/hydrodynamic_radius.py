@@ -1,6 +1,6 @@
 """Hydrodynamic radius of an immersed point force, FD and FEM, and the 2D slip law.
 
-1. The analytic drag D(a) of a disk (femfib.hydro.disk_drag) against a P2 FEM solve of a disk
+1. The analytic drag D(a) of a disk (femfib.drag.disk_drag) against a P2 FEM solve of a disk
    hole (u = U on it) in a disk domain of radius 8 ≫ ℓ, its a ≪ ℓ limit and its incompressible
    (Brinkman) limit.
 2. The finite-domain correction Δ(x) = 1/D_square(a0) − 1/D(a0) at the centre of the unit square
@@ -25,13 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femfib import hydro
-from femfib.meshes import build_mesh
+from femfib.fibers import drag
+from femfib.tools import mobility
+from femfib.fibers.slip import RH_RATIO, hydrodynamic_radius, slip_coefficient
+from femfib.geometry.mesh import build_mesh
 from femfib.network.fd import FDNetwork, StaggeredGrid
 from femfib.network.fem import FEMNetwork
 from femfib.scene import Domain, Network
-from femfib.slip import RH_RATIO, hydrodynamic_radius, slip_coefficient
-
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 MU, LAM, ZETA = 0.6, 0.4, 1.0
@@ -68,17 +68,17 @@ def drag_checks(preset):
     rows = []
     for a in preset.check_radii:
         t = time.perf_counter()
-        Df = hydro.disk_drag_fem((0.0, 0.0), a, MU, LAM, ZETA, outer=("disk", 0.0, 0.0, 8.0), h_far=0.5)
-        D = hydro.disk_drag(a, MU, LAM, ZETA)
-        rows.append(dict(a=a, D_analytic=D, D_fem=Df, rel_diff=Df / D - 1, D_small_a=hydro.disk_drag_small(a, MU, LAM, ZETA),
-                         D_brinkman_lam1e8=hydro.disk_drag(a, MU, 1e8, ZETA), seconds=time.perf_counter() - t))
+        Df = mobility.disk_drag_fem((0.0, 0.0), a, MU, LAM, ZETA, outer=("disk", 0.0, 0.0, 8.0), h_far=0.5)
+        D = drag.disk_drag(a, MU, LAM, ZETA)
+        rows.append(dict(a=a, D_analytic=D, D_fem=Df, rel_diff=Df / D - 1, D_small_a=drag.disk_drag_small(a, MU, LAM, ZETA),
+                         D_brinkman_lam1e8=drag.disk_drag(a, MU, 1e8, ZETA), seconds=time.perf_counter() - t))
     return rows
 
 
 def corrections(preset):
     rows = []
     for a0 in preset.correction_radii:
-        rows.append(dict(a0=a0, delta=hydro.domain_correction((0.5, 0.5), MU, LAM, ZETA, a0=a0)))
+        rows.append(dict(a0=a0, delta=mobility.domain_correction((0.5, 0.5), MU, LAM, ZETA, a0=a0)))
     return rows
 
 
@@ -86,11 +86,11 @@ def radius_rows(net, label, h_nominal, delta, n, rng):
     X = 0.5 + h_nominal * (rng.random((n, 2)) - 0.5)
     rows = []
     for d in ((1.0, 0.0), (0.0, 1.0)):
-        m = hydro.point_mobility(net, X, d)
+        m = mobility.point_mobility(net, X, d)
         for x, mi in zip(X, m):
-            h = hydro.local_spacing(net, x)
-            r = hydro.radius_from_mobility(mi - delta, MU, LAM, ZETA)
-            r_raw = hydro.radius_from_mobility(mi, MU, LAM, ZETA)
+            h = mobility.local_spacing(net, x)
+            r = drag.radius_from_mobility(mi - delta, MU, LAM, ZETA)
+            r_raw = drag.radius_from_mobility(mi, MU, LAM, ZETA)
             rows.append(dict(method=label, h_nominal=h_nominal, h_local=h, x=x[0], y=x[1], direction=int(d[1]),
                              mobility=mi, r_h=r, ratio=r / h, ratio_raw=r_raw / h))
     return rows
@@ -110,7 +110,7 @@ def summarize(rows):
 def node_mobilities(net, nodes):
     """Mean over the given fiber nodes and both directions of the diagonal of M (each node forced alone)."""
     X = FIBER[list(nodes)]
-    m = np.concatenate([hydro.point_mobility(net, X, d) for d in ((1.0, 0.0), (0.0, 1.0))])
+    m = np.concatenate([mobility.point_mobility(net, X, d) for d in ((1.0, 0.0), (0.0, 1.0))])
     return float(m.mean()), float(m.min()), float(m.max())
 
 
@@ -121,11 +121,11 @@ def slip_rows(preset, nets, a):
         r_h = hydrodynamic_radius(net, FIBER)
         inv_gamma = 1.0 / slip_coefficient(a, r_h, MU, LAM, ZETA)
         m, mn, mx = node_mobilities(net, preset.fiber_nodes)
-        line = hydro.line_mobility(net, FIBER)
-        line_s = hydro.line_mobility(net, FIBER, slip=inv_gamma)
+        line = mobility.line_mobility(net, FIBER)
+        line_s = mobility.line_mobility(net, FIBER, slip=inv_gamma)
         rows.append(dict(method=label, h=size, a=a, r_h=r_h, inv_gamma=inv_gamma, node_mobility_ibm=m,
                          node_mobility_slip=m + inv_gamma, node_min_ibm=mn, node_max_ibm=mx,
-                         target_1_over_D_a=1 / hydro.disk_drag(a, MU, LAM, ZETA),
+                         target_1_over_D_a=1 / drag.disk_drag(a, MU, LAM, ZETA),
                          line_tangential_ibm=line["tangential"], line_tangential_slip=line_s["tangential"],
                          line_normal_ibm=line["normal"], line_normal_slip=line_s["normal"]))
     for label in {r["method"] for r in rows}:

@@ -26,10 +26,9 @@ import numpy as np
 
 import femfib
 from femfib import fibers as fib
-from femfib.analysis import exponential_fit
-from femfib.coupling import mobility
-from femfib.simulation import SimulationError
-
+from femfib.coupling.base import mobility
+from femfib.stepping.stepper import SimulationError
+from femfib.tools.analysis import exponential_fit
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 

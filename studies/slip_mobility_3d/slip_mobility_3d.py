@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib import meshes3d
+from femfib.fibers.slip import hydrodynamic_radius, slip_coefficient_3d
+from femfib.geometry import mesh3d as meshes3d
 from femfib.network.fem3d import FEMNetwork3D
 from femfib.scene import Network
-from femfib.slip import hydrodynamic_radius, slip_coefficient_3d
 
 HERE = Path(__file__).parent
 PRESETS = {"coarse": dict(sizes=(0.16, 0.1), points=3), "paper": dict(sizes=(0.12, 0.08, 0.06, 0.045), points=6)}

@@ -28,10 +28,9 @@ import numpy as np
 import scipy.sparse.linalg as spla
 import skfem
 
-from femfib.meshes3d import sphere_in_ball
+from femfib.fibers.slip import appendix_sphere_drag_3d, sphere_drag_3d
+from femfib.geometry.mesh3d import sphere_in_ball
 from femfib.network.fem3d import elasticity_matrix, rigid_body_modes
-from femfib.slip import appendix_sphere_drag_3d, sphere_drag_3d
-
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 MU = 1.0

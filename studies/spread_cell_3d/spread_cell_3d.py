@@ -42,9 +42,9 @@ from pathlib import Path
 import numpy as np
 
 import femfib
-from femfib.analysis import exponential_fit
-from femfib.outline import boundary_fiber
-from femfib.scene import load_scene
+from femfib import load_scene
+from femfib.geometry.outline import boundary_fiber
+from femfib.tools.analysis import exponential_fit
 from studies.common import output_dir, public, write_csv
 from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBER, MYOSIN, NETWORK
 

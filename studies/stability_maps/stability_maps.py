@@ -38,8 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import femfib
-from femfib.simulation import SimulationError
-
+from femfib.stepping.stepper import SimulationError
 from studies.common import cli, output_dir, write_csv
 
 
@@ -166,7 +165,7 @@ def map_C(p: Preset):
         rows.append({"map": "C", "method": "fd-ctu", "rotation_rate": omega, "predicted_dt": predicted,
                      "measured_dt": measured, "measured_over_predicted": measured / predicted})
     try:
-        from femfib.meshes import build_mesh
+        from femfib.geometry.mesh import build_mesh
         from femfib.network.fem import FEMNetwork
         from femfib.network.fem_myosin import FEMMyosin
         from femfib.scene import Domain
@@ -229,7 +228,7 @@ def map_C_positivity(p: Preset):
                      "measured_dt": measured, "measured_over_predicted": measured / predicted,
                      "paper_bound_dt": paper, "paper_bound_positive": bool(fd_positive(w, paper))})
     try:
-        from femfib.meshes import build_mesh
+        from femfib.geometry.mesh import build_mesh
         from femfib.network.fem import FEMNetwork
         from femfib.network.fem_myosin import FEMMyosin
         from femfib.scene import Domain

@@ -42,10 +42,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .scene import SceneError, load_scene, scene_to_dict
+from femfib.model import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.toml import scene_to_dict
+from femfib.tools.sweep import dask_client, model_for
 
-__all__ = ["FitError", "Data", "Parameter", "FitResult", "fit", "read_data", "resolve_parameters",
-           "model_series", "naive_fit", "write_fit", "RCOND", "LOADING"]
+__all__ = ["FitError", "Data", "Parameter", "FitResult", "fit", "read_data", "resolve_parameters", "model_series", "naive_fit", "RCOND", "LOADING"]
+
 
 #: singular values below RCOND × the largest are taken as forward-difference noise
 RCOND = 1e-3
@@ -155,7 +158,7 @@ def _node_column(name: str):
 
 def available_columns(scene) -> list[str]:
     """The series a fit can use for this scene: series.csv's columns and x/y node columns."""
-    from .output import series_columns
+    from femfib.io.output import series_columns
 
     return list(series_columns(scene)) + ["x:<fiber>:<node>", "y:<fiber>:<node>"]
 
@@ -175,7 +178,7 @@ def _node_counts(scene) -> dict[str, int]:
 
 
 def check_columns(scene, data: Data) -> None:
-    from .output import series_columns
+    from femfib.io.output import series_columns
 
     known = set(series_columns(scene)) - {"time"}
     counts = _node_counts(scene)
@@ -234,15 +237,14 @@ def model_series(run, columns, times) -> dict[str, np.ndarray]:
 
 def forward_task(scene_dict, out, mesh, digest, *, columns, times):
     """What a worker runs for one parameter set: the run, then its series at the data times."""
-    from .run import simulate
-    from .simulation import SimulationError
-    from .sweep import _model_for
+    from femfib.io.run import simulate
+    from femfib.stepping.stepper import SimulationError
 
     t0 = _time.perf_counter()
     row: dict[str, Any] = {"status": "failed", "error": "", "digest": digest}
     try:
         scene = load_scene(scene_dict)
-        run = simulate(scene, out=None, progress=False, model=_model_for(scene, mesh))
+        run = simulate(scene, out=None, progress=False, model=model_for(scene, mesh))
         row["values"] = model_series(run, columns, times)
         row["status"] = run.status
     except SimulationError as e:
@@ -366,7 +368,7 @@ def resolve_parameters(base: dict, names, bounds=None, start=None) -> list[Param
 
 
 def _scene_with(base: dict, params: list[Parameter], x) -> dict:
-    from .sweep import set_key
+    from femfib.tools.sweep import set_key
 
     d = copy.deepcopy(base)
     for p, v in zip(params, x):
@@ -380,7 +382,7 @@ def _scene_with(base: dict, params: list[Parameter], x) -> dict:
 
 def rest_length(scene, piece: str) -> float | None:
     """Rest length of a fiber or ablation piece of the scene (None when unknown)."""
-    from . import fibers as fib
+    from femfib import fibers as fib
 
     states = {f.name: fib.initial_state(f) for f in scene.fibers}
     for ev in scene.events:
@@ -395,7 +397,7 @@ def naive_fit(t, L, rest: float | None, v0: float | None = None, anchor: dict | 
     """The isolated Kelvin–Voigt recoil fit L(t) = L∞ + (L0 − L∞) e^{−t/τ} and what it implies:
     F_s/K_E = 1 − L∞/L_rest, (ξ + F_s/v0)/K_E = τ; with `anchor` {"KE": value} (or {"Fs": value})
     the implied K_E, ξ, F_s."""
-    from .analysis import exponential_fit
+    from femfib.tools.analysis import exponential_fit
 
     t, L = np.asarray(t, float), np.asarray(L, float)
     out: dict[str, Any] = {}
@@ -511,7 +513,7 @@ class _Forward:
         return tuple(float(f"{v:.15g}") for v in x)
 
     def evaluate(self, xs) -> list[dict]:
-        from .sweep import Point, run_points
+        from femfib.tools.sweep import Point, run_points
 
         todo = []
         for x in xs:
@@ -664,10 +666,10 @@ def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = F
     own = client is None
     cluster = None
     if own:
-        from .sweep import SweepError, _client
+        from femfib.tools.sweep import SweepError
 
         try:
-            client, cluster = _client(workers, scheduler)
+            client, cluster = dask_client(workers, scheduler)
         except (OSError, TimeoutError) as e:
             raise SweepError(f"cannot reach {'the dask scheduler at ' + scheduler if scheduler else 'a local dask cluster'}: {e}") from None
     fw = _Forward(base, parameters, data, t_offset, client, progress)
@@ -827,88 +829,3 @@ def _profiles(fw: _Forward, parameters, x, lo, hi, rel_step, data, s, sd, determ
         if log is not None:
             log(f"femfib fit: profile {q.name}: [{ends[0]:.6g}, {ends[1]:.6g}]")
     return out
-
-
-# ----------------------------------------------------------------------------- output
-
-
-def write_fit(result: FitResult, out) -> Path:
-    """fit.toml, fit.csv (data, best fit, residuals, naive fit) and fit.png in `out`."""
-    import tomli_w
-
-    from .output import _atomic_write_bytes
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    def clean(v):
-        if isinstance(v, dict):
-            return {k: clean(w) for k, w in v.items() if w is not None}
-        if isinstance(v, (list, tuple)):
-            return [clean(w) for w in v]
-        if isinstance(v, (np.floating, float)):
-            return float(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-        if isinstance(v, (np.integer,)):
-            return int(v)
-        if isinstance(v, np.bool_):
-            return bool(v)
-        return v
-
-    _atomic_write_bytes(out / "fit.toml", tomli_w.dumps(clean(result.as_dict())).encode())
-    d = result.data
-    cols = ["time"]
-    rows = [list(d.time)]
-    for c, y in d.columns.items():
-        m = result.best[c]
-        cols += [c, f"fit:{c}", f"residual:{c}"]
-        rows += [list(y), list(m), list(m - y)]
-        if c in result.naive and "tau" in result.naive[c]:
-            cols.append(f"naive:{c}")
-            rows.append(list(naive_model(d.time, result.naive[c])))
-    import io
-
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(cols)
-    for r in zip(*rows):
-        w.writerow([repr(float(v)) for v in r])
-    _atomic_write_bytes(out / "fit.csv", buf.getvalue().encode())
-    try:
-        from .plots import fit_figure
-
-        fit_figure(result, out / "fit.png")
-    except Exception as e:  # the numbers are written; a picture must not lose them
-        import sys
-
-        print(f"femfib fit: (no fit.png: {e})", file=sys.stderr)
-    return out / "fit.toml"
-
-
-def summary_text(result: FitResult) -> str:
-    lines = []
-    for i, q in enumerate(result.parameters):
-        if result.determined[i]:
-            lines.append(f"{q.name:>10s} = {result.value[i]:.6g} ± {result.stderr[i]:.3g}  "
-                         f"95 % [{result.ci95[i, 0]:.6g}, {result.ci95[i, 1]:.6g}]  (start {q.start:g})")
-        else:
-            lines.append(f"{q.name:>10s} = {result.value[i]:.6g}  (not determined by the data; start {q.start:g})")
-        if q.name in result.profile:
-            a, b = result.profile[q.name]["ci95"]
-            lines.append(f"{'':>10s}   profile-likelihood 95 % [{a:.6g}, {b:.6g}]")
-    lines.append("singular values of the scaled Jacobian: " + ", ".join(f"{v:.3g}" for v in result.singular_values))
-    for c in result.combinations:
-        lines.append(f"  {'determined' if c['determined'] else 'NOT determined'}: {c['name']} "
-                     f"(σ = {c['singular_value']:.3g}, relative stderr {c['relative_stderr']:.2g})")
-    for c, nv in result.naive.items():
-        if "tau" not in nv:
-            lines.append(f"naive fit of {c}: {nv.get('error', 'none')}")
-            continue
-        txt = f"naive isolated-fiber fit of {c}: τ = {nv['tau']:.4g}, L∞ = {nv['L_inf']:.4g}"
-        if "Fs_over_KE" in nv:
-            txt += f", apparent F_s/K_E = {nv['Fs_over_KE']:.4g}, (ξ + F_s/v0)/K_E = τ"
-        if "xi" in nv:
-            txt += f"; with K_E = {nv['KE']:.4g}: F_s = {nv['Fs']:.4g}, ξ = {nv['xi']:.4g}"
-        lines.append(txt)
-    lines.append(f"residual norm {result.residual_norm:.4g}; {result.forward_runs} forward runs; "
-                 f"wall time {result.wall_time:.1f} s")
-    return "\n".join(lines)

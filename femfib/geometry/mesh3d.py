@@ -47,14 +47,12 @@ from typing import Sequence
 
 import numpy as np
 
-from .meshes import _Gmsh, _occ_geometry, _positive_size
-from .scene import Domain, SceneError
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size
+from femfib.scene.checks import fail
+from femfib.scene.data import Domain
 
 __all__ = ["CellMesh3D", "box", "ball", "extruded", "spread_cell", "sphere_in_ball", "dome_height"]
 
-
-def _fail(key: str, reason: str):
-    raise SceneError(f"scene key '{key}': {reason}")
 
 
 # ----------------------------------------------------------------------------- the mesh
@@ -185,13 +183,13 @@ def _lines(refine_near, refine_size, h, refine_distance):
     if not lines:
         return [], None, None
     if refine_size is None:
-        _fail("solver.fiber_mesh_size", "refine_near is given but refine_size is not")
-    hr = _positive_size("solver.fiber_mesh_size", refine_size)
+        fail("solver.fiber_mesh_size", "refine_near is given but refine_size is not")
+    hr = positive_size("solver.fiber_mesh_size", refine_size)
     if hr >= h:
         return [], None, None
     dist = 4.0 * hr if refine_distance is None else float(refine_distance)
     if not (math.isfinite(dist) and dist >= 0):
-        _fail("refine_distance", f"must be >= 0, got {refine_distance}")
+        fail("refine_distance", f"must be >= 0, got {refine_distance}")
     return lines, hr, dist
 
 
@@ -315,9 +313,9 @@ def _triple(key, v):
     try:
         v = tuple(float(x) for x in v)
     except TypeError:
-        _fail(key, f"must be a list of three numbers, got {v!r}")
+        fail(key, f"must be a list of three numbers, got {v!r}")
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        _fail(key, f"must be three finite numbers, got {v!r}")
+        fail(key, f"must be three finite numbers, got {v!r}")
     return v
 
 
@@ -330,10 +328,10 @@ def box(origin: Sequence[float], size: Sequence[float], mesh_size: float, refine
     o, s = _triple("domain.origin", origin), _triple("domain.size", size)
     for k in range(3):
         if not s[k] > 0:
-            _fail(f"domain.size[{k}]", f"must be > 0, got {s[k]}")
-    h = _positive_size("solver.mesh_size", mesh_size)
+            fail(f"domain.size[{k}]", f"must be > 0, got {s[k]}")
+    h = positive_size("solver.mesh_size", mesh_size)
     lines, hr, dist = _lines(refine_near, refine_size, h, refine_distance)
-    with _Gmsh() as gmsh:
+    with GmshSession() as gmsh:
         vol = gmsh.model.occ.addBox(*o, *s)
         gmsh.model.occ.synchronize()
         faces = _classify_faces(gmsh, vol, o[2], o[2] + s[2])
@@ -344,10 +342,10 @@ def ball(center: Sequence[float], radius: float, mesh_size: float, refine_near=N
          refine_size: float | None = None, refine_distance: float | None = None, *, grading: float = 0.3) -> CellMesh3D:
     """The ball |x − center| < radius; its sphere is the face 'boundary'."""
     c = _triple("domain.center", center)
-    r = _positive_size("domain.radius", radius)
-    h = _positive_size("solver.mesh_size", mesh_size)
+    r = positive_size("domain.radius", radius)
+    h = positive_size("solver.mesh_size", mesh_size)
     lines, hr, dist = _lines(refine_near, refine_size, h, refine_distance)
-    with _Gmsh() as gmsh:
+    with GmshSession() as gmsh:
         vol = gmsh.model.occ.addSphere(*c, r)
         gmsh.model.occ.synchronize()
         surf = [abs(t) for _, t in gmsh.model.getBoundary([(3, vol)], oriented=False)]
@@ -358,13 +356,13 @@ def sphere_in_ball(a: float, R: float, mesh_size: float, sphere_size: float | No
                    *, grading: float = 0.3) -> CellMesh3D:
     """The shell a < |x| < R, graded from `sphere_size` (default a/4) on the sphere |x| = a to
     `mesh_size` (with slope `grading`); faces 'sphere' and 'outer'."""
-    a = _positive_size("a", a)
-    R = _positive_size("R", R)
+    a = positive_size("a", a)
+    R = positive_size("R", R)
     if not R > a:
         raise ValueError(f"sphere_in_ball needs R > a, got a = {a}, R = {R}")
-    h = _positive_size("solver.mesh_size", mesh_size)
-    hs = a / 4 if sphere_size is None else _positive_size("sphere_size", sphere_size)
-    with _Gmsh() as gmsh:
+    h = positive_size("solver.mesh_size", mesh_size)
+    hs = a / 4 if sphere_size is None else positive_size("sphere_size", sphere_size)
+    with GmshSession() as gmsh:
         occ = gmsh.model.occ
         outer, inner = occ.addSphere(0, 0, 0, R), occ.addSphere(0, 0, 0, a)
         (out,), _ = occ.cut([(3, outer)], [(3, inner)])
@@ -398,11 +396,11 @@ def extruded(domain: Domain, thickness: float, mesh_size: float, refine_near=Non
     """The 2D `domain` (its OCC geometry as femfib.meshes builds it) times [0, thickness]."""
     if not isinstance(domain, Domain):
         raise TypeError(f"extruded needs a femfib.scene.Domain, got {type(domain).__name__}")
-    H = _positive_size("domain.thickness", thickness)
-    h = _positive_size("solver.mesh_size", mesh_size)
+    H = positive_size("domain.thickness", thickness)
+    h = positive_size("solver.mesh_size", mesh_size)
     lines, hr, dist = _lines(refine_near, refine_size, h, refine_distance)
-    with _Gmsh() as gmsh:
-        surf, _ = _occ_geometry(gmsh, domain)
+    with GmshSession() as gmsh:
+        surf, _ = occ_geometry(gmsh, domain)
         out = gmsh.model.occ.extrude([(2, surf)], 0.0, 0.0, H)
         gmsh.model.occ.synchronize()
         vols = [t for d, t in out if d == 3]
@@ -440,17 +438,17 @@ def spread_cell(domain: Domain, height: float, mesh_size: float, refine_near=Non
     toward the polylines (their distance in 3D from the basal plane counts), the layers follow it."""
     if not isinstance(domain, Domain):
         raise TypeError(f"spread_cell needs a femfib.scene.Domain, got {type(domain).__name__}")
-    H = _positive_size("domain.height", height)
+    H = positive_size("domain.height", height)
     rim = 0.1 * H if h_rim is None else float(h_rim)
     if not (0 < rim <= H):
-        _fail("domain.rim", f"must be in (0, height = {H}], got {rim}")
-    h = _positive_size("solver.mesh_size", mesh_size)
+        fail("domain.rim", f"must be in (0, height = {H}], got {rim}")
+    h = positive_size("solver.mesh_size", mesh_size)
     n_layers = max(2, math.ceil(H / h)) if layers is None else int(layers)
     if n_layers < 1:
-        _fail("domain.layers", f"must be >= 1, got {layers}")
+        fail("domain.layers", f"must be >= 1, got {layers}")
     lines, hr, dist = _lines(refine_near, refine_size, h, refine_distance)
-    with _Gmsh() as gmsh:
-        surf, _ = _occ_geometry(gmsh, domain)
+    with GmshSession() as gmsh:
+        surf, _ = occ_geometry(gmsh, domain)
         out = gmsh.model.occ.extrude([(2, surf)], 0.0, 0.0, 1.0, numElements=[n_layers], recombine=False)
         gmsh.model.occ.synchronize()
         vols = [t for d, t in out if d == 3]

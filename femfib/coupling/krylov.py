@@ -49,6 +49,8 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from femfib.coupling.base import explicit, fiber_velocity, no_dashpot
+
 __all__ = ["Krylov"]
 
 
@@ -165,8 +167,8 @@ class Krylov:
         self.builds = 0  # preconditioners built, all calls together
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
-        self._U_last = None
-        self._U_older = None
+        self.U_last = None
+        self.U_older = None
         self.solves = 0  # network solves, all calls together
         self.calls = 0
 
@@ -302,25 +304,25 @@ class Krylov:
     # -- the coupling --------------------------------------------------------------------------
     def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None,
                  max_iterations=200, **_):
-        from .coupling import Coupled, CouplingError, _explicit, _fiber_velocity, _no_dashpot
+        from femfib.coupling.base import Coupled, CouplingError
 
-        if _no_dashpot(C):
-            return _explicit(network, base, P, F_pos, C, U_prev, slip=slip)
+        if no_dashpot(C):
+            return explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         self.calls += 1
         tol = self.tol if tol is None else tol
         C = sp.csr_matrix(C)
         P = sp.csr_matrix(P)
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
-        extrapolate = (tol <= 1e-7 and self._U_older is not None and self._U_older.shape == U_prev.shape
-                       and self._U_last is not None and self._U_last.shape == U_prev.shape)
-        U = 2 * U_prev - self._U_older if extrapolate else np.array(U_prev, dtype=float)
+        extrapolate = (tol <= 1e-7 and self.U_older is not None and self.U_older.shape == U_prev.shape
+                       and self.U_last is not None and self.U_last.shape == U_prev.shape)
+        U = 2 * U_prev - self.U_older if extrapolate else np.array(U_prev, dtype=float)
 
         # initial residual: one solve
         F = F_pos - C @ U
         u = network.solve(base + P.T @ F)
         solves = 1
-        G = _fiber_velocity(P, u, F, slip)
+        G = fiber_velocity(P, u, F, slip)
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
         new_F, new_L, new_Y, new_MF = [], [], [], []
@@ -343,7 +345,7 @@ class Krylov:
             U = U + delta
             u = u - du
             F = F_pos - C @ U
-            G = _fiber_velocity(P, u, F, slip)
+            G = fiber_velocity(P, u, F, slip)
             r = G - U
             X_next = np.linalg.norm(X + dt * G)
         self._harvest(Q, new_F, new_L, new_Y, new_MF)
@@ -351,7 +353,7 @@ class Krylov:
             c = self._cache
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
-        self._U_older, self._U_last = self._U_last, G.copy()
+        self.U_older, self.U_last = self.U_last, G.copy()
         self.solves += solves
         return Coupled(u, G, solves)
 

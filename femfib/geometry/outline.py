@@ -23,16 +23,16 @@ import math
 
 import numpy as np
 
-from .scene import Domain, SceneError
+from femfib.geometry.curves import domain_points, first_crossing, inside_polygon, segment_intersection
+from femfib.geometry.occ import GmshSession
+from femfib.scene.checks import fail
+from femfib.scene.data import Domain
 
 __all__ = ["boundary_curve", "offset_inward", "boundary_fiber", "arc_length", "resample_closed",
            "signed_area", "project", "DENSE_POINTS"]
 
 DENSE_POINTS = 1024  # vertices of the dense boundary polyline (about; corners are kept)
 
-
-def _fail(key: str, reason: str):
-    raise SceneError(f"scene key '{key}': {reason}")
 
 
 # ----------------------------------------------------------------------------- curves
@@ -80,12 +80,11 @@ def periodic_spline(points, n: int) -> np.ndarray:
     """n points equally spaced in arc length along the closed smooth curve through `points` that the
     mesh of an outline domain follows: gmsh's ``occ.addSpline`` through the points, first = last
     (evaluated with gmsh itself, so fiber and mesh see the same outline)."""
-    from .meshes import _Gmsh
 
     P = np.asarray(points, float)
     if np.allclose(P[0], P[-1]):
         P = P[:-1]
-    with _Gmsh() as gmsh:
+    with GmshSession() as gmsh:
         occ = gmsh.model.occ
         tags = [occ.addPoint(x, y, 0.0) for x, y in P]
         curve = occ.addSpline(tags + [tags[0]])
@@ -118,17 +117,15 @@ def boundary_curve(domain: Domain, mesh_size: float | None = None, n: int = DENS
         fine = np.column_stack([domain.center[0] + c * x - s * y, domain.center[1] + s * x + c * y])
         return resample_closed(fine, n)
     if shape == "polygon":
-        from .meshes import _domain_points
 
-        P, _ = _domain_points(domain)
+        P, _ = domain_points(domain)
         return _densify_polygon(_ccw(P), n)
     if shape == "outline":
-        from .meshes import _domain_points
 
-        P, _ = _domain_points(domain)
+        P, _ = domain_points(domain)
         return periodic_spline(_ccw(P), n)
     if shape == "mask":
-        from .mask import outline_points
+        from femfib.geometry.mask import outline_points
 
         P = outline_points(domain, mesh_size, warn=False)  # load_scene has warned
         return periodic_spline(_ccw(P), n)
@@ -199,7 +196,7 @@ def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_
     """
     d = float(offset)
     if not (math.isfinite(d) and d > 0):
-        _fail(f"{key}.offset", f"must be > 0, got {offset!r}")
+        fail(f"{key}.offset", f"must be > 0, got {offset!r}")
     P = boundary_curve(domain, mesh_size)
     perimeter = arc_length(P)[-1]
     closed = start is None and end is None
@@ -207,7 +204,7 @@ def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_
         idx = np.arange(len(P))
     else:
         if start is None or end is None:
-            _fail(f"{key}.{'from' if start is None else 'to'}",
+            fail(f"{key}.{'from' if start is None else 'to'}",
                   "give both from and to (a fiber along part of the outline), or neither (the whole outline)")
         k0, t0, _ = project(P, start)
         s_start = arc_length(P)[k0] + t0 * np.linalg.norm(P[(k0 + 1) % len(P)] - P[k0])
@@ -215,7 +212,7 @@ def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_
         s_end = arc_length(P)[k1] + t1 * np.linalg.norm(P[(k1 + 1) % len(P)] - P[k1])
         gap = abs(s_end - s_start)
         if min(gap, perimeter - gap) < 1e-3 * perimeter:
-            _fail(f"{key}.to", f"from {list(start)} and to {list(end)} are at the same boundary point "
+            fail(f"{key}.to", f"from {list(start)} and to {list(end)} are at the same boundary point "
                                f"(s = {s_start:.4g} of the outline's {perimeter:.4g}): the fiber would have no "
                                f"length; leave both out for a fiber along the whole outline")
         # insert the later point first so the earlier index stays valid
@@ -241,34 +238,33 @@ def _level_set_part(P: np.ndarray, Q_all: np.ndarray, idx: np.ndarray, closed: b
     simple curve at distance d from the whole outline: a chord between kept vertices that passes
     closer means the level set splits there (the cell is narrower than 2d).
     """
-    from .meshes import _first_crossing, _inside, _segment_intersection
 
     k = f"{key}.offset"
     Q = Q_all[idx]
     dist = _distance_to_polyline(Q, P)
     keep = dist >= d * (1 - 1e-9)
     if keep.sum() < 2:
-        _fail(k, f"no part of the fiber fits at offset {d:g} from the outline (the cell is smaller than that); "
+        fail(k, f"no part of the fiber fits at offset {d:g} from the outline (the cell is smaller than that); "
                  f"use a smaller offset")
     Q = Q[keep]
     if closed and signed_area(Q) <= 0:
-        _fail(k, f"an offset of {d:g} turns the outline inside out (the cell is smaller than that)")
+        fail(k, f"an offset of {d:g} turns the outline inside out (the cell is smaller than that)")
     mids = 0.5 * (Q + (np.roll(Q, -1, axis=0) if closed else np.vstack([Q[1:], Q[-1:]])))
     mdist = _distance_to_polyline(mids, P)
     tol = 0.02 * d + 1e-3 * perimeter / DENSE_POINTS
     if np.min(mdist) < d - tol:
         j = int(np.argmin(mdist))
         x, y = mids[j]
-        _fail(k, f"the fiber at offset {d:g} from the outline would come within {mdist[j]:.3g} of it near "
+        fail(k, f"the fiber at offset {d:g} from the outline would come within {mdist[j]:.3g} of it near "
                  f"({x:.4g}, {y:.4g}): the cell is narrower than {2 * d:g} there; use a smaller offset")
-    hit = _first_crossing(Q, closed=closed)
+    hit = first_crossing(Q, closed=closed)
     if hit is not None:
-        x, y = _segment_intersection(Q, *hit)
-        _fail(k, f"the fiber at offset {d:g} from the outline crosses itself near ({x:.4g}, {y:.4g}); "
+        x, y = segment_intersection(Q, *hit)
+        fail(k, f"the fiber at offset {d:g} from the outline crosses itself near ({x:.4g}, {y:.4g}); "
                  f"use a smaller offset")
     edges = np.column_stack([np.arange(len(P)), (np.arange(len(P)) + 1) % len(P)])
-    inside = _inside(Q, P, edges)
+    inside = inside_polygon(Q, P, edges)
     if not np.all(inside):
         x, y = Q[int(np.argmin(inside))]
-        _fail(k, f"the fiber at offset {d:g} leaves the cell near ({x:.4g}, {y:.4g}); use a smaller offset")
+        fail(k, f"the fiber at offset {d:g} leaves the cell near ({x:.4g}, {y:.4g}); use a smaller offset")
     return Q

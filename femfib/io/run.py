@@ -8,10 +8,12 @@ import threading
 import time as _time
 from pathlib import Path
 
-from .model import Model, build_model
-from .output import OutputError, Recorder, Run, prepare_folder, read_checkpoint
-from .scene import Scene, SceneError, load_scene
-from .simulation import SimulationError, Stepper
+from femfib.io.output import OutputError, Recorder, Run, prepare_folder, read_checkpoint
+from femfib.model import Model, build_model, load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.data import Scene
+from femfib.scene.library import builtin_scenes
+from femfib.stepping.stepper import SimulationError, Stepper
 
 __all__ = ["simulate", "restart", "default_scene", "builtin_scenes", "Interrupted", "NothingToDo"]
 
@@ -19,11 +21,6 @@ __all__ = ["simulate", "restart", "default_scene", "builtin_scenes", "Interrupte
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived during a run; the folder was closed with status 'interrupted'."""
 
-
-def builtin_scenes() -> dict[str, Path]:
-    """Scenes shipped with femfib, by name."""
-    folder = Path(__file__).resolve().parent / "scenes"
-    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
 def default_scene() -> Scene:
@@ -110,7 +107,7 @@ class _Signals:
 
 def check_before_running(scene: Scene, log=None) -> None:
     """Refuse a scene `femfib validate` finds an error in (SceneError with its line); log warnings."""
-    from .validate import check_scene
+    from femfib.validate import check_scene
 
     findings = check_scene(scene)
     errors = [f for f in findings if f.level == "error"]

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from femfib.io.fields import frame_fields
+
 __all__ = ["overview", "overview_from_folder", "draw_frame", "mask_preview", "FIBER_COLOURS", "myosin_map",
            "lengths_and_curvature", "velocity_along_line", "movie", "compare_figure"]
 
@@ -16,7 +18,7 @@ FIBER_COLOURS = ("tab:orange", "tab:green", "tab:red", "tab:purple", "tab:pink",
                  "tab:blue", "gold", "lime")
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -107,7 +109,7 @@ def draw_frame(ax, points, cells, point_data, cell_data, fibers=(), title="", qu
 def mask_preview(image, traced, outline, path, extent, title="") -> Path:
     """The mask image with its traced outline (raw, sub-pixel) and the smoothed, resampled one the
     mesh goes through, in scene coordinates; PNG at `path`. extent: (x_min, x_max, y_min, y_max)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.imshow(image, cmap="gray", extent=extent, origin="upper", interpolation="nearest", vmin=0, vmax=1)
     T = np.vstack([traced, traced[:1]])
@@ -121,7 +123,7 @@ def mask_preview(image, traced, outline, path, extent, title="") -> Path:
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    out = _save(fig, path)
+    out = save_figure(fig, path)
     plt.close(fig)
     return out
 
@@ -153,7 +155,7 @@ def _fiber_polylines(path) -> list[np.ndarray]:
         out.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
     return out
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     fig.savefig(tmp, dpi=120)
@@ -163,13 +165,12 @@ def _save(fig, path: Path) -> Path:
 
 def overview(run, path) -> Path:
     """Final frame (fields, arrows, fibers) beside the time series of a run; PNG at `path`."""
-    from .output import _frame_fields
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     state = run.final
     if run.model.network is not None:
-        pts, cells, pdata, cdata = _frame_fields(run.model, state)
+        pts, cells, pdata, cdata = frame_fields(run.model, state)
         draw_frame(axes[0], pts, cells, pdata, cdata, [np.vstack([f.X, f.X[:1]]) if f.closed else f.X
                                                        for f in state.fibers],
                    title=f"t = {state.t:g}", fiber_names=[f.name for f in state.fibers])
@@ -181,21 +182,22 @@ def overview(run, path) -> Path:
     _series_panel(axes[1], run.series)
     fig.suptitle(run.scene.name)
     fig.tight_layout()
-    out = _save(fig, path)
+    out = save_figure(fig, path)
     plt.close(fig)
     return out
 
 
 def overview_from_folder(folder: Path) -> Path:
     """The same picture from an output folder alone (last VTU frame, series.csv, fibers.npz)."""
-    import meshio
     import xml.etree.ElementTree as ET
+
+    import meshio
 
     folder = Path(folder)
     if not (folder / "series.csv").exists():
         raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
     series = read_series(folder)
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     fields = fibers = None
     if (folder / "fields.pvd").exists():
@@ -212,7 +214,7 @@ def overview_from_folder(folder: Path) -> Path:
                    title=f"t = {series['time'][-1]:g}")
     _series_panel(axes[1], series)
     fig.tight_layout()
-    out = _save(fig, folder / "overview.png")
+    out = save_figure(fig, folder / "overview.png")
     plt.close(fig)
     return out
 
@@ -310,7 +312,7 @@ def myosin_map(folder: Path, path: Path | None = None, frame: int = -1, quiver_s
     """Bound-myosin map with flow arrows, the fibers and the domain outline of one saved frame."""
     folder = Path(folder)
     t, pts, cells, pdata, cdata, fib = read_frame(folder, frame)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     if pts is not None:
         draw_frame(ax, pts, cells, pdata, cdata, fib, title=f"t = {t:g}", quiver_scale=quiver_scale)
@@ -321,7 +323,7 @@ def myosin_map(folder: Path, path: Path | None = None, frame: int = -1, quiver_s
         ax.set_title(f"t = {t:g}")
     draw_outline(ax, _scene_of(folder))
     fig.tight_layout()
-    out = _save(fig, Path(path) if path else folder / "plot_myosin.png")
+    out = save_figure(fig, Path(path) if path else folder / "plot_myosin.png")
     plt.close(fig)
     return out
 
@@ -339,7 +341,7 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
     """Each fiber's length L(t) (series.csv) and its largest |curvature| over time (fibers.npz)."""
     folder = Path(folder)
     s = read_series(folder)
-    plt = _pyplot()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
     names = [k.split(":", 1)[1] for k in s if k.startswith("length:")]
     for n in names:
@@ -361,7 +363,7 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
         if names:
             ax.legend(fontsize=7)
     fig.tight_layout()
-    out = _save(fig, Path(path) if path else folder / "plot_lengths.png")
+    out = save_figure(fig, Path(path) if path else folder / "plot_lengths.png")
     plt.close(fig)
     return out
 
@@ -383,7 +385,7 @@ def velocity_along_line(folder: Path, start, end, path: Path | None = None, fram
     ux = np.ma.filled(mtri.LinearTriInterpolator(tri, vel[:, 0])(P[:, 0], P[:, 1]), np.nan)
     uy = np.ma.filled(mtri.LinearTriInterpolator(tri, vel[:, 1])(P[:, 0], P[:, 1]), np.nan)
     dist = s * float(np.linalg.norm(np.subtract(end, start)))
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(dist, ux, label="u_x")
     ax.plot(dist, uy, label="u_y")
@@ -395,7 +397,7 @@ def velocity_along_line(folder: Path, start, end, path: Path | None = None, fram
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    out = _save(fig, Path(path) if path else folder / "plot_velocity_line.png")
+    out = save_figure(fig, Path(path) if path else folder / "plot_velocity_line.png")
     plt.close(fig)
     return out
 
@@ -408,7 +410,7 @@ def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 
     if not fr:
         raise FileNotFoundError(f"'{folder}' has no saved frames (fields.pvd): nothing to animate")
     scene = _scene_of(folder)
-    plt = _pyplot()
+    plt = pyplot()
     images = []
     # one colour scale and arrow scale for the whole movie, from the last frame
     for i in range(len(fr)):
@@ -457,7 +459,7 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
     """FEM and FD final frames side by side, their time series overlaid, and u_x along the mid-line."""
     import matplotlib.tri as mtri
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 9.5))
     mids = {}
     for ax, (label, folder) in zip(axes[0], (("FEM", fem_folder), ("FD", fd_folder))):
@@ -487,7 +489,7 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    out = _save(fig, Path(path))
+    out = save_figure(fig, Path(path))
     plt.close(fig)
     return out
 
@@ -495,9 +497,9 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
 def fit_figure(result, path, title: str | None = None, truth: dict | None = None) -> Path:
     """A fit (femfib.fit.FitResult): each data column with the network fit and, for lengths, the naive
     isolated-fiber fit; residuals below; the fitted values (± stderr) and the naive ones in the title."""
-    from .fit import naive_model
+    from femfib.tools.fit import naive_model
 
-    plt = _pyplot()
+    plt = pyplot()
     cols = list(result.data.columns)
     fig, axes = plt.subplots(2, len(cols), figsize=(5.5 * len(cols), 6.5), squeeze=False,
                              gridspec_kw={"height_ratios": [3, 1]})
@@ -532,6 +534,6 @@ def fit_figure(result, path, title: str | None = None, truth: dict | None = None
     head = title + "\n" if title else ""
     fig.suptitle(head + "; ".join(parts), fontsize=9)
     fig.tight_layout()
-    out = _save(fig, Path(path))
+    out = save_figure(fig, Path(path))
     plt.close(fig)
     return out

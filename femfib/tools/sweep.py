@@ -33,13 +33,16 @@ import json
 import math
 import time as _time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from .scene import SceneError, load_scene, scene_to_dict
+from femfib.io.files import atomic_write
+from femfib.model import load_scene
+from femfib.scene.checks import SceneError
+from femfib.scene.toml import scene_to_dict
 
 __all__ = ["SweepError", "Vary", "Sweep", "Point", "load_sweep", "set_key", "run_points", "run_sweep",
            "headline", "read_summary"]
@@ -230,7 +233,7 @@ def load_sweep(source: str | Path | Mapping) -> Sweep:
 
 def _peak_and_width(model, values_m, values_b):
     """(peak, FWHM along x through the peak) of m and b, on the discretisation's own points."""
-    from .analysis import full_width_half_max
+    from femfib.tools.analysis import full_width_half_max
 
     out = {}
     if model.kind == "fd":
@@ -257,7 +260,7 @@ def _peak_and_width(model, values_m, values_b):
 
 def _tau_fit(t, L) -> float:
     """τ of an exponential fit to a fiber's length, where one is meaningful (else NaN)."""
-    from .analysis import exponential_fit
+    from femfib.tools.analysis import exponential_fit
 
     t, L = np.asarray(t, float), np.asarray(L, float)
     keep = np.isfinite(L)
@@ -292,35 +295,34 @@ def headline(run) -> dict[str, float]:
 # ----------------------------------------------------------------------------- running points
 
 
-def _model_for(scene, mesh):
+def model_for(scene, mesh):
     """build_model, with a FEM mesh made elsewhere (the calling process) instead of meshing here."""
-    from .model import Model, build_model
+    from femfib.model import Model, build_model
 
     if mesh is None or scene.network is None or scene.solver.method != "fem":
         return build_model(scene)
-    from .network.fem import build_fem
+    from femfib.network.fem import build_fem
 
     network, transport = build_fem(mesh, scene)
     return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
 
 
 def _atomic_json(path: Path, data: dict):
-    from .output import _atomic_write_bytes
 
-    _atomic_write_bytes(path, json.dumps(data, indent=1, default=float).encode())
+    atomic_write(path, json.dumps(data, indent=1, default=float).encode())
 
 
 def run_point(scene_dict: dict, out: str | Path | None, mesh=None, digest: str = "") -> dict:
     """Run one scene (in a worker); never raises. Returns {status, error, wall_time, headline...} and
     writes it to ``out/point.json`` when `out` is given."""
-    from .run import simulate
-    from .simulation import SimulationError
+    from femfib.io.run import simulate
+    from femfib.stepping.stepper import SimulationError
 
     t0 = _time.perf_counter()
     row: dict[str, Any] = {"status": "failed", "error": ""}
     try:
         scene = load_scene(scene_dict)
-        model = _model_for(scene, mesh)
+        model = model_for(scene, mesh)
         run = simulate(scene, out=out, progress=False, model=model, overwrite=True)
         row.update(status=run.status, **headline(run))
     except SimulationError as e:
@@ -345,7 +347,7 @@ def run_point(scene_dict: dict, out: str | Path | None, mesh=None, digest: str =
 
 def _meshes(points: Iterable[Point]) -> dict[str, Any]:
     """One FEM mesh per point that needs one, built here (the main process), shared when equal."""
-    from .meshes import mesh_for_scene
+    from femfib.geometry.mesh import mesh_for_scene
 
     out = {}
     for p in points:
@@ -390,7 +392,7 @@ class _Progress:
             self.bar.close()
 
 
-def _client(workers: int | None, scheduler: str | None):
+def dask_client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
@@ -436,7 +438,7 @@ def run_points(points: list[Point], out: str | Path | None = None, *, workers: i
         if todo:
             if own:
                 try:
-                    client, cluster = _client(workers, scheduler)
+                    client, cluster = dask_client(workers, scheduler)
                 except (OSError, TimeoutError) as e:
                     where = f"the dask scheduler at {scheduler}" if scheduler else "a local dask cluster"
                     raise SweepError(f"cannot reach {where}: {e}") from None
@@ -481,7 +483,6 @@ def _cell(v) -> str:
 
 
 def write_summary(path: Path, sweep: Sweep, points: list[Point], rows: list[dict]) -> Path:
-    from .output import _atomic_write_bytes
 
     heads: list[str] = []
     for r in rows:
@@ -495,7 +496,7 @@ def write_summary(path: Path, sweep: Sweep, points: list[Point], rows: list[dict
     for p, r in zip(points, rows):
         w.writerow([p.name] + [_cell(p.values[k]) for k in sweep.keys] + [r.get("status", ""), _cell(r.get("wall_time", math.nan))]
                    + [_cell(r.get(k, math.nan)) for k in heads] + [r.get("error", "")])
-    _atomic_write_bytes(path, buf.getvalue().encode())
+    atomic_write(path, buf.getvalue().encode())
     return path
 
 

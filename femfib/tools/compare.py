@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import SceneError, load_scene
+from femfib.io.files import atomic_write
+from femfib.model import load_scene
+from femfib.scene.checks import SceneError
 
 __all__ = ["compare", "differences"]
 
@@ -55,7 +57,7 @@ def differences(fem, fd) -> list[dict]:
     rows.append({"quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd|; rel: L2)",
                  "fem": float(np.linalg.norm(uf, axis=1).max()), "fd": float(np.linalg.norm(ud, axis=1).max()),
                  "abs_diff": float(err.max()), "rel_diff": float(np.linalg.norm(err) / max(np.linalg.norm(ud), 1e-300))})
-    from .sweep import headline
+    from femfib.tools.sweep import headline
 
     hf, hd = headline(fem), headline(fd)
     for k in hd:
@@ -81,8 +83,7 @@ def table_text(rows: list[dict]) -> str:
 def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool = False):
     """Run `scene` with method = "fem" and "fd" into OUT/fem and OUT/fd; write OUT/differences.csv and
     OUT/compare.png; returns (rows, png path)."""
-    from .output import _atomic_write_bytes
-    from .run import simulate
+    from femfib.io.run import simulate
 
     scene = load_scene(scene)
     out = Path(out)
@@ -92,8 +93,8 @@ def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool
     wr = csv.DictWriter(buf, fieldnames=["quantity", "fem", "fd", "abs_diff", "rel_diff"])
     wr.writeheader()
     wr.writerows(rows)
-    _atomic_write_bytes(out / "differences.csv", buf.getvalue().encode())
-    from .plots import compare_figure
+    atomic_write(out / "differences.csv", buf.getvalue().encode())
+    from femfib.tools.plots import compare_figure
 
     png = compare_figure(out / "fem", out / "fd", out / "compare.png")
     return rows, png

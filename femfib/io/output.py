@@ -18,20 +18,22 @@ import io
 import math
 import os
 import pickle
-import sys
 import time as _time
 import types
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from . import fibers as fib
-from .model import Model
-from .scene import Scene, load_scene, scene_to_dict
-from .simulation import State, fiber_names, fiber_speed, max_speed, network_speed
+from femfib import fibers as fib
+from femfib.io.fields import frame_fields_p2, xyz
+from femfib.io.files import atomic_savez, atomic_write, npz_bytes, package_versions
+from femfib.model import Model, load_scene
+from femfib.scene.data import Scene
+from femfib.scene.toml import scene_to_dict, to_toml
+from femfib.stepping.diagnostics import fiber_speed, max_speed, network_speed
+from femfib.stepping.stepper import State, fiber_names
 
-__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns", "to_toml"]
+__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns"]
 
 
 def series_columns(scene: Scene) -> list[str]:
@@ -142,156 +144,6 @@ class Run:
     def __repr__(self):
         return (f"Run({self.scene.name!r}, {len(self._frames)} frames, t = {self.times[-1] if self._frames else 0:g}, "
                 f"status={self.status!r})")
-
-
-# ----------------------------------------------------------------------------- files
-
-
-def _atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
-    """Write `path` whole or not at all (a temporary file renamed over it); ``durable``: on disk
-    (fsync) before the rename — not needed for files rewritten at every frame from state the
-    checkpoint keeps (the .pvd index)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        if durable:
-            fh.flush()
-            os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _npz_bytes(**arrays) -> bytes:
-    """The bytes of an uncompressed .npz (float fields hardly compress, and it is rewritten at
-    every checkpoint)."""
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
-
-
-def _atomic_savez(path: Path, **arrays):
-    """An .npz written atomically (:func:`_npz_bytes`)."""
-    _atomic_write_bytes(path, _npz_bytes(**arrays))
-
-
-def _plain(v):
-    """Scene data as TOML-writable Python: NumPy scalars to numbers, tuples to lists, None dropped."""
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items() if x is not None}
-    if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v if x is not None]
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v)
-    if isinstance(v, (str, Path)):
-        return str(v)
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def to_toml(data: dict) -> str:
-    """Scene data as TOML text (tomli-w): scalars, tables and arrays of tables."""
-    import tomli_w
-
-    return tomli_w.dumps(_plain(data))
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": sys.version.split()[0]}
-    for pkg in ("femfib", "numpy", "scipy", "scikit-fem", "meshio", "gmsh"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _frame_fields(model: Model, state: State):
-    """(points (n, 3), cells, point_data, cell_data) of the network fields for one VTU file."""
-    net = model.network
-    if model.kind == "fd":
-        g = model.grid
-        x, y = g.nodes()
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        pts = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
-        idx = np.arange(X.size).reshape(X.shape)
-        quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
-        vel = net.velocity_at_nodes(state.u).reshape(-1, 2)
-        point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
-        cell_data = {}
-        if state.m is not None:
-            cell_data = {"bound_myosin": [np.ravel(state.m)], "free_myosin": [np.ravel(state.b)]}
-        return pts, [("quad", quads)], point_data, cell_data
-    mesh = model.grid
-    pts = np.column_stack([mesh.p.T, np.zeros(mesh.p.shape[1])])
-    vel = net.velocity_at_vertices(state.u)
-    point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
-    if state.m is not None:
-        mv, bv = model.transport.values_at_vertices(state.m, state.b)
-        point_data.update(bound_myosin=mv, free_myosin=bv)
-    return pts, [("triangle", mesh.t.T)], point_data, {}
-
-
-def _frame_fields_p2(model: Model, state: State):
-    """The FEM fields of one frame on quadratic triangles ("triangle6", which ParaView reads): the
-    velocity at every Lagrange node of P2 (vertices and edge midpoints), m per triangle, b at every
-    node (P1 free myosin: the mean of the edge's ends at a midpoint). Other discretisations: as
-    :func:`_frame_fields`."""
-    net = model.network
-    if getattr(model, "dimension", 2) == 3:
-        return _frame_fields_3d(model, state)
-    if model.kind != "fem" or getattr(net, "order", 1) != 2:
-        return _frame_fields(model, state)
-    sb = net.scalar_basis
-    pts = np.column_stack([net.nodes, np.zeros(len(net.nodes))])
-    vel = net.nodal_values(state.u)
-    point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
-    cell_data = {}
-    if state.m is not None:
-        tr = model.transport
-        b = np.asarray(state.b)
-        if tr.n_b == sb.N:  # P2 free myosin: same nodes
-            bn = b
-        else:
-            mesh = net.mesh
-            bv = b[tr.b_basis.nodal_dofs[0]]
-            bn = np.empty(sb.N)
-            bn[sb.nodal_dofs[0]] = bv
-            bn[sb.facet_dofs[0]] = 0.5 * (bv[mesh.facets[0]] + bv[mesh.facets[1]])
-        point_data["free_myosin"] = bn
-        cell_data["bound_myosin"] = [tr.cell_values(state.m)]
-    return pts, [("triangle6", sb.element_dofs.T.copy())], point_data, cell_data
-
-
-#: VTK's tetra10 edge order (0-1, 1-2, 0-2, 0-3, 1-3, 2-3) is scikit-fem's MeshTet edge order
-#: (tests/test_fem3d_myosin.py checks the midpoints)
-def _frame_fields_3d(model: Model, state: State):
-    """A 3D frame: velocity at every Lagrange node on "tetra10" (P2) or "tetra" (P1), bound myosin
-    per tetrahedron (P0), free myosin (P1) at the vertices and, on tetra10, the mean of the edge's
-    ends at each midpoint."""
-    net = model.network
-    sb = net.scalar_basis
-    pts = np.asarray(net.nodes, float)
-    point_data = {"velocity": net.nodal_values(state.u)}
-    cell_data = {}
-    if state.m is not None:
-        tr = model.transport
-        bv = np.asarray(state.b)[tr.b_basis.nodal_dofs[0]]
-        bn = np.empty(sb.N)
-        bn[sb.nodal_dofs[0]] = bv
-        if net.order == 2:
-            e = net.mesh.edges
-            bn[sb.edge_dofs[0]] = 0.5 * (bv[e[0]] + bv[e[1]])
-        point_data["free_myosin"] = bn
-        cell_data["bound_myosin"] = [tr.cell_values(state.m)]
-    return pts, [("tetra10" if net.order == 2 else "tetra", sb.element_dofs.T.copy())], point_data, cell_data
-
-
-def _xyz(A) -> np.ndarray:
-    """Points (n, 2) or (n, 3) as (n, 3): z = 0 for planar ones."""
-    A = np.asarray(A, float)
-    return A if A.shape[1] == 3 else np.column_stack([A, np.zeros(len(A))])
 
 
 class OutputError(RuntimeError):
@@ -496,8 +348,8 @@ class OutputFolder:
         self._frame = 0
         resolved = scene_to_dict(scene)
         resolved["physics"] = scene.physics
-        resolved["versions"] = _versions()
-        _atomic_write_bytes(self.dir / "scene.toml", to_toml(resolved).encode())
+        resolved["versions"] = package_versions()
+        atomic_write(self.dir / "scene.toml", to_toml(resolved).encode())
         self.snapshot = None  # set by the caller: () -> picklable object to resume from
         self._csv = open(self.dir / "series.csv", "w", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
@@ -506,24 +358,24 @@ class OutputFolder:
         self._status("running")
 
     def _status(self, text: str):
-        _atomic_write_bytes(self.dir / "status.txt", (text.rstrip() + "\n").encode())
+        atomic_write(self.dir / "status.txt", (text.rstrip() + "\n").encode())
 
     def write(self, state: State, row: dict, run: Run):
         self._writer.writerow({k: row[k] for k in self.columns})
         self._csv.flush()
         if self.model.network is not None:
-            pts, cells, pdata, cdata = _frame_fields_p2(self.model, state)
+            pts, cells, pdata, cdata = frame_fields_p2(self.model, state)
             name = f"fields_{self._frame:05d}.vtu"
             self._frames.submit(_write_vtu, self.dir, name, pts, cells, _own(pdata), _own(cdata))
             self._pvd.append((state.t, name, 0))
         if state.fibers:
             name = f"fibers_{self._frame:05d}.vtu"
-            pts = np.concatenate([_xyz(f.X) for f in state.fibers])
+            pts = np.concatenate([xyz(f.X) for f in state.fibers])
             offsets = np.cumsum([0] + [f.n for f in state.fibers])
             lines = np.concatenate([np.column_stack([np.arange(a, b - 1), np.arange(a + 1, b)])
                                     for a, b in zip(offsets[:-1], offsets[1:])])
             fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
-            vel = np.concatenate([_xyz(U) for U in state.U])
+            vel = np.concatenate([xyz(U) for U in state.U])
             self._frames.submit(_write_vtu, self.dir, name, pts, [("line", lines)], {"velocity": vel},
                                 {"fiber": [fiber_id]})
             self._pvd.append((state.t, name, 1))
@@ -540,7 +392,7 @@ class OutputFolder:
         rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in entries)
         xml = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                f"{rows}\n  </Collection>\n</VTKFile>\n")
-        _atomic_write_bytes(self.dir / "fields.pvd", xml.encode(), durable=False)
+        atomic_write(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
         """Serialise the checkpoint here (checkpoint.pkl, checkpoint.npz, fibers.npz) and write it on
@@ -562,8 +414,8 @@ class OutputFolder:
         # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
         # state as plain arrays) is for people and other tools
         pkl = pickle.dumps(self._resume_data(run), protocol=5) if self.snapshot is not None else None
-        files = [("checkpoint.pkl", pkl), ("checkpoint.npz", _npz_bytes(**arrays)),
-                 ("fibers.npz", _npz_bytes(**self._fiber_arrays(run)))]
+        files = [("checkpoint.pkl", pkl), ("checkpoint.npz", npz_bytes(**arrays)),
+                 ("fibers.npz", npz_bytes(**self._fiber_arrays(run)))]
         self._frames.submit(self._write_checkpoint, [(n, b) for n, b in files if b is not None])
         self._last_checkpoint = _time.monotonic()
         self._checkpoint_cost = self._last_checkpoint - start + self._checkpoint_write_cost
@@ -572,7 +424,7 @@ class OutputFolder:
         """On the frame thread: the checkpoint's files, in order, each atomically and on disk."""
         t = _time.perf_counter()
         for name, data in files:
-            _atomic_write_bytes(self.dir / name, data)
+            atomic_write(self.dir / name, data)
         self._checkpoint_write_cost = _time.perf_counter() - t
 
     def _resume_data(self, run: Run) -> dict:
@@ -597,7 +449,7 @@ class OutputFolder:
         w.writeheader()
         for row in data["rows"]:
             w.writerow({k: row.get(k, "") for k in self.columns})
-        _atomic_write_bytes(self.dir / "series.csv", buf.getvalue().encode())
+        atomic_write(self.dir / "series.csv", buf.getvalue().encode())
         self._csv = open(self.dir / "series.csv", "a", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._last_checkpoint = _time.monotonic()
@@ -611,7 +463,7 @@ class OutputFolder:
         return arrays
 
     def write_fibers(self, run: Run):
-        _atomic_savez(self.dir / "fibers.npz", **self._fiber_arrays(run))
+        atomic_savez(self.dir / "fibers.npz", **self._fiber_arrays(run))
 
     def close(self, state: State | None, run: Run, status: str, checkpoint: bool = True):
         try:

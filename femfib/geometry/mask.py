@@ -35,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Domain, SceneError
+from femfib.scene.checks import SceneError
+from femfib.scene.data import Domain
 
 __all__ = ["MaskTrace", "read_mask_image", "trace_mask", "outline_points", "LUMINANCE"]
 

@@ -35,15 +35,13 @@ from typing import Sequence
 
 import numpy as np
 
-from .scene import Domain, SceneError
+from femfib.geometry.curves import inside_polygon, topological_boundary
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size
+from femfib.scene.checks import fail
+from femfib.scene.data import Domain
 
-__all__ = ["CellMesh", "build_mesh", "mesh_for_scene", "read_mesh", "write_mesh", "read_outline_points"]
+__all__ = ["CellMesh", "build_mesh", "mesh_for_scene", "read_mesh", "write_mesh"]
 
-RECTANGLE_SIDES = ("bottom", "right", "top", "left")
-
-
-def _fail(key: str, reason: str):
-    raise SceneError(f"scene key '{key}': {reason}")
 
 
 # ----------------------------------------------------------------------------- the mesh
@@ -118,11 +116,11 @@ class CellMesh:
 
     def topological_boundary(self) -> np.ndarray:
         """Edges used by exactly one triangle, oriented with the domain on their left."""
-        return _topological_boundary(self.triangles)
+        return topological_boundary(self.triangles)
 
     def contains(self, xy) -> np.ndarray:
         """True for points inside the meshed domain (even-odd rule on the boundary edges)."""
-        return _inside(np.atleast_2d(np.asarray(xy, float)), self.points, self.topological_boundary())
+        return inside_polygon(np.atleast_2d(np.asarray(xy, float)), self.points, self.topological_boundary())
 
     # scikit-fem
     def to_skfem(self):
@@ -149,258 +147,6 @@ class CellMesh:
     def __repr__(self):
         return (f"CellMesh({self.n_points} points, {self.n_triangles} triangles, "
                 f"boundaries={sorted(self.boundary_edges)}, area={self.area:.6g})")
-
-
-def _topological_boundary(t: np.ndarray) -> np.ndarray:
-    e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    s = np.sort(e, axis=1)
-    _, inv, cnt = np.unique(s, axis=0, return_inverse=True, return_counts=True)
-    return e[cnt[inv.ravel()] == 1]
-
-
-def _inside(q: np.ndarray, p: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    a, b = p[edges[:, 0]], p[edges[:, 1]]
-    res = np.zeros(len(q), bool)
-    for i in range(0, len(q), 256):
-        x, y = q[i:i + 256, 0:1], q[i:i + 256, 1:2]
-        cond = (a[:, 1] > y) != (b[:, 1] > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xc = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-        res[i:i + 256] = (np.sum(cond & (x < xc), axis=1) % 2) == 1
-    return res
-
-
-# ----------------------------------------------------------------------------- geometry checks
-
-
-def _first_crossing(P: np.ndarray, closed: bool = True):
-    """First pair (i, j) of non-adjacent segments of the polyline P that cross or touch, else None.
-
-    Also reports adjacent segments that fold back onto each other. Segment i joins P[i] and P[i+1]
-    (P[0] for the last segment of a closed polyline).
-    """
-    P = np.asarray(P, float)
-    Q = np.roll(P, -1, axis=0) if closed else P[1:]
-    A = P if closed else P[:-1]
-    n = len(A)
-    scale = max(float(np.ptp(P[:, 0])), float(np.ptp(P[:, 1])), 1e-300)
-    eps = 1e-12 * scale * scale
-    d = Q - A
-
-    def orient(a, b, c):
-        return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
-
-    # adjacent segments folding back (collinear, opposite directions)
-    nxt = np.roll(np.arange(n), -1) if closed else np.arange(1, n)
-    cur = np.arange(n) if closed else np.arange(n - 1)
-    cr = d[cur, 0] * d[nxt, 1] - d[cur, 1] * d[nxt, 0]
-    dot = np.sum(d[cur] * d[nxt], axis=1)
-    fold = np.nonzero((np.abs(cr) <= eps) & (dot < 0))[0]
-    if len(fold):
-        return int(cur[fold[0]]), int(nxt[fold[0]])
-
-    idx = np.arange(n)
-    chunk = max(1, 2_000_000 // max(n, 1))
-    for i0 in range(0, n, chunk):
-        I = idx[i0:i0 + chunk, None]
-        J = idx[None, :]
-        a, b = A[I[:, 0]][:, None, :], Q[I[:, 0]][:, None, :]
-        c, dd = A[None, :, :], Q[None, :, :]
-        o1, o2 = orient(a, b, c), orient(a, b, dd)
-        o3, o4 = orient(c, dd, a), orient(c, dd, b)
-        hit = (o1 * o2 <= eps * eps) & (o3 * o4 <= eps * eps)
-        # collinear segments: require overlapping extents
-        col = (np.abs(o1) <= eps) & (np.abs(o2) <= eps)
-        if np.any(col):
-            lo1, hi1 = np.minimum(a, b), np.maximum(a, b)
-            lo2, hi2 = np.minimum(c, dd), np.maximum(c, dd)
-            ov = np.all((lo1 <= hi2 + 1e-12 * scale) & (lo2 <= hi1 + 1e-12 * scale), axis=-1)
-            hit = np.where(col, ov, hit)
-        adjacent = (np.abs(I - J) <= 1)
-        if closed:
-            adjacent |= (np.abs(I - J) == n - 1)
-        hit &= ~adjacent & (J > I)
-        w = np.argwhere(hit)
-        if len(w):
-            return int(I[w[0, 0], 0]), int(w[0, 1])
-    return None
-
-
-def _segment_intersection(P, i, j, closed=True):
-    P = np.asarray(P, float)
-    n = len(P)
-    a, b = P[i], P[(i + 1) % n]
-    c, d = P[j], P[(j + 1) % n]
-    r, s = b - a, d - c
-    den = r[0] * s[1] - r[1] * s[0]
-    if abs(den) < 1e-300:
-        return 0.5 * (a + b)
-    tpar = ((c - a)[0] * s[1] - (c - a)[1] * s[0]) / den
-    return a + np.clip(tpar, 0, 1) * r
-
-
-def read_outline_points(path: str | os.PathLike, key: str = "domain.file") -> np.ndarray:
-    """Read an outline: CSV/text with two columns x, y (header line allowed) or a .npy (n, 2) array."""
-    p = Path(path)
-    if not p.exists():
-        _fail(key, f"outline file '{p}' does not exist")
-    try:
-        if p.suffix.lower() == ".npy":
-            pts = np.load(p, allow_pickle=False)
-        else:
-            delim = "," if p.suffix.lower() == ".csv" else None
-            try:
-                pts = np.loadtxt(p, delimiter=delim, ndmin=2)
-            except ValueError:
-                pts = np.loadtxt(p, delimiter=delim, ndmin=2, skiprows=1)
-    except Exception as e:  # noqa: BLE001 - any read failure is the same user error
-        _fail(key, f"outline file '{p}' cannot be read as two columns x, y: {e}")
-    pts = np.asarray(pts, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        _fail(key, f"outline file '{p}' must hold an (n, 2) array of x, y points, got shape {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        _fail(key, f"outline file '{p}' holds non-finite values")
-    return pts
-
-
-def _domain_points(domain: Domain) -> tuple[np.ndarray, str]:
-    """Points of a polygon/outline, cleaned (closing duplicate dropped) and validated."""
-    if domain.shape == "outline" and not domain.points:
-        if domain.file is None:
-            _fail("domain.points", "an outline needs points or a file")
-        key = "domain.file"
-        pts = read_outline_points(domain.file, key)
-    else:
-        key = "domain.points"
-        pts = np.asarray(domain.points, dtype=float).reshape(-1, 2)
-    if len(pts) >= 2 and np.allclose(pts[0], pts[-1], rtol=0, atol=1e-14):
-        pts = pts[:-1]
-    if len(pts) < 3:
-        _fail(key, f"a {domain.shape} needs at least 3 distinct points, got {len(pts)}")
-    scale = max(float(np.ptp(pts[:, 0])), float(np.ptp(pts[:, 1])))
-    seg = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
-    if scale <= 0 or np.any(seg <= 1e-12 * scale):
-        k = int(np.argmin(seg))
-        _fail(key, f"points {k} and {(k + 1) % len(pts)} coincide")
-    hit = _first_crossing(pts, closed=True)
-    if hit is not None:
-        i, j = hit
-        x, y = _segment_intersection(pts, i, j)
-        _fail(key, f"the {domain.shape} intersects itself (segments {i} and {j} cross near "
-                   f"({x:.4g}, {y:.4g}); segment k joins points k and k+1)")
-    twice_area = np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
-    if abs(twice_area) <= 1e-12 * scale * scale:
-        _fail(key, f"the {domain.shape} has zero area (all points on a line?)")
-    return pts, key
-
-
-# ----------------------------------------------------------------------------- gmsh
-
-
-class _Gmsh:
-    """Context: an initialized, quiet, single-threaded gmsh with a fresh model."""
-
-    _count = 0
-
-    def __enter__(self):
-        import gmsh
-
-        self.gmsh = gmsh
-        self.owner = not gmsh.isInitialized()
-        if self.owner:
-            gmsh.initialize([], readConfigFiles=False, run=False, interruptible=False)
-        _Gmsh._count += 1
-        self.name = f"femfib-{os.getpid()}-{_Gmsh._count}"
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            gmsh.option.setNumber("General.Verbosity", 1)
-            gmsh.option.setNumber("General.NumThreads", 1)
-            gmsh.option.setNumber("Mesh.MaxNumThreads2D", 1)
-            gmsh.model.add(self.name)
-        except BaseException:
-            self._close()
-            raise
-        return gmsh
-
-    def _close(self):
-        gmsh = self.gmsh
-        try:
-            if self.name in gmsh.model.list():
-                gmsh.model.setCurrent(self.name)
-                gmsh.model.remove()
-        finally:
-            if self.owner:
-                gmsh.finalize()
-
-    def __exit__(self, *exc):
-        self._close()
-        return False
-
-
-def _occ_geometry(gmsh, domain: Domain, mesh_size: float | None = None):
-    """Build the domain with the OCC kernel; return (surface tag, {name: [curve tags]}).
-
-    mesh_size: the spacing a mask's traced outline is resampled at (femfib/mask.py)."""
-    occ = gmsh.model.occ
-    shape = domain.shape
-    if shape == "rectangle":
-        (x0, y0), (lx, ly) = domain.origin, domain.size
-        corners = [(x0, y0), (x0 + lx, y0), (x0 + lx, y0 + ly), (x0, y0 + ly)]
-        pt = [occ.addPoint(x, y, 0.0) for x, y in corners]
-        lines = [occ.addLine(pt[k], pt[(k + 1) % 4]) for k in range(4)]  # bottom, right, top, left
-        surf = occ.addPlaneSurface([occ.addCurveLoop(lines)])
-        occ.synchronize()
-        groups = {"boundary": lines}
-        groups.update({name: [c] for name, c in zip(RECTANGLE_SIDES, lines)})
-        return surf, groups
-    if shape in ("disk", "ellipse"):
-        (cx, cy) = domain.center
-        if shape == "disk":
-            a = b = float(domain.radius)
-            angle = 0.0
-        else:
-            a, b = map(float, domain.semi_axes)
-            angle = float(domain.angle)
-            if a < b:  # OCC wants the major axis along x
-                a, b, angle = b, a, angle + math.pi / 2
-        surf = occ.addDisk(cx, cy, 0.0, a, b)
-        if angle:
-            occ.rotate([(2, surf)], cx, cy, 0.0, 0.0, 0.0, 1.0, angle)
-    elif shape == "polygon":
-        pts, _ = _domain_points(domain)
-        pt = [occ.addPoint(x, y, 0.0) for x, y in pts]
-        n = len(pt)
-        lines = [occ.addLine(pt[k], pt[(k + 1) % n]) for k in range(n)]
-        surf = occ.addPlaneSurface([occ.addCurveLoop(lines)])
-    elif shape in ("outline", "mask"):
-        if shape == "mask":
-            from .mask import outline_points
-
-            pts, key = outline_points(domain, mesh_size), "domain.file"
-        else:
-            pts, key = _domain_points(domain)
-        pt = [occ.addPoint(x, y, 0.0) for x, y in pts]
-        curve = occ.addSpline(pt + [pt[0]])  # first == last: periodic C2 spline through the points
-        occ.synchronize()
-        _check_spline(gmsh, curve, len(pts), key)
-        surf = occ.addPlaneSurface([occ.addCurveLoop([curve])])
-    else:  # pragma: no cover - Domain validates the shape
-        _fail("domain.shape", f"unknown shape {shape!r}")
-    occ.synchronize()
-    curves = [abs(t) for d, t in gmsh.model.getBoundary([(2, surf)], oriented=False)]
-    return surf, {"boundary": curves}
-
-
-def _check_spline(gmsh, curve: int, n_points: int, key: str) -> None:
-    lo, hi = gmsh.model.getParametrizationBounds(1, curve)
-    m = int(min(max(24 * n_points, 200), 3000))
-    u = np.linspace(lo[0], hi[0], m, endpoint=False)
-    xyz = np.asarray(gmsh.model.getValue(1, curve, u)).reshape(-1, 3)[:, :2]
-    hit = _first_crossing(xyz, closed=True)
-    if hit is not None:
-        x, y = _segment_intersection(xyz, *hit)
-        _fail(key, f"the smooth outline through the points crosses itself near ({x:.4g}, {y:.4g}); "
-                   f"move the points apart there or add points")
 
 
 def _sample_polyline(line: np.ndarray, spacing: float) -> np.ndarray:
@@ -460,7 +206,7 @@ def _compact(points, tri, named) -> CellMesh:
             raise ValueError(f"boundary '{name}' uses nodes that belong to no triangle")
         edges[name] = e
     if "boundary" not in edges:
-        edges["boundary"] = _topological_boundary(t)
+        edges["boundary"] = topological_boundary(t)
     return CellMesh(points=p, triangles=t, boundary_edges=edges)
 
 
@@ -478,23 +224,23 @@ def build_mesh(domain: Domain, mesh_size: float, refine_near: Sequence | None = 
     """
     if not isinstance(domain, Domain):
         raise TypeError(f"build_mesh needs a femfib.scene.Domain, got {type(domain).__name__}")
-    h = _positive_size("solver.mesh_size", mesh_size)
+    h = positive_size("solver.mesh_size", mesh_size)
     lines = [np.asarray(l, float).reshape(-1, 2) for l in (refine_near or [])]
     lines = [l for l in lines if len(l)]
     if lines:
         if refine_size is None:
-            _fail("solver.fiber_mesh_size", "refine_near is given but refine_size is not")
-        hr = _positive_size("solver.fiber_mesh_size", refine_size)
+            fail("solver.fiber_mesh_size", "refine_near is given but refine_size is not")
+        hr = positive_size("solver.fiber_mesh_size", refine_size)
         if hr >= h:
             lines = []  # nothing to refine
         dist = 4.0 * hr if refine_distance is None else float(refine_distance)
         if not (math.isfinite(dist) and dist >= 0):
-            _fail("refine_distance", f"must be >= 0, got {refine_distance}")
+            fail("refine_distance", f"must be >= 0, got {refine_distance}")
     if not (0 < grading and math.isfinite(grading)):
         raise ValueError(f"grading must be > 0, got {grading}")
 
-    with _Gmsh() as gmsh:
-        surf, groups = _occ_geometry(gmsh, domain, h)
+    with GmshSession() as gmsh:
+        surf, groups = occ_geometry(gmsh, domain, h)
         for name, curves in groups.items():
             gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, curves), name)
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
@@ -537,16 +283,6 @@ def build_mesh(domain: Domain, mesh_size: float, refine_near: Sequence | None = 
             warnings.warn(f"build_mesh: {int(out.sum())} refinement point(s) lie outside the domain, "
                           f"e.g. ({x:.4g}, {y:.4g})", stacklevel=2)
     return mesh
-
-
-def _positive_size(key, v):
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        _fail(key, f"must be a number, got {v!r}")
-    if not (math.isfinite(v) and v > 0):
-        _fail(key, f"must be > 0, got {v}")
-    return v
 
 
 def _file_stamp(domain: Domain):
@@ -596,7 +332,7 @@ def _check_fibers_inside(scene, mesh: CellMesh) -> None:
         inside = mesh.contains(pts)
         if not np.all(inside):
             k = int(np.argmin(inside))
-            _fail(f"fiber[{i}].points", f"point {k} {tuple(pts[k])} of fiber '{f.name}' lies outside the "
+            fail(f"fiber[{i}].points", f"point {k} {tuple(pts[k])} of fiber '{f.name}' lies outside the "
                                         f"{scene.domain.shape} domain")
 
 

@@ -42,13 +42,14 @@ from typing import Iterator
 
 import numpy as np
 
-from . import fibers as fib
-from .coupling import CouplingError, coupler, solve_coupled, solve_isolated
-from .fibers import FiberSet
-from .model import Model, build_model
-from .network import CFLError, OutsideDomainError
-from .scene import Scene
-from .threads import blas_threads
+from femfib import fibers as fib
+from femfib.coupling import coupler, solve_coupled
+from femfib.coupling.base import CouplingError, solve_isolated
+from femfib.fibers import FiberSet
+from femfib.model import Model, build_model
+from femfib.network import CFLError, OutsideDomainError
+from femfib.scene.data import Scene
+from femfib.stepping.threads import blas_threads
 
 __all__ = ["State", "SimulationError", "Stepper", "Snapshot", "steps", "fiber_names", "STIFF_THETA"]
 
@@ -284,7 +285,7 @@ class Stepper:
                     raise _outside(e, fibers) from None
             slip = None
             if any(f.params.motion == "slip" for f in fibers):
-                from .slip import node_slip
+                from femfib.fibers.slip import node_slip
 
                 slip = np.concatenate([np.full(f.X.size, node_slip(f, self.scene.network, network)
                                                if f.params.motion == "slip" else 0.0) for f in fibers])
@@ -588,77 +589,3 @@ def _warn_unresolved_cut(network, fiber, after_node: int, t: float, remove: int 
 
 class UnresolvedCutWarning(UserWarning):
     """A cut narrower than the network's resolution (see :func:`_warn_unresolved_cut`)."""
-
-
-def max_speed(model: Model, state: State) -> float:
-    if model.network is not None:
-        return model.network.max_speed(state.u)
-    if not state.U:
-        return 0.0
-    return float(max(np.linalg.norm(U, axis=1).max() for U in state.U))
-
-
-#: the network speed series excludes velocity unknowns closer than this many local grid or mesh
-#: spacings to a fiber: next to a point load the velocity at a node depends on where the node sits
-#: (on FEM it jumps from frame to frame), so the maximum over all nodes says little there
-FIBER_EXCLUSION = 4.0
-
-
-def network_speed(model: Model, state: State, speeds=None) -> float:
-    """Largest network speed farther than FIBER_EXCLUSION local spacings from every fiber (the
-    network's own flow, a smooth series on FEM as on FD); max_speed when there are no fibers.
-    ``speeds``: the network's ``node_speeds(state.u)`` when the caller has them already."""
-    net = model.network
-    if net is None:
-        return np.nan
-    if not state.fibers:
-        return net.max_speed(state.u)
-    X = np.vstack([f.X for f in state.fibers])
-    h = float(net.spacing_near(X)) if hasattr(net, "spacing_near") else float(net.spacing)
-    d = FIBER_EXCLUSION * h
-    # the fibers as points no farther apart than d/2, so that "within d of a node" covers segments
-    pts = [X]
-    for f in state.fibers:
-        i, j, D = fib.segments(f.X, f.closed)
-        L = np.linalg.norm(D, axis=1)
-        k = np.maximum(1, np.ceil(2 * L / d).astype(int))
-        for s in range(1, int(k.max())):
-            sel = k > s
-            pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
-    pts = np.vstack(pts)
-    xy, speed = net.node_speeds(state.u) if speeds is None else speeds
-    if hasattr(net, "near_mask"):  # FD: index arithmetic on the grid
-        mask = ~net.near_mask(pts, d)
-        return float(speed[mask].max()) if mask.any() else np.nan
-    return fastest_away(xy, speed, pts, d)
-
-
-def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float) -> float:
-    """The largest of `speed` over the unknowns at `xy` farther than d from every one of `points`,
-    NaN when there is none. The fastest unknowns are looked at first, their distance to the
-    nearest point read off a k-d tree of the points, in blocks that grow fourfold until one holds
-    a far unknown: any unknown outside the block is slower than all in it. (A ball around every
-    point on a tree of the unknowns took 8–10 ms a frame on FEM P2 at mesh 0.0216; this takes
-    under 1 ms.)"""
-    from scipy.spatial import cKDTree
-
-    n = len(speed)
-    if n == 0:
-        return np.nan
-    tree = cKDTree(points)
-    k = min(n, 256)
-    while True:
-        top = np.argpartition(speed, n - k)[n - k:] if k < n else np.arange(n)
-        far = tree.query(xy[top])[0] > d
-        if far.any():
-            return float(speed[top[far]].max())
-        if k == n:
-            return np.nan
-        k = min(n, 4 * k)
-
-
-def fiber_speed(state: State) -> float:
-    """Largest fiber node speed |U|."""
-    if not state.U:
-        return np.nan
-    return float(max(np.linalg.norm(U, axis=1).max() if len(U) else 0.0 for U in state.U))

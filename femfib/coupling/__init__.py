@@ -1,0 +1,84 @@
+"""Coupling of the fibers to the network: one solve of the fiber velocity per time step.
+
+The force a fiber exerts on the network splits into a part that depends on positions only,
+F_pos(X) (elastic, bending, myosin stall part, adhesion), and a part linear in the fiber
+velocity U, F_vel = −C(X) U (Kelvin–Voigt and the force–velocity term; C is the symmetric
+positive semidefinite dashpot matrix). With P = P(Xⁿ) the interpolation matrix, the network
+velocity solves
+
+    A u = b_m + Pᵀ (F_pos − C U),      U = P u,
+
+where b_m is the myosin load. The schemes differ in how they treat U:
+
+explicit   U lagged from the previous step: one network solve (the traditional IBM when C = 0).
+fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when
+           the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
+           spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
+implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
+           the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
+           Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
+           (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
+           product (:class:`femfib.krylov.Krylov`); "auto" (default) tries both on the first
+           steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
+
+Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
+solved directly.
+
+Every scheme takes an optional ``slip`` (1/γ per dof): the paper's modified IBM,
+U = P u + F/γ, for fibers thinner than the discretisation's hydrodynamic radius
+(:mod:`femfib.slip`). The implicit scheme then uses the mobility M + diag(1/γ).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from femfib.coupling.auto import AutoImplicit
+from femfib.coupling.base import Coupled, explicit
+from femfib.coupling.direct import Implicit
+from femfib.coupling.fpi import FPI, fpi
+from femfib.coupling.krylov import Krylov
+
+__all__ = ["coupler", "solve_coupled", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS"]
+
+
+IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": Krylov}
+
+
+COUPLING_SCHEMES = {"explicit": lambda: explicit, "fpi": lambda: fpi, "implicit": AutoImplicit}
+
+
+def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None = None):
+    """A fresh coupling object for one run (the implicit solvers keep stored state).
+
+    ``scheme`` is a coupling name or a scene's :class:`femfib.scene.Solver`, whose ``coupling``,
+    ``implicit_solver``, ``tol_measure`` and ``tol`` it then uses. With a bare name, the implicit
+    coupling is "auto" and FPI's stopping measure "position" unless given here.
+    """
+    tol = None
+    if not isinstance(scheme, str):
+        solver = scheme
+        scheme = solver.coupling
+        implicit_solver = implicit_solver or getattr(solver, "implicit_solver", None)
+        tol_measure = tol_measure or getattr(solver, "tol_measure", None)
+        tol = getattr(solver, "tol", None)
+    if scheme not in COUPLING_SCHEMES:
+        raise ValueError(f"unknown coupling scheme '{scheme}'; known: {', '.join(COUPLING_SCHEMES)}")
+    if scheme == "implicit":
+        name = implicit_solver or "auto"
+        if name not in IMPLICIT_SOLVERS:
+            raise ValueError(f"unknown implicit solver '{name}'; known: {', '.join(IMPLICIT_SOLVERS)}")
+        return IMPLICIT_SOLVERS[name](tol) if tol is not None else IMPLICIT_SOLVERS[name]()
+    if scheme == "fpi" and tol_measure not in (None, "position"):
+        return FPI(tol_measure)
+    return COUPLING_SCHEMES[scheme]()
+
+
+def solve_coupled(scheme, network, base, P, F_pos, C, U_prev, **options) -> Coupled:
+    """Network and fiber velocities at one time level by a coupling scheme (a name or a coupler)."""
+    method = coupler(scheme) if isinstance(scheme, str) else scheme
+    return method(network, base, P, F_pos, C, U_prev, **options)

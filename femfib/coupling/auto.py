@@ -1,0 +1,112 @@
+"""The implicit coupling by whichever of the Krylov and the direct solver costs less (``implicit_solver = "auto"``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femfib.coupling.direct import Implicit
+from femfib.coupling.krylov import Krylov
+
+__all__ = ["AutoImplicit"]
+
+
+#: dense linear algebra (LAPACK/BLAS) runs this many times more flops per second than the sparse
+#: triangular solves of a network solve (measured here: 1.6–2.9 GFlop/s for dense LU of 256–1024
+#: unknowns against 0.16–0.19 GFlop/s for SuperLU solves on FD 64²–128², both single-threaded)
+DENSE_SPEEDUP = 10.0
+
+
+def solve_flops(network) -> float:
+    """Flops of one network solve: 2 nnz(L + U) of A's factor (40 nnz(A) without a factor)."""
+    lu = getattr(network, "lu", None)
+    if lu is not None and hasattr(lu, "L"):
+        return 2.0 * float(lu.L.nnz + lu.U.nnz)
+    op = getattr(network, "operator", None)
+    return 40.0 * float(op.nnz) if op is not None else 1e6
+
+
+class AutoImplicit:
+    """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
+
+    The Krylov solver takes the set-up at t = 0 (a few solves, against 2N + 1 for the direct
+    one) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
+    its mobility set-up included, unless that set-up alone would cost more than ``horizon``
+    times the Krylov trial. The solver with the lower cost per step over its window runs to the
+    end. ``method_used`` says which: "krylov" or "direct" (during the direct trial, "direct").
+    Both meet the same tolerance on the change of Xⁿ⁺¹, so the choice is one of cost, not of
+    accuracy.
+
+    Cost is measured as work, in units of one network solve: the solves each step counted, plus
+    the dense linear algebra the solver did (its factorisations, mobility products, Newton or
+    GMRES vectors, counted as they happen) converted by their flop counts, the flops of one
+    network solve (:func:`solve_flops`) and :data:`DENSE_SPEEDUP`. Not wall time: two runs of
+    one scene choose alike whatever the machine's load, so results are reproducible and a run
+    restarted from a checkpoint continues exactly as it would have.
+    """
+
+    def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
+        self.krylov, self.direct = Krylov(tol), Implicit(tol)
+        self.trial, self.horizon = trial, horizon
+        self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # work (solves), calls, solves (after t = 0)
+        self.method_used = "krylov"
+        self.decided = False
+        self.solve_flops = None  # flops of one network solve
+        self.n_unknowns = 0
+        self._calls = 0
+        self.expected_calls = None  # calls the run will make, when known (a fixed-step run sets it)
+
+    def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
+        """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""
+        if method is self.direct:
+            refreshes, lu, _ = before
+            w = out.iterations * 2.0 * n * n  # Newton corrections / matrix–vector work per solve
+            if self.direct.refreshes > refreshes:  # a fresh mobility: M = P Z and a dense solve
+                w += 2.0 * nnz_P * n + (2.0 / 3.0) * n**3
+            if self.direct.newton_lu is not None and self.direct.newton_lu is not lu:  # a new LU of the Newton matrix
+                w += (2.0 / 3.0) * n**3
+            return w
+        k = self.krylov.kept
+        # per call: the kept columns at the nodes (P Y); per GMRES vector: the preconditioner's
+        # Schur correction and the Arnoldi step; per preconditioner build: its Schur complement
+        # (two n × k × k products) and LU
+        w = 2.0 * nnz_P * k + out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart))
+        if self.krylov.builds > before[2]:
+            w += 4.0 * n * k * k + (2.0 / 3.0) * k**3
+        return w
+
+    def __call__(self, network, base, P, F_pos, C, U_prev, **options):
+        if self.solve_flops is None:
+            self.solve_flops = solve_flops(network)
+        name = self.method_used
+        method = self.krylov if name == "krylov" else self.direct
+        before = (self.direct.refreshes, self.direct.newton_lu, self.krylov.builds)
+        out = method(network, base, P, F_pos, C, U_prev, **options)
+        n = len(F_pos)
+        work = out.iterations + self._dense_work(method, n, before, out, P.nnz) / (DENSE_SPEEDUP * self.solve_flops)
+        other = self.direct if method is self.krylov else self.krylov
+        # the other solver extrapolates from the same history when it takes over
+        other.U_older, other.U_last = getattr(method, "U_older", None), getattr(method, "U_last", None)
+        self.n_unknowns = n
+        self._calls += 1
+        if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
+            c = self.cost[name]
+            c[0] += work; c[1] += 1; c[2] += out.iterations
+            self._decide()
+        return out
+
+    def _decide(self):
+        k, d = self.cost["krylov"], self.cost["direct"]
+        if self.method_used == "krylov" and k[1] >= self.trial:
+            n = self.n_unknowns
+            direct_setup = (n + 1) + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
+            # the direct solver could at best take one solve a step: what it could win back over the
+            # calls left (when the run says how many), or over `horizon` trials' worth of work
+            left = None if self.expected_calls is None else self.expected_calls - self._calls
+            gain = self.horizon * k[0] if left is None else left * max(k[0] / k[1] - 1.0, 0.0)
+            if direct_setup > gain:
+                self.decided = True  # the direct solver's set-up alone would cost more than it could win back
+            else:
+                self.method_used = "direct"
+        elif self.method_used == "direct" and d[1] >= self.trial:
+            self.method_used = "krylov" if k[0] / k[1] <= d[0] / d[1] else "direct"
+            self.decided = True

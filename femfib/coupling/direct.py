@@ -1,0 +1,102 @@
+"""The implicit coupling by Newton's method on a stored dense mobility (``implicit_solver = "direct"``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femfib.coupling.base import Coupled, explicit, fiber_velocity, mobility, no_dashpot
+
+__all__ = ["Implicit"]
+
+
+class Implicit:
+    """Solution of (A + Pᵀ C P) u = b_m + Pᵀ F_pos without refactoring A, whatever ξ/μ.
+
+    In fiber space the system is (I + M C) U = P A⁻¹(b_m + Pᵀ F_pos) with the mobility
+    M = P A⁻¹ Pᵀ. It is solved by a Newton iteration whose Jacobian uses a mobility M̃ computed
+    (2N solves) at positions X̃ and reused while the nodes stay within ``refresh`` grid spacings
+    of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
+    solve per iteration. With M̃ = M (a refresh step) the solution is direct (Woodbury) and exact
+    to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
+    iteration, independently of ξ/μ. The mobility is computed lazily: only when the first iterate
+    misses the tolerance and M̃ is missing or stale. The iteration starts from the last fiber
+    velocity (its linear extrapolation when tol ≤ 1e-7) and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
+    change in Xⁿ⁺¹ as the paper's FPI criterion, so that both schemes at one tol are equally
+    accurate; the returned state is always consistent (U = P u). Slow convergence (more than
+    ``max_newton`` iterations) triggers a refresh.
+    """
+
+    method_used = "direct"
+
+    def __init__(self, tol: float = 1e-5, refresh: float = 4.0, max_newton: int = 4):
+        self.tol, self.refresh, self.max_newton = tol, refresh, max_newton
+        self._M = None
+        self._X = None
+        self.newton_lu = None  # LU of I + M̃ C, reused while the Newton iteration converges fast
+        self.U_older = None
+        self.refreshes = 0
+
+    def _newton_matrix(self, C, slip):
+        """I + (M̃ + diag(slip)) C, with the sparse C applied from the right."""
+        M = self._M if slip is None else self._M + np.diag(slip)
+        return np.eye(M.shape[0]) + (C.T @ M.T).T
+
+    def _stale(self, X, h):
+        return (self._M is None or self._X is None or self._X.shape != X.shape
+                or np.abs(X - self._X).max() > self.refresh * h)
+
+    def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None, **_):
+        if no_dashpot(C):
+            return explicit(network, base, P, F_pos, C, U_prev, slip=slip)
+        tol = self.tol if tol is None else tol
+        h = getattr(network, "spacing", 1.0)
+        import scipy.linalg as sla
+
+        # start: the last velocity, or its linear extrapolation when the tolerance is tight enough
+        # for the extrapolation's O(dt²) gain to matter (at a loose tol the accepted iterates carry
+        # errors of order tol that extrapolation would amplify: measured, 1.0 vs 1.3 solves/step)
+        extrapolate = tol <= 1e-7 and self.U_older is not None and self.U_older.shape == U_prev.shape
+        U = 2 * U_prev - self.U_older if extrapolate else U_prev
+        for k in range(1, self.max_newton + 1):
+            F = F_pos - C @ U
+            u = network.solve(base + P.T @ F)
+            G = fiber_velocity(P, u, F, slip)
+            res = U - G
+            if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
+                self._remember(G)
+                if k > 2:
+                    self.newton_lu = None  # slow convergence: refactor the Newton matrix next step
+                return Coupled(u, G, k)
+            if k == 1 and self._stale(X, h):
+                # the mobility is needed only now, and it is missing or stale: the exact solution
+                out = self._direct(network, base, P, F_pos, C, X, slip)
+                out.iterations += 1
+                return out
+            if self.newton_lu is None:
+                self.newton_lu = sla.lu_factor(self._newton_matrix(C, slip))
+            U = U - sla.lu_solve(self.newton_lu, res)
+            if k == 2:
+                self.newton_lu = None  # the stored Jacobian is getting stale
+        # the stored mobility is too stale for this step: start afresh from the exact solution
+        out = self._direct(network, base, P, F_pos, C, X, slip)
+        out.iterations += self.max_newton
+        return out
+
+    def _direct(self, network, base, P, F_pos, C, X, slip=None):
+        """Fresh mobility and the direct (Woodbury) solution, exact to round-off: 2N + 1 solves."""
+        n2 = len(F_pos)
+        Z, M = mobility(network, P)
+        self._M, self._X, self.refreshes = M, X.copy(), self.refreshes + 1
+        self.newton_lu = None
+        Ms = M if slip is None else M + np.diag(slip)
+        u_b = network.solve(base)
+        U = np.linalg.solve(self._newton_matrix(C, slip), P @ u_b + Ms @ F_pos)
+        F = F_pos - C @ U
+        u = u_b + Z @ F
+        G = fiber_velocity(P, u, F, slip)
+        self._remember(G)
+        return Coupled(u, G, n2 + 1)
+
+    def _remember(self, U):
+        self.U_older = getattr(self, "U_last", None)
+        self.U_last = U.copy()

@@ -1,0 +1,10 @@
+"""Runs and their files: results in memory, output folders, checkpoints, ``simulate`` and ``restart``.
+
+Holds: files written atomically (:mod:`~femfib.io.files`), a frame's fields for VTU files and
+pictures (:mod:`~femfib.io.fields`), :class:`~femfib.io.output.Run` and the output folder
+(:mod:`~femfib.io.output`), and the loop wrapped with checks, saving, signals and progress
+(:mod:`~femfib.io.run`).
+
+May import: everything below it (scene, geometry, fibers, network, coupling, model, stepping,
+:mod:`femfib.validate`); never :mod:`femfib.tools` or the command line.
+"""

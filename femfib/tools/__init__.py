@@ -1,0 +1,9 @@
+"""Tools built on runs: sweeps, fits, FEM-vs-FD comparison, pictures, measured mobilities, analysis.
+
+Holds: :mod:`~femfib.tools.sweep` (dask), :mod:`~femfib.tools.fit` and its report
+(:mod:`~femfib.tools.fit_report`), :mod:`~femfib.tools.compare`, :mod:`~femfib.tools.plots` (the
+only module of femfib that imports matplotlib), :mod:`~femfib.tools.mobility` and
+:mod:`~femfib.tools.analysis`.
+
+May import: everything but the command line.
+"""
