@@ -24,5 +24,19 @@ from femfib.model import build_model, load_scene
 from femfib.scene import SceneError, builtin_scenes, scene_to_dict
 from femfib.stepping.stepper import SimulationError, State, UnresolvedCutWarning, steps
 
-__all__ = ["load_scene", "simulate", "restart", "steps", "build_model", "Run", "SceneError", "SimulationError",
-           "State", "scene_to_dict", "default_scene", "builtin_scenes", "UnresolvedCutWarning", "__version__"]
+__all__ = [
+    "load_scene",
+    "simulate",
+    "restart",
+    "steps",
+    "build_model",
+    "Run",
+    "SceneError",
+    "SimulationError",
+    "State",
+    "scene_to_dict",
+    "default_scene",
+    "builtin_scenes",
+    "UnresolvedCutWarning",
+    "__version__",
+]

@@ -31,12 +31,20 @@ def _cmd_run(args) -> int:
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / stem
-    print(f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
-          f"physics: {', '.join(k for k, v in scene.physics.items() if v)})", flush=True)
+    print(
+        f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
+        f"physics: {', '.join(k for k, v in scene.physics.items() if v)})",
+        flush=True,
+    )
     try:
-        run = simulate(scene, out=out, progress=None if not args.quiet else False, overwrite=args.overwrite,
-                       log=lambda line: print(line, file=sys.stderr, flush=True),
-                       checkpoint_seconds=args.checkpoint_every)
+        run = simulate(
+            scene,
+            out=out,
+            progress=None if not args.quiet else False,
+            overwrite=args.overwrite,
+            log=lambda line: print(line, file=sys.stderr, flush=True),
+            checkpoint_seconds=args.checkpoint_every,
+        )
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
         print(f"femfib: everything saved up to the last good state is in {out.resolve()}", file=sys.stderr)
@@ -46,8 +54,10 @@ def _cmd_run(args) -> int:
         return 130
     s = run.series
     last = {k: float(v[-1]) for k, v in s.items()}
-    print(f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
-          + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:")))
+    print(
+        f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
+        + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:"))
+    )
     if not args.no_plot:
         try:
             from femfib.tools.plots import overview
@@ -110,8 +120,14 @@ def _cmd_mask(args) -> int:
     from femfib.scene.data import Domain
     from femfib.tools.plots import mask_preview
 
-    dom = Domain(shape="mask", file=str(Path(args.image).resolve()), pixel_size=args.pixel_size,
-                 origin=tuple(args.origin), threshold=args.threshold, invert=args.invert)
+    dom = Domain(
+        shape="mask",
+        file=str(Path(args.image).resolve()),
+        pixel_size=args.pixel_size,
+        origin=tuple(args.origin),
+        threshold=args.threshold,
+        invert=args.invert,
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         t = trace_mask(dom)
@@ -126,14 +142,24 @@ def _cmd_mask(args) -> int:
 
     area = signed_area(pts)
     spacing = args.mesh_size if args.mesh_size is not None else 4 * s
-    mask_preview(img, t.outline, pts, out, (x0, x0 + s * W, y0, y0 + s * H),
-                 title=f"{Path(args.image).name}: {W}×{H} px, pixel {s:g}; outline area {area:.4g}")
-    print(f"femfib: traced {Path(args.image).name}: {t.n_regions} region(s), {t.n_holes} hole(s) in the cell, "
-          f"{'touches' if t.touches_border else 'clear of'} the border; outline area {area:.6g}, "
-          f"{len(pts)} points at spacing {spacing:g}")
-    print("femfib: as a scene's domain:\n"
-          f"[domain]\nshape = \"mask\"\nfile = \"{args.image}\"\npixel_size = {s!r}\norigin = [{x0!r}, {y0!r}]\n"
-          f"threshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}")
+    mask_preview(
+        img,
+        t.outline,
+        pts,
+        out,
+        (x0, x0 + s * W, y0, y0 + s * H),
+        title=f"{Path(args.image).name}: {W}×{H} px, pixel {s:g}; outline area {area:.4g}",
+    )
+    print(
+        f"femfib: traced {Path(args.image).name}: {t.n_regions} region(s), {t.n_holes} hole(s) in the cell, "
+        f"{'touches' if t.touches_border else 'clear of'} the border; outline area {area:.6g}, "
+        f"{len(pts)} points at spacing {spacing:g}"
+    )
+    print(
+        "femfib: as a scene's domain:\n"
+        f'[domain]\nshape = "mask"\nfile = "{args.image}"\npixel_size = {s!r}\norigin = [{x0!r}, {y0!r}]\n'
+        f"threshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}"
+    )
     print(f"femfib: wrote {out.resolve()}")
     return 0
 
@@ -172,11 +198,18 @@ def _cmd_sweep(args) -> int:
     if args.workers is not None and args.scheduler:
         print("femfib: give --workers or --scheduler, not both", file=sys.stderr)
         return 2
-    rows = run_sweep(args.sweep, args.out, workers=args.workers or 2, scheduler=args.scheduler,
-                     progress=None if not args.quiet else False)
+    rows = run_sweep(
+        args.sweep,
+        args.out,
+        workers=args.workers or 2,
+        scheduler=args.scheduler,
+        progress=None if not args.quiet else False,
+    )
     failed = [r for r in rows if r["status"] not in ("completed", "steady")]
-    print(f"femfib: {len(rows)} points, {len(rows) - len(failed)} finished, {len(failed)} failed; "
-          f"summary in {(Path(args.out) / 'summary.csv').resolve()}")
+    print(
+        f"femfib: {len(rows)} points, {len(rows) - len(failed)} finished, {len(failed)} failed; "
+        f"summary in {(Path(args.out) / 'summary.csv').resolve()}"
+    )
     for r in failed:
         print(f"femfib: {r['point']} {r['status']}: {r.get('error', '')}", file=sys.stderr)
     return 0 if not failed else 4
@@ -188,8 +221,13 @@ def _cmd_movie(args) -> int:
     folder = Path(args.folder)
     if not (folder / "series.csv").exists():
         raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
-    out = movie(folder, Path(args.out) if args.out else None, gif=args.gif, fps=args.fps,
-                log=lambda line: print(line, file=sys.stderr))
+    out = movie(
+        folder,
+        Path(args.out) if args.out else None,
+        gif=args.gif,
+        fps=args.fps,
+        log=lambda line: print(line, file=sys.stderr),
+    )
     print(f"femfib: wrote {out.resolve()}")
     return 0
 
@@ -200,8 +238,13 @@ def _cmd_compare(args) -> int:
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / f"{stem}-compare"
     print(f"femfib: running '{scene.name}' with FEM and with FD", flush=True)
-    rows, png = compare(scene, out, progress=None if not args.quiet else False, overwrite=args.overwrite,
-                        log=lambda line: print(line, file=sys.stderr))
+    rows, png = compare(
+        scene,
+        out,
+        progress=None if not args.quiet else False,
+        overwrite=args.overwrite,
+        log=lambda line: print(line, file=sys.stderr),
+    )
     print(table_text(rows))
     print(f"femfib: figure {png.resolve()}; table {(out / 'differences.csv').resolve()}")
     return 0
@@ -212,8 +255,12 @@ def _cmd_restart(args) -> int:
 
     folder = Path(args.folder)
     try:
-        run = restart(folder, progress=None if not args.quiet else False,
-                      log=lambda line: print(line, file=sys.stderr, flush=True), checkpoint_seconds=args.checkpoint_every)
+        run = restart(
+            folder,
+            progress=None if not args.quiet else False,
+            log=lambda line: print(line, file=sys.stderr, flush=True),
+            checkpoint_seconds=args.checkpoint_every,
+        )
     except NothingToDo as e:
         print(f"femfib: {e}")
         return 0
@@ -224,51 +271,58 @@ def _cmd_restart(args) -> int:
         print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {folder}", file=sys.stderr)
         return 130
     last = {k: float(v[-1]) for k, v in run.series.items()}
-    print(f"femfib: {run.status} at t = {last['time']:g}; wall time {run.wall_time:.1f} s in all; "
-          f"output in {folder.resolve()}")
+    print(
+        f"femfib: {run.status} at t = {last['time']:g}; wall time {run.wall_time:.1f} s in all; "
+        f"output in {folder.resolve()}"
+    )
     return 0
 
 
 _EPILOG = {
     "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
-               "  femfib restart long                 # ... continues from long/checkpoint.pkl\n\n"
-               "The series and frames saved after the checkpoint are recomputed: the folder ends as an\n"
-               "uninterrupted run's would.",
+    "  femfib restart long                 # ... continues from long/checkpoint.pkl\n\n"
+    "The series and frames saved after the checkpoint are recomputed: the folder ends as an\n"
+    "uninterrupted run's would.",
     "run": "examples:\n  femfib run                                  # the built-in default scene\n"
-           "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
-           "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
-           "holding another scene's run needs --overwrite. Ctrl-C (or SIGTERM) saves a checkpoint:\n"
-           "continue with `femfib restart DIR`.",
+    "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
+    "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
+    "holding another scene's run needs --overwrite. Ctrl-C (or SIGTERM) saves a checkpoint:\n"
+    "continue with `femfib restart DIR`.",
     "check": "example:\n  femfib check my_scene.toml > resolved.toml   # every default filled in",
     "scenes": "example:\n  femfib scenes && femfib run default",
     "plot": "examples:\n  femfib plot femfib-output/default                 # overview.png (as before)\n"
-            "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
-            "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
-            "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
-            "  femfib plot femfib-output/default --kind all",
+    "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
+    "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
+    "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
+    "  femfib plot femfib-output/default --kind all",
     "movie": "examples:\n  femfib movie femfib-output/default          # movie.mp4 (imageio-ffmpeg)\n"
-             "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
-             "A GIF is written instead when no MP4 encoder works.",
-    "compare": "example:\n  femfib compare my_scene.toml --out cmp    # cmp/fem, cmp/fd, cmp/compare.png, cmp/differences.csv\n\n"
-               "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
-               "solver.mesh_size and solver.order, the FD run solver.grid.",
+    "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
+    "A GIF is written instead when no MP4 encoder works.",
+    "compare": "example:\n"
+    "  femfib compare my_scene.toml --out cmp    # cmp/fem, cmp/fd, cmp/compare.png, cmp/differences.csv\n\n"
+    "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
+    "solver.mesh_size and solver.order, the FD run solver.grid.",
     "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
-                "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
+    "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
     "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
-             "  femfib sweep my_sweep.toml --out sweep-out --scheduler tcp://10.0.0.5:8786\n\n"
-             "Each point runs in DIR/point_NNNN; DIR/summary.csv has one row per point. A rerun skips\n"
-             "the points already finished.",
+    "  femfib sweep my_sweep.toml --out sweep-out --scheduler tcp://10.0.0.5:8786\n\n"
+    "Each point runs in DIR/point_NNNN; DIR/summary.csv has one row per point. A rerun skips\n"
+    "the points already finished.",
 }
 
 
 # ----------------------------------------------------------------------------- fit
 
-_FIT_EPILOG = ("example:\n  femfib fit studies/ablation_inference/passive_recoil.toml studies/ablation_inference/passive_recoil.csv --fit KE,Fs --out fit-out\n"
-               "  femfib fit cell.toml recoil.csv --fit fiber.left.KE,xi --bounds KE=0.01:10 --scheduler tcp://host:8786\n\n"
-               "DATA.csv: a 'time' column (from the first cut unless --absolute-time) and columns named like\n"
-               "series.csv's (length:<piece>) or node positions x:<fiber>:<node>, y:<fiber>:<node> (negative\n"
-               "nodes count from the end: x:left.0:-1 is a cut end); optional sigma:<column>. The scene's values\n"
-               "of the fitted keys are the starting values. Writes DIR/fit.toml, fit.csv, fit.png.")
+_FIT_EPILOG = (
+    "example:\n"
+    "  femfib fit studies/ablation_inference/passive_recoil.toml studies/ablation_inference/passive_recoil.csv \\\n"
+    "      --fit KE,Fs --out fit-out\n"
+    "  femfib fit cell.toml recoil.csv --fit fiber.left.KE,xi --bounds KE=0.01:10 --scheduler tcp://host:8786\n\n"
+    "DATA.csv: a 'time' column (from the first cut unless --absolute-time) and columns named like\n"
+    "series.csv's (length:<piece>) or node positions x:<fiber>:<node>, y:<fiber>:<node> (negative\n"
+    "nodes count from the end: x:left.0:-1 is a cut end); optional sigma:<column>. The scene's values\n"
+    "of the fitted keys are the starting values. Writes DIR/fit.toml, fit.csv, fit.png."
+)
 
 
 def _cmd_fit(args) -> int:
@@ -281,10 +335,20 @@ def _cmd_fit(args) -> int:
     where = f"{args.data}: "
     try:
         scene, _ = _resolve_scene(args.scene)
-        result = fit(scene, args.data, args.fit, bounds=parse_bounds(args.bounds), absolute_time=args.absolute_time,
-                     workers=args.workers or 2, scheduler=args.scheduler, progress=None if not args.quiet else False,
-                     rel_step=args.step, max_runs=args.max_runs, profile=args.profile,
-                     log=lambda line: print(line, file=sys.stderr, flush=True))
+        result = fit(
+            scene,
+            args.data,
+            args.fit,
+            bounds=parse_bounds(args.bounds),
+            absolute_time=args.absolute_time,
+            workers=args.workers or 2,
+            scheduler=args.scheduler,
+            progress=None if not args.quiet else False,
+            rel_step=args.step,
+            max_runs=args.max_runs,
+            profile=args.profile,
+            log=lambda line: print(line, file=sys.stderr, flush=True),
+        )
     except FitError as e:
         msg = str(e)
         print(f"femfib fit: {msg if msg.startswith(args.data) else where + msg}", file=sys.stderr)
@@ -296,15 +360,27 @@ def _cmd_fit(args) -> int:
 
 
 def _add_fit_parser(sub) -> None:
-    f = sub.add_parser("fit", help="fit scene parameters to measured recoil data (network-corrected)",
-                       epilog=_FIT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    f = sub.add_parser(
+        "fit",
+        help="fit scene parameters to measured recoil data (network-corrected)",
+        epilog=_FIT_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     f.add_argument("scene", help="scene TOML file (everything known, the ablation, starting values)")
     f.add_argument("data", help="DATA.csv: time, length:<piece> or x:/y:<fiber>:<node>, optional sigma:<column>")
-    f.add_argument("--fit", required=True, metavar="NAMES",
-                   help="comma-separated keys to fit: short names (KE, xi, Fs) or paths (fiber.left.KE, network.mu)")
+    f.add_argument(
+        "--fit",
+        required=True,
+        metavar="NAMES",
+        help="comma-separated keys to fit: short names (KE, xi, Fs) or paths (fiber.left.KE, network.mu)",
+    )
     f.add_argument("--out", required=True, help="output folder (fit.toml, fit.csv, fit.png)")
-    f.add_argument("--bounds", action="append", metavar="NAME=LO:HI",
-                   help="bounds of a fitted parameter, e.g. KE=0.01:10 (repeat or comma-separate)")
+    f.add_argument(
+        "--bounds",
+        action="append",
+        metavar="NAME=LO:HI",
+        help="bounds of a fitted parameter, e.g. KE=0.01:10 (repeat or comma-separate)",
+    )
     f.add_argument("--absolute-time", action="store_true", help="data times are the run's times, not from the cut")
     f.add_argument("--profile", action="store_true", help="also profile-likelihood 95 %% intervals (more runs)")
     f.add_argument("--workers", type=int, help="local worker processes (default 2)")
@@ -324,56 +400,94 @@ def main(argv=None) -> int:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
-    r.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
-                   help="wall time between checkpoints (default 30)")
+    r.add_argument(
+        "--checkpoint-every",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="wall time between checkpoints (default 30)",
+    )
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scene and print it with every default filled in")
     c.add_argument("scene")
     c.set_defaults(func=_cmd_check)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)
-    p = sub.add_parser("plot", help="draw overview.png (or another figure kind) of an output folder",
-                       epilog=_EPILOG["plot"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "plot",
+        help="draw overview.png (or another figure kind) of an output folder",
+        epilog=_EPILOG["plot"],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("folder")
-    p.add_argument("--kind", choices=("overview", "myosin", "lengths", "line", "all"), default="overview",
-                   help="overview (default), myosin map, fiber lengths and curvature, velocity along a line, or all")
+    p.add_argument(
+        "--kind",
+        choices=("overview", "myosin", "lengths", "line", "all"),
+        default="overview",
+        help="overview (default), myosin map, fiber lengths and curvature, velocity along a line, or all",
+    )
     p.add_argument("--frame", type=int, default=-1, help="saved frame to draw (default: the last)")
-    p.add_argument("--line", type=float, nargs=4, metavar=("X0", "Y0", "X1", "Y1"),
-                   help="the segment for --kind line (default: the horizontal mid-line)")
+    p.add_argument(
+        "--line",
+        type=float,
+        nargs=4,
+        metavar=("X0", "Y0", "X1", "Y1"),
+        help="the segment for --kind line (default: the horizontal mid-line)",
+    )
     p.set_defaults(func=_cmd_plot)
     mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")
     mk.add_argument("image", help="PNG or TIFF mask (grey or colour, 8 or 16 bit)")
     mk.add_argument("--pixel-size", type=float, default=1.0, help="side of a pixel in scene units (default 1)")
-    mk.add_argument("--origin", type=float, nargs=2, default=(0.0, 0.0), metavar=("X0", "Y0"),
-                    help="scene coordinates of the image's lower-left corner (default 0 0)")
+    mk.add_argument(
+        "--origin",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("X0", "Y0"),
+        help="scene coordinates of the image's lower-left corner (default 0 0)",
+    )
     mk.add_argument("--threshold", type=float, default=0.5, help="foreground: value > threshold (default 0.5)")
     mk.add_argument("--invert", action="store_true", help="foreground: value < threshold")
-    mk.add_argument("--mesh-size", type=float, default=None,
-                    help="spacing of the meshed outline's points (default: 4 pixels)")
+    mk.add_argument(
+        "--mesh-size", type=float, default=None, help="spacing of the meshed outline's points (default: 4 pixels)"
+    )
     mk.add_argument("--out", help="preview PNG (default: IMAGE.outline.png)")
     mk.set_defaults(func=_cmd_mask)
     raw = argparse.RawDescriptionHelpFormatter
-    v = sub.add_parser("validate", help="check a scene: errors and warnings, one line each (exit 2 on error)",
-                       epilog=_EPILOG["validate"], formatter_class=raw)
+    v = sub.add_parser(
+        "validate",
+        help="check a scene: errors and warnings, one line each (exit 2 on error)",
+        epilog=_EPILOG["validate"],
+        formatter_class=raw,
+    )
     v.add_argument("scene", help="scene TOML file or built-in scene name")
     v.set_defaults(func=_cmd_validate)
-    w = sub.add_parser("sweep", help="run every point of a sweep file on dask; DIR/summary.csv",
-                       epilog=_EPILOG["sweep"], formatter_class=raw)
+    w = sub.add_parser(
+        "sweep",
+        help="run every point of a sweep file on dask; DIR/summary.csv",
+        epilog=_EPILOG["sweep"],
+        formatter_class=raw,
+    )
     w.add_argument("sweep", help="sweep TOML file (base, combine, [[vary]] key/values)")
     w.add_argument("--out", required=True, help="output folder (one subfolder per point)")
     w.add_argument("--workers", type=int, help="local worker processes (default 2)")
     w.add_argument("--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=_cmd_sweep)
-    mv = sub.add_parser("movie", help="every saved frame as movie.mp4 (or .gif)", epilog=_EPILOG["movie"],
-                        formatter_class=raw)
+    mv = sub.add_parser(
+        "movie", help="every saved frame as movie.mp4 (or .gif)", epilog=_EPILOG["movie"], formatter_class=raw
+    )
     mv.add_argument("folder")
     mv.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
     mv.add_argument("--fps", type=int, default=10, help="frames per second (default 10)")
     mv.add_argument("--out", help="movie file (default: FOLDER/movie.mp4 or movie.gif)")
     mv.set_defaults(func=_cmd_movie)
-    cp = sub.add_parser("compare", help="run a scene with FEM and with FD; a figure and a table of differences",
-                        epilog=_EPILOG["compare"], formatter_class=raw)
+    cp = sub.add_parser(
+        "compare",
+        help="run a scene with FEM and with FD; a figure and a table of differences",
+        epilog=_EPILOG["compare"],
+        formatter_class=raw,
+    )
     cp.add_argument("scene", help="scene TOML file or built-in scene name")
     cp.add_argument("--out", help="output folder (default: femfib-output/<scene>-compare)")
     cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
@@ -382,8 +496,13 @@ def main(argv=None) -> int:
     rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
-    rs.add_argument("--checkpoint-every", type=float, default=30.0, metavar="SECONDS",
-                    help="wall time between checkpoints (default 30)")
+    rs.add_argument(
+        "--checkpoint-every",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="wall time between checkpoints (default 30)",
+    )
     rs.set_defaults(func=_cmd_restart)
     _add_fit_parser(sub)
     for name, parser in sub.choices.items():  # every command's --help ends with an example

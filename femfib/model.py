@@ -76,13 +76,17 @@ def mesh_for_scene_3d(scene: Scene):
 
     d, solver = scene.domain, scene.solver
     if solver.mesh_file:
-        raise SceneError("scene key 'solver.mesh_file': reading a 3D mesh file is not supported yet; "
-                         "give the domain's shape and mesh_size")
+        raise SceneError(
+            "scene key 'solver.mesh_file': reading a 3D mesh file is not supported yet; "
+            "give the domain's shape and mesh_size"
+        )
     hr = solver.fiber_mesh_size
     kw: dict[str, Any] = {}
     if scene.fibers and hr is not None and hr < solver.mesh_size:
-        kw = dict(refine_near=[np.asarray(f.points + ((f.points[0],) if f.closed else ()), float)
-                               for f in scene.fibers], refine_size=hr)
+        kw = dict(
+            refine_near=[np.asarray(f.points + ((f.points[0],) if f.closed else ()), float) for f in scene.fibers],
+            refine_size=hr,
+        )
     h = solver.mesh_size
     if d.shape == "box":
         mesh = meshes3d.box(d.origin, d.size, h, **kw)
@@ -99,8 +103,10 @@ def mesh_for_scene_3d(scene: Scene):
             try:
                 locate(pts)
             except OutsideDomainError as e:
-                raise SceneError(f"scene key 'fiber[{i}].points': point {e.index} {tuple(pts[e.index])} of "
-                                 f"fiber '{f.name}' lies outside the {d.shape} domain") from None
+                raise SceneError(
+                    f"scene key 'fiber[{i}].points': point {e.index} {tuple(pts[e.index])} of "
+                    f"fiber '{f.name}' lies outside the {d.shape} domain"
+                ) from None
     return mesh
 
 
@@ -110,11 +116,18 @@ def _build_model_3d(scene: Scene) -> Model:
     from femfib.scene.checks import SceneError
 
     if scene.solver.myosin_order != 0:
-        raise SceneError("scene key 'solver.myosin_order': 3D bound myosin is P0 (myosin_order = 0), "
-                         f"got {scene.solver.myosin_order}")
+        raise SceneError(
+            "scene key 'solver.myosin_order': 3D bound myosin is P0 (myosin_order = 0), "
+            f"got {scene.solver.myosin_order}"
+        )
     cell_mesh = mesh_for_scene_3d(scene)
     mesh = cell_mesh.to_skfem()
-    network = FEMNetwork3D(mesh, scene.network, order=scene.solver.order,
-                           basal_friction=scene.network.basal_friction, basal_contact=scene.network.basal_contact)
+    network = FEMNetwork3D(
+        mesh,
+        scene.network,
+        order=scene.solver.order,
+        basal_friction=scene.network.basal_friction,
+        basal_contact=scene.network.basal_contact,
+    )
     transport = FEMMyosin3D(mesh, scene.myosin, network) if scene.myosin is not None else None
     return Model(kind="fem", network=network, transport=transport, grid=mesh, mesh=cell_mesh, dimension=3)

@@ -61,7 +61,12 @@ def _domain_area_and_box(scene: Scene):
         return math.pi * r * r, (d.center[0] - r, d.center[1] - r, d.center[0] + r, d.center[1] + r)
     if d.shape == "ellipse":
         a = max(d.semi_axes)
-        return math.pi * d.semi_axes[0] * d.semi_axes[1], (d.center[0] - a, d.center[1] - a, d.center[0] + a, d.center[1] + a)
+        return math.pi * d.semi_axes[0] * d.semi_axes[1], (
+            d.center[0] - a,
+            d.center[1] - a,
+            d.center[0] + a,
+            d.center[1] + a,
+        )
     pts = _polygon(scene)
     if pts is None:
         return None, None
@@ -84,7 +89,7 @@ def _contains(scene: Scene, X: np.ndarray) -> np.ndarray | None:
     if d.shape == "rectangle":
         (x0, y0), (w, h) = d.origin, d.size
         tol = 1e-12 * max(w, h)
-        return ((X[:, 0] >= x0 - tol) & (X[:, 0] <= x0 + w + tol) & (X[:, 1] >= y0 - tol) & (X[:, 1] <= y0 + h + tol))
+        return (X[:, 0] >= x0 - tol) & (X[:, 0] <= x0 + w + tol) & (X[:, 1] >= y0 - tol) & (X[:, 1] <= y0 + h + tol)
     if d.shape == "disk":
         return np.hypot(X[:, 0] - d.center[0], X[:, 1] - d.center[1]) <= d.radius * (1 + 1e-12)
     if d.shape == "ellipse":
@@ -93,7 +98,6 @@ def _contains(scene: Scene, X: np.ndarray) -> np.ndarray | None:
         xr, yr = c * dx + s * dy, -s * dx + c * dy
         return (xr / d.semi_axes[0]) ** 2 + (yr / d.semi_axes[1]) ** 2 <= 1 + 1e-12
     if d.shape == "polygon":  # an outline is a smooth curve through its points: the mesh checks it
-
         pts = _polygon(scene)
         n = len(pts)
         return inside_polygon(X, pts, np.column_stack([np.arange(n), (np.arange(n) + 1) % n]))
@@ -111,26 +115,45 @@ def _fiber_checks(scene: Scene, scale: float, out: list[Finding]):
             out.append(Finding("error", f"fiber[{i}].points", f"fiber '{f.name}' has zero length"))
             continue
         if f.n_points > 10**7:
-            out.append(Finding("error", f"fiber[{i}].n_points", f"{f.n_points:.3g} nodes: more than a fiber can hold "
-                                                                "in memory (at most 10⁷)"))
+            out.append(
+                Finding(
+                    "error",
+                    f"fiber[{i}].n_points",
+                    f"{f.n_points:.3g} nodes: more than a fiber can hold in memory (at most 10⁷)",
+                )
+            )
             continue
         X = resample_polyline(P, f.n_points, closed=f.closed)
         spacing = np.linalg.norm(np.diff(X, axis=0), axis=1)
         if spacing.min() <= 1e-10 * scale:
-            out.append(Finding("error", f"fiber[{i}].n_points",
-                               f"fiber '{f.name}': {f.n_points} nodes on a length of {L:.3g} are {spacing.min():.3g} "
-                               "apart, closer than round-off allows"))
+            out.append(
+                Finding(
+                    "error",
+                    f"fiber[{i}].n_points",
+                    f"fiber '{f.name}': {f.n_points} nodes on a length of {L:.3g} are {spacing.min():.3g} "
+                    "apart, closer than round-off allows",
+                )
+            )
             continue
         if f.rest_length is not None and f.rest_length < 1e-10 * scale:
-            out.append(Finding("error", f"fiber[{i}].rest_length", f"{f.rest_length:g} is below round-off of the domain size"))
+            out.append(
+                Finding("error", f"fiber[{i}].rest_length", f"{f.rest_length:g} is below round-off of the domain size")
+            )
         inside = _contains(scene, X)
         if inside is not None and not np.all(inside):
             k = int(np.argmin(inside))
-            out.append(Finding("error", f"fiber[{i}].points",
-                               f"fiber '{f.name}' leaves the {scene.domain.shape} domain (node {k} at "
-                               f"({X[k, 0]:.4g}, {X[k, 1]:.4g}), {int((~inside).sum())} of {f.n_points} nodes outside)"))
+            out.append(
+                Finding(
+                    "error",
+                    f"fiber[{i}].points",
+                    f"fiber '{f.name}' leaves the {scene.domain.shape} domain (node {k} at "
+                    f"({X[k, 0]:.4g}, {X[k, 1]:.4g}), {int((~inside).sum())} of {f.n_points} nodes outside)",
+                )
+            )
         if f.n_points > 10**6:
-            out.append(Finding("warning", f"fiber[{i}].n_points", f"{f.n_points} nodes: each step solves with them all"))
+            out.append(
+                Finding("warning", f"fiber[{i}].n_points", f"{f.n_points} nodes: each step solves with them all")
+            )
 
 
 def memory_estimate(scene: Scene) -> tuple[int, int, str]:
@@ -154,8 +177,10 @@ def memory_estimate(scene: Scene) -> tuple[int, int, str]:
         verts = 1.155 * (area / hmin) / hmin
         if scene.fibers and s.fiber_mesh_size is not None and s.fiber_mesh_size < s.mesh_size:
             # refined band of width 8 fiber_mesh_size around each fiber
-            band = sum(8 * s.fiber_mesh_size * sum(np.linalg.norm(np.diff(np.asarray(f.points, float), axis=0), axis=1))
-                       for f in scene.fibers)
+            band = sum(
+                8 * s.fiber_mesh_size * sum(np.linalg.norm(np.diff(np.asarray(f.points, float), axis=0), axis=1))
+                for f in scene.fibers
+            )
             verts += 1.155 * (min(band, area) / s.fiber_mesh_size) / s.fiber_mesh_size
         dofs = (8 if s.order == 2 else 2) * verts
         what = f"FEM mesh of ≈ {verts:.3g} vertices (P{s.order})"
@@ -172,20 +197,38 @@ def _time_checks(scene: Scene, dofs: int, out: list[Finding]):
         out.append(Finding("warning", "time.end", "0: only the initial state is computed"))
         return
     if t.dt > t.end:
-        out.append(Finding("error", "time.dt", f"{t.dt:g} is larger than time.end = {t.end:g}: the run would take no step"))
+        out.append(
+            Finding("error", "time.dt", f"{t.dt:g} is larger than time.end = {t.end:g}: the run would take no step")
+        )
         return
     n = t.end / t.dt
     if n > MAX_STEPS:
         per = max(dofs, 1000) * _SECONDS_PER_DOF + 1e-4 * sum(f.n_points for f in scene.fibers) / 60
         wall = n * per
-        out.append(Finding("warning", "time.end", f"{n:.3g} steps (end / dt = {t.end:g} / {t.dt:g}), estimated wall time "
-                                                  f"{_duration(wall)} at about {per * 1e3:.2g} ms a step"))
+        out.append(
+            Finding(
+                "warning",
+                "time.end",
+                f"{n:.3g} steps (end / dt = {t.end:g} / {t.dt:g}), estimated wall time "
+                f"{_duration(wall)} at about {per * 1e3:.2g} ms a step",
+            )
+        )
     if getattr(t, "adaptive", None) is None and abs(n - round(n)) > 1e-6 * max(n, 1) and n < 1e15:
-        out.append(Finding("warning", "time.end", f"{t.end:g} is not a whole number of steps of {t.dt:g}: the run "
-                                                  f"ends at {round(n) * t.dt:g}"))
+        out.append(
+            Finding(
+                "warning",
+                "time.end",
+                f"{t.end:g} is not a whole number of steps of {t.dt:g}: the run ends at {round(n) * t.dt:g}",
+            )
+        )
     if t.save_every is not None and t.save_every > t.end > 0:
-        out.append(Finding("warning", "time.save_every", f"{t.save_every:g} > time.end = {t.end:g}: only the first "
-                                                         "and last states are saved"))
+        out.append(
+            Finding(
+                "warning",
+                "time.save_every",
+                f"{t.save_every:g} > time.end = {t.end:g}: only the first and last states are saved",
+            )
+        )
     if t.save_every is not None and t.save_every < t.dt:
         out.append(Finding("warning", "time.save_every", f"{t.save_every:g} < time.dt = {t.dt:g}: every step is saved"))
 
@@ -213,11 +256,22 @@ def check_scene(scene: Scene) -> list[Finding]:
     have = machine_memory()
     key = "solver.grid" if scene.solver.method == "fd" else "solver.mesh_size"
     if need and have and need > have:
-        out.append(Finding("error", key, f"{what}: {dofs:.3g} velocity unknowns need an estimated {_gib(need)} of memory; "
-                                         f"this machine has {_gib(have)}"))
+        out.append(
+            Finding(
+                "error",
+                key,
+                f"{what}: {dofs:.3g} velocity unknowns need an estimated {_gib(need)} of memory; "
+                f"this machine has {_gib(have)}",
+            )
+        )
     elif need and have and need > 0.5 * have:
-        out.append(Finding("warning", key, f"{what}: an estimated {_gib(need)} of memory, more than half of this "
-                                           f"machine's {_gib(have)}"))
+        out.append(
+            Finding(
+                "warning",
+                key,
+                f"{what}: an estimated {_gib(need)} of memory, more than half of this machine's {_gib(have)}",
+            )
+        )
     if scene.network is not None:
         n = scene.network
         # the network operator is ζ u − div σ: with μ, λ and ζ h² of wildly different sizes the
@@ -226,11 +280,19 @@ def check_scene(scene: Scene) -> list[Finding]:
         # without enough drag the no-stress operator keeps its rigid motions: singular to round-off
         ratio = (n.mu + n.lam) / max(n.zeta * h * h, 1e-300)
         if ratio > 1e14:
-            out.append(Finding("error", "network.zeta", f"drag ζ h² = {n.zeta * h * h:.3g} is {ratio:.2g} times smaller than "
-                                                        f"μ + λ = {n.mu + n.lam:.3g} on this grid: the network operator is "
-                                                        "singular to round-off"))
+            out.append(
+                Finding(
+                    "error",
+                    "network.zeta",
+                    f"drag ζ h² = {n.zeta * h * h:.3g} is {ratio:.2g} times smaller than "
+                    f"μ + λ = {n.mu + n.lam:.3g} on this grid: the network operator is "
+                    "singular to round-off",
+                )
+            )
         if scale < 1e-8 or scale > 1e8:
-            out.append(Finding("warning", "domain", f"domain size {scale:g}: the model is nondimensional (size about 1)"))
+            out.append(
+                Finding("warning", "domain", f"domain size {scale:g}: the model is nondimensional (size about 1)")
+            )
     _time_checks(scene, dofs, out)
     return out
 
@@ -239,7 +301,7 @@ def _from_error(e: Exception) -> Finding:
     msg = str(e)
     prefix = "scene key '"
     if msg.startswith(prefix):
-        key, _, rest = msg[len(prefix):].partition("'")
+        key, _, rest = msg[len(prefix) :].partition("'")
         return Finding("error", key, rest.lstrip(": ").strip())
     return Finding("error", "", msg)
 

@@ -26,8 +26,9 @@ HERE = Path(__file__).resolve().parent
 H = 1.0 / 32
 
 
-def concave_cell_points(corners=((0.05, 0.05), (0.95, 0.05), (0.95, 0.95), (0.05, 0.95)),
-                        sagitta=0.08, segments=32) -> tuple[tuple[float, float], ...]:
+def concave_cell_points(
+    corners=((0.05, 0.05), (0.95, 0.05), (0.95, 0.95), (0.05, 0.95)), sagitta=0.08, segments=32
+) -> tuple[tuple[float, float], ...]:
     """A cell pinned at four adhesion corners, its edges inward-bowing circular arcs (sagitta
     `sagitta`), sampled as a polygon with `segments` straight pieces per arc (sharp corners kept;
     chord error under 1e-4 for the defaults)."""
@@ -51,23 +52,51 @@ def concave_cell_points(corners=((0.05, 0.05), (0.95, 0.05), (0.95, 0.95), (0.05
     return tuple(out)
 
 
-MOTILE_CELL = ((0.52, 0.14), (0.66, 0.19), (0.74, 0.30), (0.86, 0.27), (0.96, 0.36), (0.92, 0.52),
-               (0.80, 0.66), (0.62, 0.76), (0.44, 0.78), (0.26, 0.72), (0.12, 0.60), (0.04, 0.44),
-               (0.12, 0.32), (0.26, 0.33), (0.36, 0.20))
+MOTILE_CELL = (
+    (0.52, 0.14),
+    (0.66, 0.19),
+    (0.74, 0.30),
+    (0.86, 0.27),
+    (0.96, 0.36),
+    (0.92, 0.52),
+    (0.80, 0.66),
+    (0.62, 0.76),
+    (0.44, 0.78),
+    (0.26, 0.72),
+    (0.12, 0.60),
+    (0.04, 0.44),
+    (0.12, 0.32),
+    (0.26, 0.33),
+    (0.36, 0.20),
+)
 
 MESHES: dict[str, tuple[Domain, float, str]] = {
     "square": (Domain(shape="rectangle", origin=(0.0, 0.0), size=(1.0, 1.0)), H, "unit square"),
     "disk": (Domain(shape="disk", center=(0.5, 0.5), radius=0.5), H, "disk, r = 0.5"),
-    "ellipse": (Domain(shape="ellipse", center=(0.5, 0.5), semi_axes=(0.5, 0.3), angle=0.0), H,
-                "ellipse, semi-axes 0.5 x 0.3"),
-    "concave-cell": (Domain(shape="polygon", points=concave_cell_points()), H,
-                     "four adhesion corners joined by inward-bowing arcs (sagitta 0.08), as a polygon"),
-    "motile-cell": (Domain(shape="outline", points=MOTILE_CELL), H,
-                    "keratocyte-like fan: smooth periodic spline through 15 points"),
+    "ellipse": (
+        Domain(shape="ellipse", center=(0.5, 0.5), semi_axes=(0.5, 0.3), angle=0.0),
+        H,
+        "ellipse, semi-axes 0.5 x 0.3",
+    ),
+    "concave-cell": (
+        Domain(shape="polygon", points=concave_cell_points()),
+        H,
+        "four adhesion corners joined by inward-bowing arcs (sagitta 0.08), as a polygon",
+    ),
+    "motile-cell": (
+        Domain(shape="outline", points=MOTILE_CELL),
+        H,
+        "keratocyte-like fan: smooth periodic spline through 15 points",
+    ),
 }
 
-_KEYS = {"rectangle": ("origin", "size"), "disk": ("center", "radius"),
-         "ellipse": ("center", "semi_axes", "angle"), "polygon": ("points",), "outline": ("points",)}
+_KEYS = {
+    "rectangle": ("origin", "size"),
+    "disk": ("center", "radius"),
+    "ellipse": ("center", "semi_axes", "angle"),
+    "polygon": ("points",),
+    "outline": ("points",),
+}
 
 
 def domain_table(domain: Domain) -> dict:
@@ -87,8 +116,11 @@ def _toml_value(v) -> str:
 
 
 def domain_toml(name: str, domain: Domain, h: float, what: str) -> str:
-    lines = [f"# {name}: {what}", f"# committed mesh: meshes/{name}.msh, made with solver.mesh_size = {h!r}",
-             "[domain]"]
+    lines = [
+        f"# {name}: {what}",
+        f"# committed mesh: meshes/{name}.msh, made with solver.mesh_size = {h!r}",
+        "[domain]",
+    ]
     for k, v in domain_table(domain).items():
         if k == "points":
             lines.append("points = [")

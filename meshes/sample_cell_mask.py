@@ -1,6 +1,7 @@
 """Draw the sample microscopy mask: a fibroblast-like cell, as a segmentation tool would save it.
 
-    python meshes/sample_cell_mask.py            # write meshes/sample-cell-mask.png (and the copy in femfib/scene/builtin/)
+    python meshes/sample_cell_mask.py            # write meshes/sample-cell-mask.png (and its copy in
+                                                 # femfib/scene/builtin/)
     python meshes/sample_cell_mask.py --check    # verify the committed files match a fresh drawing
 
 The cell is a smooth closed curve r(θ) = R (1 + Σ a_k cos(kθ − φ_k)) around (0.5, 0.5), drawn on a

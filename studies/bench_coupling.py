@@ -50,23 +50,56 @@ OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
 
 
 def fig5_fiber(n=60, xi=0.018):
-    return {"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": n, "KE": 2.0, "xi": xi, "Fs": 0.5,
-            "v0": 15.0}
+    return {
+        "name": "f",
+        "points": [[0.125, 0.1], [0.875, 0.1]],
+        "n_points": n,
+        "KE": 2.0,
+        "xi": xi,
+        "Fs": 0.5,
+        "v0": 15.0,
+    }
 
 
 def four_fibers(n=64):
     a, b, e = 0.125, 0.875, 0.1
-    ends = {"bottom": [[a, e], [b, e]], "top": [[a, 1 - e], [b, 1 - e]], "left": [[e, a], [e, b]],
-            "right": [[1 - e, a], [1 - e, b]]}
-    return [{"name": k, "points": v, "n_points": n, "KE": 0.25, "KB": 0.001, "xi": 0.035, "Fs": 0.05, "v0": 15.0,
-             "adhesion": {"k": 100.0, "nodes": "ends"}} for k, v in ends.items()]
+    ends = {
+        "bottom": [[a, e], [b, e]],
+        "top": [[a, 1 - e], [b, 1 - e]],
+        "left": [[e, a], [e, b]],
+        "right": [[1 - e, a], [1 - e, b]],
+    }
+    return [
+        {
+            "name": k,
+            "points": v,
+            "n_points": n,
+            "KE": 0.25,
+            "KB": 0.001,
+            "xi": 0.035,
+            "Fs": 0.05,
+            "v0": 15.0,
+            "adhesion": {"k": 100.0, "nodes": "ends"},
+        }
+        for k, v in ends.items()
+    ]
 
 
 def scene(fibers, coupling, tol, dt=1e-3, end=0.5, grid=100, method="fd", myosin=False, fiber_mesh_size=None):
-    d = {"name": "bench", "network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers,
-         "time": {"dt": dt, "end": end, "save_every": None},
-         "solver": {"method": method, "grid": grid, "coupling": coupling, "tol": tol, "mesh_size": 0.05,
-                    "fiber_mesh_size": fiber_mesh_size or 1.0 / grid}}
+    d = {
+        "name": "bench",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": fibers,
+        "time": {"dt": dt, "end": end, "save_every": None},
+        "solver": {
+            "method": method,
+            "grid": grid,
+            "coupling": coupling,
+            "tol": tol,
+            "mesh_size": 0.05,
+            "fiber_mesh_size": fiber_mesh_size or 1.0 / grid,
+        },
+    }
     if myosin:
         spot = [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]
         d["myosin"] = {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178, "bound": spot, "free": spot}
@@ -106,26 +139,48 @@ def part1():
                 d["solver"]["implicit_solver"] = solver
                 r = timed_setup(d)
                 per_step = r.get("ms_per_step", np.nan) / 1e3
-                rows.append({"scene": label, "coupling": coupling if coupling == "fpi" else f"implicit/{solver}",
-                             "used": r.get("used", ""), "tol": tol, "setup_solves": r.get("setup_solves", np.nan),
-                             "setup_s": r.get("setup_s", np.nan), "ms_per_step": 1e3 * per_step,
-                             "solves_per_step": r.get("solves_per_step", np.nan),
-                             "step_over_one_solve": per_step / t_solve, "one_solve_ms": 1e3 * t_solve,
-                             "note": r.get("note", "")})
+                rows.append(
+                    {
+                        "scene": label,
+                        "coupling": coupling if coupling == "fpi" else f"implicit/{solver}",
+                        "used": r.get("used", ""),
+                        "tol": tol,
+                        "setup_solves": r.get("setup_solves", np.nan),
+                        "setup_s": r.get("setup_s", np.nan),
+                        "ms_per_step": 1e3 * per_step,
+                        "solves_per_step": r.get("solves_per_step", np.nan),
+                        "step_over_one_solve": per_step / t_solve,
+                        "one_solve_ms": 1e3 * t_solve,
+                        "note": r.get("note", ""),
+                    }
+                )
     return rows
 
 
 def part2():
     rows = []
-    for label, d in (("passive network + fiber", scene([fig5_fiber()], "implicit", 1e-5)),
-                     ("active network + fiber", scene([fig5_fiber()], "implicit", 1e-5, myosin=True)),
-                     ("isolated fiber", {"fiber": [{**fig5_fiber(), "drag": 0.01}],
-                                         "time": {"dt": 1e-3, "end": 0.5, "save_every": 0.5},
-                                         "solver": {"coupling": "implicit"}})):
+    for label, d in (
+        ("passive network + fiber", scene([fig5_fiber()], "implicit", 1e-5)),
+        ("active network + fiber", scene([fig5_fiber()], "implicit", 1e-5, myosin=True)),
+        (
+            "isolated fiber",
+            {
+                "fiber": [{**fig5_fiber(), "drag": 0.01}],
+                "time": {"dt": 1e-3, "end": 0.5, "save_every": 0.5},
+                "solver": {"coupling": "implicit"},
+            },
+        ),
+    ):
         s = femfib.load_scene(d)
         per_step, solves, err, _ = timed(d)
-        rows.append({"scene": label, "ms_per_step": 1e3 * per_step, "solves_per_step": solves,
-                     "physics": ", ".join(k for k, v in s.physics.items() if v)})
+        rows.append(
+            {
+                "scene": label,
+                "ms_per_step": 1e3 * per_step,
+                "solves_per_step": solves,
+                "physics": ", ".join(k for k, v in s.physics.items() if v),
+            }
+        )
     return rows
 
 
@@ -141,24 +196,55 @@ def _length_at_end(d):
 def part3(fd_radius_ratio=1.05, fem_radius_ratio=None):
     ref_d = scene([fig5_fiber()], "implicit", 1e-10, dt=2.5e-4, end=1.0, grid=200)
     L_ref, w_ref, _ = _length_at_end(ref_d)
-    rows = [{"method": "fd", "resolution": 200, "coupling": "implicit", "dt": 2.5e-4, "L": L_ref, "error": 0.0,
-             "wall_s": w_ref, "note": "reference"}]
+    rows = [
+        {
+            "method": "fd",
+            "resolution": 200,
+            "coupling": "implicit",
+            "dt": 2.5e-4,
+            "L": L_ref,
+            "error": 0.0,
+            "wall_s": w_ref,
+            "note": "reference",
+        }
+    ]
     for grid in (50, 100, 200):
         for coupling in ("fpi", "implicit"):
             for dt in (1e-3, 4e-3):
                 if grid == 200 and dt < 2e-3 and coupling == "implicit":
                     continue
                 L, w, note = _length_at_end(scene([fig5_fiber()], coupling, 1e-5, dt=dt, end=1.0, grid=grid))
-                rows.append({"method": "fd", "resolution": grid, "coupling": coupling, "dt": dt, "L": L,
-                             "error": abs(L - L_ref) / L_ref, "wall_s": w, "note": note})
+                rows.append(
+                    {
+                        "method": "fd",
+                        "resolution": grid,
+                        "coupling": coupling,
+                        "dt": dt,
+                        "L": L,
+                        "error": abs(L - L_ref) / L_ref,
+                        "wall_s": w,
+                        "note": note,
+                    }
+                )
     if fem_radius_ratio:
         for grid in (50, 100):
             size = min(fd_radius_ratio / grid / fem_radius_ratio, 0.05)  # the far-field size caps it
             for dt in (1e-3, 4e-3):
-                L, w, note = _length_at_end(scene([fig5_fiber()], "implicit", 1e-5, dt=dt, end=1.0, method="fem",
-                                                  fiber_mesh_size=size))
-                rows.append({"method": "fem-p2", "resolution": f"fiber h {size:.4f}", "coupling": "implicit",
-                             "dt": dt, "L": L, "error": abs(L - L_ref) / L_ref, "wall_s": w, "note": note})
+                L, w, note = _length_at_end(
+                    scene([fig5_fiber()], "implicit", 1e-5, dt=dt, end=1.0, method="fem", fiber_mesh_size=size)
+                )
+                rows.append(
+                    {
+                        "method": "fem-p2",
+                        "resolution": f"fiber h {size:.4f}",
+                        "coupling": "implicit",
+                        "dt": dt,
+                        "L": L,
+                        "error": abs(L - L_ref) / L_ref,
+                        "wall_s": w,
+                        "note": note,
+                    }
+                )
     return rows
 
 
@@ -166,8 +252,12 @@ def eight_fibers(n=64):
     """The four peripheral fibers and four more 0.2 further in."""
     out = four_fibers(n)
     a, b, e = 0.25, 0.75, 0.3
-    ends = {"bottom2": [[a, e], [b, e]], "top2": [[a, 1 - e], [b, 1 - e]], "left2": [[e, a], [e, b]],
-            "right2": [[1 - e, a], [1 - e, b]]}
+    ends = {
+        "bottom2": [[a, e], [b, e]],
+        "top2": [[a, 1 - e], [b, 1 - e]],
+        "left2": [[e, a], [e, b]],
+        "right2": [[1 - e, a], [1 - e, b]],
+    }
     return out + [{**out[0], "name": k, "points": v} for k, v in ends.items()]
 
 
@@ -202,13 +292,21 @@ def part4(grid=100):
         pre = spla.LinearOperator(A.shape, matvec=net.solve)
         its = [0]
         t0 = time.perf_counter()
-        u_cg, info = spla.cg(op, b, M=pre, rtol=1e-10, maxiter=500,
-                             callback=lambda xk: its.__setitem__(0, its[0] + 1))
+        u_cg, info = spla.cg(op, b, M=pre, rtol=1e-10, maxiter=500, callback=lambda xk: its.__setitem__(0, its[0] + 1))
         t_cg = time.perf_counter() - t0
         t_solve = solve_time(scene(fibers, "implicit", 1e-5, grid=grid))
-        rows.append({"scene": label, "nodes": len(X), "woodbury_solves": 2 * len(X) + 1, "woodbury_s": t_wood,
-                     "cg_iterations": its[0], "cg_s": t_cg, "one_solve_ms": 1e3 * t_solve,
-                     "difference": float(np.abs(u_cg - u_w).max() / np.abs(u_w).max())})
+        rows.append(
+            {
+                "scene": label,
+                "nodes": len(X),
+                "woodbury_solves": 2 * len(X) + 1,
+                "woodbury_s": t_wood,
+                "cg_iterations": its[0],
+                "cg_s": t_cg,
+                "one_solve_ms": 1e3 * t_solve,
+                "difference": float(np.abs(u_cg - u_w).max() / np.abs(u_w).max()),
+            }
+        )
     return rows
 
 
@@ -227,6 +325,7 @@ class scene_solver_keys:
         def make(solver, **kw):
             self.used = coupler(solver, **kw)
             return self.used
+
         sim.coupler = make
         return self
 
@@ -253,9 +352,14 @@ def timed_setup(d):
                     t = time.perf_counter()
         except SimulationError as e:
             return {"note": str(e).split(": ", 2)[-1][:50]}
-    return {"setup_solves": setup_solves, "setup_s": t_setup, "solves_per_step": solves / max(n, 1),
-            "ms_per_step": 1e3 * (time.perf_counter() - t) / max(n, 1),
-            "used": getattr(keys.used, "method_used", "") or "", "state": st}
+    return {
+        "setup_solves": setup_solves,
+        "setup_s": t_setup,
+        "solves_per_step": solves / max(n, 1),
+        "ms_per_step": 1e3 * (time.perf_counter() - t) / max(n, 1),
+        "used": getattr(keys.used, "method_used", "") or "",
+        "state": st,
+    }
 
 
 def open_fibers(n_fibers, n=64):
@@ -267,16 +371,26 @@ def open_fibers(n_fibers, n=64):
 
 def ring_fiber(n=188, center=(0.5, 0.5)):
     th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    return {"name": "ring", "points": [[center[0] + 0.3 * np.cos(t), center[1] + 0.3 * np.sin(t)] for t in th],
-            "closed": True, "n_points": n, "KE": 1.0, "xi": 0.5, "rest_length": 2 * np.pi * 0.2}
+    return {
+        "name": "ring",
+        "points": [[center[0] + 0.3 * np.cos(t), center[1] + 0.3 * np.sin(t)] for t in th],
+        "closed": True,
+        "n_points": n,
+        "KE": 1.0,
+        "xi": 0.5,
+        "rest_length": 2 * np.pi * 0.2,
+    }
 
 
 def ring_scene(n=188, solver="krylov", tol=1e-9, end=0.1, mesh=0.02, dt=1e-3):
-    return {"name": "ring", "domain": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
-            "network": {"mu": 0.6, "lam": 0.4}, "fiber": [ring_fiber(n)],
-            "time": {"dt": dt, "end": end, "save_every": None},
-            "solver": {"method": "fem", "mesh_size": mesh, "coupling": "implicit", "tol": tol,
-                       "implicit_solver": solver}}
+    return {
+        "name": "ring",
+        "domain": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [ring_fiber(n)],
+        "time": {"dt": dt, "end": end, "save_every": None},
+        "solver": {"method": "fem", "mesh_size": mesh, "coupling": "implicit", "tol": tol, "implicit_solver": solver},
+    }
 
 
 def part5(quick=False):
@@ -297,10 +411,28 @@ def part5(quick=False):
                         d["solver"].update(implicit_solver=solver, mesh_size=0.04)
                         r = timed_setup(d)
                         r.pop("state", None)
-                        rows.append({"method": method, "geometry": geometry, "N": N, "tol": tol,
-                                     "scheme": coupling if coupling == "fpi" else solver, **r})
-    cols = ["method", "geometry", "N", "tol", "scheme", "setup_solves", "setup_s", "solves_per_step",
-            "ms_per_step", "note"]
+                        rows.append(
+                            {
+                                "method": method,
+                                "geometry": geometry,
+                                "N": N,
+                                "tol": tol,
+                                "scheme": coupling if coupling == "fpi" else solver,
+                                **r,
+                            }
+                        )
+    cols = [
+        "method",
+        "geometry",
+        "N",
+        "tol",
+        "scheme",
+        "setup_solves",
+        "setup_s",
+        "solves_per_step",
+        "ms_per_step",
+        "note",
+    ]
     return [{c: r.get(c, "") for c in cols} for r in rows]
 
 
@@ -314,11 +446,22 @@ def part6(quick=False):
         R = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
         # the same run again, its steps timed against solves measured between chunks of them
         pr = paired_step_cost(femfib.load_scene(ring_scene(solver=solver, end=end)), chunk=10 if quick else 20)
-        rows.append({"solver": solver, "used": r["used"], "setup_solves": r["setup_solves"], "setup_s": r["setup_s"],
-                     "solves_per_step": r["solves_per_step"], "ms_per_step": r["ms_per_step"],
-                     "step_over_one_solve": r["ms_per_step"] / (1e3 * t_solve), "one_solve_ms": 1e3 * t_solve,
-                     "paired_step_over_solve": pr["step_over_solve"], "paired_quartiles": f"{pr['q1']:.2f}–{pr['q3']:.2f}",
-                     "steps": int(round(end / 1e-3)), "mean_radius_end": R})
+        rows.append(
+            {
+                "solver": solver,
+                "used": r["used"],
+                "setup_solves": r["setup_solves"],
+                "setup_s": r["setup_s"],
+                "solves_per_step": r["solves_per_step"],
+                "ms_per_step": r["ms_per_step"],
+                "step_over_one_solve": r["ms_per_step"] / (1e3 * t_solve),
+                "one_solve_ms": 1e3 * t_solve,
+                "paired_step_over_solve": pr["step_over_solve"],
+                "paired_quartiles": f"{pr['q1']:.2f}–{pr['q3']:.2f}",
+                "steps": int(round(end / 1e-3)),
+                "mean_radius_end": R,
+            }
+        )
     for r in rows:
         r["radius_vs_direct"] = abs(r["mean_radius_end"] - rows[0]["mean_radius_end"]) / rows[0]["mean_radius_end"]
     return rows
@@ -338,13 +481,23 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", type=int, choices=(1, 2, 3, 4, 5, 6), action="append")
     ap.add_argument("--quick", action="store_true", help="parts 5 and 6: fewer steps and sizes")
-    ap.add_argument("--fem-radius-ratio", type=float, default=None,
-                    help="FEM r_h / fiber mesh size (from studies/hydrodynamic_radius); enables the FEM rows of part 3")
+    ap.add_argument(
+        "--fem-radius-ratio",
+        type=float,
+        default=None,
+        help="FEM r_h / fiber mesh size (from studies/hydrodynamic_radius); enables the FEM rows of part 3",
+    )
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     for part in args.part or (1, 2, 3, 4, 5, 6):
-        rows = {1: part1, 2: part2, 3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio), 4: part4,
-                5: lambda: part5(args.quick), 6: lambda: part6(args.quick)}[part]()
+        rows = {
+            1: part1,
+            2: part2,
+            3: lambda: part3(fem_radius_ratio=args.fem_radius_ratio),
+            4: part4,
+            5: lambda: part5(args.quick),
+            6: lambda: part6(args.quick),
+        }[part]()
         print(f"\n## part {part}\n")
         print(table(rows))
         with open(OUT / f"part{part}.csv", "w", newline="") as fh:

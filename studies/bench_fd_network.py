@@ -91,9 +91,14 @@ def measure(grid: int, mu: float, repeats: int) -> dict:
         state["u"] = net.solve(net.myosin_load(state["m"]))
 
     out = dict(
-        grid=grid, mu=mu, dofs=net.n_dofs, build_s=build_s, sym_factor_s=sym_factor_s,
+        grid=grid,
+        mu=mu,
+        dofs=net.n_dofs,
+        build_s=build_s,
+        sym_factor_s=sym_factor_s,
         colamd_factor_s=colamd_factor_s,
-        nnz_sym=int(sym.L.nnz + sym.U.nnz), nnz_colamd=int(colamd.L.nnz + colamd.U.nnz),
+        nnz_sym=int(sym.L.nnz + sym.U.nnz),
+        nnz_colamd=int(colamd.L.nnz + colamd.U.nnz),
         solve_ms=_median_ms(lambda: net.solve(load), repeats),
         sym_solve_ms=_median_ms(lambda: sym.solve(load), repeats),
         colamd_solve_ms=_median_ms(lambda: colamd.solve(load), repeats),
@@ -136,15 +141,18 @@ def run_case_subprocess(grid: int, mu: float, repeats: int) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| grid | μ | dofs | assemble+factor (s) | factor sym / COLAMD (s) | nnz(L+U) sym / COLAMD "
-            "| solve (ms) | solve sym / COLAMD (ms) | myosin step (ms) | full step (ms) | tracemalloc peak (MB) | maxrss Δ (MB) |")
+    head = (
+        "| grid | μ | dofs | assemble+factor (s) | factor sym / COLAMD (s) | nnz(L+U) sym / COLAMD "
+        "| solve (ms) | solve sym / COLAMD (ms) | myosin step (ms) | full step (ms) | tracemalloc peak (MB) | maxrss Δ (MB) |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         lines.append(
             f"| {r['grid']}² | {r['mu']:g} | {r['dofs']} | {r['build_s']:.3f} | {r['sym_factor_s']:.3f} / {r['colamd_factor_s']:.3f} "
             f"| {r['nnz_sym'] / 1e6:.2f}M / {r['nnz_colamd'] / 1e6:.2f}M | {r['solve_ms']:.2f} "
             f"| {r['sym_solve_ms']:.2f} / {r['colamd_solve_ms']:.2f} | {r['myosin_ms']:.2f} | {r['step_ms']:.2f} "
-            f"| {r['traced_peak_mb']:.1f} | {r['maxrss_delta_mb']:.1f} |")
+            f"| {r['traced_peak_mb']:.1f} | {r['maxrss_delta_mb']:.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -159,8 +167,10 @@ def main(argv=None):
         return
     rows = [run_case_subprocess(g, mu, args.repeats) for g in args.grids for mu in MUS]
     print(table(rows))
-    print(f"load average while benchmarking (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
-          f"on {os.cpu_count()} cores")
+    print(
+        f"load average while benchmarking (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
+        f"on {os.cpu_count()} cores"
+    )
     at128 = [r for r in rows if r["grid"] == 128]
     if not at128:
         print("targets are stated at 128²: not measured (add 128 to --grids)")
@@ -169,8 +179,11 @@ def main(argv=None):
     for key, limit in TARGETS.items():
         worst = max((r[key] for r in at128), default=float("nan"))
         ok = worst < limit
-        print(f"target 128² {key.replace('_ms', '')} < {limit:g} ms: {'met' if ok else 'MISSED'} (worst {worst:.2f} ms"
-              + ("" if ok else f", {worst / limit:.2f}× the target") + ")")
+        print(
+            f"target 128² {key.replace('_ms', '')} < {limit:g} ms: {'met' if ok else 'MISSED'} (worst {worst:.2f} ms"
+            + ("" if ok else f", {worst / limit:.2f}× the target")
+            + ")"
+        )
         if not ok:
             missed.append(key)
     if missed:

@@ -33,18 +33,33 @@ import numpy as np
 AUTHORS_L = 0.62489695671732
 AUTHORS_CPU_S = 526.0
 
-SCENE = {"network": {"mu": 0.6, "lam": 0.4},
-         "fiber": [{"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": 60, "rest_length": 0.75,
-                    "KE": 2.0, "xi": 0.018, "Fs": 0.5, "v0": 15.0}],
-         "time": {"dt": 1e-3, "end": 0.2},
-         "solver": {"method": "fd", "grid": 101, "coupling": "implicit"}}
+SCENE = {
+    "network": {"mu": 0.6, "lam": 0.4},
+    "fiber": [
+        {
+            "name": "f",
+            "points": [[0.125, 0.1], [0.875, 0.1]],
+            "n_points": 60,
+            "rest_length": 0.75,
+            "KE": 2.0,
+            "xi": 0.018,
+            "Fs": 0.5,
+            "v0": 15.0,
+        }
+    ],
+    "time": {"dt": 1e-3, "end": 0.2},
+    "solver": {"method": "fd", "grid": 101, "coupling": "implicit"},
+}
 
 
 def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "explicit") -> dict:
     import femfib
 
-    d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver, "stiff_forces": stiff},
-         "time": {"dt": dt, "end": 0.2}}
+    d = {
+        **SCENE,
+        "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver, "stiff_forces": stiff},
+        "time": {"dt": dt, "end": 0.2},
+    }
     scene = femfib.load_scene(d)
     best, best_build, run = np.inf, np.inf, None
     for _ in range(reps):
@@ -54,9 +69,18 @@ def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "expl
         run = femfib.simulate(scene, model=model, progress=False)
         best, best_build = min(best, time.process_time() - b), min(best_build, time.process_time() - c)
     L = float(run.series["length:f"][-1])
-    return {"tol": tol, "solver": solver, "dt": dt, "stiff": stiff, "cpu_s": best, "cpu_with_build_s": best_build,
-            "solves_per_step": float(np.mean(run.series["iterations"][1:])),
-            "L": L, "vs_authors": L / AUTHORS_L - 1, "speedup": AUTHORS_CPU_S / best}
+    return {
+        "tol": tol,
+        "solver": solver,
+        "dt": dt,
+        "stiff": stiff,
+        "cpu_s": best,
+        "cpu_with_build_s": best_build,
+        "solves_per_step": float(np.mean(run.series["iterations"][1:])),
+        "L": L,
+        "vs_authors": L / AUTHORS_L - 1,
+        "speedup": AUTHORS_CPU_S / best,
+    }
 
 
 def convergence(reps: int) -> None:
@@ -68,27 +92,37 @@ def convergence(reps: int) -> None:
     rows = explicit + [one(1e-9, "krylov", 1, dt, "trapezoidal") for dt in (8e-3, 4e-3, 2e-3, 1e-3, 5e-4)]
     rows += [one(1e-9, "krylov", 1, dt, "implicit") for dt in (1e-3, 5e-4)]
     authors_err = AUTHORS_L / limit - 1
-    print(f"L* (Richardson, explicit dt = 2.5e-4 and 1.25e-4) = {limit:.10f}; the authors' L(0.2) at dt = 1e-3 "
-          f"is {authors_err:+.2e} from it; femfib's spatial offset from theirs at dt = 1e-3: "
-          f"{explicit[0]['vs_authors']:+.2e}")
-    print("| stiff forces | dt | steps | L(0.2) | time error L/L* − 1 | vs authors | change from the dt twice as long |")
+    print(
+        f"L* (Richardson, explicit dt = 2.5e-4 and 1.25e-4) = {limit:.10f}; the authors' L(0.2) at dt = 1e-3 "
+        f"is {authors_err:+.2e} from it; femfib's spatial offset from theirs at dt = 1e-3: "
+        f"{explicit[0]['vs_authors']:+.2e}"
+    )
+    print(
+        "| stiff forces | dt | steps | L(0.2) | time error L/L* − 1 | vs authors | change from the dt twice as long |"
+    )
     print("|---|---|---|---|---|---|---|")
     prev = {}
     for r in rows:
         change = r["L"] - prev[r["stiff"]] if r["stiff"] in prev else np.nan
         prev[r["stiff"]] = r["L"]
-        print(f"| {r['stiff']} | {r['dt']:g} | {round(0.2 / r['dt'])} | {r['L']:.10f} | {r['L'] / limit - 1:+.2e} | "
-              f"{r['vs_authors']:+.2e} | {change:+.2e} |")
+        print(
+            f"| {r['stiff']} | {r['dt']:g} | {round(0.2 / r['dt'])} | {r['L']:.10f} | {r['L'] / limit - 1:+.2e} | "
+            f"{r['vs_authors']:+.2e} | {change:+.2e} |"
+        )
     print(f"\nAt the authors' accuracy (|time error| ≤ {abs(authors_err):.2e}), timed (best of {reps}):")
-    print("| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up | with the model build |")
+    print(
+        "| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up | with the model build |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
         r = one(tol, "krylov", reps, dt, "trapezoidal")
         err = r["L"] / limit - 1
         mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
-        print(f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {err:+.2e}{mark} | "
-              f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× | {r['cpu_with_build_s']:.3f} s, "
-              f"{AUTHORS_CPU_S / r['cpu_with_build_s']:.0f}× |")
+        print(
+            f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {err:+.2e}{mark} | "
+            f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× | {r['cpu_with_build_s']:.3f} s, "
+            f"{AUTHORS_CPU_S / r['cpu_with_build_s']:.0f}× |"
+        )
 
 
 def main(argv=None):
@@ -99,13 +133,17 @@ def main(argv=None):
     if args.convergence:
         convergence(args.reps)
         return
-    rows = [one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")]
+    rows = [
+        one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")
+    ]
     tight = rows[0]["L"]
     print("| tol | implicit solver | CPU s | solves/step | L(0.2) | vs authors | vs femfib tol 1e-9 | speed-up |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['tol']:g} | {r['solver']} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {r['L']:.10f} | "
-              f"{r['vs_authors']:+.2e} | {r['L'] / tight - 1:+.1e} | {r['speedup']:.0f}× |")
+        print(
+            f"| {r['tol']:g} | {r['solver']} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {r['L']:.10f} | "
+            f"{r['vs_authors']:+.2e} | {r['L'] / tight - 1:+.1e} | {r['speedup']:.0f}× |"
+        )
 
 
 if __name__ == "__main__":

@@ -59,8 +59,14 @@ ROOT = Path(__file__).resolve().parent.parent
 PHASES = ("fibers", "interpolation", "solves", "coupling", "myosin", "control", "output")
 
 
-def _preset(config: str, quick: bool, tol: float | None = None, dt: float | None = None, grid: int | None = None,
-            remove: int = 0):
+def _preset(
+    config: str,
+    quick: bool,
+    tol: float | None = None,
+    dt: float | None = None,
+    grid: int | None = None,
+    remove: int = 0,
+):
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     p = flag.PRESETS["paper"]
@@ -113,8 +119,9 @@ def _fiber_run_scene(config: str, p, tmp: Path):
 
     method = "fem" if config.startswith("fem") else "fd"
     myosin_file, info = flag.steady_myosin(p, method, tmp)
-    return flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut,
-                             p.end), info
+    return flag._fiber_scene(
+        p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut, p.end
+    ), info
 
 
 def child(config: str, quick: bool, tol=None, dt=None, grid=None, remove=0) -> dict:
@@ -132,18 +139,32 @@ def child(config: str, quick: bool, tol=None, dt=None, grid=None, remove=0) -> d
         n_steps = run.final.step
         one = _one_solve(model)
     s = run.series
-    return {"config": config, "grid": p.grid, "cut_remove": p.cut_remove, "tol": p.adaptive, "dt": p.dt, "pre_run_wall": pre, "fiber_run_wall": wall,
-            "total_wall": pre + wall, "pre_run_end": info["t_end"], "steps": n_steps,
-            "solves_per_step": solves.columns / max(n_steps, 1), "one_solve_ms": one * 1e3,
-            "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "cpu_s": resource.getrusage(resource.RUSAGE_SELF).ru_utime + resource.getrusage(resource.RUSAGE_SELF).ru_stime,
-            "n_dofs": model.network.n_dofs, "tau_L": fit["tau_L"], "final_length": fit["final_length"],
-            "apparent_Fs_over_KE": fit["apparent_Fs_over_KE"], "length_at_end": fit["length_at_end"],
-            "max_myosin_substeps": float(np.nanmax(s["myosin_substeps"])) if "myosin_substeps" in s else 1.0,
-            "dt_min": float(np.min(s["dt"][1:])) if "dt" in s else p.dt,
-            "dt_max": float(np.max(s["dt"])) if "dt" in s else p.dt,
-            "lengths": _lengths(s)}
+    return {
+        "config": config,
+        "grid": p.grid,
+        "cut_remove": p.cut_remove,
+        "tol": p.adaptive,
+        "dt": p.dt,
+        "pre_run_wall": pre,
+        "fiber_run_wall": wall,
+        "total_wall": pre + wall,
+        "pre_run_end": info["t_end"],
+        "steps": n_steps,
+        "solves_per_step": solves.columns / max(n_steps, 1),
+        "one_solve_ms": one * 1e3,
+        "phases_ms_per_step": {k: 1e3 * ph.get(k, 0.0) / max(n_steps, 1) for k in PHASES},
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "cpu_s": resource.getrusage(resource.RUSAGE_SELF).ru_utime + resource.getrusage(resource.RUSAGE_SELF).ru_stime,
+        "n_dofs": model.network.n_dofs,
+        "tau_L": fit["tau_L"],
+        "final_length": fit["final_length"],
+        "apparent_Fs_over_KE": fit["apparent_Fs_over_KE"],
+        "length_at_end": fit["length_at_end"],
+        "max_myosin_substeps": float(np.nanmax(s["myosin_substeps"])) if "myosin_substeps" in s else 1.0,
+        "dt_min": float(np.min(s["dt"][1:])) if "dt" in s else p.dt,
+        "dt_max": float(np.max(s["dt"])) if "dt" in s else p.dt,
+        "lengths": _lengths(s),
+    }
 
 
 #: the fibers (and cut pieces) whose lengths child() returns, for the --pieces chart
@@ -169,12 +190,24 @@ def _fixed_step_scene(method: str, steps: int, grid: int = 128) -> dict:
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     p = flag.PRESETS["paper"]
-    solver = ({"method": "fd", "grid": p.grid, "coupling": "fpi"} if method == "fd" else
-              {"method": "fem", "mesh_size": flag.matched_fem_mesh_size(grid), "coupling": "implicit",
-               "stiff_forces": "explicit"})
-    return {"name": "split", "network": flag.NETWORK, "fiber": flag.peripheral_fibers(p.n_points),
-            "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
-            "time": {"dt": p.dt, "end": steps * p.dt, "save_every": 0.1}, "solver": solver}
+    solver = (
+        {"method": "fd", "grid": p.grid, "coupling": "fpi"}
+        if method == "fd"
+        else {
+            "method": "fem",
+            "mesh_size": flag.matched_fem_mesh_size(grid),
+            "coupling": "implicit",
+            "stiff_forces": "explicit",
+        }
+    )
+    return {
+        "name": "split",
+        "network": flag.NETWORK,
+        "fiber": flag.peripheral_fibers(p.n_points),
+        "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
+        "time": {"dt": p.dt, "end": steps * p.dt, "save_every": 0.1},
+        "solver": solver,
+    }
 
 
 def paired(steps: int = 3000, fem_steps: int = 1000) -> list[dict]:
@@ -184,13 +217,19 @@ def paired(steps: int = 3000, fem_steps: int = 1000) -> list[dict]:
     from studies.common import paired_step_cost
 
     rows = []
-    for label, method, n, grid in (("FD 128², FPI", "fd", steps, 128), ("FEM P2, r_h of 128²", "fem", fem_steps, 128),
-                                   ("FEM P2, r_h of 256²", "fem", fem_steps, 256)):
+    for label, method, n, grid in (
+        ("FD 128², FPI", "fd", steps, 128),
+        ("FEM P2, r_h of 128²", "fem", fem_steps, 128),
+        ("FEM P2, r_h of 256²", "fem", fem_steps, 256),
+    ):
         r = paired_step_cost(femfib.load_scene(_fixed_step_scene(method, n, grid)))
         rows.append({"config": label, **r})
-        print(f"{label:22s} step {r['step_ms']:6.2f} ms = {r['step_over_solve']:.3f} solves (quartiles "
-              f"{r['q1']:.3f}–{r['q3']:.3f}, {r['chunks']} chunks); one solve {r['solve_ms']:.2f} ms; "
-              f"{r['solves_per_step']:.3f} solves a step", flush=True)
+        print(
+            f"{label:22s} step {r['step_ms']:6.2f} ms = {r['step_over_solve']:.3f} solves (quartiles "
+            f"{r['q1']:.3f}–{r['q3']:.3f}, {r['chunks']} chunks); one solve {r['solve_ms']:.2f} ms; "
+            f"{r['solves_per_step']:.3f} solves a step",
+            flush=True,
+        )
     return rows
 
 
@@ -220,24 +259,43 @@ def split_old_or_new(steps: int = 300) -> dict:
         return tot
 
     solve = cum("solve", files=("network/fd.py",))
-    fibers = cum("position_forces", "dashpot", "position_force_jacobian", "block_diag",
-                 files=("fibers/forces.py", "fibers/assembly.py", "_construct.py"))
+    fibers = cum(
+        "position_forces",
+        "dashpot",
+        "position_force_jacobian",
+        "block_diag",
+        files=("fibers/forces.py", "fibers/assembly.py", "_construct.py"),
+    )
     interp = cum("interpolation", files=("network/fd.py",))
     coupling = cum("solve_coupled", files=("coupling.py",)) - solve
     myosin = cum("step", files=("fd_myosin.py",))
     output = cum("save", files=("output.py",))
-    rows = {"fibers": fibers, "interpolation": interp, "solves": solve, "coupling": coupling,
-            "myosin": myosin, "control": 0.0, "output": output}
+    rows = {
+        "fibers": fibers,
+        "interpolation": interp,
+        "solves": solve,
+        "coupling": coupling,
+        "myosin": myosin,
+        "control": 0.0,
+        "output": output,
+    }
     n = steps
-    return {"femfib": femfib.__file__, "steps": n, "wall_ms_per_step": 1e3 * wall / n, "one_solve_ms": 1e3 * one,
-            "phases_ms_per_step": {k: 1e3 * v / n for k, v in rows.items()}}
+    return {
+        "femfib": femfib.__file__,
+        "steps": n,
+        "wall_ms_per_step": 1e3 * wall / n,
+        "one_solve_ms": 1e3 * one,
+        "phases_ms_per_step": {k: 1e3 * v / n for k, v in rows.items()},
+    }
 
 
 def _print_split(label, r):
     one = r["one_solve_ms"]
     ph = r["phases_ms_per_step"]
-    print(f"{label}: {r.get('wall_ms_per_step', sum(ph.values())):.2f} ms/step = "
-          f"{r.get('wall_ms_per_step', sum(ph.values())) / one:.2f} solves (one solve {one:.2f} ms)")
+    print(
+        f"{label}: {r.get('wall_ms_per_step', sum(ph.values())):.2f} ms/step = "
+        f"{r.get('wall_ms_per_step', sum(ph.values())) / one:.2f} solves (one solve {one:.2f} ms)"
+    )
     print("   " + "  ".join(f"{k} {v:.2f} ({v / one:.2f})" for k, v in ph.items()))
 
 
@@ -260,22 +318,28 @@ def _run_child(config, quick, tol=None, dt=None, grid=None, remove=0) -> dict:
 
 
 def table(rows):
-    head = (f"{'config':14s} {'wall s':>8s} {'CPU s':>7s} {'pre s':>7s} {'fibers s':>8s} {'steps':>7s} {'solves/st':>9s} "
-            f"{'ms/step':>8s} {'=solves':>7s} {'RSS MB':>7s} {'tau_L':>8s} {'L_final':>8s} {'Fs/KE':>7s}")
+    head = (
+        f"{'config':14s} {'wall s':>8s} {'CPU s':>7s} {'pre s':>7s} {'fibers s':>8s} {'steps':>7s} {'solves/st':>9s} "
+        f"{'ms/step':>8s} {'=solves':>7s} {'RSS MB':>7s} {'tau_L':>8s} {'L_final':>8s} {'Fs/KE':>7s}"
+    )
     print(head)
     for r in rows:
         if "error" in r:
             print(f"{r['config']:14s} FAILED: {r['error']}")
             continue
         ms = 1e3 * r["fiber_run_wall"] / max(r["steps"], 1)
-        print(f"{r['config']:14s} {r['total_wall']:8.1f} {r.get('cpu_s', float('nan')):7.1f} {r['pre_run_wall']:7.1f} "
-              f"{r['fiber_run_wall']:8.1f} "
-              f"{r['steps']:7d} {r['solves_per_step']:9.2f} {ms:8.2f} {ms / r['one_solve_ms']:7.2f} "
-              f"{r['peak_rss_mb']:7.0f} {r['tau_L']:8.4f} {r['final_length']:8.5f} {r['apparent_Fs_over_KE']:7.4f}")
+        print(
+            f"{r['config']:14s} {r['total_wall']:8.1f} {r.get('cpu_s', float('nan')):7.1f} {r['pre_run_wall']:7.1f} "
+            f"{r['fiber_run_wall']:8.1f} "
+            f"{r['steps']:7d} {r['solves_per_step']:9.2f} {ms:8.2f} {ms / r['one_solve_ms']:7.2f} "
+            f"{r['peak_rss_mb']:7.0f} {r['tau_L']:8.4f} {r['final_length']:8.5f} {r['apparent_Fs_over_KE']:7.4f}"
+        )
     for r in rows:
         if "error" not in r:
-            _print_split(f"  {r['config']} fiber run per step", {"one_solve_ms": r["one_solve_ms"],
-                                                                  "phases_ms_per_step": r["phases_ms_per_step"]})
+            _print_split(
+                f"  {r['config']} fiber run per step",
+                {"one_solve_ms": r["one_solve_ms"], "phases_ms_per_step": r["phases_ms_per_step"]},
+            )
 
 
 def _fixed_rows_from(csv_path: Path) -> list[dict]:
@@ -291,9 +355,15 @@ def _fixed_rows_from(csv_path: Path) -> list[dict]:
         if r.get("failed"):
             out.append({"config": "fd-fixed", "dt": float(r["dt"]), "error": r["failed"]})
             continue
-        out.append({"config": "fd-fixed", "dt": float(r["dt"]), "tol": None,
-                    **{k: float(r[k]) for k in ("total_wall", "cpu_s", "tau_L", "final_length")},
-                    "steps": int(float(r["steps"]))})
+        out.append(
+            {
+                "config": "fd-fixed",
+                "dt": float(r["dt"]),
+                "tol": None,
+                **{k: float(r[k]) for k in ("total_wall", "cpu_s", "tau_L", "final_length")},
+                "steps": int(float(r["steps"])),
+            }
+        )
     return out
 
 
@@ -314,7 +384,9 @@ def work_precision(quick: bool, adaptive_only: bool = False):
             print(f"{r['config']}: FAILED {r['error']}")
             rows.append({"config": r["config"], "dt": r.get("dt"), "tol": r.get("tol"), "failed": r["error"]})
             continue
-        rows.append({k: r.get(k) for k in ("config", "dt", "tol", "total_wall", "cpu_s", "steps", "tau_L", "final_length")})
+        rows.append(
+            {k: r.get(k) for k in ("config", "dt", "tol", "total_wall", "cpu_s", "steps", "tau_L", "final_length")}
+        )
         rows[-1]["tau_L_rel_diff"] = r["tau_L"] / ref["tau_L"] - 1
         rows[-1]["final_length_rel_diff"] = r["final_length"] / ref["final_length"] - 1
     from studies.common import write_csv
@@ -348,8 +420,11 @@ def plot_work_precision(csv_path: Path):
             rr = [r for r in ok if r["config"] == kind]
             a.plot([num(r["total_wall"]) for r in rr], [num(r[key]) for r in rr], marker, label=kind)
             for r in rr:
-                a.annotate(f"dt {num(r['dt']):g}" if kind == "fd-fixed" else f"tol {num(r['tol']):g}",
-                           (num(r["total_wall"]), num(r[key])), fontsize=7)
+                a.annotate(
+                    f"dt {num(r['dt']):g}" if kind == "fd-fixed" else f"tol {num(r['tol']):g}",
+                    (num(r["total_wall"]), num(r[key])),
+                    fontsize=7,
+                )
         v = num(ref[key])
         a.axhspan(v * 0.99, v * 1.01, color="0.9", label="±1 % of dt = 1e-3")
         a.set_xscale("log")
@@ -359,8 +434,11 @@ def plot_work_precision(csv_path: Path):
         a.legend(fontsize=8)
     title = "Flagship (FD 128²): cut piece's τ_L and final length against wall time"
     if failed:
-        title += "\nfailed: " + ", ".join(f"{r['config']} dt {num(r['dt']):g}" for r in failed) + \
-                 " (explicit stiff forces: nodes leave the domain)"
+        title += (
+            "\nfailed: "
+            + ", ".join(f"{r['config']} dt {num(r['dt']):g}" for r in failed)
+            + " (explicit stiff forces: nodes leave the domain)"
+        )
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(csv_path.with_suffix(".png"), dpi=110)
@@ -368,8 +446,13 @@ def plot_work_precision(csv_path: Path):
 
 
 #: the --pieces runs: FD and FEM (P2 with the FD grid's hydrodynamic radius) adaptive at two grids
-PIECE_RUNS = (("fd-adaptive", 128), ("fem-adaptive", 128), ("fd-adaptive", 256), ("fem-adaptive", 256),
-              ("fem-uniform", 256))
+PIECE_RUNS = (
+    ("fd-adaptive", 128),
+    ("fem-adaptive", 128),
+    ("fd-adaptive", 256),
+    ("fem-adaptive", 256),
+    ("fem-uniform", 256),
+)
 
 
 def pieces(replot: bool = False):
@@ -408,9 +491,12 @@ def plot_pieces(rows):
         L = r["lengths"]
         t = np.asarray(L["time"], float)
         style = "-" if r["config"].startswith("fd") else "--"
-        label = (f"FD {r['grid']}²" if r["config"].startswith("fd") else
-                 f"FEM P2, r_h of {r['grid']}²" + (", uniform" if r["config"] == "fem-uniform" else
-                                                   " near the fibers" if r["grid"] != 128 else ""))
+        label = (
+            f"FD {r['grid']}²"
+            if r["config"].startswith("fd")
+            else f"FEM P2, r_h of {r['grid']}²"
+            + (", uniform" if r["config"] == "fem-uniform" else " near the fibers" if r["grid"] != 128 else "")
+        )
         v = np.array([np.nan if x is None else x for x in L["left.0"]], float)
         ok = np.isfinite(v)
         ax[0].plot(t[ok], v[ok], style, color=color, label=label)
@@ -431,18 +517,35 @@ def main(argv=None):
     ap.add_argument("--configs", default="fd-fixed,fd-adaptive,fem-adaptive")
     ap.add_argument("--quick", action="store_true", help="pre-run and cut at t = 3, end at 8")
     ap.add_argument("--split", action="store_true", help="per-step split of the fixed-dt fiber run only")
-    ap.add_argument("--paired", action="store_true",
-                    help="a fixed step in network solves, timed against solves between chunks of steps")
+    ap.add_argument(
+        "--paired",
+        action="store_true",
+        help="a fixed step in network solves, timed against solves between chunks of steps",
+    )
     ap.add_argument("--work-precision", action="store_true")
-    ap.add_argument("--adaptive-only", action="store_true",
-                    help="--work-precision: rerun the adaptive rows only, the fixed ones from the CSV")
+    ap.add_argument(
+        "--adaptive-only",
+        action="store_true",
+        help="--work-precision: rerun the adaptive rows only, the fixed ones from the CSV",
+    )
     ap.add_argument("--replot", action="store_true", help="redraw the work-precision chart from its CSV")
-    ap.add_argument("--pieces", action="store_true",
-                    help="the cut pieces' lengths, FD adaptive against FEM adaptive at grids 128 and 256")
-    ap.add_argument("--grid", type=int, default=None,
-                    help="FD grid (default the paper's 128); the FEM configs take its hydrodynamic radius")
-    ap.add_argument("--remove", type=int, default=0,
-                    help="nodes the cut takes out besides its segment (a wider cut; the paper's: 0)")
+    ap.add_argument(
+        "--pieces",
+        action="store_true",
+        help="the cut pieces' lengths, FD adaptive against FEM adaptive at grids 128 and 256",
+    )
+    ap.add_argument(
+        "--grid",
+        type=int,
+        default=None,
+        help="FD grid (default the paper's 128); the FEM configs take its hydrodynamic radius",
+    )
+    ap.add_argument(
+        "--remove",
+        type=int,
+        default=0,
+        help="nodes the cut takes out besides its segment (a wider cut; the paper's: 0)",
+    )
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tol", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)

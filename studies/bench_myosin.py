@@ -41,11 +41,19 @@ DT = 1e-3
 
 def fig3b_scene(method: str, resolution: int, myosin_order: int = 0) -> dict:
     spot = [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]
-    return {"name": "bench-myosin", "network": {"mu": 0.6, "lam": 0.4},
-            "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178, "bound": spot, "free": spot},
-            "time": {"dt": DT, "end": 1.0},
-            "solver": {"method": method, "grid": resolution, "mesh_size": 1.0 / resolution, "order": 2,
-                       "myosin_order": myosin_order}}
+    return {
+        "name": "bench-myosin",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178, "bound": spot, "free": spot},
+        "time": {"dt": DT, "end": 1.0},
+        "solver": {
+            "method": method,
+            "grid": resolution,
+            "mesh_size": 1.0 / resolution,
+            "order": 2,
+            "myosin_order": myosin_order,
+        },
+    }
 
 
 def _median_ms(f, repeats: int) -> float:
@@ -66,8 +74,9 @@ def _direct_twin(model, scene):
         return FDMyosin(model.grid, scene.myosin, free_solver="direct")
     from femfib.network.fem_myosin import FEMMyosin
 
-    return FEMMyosin(model.network.mesh, scene.myosin, model.network, dg_order=scene.solver.myosin_order,
-                     free_solver="direct")
+    return FEMMyosin(
+        model.network.mesh, scene.myosin, model.network, dg_order=scene.solver.myosin_order, free_solver="direct"
+    )
 
 
 def case(method: str, resolution: int, repeats: int, myosin_order: int = 0) -> dict:
@@ -79,8 +88,10 @@ def case(method: str, resolution: int, repeats: int, myosin_order: int = 0) -> d
     load = net.myosin_load(m)
     u = net.solve(load)
     varying = lambda k: DT * (1 + 0.01 * k)  # a new dt every step
-    row = {"case": f"{method} {resolution}²" if method == "fd" else f"{method} P{myosin_order} h=1/{resolution}",
-           "unknowns": net.n_dofs}
+    row = {
+        "case": f"{method} {resolution}²" if method == "fd" else f"{method} P{myosin_order} h=1/{resolution}",
+        "unknowns": net.n_dofs,
+    }
     row["solve_ms"] = _median_ms(lambda k: net.solve(load), repeats)
     row["before_fixed_dt_ms"] = _median_ms(lambda k: old.step(m, b, u, DT), repeats)
     row["before_varying_dt_ms"] = _median_ms(lambda k: old.step(m, b, u, varying(k)), max(3, repeats // 3))
@@ -114,17 +125,23 @@ def main(argv=None):
         rows.append(case("fem", min(args.fem), args.repeats, myosin_order=1))
     OUT.mkdir(parents=True, exist_ok=True)
     write_csv(OUT / "bench_myosin.csv", rows)
-    head = (f"{'case':<18}{'unknowns':>9}{'solve ms':>10} | {'before ms (×solve)':>20}{'before, dt varies':>20} | "
-            f"{'after ms (×solve)':>19}{'CN only':>16}{'CG it':>6} | {'5×CFL: substeps':>15}{'ms (×solve)':>16}{'CG it':>6}")
+    head = (
+        f"{'case':<18}{'unknowns':>9}{'solve ms':>10} | {'before ms (×solve)':>20}{'before, dt varies':>20} | "
+        f"{'after ms (×solve)':>19}{'CN only':>16}{'CG it':>6} | {'5×CFL: substeps':>15}{'ms (×solve)':>16}{'CG it':>6}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
         f = lambda k: f"{r[k + '_ms']:.3g} ({r[k + '_per_solve']:.2g})"
-        print(f"{r['case']:<18}{r['unknowns']:>9}{r['solve_ms']:>10.3g} | {f('before_fixed_dt'):>20}"
-              f"{f('before_varying_dt'):>20} | {f('after'):>19}{f('after_cn'):>16}{r.get('cg_iterations', ''):>6} | "
-              f"{r['substeps_5x_cfl']:>15}{f('after_5x_cfl'):>16}{r.get('cg_iterations_5x_cfl', ''):>6}")
-    print(f"(median of {args.repeats} steps, dt = {DT:g}, varied by 1 % per step where it varies (not at 5× CFL); "
-          f"timings on a shared machine are upper bounds; table in {OUT / 'bench_myosin.csv'})")
+        print(
+            f"{r['case']:<18}{r['unknowns']:>9}{r['solve_ms']:>10.3g} | {f('before_fixed_dt'):>20}"
+            f"{f('before_varying_dt'):>20} | {f('after'):>19}{f('after_cn'):>16}{r.get('cg_iterations', ''):>6} | "
+            f"{r['substeps_5x_cfl']:>15}{f('after_5x_cfl'):>16}{r.get('cg_iterations_5x_cfl', ''):>6}"
+        )
+    print(
+        f"(median of {args.repeats} steps, dt = {DT:g}, varied by 1 % per step where it varies (not at 5× CFL); "
+        f"timings on a shared machine are upper bounds; table in {OUT / 'bench_myosin.csv'})"
+    )
 
 
 if __name__ == "__main__":

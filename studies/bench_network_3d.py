@@ -70,20 +70,37 @@ def _case(h: float, method: str, repeats: int) -> dict:
     else:
         mem = 12 * sum(lv.A.nnz + (lv.P.nnz + lv.R.nnz if hasattr(lv, "P") else 0) for lv in net._amg.levels)
         fill = int(sum(lv.A.nnz for lv in net._amg.levels))
-    return {"h": h, "method": method, "n_dofs": net.n_dofs, "nnz_A": int(net.operator.nnz),
-            "mesh_s": round(t_mesh, 3), "assemble_s": round(t_build, 3), "setup_s": round(net.setup_time, 3),
-            "solve_s": round(float(np.median(times)), 4), "warm_solve_s": round(float(np.median(warm)), 4),
-            "iterations": int(np.median(iters)), "residual": float(res), "stored_nnz": fill,
-            "solver_MB": round(mem / 2**20, 1),
-            "maxrss_MB": round((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024, 1)}
+    return {
+        "h": h,
+        "method": method,
+        "n_dofs": net.n_dofs,
+        "nnz_A": int(net.operator.nnz),
+        "mesh_s": round(t_mesh, 3),
+        "assemble_s": round(t_build, 3),
+        "setup_s": round(net.setup_time, 3),
+        "solve_s": round(float(np.median(times)), 4),
+        "warm_solve_s": round(float(np.median(warm)), 4),
+        "iterations": int(np.median(iters)),
+        "residual": float(res),
+        "stored_nnz": fill,
+        "solver_MB": round(mem / 2**20, 1),
+        "maxrss_MB": round((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024, 1),
+    }
 
 
 def run_case(h, method, repeats):
-    code = ("import json, sys; from studies.bench_network_3d import _case; "
-            f"print('RESULT' + json.dumps(_case({h!r}, {method!r}, {repeats})))")
+    code = (
+        "import json, sys; from studies.bench_network_3d import _case; "
+        f"print('RESULT' + json.dumps(_case({h!r}, {method!r}, {repeats})))"
+    )
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+    )
     for line in out.stdout.splitlines():
         if line.startswith("RESULT"):
             return json.loads(line[6:])
@@ -97,8 +114,18 @@ def main(argv=None):
     ap.add_argument("--direct-max", type=int, default=60_000, help="skip SuperLU above this many unknowns")
     ap.add_argument("--steps", type=int, default=1000, help="solves per run for the crossover rule")
     args = ap.parse_args(argv)
-    cols = ("n_dofs", "method", "assemble_s", "setup_s", "solve_s", "warm_solve_s", "iterations", "solver_MB",
-            "maxrss_MB", "residual")
+    cols = (
+        "n_dofs",
+        "method",
+        "assemble_s",
+        "setup_s",
+        "solve_s",
+        "warm_solve_s",
+        "iterations",
+        "solver_MB",
+        "maxrss_MB",
+        "residual",
+    )
     print(" ".join(f"{c:>12s}" for c in cols) + f" {'break-even':>11s}", flush=True)
     rows = []
     for h in args.sizes:
@@ -109,16 +136,27 @@ def main(argv=None):
             be = ""
             if direct and r is direct:
                 gain = amg["warm_solve_s"] - direct["solve_s"]
-                be = ("      never" if gain <= 0 else "     always" if direct["setup_s"] <= amg["setup_s"]
-                      else f"{(direct['setup_s'] - amg['setup_s']) / gain:11.0f}")
-            print(" ".join(f"{r[c]:>12}" if not isinstance(r[c], float) else f"{r[c]:12.4g}" for c in cols) + f" {be:>11s}",
-                  flush=True)
+                be = (
+                    "      never"
+                    if gain <= 0
+                    else "     always"
+                    if direct["setup_s"] <= amg["setup_s"]
+                    else f"{(direct['setup_s'] - amg['setup_s']) / gain:11.0f}"
+                )
+            print(
+                " ".join(f"{r[c]:>12}" if not isinstance(r[c], float) else f"{r[c]:12.4g}" for c in cols)
+                + f" {be:>11s}",
+                flush=True,
+            )
         if direct:
             rows.append(direct)
             cost_d = direct["setup_s"] + args.steps * direct["solve_s"]
             cost_a = amg["setup_s"] + args.steps * amg["warm_solve_s"]
-            print(f"    {args.steps} solves at {amg['n_dofs']} unknowns: direct {cost_d:.1f} s, amg-cg {cost_a:.1f} s "
-                  f"-> {'direct' if cost_d < cost_a else 'amg-cg'}", flush=True)
+            print(
+                f"    {args.steps} solves at {amg['n_dofs']} unknowns: direct {cost_d:.1f} s, amg-cg {cost_a:.1f} s "
+                f"-> {'direct' if cost_d < cost_a else 'amg-cg'}",
+                flush=True,
+            )
     return rows
 
 

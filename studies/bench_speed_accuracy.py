@@ -189,11 +189,16 @@ def measure(case, ref_samples, ref_max, repeats: int) -> dict:
     args = (case.N, case.mu) if isinstance(case, FDCase) else (case.h, case.mu, case.order, case.dg_order)
     setup = [case.setup_s] + [cls(*args).setup_s for _ in range(max(0, min(repeats, 3) - 1))]
     return dict(
-        method=case.name, resolution=case.resolution, mu=case.mu, n_dofs=case.n_dofs,
+        method=case.name,
+        resolution=case.resolution,
+        mu=case.mu,
+        n_dofs=case.n_dofs,
         l2_error=rel_l2(s, ref_samples),
         max_speed_error=abs(case.net.max_speed(case.u) - ref_max) / ref_max,
-        setup_ms=1e3 * float(np.median(setup)), step_ms=1e3 * median_time(case.step, repeats),
-        mesh_ms=1e3 * case.mesh_s, transport_ms=1e3 * case.transport_s,
+        setup_ms=1e3 * float(np.median(setup)),
+        step_ms=1e3 * median_time(case.step, repeats),
+        mesh_ms=1e3 * case.mesh_s,
+        transport_ms=1e3 * case.transport_s,
     )
 
 
@@ -204,12 +209,18 @@ def run(repeats: int = 5, quick: bool = False, check_reference: bool = False):
         t = time.perf_counter()
         ref_s, ref_max, (rnet, ru) = reference(mu, 1 / 64 if quick else REF_SIZE)
         refs[mu] = (ref_s, ref_max)
-        print(f"# reference μ = {mu}: FEM P2/DG-P1 h = 1/{round(1 / (1 / 64 if quick else REF_SIZE))}, "
-              f"{rnet.n_dofs} unknowns, max speed {ref_max:.6g} ({time.perf_counter() - t:.1f} s)", flush=True)
+        print(
+            f"# reference μ = {mu}: FEM P2/DG-P1 h = 1/{round(1 / (1 / 64 if quick else REF_SIZE))}, "
+            f"{rnet.n_dofs} unknowns, max speed {ref_max:.6g} ({time.perf_counter() - t:.1f} s)",
+            flush=True,
+        )
         if check_reference:
             fnet, fu = fd_flow(512, mu)
-            print(f"#   FD 512² vs reference: L2 {rel_l2(fnet.sample(fu, lattice()), ref_s):.2e}, "
-                  f"max speed {abs(fnet.max_speed(fu) - ref_max) / ref_max:.2e}", flush=True)
+            print(
+                f"#   FD 512² vs reference: L2 {rel_l2(fnet.sample(fu, lattice()), ref_s):.2e}, "
+                f"max speed {abs(fnet.max_speed(fu) - ref_max) / ref_max:.2e}",
+                flush=True,
+            )
             del fnet, fu
         del rnet, ru
         grids = FD_GRIDS[:3] if quick else FD_GRIDS
@@ -221,19 +232,26 @@ def run(repeats: int = 5, quick: bool = False, check_reference: bool = False):
             c = make()
             r = measure(c, ref_s, ref_max, repeats)
             rows.append(r)
-            print(f"  {r['method']:16s} {r['resolution']:9s} μ={mu}: L2 {r['l2_error']:.2e} "
-                  f"max {r['max_speed_error']:.2e} setup {r['setup_ms']:.1f} ms step {r['step_ms']:.2f} ms", flush=True)
+            print(
+                f"  {r['method']:16s} {r['resolution']:9s} μ={mu}: L2 {r['l2_error']:.2e} "
+                f"max {r['max_speed_error']:.2e} setup {r['setup_ms']:.1f} ms step {r['step_ms']:.2f} ms",
+                flush=True,
+            )
             del c
     return rows
 
 
 def markdown(rows) -> str:
-    head = ("| μ | method | resolution | unknowns | L2 error | max-speed error | setup (ms) | step (ms) |\n"
-            "|---|---|---|---:|---:|---:|---:|---:|")
+    head = (
+        "| μ | method | resolution | unknowns | L2 error | max-speed error | setup (ms) | step (ms) |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|"
+    )
     lines = [head]
     for r in rows:
-        lines.append(f"| {r['mu']} | {r['method']} | {r['resolution']} | {r['n_dofs']} | {r['l2_error']:.2e} | "
-                     f"{r['max_speed_error']:.2e} | {r['setup_ms']:.1f} | {r['step_ms']:.2f} |")
+        lines.append(
+            f"| {r['mu']} | {r['method']} | {r['resolution']} | {r['n_dofs']} | {r['l2_error']:.2e} | "
+            f"{r['max_speed_error']:.2e} | {r['setup_ms']:.1f} | {r['step_ms']:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -258,8 +276,9 @@ def plot(rows, path: Path):
     methods = sorted({r["method"] for r in rows}, key=lambda s: (not s.startswith("FD"), s))
     styles = dict(zip(methods, ["ks-", "bo-", "r^-", "gv-", "m*-"]))
     for j, mu in enumerate(MUS):
-        for i, (key, lab) in enumerate((("setup_ms", "assemble + factor + one solve (ms)"),
-                                        ("step_ms", "one step: myosin + solve (ms)"))):
+        for i, (key, lab) in enumerate(
+            (("setup_ms", "assemble + factor + one solve (ms)"), ("step_ms", "one step: myosin + solve (ms)"))
+        ):
             ax = axes[i, j]
             for meth in methods:
                 rr = [r for r in rows if r["method"] == meth and r["mu"] == mu]
@@ -301,8 +320,10 @@ def main(argv=None):
         for mu in MUS:
             for (m_, meth), r in sorted(best.items()):
                 if m_ == mu:
-                    print(f"- μ = {mu}: {meth} at {r['resolution']}: L2 {r['l2_error']:.1e}, "
-                          f"setup {r['setup_ms']:.1f} ms, step {r['step_ms']:.2f} ms")
+                    print(
+                        f"- μ = {mu}: {meth} at {r['resolution']}: L2 {r['l2_error']:.1e}, "
+                        f"setup {r['setup_ms']:.1f} ms, step {r['step_ms']:.2f} ms"
+                    )
     print(f"\nwrote {out / 'speed_accuracy.csv'} and {out / 'speed_accuracy.png'}")
     return rows
 

@@ -147,6 +147,13 @@ def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> d
     finally:
         timed.restore()
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
-    return {"step_over_solve": float(med), "q1": float(q1), "q3": float(q3),
-            "step_ms": float(np.median(steps_ms)), "solve_ms": float(np.median(solves_ms)),
-            "solves_per_step": timed.columns / max(n_steps, 1), "chunks": len(ratios), "steps": n_steps}
+    return {
+        "step_over_solve": float(med),
+        "q1": float(q1),
+        "q3": float(q3),
+        "step_ms": float(np.median(steps_ms)),
+        "solve_ms": float(np.median(solves_ms)),
+        "solves_per_step": timed.columns / max(n_steps, 1),
+        "chunks": len(ratios),
+        "steps": n_steps,
+    }

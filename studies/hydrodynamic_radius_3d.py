@@ -70,8 +70,11 @@ def main(argv=None):
         for h in args.sizes:
             m, hn = point_mobilities(h, lam, args.points)
             rh = c0 / (m - c1)
-            print(f"{name:>10s} {h:6.3f} {hn:7.4f} {m.mean():10.4f} {rh.mean():8.4f} {rh.mean() / hn:10.3f} "
-                  f"{rh.std() / hn:7.3f}", flush=True)
+            print(
+                f"{name:>10s} {h:6.3f} {hn:7.4f} {m.mean():10.4f} {rh.mean():8.4f} {rh.mean() / hn:10.3f} "
+                f"{rh.std() / hn:7.3f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -36,10 +36,19 @@ def _edge_coons(x, y):
     z, o = np.zeros_like(x), np.ones_like(x)
     left, right = _ux(z, y), _ux(o, y)
     bottom, top = _vy(x, z), _vy(x, o)
-    c00, c10, c01, c11 = (_ux(np.array(0.0), np.array(0.0)), _ux(np.array(1.0), np.array(0.0)),
-                          _ux(np.array(0.0), np.array(1.0)), _ux(np.array(1.0), np.array(1.0)))
-    return ((1 - x) * left + x * right + (1 - y) * bottom + y * top
-            - ((1 - x) * (1 - y) * c00 + x * (1 - y) * c10 + (1 - x) * y * c01 + x * y * c11))
+    c00, c10, c01, c11 = (
+        _ux(np.array(0.0), np.array(0.0)),
+        _ux(np.array(1.0), np.array(0.0)),
+        _ux(np.array(0.0), np.array(1.0)),
+        _ux(np.array(1.0), np.array(1.0)),
+    )
+    return (
+        (1 - x) * left
+        + x * right
+        + (1 - y) * bottom
+        + y * top
+        - ((1 - x) * (1 - y) * c00 + x * (1 - y) * c10 + (1 - x) * y * c01 + x * y * c11)
+    )
 
 
 def myosin(x, y, mu, lam):

@@ -19,8 +19,21 @@ def isolated(adaptive=None, end=1.0, save_every=0.01, dt=1e-3):
     t = {"dt": dt, "end": end, "save_every": save_every}
     if adaptive is not None:
         t["adaptive"] = adaptive
-    return {"fiber": [{"name": "f", "points": [[0.25, 0.5], [0.75, 0.5]], "n_points": 30, "KE": 4.0, "xi": 0.3,
-                       "Fs": 1.0, "v0": 15.0, "drag": 1e-4}], "time": t}
+    return {
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.25, 0.5], [0.75, 0.5]],
+                "n_points": 30,
+                "KE": 4.0,
+                "xi": 0.3,
+                "Fs": 1.0,
+                "v0": 15.0,
+                "drag": 1e-4,
+            }
+        ],
+        "time": t,
+    }
 
 
 def analytic_length(t):
@@ -31,17 +44,36 @@ def analytic_length(t):
 def network_scene(adaptive=None, end=0.6, dt=1e-3, cut=0.2, stiff="implicit", coupling="implicit", save_every=0.05):
     fibers = []
     for name, pts in (("bottom", [[0.125, 0.15], [0.875, 0.15]]), ("left", [[0.15, 0.125], [0.15, 0.875]])):
-        fibers.append({"name": name, "points": pts, "n_points": 16, "KE": 0.5, "KB": 0.001, "xi": 0.035, "Fs": 0.1,
-                       "v0": 15.0, "adhesion": {"k": 100.0, "nodes": "ends"}})
+        fibers.append(
+            {
+                "name": name,
+                "points": pts,
+                "n_points": 16,
+                "KE": 0.5,
+                "KB": 0.001,
+                "xi": 0.035,
+                "Fs": 0.1,
+                "v0": 15.0,
+                "adhesion": {"k": 100.0, "nodes": "ends"},
+            }
+        )
     t = {"dt": dt, "end": end, "save_every": save_every}
     if adaptive is not None:
         t["adaptive"] = adaptive
-    return {"network": {"mu": 0.6, "lam": 0.4},
-            "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178,
-                       "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
-                       "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
-            "fiber": fibers, "event": [{"time": cut, "ablate": {"fiber": "left", "after_node": 7}}],
-            "time": t, "solver": {"method": "fd", "grid": 24, "coupling": coupling, "stiff_forces": stiff}}
+    return {
+        "network": {"mu": 0.6, "lam": 0.4},
+        "myosin": {
+            "alpha": 0.5623,
+            "beta": 0.5623,
+            "d0": 0.00178,
+            "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+            "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+        },
+        "fiber": fibers,
+        "event": [{"time": cut, "ablate": {"fiber": "left", "after_node": 7}}],
+        "time": t,
+        "solver": {"method": "fd", "grid": 24, "coupling": coupling, "stiff_forces": stiff},
+    }
 
 
 def test_adaptive_error_falls_with_tol_at_first_order_and_steps_grow():
@@ -89,9 +121,14 @@ def test_explicit_coupling_with_velocity_dependent_forces_is_refused():
 
 
 def test_adaptive_keys_errors():
-    for bad, key in (({"tol": 0}, "time.adaptive.tol"), ({"dt_min": -1}, "time.adaptive.dt_min"),
-                     ({"dt_min": 1.0}, "time.adaptive.dt_min"), ({"dt_max": 1e-5}, "time.adaptive.dt_max"),
-                     ({"tolerance": 1}, "time.adaptive.tolerance"), ("yes", "time.adaptive")):
+    for bad, key in (
+        ({"tol": 0}, "time.adaptive.tol"),
+        ({"dt_min": -1}, "time.adaptive.dt_min"),
+        ({"dt_min": 1.0}, "time.adaptive.dt_min"),
+        ({"dt_max": 1e-5}, "time.adaptive.dt_max"),
+        ({"tolerance": 1}, "time.adaptive.tolerance"),
+        ("yes", "time.adaptive"),
+    ):
         with pytest.raises(SceneError, match=key.replace(".", r"\.")):
             femfib.load_scene(isolated(bad))
     s = femfib.load_scene(isolated(True))
@@ -99,8 +136,11 @@ def test_adaptive_keys_errors():
     assert femfib.load_scene(isolated(False)).time.adaptive is None
     # the resolved scene reads back
     back = femfib.load_scene(femfib.scene_to_dict(s))
-    assert (back.time.adaptive.tol, back.time.dt_min, back.time.dt_max) == (s.time.adaptive.tol, s.time.dt_min,
-                                                                             s.time.dt_max)
+    assert (back.time.adaptive.tol, back.time.dt_min, back.time.dt_max) == (
+        s.time.adaptive.tol,
+        s.time.dt_min,
+        s.time.dt_max,
+    )
 
 
 def test_adaptive_step_gives_up_below_dt_min_with_a_clear_message():
@@ -119,10 +159,11 @@ def test_stepper_resumed_from_a_snapshot_continues_exactly(adaptive):
     for _ in range(len(whole) // 2):
         next(it)
     snap = pickle.loads(pickle.dumps(first.snapshot()))  # as a checkpoint on disk would
-    rest = [(s.t, np.concatenate([f.X.ravel() for f in s.fibers]), s.m.copy())
-            for s in Stepper(scene, model, resume=snap)]
+    rest = [
+        (s.t, np.concatenate([f.X.ravel() for f in s.fibers]), s.m.copy()) for s in Stepper(scene, model, resume=snap)
+    ]
     assert len(rest) == len(whole) - len(whole) // 2
-    for (t1, X1, m1), (t2, X2, m2) in zip(whole[len(whole) // 2:], rest):
+    for (t1, X1, m1), (t2, X2, m2) in zip(whole[len(whole) // 2 :], rest):
         assert t1 == t2
         np.testing.assert_allclose(X2, X1, rtol=0, atol=1e-12)
         np.testing.assert_allclose(m2, m1, rtol=1e-12, atol=1e-12)
@@ -177,8 +218,9 @@ def test_shortened_steps_reuse_the_velocity_solved_for_a_longer_one(monkeypatch)
     from femfib.stepping.stepper import REUSE_VELOCITY_RATIO
 
     solved = lambda a: a.dt_solved or a.dt
-    other = sum(not solved(a) / REUSE_VELOCITY_RATIO <= b.dt <= solved(a) * (1 + 1e-12)
-                for a, b in zip(states, states[1:]))
+    other = sum(
+        not solved(a) / REUSE_VELOCITY_RATIO <= b.dt <= solved(a) * (1 + 1e-12) for a, b in zip(states, states[1:])
+    )
     assert resolves <= other + stepper.rejected
     assert all(st.dt_solved >= st.dt for st in states[1:])
     fine = femfib.simulate(network_scene(None, dt=2.5e-4))

@@ -103,8 +103,12 @@ def test_draw_frame_shows_the_outline_and_a_colour_per_fiber():
 
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
     cells = [("triangle", np.array([[0, 1, 2], [0, 2, 3]]))]
-    fibers = [np.array([[0.1, 0.1], [0.9, 0.1]]), np.array([[0.1, 0.9], [0.9, 0.9]]),
-              np.array([[0.1, 0.2], [0.1, 0.5]]), np.array([[0.1, 0.5], [0.1, 0.8]])]
+    fibers = [
+        np.array([[0.1, 0.1], [0.9, 0.1]]),
+        np.array([[0.1, 0.9], [0.9, 0.9]]),
+        np.array([[0.1, 0.2], [0.1, 0.5]]),
+        np.array([[0.1, 0.5], [0.1, 0.8]]),
+    ]
     fig, ax = plt.subplots()
     draw_frame(ax, pts, cells, {}, {}, fibers, fiber_names=["bottom", "top", "left.0", "left.1"])
     outline = [c for c in ax.collections if isinstance(c, LineCollection)]
@@ -117,8 +121,9 @@ def test_draw_frame_shows_the_outline_and_a_colour_per_fiber():
 
 
 def test_cli_runs_a_builtin_scene_by_name(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "femfib.cli", "check", "fig5-edge"], capture_output=True, text=True,
-                       cwd=tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "femfib.cli", "check", "fig5-edge"], capture_output=True, text=True, cwd=tmp_path
+    )
     assert r.returncode == 0, r.stderr
     assert 'name = "fig5-edge"' in r.stdout
     r = subprocess.run([sys.executable, "-m", "femfib.cli", "scenes"], capture_output=True, text=True, cwd=tmp_path)

@@ -49,7 +49,14 @@ def test_front_spot_edge_effect_and_fig3b_runs(coarse):
 
 def test_tables_and_figures_written(coarse, tmp_path):
     cell_shapes.write(coarse, tmp_path)
-    for name in ("flow.csv", "myosin.csv", "myosin_series.csv", "flow_table.csv", "myosin_table.csv",
-                 "cell_shapes_flow.png", "cell_shapes_myosin.png"):
+    for name in (
+        "flow.csv",
+        "myosin.csv",
+        "myosin_series.csv",
+        "flow_table.csv",
+        "myosin_table.csv",
+        "cell_shapes_flow.png",
+        "cell_shapes_myosin.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     assert "| square (FD) |" in cell_shapes.summary(coarse)

@@ -44,8 +44,14 @@ coupling = "implicit"
 
 def femfib(*args, cwd, timeout=600):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, "-m", "femfib.cli", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "femfib.cli", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
 
 
 def scene_file(tmp_path, name="spot", dt=2e-3, end=0.04, save=0.01):
@@ -66,20 +72,29 @@ sys.path.insert(0, str(Path(__file__).parent))
 from test_scene import spot_scene  # noqa: E402
 
 BROKEN = [
-    ({"netwrok": {}}, "netwrok"), ({"network": {"muu": 0.6}}, "network.muu"), ({"network": {"mu": "big"}}, "network.mu"),
-    ({"network": {"mu": 0.0}}, "network.mu"), ({"network": {"mu": 0.6, "lam": -0.1}}, "network.lam"),
-    ({"network": {"mu": 0.6, "zeta": 0.0}}, "network.zeta"), ({"time": {"dt": 0.0}}, "time.dt"),
-    ({"time": {"end": -1.0}}, "time.end"), ({"solver": {"grid": 4}}, "solver.grid"),
-    ({"solver": {"grid": 32.5}}, "solver.grid"), ({"solver": {"method": "fdm"}}, "solver.method"),
+    ({"netwrok": {}}, "netwrok"),
+    ({"network": {"muu": 0.6}}, "network.muu"),
+    ({"network": {"mu": "big"}}, "network.mu"),
+    ({"network": {"mu": 0.0}}, "network.mu"),
+    ({"network": {"mu": 0.6, "lam": -0.1}}, "network.lam"),
+    ({"network": {"mu": 0.6, "zeta": 0.0}}, "network.zeta"),
+    ({"time": {"dt": 0.0}}, "time.dt"),
+    ({"time": {"end": -1.0}}, "time.end"),
+    ({"solver": {"grid": 4}}, "solver.grid"),
+    ({"solver": {"grid": 32.5}}, "solver.grid"),
+    ({"solver": {"method": "fdm"}}, "solver.method"),
     ({"myosin": {"bound": [{"gaussian": {"width": 0.0}}]}}, "myosin.bound[0].gaussian.width"),
     ({"myosin": {"bound": [{"gausian": {"width": 0.1}}]}}, "myosin.bound[0]"),
     ({"domain": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5}}, "solver.method"),
     ({"fiber": [{"name": "a"}, {"name": "b", "KE": -1.0}]}, "fiber[1].KE"),
-    ({"fiber": [{"name": "left"}], "event": [{"time": 1.0, "ablate": {"fiber": "lft", "after_node": 3}}]},
-     "event[0].ablate.fiber"),
+    (
+        {"fiber": [{"name": "left"}], "event": [{"time": 1.0, "ablate": {"fiber": "lft", "after_node": 3}}]},
+        "event[0].ablate.fiber",
+    ),
     ({"fiber": [{"name": "out", "points": [[2.0, 0.5], [3.0, 0.5]]}]}, "fiber[0].points"),
     ({"fiber": [{"name": "dot", "points": [[0.5, 0.5], [0.5, 0.5]]}]}, "fiber[0].points"),
-    ({"solver": {"grid": 100000}}, "solver.grid"), ({"time": {"dt": 100.0, "end": 1.0}}, "time.dt"),
+    ({"solver": {"grid": 100000}}, "solver.grid"),
+    ({"time": {"dt": 100.0, "end": 1.0}}, "time.dt"),
     ({"network": {"mu": 0.6, "zeta": 1e-300}}, "network.zeta"),
 ]
 
@@ -143,7 +158,9 @@ def test_run_plot_movie_and_the_folder_rules(tmp_path):
         else:
             target = locked / "run"
         r = femfib("run", p, "--out", target, "--quiet", cwd=tmp_path)
-        assert r.returncode == 2 and r.stderr.strip().startswith("femfib: cannot write to") and "Traceback" not in r.stderr
+        assert (
+            r.returncode == 2 and r.stderr.strip().startswith("femfib: cannot write to") and "Traceback" not in r.stderr
+        )
         assert len(r.stderr.strip().splitlines()) == 1
     finally:
         locked.chmod(0o700)
@@ -187,8 +204,10 @@ def test_compare_writes_a_figure_and_a_table(tmp_path):
 def test_sweep_command_on_two_local_workers(tmp_path):
     p = scene_file(tmp_path, end=0.02)
     sw = tmp_path / "sweep.toml"
-    sw.write_text(f'base = "{p.name}"\n[[vary]]\nkey = "fiber.f.KE"\nvalues = [1.0, 4.0]\n'
-                  '[[vary]]\nkey = "myosin.d0"\nvalues = [0.001, 0.002]\n')
+    sw.write_text(
+        f'base = "{p.name}"\n[[vary]]\nkey = "fiber.f.KE"\nvalues = [1.0, 4.0]\n'
+        '[[vary]]\nkey = "myosin.d0"\nvalues = [0.001, 0.002]\n'
+    )
     r = femfib("sweep", sw, "--out", tmp_path / "sw", "--workers", 2, "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader(open(tmp_path / "sw" / "summary.csv")))
@@ -220,8 +239,8 @@ def check_folder_readable(out: Path):
     s = read_series(out)
     fr = frames(out)
     assert len(fr) >= 1 and len(s["time"]) >= len(fr)
-    assert np.allclose(s["time"][:len(fr)], [t for t, _, _ in fr], rtol=0, atol=1e-12)
-    for t, a, b in fr:
+    assert np.allclose(s["time"][: len(fr)], [t for t, _, _ in fr], rtol=0, atol=1e-12)
+    for _, a, b in fr:
         for name in (a, b):
             if name:
                 meshio.read(out / name)
@@ -239,9 +258,13 @@ def test_sigkill_at_a_random_moment_leaves_a_readable_folder(tmp_path):
     rng = random.Random()
     seed = rng.randrange(10**6)
     delay = random.Random(seed).uniform(0.0, 1.5)
-    proc = subprocess.Popen([sys.executable, "-m", "femfib.cli", "run", str(p), "--out", str(out), "--quiet",
-                             "--checkpoint-every", "0.5"], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "femfib.cli", "run", str(p), "--out", str(out), "--quiet", "--checkpoint-every", "0.5"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     try:
         _wait_rows(out / "series.csv", 2, proc)
         time.sleep(delay)

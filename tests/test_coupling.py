@@ -7,14 +7,31 @@ import femfib
 from femfib.stepping.stepper import SimulationError
 
 
-def fiber_scene(coupling="fpi", xi=0.018, Fs=0.5, v0=15.0, KE=2.0, end=0.1, grid=32, method="fd", tol=1e-5,
-                **extra):
-    d = {"name": "fig5-small", "network": {"mu": 0.6, "lam": 0.4},
-         "fiber": [{"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": 24, "KE": KE, "xi": xi,
-                    "Fs": Fs, "v0": v0}],
-         "time": {"dt": 1e-3, "end": end},
-         "solver": {"method": method, "grid": grid, "mesh_size": 0.1, "fiber_mesh_size": 0.04,
-                    "coupling": coupling, "tol": tol}}
+def fiber_scene(coupling="fpi", xi=0.018, Fs=0.5, v0=15.0, KE=2.0, end=0.1, grid=32, method="fd", tol=1e-5, **extra):
+    d = {
+        "name": "fig5-small",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.125, 0.1], [0.875, 0.1]],
+                "n_points": 24,
+                "KE": KE,
+                "xi": xi,
+                "Fs": Fs,
+                "v0": v0,
+            }
+        ],
+        "time": {"dt": 1e-3, "end": end},
+        "solver": {
+            "method": method,
+            "grid": grid,
+            "mesh_size": 0.1,
+            "fiber_mesh_size": 0.04,
+            "coupling": coupling,
+            "tol": tol,
+        },
+    }
     d["solver"].update(extra)
     return d
 
@@ -55,8 +72,17 @@ def test_ablation_splits_the_fiber_and_the_pieces_retract():
     run = femfib.simulate(d)
     s = run.series
     # the original columns first, in order; the later additions after them
-    assert list(s) == ["time", "max_speed", "iterations", "length:f", "length:f.0", "length:f.1",
-                       "dt", "network_speed", "fiber_speed"]
+    assert list(s) == [
+        "time",
+        "max_speed",
+        "iterations",
+        "length:f",
+        "length:f.0",
+        "length:f.1",
+        "dt",
+        "network_speed",
+        "fiber_speed",
+    ]
     t = s["time"]
     before, after = t < 0.02 - 1e-9, t > 0.02 + 1e-9
     assert np.all(np.isnan(s["length:f.0"][before])) and np.all(np.isnan(s["length:f"][after]))
@@ -80,10 +106,12 @@ def test_fem_fiber_runs_with_implicit_coupling_where_fpi_diverges():
 def test_stiff_forces_implicit_allow_a_large_step_for_a_bent_fiber():
     s = np.linspace(-0.3, 0.3, 41)
     pts = [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s]
-    d = {"network": {"mu": 0.19, "lam": 0.127},
-         "fiber": [{"name": "b", "points": pts, "n_points": 30, "KE": 100.0, "KB": 0.02}],
-         "time": {"dt": 2e-3, "end": 0.1},
-         "solver": {"method": "fd", "grid": 32, "coupling": "implicit", "stiff_forces": "implicit"}}
+    d = {
+        "network": {"mu": 0.19, "lam": 0.127},
+        "fiber": [{"name": "b", "points": pts, "n_points": 30, "KE": 100.0, "KB": 0.02}],
+        "time": {"dt": 2e-3, "end": 0.1},
+        "solver": {"method": "fd", "grid": 32, "coupling": "implicit", "stiff_forces": "implicit"},
+    }
     run = femfib.simulate(d)
     X = run.fibers["b"]
     assert np.all(np.isfinite(X))

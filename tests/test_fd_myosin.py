@@ -236,6 +236,7 @@ def test_advection_rate_is_the_limit_of_the_ctu_step():
     assert 9.0 < gaps[0] / gaps[1] < 11.0  # and first order in δ
     # the total changes only by what the boundary fluxes carry out
     u, v = g.split(w)
-    out = (np.maximum(u[-1], 0) * m[-1] - np.minimum(u[0], 0) * m[0]).sum() * g.hy \
-        + (np.maximum(v[:, -1], 0) * m[:, -1] - np.minimum(v[:, 0], 0) * m[:, 0]).sum() * g.hx
+    out = (np.maximum(u[-1], 0) * m[-1] - np.minimum(u[0], 0) * m[0]).sum() * g.hy + (
+        np.maximum(v[:, -1], 0) * m[:, -1] - np.minimum(v[:, 0], 0) * m[:, 0]
+    ).sum() * g.hx
     assert abs(rate.sum() * g.hx * g.hy + out) < 1e-12 * np.abs(rate).sum() * g.hx * g.hy

@@ -130,9 +130,14 @@ def test_point_outside_the_grid_is_refused():
 def test_velocity_at_nodes_is_the_bilinear_sample_at_the_nodes():
     """The output frames' node velocities (done by slicing) are the bilinear interpolation of
     each component (sample), on a non-square grid with unequal spacings."""
-    s = femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
-                           "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
-                           "solver": {"method": "fd", "grid": 37}})
+    s = femfib.load_scene(
+        {
+            "network": {"mu": 0.6, "lam": 0.4},
+            "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
+            "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
+            "solver": {"method": "fd", "grid": 37},
+        }
+    )
     net = femfib.build_model(s).network
     w = np.random.default_rng(0).standard_normal(net.n_dofs)
     x, y = net.grid.nodes()
@@ -144,9 +149,14 @@ def test_velocity_at_nodes_is_the_bilinear_sample_at_the_nodes():
 def test_near_mask_is_the_set_within_d_of_the_points():
     """The network-speed series' exclusion zone by index arithmetic equals the brute-force set of
     velocity unknowns within d of the points (a non-square grid, points outside it included)."""
-    s = femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
-                           "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
-                           "solver": {"method": "fd", "grid": 37}})
+    s = femfib.load_scene(
+        {
+            "network": {"mu": 0.6, "lam": 0.4},
+            "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
+            "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
+            "solver": {"method": "fd", "grid": 37},
+        }
+    )
     net = femfib.build_model(s).network
     xy, _ = net.node_speeds(np.zeros(net.n_dofs))
     rng = np.random.default_rng(3)

@@ -192,7 +192,9 @@ R_BALL, W_SPOT = 0.5, 0.15
 def ball_errors(h, refine_size=None):
     m, dm = gaussian_profile(W_SPOT)
     ref = radial_flow_3d(m, dm, R_BALL, MU, LAM, ZETA)
-    refine = dict(refine_near=[np.zeros((1, 3))], refine_size=refine_size, refine_distance=W_SPOT) if refine_size else {}
+    refine = (
+        dict(refine_near=[np.zeros((1, 3))], refine_size=refine_size, refine_distance=W_SPOT) if refine_size else {}
+    )
     net = FEMNetwork3D(ball((0, 0, 0), R_BALL, h, **refine), NET)
     mh = skfem.Basis(net.mesh, dg_element_3d(1), intorder=4).project(lambda x: m(np.sqrt((x**2).sum(axis=0))))
     u = net.solve(net.myosin_load(mh))
@@ -203,9 +205,13 @@ def ball_errors(h, refine_size=None):
     ur = (er * v[ok]).sum(axis=1)
     ut = np.linalg.norm(v[ok] - ur[:, None] * er, axis=1)
     rr = np.minimum(r[ok], R_BALL)
-    return {"profile": np.abs(ur - ref(rr)).max() / ref.max_speed, "tangential": ut.max() / ref.max_speed,
-            "max_speed": abs(net.max_speed(u) / ref.max_speed - 1), "inward": bool(np.all(ur[r[ok] > 0.03] < 0)),
-            "n_dofs": net.n_dofs}
+    return {
+        "profile": np.abs(ur - ref(rr)).max() / ref.max_speed,
+        "tangential": ut.max() / ref.max_speed,
+        "max_speed": abs(net.max_speed(u) / ref.max_speed - 1),
+        "inward": bool(np.all(ur[r[ok] > 0.03] < 0)),
+        "n_dofs": net.n_dofs,
+    }
 
 
 # measured (profile = max over P2 nodes of |u_r − u_ref| / max u_ref; tangential = max |u_t| / max u_ref):
@@ -244,7 +250,9 @@ def slab_vs_plane_strain(h):
     from femfib.scene import Domain
 
     net2 = FEMNetwork(build_mesh(Domain(shape="rectangle"), 1 / 48).to_skfem(), NET)
-    m2 = skfem.Basis(net2.mesh, skfem.ElementTriDG(skfem.ElementTriP1()), intorder=4).project(lambda x: spot(x[0], x[1]))
+    m2 = skfem.Basis(net2.mesh, skfem.ElementTriDG(skfem.ElementTriP1()), intorder=4).project(
+        lambda x: spot(x[0], x[1])
+    )
     u2 = net2.solve(net2.myosin_load(m2))
     X = np.random.default_rng(3).uniform(0.05, 0.95, (200, 2))
     ref = net2.sample(u2, X)

@@ -21,16 +21,22 @@ def net():
 
 def swirl(net):
     """A P2 field vanishing on the box's faces (all face nodes zero): no flux through ∂Ω."""
+
     def f(x, y, z):
         phi = 16 * x * (1 - x) * y * (1 - y) * z * (SIZE[2] - z) / SIZE[2] ** 2
         return np.array([-(y - 0.5) * phi + 0.3 * phi, (x - 0.5) * phi, 0.2 * np.sin(np.pi * x) * phi])
+
     return net.field_dofs(f)
 
 
 def spots():
-    return Myosin(alpha=2.0, beta=1.0, d0=0.01,
-                  bound=(Spot(center=(0.4, 0.5, 0.15), width=0.2),),
-                  free=(Spot(center=(0.6, 0.4, 0.1), width=0.3, amplitude=0.5),))
+    return Myosin(
+        alpha=2.0,
+        beta=1.0,
+        d0=0.01,
+        bound=(Spot(center=(0.4, 0.5, 0.15), width=0.2),),
+        free=(Spot(center=(0.6, 0.4, 0.1), width=0.3, amplitude=0.5),),
+    )
 
 
 def test_total_myosin_conserved_to_round_off(net):

@@ -160,10 +160,13 @@ def _rotating_exchange(net, dg, factor, T):
     return my, m, b, subs, net.spacing
 
 
-@pytest.mark.parametrize("dg,levels,T,order_min,err_max", [
-    (0, (3, 4, 5), 0.3, 0.85, 0.02),   # measured 0.90 (pairwise 0.87, 0.92), finest 1.6 % of ‖m‖
-    (1, (3, 4), 0.6, 0.95, 0.02),      # measured 1.07 (0.99 from level 4 to 5), finest 1.2 %
-])
+@pytest.mark.parametrize(
+    "dg,levels,T,order_min,err_max",
+    [
+        (0, (3, 4, 5), 0.3, 0.85, 0.02),  # measured 0.90 (pairwise 0.87, 0.92), finest 1.6 % of ‖m‖
+        (1, (3, 4), 0.6, 0.95, 0.02),  # measured 1.07 (0.99 from level 4 to 5), finest 1.2 %
+    ],
+)
 def test_subcycled_step_converges_to_the_fine_dt_result(dg, levels, T, order_min, err_max):
     # dt ≈ 10× the stable dt (9–10 substeps, one CN step) against dt = stable dt / 4 on the same
     # mesh: first order with dt ∝ h (Lie splitting; P0 upwind at another Courant number)
@@ -238,8 +241,9 @@ def test_jacobi_cg_is_scipys_preconditioned_cg():
     x, k, ok = jacobi_cg(S, g, x0, dinv, 1e-10, 500)
     count = [0]
     pre = spla.LinearOperator(S.shape, matvec=lambda v: dinv * v, dtype=float)
-    y, info = spla.cg(S, g, x0=x0, rtol=1e-10, atol=0.0, M=pre, maxiter=500,
-                      callback=lambda _: count.__setitem__(0, count[0] + 1))
+    y, info = spla.cg(
+        S, g, x0=x0, rtol=1e-10, atol=0.0, M=pre, maxiter=500, callback=lambda _: count.__setitem__(0, count[0] + 1)
+    )
     assert ok and info == 0 and k == count[0] > 5
     assert np.linalg.norm(g - S @ x) <= 1e-10 * np.linalg.norm(g)
     assert np.abs(x - y).max() <= 1e-12 * np.abs(y).max()
@@ -273,8 +277,13 @@ def test_p0_positive_and_p1dg_stable_at_cfl_limit():
 def test_exchange_matches_exact_ode():
     net = network(2)
     a, be, m0, b0, T = 1.0, 0.5, 2.0, 0.3, 1.0
-    myo = Myosin(alpha=a, beta=be, d0=0.05, bound=(Spot(kind="uniform", amplitude=m0),),
-                 free=(Spot(kind="uniform", amplitude=b0),))
+    myo = Myosin(
+        alpha=a,
+        beta=be,
+        d0=0.05,
+        bound=(Spot(kind="uniform", amplitude=m0),),
+        free=(Spot(kind="uniform", amplitude=b0),),
+    )
     my = FEMMyosin(net.mesh, myo, net)
     m, b = my.initial()
     assert my.total(m, b) == pytest.approx(m0 + b0, rel=1e-13)  # unit square
@@ -326,11 +335,15 @@ def test_a_scene_with_dt_above_the_myosin_limit_runs(method):
     from femfib.model import build_model
 
     spot = [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]
-    scene = femfib.load_scene({
-        "name": "above-cfl", "network": {"mu": 0.006, "lam": 0.004},
-        "myosin": {"alpha": 0.5, "beta": 0.5, "d0": 0.002, "bound": spot, "free": spot},
-        "time": {"dt": 0.05, "end": 0.2, "save_every": 0.05},
-        "solver": {"method": method, "mesh_size": 1 / 12, "grid": 24}})
+    scene = femfib.load_scene(
+        {
+            "name": "above-cfl",
+            "network": {"mu": 0.006, "lam": 0.004},
+            "myosin": {"alpha": 0.5, "beta": 0.5, "d0": 0.002, "bound": spot, "free": spot},
+            "time": {"dt": 0.05, "end": 0.2, "save_every": 0.05},
+            "solver": {"method": method, "mesh_size": 1 / 12, "grid": 24},
+        }
+    )
     model = build_model(scene)
     m, _ = model.transport.initial()
     assert model.transport.stable_dt(model.network.solve(model.network.myosin_load(m))) < scene.time.dt / 1.5

@@ -64,8 +64,13 @@ def traction(x, y, nx, ny):
 
 def test_body_force_matches_finite_differences():
     x, y, h = 0.3, 0.7, 1e-4
-    dsig = np.array([(stress(x + h, y)[i, 0] - stress(x - h, y)[i, 0]) / (2 * h)
-                     + (stress(x, y + h)[i, 1] - stress(x, y - h)[i, 1]) / (2 * h) for i in range(2)])
+    dsig = np.array(
+        [
+            (stress(x + h, y)[i, 0] - stress(x - h, y)[i, 0]) / (2 * h)
+            + (stress(x, y + h)[i, 1] - stress(x, y - h)[i, 1]) / (2 * h)
+            for i in range(2)
+        ]
+    )
     assert np.allclose(body(x, y), ZETA * exact(x, y) - dsig, atol=1e-6)
 
 
@@ -240,11 +245,14 @@ def test_disk_centered_spot_radial_flow():
 
 
 def test_build_fem_from_scene():
-    scene = load_scene({
-        "domain": {"shape": "rectangle"}, "network": {"mu": 0.6, "lam": 0.4, "zeta": 1.0},
-        "myosin": {"bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
-        "solver": {"method": "fem", "order": 2, "myosin_order": 1},
-    })
+    scene = load_scene(
+        {
+            "domain": {"shape": "rectangle"},
+            "network": {"mu": 0.6, "lam": 0.4, "zeta": 1.0},
+            "myosin": {"bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
+            "solver": {"method": "fem", "order": 2, "myosin_order": 1},
+        }
+    )
     net, myo = build_fem(skfem.MeshTri.init_sqsymmetric().refined(2), scene)
     m, b = myo.initial()
     u = net.solve(net.myosin_load(m))

@@ -16,12 +16,38 @@ from femfib.scene import Adhesion, Fiber
 def _fibers(seed=0):
     rng = np.random.default_rng(seed)
     specs = [
-        Fiber(name="arc", points=((0.1, 0.2), (0.5, 0.35), (0.9, 0.2)), n_points=11, KE=2.0, KB=0.01, xi=0.3,
-              Fs=0.5, v0=15.0, adhesion=Adhesion(k=100.0, nodes="ends")),
-        Fiber(name="ring", points=((0.5, 0.3), (0.7, 0.5), (0.5, 0.7), (0.3, 0.5)), n_points=9, closed=True,
-              KE=1.0, KB=0.002, xi=0.0, Fs=0.2, v0=10.0, rest_length=0.6),
-        Fiber(name="glued", points=((0.2, 0.8), (0.8, 0.8)), n_points=7, KE=0.5, KB=0.0, xi=0.05,
-              adhesion=Adhesion(k=3.0, nodes="all")),
+        Fiber(
+            name="arc",
+            points=((0.1, 0.2), (0.5, 0.35), (0.9, 0.2)),
+            n_points=11,
+            KE=2.0,
+            KB=0.01,
+            xi=0.3,
+            Fs=0.5,
+            v0=15.0,
+            adhesion=Adhesion(k=100.0, nodes="ends"),
+        ),
+        Fiber(
+            name="ring",
+            points=((0.5, 0.3), (0.7, 0.5), (0.5, 0.7), (0.3, 0.5)),
+            n_points=9,
+            closed=True,
+            KE=1.0,
+            KB=0.002,
+            xi=0.0,
+            Fs=0.2,
+            v0=10.0,
+            rest_length=0.6,
+        ),
+        Fiber(
+            name="glued",
+            points=((0.2, 0.8), (0.8, 0.8)),
+            n_points=7,
+            KE=0.5,
+            KB=0.0,
+            xi=0.05,
+            adhesion=Adhesion(k=3.0, nodes="all"),
+        ),
         Fiber(name="passive", points=((0.2, 0.1), (0.4, 0.1)), n_points=5, KE=0.0, KB=0.0),
     ]
     states = []

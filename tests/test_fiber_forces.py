@@ -171,8 +171,11 @@ def test_dashpot_matrix_symmetric_psd_and_matches_paper_formulas(closed):
     # rank = number of elements (each resists only its own stretching rate)
     assert np.sum(ev > 1e-10 * ev.max()) == dq.size
     # rigid motions (translations, rotation about the origin) are in the kernel
-    for R in (np.tile([1.0, 0.0], (X.shape[0], 1)), np.tile([0.0, 1.0], (X.shape[0], 1)),
-              np.column_stack([-X[:, 1], X[:, 0]])):
+    for R in (
+        np.tile([1.0, 0.0], (X.shape[0], 1)),
+        np.tile([0.0, 1.0], (X.shape[0], 1)),
+        np.column_stack([-X[:, 1], X[:, 0]]),
+    ):
         np.testing.assert_allclose(C @ R.ravel(), 0, atol=1e-12 * ev.max())
     U = np.random.default_rng(14).standard_normal(X.shape)
     Fvel = ff.viscous_force(X, U, dq, xi, closed) + ff.myosin_velocity_force(X, U, dq, Fs, v0, closed)
@@ -185,9 +188,10 @@ def test_dashpot_matrix_symmetric_psd_and_matches_paper_formulas(closed):
     Fk = c1 * np.dot(U[k + 1] - U[k], t1) * t1 - c0 * np.dot(U[k] - U[k - 1], t0) * t0
     np.testing.assert_allclose(Fvel[k], Fk, atol=1e-13)
     # myosin_force = stall part + velocity part
-    np.testing.assert_allclose(ff.myosin_force(X, U, dq, Fs, v0, closed),
-                               ff.myosin_stall_force(X, Fs, closed)
-                               + ff.myosin_velocity_force(X, U, dq, Fs, v0, closed))
+    np.testing.assert_allclose(
+        ff.myosin_force(X, U, dq, Fs, v0, closed),
+        ff.myosin_stall_force(X, Fs, closed) + ff.myosin_velocity_force(X, U, dq, Fs, v0, closed),
+    )
 
 
 def test_dashpot_of_state_and_velocity_dependence():
@@ -198,8 +202,10 @@ def test_dashpot_of_state_and_velocity_dependence():
     s = fs.initial_state(Fiber(n_points=8, xi=0.1, Fs=0.5, v0=15.0))
     assert ff.velocity_dependent(s)
     U = np.random.default_rng(0).standard_normal((8, 2))
-    np.testing.assert_allclose(ff.velocity_forces(s, U),
-                               ff.viscous_force(s.X, U, s.dq, 0.1) + ff.myosin_velocity_force(s.X, U, s.dq, 0.5, 15.0))
+    np.testing.assert_allclose(
+        ff.velocity_forces(s, U),
+        ff.viscous_force(s.X, U, s.dq, 0.1) + ff.myosin_velocity_force(s.X, U, s.dq, 0.5, 15.0),
+    )
 
 
 # ----------------------------------------------------------------------------- Jacobian
@@ -208,8 +214,17 @@ def test_dashpot_of_state_and_velocity_dependence():
 @pytest.mark.parametrize("closed,along", [(False, False), (False, True), (True, False)])
 def test_position_force_jacobian_matches_finite_differences(closed, along):
     pts = ((0.2, 0.2), (0.5, 0.35), (0.8, 0.25)) if not closed else ((0.2, 0.2), (0.8, 0.2), (0.6, 0.7))
-    fib = Fiber(points=pts, n_points=9, rest_length=0.5, KE=2.0, KB=0.01, Fs=0.5, xi=0.1, closed=closed,
-                adhesion=Adhesion(k=30.0, nodes="all" if along else (0, 4)))
+    fib = Fiber(
+        points=pts,
+        n_points=9,
+        rest_length=0.5,
+        KE=2.0,
+        KB=0.01,
+        Fs=0.5,
+        xi=0.1,
+        closed=closed,
+        adhesion=Adhesion(k=30.0, nodes="all" if along else (0, 4)),
+    )
     s = fs.initial_state(fib)
     X = s.X + 0.02 * np.random.default_rng(15).standard_normal(s.X.shape)
     s = fs.with_positions(s, X)
@@ -243,15 +258,17 @@ def test_initial_state_resamples_equal_spacing_and_length():
     np.testing.assert_allclose(s.dq, 0.15)
     assert s.adhesion_nodes == () and s.Z.shape == (0, 2)
     # a bent polyline: nodes equally spaced in arc length along it
-    s = fs.initial_state(Fiber(points=((0, 0), (1, 0), (1, 1)), n_points=5, rest_length=1.5,
-                               adhesion=Adhesion(k=10.0, nodes="ends")))
+    s = fs.initial_state(
+        Fiber(points=((0, 0), (1, 0), (1, 1)), n_points=5, rest_length=1.5, adhesion=Adhesion(k=10.0, nodes="ends"))
+    )
     np.testing.assert_allclose(s.X, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-15)
     np.testing.assert_allclose(s.dq, 1.5 / 4)
     assert s.adhesion_nodes == (0, 4) and not s.adhesion_along_length
     np.testing.assert_allclose(s.Z, [[0, 0], [1, 1]])
     # closed square: N nodes, N spacings of rest_length/N
-    s = fs.initial_state(Fiber(points=((0, 0), (1, 0), (1, 1), (0, 1)), n_points=8, closed=True,
-                               adhesion=Adhesion(nodes="all")))
+    s = fs.initial_state(
+        Fiber(points=((0, 0), (1, 0), (1, 1), (0, 1)), n_points=8, closed=True, adhesion=Adhesion(nodes="all"))
+    )
     assert s.closed and s.dq.shape == (8,)
     np.testing.assert_allclose(fs.segment_lengths(s.X, True), 0.5)
     np.testing.assert_allclose(fs.length(s), 4.0)
@@ -277,12 +294,14 @@ def test_with_positions_copies_and_checks_shape():
 
 
 def test_ablate_open_fiber():
-    fib = Fiber(name="left", points=((0, 0), (1, 0)), n_points=10, rest_length=0.9,
-                adhesion=Adhesion(k=5.0, nodes=(0, 2, 7, 9)))
+    fib = Fiber(
+        name="left", points=((0, 0), (1, 0)), n_points=10, rest_length=0.9, adhesion=Adhesion(k=5.0, nodes=(0, 2, 7, 9))
+    )
     s = fs.initial_state(fib)
     dq = np.linspace(0.05, 0.15, 9)
-    s = fs.FiberState(name=s.name, X=s.X, dq=dq, params=s.params, adhesion_nodes=s.adhesion_nodes,
-                      Z=s.Z, adhesion_k=s.adhesion_k)
+    s = fs.FiberState(
+        name=s.name, X=s.X, dq=dq, params=s.params, adhesion_nodes=s.adhesion_nodes, Z=s.Z, adhesion_k=s.adhesion_k
+    )
     p0, p1 = fs.ablate(s, 3)
     assert (p0.name, p1.name) == ("left.0", "left.1")
     assert (p0.n, p1.n) == (4, 6)
@@ -303,8 +322,13 @@ def test_ablate_open_fiber():
 
 
 def test_ablate_closed_fiber_opens_it():
-    fib = Fiber(name="ring", points=((0, 0), (1, 0), (1, 1), (0, 1)), n_points=8, closed=True,
-                adhesion=Adhesion(k=5.0, nodes=(1, 5, 6)))
+    fib = Fiber(
+        name="ring",
+        points=((0, 0), (1, 0), (1, 1), (0, 1)),
+        n_points=8,
+        closed=True,
+        adhesion=Adhesion(k=5.0, nodes=(1, 5, 6)),
+    )
     s = fs.initial_state(fib)
     dq = np.arange(1, 9) * 0.1
     s = dataclasses_replace(s, dq=dq)
@@ -320,8 +344,9 @@ def test_ablate_closed_fiber_opens_it():
 
 
 def test_ablate_with_remove_takes_nodes_out_of_the_cut():
-    fib = Fiber(name="left", points=((0, 0), (1, 0)), n_points=10, rest_length=0.9,
-                adhesion=Adhesion(k=5.0, nodes=(0, 4, 5, 9)))
+    fib = Fiber(
+        name="left", points=((0, 0), (1, 0)), n_points=10, rest_length=0.9, adhesion=Adhesion(k=5.0, nodes=(0, 4, 5, 9))
+    )
     s = fs.initial_state(fib)
     dq = np.linspace(0.05, 0.15, 9)
     s = dataclasses_replace(s, dq=dq)
@@ -338,8 +363,15 @@ def test_ablate_with_remove_takes_nodes_out_of_the_cut():
     for a, r in ((1, 8), (3, -1)):
         with pytest.raises(ValueError):
             fs.ablate(s, a, remove=r)
-    ring = fs.initial_state(Fiber(name="ring", points=((0, 0), (1, 0), (1, 1), (0, 1)), n_points=8, closed=True,
-                                  adhesion=Adhesion(k=5.0, nodes=(1, 6))))
+    ring = fs.initial_state(
+        Fiber(
+            name="ring",
+            points=((0, 0), (1, 0), (1, 1), (0, 1)),
+            n_points=8,
+            closed=True,
+            adhesion=Adhesion(k=5.0, nodes=(1, 6)),
+        )
+    )
     ring = dataclasses_replace(ring, dq=np.arange(1, 9) * 0.1)
     (p,) = fs.ablate(ring, 5, remove=2)  # nodes 6 and 7 go; the piece runs 0, 1, ..., 5
     assert p.n == 6 and not p.closed

@@ -25,16 +25,18 @@ def helix(n=14):
 
 
 def state(X, closed=False, **params):
-    base = dict(name="f", points=tuple(map(tuple, X[:2])), n_points=len(X), KE=3.0, KB=0.05, xi=0.2,
-                Fs=0.7, v0=10.0, drag=1.0)
+    base = dict(
+        name="f", points=tuple(map(tuple, X[:2])), n_points=len(X), KE=3.0, KB=0.05, xi=0.2, Fs=0.7, v0=10.0, drag=1.0
+    )
     base.update(params)
     f = Fiber(**base)
     n_seg = len(X) if closed else len(X) - 1
     L = np.linalg.norm(np.diff(np.vstack([X, X[:1]]) if closed else X, axis=0), axis=1).sum()
     dq = np.full(n_seg, 0.9 * L / n_seg)
     nodes = (0, len(X) - 1) if not closed else (0,)
-    return fib.FiberState(name="f", X=X, dq=dq, params=f, adhesion_nodes=nodes,
-                          Z=X[list(nodes)] + 0.01, adhesion_k=5.0, closed=closed)
+    return fib.FiberState(
+        name="f", X=X, dq=dq, params=f, adhesion_nodes=nodes, Z=X[list(nodes)] + 0.01, adhesion_k=5.0, closed=closed
+    )
 
 
 @pytest.mark.parametrize("closed", [False, True])
@@ -106,8 +108,18 @@ def isolated_3d(KE=4.0, xi=0.3, Fs=1.0, v0=15.0, n=12, L0=0.5, nu=0.01):
     dt = tau / 100
     return {
         "domain": {"shape": "box", "size": [1.0, 1.0, 1.0]},
-        "fiber": [{"name": "f", "points": [list(c - 0.5 * L0 * d), list(c + 0.5 * L0 * d)], "n_points": n,
-                   "KE": KE, "xi": xi, "Fs": Fs, "v0": v0, "drag": nu * L0 / (n - 1)}],
+        "fiber": [
+            {
+                "name": "f",
+                "points": [list(c - 0.5 * L0 * d), list(c + 0.5 * L0 * d)],
+                "n_points": n,
+                "KE": KE,
+                "xi": xi,
+                "Fs": Fs,
+                "v0": v0,
+                "drag": nu * L0 / (n - 1),
+            }
+        ],
         "time": {"dt": dt, "end": 6 * tau, "save_every": dt},
     }, tau
 
@@ -129,12 +141,31 @@ def test_isolated_3d_fiber_recoil_time(KE, xi):
 
 
 def network_fiber_3d(end=0.004, **solver):
-    return {"domain": {"shape": "box", "size": [1.0, 1.0, 0.2]}, "network": {"mu": 0.6, "lam": 0.4},
-            "fiber": [{"name": "f", "points": [[0.125, 0.5, 0.1], [0.875, 0.5, 0.1]], "n_points": 16, "KE": 2.0,
-                       "xi": 0.018, "Fs": 0.5, "v0": 15.0}],
-            "time": {"dt": 1e-3, "end": end},
-            "solver": {"method": "fem", "mesh_size": 0.2, "fiber_mesh_size": 0.1, "coupling": "implicit",
-                       "implicit_solver": "krylov", "tol": 1e-8, **solver}}
+    return {
+        "domain": {"shape": "box", "size": [1.0, 1.0, 0.2]},
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.125, 0.5, 0.1], [0.875, 0.5, 0.1]],
+                "n_points": 16,
+                "KE": 2.0,
+                "xi": 0.018,
+                "Fs": 0.5,
+                "v0": 15.0,
+            }
+        ],
+        "time": {"dt": 1e-3, "end": end},
+        "solver": {
+            "method": "fem",
+            "mesh_size": 0.2,
+            "fiber_mesh_size": 0.1,
+            "coupling": "implicit",
+            "implicit_solver": "krylov",
+            "tol": 1e-8,
+            **solver,
+        },
+    }
 
 
 def test_fiber_in_3d_network_contracts_and_drags_the_network():

@@ -48,10 +48,23 @@ stiff_forces = "implicit"
 
 def isolated(KE=4.0, xi=0.3, Fs=1.0, end=0.5):
     """The Fig 4a fiber (no network, small drag) cut at t = 0 near one end: the long piece recoils alone."""
-    return {"name": "isolated", "fiber": [{"name": "f", "points": [[0.25, 0.5], [0.75, 0.5]], "n_points": 24,
-                                            "KE": KE, "xi": xi, "Fs": Fs, "v0": 15.0, "drag": 1e-6}],
-            "event": [{"time": 0.0, "ablate": {"fiber": "f", "after_node": 0}}],
-            "time": {"dt": 1e-3, "end": end, "save_every": 0.01}}
+    return {
+        "name": "isolated",
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.25, 0.5], [0.75, 0.5]],
+                "n_points": 24,
+                "KE": KE,
+                "xi": xi,
+                "Fs": Fs,
+                "v0": 15.0,
+                "drag": 1e-6,
+            }
+        ],
+        "event": [{"time": 0.0, "ablate": {"fiber": "f", "after_node": 0}}],
+        "time": {"dt": 1e-3, "end": end, "save_every": 0.01},
+    }
 
 
 @pytest.fixture
@@ -64,7 +77,9 @@ def files(tmp_path):
 def _csv(path, cols):
     names = list(cols)
     n = len(cols[names[0]])
-    path.write_text(",".join(names) + "\n" + "\n".join(",".join(str(cols[c][i]) for c in names) for i in range(n)) + "\n")
+    path.write_text(
+        ",".join(names) + "\n" + "\n".join(",".join(str(cols[c][i]) for c in names) for i in range(n)) + "\n"
+    )
     return path
 
 
@@ -123,20 +138,35 @@ def test_times_outside_the_run(files, capsys):
 def test_fitted_key_that_does_not_exist(files, capsys):
     d, scene = files
     data = _csv(d / "d.csv", {"time": [0.1, 0.2, 0.3, 0.4], "length:fiber.0": [0.25, 0.24, 0.23, 0.22]})
-    for key, expect in (("KX", "fitted key 'KX': no such key"), ("fiber.nope.KE", "no key 'fiber.nope.KE' (fibers: fiber)"),
-                        ("network.nu", "no key 'network.nu'"), ("name", "not a number")):
+    for key, expect in (
+        ("KX", "fitted key 'KX': no such key"),
+        ("fiber.nope.KE", "no key 'fiber.nope.KE' (fibers: fiber)"),
+        ("network.nu", "no key 'network.nu'"),
+        ("name", "not a number"),
+    ):
         line = _cli_error(capsys, ["fit", str(scene), str(data), "--fit", key, "--out", str(d / "o")])
         assert expect in line, line
-    line = _cli_error(capsys, ["fit", str(scene), str(data), "--fit", "KE", "--bounds", "KE=2:10", "--out", str(d / "o")])
+    line = _cli_error(
+        capsys, ["fit", str(scene), str(data), "--fit", "KE", "--bounds", "KE=2:10", "--out", str(d / "o")]
+    )
     assert "outside its bounds" in line
     line = _cli_error(capsys, ["fit", str(scene), str(data), "--fit", "KE", "--bounds", "KE=2", "--out", str(d / "o")])
     assert "NAME=LO:HI" in line
 
 
 def test_parameters_short_names_paths_and_bounds():
-    base = femfib.scene_to_dict(femfib.load_scene({**isolated(), "fiber": [
-        {"name": "a", "points": [[0.1, 0.5], [0.4, 0.5]], "KE": 2.0, "Fs": 0.5, "drag": 1e-3},
-        {"name": "b", "points": [[0.6, 0.5], [0.9, 0.5]], "KE": 2.0, "Fs": 0.5, "drag": 1e-3}], "event": []}))
+    base = femfib.scene_to_dict(
+        femfib.load_scene(
+            {
+                **isolated(),
+                "fiber": [
+                    {"name": "a", "points": [[0.1, 0.5], [0.4, 0.5]], "KE": 2.0, "Fs": 0.5, "drag": 1e-3},
+                    {"name": "b", "points": [[0.6, 0.5], [0.9, 0.5]], "KE": 2.0, "Fs": 0.5, "drag": 1e-3},
+                ],
+                "event": [],
+            }
+        )
+    )
     ke, fs = resolve_parameters(base, "KE,fiber.b.Fs", parse_bounds("KE=0.1:10"))
     assert ke.keys == ("fiber.a.KE", "fiber.b.KE") and (ke.lower, ke.upper, ke.start) == (0.1, 10.0, 2.0)
     assert fs.keys == ("fiber.b.Fs",) and (fs.lower, fs.upper) == (0.0, math.inf)
@@ -283,8 +313,14 @@ def test_profile_likelihood_interval_matches_the_linear_one_for_a_nearly_linear_
     L = model_series(run, ["length:f.1"], t)["length:f.1"]
     sd = 0.01 * (L[0] - L[-1])
     y = L + np.random.default_rng(3).normal(0, sd, len(L))
-    res = fit(isolated(Fs=0.7, end=0.3), {"time": t, "length:f.1": y, "sigma:length:f.1": np.full(len(t), sd)}, "Fs",
-              client=client, progress=False, profile=True)
+    res = fit(
+        isolated(Fs=0.7, end=0.3),
+        {"time": t, "length:f.1": y, "sigma:length:f.1": np.full(len(t), sd)},
+        "Fs",
+        client=client,
+        progress=False,
+        profile=True,
+    )
     lo, hi = res.profile["Fs"]["ci95"]
     wlo, whi = res.ci95[0]
     assert lo < res.value[0] < hi

@@ -7,11 +7,11 @@ import pytest
 from scipy.special import k0, k1
 
 from femfib.fibers import drag
-from femfib.tools import mobility
 from femfib.fibers.slip import RH_RATIO, hydrodynamic_radius, node_slip, slip_coefficient
 from femfib.fibers.state import initial_state
 from femfib.network.fd import FDNetwork, StaggeredGrid
 from femfib.scene import Fiber, Network
+from femfib.tools import mobility
 
 MU, LAM, ZETA = 0.6, 0.4, 1.0
 NET = Network(MU, LAM, ZETA)
@@ -53,7 +53,9 @@ def test_disk_drag_against_fem_hole():
 
 def test_radius_from_mobility_inverts():
     for a in (1e-3, 0.02, 0.5):
-        assert drag.radius_from_mobility(1 / drag.disk_drag(a, MU, LAM, ZETA), MU, LAM, ZETA) == pytest.approx(a, rel=1e-8)
+        assert drag.radius_from_mobility(1 / drag.disk_drag(a, MU, LAM, ZETA), MU, LAM, ZETA) == pytest.approx(
+            a, rel=1e-8
+        )
 
 
 def test_fd_hydrodynamic_radius_band():

@@ -29,9 +29,11 @@ def test_implicit_equals_fpi_where_both_converge(coarse):
 def _bent_isolated(dt, end=0.02):
     s = np.linspace(-0.3, 0.3, 41)
     pts = [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s]
-    d = {"fiber": [{"name": "b", "points": pts, "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
-         "time": {"dt": dt, "end": end, "save_every": end},
-         "solver": {"coupling": "implicit", "stiff_forces": "implicit"}}
+    d = {
+        "fiber": [{"name": "b", "points": pts, "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
+        "time": {"dt": dt, "end": end, "save_every": end},
+        "solver": {"coupling": "implicit", "stiff_forces": "implicit"},
+    }
     return femfib.simulate(d).fibers["b"][-1]
 
 
@@ -43,9 +45,20 @@ def test_linearised_backward_euler_is_first_order_and_stable_beyond_the_explicit
     assert 0.85 < order < 1.3, (order, errs)
     # the explicit step at the coarsest dt is unstable for this fiber
     s = np.linspace(-0.3, 0.3, 41)
-    d = {"fiber": [{"name": "b", "points": [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s],
-                    "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
-         "time": {"dt": 4e-4, "end": 0.02}, "solver": {"coupling": "explicit"}}
+    d = {
+        "fiber": [
+            {
+                "name": "b",
+                "points": [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s],
+                "n_points": 24,
+                "KE": 100.0,
+                "KB": 0.02,
+                "drag": 0.05,
+            }
+        ],
+        "time": {"dt": 4e-4, "end": 0.02},
+        "solver": {"coupling": "explicit"},
+    }
     try:
         X = femfib.simulate(d).fibers["b"][-1]
         assert not np.all(np.abs(X) < 10)  # blew up without non-finite values
@@ -57,9 +70,11 @@ def test_linearised_trapezoidal_rule_is_second_order():
     def final(dt):
         s = np.linspace(-0.3, 0.3, 41)
         pts = [[0.5 + x, 0.5 - 0.05 * np.cos(np.pi * x / 0.6)] for x in s]
-        d = {"fiber": [{"name": "b", "points": pts, "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
-             "time": {"dt": dt, "end": 0.02, "save_every": 0.02},
-             "solver": {"coupling": "implicit", "stiff_forces": "trapezoidal"}}
+        d = {
+            "fiber": [{"name": "b", "points": pts, "n_points": 24, "KE": 100.0, "KB": 0.02, "drag": 0.05}],
+            "time": {"dt": dt, "end": 0.02, "save_every": 0.02},
+            "solver": {"coupling": "implicit", "stiff_forces": "trapezoidal"},
+        }
         return femfib.simulate(d).fibers["b"][-1]
 
     ref = final(2.5e-5)

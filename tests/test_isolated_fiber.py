@@ -20,8 +20,15 @@ def test_coarse_preset_runs_and_writes(coarse):
     assert set(results) == {"paper", "femfib"}
     assert results["paper"]["fig4a"]["tau_L"] == pytest.approx(0.092)
     assert set(results["femfib"]) == {"fig4a", "fig4b", "fig4cd"}
-    for name in ("fig4a.png", "fig4b.png", "fig4c.png", "fig4d.png",
-                 "fig4a_length.csv", "fig4b_tau.csv", "fig4d_tau.csv"):
+    for name in (
+        "fig4a.png",
+        "fig4b.png",
+        "fig4c.png",
+        "fig4d.png",
+        "fig4a_length.csv",
+        "fig4b_tau.csv",
+        "fig4d_tau.csv",
+    ):
         assert (out / name).stat().st_size > 0, name
 
 

@@ -20,20 +20,46 @@ from femfib.stepping.stepper import STIFF_THETA
 
 
 def straight(name="f", y=0.3, n=24, **extra):
-    return {"name": name, "points": [[0.2, y], [0.8, y]], "n_points": n, "KE": 2.0, "xi": 0.05, "Fs": 0.5,
-            "v0": 15.0, "rest_length": 0.5, **extra}
+    return {
+        "name": name,
+        "points": [[0.2, y], [0.8, y]],
+        "n_points": n,
+        "KE": 2.0,
+        "xi": 0.05,
+        "Fs": 0.5,
+        "v0": 15.0,
+        "rest_length": 0.5,
+        **extra,
+    }
 
 
 def ring(n=40):
     th = np.linspace(0, 2 * np.pi, 200, endpoint=False)
-    return {"name": "ring", "points": [[0.5 + 0.3 * np.cos(t), 0.5 + 0.3 * np.sin(t)] for t in th], "closed": True,
-            "n_points": n, "KE": 1.0, "xi": 0.5, "rest_length": 2 * np.pi * 0.2}
+    return {
+        "name": "ring",
+        "points": [[0.5 + 0.3 * np.cos(t), 0.5 + 0.3 * np.sin(t)] for t in th],
+        "closed": True,
+        "n_points": n,
+        "KE": 1.0,
+        "xi": 0.5,
+        "rest_length": 2 * np.pi * 0.2,
+    }
 
 
 def scene(fibers, method="fd", stiff="explicit", disk=False):
-    d = {"network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers, "time": {"dt": 1e-3, "end": 0.01},
-         "solver": {"method": method, "grid": 32, "mesh_size": 0.08, "fiber_mesh_size": 0.04,
-                    "coupling": "implicit", "stiff_forces": stiff}}
+    d = {
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": fibers,
+        "time": {"dt": 1e-3, "end": 0.01},
+        "solver": {
+            "method": method,
+            "grid": 32,
+            "mesh_size": 0.08,
+            "fiber_mesh_size": 0.04,
+            "coupling": "implicit",
+            "stiff_forces": stiff,
+        },
+    }
     if disk:
         d["domain"] = {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5}
     return femfib.load_scene(d)
@@ -51,14 +77,21 @@ def pieces(s, dt=1e-3):
     slip = None
     if any(st.params.motion == "slip" for st in states):
         slip = np.concatenate([np.full(2 * st.n, node_slip(st, s.network, net)) for st in states])
-    return dict(network=net, base=np.zeros(net.n_dofs), P=net.interpolation(X.reshape(-1, 2)), F_pos=F, C=C,
-                U_prev=np.zeros_like(F)), dict(X=X, dt=dt, slip=slip)
+    return dict(
+        network=net,
+        base=np.zeros(net.n_dofs),
+        P=net.interpolation(X.reshape(-1, 2)),
+        F_pos=F,
+        C=C,
+        U_prev=np.zeros_like(F),
+    ), dict(X=X, dt=dt, slip=slip)
 
 
 def exact(args, opts):
     """The direct (Woodbury) solution, exact to round-off."""
-    return Implicit()._direct(args["network"], args["base"], args["P"], args["F_pos"], args["C"], opts["X"],
-                              opts["slip"])
+    return Implicit()._direct(
+        args["network"], args["base"], args["P"], args["F_pos"], args["C"], opts["X"], opts["slip"]
+    )
 
 
 CASES = {
@@ -103,13 +136,22 @@ def _run(s, method, steps=6):
         X = np.concatenate([st.X for st in states]).ravel()
         C = sp.block_diag([fib.dashpot(st) for st in states], format="csr")
         F = np.concatenate([fib.position_forces(st) for st in states]).ravel()
-        out = method(args["network"], args["base"], args["network"].interpolation(X.reshape(-1, 2)), F, C, U,
-                     X=X, dt=1e-3, tol=1e-9)
+        out = method(
+            args["network"],
+            args["base"],
+            args["network"].interpolation(X.reshape(-1, 2)),
+            F,
+            C,
+            U,
+            X=X,
+            dt=1e-3,
+            tol=1e-9,
+        )
         U = out.U
         counts.append(out.iterations)
         off = 0
         for i, st in enumerate(states):
-            states[i] = fib.with_positions(st, st.X + 1e-3 * U[off:off + 2 * st.n].reshape(-1, 2))
+            states[i] = fib.with_positions(st, st.X + 1e-3 * U[off : off + 2 * st.n].reshape(-1, 2))
             off += 2 * st.n
     return counts[0], np.mean(counts[1:])
 
@@ -187,11 +229,14 @@ def test_coupler_reads_the_scene_solver_keys():
         coupler("implicit", implicit_solver="gmres")
 
 
-@pytest.mark.parametrize("key, value, message", [
-    ("implicit_solver", "gmres", "scene key 'solver.implicit_solver': must be one of auto, direct, krylov"),
-    ("implicit_solver", 3, "scene key 'solver.implicit_solver'"),
-    ("tol_measure", "displacement", "scene key 'solver.tol_measure': must be one of position, velocity"),
-])
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("implicit_solver", "gmres", "scene key 'solver.implicit_solver': must be one of auto, direct, krylov"),
+        ("implicit_solver", 3, "scene key 'solver.implicit_solver'"),
+        ("tol_measure", "displacement", "scene key 'solver.tol_measure': must be one of position, velocity"),
+    ],
+)
 def test_new_solver_keys_name_themselves_in_errors(key, value, message):
     with pytest.raises(SceneError, match=message):
         femfib.load_scene({"network": {"mu": 0.6, "lam": 0.4}, "fiber": [straight()], "solver": {key: value}})

@@ -21,8 +21,8 @@ import pytest
 import femfib
 from femfib import load_scene
 from femfib.geometry.mask import read_mask_image, trace_mask
-from femfib.scene.checks import SceneError
 from femfib.scene import Domain
+from femfib.scene.checks import SceneError
 from femfib.scene.toml import scene_to_dict
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,9 +37,14 @@ def disk_image(n=N, r_px=R_PX, supersample=1, dtype=np.uint8):
 
 
 def spot_scene(domain, h=0.03):
-    return {"name": "spot", "domain": domain, "network": {"mu": 0.6, "lam": 0.4},
-            "myosin": {"bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
-            "time": {"dt": 1e-3, "end": 0.0}, "solver": {"method": "fem", "mesh_size": h}}
+    return {
+        "name": "spot",
+        "domain": domain,
+        "network": {"mu": 0.6, "lam": 0.4},
+        "myosin": {"bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
+        "time": {"dt": 1e-3, "end": 0.0},
+        "solver": {"method": "fem", "mesh_size": h},
+    }
 
 
 def mask(path, **kw):
@@ -56,7 +61,9 @@ def test_rasterised_disk_gives_the_disk_area_and_spot_flow(tmp_path):
     v_disk, v_mask = disk.series["max_speed"][0], traced.series["max_speed"][0]
     assert abs(v_mask / v_disk - 1) < 5e-3
     # and the traced outline is round: every point at radius 0.4 to a fraction of a pixel
-    P = trace_mask(Domain(**{k: tuple(v) if isinstance(v, list) else v for k, v in mask(tmp_path / "disk.png").items()}))
+    P = trace_mask(
+        Domain(**{k: tuple(v) if isinstance(v, list) else v for k, v in mask(tmp_path / "disk.png").items()})
+    )
     r = np.hypot(*(P.outline - 0.5).T)
     assert np.all(np.abs(r - 0.4) < 0.5 / N)
 
@@ -109,31 +116,41 @@ def test_mask_scene_round_trips_and_refers_to_its_file_relative_to_the_scene(tmp
     (tmp_path / "s.toml").write_text(
         '[domain]\nshape = "mask"\nfile = "cell.png"\npixel_size = 0.01\n'
         '[network]\nmu = 0.6\n[[fiber]]\nname = "ring"\nboundary = { offset = 0.05 }\n'
-        '[solver]\nmethod = "fem"\nmesh_size = 0.05\n')
+        '[solver]\nmethod = "fem"\nmesh_size = 0.05\n'
+    )
     s = load_scene(tmp_path / "s.toml")
     assert s.domain.file == str((tmp_path / "cell.png").resolve())
     assert s.domain.threshold == 0.5 and s.domain.invert is False and s.domain.origin == (0.0, 0.0)
     assert np.allclose(np.hypot(*(np.asarray(s.fibers[0].points) - 0.5).T), 0.35, atol=0.5 / N)
     d = scene_to_dict(s)
-    assert d["domain"] == {"shape": "mask", "file": s.domain.file, "pixel_size": 0.01, "origin": [0.0, 0.0],
-                           "threshold": 0.5, "invert": False}
+    assert d["domain"] == {
+        "shape": "mask",
+        "file": s.domain.file,
+        "pixel_size": 0.01,
+        "origin": [0.0, 0.0],
+        "threshold": 0.5,
+        "invert": False,
+    }
     (tmp_path / "again.toml").write_text(to_toml(d))
     assert dataclasses.replace(load_scene(tmp_path / "again.toml"), source=None) == dataclasses.replace(s, source=None)
 
 
-@pytest.mark.parametrize("domain, key, reason", [
-    ({"shape": "mask"}, "domain.file", "needs the image file"),
-    ({"shape": "mask", "file": "nope.png"}, "domain.file", "does not exist"),
-    ({"shape": "mask", "file": "text.png"}, "domain.file", "cannot be read as an image"),
-    ({"shape": "mask", "file": "black.png"}, "domain.file", "no foreground"),
-    ({"shape": "mask", "file": "white.png", "invert": True}, "domain.file", "no foreground"),
-    ({"shape": "mask", "file": "disk.png", "pixel_size": 0.0}, "domain.pixel_size", "must be > 0"),
-    ({"shape": "mask", "file": "disk.png", "threshold": 1.0}, "domain.threshold", r"\[0, 1\)"),
-    ({"shape": "mask", "file": "disk.png", "threshold": "half"}, "domain.threshold", "must be a number"),
-    ({"shape": "mask", "file": "disk.png", "invert": 1}, "domain.invert", "true or false"),
-    ({"shape": "mask", "file": "disk.png", "radius": 0.4}, "domain.radius", "unknown key"),
-    ({"shape": "mask", "file": "disk.png", "origin": [0.0]}, "domain.origin", "pair"),
-])
+@pytest.mark.parametrize(
+    "domain, key, reason",
+    [
+        ({"shape": "mask"}, "domain.file", "needs the image file"),
+        ({"shape": "mask", "file": "nope.png"}, "domain.file", "does not exist"),
+        ({"shape": "mask", "file": "text.png"}, "domain.file", "cannot be read as an image"),
+        ({"shape": "mask", "file": "black.png"}, "domain.file", "no foreground"),
+        ({"shape": "mask", "file": "white.png", "invert": True}, "domain.file", "no foreground"),
+        ({"shape": "mask", "file": "disk.png", "pixel_size": 0.0}, "domain.pixel_size", "must be > 0"),
+        ({"shape": "mask", "file": "disk.png", "threshold": 1.0}, "domain.threshold", r"\[0, 1\)"),
+        ({"shape": "mask", "file": "disk.png", "threshold": "half"}, "domain.threshold", "must be a number"),
+        ({"shape": "mask", "file": "disk.png", "invert": 1}, "domain.invert", "true or false"),
+        ({"shape": "mask", "file": "disk.png", "radius": 0.4}, "domain.radius", "unknown key"),
+        ({"shape": "mask", "file": "disk.png", "origin": [0.0]}, "domain.origin", "pair"),
+    ],
+)
 def test_errors_name_the_key(tmp_path, domain, key, reason):
     iio.imwrite(tmp_path / "disk.png", disk_image())
     iio.imwrite(tmp_path / "black.png", np.zeros((20, 20), np.uint8))
@@ -181,8 +198,9 @@ def test_warnings_several_regions_holes_and_border(tmp_path):
 
 
 def test_sample_mask_is_the_committed_drawing_and_traces(tmp_path):
-    r = subprocess.run([sys.executable, str(REPO / "meshes" / "sample_cell_mask.py"), "--check"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, str(REPO / "meshes" / "sample_cell_mask.py"), "--check"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     dom = Domain(shape="mask", file=str(REPO / "meshes" / "sample-cell-mask.png"), pixel_size=1 / 256)
     t = trace_mask(dom, warn=False)
@@ -190,13 +208,32 @@ def test_sample_mask_is_the_committed_drawing_and_traces(tmp_path):
 
 
 def test_cli_mask_preview(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "femfib.cli", "mask", str(REPO / "meshes" / "sample-cell-mask.png"),
-                        "--pixel-size", "0.00390625", "--mesh-size", "0.03", "--out", str(tmp_path / "p.png")],
-                       capture_output=True, text=True, cwd=tmp_path)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "femfib.cli",
+            "mask",
+            str(REPO / "meshes" / "sample-cell-mask.png"),
+            "--pixel-size",
+            "0.00390625",
+            "--mesh-size",
+            "0.03",
+            "--out",
+            str(tmp_path / "p.png"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "p.png").stat().st_size > 10_000
     assert "2 region(s), 1 hole(s)" in r.stdout and 'shape = "mask"' in r.stdout
     assert "separate foreground regions" in r.stderr
-    bad = subprocess.run([sys.executable, "-m", "femfib.cli", "mask", str(tmp_path / "nope.png")],
-                         capture_output=True, text=True, cwd=tmp_path)
+    bad = subprocess.run(
+        [sys.executable, "-m", "femfib.cli", "mask", str(tmp_path / "nope.png")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert bad.returncode == 2 and "domain.file" in bad.stderr

@@ -10,14 +10,15 @@ import numpy as np
 import pytest
 
 from femfib.geometry.mesh import CellMesh, build_mesh, mesh_for_scene, read_mesh, write_mesh
-from femfib.scene.checks import SceneError
 from femfib.scene import Domain, Fiber, Network, Scene, Solver
+from femfib.scene.checks import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 1 / 16
 
-CIRCLE24 = tuple((0.5 + 0.4 * math.cos(t), 0.5 + 0.4 * math.sin(t))
-                 for t in np.linspace(0, 2 * math.pi, 24, endpoint=False))
+CIRCLE24 = tuple(
+    (0.5 + 0.4 * math.cos(t), 0.5 + 0.4 * math.sin(t)) for t in np.linspace(0, 2 * math.pi, 24, endpoint=False)
+)
 LSHAPE = ((0, 0), (1, 0), (1, 0.4), (0.4, 0.4), (0.4, 1), (0, 1))
 
 
@@ -37,17 +38,41 @@ def dist_to_polygon(q, pts):
 
 # (domain, exact area, curvature max, perimeter, on-outline residual function)
 CASES = {
-    "rectangle": (Domain(shape="rectangle", origin=(0.1, 0.2), size=(1.0, 0.5)), 0.5, 0.0, 3.0,
-                  lambda q: np.minimum.reduce([abs(q[:, 0] - 0.1), abs(q[:, 0] - 1.1),
-                                               abs(q[:, 1] - 0.2), abs(q[:, 1] - 0.7)])),
-    "disk": (Domain(shape="disk", center=(0.5, 0.5), radius=0.5), math.pi * 0.25, 2.0, math.pi,
-             lambda q: abs(np.hypot(q[:, 0] - 0.5, q[:, 1] - 0.5) - 0.5)),
-    "ellipse": (Domain(shape="ellipse", center=(0.5, 0.5), semi_axes=(0.3, 0.5), angle=0.4),
-                math.pi * 0.15, 0.5 / 0.09, 2.55, None),
-    "polygon": (Domain(shape="polygon", points=LSHAPE), shoelace(LSHAPE), 0.0, 4.0,
-                lambda q: dist_to_polygon(q, LSHAPE)),
-    "outline": (Domain(shape="outline", points=CIRCLE24), math.pi * 0.16, 2.5, 0.8 * math.pi,
-                lambda q: abs(np.hypot(q[:, 0] - 0.5, q[:, 1] - 0.5) - 0.4)),
+    "rectangle": (
+        Domain(shape="rectangle", origin=(0.1, 0.2), size=(1.0, 0.5)),
+        0.5,
+        0.0,
+        3.0,
+        lambda q: np.minimum.reduce([abs(q[:, 0] - 0.1), abs(q[:, 0] - 1.1), abs(q[:, 1] - 0.2), abs(q[:, 1] - 0.7)]),
+    ),
+    "disk": (
+        Domain(shape="disk", center=(0.5, 0.5), radius=0.5),
+        math.pi * 0.25,
+        2.0,
+        math.pi,
+        lambda q: abs(np.hypot(q[:, 0] - 0.5, q[:, 1] - 0.5) - 0.5),
+    ),
+    "ellipse": (
+        Domain(shape="ellipse", center=(0.5, 0.5), semi_axes=(0.3, 0.5), angle=0.4),
+        math.pi * 0.15,
+        0.5 / 0.09,
+        2.55,
+        None,
+    ),
+    "polygon": (
+        Domain(shape="polygon", points=LSHAPE),
+        shoelace(LSHAPE),
+        0.0,
+        4.0,
+        lambda q: dist_to_polygon(q, LSHAPE),
+    ),
+    "outline": (
+        Domain(shape="outline", points=CIRCLE24),
+        math.pi * 0.16,
+        2.5,
+        0.8 * math.pi,
+        lambda q: abs(np.hypot(q[:, 0] - 0.5, q[:, 1] - 0.5) - 0.4),
+    ),
 }
 
 
@@ -88,7 +113,7 @@ def test_shape_builds_with_area_orientation_and_boundary(meshes, name):
     m = meshes[name]
     assert isinstance(m, CellMesh) and m.domain_name == "cell"
     # area: exact for straight edges; chord deficit ~ perimeter h^2 kappa / 12 for curved ones
-    tol = 1e-12 + perimeter * m.h_max ** 2 * kappa / 4 + (1e-4 if name == "outline" else 0)
+    tol = 1e-12 + perimeter * m.h_max**2 * kappa / 4 + (1e-4 if name == "outline" else 0)
     assert abs(m.area - exact) <= tol, (m.area, exact, tol)
     assert np.all(m.signed_areas() > 0)  # counter-clockwise
     assert m.h_max < 1.6 * H and m.h_min > 0.3 * H
@@ -107,7 +132,9 @@ def test_rectangle_named_sides(meshes):
     for name, coord, value in [("left", 0, 0.1), ("right", 0, 1.1), ("bottom", 1, 0.2), ("top", 1, 0.7)]:
         e = m.boundary_edges[name]
         assert len(e) > 0 and np.allclose(p[e.ravel(), coord], value)
-    assert sum(len(m.boundary_edges[s]) for s in ("left", "right", "bottom", "top")) == len(m.boundary_edges["boundary"])
+    assert sum(len(m.boundary_edges[s]) for s in ("left", "right", "bottom", "top")) == len(
+        m.boundary_edges["boundary"]
+    )
 
 
 def test_to_skfem_boundaries(meshes):
@@ -127,8 +154,15 @@ def test_refinement_near_polyline():
     e = m.edges()
     mid = 0.5 * (m.points[e[:, 0]] + m.points[e[:, 1]])
     length = np.linalg.norm(m.points[e[:, 1]] - m.points[e[:, 0]], axis=1)
-    d = np.min([np.linalg.norm(mid - (a + np.clip((mid - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)[:, None] * (b - a)),
-                               axis=1) for a, b in zip(line[:-1], line[1:])], axis=0)
+    d = np.min(
+        [
+            np.linalg.norm(
+                mid - (a + np.clip((mid - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)[:, None] * (b - a)), axis=1
+            )
+            for a, b in zip(line[:-1], line[1:])
+        ],
+        axis=0,
+    )
     near, far = length[d < 0.015], length[d > 0.3]
     assert len(near) > 50 and len(far) > 10
     assert near.mean() < 0.015 and far.mean() > 0.05
@@ -141,15 +175,24 @@ def test_refinement_outside_domain_warns():
         build_mesh(Domain(), 0.1, refine_near=[[(0.5, 0.5), (1.5, 0.5)]], refine_size=0.05)
 
 
-@pytest.mark.parametrize("domain, key, match", [
-    (Domain(shape="polygon", points=((0, 0), (1, 1), (1, 0), (0, 1))), "domain.points", "intersects itself"),
-    (Domain(shape="polygon", points=((0, 0), (1, 0), (1, 1), (0.6, 1), (0.6, -0.2), (0, 1))),
-     "domain.points", "intersects itself"),
-    (Domain(shape="outline", points=((0, 0), (1, 0), (1, 1), (0.52, 1), (0.5, 0.1), (0.48, 1), (0, 1))),
-     "domain.points", "crosses itself"),
-    (Domain(shape="polygon", points=((0, 0), (1, 0), (0, 0))), "domain.points", "at least 3 distinct"),
-    (Domain(shape="outline", file="/nonexistent/cell.csv"), "domain.file", "does not exist"),
-])
+@pytest.mark.parametrize(
+    "domain, key, match",
+    [
+        (Domain(shape="polygon", points=((0, 0), (1, 1), (1, 0), (0, 1))), "domain.points", "intersects itself"),
+        (
+            Domain(shape="polygon", points=((0, 0), (1, 0), (1, 1), (0.6, 1), (0.6, -0.2), (0, 1))),
+            "domain.points",
+            "intersects itself",
+        ),
+        (
+            Domain(shape="outline", points=((0, 0), (1, 0), (1, 1), (0.52, 1), (0.5, 0.1), (0.48, 1), (0, 1))),
+            "domain.points",
+            "crosses itself",
+        ),
+        (Domain(shape="polygon", points=((0, 0), (1, 0), (0, 0))), "domain.points", "at least 3 distinct"),
+        (Domain(shape="outline", file="/nonexistent/cell.csv"), "domain.file", "does not exist"),
+    ],
+)
 def test_bad_geometry_raises_naming_key(domain, key, match):
     with pytest.raises(SceneError, match=match) as err:
         build_mesh(domain, 0.1)
@@ -190,8 +233,10 @@ def test_write_read_round_trip(meshes, tmp_path):
         assert np.array_equal(r.points, m.points) and np.array_equal(r.triangles, m.triangles)
         assert set(r.boundary_edges) == set(m.boundary_edges)
         for k in m.boundary_edges:
-            assert np.array_equal(np.sort(np.sort(r.boundary_edges[k], axis=1), axis=0),
-                                  np.sort(np.sort(m.boundary_edges[k], axis=1), axis=0))
+            assert np.array_equal(
+                np.sort(np.sort(r.boundary_edges[k], axis=1), axis=0),
+                np.sort(np.sort(m.boundary_edges[k], axis=1), axis=0),
+            )
 
 
 def test_read_missing_file(tmp_path):
@@ -201,8 +246,7 @@ def test_read_missing_file(tmp_path):
 
 def test_mesh_for_scene_refines_and_caches():
     fiber = Fiber(name="f", points=((0.2, 0.3), (0.8, 0.3)))
-    scene = Scene(network=Network(), fibers=(fiber,),
-                  solver=Solver(method="fem", mesh_size=0.1, fiber_mesh_size=0.02))
+    scene = Scene(network=Network(), fibers=(fiber,), solver=Solver(method="fem", mesh_size=0.1, fiber_mesh_size=0.02))
     m1 = mesh_for_scene(scene)
     m2 = mesh_for_scene(Scene(network=Network(mu=1.0), fibers=(fiber,), solver=scene.solver))
     assert m1 is m2  # physics changes don't remesh
@@ -215,10 +259,21 @@ def test_mesh_for_scene_refines_and_caches():
 
 def test_committed_meshes_regenerate():
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    r = subprocess.run([sys.executable, str(ROOT / "meshes" / "generate.py"), "--check"],
-                       capture_output=True, text=True, env=env, timeout=120)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "meshes" / "generate.py"), "--check"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     for name in ("square", "disk", "ellipse", "concave-cell", "motile-cell"):
         m = read_mesh(ROOT / "meshes" / f"{name}.msh")
         assert {"boundary"} <= set(m.boundary_edges) and np.all(m.signed_areas() > 0)
-    assert set(read_mesh(ROOT / "meshes" / "square.msh").boundary_edges) == {"boundary", "left", "right", "bottom", "top"}
+    assert set(read_mesh(ROOT / "meshes" / "square.msh").boundary_edges) == {
+        "boundary",
+        "left",
+        "right",
+        "bottom",
+        "top",
+    }

@@ -7,8 +7,8 @@ import pytest
 
 from femfib.geometry import mesh3d as meshes3d
 from femfib.geometry.mesh3d import CellMesh3D, ball, box, dome_height, extruded, sphere_in_ball, spread_cell
-from femfib.scene.checks import SceneError
 from femfib.scene import Domain
+from femfib.scene.checks import SceneError
 
 CELL_FACES = ("basal", "apical", "side")
 
@@ -109,7 +109,7 @@ def test_refinement_near_a_3d_polyline():
     L = np.linalg.norm(m.points[e[:, 1]] - m.points[e[:, 0]], axis=1)
     near = np.abs(mid[:, 1] - 0.5) + np.abs(mid[:, 2] - 0.1) < 0.04
     near &= (mid[:, 0] > 0.25) & (mid[:, 0] < 0.75)
-    far = (np.abs(mid[:, 1] - 0.5) > 0.4)
+    far = np.abs(mid[:, 1] - 0.5) > 0.4
     assert L[near].mean() < 0.06 and L[far].mean() > 0.1
 
 

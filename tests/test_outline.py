@@ -18,8 +18,8 @@ from femfib import load_scene
 from femfib.fibers.state import initial_state, segment_lengths
 from femfib.geometry.mesh import mesh_for_scene
 from femfib.geometry.outline import _distance_to_polyline, boundary_curve, boundary_fiber, signed_area
-from femfib.scene.checks import SceneError
 from femfib.scene import Domain
+from femfib.scene.checks import SceneError
 from femfib.scene.toml import scene_to_dict
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,10 +49,14 @@ def arc_positions(X, curve):
 
 
 def fiber_scene(domain, boundary, method="fem", **fiber):
-    return {"name": "outline-fiber", "domain": domain, "network": {"mu": 0.6, "lam": 0.4},
-            "fiber": [{"name": "f", "boundary": boundary, "n_points": 50, "KE": 1.0, **fiber}],
-            "time": {"dt": 1e-3, "end": 0.003},
-            "solver": {"method": method, "mesh_size": 0.08, "fiber_mesh_size": 0.03, "coupling": "implicit"}}
+    return {
+        "name": "outline-fiber",
+        "domain": domain,
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [{"name": "f", "boundary": boundary, "n_points": 50, "KE": 1.0, **fiber}],
+        "time": {"dt": 1e-3, "end": 0.003},
+        "solver": {"method": method, "mesh_size": 0.08, "fiber_mesh_size": 0.03, "coupling": "implicit"},
+    }
 
 
 @pytest.mark.parametrize("shape", sorted(DOMAINS))
@@ -153,22 +157,30 @@ def test_round_trip_keeps_the_boundary_table(tmp_path):
     assert dataclasses.replace(load_scene(tmp_path / "s.toml"), source=None) == dataclasses.replace(s, source=None)
 
 
-@pytest.mark.parametrize("domain, boundary, extra, key, reason", [
-    (DOMAINS["disk"], {"offset": 0.0}, {}, "fiber[0].boundary.offset", "must be > 0"),
-    (DOMAINS["disk"], {"offset": -0.1}, {}, "fiber[0].boundary.offset", "must be > 0"),
-    (DOMAINS["disk"], {}, {}, "fiber[0].boundary.offset", "missing"),
-    (DOMAINS["disk"], {"offset": "far"}, {}, "fiber[0].boundary.offset", "must be a number"),
-    (DOMAINS["disk"], {"offset": 0.5}, {}, "fiber[0].boundary.offset", "cell is smaller"),
-    (DOMAINS["rectangle"], {"offset": 0.45}, {}, "fiber[0].boundary.offset", "cell is smaller"),
-    (DOMAINS["disk"], {"offset": 0.05, "from": [0.9, 0.5], "to": [1.0, 0.5]}, {}, "fiber[0].boundary.to",
-     "same boundary point"),
-    (DOMAINS["disk"], {"offset": 0.05, "from": [0.9, 0.5]}, {}, "fiber[0].boundary.to", "give both from and to"),
-    (DOMAINS["disk"], {"offset": 0.05, "to": [0.9, 0.5]}, {}, "fiber[0].boundary.from", "give both from and to"),
-    (DOMAINS["disk"], {"offset": 0.05, "form": [0.9, 0.5]}, {}, "fiber[0].boundary.form", "did you mean 'from'"),
-    (DOMAINS["disk"], {"offset": 0.05, "from": [0.9], "to": [0.1, 0.5]}, {}, "fiber[0].boundary.from", "pair"),
-    (DOMAINS["disk"], {"offset": 0.05}, {"points": [[0.2, 0.5], [0.8, 0.5]]}, "fiber[0].boundary", "not both"),
-    (DOMAINS["disk"], {"offset": 0.05}, {"closed": False}, "fiber[0].closed", "closed"),
-])
+@pytest.mark.parametrize(
+    "domain, boundary, extra, key, reason",
+    [
+        (DOMAINS["disk"], {"offset": 0.0}, {}, "fiber[0].boundary.offset", "must be > 0"),
+        (DOMAINS["disk"], {"offset": -0.1}, {}, "fiber[0].boundary.offset", "must be > 0"),
+        (DOMAINS["disk"], {}, {}, "fiber[0].boundary.offset", "missing"),
+        (DOMAINS["disk"], {"offset": "far"}, {}, "fiber[0].boundary.offset", "must be a number"),
+        (DOMAINS["disk"], {"offset": 0.5}, {}, "fiber[0].boundary.offset", "cell is smaller"),
+        (DOMAINS["rectangle"], {"offset": 0.45}, {}, "fiber[0].boundary.offset", "cell is smaller"),
+        (
+            DOMAINS["disk"],
+            {"offset": 0.05, "from": [0.9, 0.5], "to": [1.0, 0.5]},
+            {},
+            "fiber[0].boundary.to",
+            "same boundary point",
+        ),
+        (DOMAINS["disk"], {"offset": 0.05, "from": [0.9, 0.5]}, {}, "fiber[0].boundary.to", "give both from and to"),
+        (DOMAINS["disk"], {"offset": 0.05, "to": [0.9, 0.5]}, {}, "fiber[0].boundary.from", "give both from and to"),
+        (DOMAINS["disk"], {"offset": 0.05, "form": [0.9, 0.5]}, {}, "fiber[0].boundary.form", "did you mean 'from'"),
+        (DOMAINS["disk"], {"offset": 0.05, "from": [0.9], "to": [0.1, 0.5]}, {}, "fiber[0].boundary.from", "pair"),
+        (DOMAINS["disk"], {"offset": 0.05}, {"points": [[0.2, 0.5], [0.8, 0.5]]}, "fiber[0].boundary", "not both"),
+        (DOMAINS["disk"], {"offset": 0.05}, {"closed": False}, "fiber[0].closed", "closed"),
+    ],
+)
 def test_errors_name_the_key(domain, boundary, extra, key, reason):
     with pytest.raises(SceneError, match=rf"'{re.escape(key)}'.*{reason}"):
         load_scene(fiber_scene(domain, boundary, **extra))
@@ -176,23 +188,36 @@ def test_errors_name_the_key(domain, boundary, extra, key, reason):
 
 def test_a_narrow_neck_or_a_tight_tip_is_reported():
     # a dumbbell: two 0.4 squares joined by a neck 0.06 wide; an offset of 0.05 cannot pass the neck
-    dumbbell = [[0, 0], [0.4, 0], [0.4, 0.17], [0.6, 0.17], [0.6, 0], [1, 0], [1, 0.4], [0.6, 0.4],
-                [0.6, 0.23], [0.4, 0.23], [0.4, 0.4], [0, 0.4]]
+    dumbbell = [
+        [0, 0],
+        [0.4, 0],
+        [0.4, 0.17],
+        [0.6, 0.17],
+        [0.6, 0],
+        [1, 0],
+        [1, 0.4],
+        [0.6, 0.4],
+        [0.6, 0.23],
+        [0.4, 0.23],
+        [0.4, 0.4],
+        [0, 0.4],
+    ]
     with pytest.raises(SceneError, match=r"'fiber\[0\].boundary.offset'.*narrower than 0.1"):
         load_scene(fiber_scene({"shape": "polygon", "points": dumbbell}, {"offset": 0.05}))
     # the same offset along one lobe only, away from the neck, is fine
-    s = load_scene(fiber_scene({"shape": "polygon", "points": dumbbell},
-                               {"from": [0.0, 0.2], "to": [0.2, 0.0], "offset": 0.05}))
+    s = load_scene(
+        fiber_scene({"shape": "polygon", "points": dumbbell}, {"from": [0.0, 0.2], "to": [0.2, 0.0], "offset": 0.05})
+    )
     assert np.all(np.asarray(s.fibers[0].points)[:, 0] < 0.4)
     # a thin ellipse (semi-minor 0.04): offset 0.05 has no room at all
     with pytest.raises(SceneError, match=r"'fiber\[0\].boundary.offset'"):
-        load_scene(fiber_scene({"shape": "ellipse", "center": [0.5, 0.5], "semi_axes": [0.4, 0.04]},
-                               {"offset": 0.05}))
+        load_scene(fiber_scene({"shape": "ellipse", "center": [0.5, 0.5], "semi_axes": [0.4, 0.04]}, {"offset": 0.05}))
 
 
 def test_boundary_fiber_function_directly():
-    X, closed = boundary_fiber(Domain(shape="disk", center=(0.0, 0.0), radius=1.0), 0.25,
-                               start=(0.0, -2.0), end=(0.0, 2.0))
+    X, closed = boundary_fiber(
+        Domain(shape="disk", center=(0.0, 0.0), radius=1.0), 0.25, start=(0.0, -2.0), end=(0.0, 2.0)
+    )
     assert not closed
     assert np.allclose(X[0], [0, -0.75]) and np.allclose(X[-1], [0, 0.75])
     assert np.all(X[1:-1, 0] > 0)  # counter-clockwise from the bottom: through the right half

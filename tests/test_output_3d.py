@@ -13,8 +13,11 @@ VTK_TETRA10_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
 
 def test_3d_run_writes_tetra10_frames(tmp_path):
     scene = {
-        "domain": {"shape": "extruded", "footprint": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
-                   "thickness": 0.2},
+        "domain": {
+            "shape": "extruded",
+            "footprint": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
+            "thickness": 0.2,
+        },
         "network": {"mu": 0.6, "lam": 0.4},
         "myosin": {"bound": [{"gaussian": {"center": [0.5, 0.5, 0.1], "width": 0.2}}]},
         "time": {"dt": 0.01, "end": 0.02},

@@ -49,13 +49,25 @@ def scene_file(tmp_path, end, adaptive=False, name="r"):
 
 
 def femfib(*args, cwd, **kw):
-    return subprocess.run([sys.executable, "-m", "femfib.cli", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "femfib.cli", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        **kw,
+    )
 
 
 def start(args, cwd):
-    return subprocess.Popen([sys.executable, "-m", "femfib.cli", *map(str, args)], cwd=cwd, stderr=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return subprocess.Popen(
+        [sys.executable, "-m", "femfib.cli", *map(str, args)],
+        cwd=cwd,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
 
 
 def wait_rows(path: Path, n: int, proc, timeout=180):
@@ -173,7 +185,10 @@ def test_checkpoint_carries_the_implicit_couplers_mobility_and_a_finished_snapsh
     full = femfib.simulate(d, out=part, checkpoint_seconds=0.0)  # a checkpoint after every state
     snap = read_checkpoint(part)["snapshot"]
     assert snap.state.t == pytest.approx(0.05) and snap.scheme._M is not None
-    assert np.array_equal(snap.scheme._X, np.concatenate([f.X.ravel() for f in full.final.fibers])) or snap.scheme._X is not None
+    assert (
+        np.array_equal(snap.scheme._X, np.concatenate([f.X.ravel() for f in full.final.fibers]))
+        or snap.scheme._X is not None
+    )
     (part / "status.txt").write_text("running\n")  # as a SIGKILL right after the last state leaves it
     run = restart(part)
     assert run.status == "completed" and len(run.series["time"]) == len(full.series["time"])

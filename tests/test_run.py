@@ -15,9 +15,13 @@ def spot_scene(end=0.02, **solver):
     return {
         "name": "spot",
         "network": {"mu": 0.6, "lam": 0.4},
-        "myosin": {"alpha": 0.5, "beta": 0.5, "d0": 0.002,
-                   "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
-                   "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
+        "myosin": {
+            "alpha": 0.5,
+            "beta": 0.5,
+            "d0": 0.002,
+            "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+            "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+        },
         "time": {"dt": 1e-3, "end": end, "save_every": 0.005},
         "solver": {"method": "fd", "grid": 16, **solver},
     }
@@ -26,8 +30,16 @@ def spot_scene(end=0.02, **solver):
 def test_series_contract_and_output_folder(tmp_path):
     run = femfib.simulate(spot_scene(), out=tmp_path)
     s = run.series
-    assert list(s) == ["time", "max_speed", "iterations", "max_bound_myosin", "max_free_myosin", "total_myosin",
-                       "dt", "myosin_substeps"]
+    assert list(s) == [
+        "time",
+        "max_speed",
+        "iterations",
+        "max_bound_myosin",
+        "max_free_myosin",
+        "total_myosin",
+        "dt",
+        "myosin_substeps",
+    ]
     assert np.all(s["dt"] == 1e-3) and np.all(s["myosin_substeps"][1:] == 1)
     assert np.allclose(s["time"], [0, 0.005, 0.01, 0.015, 0.02])
     assert s["max_speed"][0] > 0  # row 0: velocity solved from the initial myosin
@@ -36,8 +48,13 @@ def test_series_contract_and_output_folder(tmp_path):
     rows = list(csv.DictReader(open(tmp_path / "series.csv")))
     assert len(rows) == 5 and float(rows[-1]["time"]) == pytest.approx(0.02)
     assert (tmp_path / "status.txt").read_text().strip() == "completed"
-    resolved = femfib.load_scene({k: v for k, v in __import__("tomllib").loads((tmp_path / "scene.toml").read_text()).items()
-                                  if k not in ("physics", "versions")})
+    resolved = femfib.load_scene(
+        {
+            k: v
+            for k, v in __import__("tomllib").loads((tmp_path / "scene.toml").read_text()).items()
+            if k not in ("physics", "versions")
+        }
+    )
     assert resolved.myosin.alpha == 0.5 and resolved.time.save_every == 0.005
     sample = run.velocity([[0.7, 0.5]])
     assert sample.shape == (1, 2) and sample[0, 0] < 0  # toward the spot
@@ -63,11 +80,13 @@ def test_steady_state_stop():
 
 
 def test_a_fiber_leaving_the_domain_stops_the_run_and_keeps_the_data(tmp_path):
-    d = {"name": "escape", "network": {"mu": 0.6, "lam": 0.4},
-         "fiber": [{"name": "f", "points": [[0.2, 0.01], [0.8, 0.01]], "n_points": 12, "rest_length": 2.0,
-                    "KE": 50.0}],
-         "time": {"dt": 0.02, "end": 2.0},
-         "solver": {"method": "fd", "grid": 16, "coupling": "explicit"}}
+    d = {
+        "name": "escape",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [{"name": "f", "points": [[0.2, 0.01], [0.8, 0.01]], "n_points": 12, "rest_length": 2.0, "KE": 50.0}],
+        "time": {"dt": 0.02, "end": 2.0},
+        "solver": {"method": "fd", "grid": 16, "coupling": "explicit"},
+    }
     with pytest.raises(SimulationError) as e:
         femfib.simulate(d, out=tmp_path)
     assert "fiber 'f'" in str(e.value) and "outside the domain" in str(e.value)
@@ -90,7 +109,7 @@ def test_cli_runs_the_default_scene(tmp_path):
 
 
 def test_cli_reports_a_bad_scene_by_key(tmp_path):
-    (tmp_path / "bad.toml").write_text('[network]\nmu = -1\n[myosin]\nbound = [{ gaussian = { width = 0.1 } }]\n')
+    (tmp_path / "bad.toml").write_text("[network]\nmu = -1\n[myosin]\nbound = [{ gaussian = { width = 0.1 } }]\n")
     r = _femfib("run", "bad.toml", cwd=tmp_path)
     assert r.returncode == 2
     assert "network.mu" in r.stderr
@@ -99,13 +118,15 @@ def test_cli_reports_a_bad_scene_by_key(tmp_path):
 
 def test_package_does_not_import_matplotlib():
     """Every module of femfib imports (and a run runs) without matplotlib: only femfib.tools.plots draws."""
-    code = ("import sys, pkgutil, importlib, femfib\n"
-            "for m in pkgutil.walk_packages(femfib.__path__, 'femfib.'):\n"
-            "    importlib.import_module(m.name)\n"
-            "assert 'femfib.tools.plots' in sys.modules\n"
-            "print('matplotlib' in sys.modules)\n"
-            "femfib.simulate({'network': {'mu': 0.6}, 'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, "
-            "'time': {'end': 0.002}, 'solver': {'grid': 8}}); print('matplotlib' in sys.modules)")
+    code = (
+        "import sys, pkgutil, importlib, femfib\n"
+        "for m in pkgutil.walk_packages(femfib.__path__, 'femfib.'):\n"
+        "    importlib.import_module(m.name)\n"
+        "assert 'femfib.tools.plots' in sys.modules\n"
+        "print('matplotlib' in sys.modules)\n"
+        "femfib.simulate({'network': {'mu': 0.6}, 'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, "
+        "'time': {'end': 0.002}, 'solver': {'grid': 8}}); print('matplotlib' in sys.modules)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["False", "False"]
@@ -141,6 +162,7 @@ def test_frame_writer_keeps_order_and_raises_a_failed_write_in_the_caller():
 
     def fail():
         raise OSError("disk full")
+
     w.submit(fail)
     with pytest.raises(OSError, match="disk full"):
         w.drain()
@@ -202,10 +224,22 @@ def test_frame_checkpoints_wait_until_they_fit_their_time_budget(tmp_path, monke
 def test_a_wide_cut_opens_a_ring_without_the_removed_nodes():
     """ablate.remove on a closed fiber, through the time loop: the piece keeps the other nodes, starting
     after the removed ones, with their velocities (nodes 19, 0, 1 of 20 go when cutting after 18)."""
-    d = {"name": "ring-cut", "fiber": [{"name": "r", "points": [[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]],
-                                        "n_points": 20, "closed": True, "drag": 1.0, "KE": 0.1, "rest_length": 1.5}],
-         "event": [{"time": 0.002, "ablate": {"fiber": "r", "after_node": 18, "remove": 3}}],
-         "time": {"dt": 1e-3, "end": 0.004, "save_every": 0.001}}
+    d = {
+        "name": "ring-cut",
+        "fiber": [
+            {
+                "name": "r",
+                "points": [[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]],
+                "n_points": 20,
+                "closed": True,
+                "drag": 1.0,
+                "KE": 0.1,
+                "rest_length": 1.5,
+            }
+        ],
+        "event": [{"time": 0.002, "ablate": {"fiber": "r", "after_node": 18, "remove": 3}}],
+        "time": {"dt": 1e-3, "end": 0.004, "save_every": 0.001},
+    }
     run = femfib.simulate(d, progress=False)
     ring, piece = run.fibers["r"], run.fibers["r.0"]
     assert piece.shape[1] == 17 and ring.shape[1] == 20

@@ -47,24 +47,27 @@ def test_replace_revalidates():
         dataclasses.replace(s.network, mu=-1.0)
 
 
-@pytest.mark.parametrize("data, key, reason", [
-    ({"netwrok": {}}, "netwrok", "did you mean 'network'"),
-    ({"network": {"muu": 0.6}}, "network.muu", "did you mean 'mu'"),
-    ({"network": {"mu": "big"}}, "network.mu", "must be a number"),
-    ({"network": {"mu": 0.0}}, "network.mu", "must be > 0"),
-    ({"network": {"mu": -0.6}}, "network.mu", "must be > 0"),
-    ({"network": {"mu": 0.6, "lam": -0.1}}, "network.lam", "thermodynamics"),
-    ({"network": {"mu": 0.6, "zeta": 0.0}}, "network.zeta", "must be > 0"),
-    ({"time": {"dt": 0.0}}, "time.dt", "must be > 0"),
-    ({"time": {"dt": -1e-3}}, "time.dt", "must be > 0"),
-    ({"time": {"end": -1.0}}, "time.end", "must be >= 0"),
-    ({"solver": {"grid": 4}}, "solver.grid", ">= 8"),
-    ({"solver": {"grid": 32.5}}, "solver.grid", "must be an integer"),
-    ({"solver": {"method": "fdm"}}, "solver.method", "did you mean 'fd'"),
-    ({"myosin": {"bound": [{"gaussian": {"width": 0.0}}]}}, "myosin.bound[0].gaussian.width", "must be > 0"),
-    ({"myosin": {"bound": [{"gaussian": {"width": -0.1}}]}}, "myosin.bound[0].gaussian.width", "must be > 0"),
-    ({"myosin": {"bound": [{"gausian": {"width": 0.1}}]}}, "myosin.bound[0]", "did you mean 'gaussian'"),
-])
+@pytest.mark.parametrize(
+    "data, key, reason",
+    [
+        ({"netwrok": {}}, "netwrok", "did you mean 'network'"),
+        ({"network": {"muu": 0.6}}, "network.muu", "did you mean 'mu'"),
+        ({"network": {"mu": "big"}}, "network.mu", "must be a number"),
+        ({"network": {"mu": 0.0}}, "network.mu", "must be > 0"),
+        ({"network": {"mu": -0.6}}, "network.mu", "must be > 0"),
+        ({"network": {"mu": 0.6, "lam": -0.1}}, "network.lam", "thermodynamics"),
+        ({"network": {"mu": 0.6, "zeta": 0.0}}, "network.zeta", "must be > 0"),
+        ({"time": {"dt": 0.0}}, "time.dt", "must be > 0"),
+        ({"time": {"dt": -1e-3}}, "time.dt", "must be > 0"),
+        ({"time": {"end": -1.0}}, "time.end", "must be >= 0"),
+        ({"solver": {"grid": 4}}, "solver.grid", ">= 8"),
+        ({"solver": {"grid": 32.5}}, "solver.grid", "must be an integer"),
+        ({"solver": {"method": "fdm"}}, "solver.method", "did you mean 'fd'"),
+        ({"myosin": {"bound": [{"gaussian": {"width": 0.0}}]}}, "myosin.bound[0].gaussian.width", "must be > 0"),
+        ({"myosin": {"bound": [{"gaussian": {"width": -0.1}}]}}, "myosin.bound[0].gaussian.width", "must be > 0"),
+        ({"myosin": {"bound": [{"gausian": {"width": 0.1}}]}}, "myosin.bound[0]", "did you mean 'gaussian'"),
+    ],
+)
 def test_bad_values_name_their_key(data, key, reason):
     with pytest.raises(SceneError) as e:
         load_scene(spot_scene(**data))
@@ -105,8 +108,9 @@ def test_ablation_remove_is_checked_and_round_trips():
     from femfib.scene.toml import scene_to_dict
 
     fiber = {"name": "left", "points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 10}
-    ok = load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3,
-                                                                                   "remove": 5}}]))
+    ok = load_scene(
+        spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3, "remove": 5}}])
+    )
     assert ok.events[0].ablate.remove == 5
     again = load_scene(scene_to_dict(ok))
     assert again.events[0].ablate == ok.events[0].ablate
@@ -114,8 +118,12 @@ def test_ablation_remove_is_checked_and_round_trips():
     assert plain.events[0].ablate.remove == 0 and "remove" not in scene_to_dict(plain)["event"][0]["ablate"]
     for remove, msg in ((6, r"event\[0\]\.ablate\.remove.*only 5 node"), (-1, r"ablate\.remove.*>= 0")):
         with pytest.raises(SceneError, match=msg):
-            load_scene(spot_scene(fiber=[fiber], event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3,
-                                                                                      "remove": remove}}]))
+            load_scene(
+                spot_scene(
+                    fiber=[fiber],
+                    event=[{"time": 0.005, "ablate": {"fiber": "left", "after_node": 3, "remove": remove}}],
+                )
+            )
 
 
 def test_fd_needs_a_rectangle():
@@ -144,8 +152,10 @@ def test_mesh_file_is_read_and_a_missing_one_named(tmp_path):
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
-    d = spot_scene(domain={"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
-                   solver={"method": "fem", "mesh_file": str(repo / "meshes" / "disk.msh")})
+    d = spot_scene(
+        domain={"shape": "disk", "center": [0.5, 0.5], "radius": 0.5},
+        solver={"method": "fem", "mesh_file": str(repo / "meshes" / "disk.msh")},
+    )
     run = femfib.simulate(d)
     assert run.model.mesh.n_triangles == 1905
     d["solver"]["mesh_file"] = str(tmp_path / "nope.msh")

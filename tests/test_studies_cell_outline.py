@@ -67,7 +67,8 @@ def test_rows_on_disk_rebuild_the_tables(coarse):
     assert sorted(rows) == sorted(study.run_key(*r) for r in study.runs_of(p))
     again = study._results(p, rows)["femfib-fem"]
     assert again["fem_vs_fd"]["tau_L_relative_difference"] == pytest.approx(
-        res["fem_vs_fd"]["tau_L_relative_difference"])
+        res["fem_vs_fd"]["tau_L_relative_difference"]
+    )
     assert again["convergence"]["tau_L_relative_change"] == pytest.approx(res["convergence"]["tau_L_relative_change"])
     partial = study._results(p, {k: v for k, v in rows.items() if k != study.run_key("square", "fd")})["femfib-fem"]
     assert "fem_vs_fd" not in partial and "convergence" in partial

@@ -23,7 +23,7 @@ def test_an_unresolved_cut_barely_retracts_and_a_resolved_one_does(tmp_path):
     coarse, fine, fem = rows["FD 16²"], rows["FD 48²"], rows["FEM P2, r_h of 48²"]
     assert coarse["kernel_over_gap"] > 4 and fine["kernel_over_gap"] < 2
     assert 0 < coarse[end] < 0.25 * fine[end]  # measured 0.00085 against 0.00742
-    assert coarse[end] < fem[end] < fine[end]   # measured 0.00323
+    assert coarse[end] < fem[end] < fine[end]  # measured 0.00323
     assert abs(fem["r_h"] - fine["r_h"]) < 1e-12  # the same self-mobility: the difference is the kernel's width
     # a wider cut (2 more nodes: gap 0.15) is resolved by both: FEM and FD at the same r_h agree
     wide = {r["run"]: r for r in res["rows"] if r["remove"] == 2}

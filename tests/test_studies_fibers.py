@@ -46,9 +46,9 @@ def test_fig5_fiber_shortens_and_tau_falls_with_KE(fig5_coarse):
 def test_fig5_flow_toward_interior_at_edge_outward_at_centre(fig5_coarse):
     e, c = fig5_coarse["edge"]["flow"], fig5_coarse["centre"]["flow"]
     assert e["above"] > 0 and e["below"] > 0  # both sides flow up, into the domain (measured +0.07)
-    assert c["above"] > 0 > c["below"]        # away from the fiber on both sides (measured ±0.01)
+    assert c["above"] > 0 > c["below"]  # away from the fiber on both sides (measured ±0.01)
     assert fig5_coarse["centre"]["chord_deviation_T"][1.0] < 1e-6  # centre fiber stays straight
-    assert fig5_coarse["edge"]["chord_deviation_T"][1.0] > 0.01    # edge fiber bends (measured 0.024)
+    assert fig5_coarse["edge"]["chord_deviation_T"][1.0] > 0.01  # edge fiber bends (measured 0.024)
 
 
 def test_fig6_tau_C_falls_with_KB_and_implicit_run_is_finite(fig6_coarse):
@@ -58,7 +58,7 @@ def test_fig6_tau_C_falls_with_KB_and_implicit_run_is_finite(fig6_coarse):
     assert -1.3 < fig6_coarse["slope_tau_vs_KB"][0.1897] < -0.6
     for r in fig6_coarse["runs"]:
         assert r["C_max_end"] < 0.5 * r["C_max_0"]  # the fiber straightens
-        assert r["length_change"] < 0.01            # nearly inextensible (K_E = 100)
+        assert r["length_change"] < 0.01  # nearly inextensible (K_E = 100)
 
 
 def test_fig6_implicit_forces_match_explicit_small_dt(fig6_coarse):

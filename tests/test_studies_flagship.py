@@ -30,9 +30,14 @@ def test_flagship_coarse_preset_runs_and_pieces_retract(tmp_path):
 def test_flagship_coarse_adaptive_matches_fixed_step():
     p = dataclasses.replace(flag.PRESETS["coarse"], adaptive=1e-5, dt=1e-3, t_cut=0.5, end=2.0, myosin_cap=0.5)
     q = dataclasses.replace(p, adaptive=None, dt=5e-4)
-    out = {key: flag.femfib.simulate(flag._fiber_scene(preset, "fd", key, flag.peripheral_fibers(preset.n_points),
-                                                      None, preset.t_cut, preset.end))
-           for key, preset in (("adaptive", p), ("fixed", q))}
+    out = {
+        key: flag.femfib.simulate(
+            flag._fiber_scene(
+                preset, "fd", key, flag.peripheral_fibers(preset.n_points), None, preset.t_cut, preset.end
+            )
+        )
+        for key, preset in (("adaptive", p), ("fixed", q))
+    }
     a, f = out["adaptive"].series, out["fixed"].series
     for col in ("length:bottom", "length:left.0", "length:left.1"):
         assert abs(a[col][-1] - f[col][-1]) < 2e-3 * f[col][-1], col

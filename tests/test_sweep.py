@@ -15,54 +15,91 @@ from femfib.tools.sweep import SweepError, load_sweep, read_summary, run_sweep, 
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {
-    "name": "spot", "network": {"mu": 0.6, "lam": 0.4},
-    "myosin": {"alpha": 1.0, "beta": 1.0, "d0": 0.001,
-               "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
-               "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
-    "time": {"dt": 1e-3, "end": 0.02, "save_every": 0.01}, "solver": {"method": "fd", "grid": 16},
+    "name": "spot",
+    "network": {"mu": 0.6, "lam": 0.4},
+    "myosin": {
+        "alpha": 1.0,
+        "beta": 1.0,
+        "d0": 0.001,
+        "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+        "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+    },
+    "time": {"dt": 1e-3, "end": 0.02, "save_every": 0.01},
+    "solver": {"method": "fd", "grid": 16},
 }
 
 
 def four_points(tmp_path, mu=(0.06, 0.6)):
     (tmp_path / "base.toml").write_text(
         'name = "spot"\n[network]\nmu = 0.6\nlam = 0.4\n[myosin]\nd0 = 0.001\n'
-        'bound = [{ gaussian = { center = [0.5, 0.5], width = 0.1 } }]\n'
-        'free = [{ gaussian = { center = [0.5, 0.5], width = 0.1 } }]\n'
-        '[time]\ndt = 1e-3\nend = 0.02\nsave_every = 0.01\n[solver]\nmethod = "fd"\ngrid = 16\n')
+        "bound = [{ gaussian = { center = [0.5, 0.5], width = 0.1 } }]\n"
+        "free = [{ gaussian = { center = [0.5, 0.5], width = 0.1 } }]\n"
+        '[time]\ndt = 1e-3\nend = 0.02\nsave_every = 0.01\n[solver]\nmethod = "fd"\ngrid = 16\n'
+    )
     p = tmp_path / "sweep.toml"
-    p.write_text('base = "base.toml"\ncombine = "grid"\n[[vary]]\nkey = "network.mu"\n'
-                 f'values = [{mu[0]}, {mu[1]}]\n[[vary]]\nkey = "myosin.d0"\nvalues = [0.001, 0.002]\n')
+    p.write_text(
+        'base = "base.toml"\ncombine = "grid"\n[[vary]]\nkey = "network.mu"\n'
+        f'values = [{mu[0]}, {mu[1]}]\n[[vary]]\nkey = "myosin.d0"\nvalues = [0.001, 0.002]\n'
+    )
     return p
 
 
 def test_points_of_grid_and_zip_and_key_paths():
-    sw = load_sweep({"base": BASE, "vary": [{"key": "network.mu", "values": [0.1, 0.2, 0.3]},
-                                            {"key": ["myosin.alpha", "myosin.beta"], "values": [0.5, 1.0]}]})
+    sw = load_sweep(
+        {
+            "base": BASE,
+            "vary": [
+                {"key": "network.mu", "values": [0.1, 0.2, 0.3]},
+                {"key": ["myosin.alpha", "myosin.beta"], "values": [0.5, 1.0]},
+            ],
+        }
+    )
     pts = sw.points()
     assert len(pts) == 6 and sw.keys == ["network.mu", "myosin.alpha", "myosin.beta"]
     assert pts[1].values == {"network.mu": 0.1, "myosin.alpha": 1.0, "myosin.beta": 1.0}
     assert pts[1].scene["myosin"]["beta"] == 1.0 and pts[5].scene["network"]["mu"] == 0.3
-    z = load_sweep({"base": BASE, "combine": "zip", "vary": [
-        {"key": "network.mu", "values": [0.1, 0.2]}, {"key": ["network.lam", "myosin.d0"], "values": [[0.5, 0.01], [0.6, 0.02]]}]})
-    assert [p.values for p in z.points()] == [{"network.mu": 0.1, "network.lam": 0.5, "myosin.d0": 0.01},
-                                             {"network.mu": 0.2, "network.lam": 0.6, "myosin.d0": 0.02}]
+    z = load_sweep(
+        {
+            "base": BASE,
+            "combine": "zip",
+            "vary": [
+                {"key": "network.mu", "values": [0.1, 0.2]},
+                {"key": ["network.lam", "myosin.d0"], "values": [[0.5, 0.01], [0.6, 0.02]]},
+            ],
+        }
+    )
+    assert [p.values for p in z.points()] == [
+        {"network.mu": 0.1, "network.lam": 0.5, "myosin.d0": 0.01},
+        {"network.mu": 0.2, "network.lam": 0.6, "myosin.d0": 0.02},
+    ]
     scene = {"fiber": [{"name": "a", "KE": 1.0}, {"name": "b", "KE": 2.0, "adhesion": {"k": 1.0}}]}
     set_key(scene, "fiber.b.KE", 5.0)
     set_key(scene, "fiber.b.adhesion.k", 50.0)
-    assert scene["fiber"][1]["KE"] == 5.0 and scene["fiber"][1]["adhesion"]["k"] == 50.0 and scene["fiber"][0]["KE"] == 1.0
+    assert (
+        scene["fiber"][1]["KE"] == 5.0 and scene["fiber"][1]["adhesion"]["k"] == 50.0 and scene["fiber"][0]["KE"] == 1.0
+    )
 
 
-@pytest.mark.parametrize("data, match", [
-    ({"vary": []}, "sweep key 'base': missing"),
-    ({"base": BASE, "combine": "cross"}, "sweep key 'combine'"),
-    ({"base": BASE, "vary": [{"key": "network.mu", "values": [1]}], "extra": 1}, "sweep key 'extra': unknown"),
-    ({"base": BASE, "vary": [{"key": "network.mux", "values": [1.0]}]}, r"sweep key 'vary\[0\].key'.*network.mux"),
-    ({"base": BASE, "vary": [{"key": "fiber.top.KE", "values": [1.0]}]}, r"vary\[0\].key.*no fiber named 'top'"),
-    ({"base": BASE, "vary": [{"key": "network.mu", "values": 0.6}]}, r"vary\[0\].values.*non-empty list"),
-    ({"base": BASE, "combine": "zip", "vary": [{"key": "network.mu", "values": [1.0, 2.0]},
-                                                {"key": "myosin.d0", "values": [0.1]}]}, "same number of values"),
-    ({"base": {**BASE, "network": {"mu": -1}}, "vary": []}, "sweep key 'base'.*network.mu"),
-])
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"vary": []}, "sweep key 'base': missing"),
+        ({"base": BASE, "combine": "cross"}, "sweep key 'combine'"),
+        ({"base": BASE, "vary": [{"key": "network.mu", "values": [1]}], "extra": 1}, "sweep key 'extra': unknown"),
+        ({"base": BASE, "vary": [{"key": "network.mux", "values": [1.0]}]}, r"sweep key 'vary\[0\].key'.*network.mux"),
+        ({"base": BASE, "vary": [{"key": "fiber.top.KE", "values": [1.0]}]}, r"vary\[0\].key.*no fiber named 'top'"),
+        ({"base": BASE, "vary": [{"key": "network.mu", "values": 0.6}]}, r"vary\[0\].values.*non-empty list"),
+        (
+            {
+                "base": BASE,
+                "combine": "zip",
+                "vary": [{"key": "network.mu", "values": [1.0, 2.0]}, {"key": "myosin.d0", "values": [0.1]}],
+            },
+            "same number of values",
+        ),
+        ({"base": {**BASE, "network": {"mu": -1}}, "vary": []}, "sweep key 'base'.*network.mu"),
+    ],
+)
 def test_sweep_file_errors_name_the_key(data, match):
     with pytest.raises(SweepError, match=match):
         load_sweep(data)
@@ -77,12 +114,25 @@ def test_four_points_on_two_local_workers_failed_point_and_rerun(tmp_path):
     summary = read_summary(out / "summary.csv")
     assert len(summary) == 4
     cols = list(summary[0])
-    for c in ("point", "network.mu", "myosin.d0", "status", "wall_time", "final_max_speed", "m_peak",
-              "m_halfwidth", "b_peak", "b_halfwidth", "error"):
+    for c in (
+        "point",
+        "network.mu",
+        "myosin.d0",
+        "status",
+        "wall_time",
+        "final_max_speed",
+        "m_peak",
+        "m_halfwidth",
+        "b_peak",
+        "b_halfwidth",
+        "error",
+    ):
         assert c in cols, c
     assert summary[0]["network.mu"] == 0.06 and summary[1]["myosin.d0"] == 0.002
     assert 0.1 < summary[0]["m_halfwidth"] < 0.25 and summary[0]["m_peak"] > 0.5
-    assert (out / "point_0000" / "series.csv").exists() and (out / "point_0001" / "status.txt").read_text() == "completed\n"
+    assert (out / "point_0000" / "series.csv").exists() and (
+        out / "point_0001" / "status.txt"
+    ).read_text() == "completed\n"
     # a larger d0 spreads the free myosin more
     assert summary[1]["b_halfwidth"] > summary[0]["b_halfwidth"]
     # rerun: finished points are read back, failed ones run again
@@ -105,16 +155,54 @@ def test_four_points_on_a_separately_started_scheduler(tmp_path):
     dask = Path(sys.executable).with_name("dask")
     sf = tmp_path / "scheduler.json"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", str(sf)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [
+                str(dask),
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(sf),
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         _wait_for(sf)
         address = json.loads(sf.read_text())["address"]
-        procs.append(subprocess.Popen([str(dask), "worker", address, "--nworkers", "2", "--nthreads", "1",
-                                       "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [str(dask), "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         p = four_points(tmp_path)
-        r = subprocess.run([sys.executable, "-m", "femfib.cli", "sweep", str(p), "--out", str(tmp_path / "out"),
-                            "--scheduler", address, "--quiet"], capture_output=True, text=True, timeout=300, env=env)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "femfib.cli",
+                "sweep",
+                str(p),
+                "--out",
+                str(tmp_path / "out"),
+                "--scheduler",
+                address,
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=env,
+        )
         assert r.returncode == 0, r.stderr
         assert "4 points, 4 finished, 0 failed" in r.stdout
         rows = read_summary(tmp_path / "out" / "summary.csv")

@@ -90,7 +90,9 @@ class AutoImplicit:
         self._calls += 1
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
             c = self.cost[name]
-            c[0] += work; c[1] += 1; c[2] += out.iterations
+            c[0] += work
+            c[1] += 1
+            c[2] += out.iterations
             self._decide()
         return out
 

@@ -1,4 +1,5 @@
-"""What every coupling scheme shares: its result, its error, the lagged explicit step and the slip law's fiber velocity."""
+"""What every coupling scheme shares: its result, its error, the lagged explicit step, the slip law's
+fiber velocity and the stored mobility."""
 
 from __future__ import annotations
 

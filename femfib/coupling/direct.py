@@ -42,8 +42,12 @@ class Implicit:
         return np.eye(M.shape[0]) + (C.T @ M.T).T
 
     def _stale(self, X, h):
-        return (self._M is None or self._X is None or self._X.shape != X.shape
-                or np.abs(X - self._X).max() > self.refresh * h)
+        return (
+            self._M is None
+            or self._X is None
+            or self._X.shape != X.shape
+            or np.abs(X - self._X).max() > self.refresh * h
+        )
 
     def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None, **_):
         if no_dashpot(C):

@@ -9,8 +9,21 @@ from femfib.coupling.base import TOL_MEASURES, Coupled, CouplingError, explicit,
 __all__ = ["FPI"]
 
 
-def fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterations=200, slip=None,
-         tol_measure="position", **_):
+def fpi(
+    network,
+    base,
+    P,
+    F_pos,
+    C,
+    U_prev,
+    X=None,
+    dt=1.0,
+    tol=1e-5,
+    max_iterations=200,
+    slip=None,
+    tol_measure="position",
+    **_,
+):
     if tol_measure not in TOL_MEASURES:
         raise ValueError(f"unknown tol_measure '{tol_measure}'; known: {', '.join(TOL_MEASURES)}")
     if no_dashpot(C):
@@ -41,7 +54,8 @@ def fpi(network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=1e-5, max_iterat
         f"fixed-point iteration did not converge: relative change {change:.3g} after {k} iterations "
         f"(tol {tol:g}). FPI converges only when the spectral radius of mobility × dashpot "
         f"(P A⁻¹ Pᵀ C) is below 1, which large ξ + Fs/v0 relative to μ breaks{extra}; "
-        f"use coupling = \"implicit\"")
+        f'use coupling = "implicit"'
+    )
 
 
 class FPI:

@@ -99,6 +99,7 @@ def _shape_block(E, F, C, slip):
         def solve(a, b=None):
             w = lu.solve(np.asarray(EC @ a if b is None else b + EC @ a, dtype=float))
             return a - E @ w, w
+
         return solve
     n2 = C.shape[0]
     Bs = sp.identity(n2, format="csr") + sp.diags(np.broadcast_to(slip, n2)) @ C
@@ -108,6 +109,7 @@ def _shape_block(E, F, C, slip):
         rhs = np.concatenate([a, np.zeros_like(a) if b is None else b])
         out = lu.solve(np.asarray(rhs, dtype=float))
         return out[:n2], out[n2:]
+
     return solve_full
 
 
@@ -154,8 +156,15 @@ class Krylov:
 
     method_used = "krylov"
 
-    def __init__(self, tol: float = 1e-5, rank: int = 200, restart: int = 60, memory: float = 4e8,
-                 reuse: int = 50, rebuild_cost: float = 3.0):
+    def __init__(
+        self,
+        tol: float = 1e-5,
+        rank: int = 200,
+        restart: int = 60,
+        memory: float = 4e8,
+        reuse: int = 50,
+        rebuild_cost: float = 3.0,
+    ):
         self.tol, self.rank, self.restart, self.memory = tol, rank, restart, memory
         self.reuse, self.rebuild_cost = reuse, rebuild_cost
         self._cache = None  # the last preconditioner built, and when
@@ -252,7 +261,7 @@ class Krylov:
             (s0, c0), r = pend[i], j - i
             for store, buf in ((self._Y, self._buf_Y), (self._L, self._buf_L)):
                 for a in range(0, store.shape[0], 2048):  # in row blocks: a transposed copy stays in cache
-                    store[a:a + 2048, s0:s0 + r] = buf[c0:c0 + r, a:a + 2048].T
+                    store[a : a + 2048, s0 : s0 + r] = buf[c0 : c0 + r, a : a + 2048].T
             i = j
         self._pending = []
 
@@ -290,20 +299,33 @@ class Krylov:
         than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
         ``reuse`` calls."""
         c = self._cache
-        if (c is not None and c["n2"] == n2 and 0.5 <= dt / c["dt"] <= 2.0
-                and (slip is None) == (c["apply"].slip is None)
-                and self.calls - c["call"] < self.reuse and c["extra"] < self.rebuild_cost
-                and self._harvested - c["harvested"] < self.FRESH):
+        if (
+            c is not None
+            and c["n2"] == n2
+            and 0.5 <= dt / c["dt"] <= 2.0
+            and (slip is None) == (c["apply"].slip is None)
+            and self.calls - c["call"] < self.reuse
+            and c["extra"] < self.rebuild_cost
+            and self._harvested - c["harvested"] < self.FRESH
+        ):
             Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
             return c["apply"], Q
         apply, Q = self._preconditioner(network, P, C, slip)
-        self._cache = {"apply": apply, "call": self.calls, "n2": n2, "dt": dt, "gmres": None, "extra": 0,
-                       "harvested": self._harvested}
+        self._cache = {
+            "apply": apply,
+            "call": self.calls,
+            "n2": n2,
+            "dt": dt,
+            "gmres": None,
+            "extra": 0,
+            "harvested": self._harvested,
+        }
         return apply, Q
 
     # -- the coupling --------------------------------------------------------------------------
-    def __call__(self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None,
-                 max_iterations=200, **_):
+    def __call__(
+        self, network, base, P, F_pos, C, U_prev, X=None, dt=1.0, tol=None, slip=None, max_iterations=200, **_
+    ):
         from femfib.coupling.base import Coupled, CouplingError
 
         if no_dashpot(C):
@@ -314,8 +336,13 @@ class Krylov:
         P = sp.csr_matrix(P)
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
-        extrapolate = (tol <= 1e-7 and self.U_older is not None and self.U_older.shape == U_prev.shape
-                       and self.U_last is not None and self.U_last.shape == U_prev.shape)
+        extrapolate = (
+            tol <= 1e-7
+            and self.U_older is not None
+            and self.U_older.shape == U_prev.shape
+            and self.U_last is not None
+            and self.U_last.shape == U_prev.shape
+        )
         U = 2 * U_prev - self.U_older if extrapolate else np.array(U_prev, dtype=float)
 
         # initial residual: one solve
@@ -334,7 +361,8 @@ class Krylov:
                 raise CouplingError(
                     f"Krylov coupling did not converge: relative change {dt * np.linalg.norm(r) / X_next:.3g} "
                     f"after {solves} network solves (tol {tol:g}); raise solver.max_iterations or use "
-                    f"implicit_solver = \"direct\"")
+                    f'implicit_solver = "direct"'
+                )
             if precond is None:
                 precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt)
             target = tol * X_next / dt

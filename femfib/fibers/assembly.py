@@ -18,7 +18,7 @@ bending stencil and adhesion diagonal). The results equal the per-fiber function
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -32,8 +32,20 @@ __all__ = ["FiberSet"]
 
 def _set_key(fibers: Sequence[FiberState]):
     """What the patterns depend on: names, node counts, rest spacings, constants, adhesions."""
-    return tuple((f.name, f.n, f.closed, f.params, f.dq.tobytes(), f.adhesion_nodes, f.Z.tobytes(),
-                  f.adhesion_k, f.adhesion_along_length) for f in fibers)
+    return tuple(
+        (
+            f.name,
+            f.n,
+            f.closed,
+            f.params,
+            f.dq.tobytes(),
+            f.adhesion_nodes,
+            f.Z.tobytes(),
+            f.adhesion_k,
+            f.adhesion_along_length,
+        )
+        for f in fibers
+    )
 
 
 class FiberSet:
@@ -86,8 +98,8 @@ class FiberSet:
         # segment blocks (i,i) (i,j) (j,i) (j,j), each d×d: (m, 4, d, d)
         rb = np.stack([self.i, self.i, self.j, self.j], axis=1)
         cb = np.stack([self.i, self.j, self.i, self.j], axis=1)
-        seg_rows = (d * rb[:, :, None, None] + r[None, None, :, None])
-        seg_cols = (d * cb[:, :, None, None] + r[None, None, None, :])
+        seg_rows = d * rb[:, :, None, None] + r[None, None, :, None]
+        seg_cols = d * cb[:, :, None, None] + r[None, None, None, :]
         seg_rows, seg_cols = np.broadcast_arrays(seg_rows, seg_cols)
         rows = [seg_rows.ravel()]
         cols = [seg_cols.ravel()]
@@ -118,9 +130,9 @@ class FiberSet:
             sign = np.array([1.0, -1.0, -1.0, 1.0])
             vals[:ns] = (sign[None, :, None, None] * seg_blocks[:, None, :, :]).ravel()
         if bend_scale and nb:
-            vals[ns:ns + nb] = bend_scale * self._bend_vals
+            vals[ns : ns + nb] = bend_scale * self._bend_vals
         if adh_scale and len(self.adh_nodes):
-            vals[ns + nb:] = adh_scale * np.repeat(self.adh_k, self.d)
+            vals[ns + nb :] = adh_scale * np.repeat(self.adh_k, self.d)
         data = np.bincount(self._slot, weights=vals, minlength=self._nnz)
         n = self.d * self.n
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(n, n), copy=False)

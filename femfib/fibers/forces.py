@@ -31,11 +31,29 @@ import scipy.sparse as sp
 from femfib.fibers.state import FiberState, node_spacing
 
 __all__ = [
-    "segments", "tension", "elastic_force", "elastic_energy", "bending_force", "bending_energy",
-    "bending_stiffness", "myosin_stall_force", "myosin_stall_energy", "dashpot_matrix",
-    "viscous_force", "myosin_velocity_force", "myosin_force", "adhesion_force", "adhesion_energy",
-    "position_forces", "position_energy", "position_force_jacobian", "velocity_dependent",
-    "dashpot_coefficient", "dashpot", "velocity_forces", "total_forces",
+    "segments",
+    "tension",
+    "elastic_force",
+    "elastic_energy",
+    "bending_force",
+    "bending_energy",
+    "bending_stiffness",
+    "myosin_stall_force",
+    "myosin_stall_energy",
+    "dashpot_matrix",
+    "viscous_force",
+    "myosin_velocity_force",
+    "myosin_force",
+    "adhesion_force",
+    "adhesion_energy",
+    "position_forces",
+    "position_energy",
+    "position_force_jacobian",
+    "velocity_dependent",
+    "dashpot_coefficient",
+    "dashpot",
+    "velocity_forces",
+    "total_forces",
 ]
 
 
@@ -105,8 +123,10 @@ def _uniform_dq(dq) -> float:
         return 1.0
     mean = float(dq.mean())
     if float(np.max(np.abs(dq - mean))) > 1e-9 * mean:
-        raise ValueError("bending forces need equal rest spacings Δq (the paper's discretisation); "
-                         f"got spacings from {dq.min():.6g} to {dq.max():.6g}")
+        raise ValueError(
+            "bending forces need equal rest spacings Δq (the paper's discretisation); "
+            f"got spacings from {dq.min():.6g} to {dq.max():.6g}"
+        )
     return mean
 
 
@@ -247,14 +267,14 @@ def _element_velocity_force(X, U, dq, c_num, closed):
 def viscous_force(X, U, dq, xi, closed=None):
     """Kelvin–Voigt viscous force (paper eq. FiberForceViscousDiscrete): per element,
 
-        F^v_k += ξ/Δq_{k+1/2} [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F^v_{k+1} −= the same."""
+    F^v_k += ξ/Δq_{k+1/2} [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F^v_{k+1} −= the same."""
     return _element_velocity_force(X, U, dq, float(xi), closed)
 
 
 def myosin_velocity_force(X, U, dq, Fs, v0, closed=None):
     """Force–velocity part of the myosin force: per element,
 
-        F_k += F_s/(v0 Δq_{k+1/2}) [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F_{k+1} −= the same."""
+    F_k += F_s/(v0 Δq_{k+1/2}) [(U_{k+1} − U_k)·τ_{k+1/2}] τ_{k+1/2},   F_{k+1} −= the same."""
     return _element_velocity_force(X, U, dq, dashpot_coefficient(0.0, Fs, v0), closed)
 
 

@@ -43,8 +43,17 @@ import math
 
 from femfib.fibers.drag import disk_drag
 
-__all__ = ["RH_RATIO", "slip_coefficient", "hydrodynamic_radius", "node_slip", "sphere_drag_3d",
-           "appendix_sphere_drag_3d", "RH_RATIO_3D", "rh_ratio_3d", "slip_coefficient_3d"]
+__all__ = [
+    "RH_RATIO",
+    "slip_coefficient",
+    "hydrodynamic_radius",
+    "node_slip",
+    "sphere_drag_3d",
+    "appendix_sphere_drag_3d",
+    "RH_RATIO_3D",
+    "rh_ratio_3d",
+    "slip_coefficient_3d",
+]
 
 # r_h / h measured on the unit square (μ = 0.6, λ = 0.4, ζ = 1), point mobility averaged over 32
 # random sub-cell positions and both directions, finite-domain part removed
@@ -76,10 +85,12 @@ def _slip_radii(a: float, r_h: float, discretisation: str) -> tuple[float, float
     if not a > 0:
         raise ValueError(f"fiber.radius must be > 0 for the slip law, got {a}")
     if not r_h > a:
-        raise ValueError(f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
-                         f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
-                         f"{discretisation} near the fiber so that r_h ≈ a and use motion = \"no-slip\", "
-                         f"or coarsen it")
+        raise ValueError(
+            f"fiber.radius = {a:.4g} is not below the discretisation's hydrodynamic radius "
+            f"r_h = {r_h:.4g}: the slip law U = P u + F/γ needs r_h > a (γ > 0). Refine the "
+            f'{discretisation} near the fiber so that r_h ≈ a and use motion = "no-slip", '
+            f"or coarsen it"
+        )
     return a, r_h
 
 
@@ -124,8 +135,9 @@ def node_slip(fiber_state, network, solver) -> float:
     p = fiber_state.params
     a = getattr(p, "radius", None)
     if a is None:
-        raise ValueError(f"fiber '{fiber_state.name}': fiber.radius (the physical radius a) is needed for "
-                         f"the slip motion law")
+        raise ValueError(
+            f"fiber '{fiber_state.name}': fiber.radius (the physical radius a) is needed for the slip motion law"
+        )
     r_h = hydrodynamic_radius(solver, fiber_state.X)
     try:
         if fiber_state.X.shape[1] == 3:

@@ -14,16 +14,26 @@ joins nodes k and k + 1 mod N); ``dq[k]`` is the rest length of segment k ("Δq_
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 
 from femfib.scene.data import Fiber
 
 __all__ = [
-    "FiberState", "initial_state", "with_positions", "length", "segment_lengths", "node_spacing",
-    "ablate", "resample_polyline", "velocity_slices", "dof_slices", "stack_positions", "split_nodes",
+    "FiberState",
+    "initial_state",
+    "with_positions",
+    "length",
+    "segment_lengths",
+    "node_spacing",
+    "ablate",
+    "resample_polyline",
+    "velocity_slices",
+    "dof_slices",
+    "stack_positions",
+    "split_nodes",
     "dimension",
 ]
 
@@ -73,8 +83,10 @@ class FiberState:
         n = X.shape[0]
         n_seg = n if self.closed else n - 1
         if dq.shape != (n_seg,):
-            raise ValueError(f"fiber '{self.name}': dq must have shape ({n_seg},) for "
-                             f"{'a closed' if self.closed else 'an open'} fiber of {n} nodes, got {dq.shape}")
+            raise ValueError(
+                f"fiber '{self.name}': dq must have shape ({n_seg},) for "
+                f"{'a closed' if self.closed else 'an open'} fiber of {n} nodes, got {dq.shape}"
+            )
         if np.any(dq <= 0):
             raise ValueError(f"fiber '{self.name}': rest spacings must be > 0")
         nodes = tuple(int(i) for i in self.adhesion_nodes)
@@ -105,8 +117,10 @@ class FiberState:
 
     def __repr__(self) -> str:
         kind = "closed" if self.closed else "open"
-        return (f"FiberState({self.name!r}, {kind}, N={self.n}, length={length(self):.6g}, "
-                f"rest_length={self.rest_length:.6g}, adhesions={len(self.adhesion_nodes)})")
+        return (
+            f"FiberState({self.name!r}, {kind}, N={self.n}, length={length(self):.6g}, "
+            f"rest_length={self.rest_length:.6g}, adhesions={len(self.adhesion_nodes)})"
+        )
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -177,9 +191,17 @@ def initial_state(fiber: Fiber) -> FiberState:
         nodes = tuple(sorted(set(fiber.adhesion.node_indices(n))))
         k = fiber.adhesion.k
         along = fiber.adhesion.nodes == "all"
-    return FiberState(name=fiber.name, X=X, dq=dq, params=fiber, adhesion_nodes=nodes,
-                      Z=X[list(nodes)] if nodes else np.zeros((0, X.shape[1])), adhesion_k=k,
-                      adhesion_along_length=along, closed=fiber.closed)
+    return FiberState(
+        name=fiber.name,
+        X=X,
+        dq=dq,
+        params=fiber,
+        adhesion_nodes=nodes,
+        Z=X[list(nodes)] if nodes else np.zeros((0, X.shape[1])),
+        adhesion_k=k,
+        adhesion_along_length=along,
+        closed=fiber.closed,
+    )
 
 
 def with_positions(state: FiberState, X) -> FiberState:
@@ -208,9 +230,17 @@ def _piece(state: FiberState, name: str, node_map: np.ndarray, X, dq) -> FiberSt
         params = dataclasses.replace(params, name=name, closed=False)
     except Exception:  # the scene's own checks refused the new name: keep the original constants
         pass
-    return FiberState(name=name, X=X, dq=dq, params=params, adhesion_nodes=nodes, Z=Z,
-                      adhesion_k=state.adhesion_k, adhesion_along_length=state.adhesion_along_length,
-                      closed=False)
+    return FiberState(
+        name=name,
+        X=X,
+        dq=dq,
+        params=params,
+        adhesion_nodes=nodes,
+        Z=Z,
+        adhesion_k=state.adhesion_k,
+        adhesion_along_length=state.adhesion_along_length,
+        closed=False,
+    )
 
 
 def ablate(state: FiberState, after_node: int, remove: int = 0) -> tuple[FiberState, ...]:
@@ -242,8 +272,11 @@ def ablate(state: FiberState, after_node: int, remove: int = 0) -> tuple[FiberSt
         node_map = np.where(node_map < n - r, node_map, -1)
         return (_piece(state, f"{state.name}.0", node_map, X, dq),)
     if not 0 <= a <= n - 2 - r:
-        raise ValueError(f"fiber '{state.name}': after_node must be in 0..{n - 2 - r}"
-                         + (f" with remove = {r}" if r else "") + f", got {after_node}")
+        raise ValueError(
+            f"fiber '{state.name}': after_node must be in 0..{n - 2 - r}"
+            + (f" with remove = {r}" if r else "")
+            + f", got {after_node}"
+        )
     idx = np.arange(n)
     b = a + 1 + r  # the first node of the second piece
     map0 = np.where(idx <= a, idx, -1)

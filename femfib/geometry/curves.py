@@ -24,11 +24,11 @@ def inside_polygon(q: np.ndarray, p: np.ndarray, edges: np.ndarray) -> np.ndarra
     a, b = p[edges[:, 0]], p[edges[:, 1]]
     res = np.zeros(len(q), bool)
     for i in range(0, len(q), 256):
-        x, y = q[i:i + 256, 0:1], q[i:i + 256, 1:2]
+        x, y = q[i : i + 256, 0:1], q[i : i + 256, 1:2]
         cond = (a[:, 1] > y) != (b[:, 1] > y)
         with np.errstate(divide="ignore", invalid="ignore"):
             xc = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-        res[i:i + 256] = (np.sum(cond & (x < xc), axis=1) % 2) == 1
+        res[i : i + 256] = (np.sum(cond & (x < xc), axis=1) % 2) == 1
     return res
 
 
@@ -64,7 +64,7 @@ def first_crossing(P: np.ndarray, closed: bool = True):
     idx = np.arange(n)
     chunk = max(1, 2_000_000 // max(n, 1))
     for i0 in range(0, n, chunk):
-        I = idx[i0:i0 + chunk, None]
+        I = idx[i0 : i0 + chunk, None]
         J = idx[None, :]
         a, b = A[I[:, 0]][:, None, :], Q[I[:, 0]][:, None, :]
         c, dd = A[None, :, :], Q[None, :, :]
@@ -78,9 +78,9 @@ def first_crossing(P: np.ndarray, closed: bool = True):
             lo2, hi2 = np.minimum(c, dd), np.maximum(c, dd)
             ov = np.all((lo1 <= hi2 + 1e-12 * scale) & (lo2 <= hi1 + 1e-12 * scale), axis=-1)
             hit = np.where(col, ov, hit)
-        adjacent = (np.abs(I - J) <= 1)
+        adjacent = np.abs(I - J) <= 1
         if closed:
-            adjacent |= (np.abs(I - J) == n - 1)
+            adjacent |= np.abs(I - J) == n - 1
         hit &= ~adjacent & (J > I)
         w = np.argwhere(hit)
         if len(w):
@@ -148,8 +148,11 @@ def domain_points(domain: Domain) -> tuple[np.ndarray, str]:
     if hit is not None:
         i, j = hit
         x, y = segment_intersection(pts, i, j)
-        fail(key, f"the {domain.shape} intersects itself (segments {i} and {j} cross near "
-                   f"({x:.4g}, {y:.4g}); segment k joins points k and k+1)")
+        fail(
+            key,
+            f"the {domain.shape} intersects itself (segments {i} and {j} cross near "
+            f"({x:.4g}, {y:.4g}); segment k joins points k and k+1)",
+        )
     twice_area = np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
     if abs(twice_area) <= 1e-12 * scale * scale:
         fail(key, f"the {domain.shape} has zero area (all points on a line?)")

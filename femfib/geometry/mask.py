@@ -104,8 +104,9 @@ def _signed_area(P) -> float:
 
 
 @functools.lru_cache(maxsize=16)
-def _trace(file: str, stamp, pixel_size: float, origin: tuple[float, float], threshold: float,
-           invert: bool) -> MaskTrace:
+def _trace(
+    file: str, stamp, pixel_size: float, origin: tuple[float, float], threshold: float, invert: bool
+) -> MaskTrace:
     from scipy import ndimage
     from skimage import measure
 
@@ -114,9 +115,11 @@ def _trace(file: str, stamp, pixel_size: float, origin: tuple[float, float], thr
     fg = f > level
     labels, n_regions = ndimage.label(fg)  # 4-connected, as marching squares joins bright pixels
     if n_regions == 0:
-        _fail(f"mask file '{file}' has no foreground: no pixel is {'below' if invert else 'above'} the "
-              f"threshold {threshold:g} (values span {img.min():.3g}..{img.max():.3g}; "
-              f"set domain.threshold{'' if invert else ' or domain.invert = true'})")
+        _fail(
+            f"mask file '{file}' has no foreground: no pixel is {'below' if invert else 'above'} the "
+            f"threshold {threshold:g} (values span {img.min():.3g}..{img.max():.3g}; "
+            f"set domain.threshold{'' if invert else ' or domain.invert = true'})"
+        )
     sizes = np.bincount(labels.ravel())[1:]
     region = labels == (1 + int(np.argmax(sizes)))
     filled = ndimage.binary_fill_holes(region)
@@ -142,8 +145,14 @@ def _trace(file: str, stamp, pixel_size: float, origin: tuple[float, float], thr
     if _signed_area(xy) < 0:
         xy = xy[::-1].copy()
     xy.setflags(write=False)
-    return MaskTrace(outline=xy, n_regions=int(n_regions), n_holes=int(n_holes), touches_border=touches,
-                     region_pixels=int(filled.sum()), image_shape=(H, W))
+    return MaskTrace(
+        outline=xy,
+        n_regions=int(n_regions),
+        n_holes=int(n_holes),
+        touches_border=touches,
+        region_pixels=int(filled.sum()),
+        image_shape=(H, W),
+    )
 
 
 def _stamp(file: str):
@@ -157,21 +166,34 @@ def _stamp(file: str):
 def trace_mask(domain: Domain, warn: bool = True) -> MaskTrace:
     """Trace the mask of a ``shape = "mask"`` domain (cached on the file's path, time and size)."""
     if domain.shape != "mask" or not domain.file:
-        raise ValueError("trace_mask needs a domain with shape = \"mask\" and a file")
-    t = _trace(str(domain.file), _stamp(str(domain.file)), float(domain.pixel_size),
-               tuple(map(float, domain.origin)), float(domain.threshold), bool(domain.invert))
+        raise ValueError('trace_mask needs a domain with shape = "mask" and a file')
+    t = _trace(
+        str(domain.file),
+        _stamp(str(domain.file)),
+        float(domain.pixel_size),
+        tuple(map(float, domain.origin)),
+        float(domain.threshold),
+        bool(domain.invert),
+    )
     if warn:
         name = Path(domain.file).name
         if t.n_regions > 1:
-            warnings.warn(f"mask '{name}': {t.n_regions} separate foreground regions; the largest "
-                          f"({t.region_pixels} pixels) is the cell, the other {t.n_regions - 1} are ignored",
-                          stacklevel=3)
+            warnings.warn(
+                f"mask '{name}': {t.n_regions} separate foreground regions; the largest "
+                f"({t.region_pixels} pixels) is the cell, the other {t.n_regions - 1} are ignored",
+                stacklevel=3,
+            )
         if t.n_holes:
-            warnings.warn(f"mask '{name}': the cell region has {t.n_holes} hole(s); they are ignored "
-                          f"(the domain is the region with its holes filled)", stacklevel=3)
+            warnings.warn(
+                f"mask '{name}': the cell region has {t.n_holes} hole(s); they are ignored "
+                f"(the domain is the region with its holes filled)",
+                stacklevel=3,
+            )
         if t.touches_border:
-            warnings.warn(f"mask '{name}': the cell region touches the image border; the outline there "
-                          f"follows the image edge", stacklevel=3)
+            warnings.warn(
+                f"mask '{name}': the cell region touches the image border; the outline there follows the image edge",
+                stacklevel=3,
+            )
     return t
 
 
@@ -193,7 +215,8 @@ def outline_points(domain: Domain, spacing: float | None = None, warn: bool = Tr
     perimeter = float(np.sum(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)))
     fine = _resample_closed(P, max(16, int(math.ceil(perimeter / (0.5 * s)))))  # every half pixel
     sigma = SMOOTHING_PIXELS / 0.5
-    fine = np.column_stack([gaussian_filter1d(fine[:, 0], sigma, mode="wrap"),
-                            gaussian_filter1d(fine[:, 1], sigma, mode="wrap")])
+    fine = np.column_stack(
+        [gaussian_filter1d(fine[:, 0], sigma, mode="wrap"), gaussian_filter1d(fine[:, 1], sigma, mode="wrap")]
+    )
     h = 4.0 * s if spacing is None else float(spacing)
     return _resample_closed(fine, max(12, int(round(perimeter / h))))

@@ -29,9 +29,9 @@ import functools
 import math
 import os
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -41,7 +41,6 @@ from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
 __all__ = ["CellMesh", "build_mesh", "mesh_for_scene", "read_mesh", "write_mesh"]
-
 
 
 # ----------------------------------------------------------------------------- the mesh
@@ -145,8 +144,10 @@ class CellMesh:
         return m.with_boundaries(bnd) if bnd else m
 
     def __repr__(self):
-        return (f"CellMesh({self.n_points} points, {self.n_triangles} triangles, "
-                f"boundaries={sorted(self.boundary_edges)}, area={self.area:.6g})")
+        return (
+            f"CellMesh({self.n_points} points, {self.n_triangles} triangles, "
+            f"boundaries={sorted(self.boundary_edges)}, area={self.area:.6g})"
+        )
 
 
 def _sample_polyline(line: np.ndarray, spacing: float) -> np.ndarray:
@@ -183,7 +184,7 @@ def _extract(gmsh, surface_name: str = "cell") -> CellMesh:
         raise RuntimeError(f"gmsh model has no physical surface named '{surface_name}'")
     tri = elements(2, 2, gmsh.model.getEntitiesForPhysicalGroup(2, surf_groups[0]))
     named = {}
-    for d, t in gmsh.model.getPhysicalGroups(1):
+    for _, t in gmsh.model.getPhysicalGroups(1):
         name = gmsh.model.getPhysicalName(1, t) or f"physical{t}"
         named[name] = elements(1, 1, gmsh.model.getEntitiesForPhysicalGroup(1, t))
     return _compact(coords, lookup[tri], {k: lookup[v] for k, v in named.items()})
@@ -213,9 +214,15 @@ def _compact(points, tri, named) -> CellMesh:
 # ----------------------------------------------------------------------------- public API
 
 
-def build_mesh(domain: Domain, mesh_size: float, refine_near: Sequence | None = None,
-               refine_size: float | None = None, refine_distance: float | None = None,
-               *, grading: float = 0.3) -> CellMesh:
+def build_mesh(
+    domain: Domain,
+    mesh_size: float,
+    refine_near: Sequence | None = None,
+    refine_size: float | None = None,
+    refine_distance: float | None = None,
+    *,
+    grading: float = 0.3,
+) -> CellMesh:
     """Mesh `domain` with linear triangles of size `mesh_size`.
 
     refine_near: polylines ((k, 2) arrays, e.g. fiber positions). Within `refine_distance` of them
@@ -280,8 +287,10 @@ def build_mesh(domain: Domain, mesh_size: float, refine_near: Sequence | None = 
         out = ~mesh.contains(pts)
         if np.any(out):
             x, y = pts[np.argmax(out)]
-            warnings.warn(f"build_mesh: {int(out.sum())} refinement point(s) lie outside the domain, "
-                          f"e.g. ({x:.4g}, {y:.4g})", stacklevel=2)
+            warnings.warn(
+                f"build_mesh: {int(out.sum())} refinement point(s) lie outside the domain, e.g. ({x:.4g}, {y:.4g})",
+                stacklevel=2,
+            )
     return mesh
 
 
@@ -320,8 +329,9 @@ def mesh_for_scene(scene) -> CellMesh:
     dist = 4.0 * hr if lines else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        mesh = _cached_mesh(scene.domain, float(solver.mesh_size), lines, hr if lines else None, dist,
-                            _file_stamp(scene.domain))
+        mesh = _cached_mesh(
+            scene.domain, float(solver.mesh_size), lines, hr if lines else None, dist, _file_stamp(scene.domain)
+        )
     _check_fibers_inside(scene, mesh)
     return mesh
 
@@ -332,8 +342,10 @@ def _check_fibers_inside(scene, mesh: CellMesh) -> None:
         inside = mesh.contains(pts)
         if not np.all(inside):
             k = int(np.argmin(inside))
-            fail(f"fiber[{i}].points", f"point {k} {tuple(pts[k])} of fiber '{f.name}' lies outside the "
-                                        f"{scene.domain.shape} domain")
+            fail(
+                f"fiber[{i}].points",
+                f"point {k} {tuple(pts[k])} of fiber '{f.name}' lies outside the {scene.domain.shape} domain",
+            )
 
 
 mesh_for_scene.cache_clear = _cached_mesh.cache_clear  # type: ignore[attr-defined]
@@ -362,8 +374,7 @@ def write_mesh(mesh: CellMesh, path: str | os.PathLike) -> Path:
     phys.append(np.ones(mesh.n_triangles, dtype=np.int32))
     geom.append(np.ones(mesh.n_triangles, dtype=np.int32))
     pts3 = np.column_stack([mesh.points, np.zeros(mesh.n_points)])
-    m = meshio.Mesh(pts3, cells, cell_data={"gmsh:physical": phys, "gmsh:geometrical": geom},
-                    field_data=field_data)
+    m = meshio.Mesh(pts3, cells, cell_data={"gmsh:physical": phys, "gmsh:geometrical": geom}, field_data=field_data)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     meshio.write(tmp, m, file_format="gmsh22", binary=False)

@@ -42,8 +42,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -52,7 +52,6 @@ from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
 __all__ = ["CellMesh3D", "box", "ball", "extruded", "spread_cell", "sphere_in_ball", "dome_height"]
-
 
 
 # ----------------------------------------------------------------------------- the mesh
@@ -157,8 +156,10 @@ class CellMesh3D:
         return m.with_boundaries(bnd) if bnd else m
 
     def __repr__(self):
-        return (f"CellMesh3D({self.n_points} points, {self.n_tets} tets, "
-                f"boundaries={sorted(self.boundary_faces)}, volume={self.volume:.6g})")
+        return (
+            f"CellMesh3D({self.n_points} points, {self.n_tets} tets, "
+            f"boundaries={sorted(self.boundary_faces)}, volume={self.volume:.6g})"
+        )
 
 
 # ----------------------------------------------------------------------------- gmsh helpers
@@ -271,8 +272,11 @@ def _extract3(gmsh) -> CellMesh3D:
     groups = {gmsh.model.getPhysicalName(d, t): (d, t) for d, t in gmsh.model.getPhysicalGroups()}
     d, t = groups["cell"]
     tet = lookup[elements(3, 4, gmsh.model.getEntitiesForPhysicalGroup(3, t))]
-    named = {name: lookup[elements(2, 2, gmsh.model.getEntitiesForPhysicalGroup(2, t))]
-             for name, (d, t) in groups.items() if d == 2}
+    named = {
+        name: lookup[elements(2, 2, gmsh.model.getEntitiesForPhysicalGroup(2, t))]
+        for name, (d, t) in groups.items()
+        if d == 2
+    }
     return _compact3(coords, tet, named)
 
 
@@ -322,8 +326,16 @@ def _triple(key, v):
 # ----------------------------------------------------------------------------- builders
 
 
-def box(origin: Sequence[float], size: Sequence[float], mesh_size: float, refine_near=None,
-        refine_size: float | None = None, refine_distance: float | None = None, *, grading: float = 0.3) -> CellMesh3D:
+def box(
+    origin: Sequence[float],
+    size: Sequence[float],
+    mesh_size: float,
+    refine_near=None,
+    refine_size: float | None = None,
+    refine_distance: float | None = None,
+    *,
+    grading: float = 0.3,
+) -> CellMesh3D:
     """The block [origin, origin + size] (size: three entries > 0)."""
     o, s = _triple("domain.origin", origin), _triple("domain.size", size)
     for k in range(3):
@@ -338,8 +350,16 @@ def box(origin: Sequence[float], size: Sequence[float], mesh_size: float, refine
         return _generate(gmsh, [vol], faces, h, lines, hr, dist, grading)
 
 
-def ball(center: Sequence[float], radius: float, mesh_size: float, refine_near=None,
-         refine_size: float | None = None, refine_distance: float | None = None, *, grading: float = 0.3) -> CellMesh3D:
+def ball(
+    center: Sequence[float],
+    radius: float,
+    mesh_size: float,
+    refine_near=None,
+    refine_size: float | None = None,
+    refine_distance: float | None = None,
+    *,
+    grading: float = 0.3,
+) -> CellMesh3D:
     """The ball |x − center| < radius; its sphere is the face 'boundary'."""
     c = _triple("domain.center", center)
     r = positive_size("domain.radius", radius)
@@ -352,8 +372,9 @@ def ball(center: Sequence[float], radius: float, mesh_size: float, refine_near=N
         return _generate(gmsh, [vol], {"boundary": surf}, h, lines, hr, dist, grading)
 
 
-def sphere_in_ball(a: float, R: float, mesh_size: float, sphere_size: float | None = None,
-                   *, grading: float = 0.3) -> CellMesh3D:
+def sphere_in_ball(
+    a: float, R: float, mesh_size: float, sphere_size: float | None = None, *, grading: float = 0.3
+) -> CellMesh3D:
     """The shell a < |x| < R, graded from `sphere_size` (default a/4) on the sphere |x| = a to
     `mesh_size` (with slope `grading`); faces 'sphere' and 'outer'."""
     a = positive_size("a", a)
@@ -370,7 +391,7 @@ def sphere_in_ball(a: float, R: float, mesh_size: float, sphere_size: float | No
         vol = out[1]
         faces = {"sphere": [], "outer": []}
         for _, s in gmsh.model.getBoundary([(3, vol)], oriented=False):
-            xmin, *_ , xmax, _, _ = gmsh.model.getBoundingBox(2, abs(s))
+            xmin, *_, xmax, _, _ = gmsh.model.getBoundingBox(2, abs(s))
             faces["sphere" if xmax - xmin < a + R else "outer"].append(abs(s))
         _physical(gmsh, [vol], faces)
         _size_field(gmsh, h, [], None, None, grading)
@@ -390,9 +411,16 @@ def sphere_in_ball(a: float, R: float, mesh_size: float, sphere_size: float | No
         return _extract3(gmsh)
 
 
-def extruded(domain: Domain, thickness: float, mesh_size: float, refine_near=None,
-             refine_size: float | None = None, refine_distance: float | None = None, *,
-             grading: float = 0.3) -> CellMesh3D:
+def extruded(
+    domain: Domain,
+    thickness: float,
+    mesh_size: float,
+    refine_near=None,
+    refine_size: float | None = None,
+    refine_distance: float | None = None,
+    *,
+    grading: float = 0.3,
+) -> CellMesh3D:
     """The 2D `domain` (its OCC geometry as femfib.meshes builds it) times [0, thickness]."""
     if not isinstance(domain, Domain):
         raise TypeError(f"extruded needs a femfib.scene.Domain, got {type(domain).__name__}")
@@ -429,9 +457,18 @@ def dome_height(points2d: np.ndarray, triangles: np.ndarray, height: float, h_ri
     return h_rim + (height - h_rim) * phi / phi.max()
 
 
-def spread_cell(domain: Domain, height: float, mesh_size: float, refine_near=None,
-                refine_size: float | None = None, refine_distance: float | None = None, *,
-                h_rim: float | None = None, layers: int | None = None, grading: float = 0.3) -> CellMesh3D:
+def spread_cell(
+    domain: Domain,
+    height: float,
+    mesh_size: float,
+    refine_near=None,
+    refine_size: float | None = None,
+    refine_distance: float | None = None,
+    *,
+    h_rim: float | None = None,
+    layers: int | None = None,
+    grading: float = 0.3,
+) -> CellMesh3D:
     """A spread cell: footprint `domain` on z = 0 under the dome z = h(x, y) of the module docstring
     (max `height`, `h_rim` at the edge, default 0.1 height), in `layers` structured layers of
     tetrahedra (default max(2, ceil(height / mesh_size))). Refinement: the footprint mesh is graded

@@ -119,8 +119,11 @@ def check_spline(gmsh, curve: int, n_points: int, key: str) -> None:
     hit = first_crossing(xyz, closed=True)
     if hit is not None:
         x, y = segment_intersection(xyz, *hit)
-        fail(key, f"the smooth outline through the points crosses itself near ({x:.4g}, {y:.4g}); "
-                   f"move the points apart there or add points")
+        fail(
+            key,
+            f"the smooth outline through the points crosses itself near ({x:.4g}, {y:.4g}); "
+            f"move the points apart there or add points",
+        )
 
 
 def positive_size(key, v):

@@ -28,11 +28,18 @@ from femfib.geometry.occ import GmshSession
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
-__all__ = ["boundary_curve", "offset_inward", "boundary_fiber", "arc_length", "resample_closed",
-           "signed_area", "project", "DENSE_POINTS"]
+__all__ = [
+    "boundary_curve",
+    "offset_inward",
+    "boundary_fiber",
+    "arc_length",
+    "resample_closed",
+    "signed_area",
+    "project",
+    "DENSE_POINTS",
+]
 
 DENSE_POINTS = 1024  # vertices of the dense boundary polyline (about; corners are kept)
-
 
 
 # ----------------------------------------------------------------------------- curves
@@ -117,11 +124,9 @@ def boundary_curve(domain: Domain, mesh_size: float | None = None, n: int = DENS
         fine = np.column_stack([domain.center[0] + c * x - s * y, domain.center[1] + s * x + c * y])
         return resample_closed(fine, n)
     if shape == "polygon":
-
         P, _ = domain_points(domain)
         return _densify_polygon(_ccw(P), n)
     if shape == "outline":
-
         P, _ = domain_points(domain)
         return periodic_spline(_ccw(P), n)
     if shape == "mask":
@@ -185,8 +190,9 @@ def _insert(P: np.ndarray, k: int, t: float) -> tuple[np.ndarray, int]:
     return np.insert(P, k + 1, a + t * (b - a), axis=0), k + 1
 
 
-def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_size: float | None = None,
-                   key: str = "fiber.boundary") -> tuple[np.ndarray, bool]:
+def boundary_fiber(
+    domain: Domain, offset: float, start=None, end=None, *, mesh_size: float | None = None, key: str = "fiber.boundary"
+) -> tuple[np.ndarray, bool]:
     """The initial polyline of a fiber along ∂Ω at distance `offset` inside: (points, closed).
 
     start, end: points (x, y); the fiber runs counter-clockwise from the boundary point nearest
@@ -204,17 +210,22 @@ def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_
         idx = np.arange(len(P))
     else:
         if start is None or end is None:
-            fail(f"{key}.{'from' if start is None else 'to'}",
-                  "give both from and to (a fiber along part of the outline), or neither (the whole outline)")
+            fail(
+                f"{key}.{'from' if start is None else 'to'}",
+                "give both from and to (a fiber along part of the outline), or neither (the whole outline)",
+            )
         k0, t0, _ = project(P, start)
         s_start = arc_length(P)[k0] + t0 * np.linalg.norm(P[(k0 + 1) % len(P)] - P[k0])
         k1, t1, _ = project(P, end)
         s_end = arc_length(P)[k1] + t1 * np.linalg.norm(P[(k1 + 1) % len(P)] - P[k1])
         gap = abs(s_end - s_start)
         if min(gap, perimeter - gap) < 1e-3 * perimeter:
-            fail(f"{key}.to", f"from {list(start)} and to {list(end)} are at the same boundary point "
-                               f"(s = {s_start:.4g} of the outline's {perimeter:.4g}): the fiber would have no "
-                               f"length; leave both out for a fiber along the whole outline")
+            fail(
+                f"{key}.to",
+                f"from {list(start)} and to {list(end)} are at the same boundary point "
+                f"(s = {s_start:.4g} of the outline's {perimeter:.4g}): the fiber would have no "
+                f"length; leave both out for a fiber along the whole outline",
+            )
         # insert the later point first so the earlier index stays valid
         if (k0, t0) > (k1, t1):
             P, i0 = _insert(P, k0, t0)
@@ -228,8 +239,9 @@ def boundary_fiber(domain: Domain, offset: float, start=None, end=None, *, mesh_
     return _level_set_part(P, Q_all, idx, closed, d, perimeter, key), closed
 
 
-def _level_set_part(P: np.ndarray, Q_all: np.ndarray, idx: np.ndarray, closed: bool, d: float,
-                    perimeter: float, key: str) -> np.ndarray:
+def _level_set_part(
+    P: np.ndarray, Q_all: np.ndarray, idx: np.ndarray, closed: bool, d: float, perimeter: float, key: str
+) -> np.ndarray:
     """The vertices Q_all[idx] that lie on the distance-d level set of the outline P, checked.
 
     The mitre offset of a dense polyline overshoots at convex corners (and where the outline bends
@@ -244,8 +256,11 @@ def _level_set_part(P: np.ndarray, Q_all: np.ndarray, idx: np.ndarray, closed: b
     dist = _distance_to_polyline(Q, P)
     keep = dist >= d * (1 - 1e-9)
     if keep.sum() < 2:
-        fail(k, f"no part of the fiber fits at offset {d:g} from the outline (the cell is smaller than that); "
-                 f"use a smaller offset")
+        fail(
+            k,
+            f"no part of the fiber fits at offset {d:g} from the outline (the cell is smaller than that); "
+            f"use a smaller offset",
+        )
     Q = Q[keep]
     if closed and signed_area(Q) <= 0:
         fail(k, f"an offset of {d:g} turns the outline inside out (the cell is smaller than that)")
@@ -255,13 +270,18 @@ def _level_set_part(P: np.ndarray, Q_all: np.ndarray, idx: np.ndarray, closed: b
     if np.min(mdist) < d - tol:
         j = int(np.argmin(mdist))
         x, y = mids[j]
-        fail(k, f"the fiber at offset {d:g} from the outline would come within {mdist[j]:.3g} of it near "
-                 f"({x:.4g}, {y:.4g}): the cell is narrower than {2 * d:g} there; use a smaller offset")
+        fail(
+            k,
+            f"the fiber at offset {d:g} from the outline would come within {mdist[j]:.3g} of it near "
+            f"({x:.4g}, {y:.4g}): the cell is narrower than {2 * d:g} there; use a smaller offset",
+        )
     hit = first_crossing(Q, closed=closed)
     if hit is not None:
         x, y = segment_intersection(Q, *hit)
-        fail(k, f"the fiber at offset {d:g} from the outline crosses itself near ({x:.4g}, {y:.4g}); "
-                 f"use a smaller offset")
+        fail(
+            k,
+            f"the fiber at offset {d:g} from the outline crosses itself near ({x:.4g}, {y:.4g}); use a smaller offset",
+        )
     edges = np.column_stack([np.arange(len(P)), (np.arange(len(P)) + 1) % len(P)])
     inside = inside_polygon(Q, P, edges)
     if not np.all(inside):

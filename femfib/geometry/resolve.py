@@ -31,8 +31,9 @@ def resolve_scene(scene: Scene) -> Scene:
     for i, f in enumerate(fibers):
         if f.boundary is not None and not f.points:
             b = f.boundary
-            pts, closed = boundary_fiber(domain, b.offset, b.start, b.end, mesh_size=mesh_size,
-                                         key=f"fiber[{i}].boundary")
+            pts, closed = boundary_fiber(
+                domain, b.offset, b.start, b.end, mesh_size=mesh_size, key=f"fiber[{i}].boundary"
+            )
             fibers[i] = dataclasses.replace(f, points=tuple(map(tuple, pts.tolist())), closed=closed)
     if fibers == list(scene.fibers):
         return scene

@@ -17,7 +17,9 @@ def frame_fields(model: Model, state: State):
         X, Y = np.meshgrid(x, y, indexing="ij")
         pts = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
         idx = np.arange(X.size).reshape(X.shape)
-        quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
+        quads = np.column_stack(
+            [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()]
+        )
         vel = net.velocity_at_nodes(state.u).reshape(-1, 2)
         point_data = {"velocity": np.column_stack([vel, np.zeros(len(vel))])}
         cell_data = {}

@@ -52,10 +52,16 @@ def series_columns(scene: Scene) -> list[str]:
 
 def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
     # the network's node speeds (max_speed's measure), shared with network_speed when there are fibers
-    speeds = (model.network.node_speeds(state.u) if scene.network is not None and scene.fibers and state.u is not None
-              else None)
-    row = {"time": state.t, "max_speed": float(speeds[1].max()) if speeds is not None else max_speed(model, state),
-           "iterations": state.iterations}
+    speeds = (
+        model.network.node_speeds(state.u)
+        if scene.network is not None and scene.fibers and state.u is not None
+        else None
+    )
+    row = {
+        "time": state.t,
+        "max_speed": float(speeds[1].max()) if speeds is not None else max_speed(model, state),
+        "iterations": state.iterations,
+    }
     if scene.myosin is not None:
         mb, mf = model.transport.maxima(state.m, state.b)
         row.update(max_bound_myosin=mb, max_free_myosin=mf, total_myosin=model.transport.total(state.m, state.b))
@@ -142,8 +148,10 @@ class Run:
         return s.m, s.b
 
     def __repr__(self):
-        return (f"Run({self.scene.name!r}, {len(self._frames)} frames, t = {self.times[-1] if self._frames else 0:g}, "
-                f"status={self.status!r})")
+        return (
+            f"Run({self.scene.name!r}, {len(self._frames)} frames, t = {self.times[-1] if self._frames else 0:g}, "
+            f"status={self.status!r})"
+        )
 
 
 class OutputError(RuntimeError):
@@ -157,8 +165,10 @@ def read_checkpoint(folder: str | Path) -> dict:
     """The data `restart` continues from (checkpoint.pkl); OutputError with one line when missing or corrupt."""
     p = Path(folder) / "checkpoint.pkl"
     if not p.exists():
-        raise OutputError(f"'{folder}' has no checkpoint (checkpoint.pkl): the run stopped before its first saved "
-                          "frame; run the scene again")
+        raise OutputError(
+            f"'{folder}' has no checkpoint (checkpoint.pkl): the run stopped before its first saved "
+            "frame; run the scene again"
+        )
     try:
         data = pickle.loads(p.read_bytes())
         if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
@@ -167,14 +177,27 @@ def read_checkpoint(folder: str | Path) -> dict:
             if k not in data:
                 raise ValueError(f"'{k}' missing")
     except Exception as e:  # unpickling raises nearly anything on a damaged file
-        raise OutputError(f"the checkpoint '{p}' is corrupt ({type(e).__name__}: {e}); run the scene again "
-                          "(femfib run SCENE --out DIR)") from None
+        raise OutputError(
+            f"the checkpoint '{p}' is corrupt ({type(e).__name__}: {e}); run the scene again "
+            "(femfib run SCENE --out DIR)"
+        ) from None
     return data
 
 
 # files femfib writes in an output folder; a rerun into the same folder removes these only
-_OWN_FILES = ("series.csv", "fibers.npz", "fields.pvd", "scene.toml", "checkpoint.npz", "checkpoint.pkl",
-              "status.txt", "overview.png", "point.json", "movie.mp4", "movie.gif")
+_OWN_FILES = (
+    "series.csv",
+    "fibers.npz",
+    "fields.pvd",
+    "scene.toml",
+    "checkpoint.npz",
+    "checkpoint.pkl",
+    "status.txt",
+    "overview.png",
+    "point.json",
+    "movie.mp4",
+    "movie.gif",
+)
 _OWN_PATTERNS = ("fields_*.vtu", "fibers_*.vtu", ".*.tmp", ".*.tmp.*", "plot_*.png")
 
 
@@ -224,8 +247,10 @@ def prepare_folder(out: str | Path, scene: Scene, overwrite: bool = False) -> st
                 note = f"replacing the earlier run of this scene in {out}"
             elif not overwrite:
                 name = old.get("name", "?") if old else "unreadable"
-                raise OutputError(f"'{out}' holds the run of a different scene ('{name}'); use --overwrite to "
-                                  "replace it, or another --out")
+                raise OutputError(
+                    f"'{out}' holds the run of a different scene ('{name}'); use --overwrite to "
+                    "replace it, or another --out"
+                )
             else:
                 note = f"overwriting the run of a different scene in {out}"
         elif not overwrite and any(not p.name.startswith(".") for p in out.iterdir()):
@@ -326,8 +351,9 @@ CHECKPOINT_BUDGET = 0.02
 class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
-    def __init__(self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20,
-                 checkpoint_seconds: float = 30.0):
+    def __init__(
+        self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20, checkpoint_seconds: float = 30.0
+    ):
         self.dir = Path(out)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
@@ -372,26 +398,33 @@ class OutputFolder:
             name = f"fibers_{self._frame:05d}.vtu"
             pts = np.concatenate([xyz(f.X) for f in state.fibers])
             offsets = np.cumsum([0] + [f.n for f in state.fibers])
-            lines = np.concatenate([np.column_stack([np.arange(a, b - 1), np.arange(a + 1, b)])
-                                    for a, b in zip(offsets[:-1], offsets[1:])])
+            lines = np.concatenate(
+                [np.column_stack([np.arange(a, b - 1), np.arange(a + 1, b)]) for a, b in zip(offsets[:-1], offsets[1:])]
+            )
             fiber_id = np.concatenate([np.full(f.n - 1, i) for i, f in enumerate(state.fibers)])
             vel = np.concatenate([xyz(U) for U in state.U])
-            self._frames.submit(_write_vtu, self.dir, name, pts, [("line", lines)], {"velocity": vel},
-                                {"fiber": [fiber_id]})
+            self._frames.submit(
+                _write_vtu, self.dir, name, pts, [("line", lines)], {"velocity": vel}, {"fiber": [fiber_id]}
+            )
             self._pvd.append((state.t, name, 1))
         self._frames.submit(self._write_pvd, list(self._pvd))
         self._frame += 1
         since = _time.monotonic() - self._last_checkpoint
         spacing = max(self.checkpoint_min_seconds, self._checkpoint_cost / CHECKPOINT_BUDGET)
-        if (self._frame == 1 or since >= self.checkpoint_seconds
-                or (self._frame % self.checkpoint_every == 0 and since >= spacing)):
+        if (
+            self._frame == 1
+            or since >= self.checkpoint_seconds
+            or (self._frame % self.checkpoint_every == 0 and since >= spacing)
+        ):
             self.checkpoint(state, run)
 
     def _write_pvd(self, entries=None):
         entries = self._pvd if entries is None else entries
         rows = "\n".join(f'    <DataSet timestep="{t:.10g}" part="{part}" file="{name}"/>' for t, name, part in entries)
-        xml = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
-               f"{rows}\n  </Collection>\n</VTKFile>\n")
+        xml = (
+            '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+            f"{rows}\n  </Collection>\n</VTKFile>\n"
+        )
         atomic_write(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
@@ -414,8 +447,11 @@ class OutputFolder:
         # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
         # state as plain arrays) is for people and other tools
         pkl = pickle.dumps(self._resume_data(run), protocol=5) if self.snapshot is not None else None
-        files = [("checkpoint.pkl", pkl), ("checkpoint.npz", npz_bytes(**arrays)),
-                 ("fibers.npz", npz_bytes(**self._fiber_arrays(run)))]
+        files = [
+            ("checkpoint.pkl", pkl),
+            ("checkpoint.npz", npz_bytes(**arrays)),
+            ("fibers.npz", npz_bytes(**self._fiber_arrays(run))),
+        ]
         self._frames.submit(self._write_checkpoint, [(n, b) for n, b in files if b is not None])
         self._last_checkpoint = _time.monotonic()
         self._checkpoint_cost = self._last_checkpoint - start + self._checkpoint_write_cost
@@ -429,9 +465,17 @@ class OutputFolder:
 
     def _resume_data(self, run: Run) -> dict:
         """What `restart` needs: the loop's snapshot, the scene, and the recorder's rows and frames."""
-        return {"format": CHECKPOINT_FORMAT, "scene": scene_to_dict(self.scene), "snapshot": self.snapshot(),
-                "rows": run._rows, "fiber_frames": run._fiber_frames, "fiber_times": run._fiber_times,
-                "frame": self._frame, "pvd": self._pvd, "wall_time": run.wall_time + run._clock()}
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "scene": scene_to_dict(self.scene),
+            "snapshot": self.snapshot(),
+            "rows": run._rows,
+            "fiber_frames": run._fiber_frames,
+            "fiber_times": run._fiber_times,
+            "frame": self._frame,
+            "pvd": self._pvd,
+            "wall_time": run.wall_time + run._clock(),
+        }
 
     def resume(self, data: dict):
         """Take up a folder at its checkpoint: the series and frames saved after it are dropped (the
@@ -483,11 +527,14 @@ class OutputFolder:
 class Recorder:
     """Keeps the saved frames of a run in memory and, optionally, in an output folder."""
 
-    def __init__(self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0, resume: dict | None = None):
+    def __init__(
+        self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0, resume: dict | None = None
+    ):
         self.scene, self.model = scene, model
         self.run = Run(scene, model)
-        self.folder = (OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds)
-                       if out is not None else None)
+        self.folder = (
+            OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds) if out is not None else None
+        )
         if resume is not None:
             self.run._rows = list(resume["rows"])
             self.run._fiber_frames = {k: list(v) for k, v in resume["fiber_frames"].items()}

@@ -22,7 +22,6 @@ class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived during a run; the folder was closed with status 'interrupted'."""
 
 
-
 def default_scene() -> Scene:
     return load_scene(builtin_scenes()["default"])
 
@@ -42,8 +41,14 @@ class _Progress:
         if enabled and tty:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, desc=scene.name, unit="time" if self.adaptive else "step", leave=False,
-                            dynamic_ncols=True, initial=(start.t if self.adaptive else start.step) if start else 0)
+            self.bar = tqdm(
+                total=self.total,
+                desc=scene.name,
+                unit="time" if self.adaptive else "step",
+                leave=False,
+                dynamic_ncols=True,
+                initial=(start.t if self.adaptive else start.step) if start else 0,
+            )
         elif enabled:
             self.log = True
         self.desc, self.every = scene.name, every
@@ -59,14 +64,24 @@ class _Progress:
             self.bar.update(state.dt if self.adaptive else 1)
             if self.n % 10 == 0:
                 rate = self.n / max(_time.monotonic() - self.t0, 1e-9)
-                self.bar.set_postfix_str(f"t={state.t:.4g} dt={state.dt:.2g} {rate:.3g} steps/s "
-                                         f"solves/step={self.solves / self.n:.2g}", refresh=False)
+                self.bar.set_postfix_str(
+                    f"t={state.t:.4g} dt={state.dt:.2g} {rate:.3g} steps/s solves/step={self.solves / self.n:.2g}",
+                    refresh=False,
+                )
         elif self.log and _time.monotonic() - self.last >= self.every:
             self.last = now = _time.monotonic()
             rate = self.n / max(now - self.t0, 1e-9)
-            where = f"t = {state.t:.6g}/{self.total:g}" if self.adaptive else f"step {state.step}/{self.total}, t = {state.t:.6g}"
-            print(f"femfib: {self.desc}: {where}, dt = {state.dt:.3g}, {rate:.3g} steps/s, "
-                  f"{self.solves / self.n:.3g} solves/step", file=sys.stderr, flush=True)
+            where = (
+                f"t = {state.t:.6g}/{self.total:g}"
+                if self.adaptive
+                else f"step {state.step}/{self.total}, t = {state.t:.6g}"
+            )
+            print(
+                f"femfib: {self.desc}: {where}, dt = {state.dt:.3g}, {rate:.3g} steps/s, "
+                f"{self.solves / self.n:.3g} solves/step",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self):
         if self.bar is not None:
@@ -125,8 +140,10 @@ def _build(scene: Scene) -> Model:
     except (RuntimeError, MemoryError, ValueError) as e:
         if isinstance(e, SceneError):
             raise
-        raise SimulationError(f"could not build the network operator ({type(e).__name__}: {e}); check "
-                              "network.mu, network.zeta and the grid or mesh size") from e
+        raise SimulationError(
+            f"could not build the network operator ({type(e).__name__}: {e}); check "
+            "network.mu, network.zeta and the grid or mesh size"
+        ) from e
 
 
 def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
@@ -135,7 +152,11 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
         rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # pickled at once
     rec.run.timings = stepper.timings  # wall time per phase of the loop
     rows = rec.run._rows
-    if stepper.state is not None and rows and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t)):
+    if (
+        stepper.state is not None
+        and rows
+        and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t))
+    ):
         rec._last_saved = stepper.state  # resumed at a saved frame: do not save it twice
     bar = _Progress(scene, progress, start=stepper.state)
     last = stepper.state
@@ -159,16 +180,27 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
                 rec.finish(last, "interrupted", str(e), checkpoint="second" not in str(e))
                 raise
             except BaseException as e:
-                rec.finish(last, "interrupted" if isinstance(e, KeyboardInterrupt) else "failed", str(e) or repr(e),
-                           checkpoint=False)
+                rec.finish(
+                    last,
+                    "interrupted" if isinstance(e, KeyboardInterrupt) else "failed",
+                    str(e) or repr(e),
+                    checkpoint=False,
+                )
                 raise
     finally:
         bar.close()
     return rec.run
 
 
-def simulate(scene, out: str | Path | None = None, progress: bool | None = None, model: Model | None = None,
-             overwrite: bool = False, log=None, checkpoint_seconds: float = 30.0) -> Run:
+def simulate(
+    scene,
+    out: str | Path | None = None,
+    progress: bool | None = None,
+    model: Model | None = None,
+    overwrite: bool = False,
+    log=None,
+    checkpoint_seconds: float = 30.0,
+) -> Run:
     """Run a scene (path, dict or Scene); write its output folder when `out` is given.
 
     Returns the :class:`femfib.output.Run`. The scene is checked first (:mod:`femfib.validate`:
@@ -210,8 +242,9 @@ def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoi
     if status in ("completed", "steady"):
         raise NothingToDo(f"the run in '{folder}' is already {status}: nothing to continue")
     if status.startswith("failed"):
-        raise OutputError(f"the run in '{folder}' {status}; continuing would fail again: change the scene and "
-                          "run it anew")
+        raise OutputError(
+            f"the run in '{folder}' {status}; continuing would fail again: change the scene and run it anew"
+        )
     data = read_checkpoint(folder)
     try:
         scene = load_scene(data["scene"])
@@ -219,8 +252,10 @@ def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoi
         raise OutputError(f"the checkpoint in '{folder}' holds a scene this femfib refuses: {e}") from None
     if log is not None:
         snap = data["snapshot"]
-        log(f"femfib: continuing '{scene.name}' ({'killed' if status == 'running' else status}) from its checkpoint "
-            f"at t = {snap.state.t:g} (step {snap.state.step})")
+        log(
+            f"femfib: continuing '{scene.name}' ({'killed' if status == 'running' else status}) from its checkpoint "
+            f"at t = {snap.state.t:g} (step {snap.state.step})"
+        )
     model = _build(scene)
     rec = Recorder(scene, model, folder, checkpoint_seconds=checkpoint_seconds, resume=data)
     rec.folder._status("running")

@@ -47,7 +47,9 @@ class OutsideDomainError(ValueError):
     def __init__(self, index: int, point, message: str | None = None):
         self.index = int(index)
         self.point = tuple(float(c) for c in point)
-        super().__init__(message or f"point {self.index} at ({self.point[0]:.6g}, {self.point[1]:.6g}) is outside the domain")
+        super().__init__(
+            message or f"point {self.index} at ({self.point[0]:.6g}, {self.point[1]:.6g}) is outside the domain"
+        )
 
 
 class CFLError(ValueError):
@@ -56,19 +58,26 @@ class CFLError(ValueError):
     Transports subcycle a step longer than their stable dt, so this is raised only when the
     velocity is not finite or the step would need more than ``MAX_SUBSTEPS`` substeps."""
 
-    def __init__(self, dt: float, stable_dt: float, where: str = "", substeps: int | None = None,
-                 max_substeps: int | None = None):
+    def __init__(
+        self, dt: float, stable_dt: float, where: str = "", substeps: int | None = None, max_substeps: int | None = None
+    ):
         self.dt, self.stable_dt = float(dt), float(stable_dt)
         self.substeps = substeps
         if not self.stable_dt > 0:
-            msg = (f"the bound-myosin transport{where} cannot take the step dt = {dt:.4g}: "
-                   f"its stable dt is {stable_dt:.4g} (the velocity is not finite)")
+            msg = (
+                f"the bound-myosin transport{where} cannot take the step dt = {dt:.4g}: "
+                f"its stable dt is {stable_dt:.4g} (the velocity is not finite)"
+            )
         elif substeps is None:
-            msg = (f"time step dt = {dt:.4g} is above the CFL limit of the bound-myosin transport{where}: "
-                   f"the largest stable dt is {stable_dt:.4g} (set time.dt at or below it)")
+            msg = (
+                f"time step dt = {dt:.4g} is above the CFL limit of the bound-myosin transport{where}: "
+                f"the largest stable dt is {stable_dt:.4g} (set time.dt at or below it)"
+            )
         else:
-            msg = (f"time step dt = {dt:.4g} would need {substeps} substeps of the bound-myosin transport{where}, "
-                   f"more than {max_substeps}: its largest stable dt is {stable_dt:.4g} (has the velocity blown up?)")
+            msg = (
+                f"time step dt = {dt:.4g} would need {substeps} substeps of the bound-myosin transport{where}, "
+                f"more than {max_substeps}: its largest stable dt is {stable_dt:.4g} (has the velocity blown up?)"
+            )
         super().__init__(msg)
 
 
@@ -89,8 +98,9 @@ def substep_count(dt: float, stable_dt: float, where: str = "") -> int:
         return 1
     n = dt / stable_dt * (1 - 1e-12) if stable_dt > 0 else np.nan
     if not n <= MAX_SUBSTEPS:
-        raise CFLError(dt, stable_dt, where, substeps=math.ceil(n) if np.isfinite(n) else None,
-                       max_substeps=MAX_SUBSTEPS)
+        raise CFLError(
+            dt, stable_dt, where, substeps=math.ceil(n) if np.isfinite(n) else None, max_substeps=MAX_SUBSTEPS
+        )
     return max(1, math.ceil(n))
 
 
@@ -130,10 +140,14 @@ def read_saved_myosin(path, shape_m, shape_b) -> tuple[np.ndarray, np.ndarray]:
     data = np.load(path)
     keys = ("bound_myosin", "free_myosin") if "bound_myosin" in data else ("m", "b")
     if not all(k in data for k in keys):
-        raise ValueError(f"myosin.from_file '{path}': needs arrays bound_myosin and free_myosin "
-                         f"(a femfib checkpoint.npz); found {', '.join(data.files)}")
+        raise ValueError(
+            f"myosin.from_file '{path}': needs arrays bound_myosin and free_myosin "
+            f"(a femfib checkpoint.npz); found {', '.join(data.files)}"
+        )
     m, b = (np.asarray(data[k], dtype=float) for k in keys)
     if m.shape != tuple(shape_m) or b.shape != tuple(shape_b):
-        raise ValueError(f"myosin.from_file '{path}': saved myosin has shapes {m.shape} and {b.shape}, "
-                         f"this grid or mesh needs {tuple(shape_m)} and {tuple(shape_b)} (same method and resolution)")
+        raise ValueError(
+            f"myosin.from_file '{path}': saved myosin has shapes {m.shape} and {b.shape}, "
+            f"this grid or mesh needs {tuple(shape_m)} and {tuple(shape_b)} (same method and resolution)"
+        )
     return m.copy(), b.copy()

@@ -66,15 +66,19 @@ class StaggeredGrid:
 
     def split(self, w: np.ndarray):
         """Velocity dofs -> (u on x-faces (Nx+1, Ny), v on y-faces (Nx, Ny+1))."""
-        return w[: self.nu].reshape(self.Nx + 1, self.Ny), w[self.nu:].reshape(self.Nx, self.Ny + 1)
+        return w[: self.nu].reshape(self.Nx + 1, self.Ny), w[self.nu :].reshape(self.Nx, self.Ny + 1)
 
     def join(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.concatenate([np.ravel(u), np.ravel(v)])
 
     def contains(self, X: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(X)
-        return ((X[:, 0] >= self.x0) & (X[:, 0] <= self.x0 + self.Lx)
-                & (X[:, 1] >= self.y0) & (X[:, 1] <= self.y0 + self.Ly))
+        return (
+            (X[:, 0] >= self.x0)
+            & (X[:, 0] <= self.x0 + self.Lx)
+            & (X[:, 1] >= self.y0)
+            & (X[:, 1] <= self.y0 + self.Ly)
+        )
 
     # difference operators --------------------------------------------------------
     def _d_faces_to_cells(self, n_faces: int, n_cells: int, h: float) -> sp.csr_matrix:
@@ -165,8 +169,9 @@ class FDNetwork:
         self._div = div
         self._DX, self._DY, self._S = DX, DY, S
         self._myosin_matrix = (-cell_area) * div.T.tocsr()
-        self.lu = spla.splu(self.operator, permc_spec="MMD_AT_PLUS_A",
-                             options=dict(SymmetricMode=True), diag_pivot_thresh=0.0)
+        self.lu = spla.splu(
+            self.operator, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True), diag_pivot_thresh=0.0
+        )
         self.n_dofs = grid.n_dofs
         self.spacing = min(grid.hx, grid.hy)
         # per component (u, v): the first face's coordinates, the face counts in x and y, the offset
@@ -215,8 +220,11 @@ class FDNetwork:
         wx *= (ix >= 0) & (ix < nx)  # weights of faces outside the grid are 0
         wy *= (iy >= 0) & (iy < ny)
         data = wx[:, :, :, None] * wy[:, :, None, :]  # (N, 2, 4, 4)
-        cols = (self._face_offset[:, None, None] + np.clip(ix, 0, nx - 1)[:, :, :, None] * ny[:, :, None]
-                + np.clip(iy, 0, ny - 1)[:, :, None, :])
+        cols = (
+            self._face_offset[:, None, None]
+            + np.clip(ix, 0, nx - 1)[:, :, :, None] * ny[:, :, None]
+            + np.clip(iy, 0, ny - 1)[:, :, None, :]
+        )
         itype = index_dtype(g.n_dofs, 32 * N)
         indptr = np.arange(0, 32 * N + 1, 16, dtype=itype)
         return sp.csr_matrix((data.ravel(), cols.astype(itype).ravel(), indptr), shape=(2 * N, g.n_dofs), copy=False)
@@ -247,7 +255,7 @@ class FDNetwork:
         g = self.grid
         points = np.atleast_2d(np.asarray(points, dtype=float))
         masks = []
-        for (fx, fy) in (g.u_faces(), g.v_faces()):
+        for fx, fy in (g.u_faces(), g.v_faces()):
             nx, ny = len(fx), len(fy)
             mask = np.zeros((nx, ny), bool)
             kx, ky = int(np.ceil(d / g.hx)) + 1, int(np.ceil(d / g.hy)) + 1
@@ -291,7 +299,7 @@ class FDNetwork:
         ux = np.diff(u, axis=0) / g.hx
         vy = np.diff(v, axis=1) / g.hy
         uy_n = (self._S[:, : g.nu] @ np.ravel(u)).reshape(g.Nx + 1, g.Ny + 1)
-        vx_n = (self._S[:, g.nu:] @ np.ravel(v)).reshape(g.Nx + 1, g.Ny + 1)
+        vx_n = (self._S[:, g.nu :] @ np.ravel(v)).reshape(g.Nx + 1, g.Ny + 1)
         corner = lambda a: 0.25 * (a[1:, 1:] + a[:-1, 1:] + a[1:, :-1] + a[:-1, :-1])
         return float(np.sqrt(ux**2 + vy**2 + corner(uy_n) ** 2 + corner(vx_n) ** 2).max())
 

@@ -77,11 +77,14 @@ class FDMyosin:
         self.myosin = myosin
         self.free_solver = free_solver
         g = grid
-        self.laplacian = (sp.kron(_neumann_laplacian_1d(g.Nx, g.hx), sp.identity(g.Ny))
-                          + sp.kron(sp.identity(g.Nx), _neumann_laplacian_1d(g.Ny, g.hy))).tocsr()
+        self.laplacian = (
+            sp.kron(_neumann_laplacian_1d(g.Nx, g.hx), sp.identity(g.Ny))
+            + sp.kron(sp.identity(g.Nx), _neumann_laplacian_1d(g.Ny, g.hy))
+        ).tocsr()
         # eigenvalues of the five-point Laplacian on the 2D DCT-II modes, shape (Nx, Ny)
-        self.laplacian_eigenvalues = (_neumann_eigenvalues_1d(g.Nx, g.hx)[:, None]
-                                      + _neumann_eigenvalues_1d(g.Ny, g.hy)[None, :])
+        self.laplacian_eigenvalues = (
+            _neumann_eigenvalues_1d(g.Nx, g.hx)[:, None] + _neumann_eigenvalues_1d(g.Ny, g.hy)[None, :]
+        )
         self.last_substeps = 1
         self._cn_dt = None
         self._cn = None
@@ -168,8 +171,7 @@ class FDMyosin:
             my = self.myosin
             n = self.grid.n_cells
             I = sp.identity(n)
-            K = sp.bmat([[-my.alpha * I, my.beta * I],
-                         [my.alpha * I, my.d0 * self.laplacian - my.beta * I]]).tocsc()
+            K = sp.bmat([[-my.alpha * I, my.beta * I], [my.alpha * I, my.d0 * self.laplacian - my.beta * I]]).tocsc()
             E = sp.identity(2 * n, format="csc")
             self._cn = (spla.splu((E - 0.5 * dt * K).tocsc()), (E + 0.5 * dt * K).tocsr())
             self._cn_dt = dt
@@ -184,9 +186,14 @@ class FDMyosin:
             my = self.myosin
             h = 0.5 * dt
             c = 1.0 / (1.0 + h * my.alpha)
-            self._cn = (2.0 * h * my.alpha * c, 1.0 - h * my.beta * c, h * my.d0,
-                        1.0 + h * my.beta * c - h * my.d0 * self.laplacian_eigenvalues,
-                        c * (1.0 - h * my.alpha), c * h * my.beta)
+            self._cn = (
+                2.0 * h * my.alpha * c,
+                1.0 - h * my.beta * c,
+                h * my.d0,
+                1.0 + h * my.beta * c - h * my.d0 * self.laplacian_eigenvalues,
+                c * (1.0 - h * my.alpha),
+                c * h * my.beta,
+            )
             self._cn_dt = dt
         return self._cn
 

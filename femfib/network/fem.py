@@ -34,8 +34,17 @@ from femfib.network import OutsideDomainError, index_dtype
 from femfib.network.dg import dg_element
 from femfib.network.fem_myosin import FEMMyosin
 
-__all__ = ["FEMNetwork", "build_fem", "viscous_form", "bulk_form", "drag_form", "myosin_form",
-           "traction_form", "body_force_form", "PointLocator"]
+__all__ = [
+    "FEMNetwork",
+    "build_fem",
+    "viscous_form",
+    "bulk_form",
+    "drag_form",
+    "myosin_form",
+    "traction_form",
+    "body_force_form",
+    "PointLocator",
+]
 
 
 # ----------------------------------------------------------------------------- weak forms
@@ -98,8 +107,6 @@ def traction_form(g) -> LinearForm:
         return gx[0] * v[0] + gx[1] * v[1]
 
     return traction
-
-
 
 
 # ----------------------------------------------------------------------------- point location
@@ -191,8 +198,9 @@ def reference_basis(element, xi: np.ndarray, nloc: int) -> np.ndarray:
         if isinstance(element, ElementTriP1):
             return np.stack([l0, x, y])
         # vertices λ(2λ − 1), then the edges 0–1, 1–2, 0–2: 4 λᵢ λⱼ
-        return np.stack([l0 * (2.0 * l0 - 1.0), x * (2.0 * x - 1.0), y * (2.0 * y - 1.0),
-                         4.0 * l0 * x, 4.0 * x * y, 4.0 * l0 * y])
+        return np.stack(
+            [l0 * (2.0 * l0 - 1.0), x * (2.0 * x - 1.0), y * (2.0 * y - 1.0), 4.0 * l0 * x, 4.0 * x * y, 4.0 * l0 * y]
+        )
     return np.array([element.lbasis(xi.T, k)[0] for k in range(nloc)])
 
 
@@ -215,8 +223,11 @@ class LagrangePoints:
         data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
         itype = index_dtype(self.n_dofs, d * n * nloc)
         indptr = np.arange(0, d * n * nloc + 1, nloc, dtype=itype)
-        return sp.csr_matrix((np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols, dtype=itype).ravel(), indptr),
-                             shape=(d * n, self.n_dofs), copy=False)
+        return sp.csr_matrix(
+            (np.ascontiguousarray(data).ravel(), np.ascontiguousarray(cols, dtype=itype).ravel(), indptr),
+            shape=(d * n, self.n_dofs),
+            copy=False,
+        )
 
     def spread(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         """Load vector of point forces F (N, dim) at X (N, dim): Σ_k F_k · v(X_k)."""

@@ -65,8 +65,6 @@ def _contact_form(k: float, kn: float):
     return contact
 
 
-
-
 def rigid_body_modes(nodes: np.ndarray, component_dofs: np.ndarray, n_dofs: int) -> np.ndarray:
     """(n_dofs, 6): the three translations and three rotations at the Lagrange nodes."""
     x = nodes - nodes.mean(axis=0)
@@ -117,14 +115,16 @@ class PointLocator3D:
             j = int(np.argmax(mb_all))
             if mb_all[j] < -self.tol:
                 p = X[i]
-                raise OutsideDomainError(int(i), p, f"point {int(i)} at ({p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g}) "
-                                                    f"is outside the domain")
+                raise OutsideDomainError(
+                    int(i), p, f"point {int(i)} at ({p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g}) is outside the domain"
+                )
             cells[i] = j
         return cells, np.einsum("nij,nj->ni", self.Ainv[cells], X - self.b[cells])
 
 
-def elasticity_matrix(scalar_basis, vector_basis, mu: float, lam: float, zeta: float,
-                      chunk: int = 4096) -> sp.csr_matrix:
+def elasticity_matrix(
+    scalar_basis, vector_basis, mu: float, lam: float, zeta: float, chunk: int = 4096
+) -> sp.csr_matrix:
     """A of ∫ 2μ ε(u):ε(v) + (λ − 2μ/3) div u div v + ζ u·v, assembled from the scalar basis.
 
     The same matrix as ``asm(viscous_form + bulk_form + drag_form, vector_basis)`` (a test checks
@@ -147,8 +147,11 @@ def elasticity_matrix(scalar_basis, vector_basis, mu: float, lam: float, zeta: f
         GG = np.einsum("iceq,jdeq,eq->eijcd", g, g, w, optimize=True)
         MM = np.einsum("ieq,jeq,eq->eij", V[:, sl], V[:, sl], w, optimize=True)
         tr = np.einsum("eijcc->eij", GG)
-        loc = (mu * (tr[..., None, None] * eye + GG.transpose(0, 1, 2, 4, 3)) + c_bulk * GG
-               + zeta * MM[..., None, None] * eye)  # (e, i, j, c, d)
+        loc = (
+            mu * (tr[..., None, None] * eye + GG.transpose(0, 1, 2, 4, 3))
+            + c_bulk * GG
+            + zeta * MM[..., None, None] * eye
+        )  # (e, i, j, c, d)
         loc = loc.transpose(0, 1, 3, 2, 4).reshape(-1, 3 * nloc, 3 * nloc)  # rows 3i + c, cols 3j + d
         d = vd[:, sl].T  # (e, 3 nloc)
         rows.append(np.broadcast_to(d[:, :, None], loc.shape).ravel())
@@ -193,8 +196,16 @@ class FEMNetwork3D(LagrangePoints):
 
     dim = 3
 
-    def __init__(self, mesh, network, order: int = 2, basal_friction: float = 0.0, solver: str = "auto",
-                 rtol: float = 1e-10, basal_contact: str = "friction"):
+    def __init__(
+        self,
+        mesh,
+        network,
+        order: int = 2,
+        basal_friction: float = 0.0,
+        solver: str = "auto",
+        rtol: float = 1e-10,
+        basal_contact: str = "friction",
+    ):
         if hasattr(mesh, "to_skfem"):
             mesh = mesh.to_skfem()
         if order not in (1, 2):
@@ -221,8 +232,10 @@ class FEMNetwork3D(LagrangePoints):
         self.basal_contact = basal_contact
         if k > 0 or basal_contact == "no-penetration":
             if "basal" not in (mesh.boundaries or {}):
-                raise ValueError("network.basal_friction needs a mesh with a boundary named 'basal' "
-                                 "(box, extruded or spread-cell domains)")
+                raise ValueError(
+                    "network.basal_friction needs a mesh with a boundary named 'basal' "
+                    "(box, extruded or spread-cell domains)"
+                )
             fb = FacetBasis(mesh, self.basis.elem, facets=mesh.boundaries["basal"], intorder=self.intorder)
             if basal_contact == "friction":
                 A = A + asm(drag_form(k), fb)
@@ -254,8 +267,7 @@ class FEMNetwork3D(LagrangePoints):
         if self.solver_used == "none":
             pass
         elif self.solver_used == "direct":
-            self.lu = spla.splu(self.operator.tocsc(), permc_spec="MMD_AT_PLUS_A",
-                                 options=dict(SymmetricMode=True))
+            self.lu = spla.splu(self.operator.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True))
         else:
             import pyamg
 
@@ -264,8 +276,9 @@ class FEMNetwork3D(LagrangePoints):
             Am = self.operator.tobsr(blocksize=(3, 3)) if interleaved else self.operator
             # coarse level solved by sparse LU: pyamg's default dense pinv of a few thousand
             # unknowns costs hundreds of MB and most of the cycle
-            self._amg = pyamg.smoothed_aggregation_solver(Am, B=B, symmetry="symmetric", smooth="jacobi",
-                                                          max_coarse=500, coarse_solver="splu")
+            self._amg = pyamg.smoothed_aggregation_solver(
+                Am, B=B, symmetry="symmetric", smooth="jacobi", max_coarse=500, coarse_solver="splu"
+            )
             self._M = self._amg.aspreconditioner(cycle="V")
         self.setup_time = _time.perf_counter() - t0
 
@@ -287,8 +300,10 @@ class FEMNetwork3D(LagrangePoints):
             return np.zeros_like(b)
         x, info = spla.cg(self.operator, b, x0=self._x0, rtol=self.rtol, atol=0.0, M=self._M, maxiter=1000, callback=cb)
         if info != 0:
-            raise RuntimeError(f"AMG-preconditioned CG did not converge in {count[0]} iterations "
-                               f"(relative residual {np.linalg.norm(b - self.operator @ x) / bn:.2e})")
+            raise RuntimeError(
+                f"AMG-preconditioned CG did not converge in {count[0]} iterations "
+                f"(relative residual {np.linalg.norm(b - self.operator @ x) / bn:.2e})"
+            )
         self.last_iterations = count[0]
         self._x0 = x
         return x

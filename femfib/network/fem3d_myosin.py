@@ -111,8 +111,9 @@ class FEMMyosin3D:
                     rows.append(np.arange(nf))
                     cols.append(dofs[:, c])
                     vals.append(w * self.face_areas / 3.0 * n[c])
-        self._flux_op = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                      shape=(nf, vb.N))
+        self._flux_op = sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nf, vb.N)
+        )
         if ed is None and vb.elem.elem.__class__ is not ElementTetP1:
             raise ValueError("FEMMyosin3D needs a P1 or P2 Lagrange vector velocity basis")
 
@@ -195,7 +196,7 @@ class FEMMyosin3D:
             self._lu[key] = (spla.splu((M - 0.5 * dt * L).tocsc()), (M + 0.5 * dt * L).tocsr())
         lu, rhs = self._lu[key]
         x = lu.solve(rhs @ np.concatenate([m, b]))
-        return x[: self.n_m], x[self.n_m:]
+        return x[: self.n_m], x[self.n_m :]
 
     def react_diffuse(self, m, b, dt):
         """Crank–Nicolson step of the exchange and the free-myosin diffusion (CG on the Schur complement)."""
@@ -203,8 +204,9 @@ class FEMMyosin3D:
             return m, b
         m, b = np.asarray(m, dtype=float), np.asarray(b, dtype=float)
         a, be = 0.5 * dt * self.alpha, 0.5 * dt * self.beta
-        S, T, dinv = schur_cn_operators(self._schur_ops, self._pattern, *self._parts, self._diag, dt,
-                                        self.alpha, self.beta, self.d0)
+        S, T, dinv = schur_cn_operators(
+            self._schur_ops, self._pattern, *self._parts, self._diag, dt, self.alpha, self.beta, self.d0
+        )
         g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
         b1, self.last_cg_iterations, ok = jacobi_cg(S, g, b, dinv, self.free_tol, CG_MAX_ITERATIONS)
         if ok:
@@ -260,4 +262,3 @@ class FEMMyosin3D:
         w = np.bincount(t.ravel(), np.tile(self.volumes, 4), minlength=nv)
         num = np.bincount(t.ravel(), np.tile(np.asarray(m) * self.volumes, 4), minlength=nv)
         return num / w, np.asarray(b)[self.b_basis.nodal_dofs[0]]
-

@@ -150,8 +150,16 @@ class FEMMyosin:
     splitting's own O(dt) error.
     """
 
-    def __init__(self, mesh, myosin, velocity_basis, dg_order: int = 0, free_order: int = 1,
-                 free_solver: str = "cg", free_tol: float = 1e-10):
+    def __init__(
+        self,
+        mesh,
+        myosin,
+        velocity_basis,
+        dg_order: int = 0,
+        free_order: int = 1,
+        free_solver: str = "cg",
+        free_tol: float = 1e-10,
+    ):
         if free_solver not in FREE_SOLVERS:
             raise ValueError(f"free-myosin solver must be one of {', '.join(FREE_SOLVERS)}, got {free_solver!r}")
         if not 0 < free_tol < 1:
@@ -192,8 +200,10 @@ class FEMMyosin:
         n[:, flip] *= -1
         self.normals = n
         self.interior = self.f2t[1] >= 0
-        A = 0.5 * np.abs((p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
-                         - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]]))
+        A = 0.5 * np.abs(
+            (p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
+            - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]])
+        )
         self.areas = A
 
         # spaces and matrices
@@ -245,8 +255,9 @@ class FEMMyosin:
                 rows.append(np.arange(nf))
                 cols.append(dofs[:, c])
                 vals.append(w * self.normals[c])
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(nf, self._n_udofs))
+        return sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nf, self._n_udofs)
+        )
 
     def facet_fluxes(self, u) -> np.ndarray:
         """∫_f u·n ds for every facet, n pointing out of f2t[0] (exact for P1/P2 velocity: Simpson)."""
@@ -257,10 +268,14 @@ class FEMMyosin:
     def _facet_un_gauss(self, u):
         """u·n at the 3 Gauss points of each facet: (nf, 3)."""
         if self._gauss_ops is None:
-            self._gauss_ops = [self._normal_velocity_operator(np.full_like(self.flen, (1 - s) * (1 - 2 * s)),
-                                                              np.full_like(self.flen, 4 * s * (1 - s)),
-                                                              np.full_like(self.flen, s * (2 * s - 1)))
-                               for s in _GAUSS_S]
+            self._gauss_ops = [
+                self._normal_velocity_operator(
+                    np.full_like(self.flen, (1 - s) * (1 - 2 * s)),
+                    np.full_like(self.flen, 4 * s * (1 - s)),
+                    np.full_like(self.flen, s * (2 * s - 1)),
+                )
+                for s in _GAUSS_S
+            ]
         u = np.asarray(u)
         return np.stack([op @ u for op in self._gauss_ops], axis=1)
 
@@ -325,8 +340,7 @@ class FEMMyosin:
                         rows.append(3 * et + self._loc[test_side, a, okk])
                         cols.append(3 * eu + self._loc[up_side, bnd, okk])
                         vals.append(w)
-        G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(3 * nt, 3 * nt))
+        G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * nt, 3 * nt))
         return G.tocsr()
 
     def _minv(self, r):
@@ -349,8 +363,9 @@ class FEMMyosin:
         Absent for P1-DG, whose SSP-RK2 step is not linear in dt."""
         if self.dg_order != 0:
             raise AttributeError("advection_rate: P0 bound myosin only")
-        return lambda m, u: upwind_p0_rate(np.asarray(m, float), self.facet_fluxes(u), self.f2t, self.interior,
-                                           self.areas)
+        return lambda m, u: upwind_p0_rate(
+            np.asarray(m, float), self.facet_fluxes(u), self.f2t, self.interior, self.areas
+        )
 
     def advect(self, m, u, dt):
         """m after one explicit advection step (no CFL check)."""
@@ -361,7 +376,7 @@ class FEMMyosin:
         """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
         m = np.asarray(m, dtype=float)
         phi = self.facet_fluxes(u) if self.dg_order == 0 else None
-        n = substep_count(dt, self.stable_dt(u, phi), " (FEM, P%d-DG)" % self.dg_order)
+        n = substep_count(dt, self.stable_dt(u, phi), f" (FEM, P{self.dg_order}-DG)")
         self.last_substeps = n
         for _ in range(n):
             m = self._advect_p0(m, u, dt / n, phi) if self.dg_order == 0 else self._advect_p1(m, u, dt / n)
@@ -428,7 +443,7 @@ class FEMMyosin:
         else:  # only for dt d0 / h² in the hundreds: solve that step directly
             lu, rhs = self._cn_system(dt)
             x = lu.solve(rhs @ np.concatenate([m, b]))
-            m1, b1 = x[: self.n_m], x[self.n_m:]
+            m1, b1 = x[: self.n_m], x[self.n_m :]
         # conservative correction along the constants: b1 += δ, m1 += κ δ changes ∫(m + b) by (1 + κ)|Ω| δ
         kappa = be / (1 + a)
         defect = self.total(m, b) - self.total(m1, b1)
@@ -444,7 +459,7 @@ class FEMMyosin:
             return self._react_diffuse_cg(m, b, dt)
         lu, rhs = self._cn_system(dt)
         x = lu.solve(rhs @ np.concatenate([m, b]))
-        return x[: self.n_m], x[self.n_m:]
+        return x[: self.n_m], x[self.n_m :]
 
     # -- the interface -----------------------------------------------------------------------
 

@@ -58,7 +58,7 @@ def gaussian_profile(width: float = 0.1, amplitude: float = 1.0):
     """(m, dm) for m(r) = amplitude · exp(−r²/width²)."""
 
     def m(r):
-        return amplitude * np.exp(-np.asarray(r, dtype=float) ** 2 / width**2)
+        return amplitude * np.exp(-(np.asarray(r, dtype=float) ** 2) / width**2)
 
     def dm(r):
         r = np.asarray(r, dtype=float)
@@ -105,16 +105,18 @@ class RadialFlow:
     def div(self, r):
         r = np.asarray(r, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(r > 0, self.du(r) + (self.dim - 1) * self(r) / np.where(r > 0, r, 1.0),
-                            self.dim * self.du(r))
+            return np.where(
+                r > 0, self.du(r) + (self.dim - 1) * self(r) / np.where(r > 0, r, 1.0), self.dim * self.du(r)
+            )
 
     def sigma_rr(self, r):
         r = np.asarray(r, dtype=float)
         return self.m(r) + (self.lam - 2 * self.mu / 3) * self.div(r) + 2 * self.mu * self.du(r)
 
 
-def radial_flow(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9,
-                n_initial: int = 401) -> RadialFlow:
+def radial_flow(
+    m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9, n_initial: int = 401
+) -> RadialFlow:
     """u(r) for K(u'' + u'/r − u/r²) + m'(r) = ζu, u(0) = 0, σ_rr(R) = 0 (module docstring).
 
     m, dm: vectorised callables m(r), m'(r). Solved by ``solve_bvp`` in the singular form with
@@ -151,6 +153,7 @@ def radial_flow_bessel(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0
     K = lam + 4.0 * mu / 3.0
     k = np.sqrt(zeta / K)
     g = lambda s: -dm(s) / K
+
     # exponentially scaled Bessel functions keep the products well conditioned
     def up_and_dup(r):
         if r == 0.0:
@@ -199,8 +202,9 @@ class RadialFlow3D(RadialFlow):
     _name = "radial_flow_3d"
 
 
-def radial_flow_3d(m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9,
-                   n_initial: int = 401) -> RadialFlow3D:
+def radial_flow_3d(
+    m, dm, R: float, mu: float, lam: float, zeta: float = 1.0, tol: float = 1e-9, n_initial: int = 401
+) -> RadialFlow3D:
     """u(r) in a ball: K(u'' + 2u'/r − 2u/r²) + m'(r) = ζu, u(0) = 0, σ_rr(R) = 0 (see above)."""
     K = lam + 4.0 * mu / 3.0
     if not (K > 0 and zeta > 0 and R > 0):

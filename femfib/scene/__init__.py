@@ -31,7 +31,24 @@ from femfib.scene.parse import parse_scene
 from femfib.scene.toml import scene_to_dict, to_toml
 
 __all__ = [
-    "Ablation", "Adaptive", "Adhesion", "BoundaryPath", "Domain", "Event", "Fiber", "Myosin", "Network",
-    "Scene", "SceneError", "Solver", "Spot", "Time", "density", "BUILTIN_FOLDER", "builtin_scenes",
-    "parse_scene", "scene_to_dict", "to_toml",
+    "Ablation",
+    "Adaptive",
+    "Adhesion",
+    "BoundaryPath",
+    "Domain",
+    "Event",
+    "Fiber",
+    "Myosin",
+    "Network",
+    "Scene",
+    "SceneError",
+    "Solver",
+    "Spot",
+    "Time",
+    "density",
+    "BUILTIN_FOLDER",
+    "builtin_scenes",
+    "parse_scene",
+    "scene_to_dict",
+    "to_toml",
 ]

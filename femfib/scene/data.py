@@ -17,7 +17,21 @@ from dataclasses import dataclass, field
 
 from femfib.scene.checks import as_integer, as_number, as_string, choice, fail, nonnegative, positive
 
-__all__ = ["Domain", "Network", "Spot", "Myosin", "Adhesion", "BoundaryPath", "Fiber", "Ablation", "Event", "Adaptive", "Time", "Solver", "Scene"]
+__all__ = [
+    "Domain",
+    "Network",
+    "Spot",
+    "Myosin",
+    "Adhesion",
+    "BoundaryPath",
+    "Fiber",
+    "Ablation",
+    "Event",
+    "Adaptive",
+    "Time",
+    "Solver",
+    "Scene",
+]
 
 
 # ----------------------------------------------------------------------------- parts
@@ -59,7 +73,7 @@ class Domain:
     threshold: float = 0.5  # mask: foreground is value > threshold (values scaled to [0, 1])
     invert: bool = False  # mask: foreground is value < threshold instead
     # 3D shapes (box: origin and size with three entries; ball: center with three and radius)
-    footprint: "Domain | None" = None  # spread-cell, extruded: the 2D domain (any 2D shape)
+    footprint: Domain | None = None  # spread-cell, extruded: the 2D domain (any 2D shape)
     height: float | None = None  # spread-cell: the dome's top height above the basal face z = 0
     rim: float | None = None  # spread-cell: thickness at the outline (default 0.1 height)
     layers: int | None = None  # spread-cell: tetrahedra layers through the height (default from mesh_size)
@@ -122,13 +136,18 @@ class Domain:
         else:
             fp = self.footprint
             if fp is None:
-                fail("domain.footprint", f"a {self.shape} domain needs its 2D footprint, "
-                      "e.g. footprint = { shape = \"polygon\", points = [...] }")
+                fail(
+                    "domain.footprint",
+                    f"a {self.shape} domain needs its 2D footprint, "
+                    'e.g. footprint = { shape = "polygon", points = [...] }',
+                )
             if not isinstance(fp, Domain):
                 fail("domain.footprint", f"must be a 2D domain table, got {fp!r}")
             if fp.dimension != 2:
-                fail("domain.footprint.shape", f"the footprint is a 2D shape ({', '.join(DOMAIN_SHAPES_2D)}), "
-                      f"got '{fp.shape}'")
+                fail(
+                    "domain.footprint.shape",
+                    f"the footprint is a 2D shape ({', '.join(DOMAIN_SHAPES_2D)}), got '{fp.shape}'",
+                )
             if self.shape == "spread-cell":
                 if self.height is None:
                     fail("domain.height", "a spread-cell needs the height of its dome")
@@ -269,8 +288,10 @@ class BoundaryPath:
     def __post_init__(self):
         positive("boundary.offset", self.offset)
         if (self.start is None) != (self.end is None):
-            fail(f"boundary.{'from' if self.start is None else 'to'}",
-                  "give both from and to (a fiber along part of the outline), or neither (the whole outline)")
+            fail(
+                f"boundary.{'from' if self.start is None else 'to'}",
+                "give both from and to (a fiber along part of the outline), or neither (the whole outline)",
+            )
 
     @property
     def closed(self) -> bool:
@@ -487,8 +508,11 @@ class Solver:
         choice("solver.coupling", self.coupling, COUPLINGS)
         choice("solver.stiff_forces", self.stiff_forces, STIFF_FORCE_TREATMENTS)
         if self.stiff_forces != "explicit" and self.coupling == "fpi":
-            fail("solver.stiff_forces", "implicit stiff forces need coupling = \"implicit\" (or \"explicit\"): "
-                  "the fixed-point iteration diverges on them")
+            fail(
+                "solver.stiff_forces",
+                'implicit stiff forces need coupling = "implicit" (or "explicit"): '
+                "the fixed-point iteration diverges on them",
+            )
         positive("solver.tol", self.tol)
         choice("solver.implicit_solver", self.implicit_solver, IMPLICIT_SOLVERS)
         choice("solver.tol_measure", self.tol_measure, TOL_MEASURES)
@@ -521,14 +545,24 @@ class Scene:
                 fail(f"fiber[{i}].name", f"fiber name '{f.name}' is used more than once")
             if self.network is None and f.drag is None:
                 fail(f"fiber[{i}].drag", "an isolated fiber (scene without [network]) needs a linear drag per node")
-        if (self.time.adaptive is not None and self.solver.coupling == "explicit" and self.network is not None
-                and any(f.velocity_dependent for f in self.fibers)):
-            fail("time.adaptive", "the lagged explicit coupling cannot be error-controlled: with velocity-dependent "
-                  "fiber forces (xi, Fs/v0) its instability does not shrink with the time step; use "
-                  "solver.coupling = \"implicit\" (or \"fpi\")")
+        if (
+            self.time.adaptive is not None
+            and self.solver.coupling == "explicit"
+            and self.network is not None
+            and any(f.velocity_dependent for f in self.fibers)
+        ):
+            fail(
+                "time.adaptive",
+                "the lagged explicit coupling cannot be error-controlled: with velocity-dependent "
+                "fiber forces (xi, Fs/v0) its instability does not shrink with the time step; use "
+                'solver.coupling = "implicit" (or "fpi")',
+            )
         self._check_dimension()
         if self.network is not None and self.solver.method == "fd" and not self.domain.is_rectangle:
-            fail("solver.method", f"the finite-difference solver needs a rectangle, not a {self.domain.shape}; use method = \"fem\"")
+            fail(
+                "solver.method",
+                f'the finite-difference solver needs a rectangle, not a {self.domain.shape}; use method = "fem"',
+            )
         for i, ev in enumerate(self.events):
             if ev.ablate is not None:
                 if ev.ablate.fiber not in names:
@@ -538,12 +572,17 @@ class Scene:
                 fib = self.fibers[names.index(ev.ablate.fiber)]
                 last = fib.n_points - 1 if fib.closed else fib.n_points - 2
                 if not 0 <= ev.ablate.after_node <= last:
-                    fail(f"event[{i}].ablate.after_node",
-                          f"must be in 0..{last} for fiber '{fib.name}', got {ev.ablate.after_node}")
+                    fail(
+                        f"event[{i}].ablate.after_node",
+                        f"must be in 0..{last} for fiber '{fib.name}', got {ev.ablate.after_node}",
+                    )
                 room = fib.n_points - 1 if fib.closed else fib.n_points - 2 - ev.ablate.after_node
                 if ev.ablate.remove > room:
-                    fail(f"event[{i}].ablate.remove", f"fiber '{fib.name}' has only {room} node(s) to remove "
-                          f"after node {ev.ablate.after_node}, got {ev.ablate.remove}")
+                    fail(
+                        f"event[{i}].ablate.remove",
+                        f"fiber '{fib.name}' has only {room} node(s) to remove "
+                        f"after node {ev.ablate.after_node}, got {ev.ablate.remove}",
+                    )
 
     @property
     def dimension(self) -> int:
@@ -552,14 +591,16 @@ class Scene:
 
     def _check_dimension(self):
         d, shape = self.domain.dimension, self.domain.shape
-        where = f"a {d}D scene (domain.shape = \"{shape}\")"
+        where = f'a {d}D scene (domain.shape = "{shape}")'
         want = "[x, y, z]" if d == 3 else "[x, y]"
         if self.myosin is not None:
             for part in ("bound", "free"):
                 for j, s in enumerate(getattr(self.myosin, part)):
                     if s.kind == "gaussian" and len(s.center) != d:
-                        fail(f"myosin.{part}[{j}].gaussian.center",
-                              f"must have {d} coordinates {want} in {where}, got {list(s.center)}")
+                        fail(
+                            f"myosin.{part}[{j}].gaussian.center",
+                            f"must have {d} coordinates {want} in {where}, got {list(s.center)}",
+                        )
         for i, f in enumerate(self.fibers):
             for k, p in enumerate(f.points):
                 if len(p) != d:
@@ -567,15 +608,22 @@ class Scene:
             if d == 3 and f.boundary is not None:
                 fail(f"fiber[{i}].boundary", "fibers along the outline are 2D only; give a 3D fiber its points")
         if self.network is not None and self.network.basal_friction > 0 and not self.domain.has_basal_face:
-            fail("network.basal_friction", f"friction on the substrate needs a 3D domain with a basal face "
-                  f"(box, spread-cell, extruded), not a {shape}")
-        if (self.network is not None and self.network.basal_contact != "friction"
-                and not self.domain.has_basal_face):
-            fail("network.basal_contact", f"a substrate contact needs a 3D domain with a basal face "
-                  f"(box, spread-cell, extruded), not a {shape}")
+            fail(
+                "network.basal_friction",
+                f"friction on the substrate needs a 3D domain with a basal face "
+                f"(box, spread-cell, extruded), not a {shape}",
+            )
+        if self.network is not None and self.network.basal_contact != "friction" and not self.domain.has_basal_face:
+            fail(
+                "network.basal_contact",
+                f"a substrate contact needs a 3D domain with a basal face (box, spread-cell, extruded), not a {shape}",
+            )
         if d == 3 and self.network is not None and self.solver.method != "fem":
-            fail("solver.method", f"a 3D scene (domain.shape = \"{shape}\") runs on tetrahedra: "
-                  "use method = \"fem\" (the finite-difference solver is 2D only)")
+            fail(
+                "solver.method",
+                f'a 3D scene (domain.shape = "{shape}") runs on tetrahedra: '
+                'use method = "fem" (the finite-difference solver is 2D only)',
+            )
 
     # what physics runs: a scene switches on only what it needs
     @property

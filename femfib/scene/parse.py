@@ -8,8 +8,9 @@ traces) is resolved a layer above, by :func:`femfib.geometry.resolve_scene`.
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from femfib.scene.checks import (
     SceneError,
@@ -49,7 +50,7 @@ from femfib.scene.data import (
     Time,
 )
 
-__all__ = ["load_scene"]
+__all__ = ["parse_scene"]
 
 
 # ----------------------------------------------------------------------------- building from dicts
@@ -59,7 +60,7 @@ def _spot_from(key: str, value: Any) -> Spot:
     t = as_table(key, value)
     if len(t) != 1:
         fail(key, f"a spot is one of {{ gaussian = {{...}} }} or {{ uniform = {{...}} }}, got {dict(t)!r}")
-    (kind, params), = t.items()
+    ((kind, params),) = t.items()
     choice(key, kind, SPOT_KINDS)
     p = as_table(f"{key}.{kind}", params)
     allowed = ("center", "width", "amplitude") if kind == "gaussian" else ("amplitude",)
@@ -90,7 +91,7 @@ def _build(key: str, cls, kw: dict[str, Any]):
         msg = str(e)
         prefix = "scene key '"
         if msg.startswith(prefix):
-            inner = msg[len(prefix):]
+            inner = msg[len(prefix) :]
             local, _, rest = inner.partition("'")
             full = f"{key}.{local.split('.', 1)[1]}" if "." in local else key
             raise SceneError(f"{prefix}{full}'{rest}") from None
@@ -98,10 +99,21 @@ def _build(key: str, cls, kw: dict[str, Any]):
 
 
 _DOMAIN_TYPES = {
-    "origin": as_point, "size": as_point, "center": as_point, "semi_axes": as_point,
-    "radius": as_number, "angle": as_number, "points": as_points, "file": as_string,
-    "pixel_size": as_number, "threshold": as_number, "invert": lambda k, v: _bool(k, v),
-    "height": as_number, "rim": as_number, "layers": as_integer, "thickness": as_number,
+    "origin": as_point,
+    "size": as_point,
+    "center": as_point,
+    "semi_axes": as_point,
+    "radius": as_number,
+    "angle": as_number,
+    "points": as_points,
+    "file": as_string,
+    "pixel_size": as_number,
+    "threshold": as_number,
+    "invert": lambda k, v: _bool(k, v),
+    "height": as_number,
+    "rim": as_number,
+    "layers": as_integer,
+    "thickness": as_number,
 }
 
 
@@ -153,7 +165,7 @@ def _adhesion_from(key: str, value: Any) -> Adhesion:
         elif isinstance(nodes, (list, tuple)) and nodes:
             kw["nodes"] = tuple(as_integer(f"{key}.nodes[{i}]", n) for i, n in enumerate(nodes))
         else:
-            fail(f"{key}.nodes", f"must be \"ends\", \"all\" or a list of node indices, got {nodes!r}")
+            fail(f"{key}.nodes", f'must be "ends", "all" or a list of node indices, got {nodes!r}')
     return _build(key, Adhesion, kw)
 
 
@@ -164,9 +176,20 @@ def _bool(key, v):
 
 
 _FIBER_TYPES = {
-    "name": as_string, "points": as_points_nd, "n_points": as_integer, "rest_length": as_number,
-    "KE": as_number, "KB": as_number, "xi": as_number, "Fs": as_number, "v0": as_number,
-    "adhesion": _adhesion_from, "drag": as_number, "closed": _bool, "motion": as_string, "radius": as_number,
+    "name": as_string,
+    "points": as_points_nd,
+    "n_points": as_integer,
+    "rest_length": as_number,
+    "KE": as_number,
+    "KB": as_number,
+    "xi": as_number,
+    "Fs": as_number,
+    "v0": as_number,
+    "adhesion": _adhesion_from,
+    "drag": as_number,
+    "closed": _bool,
+    "motion": as_string,
+    "radius": as_number,
     "boundary": lambda k, v: _boundary_from(k, v),
 }
 
@@ -194,8 +217,11 @@ def _fiber_from(key: str, value: Any, index: int, domain: Domain | None = None) 
             fail(f"{key}.boundary", "fibers along the outline are 2D only; give a 3D fiber its points")
         path = _boundary_from(f"{key}.boundary", t.pop("boundary"))
         if "closed" in t and _bool(f"{key}.closed", t["closed"]) != path.closed:
-            fail(f"{key}.closed", "a fiber along the whole outline (boundary without from/to) is closed, "
-                                   "one between from and to is open: leave closed out")
+            fail(
+                f"{key}.closed",
+                "a fiber along the whole outline (boundary without from/to) is closed, "
+                "one between from and to is open: leave closed out",
+            )
         # its points are the outline's, found by the geometry layer (femfib.geometry.resolve_scene)
         t.pop("closed", None)
         return _simple_from(key, Fiber, t, _FIBER_TYPES, points=(), closed=path.closed, boundary=path)
@@ -215,10 +241,15 @@ def _event_from(key: str, value: Any) -> Event:
         for req in ("fiber", "after_node"):
             if req not in a:
                 fail(f"{key}.ablate.{req}", "missing")
-        kw["ablate"] = _build(f"{key}.ablate", Ablation,
-                              {"fiber": as_string(f"{key}.ablate.fiber", a["fiber"]),
-                               "after_node": as_integer(f"{key}.ablate.after_node", a["after_node"]),
-                               "remove": as_integer(f"{key}.ablate.remove", a.get("remove", 0))})
+        kw["ablate"] = _build(
+            f"{key}.ablate",
+            Ablation,
+            {
+                "fiber": as_string(f"{key}.ablate.fiber", a["fiber"]),
+                "after_node": as_integer(f"{key}.ablate.after_node", a["after_node"]),
+                "remove": as_integer(f"{key}.ablate.remove", a.get("remove", 0)),
+            },
+        )
     return _build(key, Event, kw)
 
 
@@ -228,8 +259,9 @@ def _adaptive_from(key: str, value: Any) -> Adaptive | None:
         return Adaptive() if value else None
     if not isinstance(value, Mapping):
         fail(key, f"must be true, false or a table {{ tol, dt_min, dt_max }}, got {value!r}")
-    return _simple_from(key, Adaptive, value, {"tol": as_number, "dt_min": _optional_number,
-                                               "dt_max": _optional_number})
+    return _simple_from(
+        key, Adaptive, value, {"tol": as_number, "dt_min": _optional_number, "dt_max": _optional_number}
+    )
 
 
 _TOP_KEYS = ("name", "domain", "network", "myosin", "fiber", "event", "time", "solver", "fibers", "events")
@@ -266,9 +298,18 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
     if "domain" in data:
         kw["domain"] = _domain_from(data["domain"], base)
     if "network" in data:
-        kw["network"] = _simple_from("network", Network, data["network"],
-                                     {"mu": as_number, "lam": as_number, "zeta": as_number, "basal_friction": as_number,
-                                      "basal_contact": as_string})
+        kw["network"] = _simple_from(
+            "network",
+            Network,
+            data["network"],
+            {
+                "mu": as_number,
+                "lam": as_number,
+                "zeta": as_number,
+                "basal_friction": as_number,
+                "basal_contact": as_string,
+            },
+        )
     if "myosin" in data:
         t = as_table("myosin", data["myosin"])
         known_keys("myosin", t, ("alpha", "beta", "d0", "bound", "free", "from_file"))
@@ -290,9 +331,19 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
             fail("myosin.bound", "no initial myosin: give bound and/or free spots, or from_file")
         kw["myosin"] = _build("myosin", Myosin, mkw)
     if "time" in data:
-        kw["time"] = _simple_from("time", Time, data["time"], {
-            "dt": as_number, "end": as_number, "save_every": _optional_number,
-            "steady_tol": _optional_number, "steady_window": as_number, "adaptive": _adaptive_from})
+        kw["time"] = _simple_from(
+            "time",
+            Time,
+            data["time"],
+            {
+                "dt": as_number,
+                "end": as_number,
+                "save_every": _optional_number,
+                "steady_tol": _optional_number,
+                "steady_window": as_number,
+                "adaptive": _adaptive_from,
+            },
+        )
     if "solver" in data and isinstance(data["solver"], Mapping) and "mesh_file" in data["solver"]:
         solver_table = dict(data["solver"])
         f = Path(as_string("solver.mesh_file", solver_table["mesh_file"]))
@@ -303,11 +354,27 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         solver_table["mesh_file"] = str(f)
         data = {**data, "solver": solver_table}
     if "solver" in data:
-        kw["solver"] = _simple_from("solver", Solver, data["solver"], {
-            "method": as_string, "mesh_size": as_number, "order": as_integer, "myosin_order": as_integer,
-            "fiber_mesh_size": _optional_number, "mesh_file": as_string, "grid": as_integer, "coupling": as_string,
-            "stiff_forces": as_string, "tol": as_number, "max_iterations": as_integer,
-            "implicit_solver": as_string, "tol_measure": as_string, "blas_threads": as_integer})
+        kw["solver"] = _simple_from(
+            "solver",
+            Solver,
+            data["solver"],
+            {
+                "method": as_string,
+                "mesh_size": as_number,
+                "order": as_integer,
+                "myosin_order": as_integer,
+                "fiber_mesh_size": _optional_number,
+                "mesh_file": as_string,
+                "grid": as_integer,
+                "coupling": as_string,
+                "stiff_forces": as_string,
+                "tol": as_number,
+                "max_iterations": as_integer,
+                "implicit_solver": as_string,
+                "tol_measure": as_string,
+                "blas_threads": as_integer,
+            },
+        )
     domain = kw.get("domain", Domain())
     fibers = data.get("fiber", data.get("fibers", []))
     if isinstance(fibers, Mapping):
@@ -320,6 +387,5 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
         events = [events]
     if not isinstance(events, (list, tuple)):
         fail("event", "must be an array of tables ([[event]])")
-    kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)),
-                                key=lambda e: e.time))
+    kw["events"] = tuple(sorted((_event_from(f"event[{i}]", e) for i, e in enumerate(events)), key=lambda e: e.time))
     return Scene(**kw)

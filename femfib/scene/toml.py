@@ -47,8 +47,13 @@ def scene_to_dict(scene: Scene) -> dict:
             del d["network"]["basal_contact"]
     if scene.myosin is not None:
         m = scene.myosin
-        d["myosin"] = {"alpha": m.alpha, "beta": m.beta, "d0": m.d0,
-                       "bound": [_spot_dict(s) for s in m.bound], "free": [_spot_dict(s) for s in m.free]}
+        d["myosin"] = {
+            "alpha": m.alpha,
+            "beta": m.beta,
+            "d0": m.d0,
+            "bound": [_spot_dict(s) for s in m.bound],
+            "free": [_spot_dict(s) for s in m.free],
+        }
         if m.from_file:
             d["myosin"]["from_file"] = m.from_file
     fibers = []
@@ -66,15 +71,28 @@ def scene_to_dict(scene: Scene) -> dict:
     if fibers:
         d["fiber"] = fibers
     if scene.events:
-        d["event"] = [{"time": e.time, "ablate": {"fiber": e.ablate.fiber, "after_node": e.ablate.after_node,
-                                                  **({"remove": e.ablate.remove} if e.ablate.remove else {})}}
-                      for e in scene.events if e.ablate is not None]
+        d["event"] = [
+            {
+                "time": e.time,
+                "ablate": {
+                    "fiber": e.ablate.fiber,
+                    "after_node": e.ablate.after_node,
+                    **({"remove": e.ablate.remove} if e.ablate.remove else {}),
+                },
+            }
+            for e in scene.events
+            if e.ablate is not None
+        ]
     d["time"] = {k: v for k, v in dataclasses.asdict(scene.time).items() if v is not None and k != "adaptive"}
     if scene.time.adaptive is not None:
-        d["time"]["adaptive"] = {"tol": scene.time.adaptive.tol, "dt_min": scene.time.dt_min,
-                                 "dt_max": scene.time.dt_max}
+        d["time"]["adaptive"] = {
+            "tol": scene.time.adaptive.tol,
+            "dt_min": scene.time.dt_min,
+            "dt_max": scene.time.dt_max,
+        }
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
     return d
+
 
 def _plain(v):
     """Scene data as TOML-writable Python: NumPy scalars to numbers, tuples to lists, None dropped."""

@@ -67,7 +67,7 @@ def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float
     tree = cKDTree(points)
     k = min(n, 256)
     while True:
-        top = np.argpartition(speed, n - k)[n - k:] if k < n else np.arange(n)
+        top = np.argpartition(speed, n - k)[n - k :] if k < n else np.arange(n)
         far = tree.query(xy[top])[0] > d
         if far.any():
             return float(speed[top[far]].max())

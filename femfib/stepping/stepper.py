@@ -37,8 +37,8 @@ import copy
 import math
 import time as _time
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Iterator
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class SimulationError(RuntimeError):
     ``state`` is the last good state; everything saved up to it is kept.
     """
 
-    def __init__(self, message: str, state: "State | None" = None):
+    def __init__(self, message: str, state: State | None = None):
         super().__init__(message)
         self.state = state
 
@@ -175,8 +175,10 @@ def _check_finite(state: State):
             raise SimulationError(f"non-finite {name} at t = {state.t:.6g} (step {state.step})")
     for f, U in zip(state.fibers, state.U):
         if not (np.all(np.isfinite(f.X)) and np.all(np.isfinite(U))):
-            raise SimulationError(f"non-finite position or velocity of fiber '{f.name}' at t = {state.t:.6g} "
-                                  f"(step {state.step}); the time step may be above the stability limit")
+            raise SimulationError(
+                f"non-finite position or velocity of fiber '{f.name}' at t = {state.t:.6g} "
+                f"(step {state.step}); the time step may be above the stability limit"
+            )
 
 
 class Stepper:
@@ -221,8 +223,17 @@ class Stepper:
         live objects, for a caller that pickles them at once (a checkpoint), which copies anyway."""
         if self.state is None:
             raise RuntimeError("no state yet: iterate the stepper first")
-        snap = Snapshot(self.state, self.scheme, set(self.applied), self.h, self.m_ref, self.t_ref,
-                        self.accepted, self.rejected, self.coupling_boost)
+        snap = Snapshot(
+            self.state,
+            self.scheme,
+            set(self.applied),
+            self.h,
+            self.m_ref,
+            self.t_ref,
+            self.accepted,
+            self.rejected,
+            self.coupling_boost,
+        )
         return copy.deepcopy(snap) if copy_state else snap
 
     # -- pieces of one step ------------------------------------------------------------------
@@ -254,7 +265,9 @@ class Stepper:
             # the coupling's error in Xⁿ⁺¹ per node (root mean square; its test is on ‖ΔX‖₂/‖X‖₂)
             # at most COUPLING_FRACTION of the step's tolerance tol·ℓ
             rms = float(np.linalg.norm(X)) / math.sqrt(max(X.size, 1))
-            tol = min(tol, self.coupling_boost * COUPLING_FRACTION * self.adaptive.tol * self._length / max(rms, 1e-300))
+            tol = min(
+                tol, self.coupling_boost * COUPLING_FRACTION * self.adaptive.tol * self._length / max(rms, 1e-300)
+            )
         return tol
 
     def _velocity(self, m, fibers, U_prev, dt):
@@ -287,11 +300,29 @@ class Stepper:
             if any(f.params.motion == "slip" for f in fibers):
                 from femfib.fibers.slip import node_slip
 
-                slip = np.concatenate([np.full(f.X.size, node_slip(f, self.scene.network, network)
-                                               if f.params.motion == "slip" else 0.0) for f in fibers])
+                slip = np.concatenate(
+                    [
+                        np.full(
+                            f.X.size, node_slip(f, self.scene.network, network) if f.params.motion == "slip" else 0.0
+                        )
+                        for f in fibers
+                    ]
+                )
             with times("coupling"):
-                res = solve_coupled(self.scheme, network, base, P, F_pos, C, U0, X=X, dt=dt, slip=slip,
-                                    tol=self._coupling_tol(X), max_iterations=self.scene.solver.max_iterations)
+                res = solve_coupled(
+                    self.scheme,
+                    network,
+                    base,
+                    P,
+                    F_pos,
+                    C,
+                    U0,
+                    X=X,
+                    dt=dt,
+                    slip=slip,
+                    tol=self._coupling_tol(X),
+                    max_iterations=self.scene.solver.max_iterations,
+                )
         return res.u, tuple(fs.split(res.U)), res.iterations
 
     def _apply_events(self, t: float, dt: float, fibers, U):
@@ -303,17 +334,20 @@ class Stepper:
             if ev.ablate is not None:
                 names = [f.name for f in fibers]
                 if ev.ablate.fiber not in names:
-                    raise SimulationError(f"event at t = {ev.time:g}: fiber '{ev.ablate.fiber}' does not exist any more")
+                    raise SimulationError(
+                        f"event at t = {ev.time:g}: fiber '{ev.ablate.fiber}' does not exist any more"
+                    )
                 j = names.index(ev.ablate.fiber)
                 parent, Up = fibers[j], U[j]
                 a, r = ev.ablate.after_node, ev.ablate.remove
                 pieces = fib.ablate(parent, a, r)
                 cut = a + 1
                 _warn_unresolved_cut(self.model.network, parent, a, ev.time, r)
-                Ups = ((Up[:cut], Up[cut + r:]) if len(pieces) == 2
-                       else (np.roll(Up, -(cut + r), axis=0)[: len(Up) - r],))
-                fibers[j:j + 1] = list(pieces)
-                U[j:j + 1] = [u.copy() for u in Ups]
+                Ups = (
+                    (Up[:cut], Up[cut + r :]) if len(pieces) == 2 else (np.roll(Up, -(cut + r), axis=0)[: len(Up) - r],)
+                )
+                fibers[j : j + 1] = list(pieces)
+                U[j : j + 1] = [u.copy() for u in Ups]
                 done.append(f"ablate {parent.name} after node {a}" + (f", removing {r} node(s)" if r else ""))
         return tuple(fibers), tuple(U), tuple(done)
 
@@ -391,8 +425,9 @@ class Stepper:
                     u, it = last.u, 0
                 else:
                     u, U, it = self._velocity(m, fibers, U, dt)
-                state = State(t, n, u, m, b, fibers, U, it, events=done, dt=dt, substeps=sub,
-                              save=n % stride == 0 or n == n_steps)
+                state = State(
+                    t, n, u, m, b, fibers, U, it, events=done, dt=dt, substeps=sub, save=n % stride == 0 or n == n_steps
+                )
                 _check_finite(state)
             except (OutsideDomainError, CouplingError, CFLError) as e:
                 raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
@@ -413,8 +448,9 @@ class Stepper:
         times, the steady-window times), the last two as sets rounded to 12 digits."""
         tm = self.scene.time
         multiples = lambda step: list(np.arange(1, int(math.floor(tm.end / step + 1e-9)) + 1) * step)
-        saves = [t for t in [tm.end] + (multiples(tm.save_every) if tm.save_every is not None else [])
-                 if t <= tm.end + 1e-12]
+        saves = [
+            t for t in [tm.end] + (multiples(tm.save_every) if tm.save_every is not None else []) if t <= tm.end + 1e-12
+        ]
         windows = multiples(tm.steady_window) if self.m_ref is not None else []
         out = saves + windows + [ev.time for ev in self.scene.events if ev.time > 0]
         landings = np.unique(np.array([t for t in out if t <= tm.end + 1e-12]))
@@ -488,9 +524,21 @@ class Stepper:
                 h_vel = max(h, h_free) if self.theta and fibers else h
                 u, U, it = self._velocity(m, fibers, U_in, h_vel)
                 solves += it
-                state = State(t_new, n, u, m, b, fibers, U, solves + wasted, events=done, dt=h, substeps=sub,
-                              dt_solved=h_vel,
-                              save=tm.save_every is None or (lands and round(target, 12) in save_times))
+                state = State(
+                    t_new,
+                    n,
+                    u,
+                    m,
+                    b,
+                    fibers,
+                    U,
+                    solves + wasted,
+                    events=done,
+                    dt=h,
+                    substeps=sub,
+                    dt_solved=h_vel,
+                    save=tm.save_every is None or (lands and round(target, 12) in save_times),
+                )
                 _check_finite(state)
             except (OutsideDomainError, CouplingError, CFLError) as e:
                 raise SimulationError(f"at t = {t_new:.6g} (step {n}): {e}", self.state) from e
@@ -509,7 +557,8 @@ class Stepper:
                     raise SimulationError(
                         f"at t = {last.t:.6g}: the adaptive step cannot meet time.adaptive.tol = {self.adaptive.tol:g} "
                         f"even at dt_min = {dt_min:g} (estimated error {err:.3g} × tol); raise tol or lower dt_min",
-                        self.state)
+                        self.state,
+                    )
                 self.h = max(dt_min, h * max(0.25, 0.9 / math.sqrt(err)))
                 # the coupling's error in ΔU does not shrink with h (its test is on dt‖ΔU‖, and the
                 # per-node tolerance assumes the error spread over the nodes): tighten it on every
@@ -579,12 +628,15 @@ def _warn_unresolved_cut(network, fiber, after_node: int, t: float, remove: int 
     gap = float(np.linalg.norm(b - a))
     width = kernel_width(network, np.vstack([a, b]))
     if gap > 0 and width > CUT_KERNEL_OVER_GAP * gap:
-        warnings.warn(f"ablation of fiber '{fiber.name}' at t = {t:g}: the cut leaves a gap of {gap:.3g}, "
-                      f"narrower than the network resolves there (kernel width {width:.3g} = {width / gap:.1f} "
-                      f"gaps); the pieces' early retraction will depend on the grid or mesh — refine it near "
-                      f"the cut (kernel ≤ {CUT_KERNEL_OVER_GAP:g} gaps) or cut wider (ablate.remove); see "
-                      f"studies/cut_resolution",
-                      UnresolvedCutWarning, stacklevel=2)
+        warnings.warn(
+            f"ablation of fiber '{fiber.name}' at t = {t:g}: the cut leaves a gap of {gap:.3g}, "
+            f"narrower than the network resolves there (kernel width {width:.3g} = {width / gap:.1f} "
+            f"gaps); the pieces' early retraction will depend on the grid or mesh — refine it near "
+            f"the cut (kernel ≤ {CUT_KERNEL_OVER_GAP:g} gaps) or cut wider (ablate.remove); see "
+            f"studies/cut_resolution",
+            UnresolvedCutWarning,
+            stacklevel=2,
+        )
 
 
 class UnresolvedCutWarning(UserWarning):

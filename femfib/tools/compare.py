@@ -23,12 +23,16 @@ __all__ = ["compare", "differences"]
 
 def _variants(scene):
     if not scene.domain.is_rectangle:
-        raise SceneError(f"scene key 'domain.shape': compare needs a rectangle (the finite-difference solver's "
-                         f"domain), not a {scene.domain.shape}")
+        raise SceneError(
+            f"scene key 'domain.shape': compare needs a rectangle (the finite-difference solver's "
+            f"domain), not a {scene.domain.shape}"
+        )
     if scene.network is None:
         raise SceneError("scene key 'network': an isolated-fiber scene has no network to discretise two ways")
-    return {m: dataclasses.replace(scene, name=f"{scene.name}-{m}", solver=dataclasses.replace(scene.solver, method=m))
-            for m in ("fem", "fd")}
+    return {
+        m: dataclasses.replace(scene, name=f"{scene.name}-{m}", solver=dataclasses.replace(scene.solver, method=m))
+        for m in ("fem", "fd")
+    }
 
 
 def differences(fem, fd) -> list[dict]:
@@ -46,29 +50,56 @@ def differences(fem, fd) -> list[dict]:
             continue
         diff = np.abs(a[ok] - b[ok])
         i = int(np.argmax(diff))
-        rows.append({"quantity": f"{k} (worst saved time, t = {sd['time'][:n][ok][i]:g})", "fem": a[ok][i], "fd": b[ok][i],
-                     "abs_diff": diff[i], "rel_diff": diff[i] / max(np.abs(b[ok]).max(), 1e-300)})
+        rows.append(
+            {
+                "quantity": f"{k} (worst saved time, t = {sd['time'][:n][ok][i]:g})",
+                "fem": a[ok][i],
+                "fd": b[ok][i],
+                "abs_diff": diff[i],
+                "rel_diff": diff[i] / max(np.abs(b[ok]).max(), 1e-300),
+            }
+        )
     d = fd.scene.domain
     (x0, y0), (w, h) = d.origin, d.size
     g = np.linspace(0.02, 0.98, 21)
     P = np.array([[x0 + w * x, y0 + h * y] for x in g for y in g])
     uf, ud = fem.velocity(P), fd.velocity(P)
     err = np.linalg.norm(uf - ud, axis=1)
-    rows.append({"quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd|; rel: L2)",
-                 "fem": float(np.linalg.norm(uf, axis=1).max()), "fd": float(np.linalg.norm(ud, axis=1).max()),
-                 "abs_diff": float(err.max()), "rel_diff": float(np.linalg.norm(err) / max(np.linalg.norm(ud), 1e-300))})
+    rows.append(
+        {
+            "quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd|; rel: L2)",
+            "fem": float(np.linalg.norm(uf, axis=1).max()),
+            "fd": float(np.linalg.norm(ud, axis=1).max()),
+            "abs_diff": float(err.max()),
+            "rel_diff": float(np.linalg.norm(err) / max(np.linalg.norm(ud), 1e-300)),
+        }
+    )
     from femfib.tools.sweep import headline
 
     hf, hd = headline(fem), headline(fd)
     for k in hd:
         if k in hf and k not in ("t_final",) and np.isfinite(hd[k]) and np.isfinite(hf[k]):
-            rows.append({"quantity": k if k.startswith("final") else f"final {k}", "fem": hf[k], "fd": hd[k], "abs_diff": abs(hf[k] - hd[k]),
-                         "rel_diff": abs(hf[k] - hd[k]) / max(abs(hd[k]), 1e-300)})
+            rows.append(
+                {
+                    "quantity": k if k.startswith("final") else f"final {k}",
+                    "fem": hf[k],
+                    "fd": hd[k],
+                    "abs_diff": abs(hf[k] - hd[k]),
+                    "rel_diff": abs(hf[k] - hd[k]) / max(abs(hd[k]), 1e-300),
+                }
+            )
     for name, X in fd.fibers.items():
         if name in fem.fibers and fem.fibers[name].shape[1:] == X.shape[1:]:
             dist = np.linalg.norm(fem.fibers[name][-1] - X[-1], axis=1)
-            rows.append({"quantity": f"final position of fiber '{name}' (max node distance)", "fem": np.nan, "fd": np.nan,
-                         "abs_diff": float(dist.max()), "rel_diff": np.nan})
+            rows.append(
+                {
+                    "quantity": f"final position of fiber '{name}' (max node distance)",
+                    "fem": np.nan,
+                    "fd": np.nan,
+                    "abs_diff": float(dist.max()),
+                    "rel_diff": np.nan,
+                }
+            )
     return rows
 
 
@@ -76,7 +107,9 @@ def table_text(rows: list[dict]) -> str:
     w = max(len(r["quantity"]) for r in rows)
     lines = [f"{'quantity':{w}s}  {'fem':>11s}  {'fd':>11s}  {'|fem - fd|':>11s}  {'relative':>9s}"]
     for r in rows:
-        lines.append(f"{r['quantity']:{w}s}  {r['fem']:11.5g}  {r['fd']:11.5g}  {r['abs_diff']:11.3g}  {r['rel_diff']:9.2e}")
+        lines.append(
+            f"{r['quantity']:{w}s}  {r['fem']:11.5g}  {r['fd']:11.5g}  {r['abs_diff']:11.3g}  {r['rel_diff']:9.2e}"
+        )
     return "\n".join(lines)
 
 
@@ -87,7 +120,10 @@ def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool
 
     scene = load_scene(scene)
     out = Path(out)
-    runs = {m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite) for m, s in _variants(scene).items()}
+    runs = {
+        m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite)
+        for m, s in _variants(scene).items()
+    }
     rows = differences(runs["fem"], runs["fd"])
     buf = io.StringIO()
     wr = csv.DictWriter(buf, fieldnames=["quantity", "fem", "fd", "abs_diff", "rel_diff"])

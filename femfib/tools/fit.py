@@ -36,9 +36,10 @@ import csv
 import functools
 import math
 import time as _time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,19 @@ from femfib.scene.checks import SceneError
 from femfib.scene.toml import scene_to_dict
 from femfib.tools.sweep import dask_client, model_for
 
-__all__ = ["FitError", "Data", "Parameter", "FitResult", "fit", "read_data", "resolve_parameters", "model_series", "naive_fit", "RCOND", "LOADING"]
+__all__ = [
+    "FitError",
+    "Data",
+    "Parameter",
+    "FitResult",
+    "fit",
+    "read_data",
+    "resolve_parameters",
+    "model_series",
+    "naive_fit",
+    "RCOND",
+    "LOADING",
+]
 
 
 #: singular values below RCOND × the largest are taken as forward-difference noise
@@ -125,15 +138,17 @@ def read_data(source, where: str | None = None) -> Data:
     if not np.all(np.isfinite(t)):
         i = int(np.flatnonzero(~np.isfinite(t))[0])
         raise FitError(f"{_where(where)}column 'time', row {i + 1}: NaN or infinite time")
-    sigma = {k[len("sigma:"):]: v for k, v in raw.items() if k.startswith("sigma:")}
+    sigma = {k[len("sigma:") :]: v for k, v in raw.items() if k.startswith("sigma:")}
     columns = {k: v for k, v in raw.items() if not k.startswith("sigma:")}
     for k, v in columns.items():
         bad = ~np.isfinite(v)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise FitError(f"{_where(where)}column '{k}', row {i + 1} (time {t[i]:g}): NaN value"
-                           f"{' (and ' + str(int(bad.sum()) - 1) + ' more)' if bad.sum() > 1 else ''}; "
-                           "drop the row or fill it")
+            raise FitError(
+                f"{_where(where)}column '{k}', row {i + 1} (time {t[i]:g}): NaN value"
+                f"{' (and ' + str(int(bad.sum()) - 1) + ' more)' if bad.sum() > 1 else ''}; "
+                "drop the row or fill it"
+            )
     for k, s in sigma.items():
         if k not in columns:
             raise FitError(f"{_where(where)}column 'sigma:{k}': no column '{k}' to go with it")
@@ -189,20 +204,28 @@ def check_columns(scene, data: Data) -> None:
         if node is not None:
             _, fiber, i = node
             if fiber not in counts:
-                raise FitError(f"{where}column '{k}': no fiber or piece '{fiber}' in this scene "
-                               f"(fibers and pieces: {', '.join(counts)})")
+                raise FitError(
+                    f"{where}column '{k}': no fiber or piece '{fiber}' in this scene "
+                    f"(fibers and pieces: {', '.join(counts)})"
+                )
             if not -counts[fiber] <= i < counts[fiber]:
-                raise FitError(f"{where}column '{k}': fiber '{fiber}' has nodes 0..{counts[fiber] - 1} "
-                               "(negative indices count from the end)")
+                raise FitError(
+                    f"{where}column '{k}': fiber '{fiber}' has nodes 0..{counts[fiber] - 1} "
+                    "(negative indices count from the end)"
+                )
             matched += 1
         elif k in known:
             matched += 1
         else:
-            raise FitError(f"{where}column '{k}': no such series in this scene's run (series: "
-                           f"{', '.join(sorted(known))}, and x:<fiber>:<node>, y:<fiber>:<node>)")
+            raise FitError(
+                f"{where}column '{k}': no such series in this scene's run (series: "
+                f"{', '.join(sorted(known))}, and x:<fiber>:<node>, y:<fiber>:<node>)"
+            )
     if not matched:
-        raise FitError(f"{where}no column to fit besides 'time': give one of "
-                       f"{', '.join(sorted(c for c in known if c.startswith('length:')))} or x:/y:<fiber>:<node>")
+        raise FitError(
+            f"{where}no column to fit besides 'time': give one of "
+            f"{', '.join(sorted(c for c in known if c.startswith('length:')))} or x:/y:<fiber>:<node>"
+        )
 
 
 def model_series(run, columns, times) -> dict[str, np.ndarray]:
@@ -260,8 +283,8 @@ def forward_task(scene_dict, out, mesh, digest, *, columns, times):
 
 @dataclass(frozen=True)
 class Parameter:
-    name: str                 # as given on the command line
-    keys: tuple[str, ...]     # the scene key paths it sets (all fibers sharing it)
+    name: str  # as given on the command line
+    keys: tuple[str, ...]  # the scene key paths it sets (all fibers sharing it)
     start: float
     lower: float
     upper: float
@@ -285,13 +308,20 @@ def _get_key(scene: dict, path: str):
 
 def _short_name_keys(base: dict, name: str) -> list[str]:
     keys = [f"fiber.{f['name']}.{name}" for f in base.get("fiber", []) if name in f]
-    tables = [t for t in ("network", "myosin", "time", "solver", "domain")
-              if isinstance(base.get(t), Mapping) and name in base[t]]
+    tables = [
+        t
+        for t in ("network", "myosin", "time", "solver", "domain")
+        if isinstance(base.get(t), Mapping) and name in base[t]
+    ]
     if keys and tables:
-        raise FitError(f"fitted key '{name}': ambiguous (a fiber key and {', '.join(t + '.' + name for t in tables)}); "
-                       f"give the full path, e.g. fiber.{base['fiber'][0]['name']}.{name} or {tables[0]}.{name}")
+        raise FitError(
+            f"fitted key '{name}': ambiguous (a fiber key and {', '.join(t + '.' + name for t in tables)}); "
+            f"give the full path, e.g. fiber.{base['fiber'][0]['name']}.{name} or {tables[0]}.{name}"
+        )
     if len(tables) > 1:
-        raise FitError(f"fitted key '{name}': ambiguous ({', '.join(t + '.' + name for t in tables)}); give the full path")
+        raise FitError(
+            f"fitted key '{name}': ambiguous ({', '.join(t + '.' + name for t in tables)}); give the full path"
+        )
     if keys:
         return keys
     return [f"{tables[0]}.{name}"] if tables else []
@@ -335,16 +365,23 @@ def resolve_parameters(base: dict, names, bounds=None, start=None) -> list[Param
     for name in names:
         keys = [name] if "." in name else _short_name_keys(base, name)
         if not keys:
-            raise FitError(f"fitted key '{name}': no such key in the scene (a fiber key like KE, xi, Fs, or a "
-                           "key path like fiber.<name>.KE, network.mu)")
+            raise FitError(
+                f"fitted key '{name}': no such key in the scene (a fiber key like KE, xi, Fs, or a "
+                "key path like fiber.<name>.KE, network.mu)"
+            )
         values = []
         for k in keys:
             try:
                 v = _get_key(base, k)
             except KeyError:
-                raise FitError(f"fitted key '{name}': the scene has no key '{k}'"
-                               + (f" (fibers: {', '.join(f['name'] for f in base.get('fiber', []))})"
-                                  if k.startswith("fiber.") else "")) from None
+                raise FitError(
+                    f"fitted key '{name}': the scene has no key '{k}'"
+                    + (
+                        f" (fibers: {', '.join(f['name'] for f in base.get('fiber', []))})"
+                        if k.startswith("fiber.")
+                        else ""
+                    )
+                ) from None
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise FitError(f"fitted key '{name}': scene key '{k}' is {v!r}, not a number")
             values.append(float(v))
@@ -353,16 +390,20 @@ def resolve_parameters(base: dict, names, bounds=None, start=None) -> list[Param
             seen[k] = name
         x0 = float(start.get(name, values[0]))
         if len(set(values)) > 1 and name not in start:
-            raise FitError(f"fitted key '{name}': the fibers sharing it start from different values "
-                           f"({', '.join(f'{k} = {v:g}' for k, v in zip(keys, values))}); fit them one by one")
+            raise FitError(
+                f"fitted key '{name}': the fibers sharing it start from different values "
+                f"({', '.join(f'{k} = {v:g}' for k, v in zip(keys, values))}); fit them one by one"
+            )
         lo, hi = bounds.get(name, (0.0, math.inf) if x0 > 0 else (-math.inf, math.inf))
         if not lo < hi:
             raise FitError(f"--bounds {name}: lower bound {lo:g} is not below upper bound {hi:g}")
         if not lo <= x0 <= hi:
             raise FitError(f"fitted key '{name}': start {x0:g} is outside its bounds [{lo:g}, {hi:g}]")
         if x0 == 0:
-            raise FitError(f"fitted key '{name}': starts at 0; the fit steps relative to the start, give a "
-                           "non-zero starting value in the scene")
+            raise FitError(
+                f"fitted key '{name}': starts at 0; the fit steps relative to the start, give a "
+                "non-zero starting value in the scene"
+            )
         out.append(Parameter(name, tuple(keys), x0, lo, hi))
     return out
 
@@ -432,30 +473,35 @@ def naive_model(t, naive: dict) -> np.ndarray:
 
 @dataclass
 class FitResult:
-    parameters: list                 # Parameter
+    parameters: list  # Parameter
     value: np.ndarray
-    stderr: np.ndarray               # NaN where not determined
-    ci95: np.ndarray                 # (p, 2), NaN where not determined
-    determined: np.ndarray           # bool per parameter
+    stderr: np.ndarray  # NaN where not determined
+    ci95: np.ndarray  # (p, 2), NaN where not determined
+    determined: np.ndarray  # bool per parameter
     correlation: np.ndarray
-    singular_values: np.ndarray      # of the scaled Jacobian (log-parameter sensitivities)
-    combinations: list               # dicts: {exponents, name, relative_stderr, determined}
+    singular_values: np.ndarray  # of the scaled Jacobian (log-parameter sensitivities)
+    combinations: list  # dicts: {exponents, name, relative_stderr, determined}
     residual_norm: float
-    noise_sd: float                  # s (estimated, or 1 when sigma was given)
+    noise_sd: float  # s (estimated, or 1 when sigma was given)
     forward_runs: int
     wall_time: float
     data: Data
-    t_offset: float                  # absolute time of data time 0 (the first cut)
-    best: dict                       # column → model at the data times
-    naive: dict                      # column → naive_fit dict
+    t_offset: float  # absolute time of data time 0 (the first cut)
+    best: dict  # column → model at the data times
+    naive: dict  # column → naive_fit dict
     message: str = ""
     optimizer: dict = field(default_factory=dict)
-    profile: dict = field(default_factory=dict)   # name → {ci95, values, chi2}
+    profile: dict = field(default_factory=dict)  # name → {ci95, values, chi2}
 
     def as_dict(self) -> dict:
         pars = {}
         for i, p in enumerate(self.parameters):
-            d = {"value": float(self.value[i]), "start": p.start, "keys": list(p.keys), "determined": bool(self.determined[i])}
+            d = {
+                "value": float(self.value[i]),
+                "start": p.start,
+                "keys": list(p.keys),
+                "determined": bool(self.determined[i]),
+            }
             if self.determined[i]:
                 d["stderr"] = float(self.stderr[i])
                 d["ci95"] = [float(self.ci95[i, 0]), float(self.ci95[i, 1])]
@@ -465,20 +511,30 @@ class FitResult:
                 d["profile_ci95"] = [float(v) for v in self.profile[p.name]["ci95"]]
             pars[p.name] = d
         names = [p.name for p in self.parameters]
-        out = {"parameters": pars,
-               "correlation": {"names": names, "matrix": [[float(v) for v in r] for r in self.correlation]},
-               "identifiability": {"singular_values": [float(v) for v in self.singular_values],
-                                   "rcond": RCOND,
-                                   "combinations": [{k: v for k, v in c.items()} for c in self.combinations]},
-               "residual_norm": float(self.residual_norm), "noise_sd": float(self.noise_sd),
-               "weighted": bool(self.data.sigma), "n_data": self.data.n_values,
-               "forward_runs": int(self.forward_runs), "wall_time": float(self.wall_time),
-               "time_offset": float(self.t_offset), "optimizer": self.optimizer}
+        out = {
+            "parameters": pars,
+            "correlation": {"names": names, "matrix": [[float(v) for v in r] for r in self.correlation]},
+            "identifiability": {
+                "singular_values": [float(v) for v in self.singular_values],
+                "rcond": RCOND,
+                "combinations": [{k: v for k, v in c.items()} for c in self.combinations],
+            },
+            "residual_norm": float(self.residual_norm),
+            "noise_sd": float(self.noise_sd),
+            "weighted": bool(self.data.sigma),
+            "n_data": self.data.n_values,
+            "forward_runs": int(self.forward_runs),
+            "wall_time": float(self.wall_time),
+            "time_offset": float(self.t_offset),
+            "optimizer": self.optimizer,
+        }
         if self.message:
             out["message"] = self.message
         if self.naive:
-            out["naive"] = {k: {kk: (float(vv) if isinstance(vv, (int, float, np.floating)) else vv)
-                                for kk, vv in v.items()} for k, v in self.naive.items()}
+            out["naive"] = {
+                k: {kk: (float(vv) if isinstance(vv, (int, float, np.floating)) else vv) for kk, vv in v.items()}
+                for k, v in self.naive.items()
+            }
         return out
 
 
@@ -504,7 +560,9 @@ class _Forward:
 
             from tqdm import tqdm
 
-            self.bar = tqdm(desc="femfib fit", unit="run", dynamic_ncols=True, disable=progress is None and not sys.stderr.isatty())
+            self.bar = tqdm(
+                desc="femfib fit", unit="run", dynamic_ncols=True, disable=progress is None and not sys.stderr.isatty()
+            )
         w = [np.asarray(data.sigma.get(c, np.ones(len(data.time))), float) for c in self.columns]
         self.weights = [1.0 / s for s in w]
 
@@ -581,8 +639,15 @@ def _analyse(J, x, r, n, p, weighted, names):
         rel = s / S[k] if S[k] > 0 else math.inf
         ok = bool(S[k] >= RCOND * smax and rel < 1.0)
         det_dirs.append(ok)
-        combos.append({"name": _combination_name(Vt[k], names), "exponents": [float(v / Vt[k][np.argmax(np.abs(Vt[k]))]) for v in Vt[k]],
-                       "singular_value": float(S[k]), "relative_stderr": float(rel), "determined": ok})
+        combos.append(
+            {
+                "name": _combination_name(Vt[k], names),
+                "exponents": [float(v / Vt[k][np.argmax(np.abs(Vt[k]))]) for v in Vt[k]],
+                "singular_value": float(S[k]),
+                "relative_stderr": float(rel),
+                "determined": ok,
+            }
+        )
     det_dirs = np.array(det_dirs, bool)
     loading = (Vt[~det_dirs] ** 2).sum(axis=0) if (~det_dirs).any() else np.zeros(p)
     determined = loading < LOADING
@@ -604,21 +669,39 @@ def _suggestion(names, determined, combos, data: Data) -> str:
     pieces = [c for c in data.columns if c.startswith("length:")]
     other = ""
     if pieces:
-        pc = pieces[0][len("length:"):]
+        pc = pieces[0][len("length:") :]
         if pc.endswith(".0") or pc.endswith(".1"):
             twin = pc[:-1] + ("1" if pc.endswith(".0") else "0")
             if f"length:{twin}" not in data.columns:
                 other = f" the other piece (length:{twin}) or the cut ends (x:{pc}:-1, y:{pc}:-1),"
-    return (f"the data do not determine {', '.join(bad)} (they fix only "
-            f"{'; '.join(fixed) if fixed else 'no combination'}): no interval is reported for "
-            f"{'it' if len(bad) == 1 else 'them'}. Fix {'it' if len(bad) == 1 else 'one of them'} in the scene "
-            f"(drop it from --fit), or add{other or ' more series (another piece, the cut ends),'} "
-            "or the early-time recoil velocity (dense data just after the cut)")
+    return (
+        f"the data do not determine {', '.join(bad)} (they fix only "
+        f"{'; '.join(fixed) if fixed else 'no combination'}): no interval is reported for "
+        f"{'it' if len(bad) == 1 else 'them'}. Fix {'it' if len(bad) == 1 else 'one of them'} in the scene "
+        f"(drop it from --fit), or add{other or ' more series (another piece, the cut ends),'} "
+        "or the early-time recoil velocity (dense data just after the cut)"
+    )
 
 
-def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = False, workers: int | None = 2,
-        scheduler: str | None = None, client=None, progress: bool | None = None, rel_step: float = 5e-3,
-        max_runs: int = 200, profile: bool = False, naive: bool = True, log=None, xtol: float = 1e-6) -> FitResult:
+def fit(
+    scene,
+    data,
+    params,
+    *,
+    bounds=None,
+    start=None,
+    absolute_time: bool = False,
+    workers: int | None = 2,
+    scheduler: str | None = None,
+    client=None,
+    progress: bool | None = None,
+    rel_step: float = 5e-3,
+    max_runs: int = 200,
+    profile: bool = False,
+    naive: bool = True,
+    log=None,
+    xtol: float = 1e-6,
+) -> FitResult:
     """Fit scene parameters to measured series (see the module docstring).
 
     `scene`: path, dict or Scene holding everything known and the starting values; `data`: a DATA.csv
@@ -640,22 +723,30 @@ def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = F
     cuts = [ev.time for ev in sc.events if ev.ablate is not None]
     t_offset = 0.0 if absolute_time else (min(cuts) if cuts else None)
     if t_offset is None:
-        raise FitError("the scene has no ablation event to measure the data times from; add an [[event]] "
-                       "with ablate, or give --absolute-time")
-    parameters = resolve_parameters(base, params, parse_bounds(bounds) if not isinstance(bounds, dict) else bounds, start)
+        raise FitError(
+            "the scene has no ablation event to measure the data times from; add an [[event]] "
+            "with ablate, or give --absolute-time"
+        )
+    parameters = resolve_parameters(
+        base, params, parse_bounds(bounds) if not isinstance(bounds, dict) else bounds, start
+    )
     p = len(parameters)
     n_rows = len(data.time)
     if n_rows < MIN_POINTS or data.n_values < p + 2:
-        raise FitError(f"{_where(data.source)}too few points: {n_rows} time(s) and {data.n_values} value(s) for "
-                       f"{p} parameter(s); a fit needs at least {MIN_POINTS} times and p + 2 = {p + 2} values")
+        raise FitError(
+            f"{_where(data.source)}too few points: {n_rows} time(s) and {data.n_values} value(s) for "
+            f"{p} parameter(s); a fit needs at least {MIN_POINTS} times and p + 2 = {p + 2} values"
+        )
     ta = data.time + t_offset
     end = sc.time.end
     if ta.min() < -1e-12 or ta.max() > end * (1 + 1e-9):
         i = int(np.argmax((ta < -1e-12) | (ta > end * (1 + 1e-9))))
-        raise FitError(f"{_where(data.source)}time {data.time[i]:g} (row {i + 1}) is outside the run: data times"
-                       f"{' from the cut at t = ' + format(t_offset, 'g') if t_offset else ''} must lie in "
-                       f"[{-t_offset:g}, {end - t_offset:g}] (time.end = {end:g}); lengthen time.end or check "
-                       "--absolute-time")
+        raise FitError(
+            f"{_where(data.source)}time {data.time[i]:g} (row {i + 1}) is outside the run: data times"
+            f"{' from the cut at t = ' + format(t_offset, 'g') if t_offset else ''} must lie in "
+            f"[{-t_offset:g}, {end - t_offset:g}] (time.end = {end:g}); lengthen time.end or check "
+            "--absolute-time"
+        )
     # the run need not go past the last datum
     tm = base["time"]
     save = tm.get("save_every") or tm["dt"]
@@ -671,7 +762,9 @@ def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = F
         try:
             client, cluster = dask_client(workers, scheduler)
         except (OSError, TimeoutError) as e:
-            raise SweepError(f"cannot reach {'the dask scheduler at ' + scheduler if scheduler else 'a local dask cluster'}: {e}") from None
+            raise SweepError(
+                f"cannot reach {'the dask scheduler at ' + scheduler if scheduler else 'a local dask cluster'}: {e}"
+            ) from None
     fw = _Forward(base, parameters, data, t_offset, client, progress)
     x0 = np.array([q.start for q in parameters])
     lo = np.array([q.lower for q in parameters])
@@ -705,8 +798,18 @@ def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = F
         return J
 
     try:
-        res = least_squares(fun, x0, jac=jac, bounds=(lo, hi), x_scale=np.abs(x0), method="trf",
-                            max_nfev=max(5, max_runs // (p + 1)), xtol=xtol, ftol=1e-8, gtol=1e-8)
+        res = least_squares(
+            fun,
+            x0,
+            jac=jac,
+            bounds=(lo, hi),
+            x_scale=np.abs(x0),
+            method="trf",
+            max_nfev=max(5, max_runs // (p + 1)),
+            xtol=xtol,
+            ftol=1e-8,
+            gtol=1e-8,
+        )
         x = res.x
         r = fun(x)
         J = jac(x)
@@ -722,11 +825,25 @@ def fit(scene, data, params, *, bounds=None, start=None, absolute_time: bool = F
         sd = np.where(determined, sd, np.nan)
         best_row = fw.evaluate([x])[0]
         best = best_row["values"]
-        result = FitResult(parameters=parameters, value=x, stderr=sd, ci95=ci, determined=determined,
-                           correlation=corr, singular_values=S, combinations=combos,
-                           residual_norm=float(np.linalg.norm(r)), noise_sd=s, forward_runs=fw.runs,
-                           wall_time=0.0, data=data, t_offset=t_offset, best=best, naive={},
-                           optimizer={"status": int(res.status), "message": str(res.message), "evaluations": int(res.nfev)})
+        result = FitResult(
+            parameters=parameters,
+            value=x,
+            stderr=sd,
+            ci95=ci,
+            determined=determined,
+            correlation=corr,
+            singular_values=S,
+            combinations=combos,
+            residual_norm=float(np.linalg.norm(r)),
+            noise_sd=s,
+            forward_runs=fw.runs,
+            wall_time=0.0,
+            data=data,
+            t_offset=t_offset,
+            best=best,
+            naive={},
+            optimizer={"status": int(res.status), "message": str(res.message), "evaluations": int(res.nfev)},
+        )
         if not determined.all():
             result.message = _suggestion(names, determined, combos, data)
             if log is not None:
@@ -752,7 +869,7 @@ def _naive_all(sc, data: Data, parameters, x) -> dict:
     for c, y in data.columns.items():
         if not c.startswith("length:"):
             continue
-        piece = c[len("length:"):]
+        piece = c[len("length:") :]
         parent = piece.rsplit(".", 1)[0] if piece.rsplit(".", 1)[-1] in ("0", "1") else piece
         f = next((f for f in sc.fibers if f.name == parent), None)
         anchor = None
@@ -810,8 +927,14 @@ def _profiles(fw: _Forward, parameters, x, lo, hi, rel_step, data, s, sd, determ
                     return J
 
                 if others:
-                    rs = least_squares(sub, xo[others], jac=subjac, bounds=(lo[others], hi[others]),
-                                       x_scale=np.abs(xo[others]), max_nfev=15)
+                    rs = least_squares(
+                        sub,
+                        xo[others],
+                        jac=subjac,
+                        bounds=(lo[others], hi[others]),
+                        x_scale=np.abs(xo[others]),
+                        max_nfev=15,
+                    )
                     xo[others] = rs.x
                 xo[i] = v
                 rr = sub(xo[others])

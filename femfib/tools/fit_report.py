@@ -21,7 +21,6 @@ def write_fit(result: FitResult, out) -> Path:
     """fit.toml, fit.csv (data, best fit, residuals, naive fit) and fit.png in `out`."""
     import tomli_w
 
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -72,8 +71,10 @@ def summary_text(result: FitResult) -> str:
     lines = []
     for i, q in enumerate(result.parameters):
         if result.determined[i]:
-            lines.append(f"{q.name:>10s} = {result.value[i]:.6g} ± {result.stderr[i]:.3g}  "
-                         f"95 % [{result.ci95[i, 0]:.6g}, {result.ci95[i, 1]:.6g}]  (start {q.start:g})")
+            lines.append(
+                f"{q.name:>10s} = {result.value[i]:.6g} ± {result.stderr[i]:.3g}  "
+                f"95 % [{result.ci95[i, 0]:.6g}, {result.ci95[i, 1]:.6g}]  (start {q.start:g})"
+            )
         else:
             lines.append(f"{q.name:>10s} = {result.value[i]:.6g}  (not determined by the data; start {q.start:g})")
         if q.name in result.profile:
@@ -81,8 +82,10 @@ def summary_text(result: FitResult) -> str:
             lines.append(f"{'':>10s}   profile-likelihood 95 % [{a:.6g}, {b:.6g}]")
     lines.append("singular values of the scaled Jacobian: " + ", ".join(f"{v:.3g}" for v in result.singular_values))
     for c in result.combinations:
-        lines.append(f"  {'determined' if c['determined'] else 'NOT determined'}: {c['name']} "
-                     f"(σ = {c['singular_value']:.3g}, relative stderr {c['relative_stderr']:.2g})")
+        lines.append(
+            f"  {'determined' if c['determined'] else 'NOT determined'}: {c['name']} "
+            f"(σ = {c['singular_value']:.3g}, relative stderr {c['relative_stderr']:.2g})"
+        )
     for c, nv in result.naive.items():
         if "tau" not in nv:
             lines.append(f"naive fit of {c}: {nv.get('error', 'none')}")
@@ -93,6 +96,8 @@ def summary_text(result: FitResult) -> str:
         if "xi" in nv:
             txt += f"; with K_E = {nv['KE']:.4g}: F_s = {nv['Fs']:.4g}, ξ = {nv['xi']:.4g}"
         lines.append(txt)
-    lines.append(f"residual norm {result.residual_norm:.4g}; {result.forward_runs} forward runs; "
-                 f"wall time {result.wall_time:.1f} s")
+    lines.append(
+        f"residual norm {result.residual_norm:.4g}; {result.forward_runs} forward runs; "
+        f"wall time {result.wall_time:.1f} s"
+    )
     return "\n".join(lines)

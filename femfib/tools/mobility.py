@@ -31,7 +31,7 @@ def point_mobility(network, x, direction=(1.0, 0.0)):
     w = np.zeros((2 * k, k))
     w[2 * np.arange(k), np.arange(k)] = e[:, 0]
     w[2 * np.arange(k) + 1, np.arange(k)] = e[:, 1]
-    loads = np.asarray((P.T @ w))
+    loads = np.asarray(P.T @ w)
     U = network.solve(loads)  # (n, k)
     V = np.asarray(P @ U)  # (2k, k)
     m = np.einsum("ik,ik->k", w, V)
@@ -156,8 +156,9 @@ def _hole_mesh(center, a, outer, h_near, h_far):
     return skfem.MeshTri(np.ascontiguousarray(p.T), np.ascontiguousarray(t.T))
 
 
-def disk_drag_fem(center, a, mu, lam, zeta, outer=("box", 0.0, 0.0, 1.0, 1.0), h_near=None, h_far=None,
-                  order: int = 2) -> float:
+def disk_drag_fem(
+    center, a, mu, lam, zeta, outer=("box", 0.0, 0.0, 1.0, 1.0), h_near=None, h_far=None, order: int = 2
+) -> float:
     """Drag per unit velocity of a rigid disk (center, a) in the domain `outer` with free (no-stress)
     outer edges, by P2 FEM: u = e_x on the hole, the drag the x-reaction on the hole's dofs."""
     import scipy.sparse.linalg as spla

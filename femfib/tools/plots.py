@@ -9,13 +9,33 @@ import numpy as np
 
 from femfib.io.fields import frame_fields
 
-__all__ = ["overview", "overview_from_folder", "draw_frame", "mask_preview", "FIBER_COLOURS", "myosin_map",
-           "lengths_and_curvature", "velocity_along_line", "movie", "compare_figure"]
+__all__ = [
+    "overview",
+    "overview_from_folder",
+    "draw_frame",
+    "mask_preview",
+    "FIBER_COLOURS",
+    "myosin_map",
+    "lengths_and_curvature",
+    "velocity_along_line",
+    "movie",
+    "compare_figure",
+]
 
 # one colour per fiber (the pieces of an ablated fiber keep its colour); none of them is close to
 # the magma myosin map or the cyan flow arrows
-FIBER_COLOURS = ("tab:orange", "tab:green", "tab:red", "tab:purple", "tab:pink", "tab:olive", "tab:brown",
-                 "tab:blue", "gold", "lime")
+FIBER_COLOURS = (
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:pink",
+    "tab:olive",
+    "tab:brown",
+    "tab:blue",
+    "gold",
+    "lime",
+)
 
 
 def pyplot():
@@ -43,8 +63,9 @@ def _fiber_colours(names, n):
     return [FIBER_COLOURS[order.index(b) % len(FIBER_COLOURS)] for b in base]
 
 
-def draw_frame(ax, points, cells, point_data, cell_data, fibers=(), title="", quiver_scale=None,
-               fiber_names=(), outline=True):
+def draw_frame(
+    ax, points, cells, point_data, cell_data, fibers=(), title="", quiver_scale=None, fiber_names=(), outline=True
+):
     """Myosin colour map, velocity arrows, the cell's outline and the fibers (each in its own
     colour, labelled when `fiber_names` are given) of one frame on a matplotlib axis."""
     import matplotlib.tri as mtri
@@ -100,8 +121,7 @@ def draw_frame(ax, points, cells, point_data, cell_data, fibers=(), title="", qu
         if not closed:
             ax.plot(X[[0, -1], 0], X[[0, -1], 1], "o", color=colours[i], ms=3)
     if names and fibers:
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=min(4, len(seen)),
-                  frameon=False)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=min(4, len(seen)), frameon=False)
     ax.set_aspect("equal")
     ax.set_title(title)
 
@@ -141,7 +161,6 @@ def _series_panel(ax, series: dict):
     ax.grid(alpha=0.3)
 
 
-
 def _fiber_polylines(path) -> list[np.ndarray]:
     """The fibers of a fibers_*.vtu frame as (n, 2) polylines, one per fiber id."""
     import meshio
@@ -154,6 +173,7 @@ def _fiber_polylines(path) -> list[np.ndarray]:
         seg = lines[ids == i]
         out.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
     return out
+
 
 def save_figure(fig, path: Path) -> Path:
     path = Path(path)
@@ -171,9 +191,16 @@ def overview(run, path) -> Path:
     state = run.final
     if run.model.network is not None:
         pts, cells, pdata, cdata = frame_fields(run.model, state)
-        draw_frame(axes[0], pts, cells, pdata, cdata, [np.vstack([f.X, f.X[:1]]) if f.closed else f.X
-                                                       for f in state.fibers],
-                   title=f"t = {state.t:g}", fiber_names=[f.name for f in state.fibers])
+        draw_frame(
+            axes[0],
+            pts,
+            cells,
+            pdata,
+            cdata,
+            [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in state.fibers],
+            title=f"t = {state.t:g}",
+            fiber_names=[f.name for f in state.fibers],
+        )
     else:
         for f in state.fibers:
             axes[0].plot(f.X[:, 0], f.X[:, 1], "-o", ms=2, color="tab:orange")
@@ -210,8 +237,9 @@ def overview_from_folder(folder: Path) -> Path:
     if fields:
         m = meshio.read(folder / fields)
         kind, conn, cdata = _linear_cells(m.cells[0].type, m.cells[0].data, dict(m.cell_data))
-        draw_frame(axes[0], m.points, [(kind, conn)], m.point_data, cdata, fiber_xy,
-                   title=f"t = {series['time'][-1]:g}")
+        draw_frame(
+            axes[0], m.points, [(kind, conn)], m.point_data, cdata, fiber_xy, title=f"t = {series['time'][-1]:g}"
+        )
     _series_panel(axes[1], series)
     fig.tight_layout()
     out = save_figure(fig, folder / "overview.png")
@@ -435,8 +463,15 @@ def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 
 
             tmp = target.with_name(f".{target.stem}.tmp{target.suffix}")
             h, w = images[0].shape[:2]
-            writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                                                 macro_block_size=2, ffmpeg_log_level="error")
+            writer = imageio_ffmpeg.write_frames(
+                str(tmp),
+                (w, h),
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+            )
             writer.send(None)
             for img in images:
                 writer.send(np.ascontiguousarray(img))
@@ -471,7 +506,11 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
         tri = mtri.Triangulation(pts[:, 0], pts[:, 1], tris)
         y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
         x = np.linspace(pts[:, 0].min(), pts[:, 0].max(), 201)
-        mids[label] = (x, np.ma.filled(mtri.LinearTriInterpolator(tri, pdata["velocity"][:, 0])(x, np.full_like(x, y)), np.nan), y)
+        mids[label] = (
+            x,
+            np.ma.filled(mtri.LinearTriInterpolator(tri, pdata["velocity"][:, 0])(x, np.full_like(x, y)), np.nan),
+            y,
+        )
     ax = axes[1, 0]
     for label, folder, ls in (("FEM", fem_folder, "-"), ("FD", fd_folder, "--")):
         s = read_series(folder)
@@ -501,8 +540,9 @@ def fit_figure(result, path, title: str | None = None, truth: dict | None = None
 
     plt = pyplot()
     cols = list(result.data.columns)
-    fig, axes = plt.subplots(2, len(cols), figsize=(5.5 * len(cols), 6.5), squeeze=False,
-                             gridspec_kw={"height_ratios": [3, 1]})
+    fig, axes = plt.subplots(
+        2, len(cols), figsize=(5.5 * len(cols), 6.5), squeeze=False, gridspec_kw={"height_ratios": [3, 1]}
+    )
     t = result.data.time
     for j, c in enumerate(cols):
         ax, axr = axes[0, j], axes[1, j]
@@ -513,9 +553,15 @@ def fit_figure(result, path, title: str | None = None, truth: dict | None = None
         nv = result.naive.get(c, {})
         if "tau" in nv:
             yn = naive_model(t, nv)
-            ax.plot(t, yn, "--", color="C3", lw=1.5,
-                    label=f"naive isolated fit: τ = {nv['tau']:.3g}"
-                          + (f", apparent F_s/K_E = {nv['Fs_over_KE']:.3g}" if "Fs_over_KE" in nv else ""))
+            ax.plot(
+                t,
+                yn,
+                "--",
+                color="C3",
+                lw=1.5,
+                label=f"naive isolated fit: τ = {nv['tau']:.3g}"
+                + (f", apparent F_s/K_E = {nv['Fs_over_KE']:.3g}" if "Fs_over_KE" in nv else ""),
+            )
             axr.plot(t, yn - y, "x", ms=3, color="C3", label="naive fit")
         ax.set_ylabel(c)
         ax.legend(fontsize=7)

@@ -33,9 +33,10 @@ import json
 import math
 import time as _time
 import tomllib
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,18 @@ from femfib.model import load_scene
 from femfib.scene.checks import SceneError
 from femfib.scene.toml import scene_to_dict
 
-__all__ = ["SweepError", "Vary", "Sweep", "Point", "load_sweep", "set_key", "run_points", "run_sweep",
-           "headline", "read_summary"]
+__all__ = [
+    "SweepError",
+    "Vary",
+    "Sweep",
+    "Point",
+    "load_sweep",
+    "set_key",
+    "run_points",
+    "run_sweep",
+    "headline",
+    "read_summary",
+]
 
 COMBINE = ("grid", "zip")
 FINISHED = ("completed", "steady")
@@ -77,8 +88,10 @@ def set_key(scene: dict, path: str, value: Any) -> dict:
             fibers = [fibers]
         names = [f.get("name", f"fiber{i}") for i, f in enumerate(fibers)]
         if parts[1] not in names:
-            raise SceneError(f"key path '{path}': the base scene has no fiber named '{parts[1]}' "
-                             f"(fibers: {', '.join(names) or 'none'})")
+            raise SceneError(
+                f"key path '{path}': the base scene has no fiber named '{parts[1]}' "
+                f"(fibers: {', '.join(names) or 'none'})"
+            )
         node, parts = fibers[names.index(parts[1])], parts[2:]
     for p in parts[:-1]:
         nxt = node.get(p)
@@ -205,22 +218,35 @@ def load_sweep(source: str | Path | Mapping) -> Sweep:
         keys = v.get("key")
         keys = [keys] if isinstance(keys, str) else keys
         if not isinstance(keys, list) or not keys or not all(isinstance(k, str) and k for k in keys):
-            _fail(where, f"vary[{i}].key", f"must be a key path like \"network.mu\" (or a list of them), got {v.get('key')!r}")
+            _fail(
+                where,
+                f"vary[{i}].key",
+                f'must be a key path like "network.mu" (or a list of them), got {v.get("key")!r}',
+            )
         values = v.get("values")
         if not isinstance(values, list) or not values:
             _fail(where, f"vary[{i}].values", f"must be a non-empty list, got {values!r}")
         vary.append(Vary(tuple(keys), tuple(values)))
     if combine == "zip" and len({len(v.values) for v in vary}) > 1:
-        _fail(where, "vary", "combine = \"zip\" needs the same number of values in every [[vary]], got "
-              + ", ".join(str(len(v.values)) for v in vary))
+        _fail(
+            where,
+            "vary",
+            'combine = "zip" needs the same number of values in every [[vary]], got '
+            + ", ".join(str(len(v.values)) for v in vary),
+        )
     sweep = Sweep(base=scene_to_dict(scene), vary=tuple(vary), combine=combine, source=src)
     # a key path the base scene does not know is an error of the sweep file, not of one point
     for i, v in enumerate(sweep.vary):
         for k in v.keys:
             trial = copy.deepcopy(sweep.base)
             try:
-                set_key(trial, k, v.values[0] if len(v.keys) == 1 or not isinstance(v.values[0], (list, tuple))
-                        else v.values[0][v.keys.index(k)])
+                set_key(
+                    trial,
+                    k,
+                    v.values[0]
+                    if len(v.keys) == 1 or not isinstance(v.values[0], (list, tuple))
+                    else v.values[0][v.keys.index(k)],
+                )
                 load_scene(trial)
             except SceneError as e:
                 if "unknown key" in str(e) or "key path" in str(e) or "must be a table" in str(e):
@@ -397,14 +423,29 @@ def dask_client(workers: int | None, scheduler: str | None):
 
     if scheduler:
         return Client(scheduler, timeout="30s"), None
-    cluster = LocalCluster(n_workers=max(1, workers or 1), threads_per_worker=1, processes=True,
-                           dashboard_address=":0", env={"OMP_NUM_THREADS": "1"})
+    cluster = LocalCluster(
+        n_workers=max(1, workers or 1),
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",
+        env={"OMP_NUM_THREADS": "1"},
+    )
     return Client(cluster), cluster
 
 
-def run_points(points: list[Point], out: str | Path | None = None, *, workers: int | None = 2,
-               scheduler: str | None = None, client=None, progress: bool | None = None,
-               skip_finished: bool = True, desc: str = "sweep", task=None, on_result=None) -> list[dict]:
+def run_points(
+    points: list[Point],
+    out: str | Path | None = None,
+    *,
+    workers: int | None = 2,
+    scheduler: str | None = None,
+    client=None,
+    progress: bool | None = None,
+    skip_finished: bool = True,
+    desc: str = "sweep",
+    task=None,
+    on_result=None,
+) -> list[dict]:
     """Run points on dask (an existing `client`, a scheduler address, or a LocalCluster of `workers`);
     one result dict per point, in point order. With `out`, each point runs in ``out/<point.name>``
     and a point already finished there with the same scene is read back instead of rerun.
@@ -451,16 +492,27 @@ def run_points(points: list[Point], out: str | Path | None = None, *, workers: i
                 if mesh is not None and id(mesh) not in shipped:
                     shipped[id(mesh)] = client.scatter(mesh, broadcast=False)
                 mesh_f = shipped[id(mesh)] if mesh is not None else None
-                f = client.submit(task or run_point, p.scene, str(out / p.name) if out is not None else None, mesh_f,
-                                  p.digest, key=f"femfib-{p.name}-{p.digest}", pure=False)
+                f = client.submit(
+                    task or run_point,
+                    p.scene,
+                    str(out / p.name) if out is not None else None,
+                    mesh_f,
+                    p.digest,
+                    key=f"femfib-{p.name}-{p.digest}",
+                    pure=False,
+                )
                 futures[f] = p
             for f in as_completed(futures):
                 p = futures[f]
                 try:
                     row = f.result()
                 except Exception as e:  # the worker itself died (memory, killed): record it
-                    row = {"status": "failed", "error": f"worker lost: {type(e).__name__}: {e}",
-                           "wall_time": math.nan, "digest": p.digest}
+                    row = {
+                        "status": "failed",
+                        "error": f"worker lost: {type(e).__name__}: {e}",
+                        "wall_time": math.nan,
+                        "digest": p.digest,
+                    }
                 results[p.index] = row
                 bar.update(p.name, row["status"])
                 if on_result is not None:
@@ -494,14 +546,26 @@ def write_summary(path: Path, sweep: Sweep, points: list[Point], rows: list[dict
     w = csv.writer(buf)
     w.writerow(cols)
     for p, r in zip(points, rows):
-        w.writerow([p.name] + [_cell(p.values[k]) for k in sweep.keys] + [r.get("status", ""), _cell(r.get("wall_time", math.nan))]
-                   + [_cell(r.get(k, math.nan)) for k in heads] + [r.get("error", "")])
+        w.writerow(
+            [p.name]
+            + [_cell(p.values[k]) for k in sweep.keys]
+            + [r.get("status", ""), _cell(r.get("wall_time", math.nan))]
+            + [_cell(r.get(k, math.nan)) for k in heads]
+            + [r.get("error", "")]
+        )
     atomic_write(path, buf.getvalue().encode())
     return path
 
 
-def run_sweep(sweep: Sweep | str | Path | Mapping, out: str | Path, *, workers: int | None = 2,
-              scheduler: str | None = None, client=None, progress: bool | None = None) -> list[dict]:
+def run_sweep(
+    sweep: Sweep | str | Path | Mapping,
+    out: str | Path,
+    *,
+    workers: int | None = 2,
+    scheduler: str | None = None,
+    client=None,
+    progress: bool | None = None,
+) -> list[dict]:
     """Run every point of a sweep into ``out/point_NNNN`` and write ``out/summary.csv``; returns the
     rows (varied values, status, wall_time, headline numbers, error) in point order."""
     sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
@@ -515,6 +579,7 @@ def run_sweep(sweep: Sweep | str | Path | Mapping, out: str | Path, *, workers: 
 
 def read_summary(path: str | Path) -> list[dict]:
     """summary.csv back as dicts (numbers as floats where they parse)."""
+
     def conv(x: str):
         try:
             return float(x)
@@ -525,5 +590,7 @@ def read_summary(path: str | Path) -> list[dict]:
                 return x
 
     with open(path, newline="") as fh:
-        return [{k: conv(v) if k not in ("point", "status", "error") else v for k, v in r.items()}
-                for r in csv.DictReader(fh)]
+        return [
+            {k: conv(v) if k not in ("point", "status", "error") else v for k, v in r.items()}
+            for r in csv.DictReader(fh)
+        ]

@@ -48,9 +48,12 @@ from femfib.tools.fit_report import write_fit
 from femfib.tools.sweep import dask_client
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
-TRUTH = {"passive": dict(KE=1.0, xi=0.035, Fs=0.2), "flagship": dict(KE=0.25, xi=0.035, Fs=0.05),
-         "concave-cell": dict(KE=1.0, xi=0.035, Fs=0.2)}
-START = dict(KE=1.5, xi=1.5, Fs=0.5)   # starting value = truth × this (50 % off)
+TRUTH = {
+    "passive": dict(KE=1.0, xi=0.035, Fs=0.2),
+    "flagship": dict(KE=0.25, xi=0.035, Fs=0.05),
+    "concave-cell": dict(KE=1.0, xi=0.035, Fs=0.2),
+}
+START = dict(KE=1.5, xi=1.5, Fs=0.5)  # starting value = truth × this (50 % off)
 V0 = 15.0
 # the slip law of studies/cell_outline_fibers: node mobility of a fiber of radius a on any grid, so the
 # coarse grids here recoil as a fine one would (r_h > a on every grid used)
@@ -66,7 +69,7 @@ REL_STEP: dict = {"passive-3": 2e-2}
 class Preset:
     fd_grid: int = 32
     n_points: int = 24
-    tol: float = 3e-4                 # time.adaptive.tol of the forward runs
+    tol: float = 3e-4  # time.adaptive.tol of the forward runs
     dt: float = 0.02
     passive_end: float = 4.0
     flagship_cut: float = 1.0
@@ -76,16 +79,25 @@ class Preset:
     fem_fiber_mesh_size: float = 0.04
     n_data: int = 40
     draws: int = 20
-    full_draws: int = 20              # of those, on the passive case, full nonlinear fits
-    full_levels: tuple = (0.05,)      # the noise levels whose draws are full fits there
+    full_draws: int = 20  # of those, on the passive case, full nonlinear fits
+    full_levels: tuple = (0.05,)  # the noise levels whose draws are full fits there
     levels: tuple = (0.01, 0.05)
     cases: tuple = CASES
     workers: int = 2
 
 
 PRESETS = {
-    "coarse": Preset(fd_grid=16, n_points=12, tol=1e-3, passive_end=3.0, n_data=20, draws=5, full_draws=1, levels=(0.05,),
-                     cases=("passive",)),
+    "coarse": Preset(
+        fd_grid=16,
+        n_points=12,
+        tol=1e-3,
+        passive_end=3.0,
+        n_data=20,
+        draws=5,
+        full_draws=1,
+        levels=(0.05,),
+        cases=("passive",),
+    ),
     "paper": Preset(),
 }
 
@@ -99,18 +111,30 @@ def _time(p: Preset, end: float) -> dict:
 
 def _fiber(name, points_or_geometry, n, truth, **extra) -> dict:
     g = {"points": points_or_geometry} if isinstance(points_or_geometry, list) else points_or_geometry
-    return {"name": name, **g, "n_points": n, "KB": 0.0, "v0": V0, "adhesion": {"k": 100.0, "nodes": "ends"},
-            **SLIP, **truth, **extra}
+    return {
+        "name": name,
+        **g,
+        "n_points": n,
+        "KB": 0.0,
+        "v0": V0,
+        "adhesion": {"k": 100.0, "nodes": "ends"},
+        **SLIP,
+        **truth,
+        **extra,
+    }
 
 
 def passive_scene(p: Preset) -> tuple[dict, float, str]:
     t = TRUTH["passive"]
-    d = {"name": "passive-recoil", "domain": {"shape": "rectangle", "size": [1.0, 1.0]},
-         "network": {"mu": 0.6, "lam": 0.4},
-         "fiber": [_fiber("fiber", [[0.2, 0.5], [0.8, 0.5]], p.n_points, t)],
-         "event": [{"time": 0.0, "ablate": {"fiber": "fiber", "after_node": p.n_points // 2 - 1}}],
-         "time": _time(p, p.passive_end),
-         "solver": {"method": "fd", "grid": p.fd_grid, "coupling": "implicit", "stiff_forces": "implicit"}}
+    d = {
+        "name": "passive-recoil",
+        "domain": {"shape": "rectangle", "size": [1.0, 1.0]},
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [_fiber("fiber", [[0.2, 0.5], [0.8, 0.5]], p.n_points, t)],
+        "event": [{"time": 0.0, "ablate": {"fiber": "fiber", "after_node": p.n_points // 2 - 1}}],
+        "time": _time(p, p.passive_end),
+        "solver": {"method": "fd", "grid": p.fd_grid, "coupling": "implicit", "stiff_forces": "implicit"},
+    }
     return d, 0.0, "fiber.0"
 
 
@@ -122,11 +146,15 @@ def flagship_scene(p: Preset) -> tuple[dict, float, str]:
     for f in fibers:
         f.update(t, KB=flag.FIBER["KB"], v0=flag.FIBER["v0"], **SLIP)
     end = p.flagship_cut + p.flagship_after
-    d = {"name": "flagship-recoil", "network": dict(flag.NETWORK),
-         "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT}, "fiber": fibers,
-         "event": [{"time": p.flagship_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
-         "time": _time(p, end),
-         "solver": {"method": "fd", "grid": p.fd_grid, "coupling": "implicit", "stiff_forces": "implicit"}}
+    d = {
+        "name": "flagship-recoil",
+        "network": dict(flag.NETWORK),
+        "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
+        "fiber": fibers,
+        "event": [{"time": p.flagship_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
+        "time": _time(p, end),
+        "solver": {"method": "fd", "grid": p.fd_grid, "coupling": "implicit", "stiff_forces": "implicit"},
+    }
     return d, p.flagship_cut, "left.0"
 
 
@@ -137,18 +165,36 @@ def concave_scene(p: Preset) -> tuple[dict, float, str]:
     t = TRUTH["concave-cell"]
     for f in fibers:
         f.update(t, KB=0.0)
-    d = {"name": "concave-cell-recoil", "domain": dom, "network": {"mu": 0.6, "lam": 0.4}, "fiber": fibers,
-         "event": [{"time": 0.0, "ablate": {"fiber": cut, "after_node": after}}],
-         "time": _time(p, p.concave_end),
-         "solver": {"method": "fem", "mesh_size": p.fem_mesh_size, "fiber_mesh_size": p.fem_fiber_mesh_size,
-                    "coupling": "implicit", "stiff_forces": "implicit"}}
+    d = {
+        "name": "concave-cell-recoil",
+        "domain": dom,
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": fibers,
+        "event": [{"time": 0.0, "ablate": {"fiber": cut, "after_node": after}}],
+        "time": _time(p, p.concave_end),
+        "solver": {
+            "method": "fem",
+            "mesh_size": p.fem_mesh_size,
+            "fiber_mesh_size": p.fem_fiber_mesh_size,
+            "coupling": "implicit",
+            "stiff_forces": "implicit",
+        },
+    }
     return d, 0.0, f"{cut}.0"
 
 
-SCENES = {"passive": passive_scene, "flagship": flagship_scene, "concave-cell": concave_scene,
-          "passive-3": passive_scene}
-FITTED = {"passive": ("KE", "Fs"), "flagship": ("KE", "Fs"), "concave-cell": ("KE", "Fs"),
-          "passive-3": ("KE", "xi", "Fs")}
+SCENES = {
+    "passive": passive_scene,
+    "flagship": flagship_scene,
+    "concave-cell": concave_scene,
+    "passive-3": passive_scene,
+}
+FITTED = {
+    "passive": ("KE", "Fs"),
+    "flagship": ("KE", "Fs"),
+    "concave-cell": ("KE", "Fs"),
+    "passive-3": ("KE", "xi", "Fs"),
+}
 
 
 def truth_of(case: str) -> dict:
@@ -175,8 +221,14 @@ def started(scene: dict, names) -> dict:
 
 
 def _row(case, label, res, truth, wall, draw=None) -> dict:
-    row = {"case": case, "fit": label, "draw": draw if draw is not None else "", "forward_runs": res.forward_runs,
-           "wall_time": wall, "residual_norm": res.residual_norm}
+    row = {
+        "case": case,
+        "fit": label,
+        "draw": draw if draw is not None else "",
+        "forward_runs": res.forward_runs,
+        "wall_time": wall,
+        "residual_norm": res.residual_norm,
+    }
     for i, q in enumerate(res.parameters):
         v, tv = res.value[i], truth[q.name]
         row[f"{q.name}"] = v
@@ -195,12 +247,19 @@ def _naive_row(case, t, L, scene, piece, truth) -> dict:
     sc = femfib.load_scene(scene)
     nv = naive_fit(t, L, rest_length(sc, piece), V0, {"KE": truth["KE"]})
     tau_iso = (truth["xi"] + truth["Fs"] / V0) / truth["KE"]
-    return {"case": case, "naive_tau": nv.get("tau"), "isolated_tau_true_parameters": tau_iso,
-            "naive_Fs_over_KE": nv.get("Fs_over_KE"), "true_Fs_over_KE": truth["Fs"] / truth["KE"],
-            "naive_Fs_anchored_on_true_KE": nv.get("Fs"), "true_Fs": truth["Fs"],
-            "naive_xi_anchored_on_true_KE": nv.get("xi"), "true_xi": truth["xi"],
-            "naive_Fs_rel_bias": nv["Fs"] / truth["Fs"] - 1 if "Fs" in nv else math.nan,
-            "naive_xi_rel_bias": nv["xi"] / truth["xi"] - 1 if "xi" in nv else math.nan}
+    return {
+        "case": case,
+        "naive_tau": nv.get("tau"),
+        "isolated_tau_true_parameters": tau_iso,
+        "naive_Fs_over_KE": nv.get("Fs_over_KE"),
+        "true_Fs_over_KE": truth["Fs"] / truth["KE"],
+        "naive_Fs_anchored_on_true_KE": nv.get("Fs"),
+        "true_Fs": truth["Fs"],
+        "naive_xi_anchored_on_true_KE": nv.get("xi"),
+        "true_xi": truth["xi"],
+        "naive_Fs_rel_bias": nv["Fs"] / truth["Fs"] - 1 if "Fs" in nv else math.nan,
+        "naive_xi_rel_bias": nv["xi"] / truth["xi"] - 1 if "xi" in nv else math.nan,
+    }
 
 
 def linearised_coverage(J, names, truth, sd, draws, rng) -> dict:
@@ -260,13 +319,24 @@ def run_case(case: str, p: Preset, client, outdir: Path, rng) -> dict:
             rows.append(_row(case, f"noise {level:g}", r, truth, time.perf_counter() - t1, d))
             if d == 0:
                 write_fit(r, outdir / case / f"noise-{level:g}")
-        cov = {"case": case, "noise": level, "method": "linearised (Jacobian at the fit's optimum)",
-               **linearised_coverage(J, list(names), truth, sd, p.draws, rng)}
+        cov = {
+            "case": case,
+            "noise": level,
+            "method": "linearised (Jacobian at the fit's optimum)",
+            **linearised_coverage(J, list(names), truth, sd, p.draws, rng),
+        }
         covers.append(cov)
         if case == "passive" and level in p.full_levels:
             fulls = [r for r in rows if r.get("fit") == f"noise {level:g}" and "error" not in r]
-            covers.append({"case": case, "noise": level, "method": "full nonlinear fits", "draws": len(fulls),
-                           **{f"{k}_covered": sum(bool(r[f"{k}_covered"]) for r in fulls) for k in names}})
+            covers.append(
+                {
+                    "case": case,
+                    "noise": level,
+                    "method": "full nonlinear fits",
+                    "draws": len(fulls),
+                    **{f"{k}_covered": sum(bool(r[f"{k}_covered"]) for r in fulls) for k in names},
+                }
+            )
         lin[level] = cov
     naive = _naive_row(case, t, L, scene, piece, truth)
     return {"rows": rows, "coverage": covers, "naive": naive, "retraction": retraction}
@@ -304,8 +374,11 @@ def run(preset="coarse", out=None, seed: int = 11) -> dict:
                 cases[case] = run_case(case, p, client, outdir, rng)
             except Exception as e:  # one case failing must not lose the others' numbers
                 print(f"ablation_inference: {case} failed: {type(e).__name__}: {e}", flush=True)
-                cases[case] = {"rows": [{"case": case, "fit": "failed", "error": f"{type(e).__name__}: {e}"}],
-                               "coverage": [], "naive": {"case": case}}
+                cases[case] = {
+                    "rows": [{"case": case, "fit": "failed", "error": f"{type(e).__name__}: {e}"}],
+                    "coverage": [],
+                    "naive": {"case": case},
+                }
             cases[case]["wall_time"] = time.perf_counter() - t0
             print(f"ablation_inference: {case} done in {cases[case]['wall_time']:.0f} s", flush=True)
             _write(outdir, cases)
@@ -320,15 +393,29 @@ def _write(outdir: Path, cases: dict):
     write_csv(outdir / "fits.csv", [r for c in cases.values() for r in c["rows"]])
     write_csv(outdir / "coverage.csv", [r for c in cases.values() for r in c["coverage"]])
     write_csv(outdir / "naive_bias.csv", [c["naive"] for c in cases.values()])
-    write_csv(outdir / "wall_time.csv", [{"case": k, "wall_time_case": c["wall_time"],
-                                          **{f"wall_time_fit_{r['fit']}_{r['draw']}".replace(" ", "_"): r.get("wall_time")
-                                             for r in c["rows"] if r.get("draw") in ("", 0)}} for k, c in cases.items()])
+    write_csv(
+        outdir / "wall_time.csv",
+        [
+            {
+                "case": k,
+                "wall_time_case": c["wall_time"],
+                **{
+                    f"wall_time_fit_{r['fit']}_{r['draw']}".replace(" ", "_"): r.get("wall_time")
+                    for r in c["rows"]
+                    if r.get("draw") in ("", 0)
+                },
+            }
+            for k, c in cases.items()
+        ],
+    )
 
 
 def _figure(path: Path, case, t, L, res, truth):
     from femfib.tools.plots import fit_figure
 
-    fit_figure(res, path, title=f"ablation_inference: {case} (noise-free synthetic recoil; start 50 % off)", truth=truth)
+    fit_figure(
+        res, path, title=f"ablation_inference: {case} (noise-free synthetic recoil; start 50 % off)", truth=truth
+    )
 
 
 def main(argv=None):
@@ -337,7 +424,9 @@ def main(argv=None):
     for case, c in res["femfib"].items():
         for r in c["rows"]:
             if r["fit"] == "noise-free":
-                print(case, {k: v for k, v in r.items() if k.endswith("rel_error") or k in ("forward_runs", "wall_time")})
+                print(
+                    case, {k: v for k, v in r.items() if k.endswith("rel_error") or k in ("forward_runs", "wall_time")}
+                )
         for cv in c["coverage"]:
             print(case, cv)
         print(case, "naive:", c["naive"])

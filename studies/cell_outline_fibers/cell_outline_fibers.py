@@ -87,10 +87,10 @@ class Preset:
     end: float = 50.0
     fit_delay: float = 2.5
     save_every: float = 0.1
-    mesh_size: float = 0.06           # FEM bulk
-    fiber_mesh_size: float = 0.03     # FEM near the fibers (r_h = 0.0057 > a)
-    fine_factor: float = 0.5 ** 0.5   # the convergence run: both sizes × this
-    fd_grid: int = 128                # the square on FD
+    mesh_size: float = 0.06  # FEM bulk
+    fiber_mesh_size: float = 0.03  # FEM near the fibers (r_h = 0.0057 > a)
+    fine_factor: float = 0.5**0.5  # the convergence run: both sizes × this
+    fd_grid: int = 128  # the square on FD
     cells: tuple = CELLS
     stiff_forces: str = "implicit"
     # the myosin start: the spot run alone (fibers passive) to this time, as the flagship starts from
@@ -102,16 +102,45 @@ class Preset:
 
 
 PRESETS = {
-    "coarse": Preset(n_points=16, dt=0.02, t_cut=1.0, end=4.0, fit_delay=0.2, save_every=0.04, mesh_size=0.1,
-                     fiber_mesh_size=0.05, fd_grid=40, myosin_prerun=0.2),
+    "coarse": Preset(
+        n_points=16,
+        dt=0.02,
+        t_cut=1.0,
+        end=4.0,
+        fit_delay=0.2,
+        save_every=0.04,
+        mesh_size=0.1,
+        fiber_mesh_size=0.05,
+        fd_grid=40,
+        myosin_prerun=0.2,
+    ),
     # the coarse preset with the error-controlled step (the check that it reproduces the fixed step)
-    "coarse-adaptive": Preset(n_points=16, dt=0.02, t_cut=1.0, end=4.0, fit_delay=0.2, save_every=0.04,
-                              mesh_size=0.1, fiber_mesh_size=0.05, fd_grid=40, myosin_prerun=0.2, adaptive=1e-4),
+    "coarse-adaptive": Preset(
+        n_points=16,
+        dt=0.02,
+        t_cut=1.0,
+        end=4.0,
+        fit_delay=0.2,
+        save_every=0.04,
+        mesh_size=0.1,
+        fiber_mesh_size=0.05,
+        fd_grid=40,
+        myosin_prerun=0.2,
+        adaptive=1e-4,
+    ),
     # a first look at the flagship's times within minutes: a shorter myosin pre-run (5) and run (cut at
     # 5, end 20: the fit spans 12.5 ≈ 3 τ_L), dt = 1e-2 with trapezoidal stiff forces (τ_L within
     # 0.3 % of dt = 1e-4 on Fig 5, studies/implicit_coupling)
-    "medium": Preset(n_points=64, dt=1e-2, t_cut=5.0, end=20.0, fit_delay=2.5, save_every=0.1, myosin_prerun=5.0,
-                     stiff_forces="trapezoidal"),
+    "medium": Preset(
+        n_points=64,
+        dt=1e-2,
+        t_cut=5.0,
+        end=20.0,
+        fit_delay=2.5,
+        save_every=0.1,
+        myosin_prerun=5.0,
+        stiff_forces="trapezoidal",
+    ),
     "paper": Preset(),
     # the paper's times with the error-controlled step (tol 1e-4, femfib's default) and the implicit
     # (L-stable) stiff forces: the trapezoidal rule rings on the stiff adhesion at the large steps
@@ -128,8 +157,7 @@ def _points(path: Path) -> list:
 
 
 def _fiber(name, n, geometry: dict, adhesion_nodes="ends") -> dict:
-    return {"name": name, "n_points": n, **geometry, **FIBER,
-            "adhesion": {"k": ADHESION_K, "nodes": adhesion_nodes}}
+    return {"name": name, "n_points": n, **geometry, **FIBER, "adhesion": {"k": ADHESION_K, "nodes": adhesion_nodes}}
 
 
 def _quarters(n: int) -> list[int]:
@@ -141,13 +169,21 @@ def cell(name: str, n: int) -> tuple[dict, list[dict], str, int, tuple[float, fl
     half = n // 2 - 1  # open fibers: cut half-way (the flagship's node 31 of 64)
     if name == "square":
         a, b, e = 0.125, 0.875, 0.1
-        ends = {"bottom": [[a, e], [b, e]], "top": [[a, 1 - e], [b, 1 - e]],
-                "left": [[e, a], [e, b]], "right": [[1 - e, a], [1 - e, b]]}
+        ends = {
+            "bottom": [[a, e], [b, e]],
+            "top": [[a, 1 - e], [b, 1 - e]],
+            "left": [[e, a], [e, b]],
+            "right": [[1 - e, a], [1 - e, b]],
+        }
         fibers = [_fiber(k, n, {"points": v}) for k, v in ends.items()]
         return {"shape": "rectangle"}, fibers, "left", half, (0.5, 0.5)
     if name == "concave-cell":
-        arcs = {"bottom": ([0.2, 0.09], [0.8, 0.09]), "right": ([0.91, 0.2], [0.91, 0.8]),
-                "top": ([0.8, 0.91], [0.2, 0.91]), "left": ([0.09, 0.8], [0.09, 0.2])}
+        arcs = {
+            "bottom": ([0.2, 0.09], [0.8, 0.09]),
+            "right": ([0.91, 0.2], [0.91, 0.8]),
+            "top": ([0.8, 0.91], [0.2, 0.91]),
+            "left": ([0.09, 0.8], [0.09, 0.2]),
+        }
         fibers = [_fiber(k, n, {"boundary": {"from": f, "to": t, "offset": 0.05}}) for k, (f, t) in arcs.items()]
         dom = {"shape": "polygon", "points": _points(REPO / "meshes" / "concave-cell.toml")}
         return dom, fibers, "left", half, (0.5, 0.5)
@@ -159,13 +195,19 @@ def cell(name: str, n: int) -> tuple[dict, list[dict], str, int, tuple[float, fl
     if name == "disk-chords":
         dom = {"shape": "disk", "center": [0.5, 0.5], "radius": 0.45}
         a, b, e = 0.25, 0.75, 0.2
-        ends = {"bottom": [[a, e], [b, e]], "top": [[a, 1 - e], [b, 1 - e]],
-                "left": [[e, a], [e, b]], "right": [[1 - e, a], [1 - e, b]]}
+        ends = {
+            "bottom": [[a, e], [b, e]],
+            "top": [[a, 1 - e], [b, 1 - e]],
+            "left": [[e, a], [e, b]],
+            "right": [[1 - e, a], [1 - e, b]],
+        }
         return dom, [_fiber(k, n, {"points": v}) for k, v in ends.items()], "left", half, (0.5, 0.5)
     if name == "motile-cell":
         dom = {"shape": "outline", "points": _points(REPO / "meshes" / "motile-cell.toml")}
-        fibers = [_fiber("arc", n, {"boundary": {"from": [0.85, 0.6], "to": [0.15, 0.62], "offset": 0.08}}),
-                  _fiber("axis", n, {"points": [[0.15, 0.46], [0.85, 0.46]]})]
+        fibers = [
+            _fiber("arc", n, {"boundary": {"from": [0.85, 0.6], "to": [0.15, 0.62], "offset": 0.08}}),
+            _fiber("axis", n, {"points": [[0.15, 0.46], [0.85, 0.46]]}),
+        ]
         return dom, fibers, "arc", half, (0.5, 0.46)
     if name == "mask-cell":
         # a fiber along each of the traced cell's four lobes (convex caps: under tension a fiber
@@ -176,8 +218,10 @@ def cell(name: str, n: int) -> tuple[dict, list[dict], str, int, tuple[float, fl
         def towards(theta):
             return [0.5 + 0.6 * math.cos(theta), 0.5 + 0.6 * math.sin(theta)]
 
-        fibers = [_fiber(k, n, {"boundary": {"from": towards(a - 0.6), "to": towards(a + 0.6), "offset": 0.03}})
-                  for k, a in lobes.items()]
+        fibers = [
+            _fiber(k, n, {"boundary": {"from": towards(a - 0.6), "to": towards(a + 0.6), "offset": 0.03}})
+            for k, a in lobes.items()
+        ]
         return dom, fibers, "left", half, (0.5, 0.5)
     raise KeyError(name)
 
@@ -190,12 +234,23 @@ def scene(name: str, p: Preset, method: str = "fem", refine: float = 1.0, myosin
     if method == "fd":
         solver = {"method": "fd", "grid": p.fd_grid, "coupling": "implicit", "stiff_forces": p.stiff_forces}
     else:
-        solver = {"method": "fem", "mesh_size": p.mesh_size * refine, "fiber_mesh_size": p.fiber_mesh_size * refine,
-                  "coupling": "implicit", "stiff_forces": p.stiff_forces}
-    return {"name": f"{name}-{method}", "domain": dom, "network": NETWORK,
-            "myosin": myosin, "fiber": fibers,
-            "event": [{"time": p.t_cut, "ablate": {"fiber": cut, "after_node": after}}],
-            "time": _time(p, p.end, p.save_every), "solver": solver}
+        solver = {
+            "method": "fem",
+            "mesh_size": p.mesh_size * refine,
+            "fiber_mesh_size": p.fiber_mesh_size * refine,
+            "coupling": "implicit",
+            "stiff_forces": p.stiff_forces,
+        }
+    return {
+        "name": f"{name}-{method}",
+        "domain": dom,
+        "network": NETWORK,
+        "myosin": myosin,
+        "fiber": fibers,
+        "event": [{"time": p.t_cut, "ablate": {"fiber": cut, "after_node": after}}],
+        "time": _time(p, p.end, p.save_every),
+        "solver": solver,
+    }
 
 
 def _time(p: Preset, end: float, save_every: float) -> dict:
@@ -253,12 +308,20 @@ def analyse(run, p: Preset, cut: str) -> dict:
         outward.append(float(np.mean(np.sum(U * r, axis=1) / np.linalg.norm(r, axis=1))))
     speed = np.linalg.norm(run.velocity(pts), axis=1)
     mc = _myosin_centroid(run)
-    return {"tau_L": tau, "final_length": L_inf, "piece_rest_length": rest, "apparent_Fs_over_KE": 1 - L_inf / rest,
-            "length_at_end": float(L[-1]), "fit_monotone": monotone, "t_outward": float(run.times[k]),
-            "other_fibers_outward_velocity": float(np.mean(outward)) if outward else math.nan,
-            "myosin_shift_x": float(mc[0] - c[0]), "myosin_shift_y": float(mc[1] - c[1]),
-            "max_speed_left": float(speed[pts[:, 0] < c[0]].max()),
-            "max_speed_right": float(speed[pts[:, 0] > c[0]].max())}
+    return {
+        "tau_L": tau,
+        "final_length": L_inf,
+        "piece_rest_length": rest,
+        "apparent_Fs_over_KE": 1 - L_inf / rest,
+        "length_at_end": float(L[-1]),
+        "fit_monotone": monotone,
+        "t_outward": float(run.times[k]),
+        "other_fibers_outward_velocity": float(np.mean(outward)) if outward else math.nan,
+        "myosin_shift_x": float(mc[0] - c[0]),
+        "myosin_shift_y": float(mc[1] - c[1]),
+        "max_speed_left": float(speed[pts[:, 0] < c[0]].max()),
+        "max_speed_right": float(speed[pts[:, 0] > c[0]].max()),
+    }
 
 
 def myosin_start(name: str, p: Preset, method: str, refine: float, out: Path, progress: bool = False) -> Path | None:
@@ -269,8 +332,7 @@ def myosin_start(name: str, p: Preset, method: str, refine: float, out: Path, pr
     d = scene(name, p, method, refine)
     for f in d["fiber"]:
         f.update(KE=0.0, KB=0.0, xi=0.0, Fs=0.0, adhesion={"k": 0.0, "nodes": "ends"})
-    d.update(name=f"{d['name']}-myosin-start", event=[],
-             time=_time(p, p.myosin_prerun, p.myosin_prerun))
+    d.update(name=f"{d['name']}-myosin-start", event=[], time=_time(p, p.myosin_prerun, p.myosin_prerun))
     folder = out / f"myosin_start_{name}_{method}_{refine:.3g}"
     femfib.simulate(d, out=folder, progress=progress)
     return folder / "checkpoint.npz"
@@ -281,8 +343,9 @@ def run_key(name: str, method: str = "fem", refine: float = 1.0) -> str:
     return f"{name}_{method}_{refine:.3g}"
 
 
-def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out: Path | None = None,
-            progress: bool = False) -> dict:
+def one_run(
+    name: str, p: Preset, method: str = "fem", refine: float = 1.0, out: Path | None = None, progress: bool = False
+) -> dict:
     t0 = time.perf_counter()
     d = scene(name, p, method, refine, myosin_start(name, p, method, refine, out, progress) if out else None)
     try:
@@ -294,13 +357,18 @@ def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out:
     key = run_key(name, method, refine)
     if out is not None:  # the series, to redo the analysis without the run
         s = run.series
-        write_csv(out / f"series_{key}.csv",
-                  [{k: float(v[i]) for k, v in s.items()} for i in range(len(s["time"]))])
-    row = {"cell": name, "method": method,
-           "mesh": f"h = {p.mesh_size * refine:.4g} / {p.fiber_mesh_size * refine:.4g}" if method == "fem"
-           else f"grid {p.fd_grid}", "status": status, "t_end": float(run.times[-1]),
-           **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
-           "wall_time": time.perf_counter() - t0}
+        write_csv(out / f"series_{key}.csv", [{k: float(v[i]) for k, v in s.items()} for i in range(len(s["time"]))])
+    row = {
+        "cell": name,
+        "method": method,
+        "mesh": f"h = {p.mesh_size * refine:.4g} / {p.fiber_mesh_size * refine:.4g}"
+        if method == "fem"
+        else f"grid {p.fd_grid}",
+        "status": status,
+        "t_end": float(run.times[-1]),
+        **analyse(run, p, d["event"][0]["ablate"]["fiber"]),
+        "wall_time": time.perf_counter() - t0,
+    }
     if out is not None:  # the row as soon as it is known: a long preset keeps what has finished
         tmp = out / f".row_{key}.json.tmp"
         tmp.write_text(json.dumps(_public(row), indent=1))
@@ -312,8 +380,12 @@ def one_run(name: str, p: Preset, method: str = "fem", refine: float = 1.0, out:
 def runs_of(p: Preset) -> list[tuple[str, str, float]]:
     """Every run of a preset, (cell, method, refine), the checks' runs first (a long preset that is
     stopped early has its FEM-vs-FD and mesh-convergence rows)."""
-    first = [("square", "fem", 1.0), ("square", "fd", 1.0), ("concave-cell", "fem", 1.0),
-             ("concave-cell", "fem", p.fine_factor)]
+    first = [
+        ("square", "fem", 1.0),
+        ("square", "fd", 1.0),
+        ("concave-cell", "fem", 1.0),
+        ("concave-cell", "fem", p.fine_factor),
+    ]
     return first + [(c, "fem", 1.0) for c in p.cells if (c, "fem", 1.0) not in first]
 
 
@@ -353,12 +425,19 @@ def _results(p: Preset, rows: dict) -> dict:
     res = {"cells": cells}
     coarse_cc, fine = rows.get(run_key("concave-cell")), rows.get(run_key("concave-cell", refine=p.fine_factor))
     if coarse_cc and fine:
-        res["convergence"] = {"coarse": coarse_cc, "fine": fine,
-                              "tau_L_relative_change": fine["tau_L"] / coarse_cc["tau_L"] - 1}
+        res["convergence"] = {
+            "coarse": coarse_cc,
+            "fine": fine,
+            "tau_L_relative_change": fine["tau_L"] / coarse_cc["tau_L"] - 1,
+        }
     fd = rows.get(run_key("square", "fd"))
     if square and fd:
-        res["fem_vs_fd"] = {"fem": square, "fd": fd, "tau_L_relative_difference": square["tau_L"] / fd["tau_L"] - 1,
-                            "final_length_relative_difference": square["final_length"] / fd["final_length"] - 1}
+        res["fem_vs_fd"] = {
+            "fem": square,
+            "fd": fd,
+            "tau_L_relative_difference": square["tau_L"] / fd["tau_L"] - 1,
+            "final_length_relative_difference": square["final_length"] / fd["final_length"] - 1,
+        }
     return {"paper": paper_numbers(__file__), "femfib-fem": res, "preset": dataclasses.asdict(p)}
 
 
@@ -375,17 +454,36 @@ def _write(outdir: Path, results: dict, p: Preset, figures: bool = True):
     checks = []
     if "convergence" in res:
         conv = res["convergence"]
-        checks.append({"check": "mesh convergence of tau_L (concave cell)", "a": conv["coarse"]["tau_L"],
-                       "b": conv["fine"]["tau_L"], "relative": conv["tau_L_relative_change"],
-                       "a_mesh": conv["coarse"]["mesh"], "b_mesh": conv["fine"]["mesh"]})
+        checks.append(
+            {
+                "check": "mesh convergence of tau_L (concave cell)",
+                "a": conv["coarse"]["tau_L"],
+                "b": conv["fine"]["tau_L"],
+                "relative": conv["tau_L_relative_change"],
+                "a_mesh": conv["coarse"]["mesh"],
+                "b_mesh": conv["fine"]["mesh"],
+            }
+        )
     if "fem_vs_fd" in res:
         ff = res["fem_vs_fd"]
         checks += [
-            {"check": "FEM vs FD tau_L (square)", "a": ff["fem"]["tau_L"], "b": ff["fd"]["tau_L"],
-             "relative": ff["tau_L_relative_difference"], "a_mesh": ff["fem"]["mesh"], "b_mesh": ff["fd"]["mesh"]},
-            {"check": "FEM vs FD final length (square)", "a": ff["fem"]["final_length"], "b": ff["fd"]["final_length"],
-             "relative": ff["final_length_relative_difference"], "a_mesh": ff["fem"]["mesh"],
-             "b_mesh": ff["fd"]["mesh"]}]
+            {
+                "check": "FEM vs FD tau_L (square)",
+                "a": ff["fem"]["tau_L"],
+                "b": ff["fd"]["tau_L"],
+                "relative": ff["tau_L_relative_difference"],
+                "a_mesh": ff["fem"]["mesh"],
+                "b_mesh": ff["fd"]["mesh"],
+            },
+            {
+                "check": "FEM vs FD final length (square)",
+                "a": ff["fem"]["final_length"],
+                "b": ff["fd"]["final_length"],
+                "relative": ff["final_length_relative_difference"],
+                "a_mesh": ff["fem"]["mesh"],
+                "b_mesh": ff["fd"]["mesh"],
+            },
+        ]
     write_csv(outdir / "checks.csv", checks)
     if not figures:
         return
@@ -412,16 +510,24 @@ def _figures(outdir: Path, res: dict, p: Preset):
                 k = int(np.argmin(np.abs(run.times - target)))
                 st = run.states[k]
                 pts, cells, pdata, cdata = frame_fields(run.model, st)
-                draw_frame(axes[i, j], pts, cells, pdata, cdata,
-                           [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in st.fibers],
-                           title=f"{r['cell']}, t = {st.t:.2f}", fiber_names=[f.name for f in st.fibers])
+                draw_frame(
+                    axes[i, j],
+                    pts,
+                    cells,
+                    pdata,
+                    cdata,
+                    [np.vstack([f.X, f.X[:1]]) if f.closed else f.X for f in st.fibers],
+                    title=f"{r['cell']}, t = {st.t:.2f}",
+                    fiber_names=[f.name for f in st.fibers],
+                )
         fig.tight_layout()
         fig.savefig(outdir / "cells_snapshots.png", dpi=80)
         plt.close(fig)
     # the series of every finished run (from its CSV: parallel or earlier invocations included)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4))
-    runs = [(r, run_key(r["cell"])) for r in res["cells"]] + \
-        ([(res["fem_vs_fd"]["fd"], run_key("square", "fd"))] if "fem_vs_fd" in res else [])
+    runs = [(r, run_key(r["cell"])) for r in res["cells"]] + (
+        [(res["fem_vs_fd"]["fd"], run_key("square", "fd"))] if "fem_vs_fd" in res else []
+    )
     for r, key in runs:
         f = outdir / f"series_{key}.csv"
         if not f.exists():
@@ -432,8 +538,12 @@ def _figures(outdir: Path, res: dict, p: Preset):
         ax[0].plot(data["time"], data[cut] / r["piece_rest_length"], label=f"{label} ({cut[7:]})")
         ax[1].plot(data["time"], data["max_speed"], label=label)
     ax[0].axvline(p.t_cut, color="k", lw=0.5)
-    ax[0].set_xlabel("time"); ax[0].set_ylabel("ablated piece length / its rest length"); ax[0].legend(fontsize=7)
-    ax[1].set_xlabel("time"); ax[1].set_ylabel("max flow speed"); ax[1].legend(fontsize=7)
+    ax[0].set_xlabel("time")
+    ax[0].set_ylabel("ablated piece length / its rest length")
+    ax[0].legend(fontsize=7)
+    ax[1].set_xlabel("time")
+    ax[1].set_ylabel("max flow speed")
+    ax[1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(outdir / "cells_series.png", dpi=100)
     plt.close(fig)
@@ -441,22 +551,30 @@ def _figures(outdir: Path, res: dict, p: Preset):
 
 def summary(results: dict) -> str:
     res = results["femfib-fem"]
-    lines = [f"{'cell':14s} {'tau_L':>9s}  {'vs sq':>6s} {'L_inf':>7s} {'Fs/KE':>6s} {'out v':>9s} "
-             f"{'myo dx':>8s} {'myo dy':>8s} {'|u| L/R':>15s}"]
+    lines = [
+        f"{'cell':14s} {'tau_L':>9s}  {'vs sq':>6s} {'L_inf':>7s} {'Fs/KE':>6s} {'out v':>9s} "
+        f"{'myo dx':>8s} {'myo dy':>8s} {'|u| L/R':>15s}"
+    ]
     for r in res["cells"]:
-        lines.append(f"{r['cell']:14s} {r['tau_L']:9.4g}{' ' if r['fit_monotone'] else '*'} "
-                     f"{r['tau_L_vs_square']:6.3f} {r['final_length']:7.4f} "
-                     f"{r['apparent_Fs_over_KE']:6.3f} {r['other_fibers_outward_velocity']:9.2e} "
-                     f"{r['myosin_shift_x']:8.1e} {r['myosin_shift_y']:8.1e} "
-                     f"{r['max_speed_left']:7.4f}/{r['max_speed_right']:.4f}")
+        lines.append(
+            f"{r['cell']:14s} {r['tau_L']:9.4g}{' ' if r['fit_monotone'] else '*'} "
+            f"{r['tau_L_vs_square']:6.3f} {r['final_length']:7.4f} "
+            f"{r['apparent_Fs_over_KE']:6.3f} {r['other_fibers_outward_velocity']:9.2e} "
+            f"{r['myosin_shift_x']:8.1e} {r['myosin_shift_y']:8.1e} "
+            f"{r['max_speed_left']:7.4f}/{r['max_speed_right']:.4f}"
+        )
     if "convergence" in res:
         c = res["convergence"]
-        lines.append(f"mesh convergence (concave cell): tau_L {c['coarse']['tau_L']:.4f} -> {c['fine']['tau_L']:.4f} "
-                     f"({100 * c['tau_L_relative_change']:+.2f} %)")
+        lines.append(
+            f"mesh convergence (concave cell): tau_L {c['coarse']['tau_L']:.4f} -> {c['fine']['tau_L']:.4f} "
+            f"({100 * c['tau_L_relative_change']:+.2f} %)"
+        )
     if "fem_vs_fd" in res:
         f = res["fem_vs_fd"]
-        lines.append(f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
-                     f"({100 * f['tau_L_relative_difference']:+.2f} %)")
+        lines.append(
+            f"FEM vs FD (square): tau_L {f['fem']['tau_L']:.4f} vs {f['fd']['tau_L']:.4f} "
+            f"({100 * f['tau_L_relative_difference']:+.2f} %)"
+        )
     lines.append("* the piece retracts and is then stretched again by the flow (> 5 % of its retraction): no fit")
     return "\n".join(lines)
 
@@ -464,9 +582,12 @@ def summary(results: dict) -> str:
 def main(argv=None):
     # --method is not used: the study runs FEM on every cell and FD on the square itself
     ap = cli(__doc__.splitlines()[0], presets=tuple(PRESETS))
-    ap.add_argument("--runs", default=None,
-                    help="comma-separated runs to do (e.g. square_fem_1,square_fd_1; default: all); the tables "
-                         "are written from every row_*.json in the output folder")
+    ap.add_argument(
+        "--runs",
+        default=None,
+        help="comma-separated runs to do (e.g. square_fem_1,square_fd_1; default: all); the tables "
+        "are written from every row_*.json in the output folder",
+    )
     ap.add_argument("--progress", action="store_true", help="a progress bar per run (on stderr)")
     args = ap.parse_args(argv)
     results = run(args.preset, args.out, args.runs.split(",") if args.runs else None, args.progress)

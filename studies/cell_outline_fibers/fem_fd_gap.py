@@ -33,12 +33,19 @@ from studies.common import write_csv
 # the medium preset on shorter times, with the adaptive preset's step (tol 1e-4, implicit stiff
 # forces: ≈ 5× fewer steps than dt = 1e-2; the adaptive preset's own FEM-vs-FD row is the
 # medium's fixed dt = 1e-2 against adaptive steps)
-BASE = dataclasses.replace(study.PRESETS["medium"], t_cut=2.0, end=12.0, fit_delay=1.0, cells=("square",),
-                           adaptive=1e-4, stiff_forces="implicit")
+BASE = dataclasses.replace(
+    study.PRESETS["medium"],
+    t_cut=2.0,
+    end=12.0,
+    fit_delay=1.0,
+    cells=("square",),
+    adaptive=1e-4,
+    stiff_forces="implicit",
+)
 
 #: case: (preset, scene edits {fiber key: value}, myosin amplitude)
 CASES = {
-    "prerun-5": (BASE, {}, 1.0),                                   # the medium preset's start
+    "prerun-5": (BASE, {}, 1.0),  # the medium preset's start
     "spot-start": (dataclasses.replace(BASE, myosin_prerun=None), {}, 1.0),
     "no-myosin": (dataclasses.replace(BASE, myosin_prerun=None), {}, 0.0),
     "no-myosin-no-slip": (dataclasses.replace(BASE, myosin_prerun=None), {"motion": "no-slip"}, 0.0),
@@ -63,10 +70,17 @@ def one(case: str, method: str) -> dict:
     row = study.analyse(run, p, "left")
     s = run.series
     k_cut = int(np.argmin(np.abs(s["time"] - p.t_cut)))
-    return {"case": case, "method": method, "tau_L": row["tau_L"], "final_length": row["final_length"],
-            "apparent_Fs_over_KE": row["apparent_Fs_over_KE"], "max_bound_myosin_t0": float(s["max_bound_myosin"][0]),
-            "max_bound_myosin_cut": float(s["max_bound_myosin"][k_cut]), "max_speed_cut": float(s["max_speed"][k_cut]),
-            "wall_time": time.perf_counter() - t0}
+    return {
+        "case": case,
+        "method": method,
+        "tau_L": row["tau_L"],
+        "final_length": row["final_length"],
+        "apparent_Fs_over_KE": row["apparent_Fs_over_KE"],
+        "max_bound_myosin_t0": float(s["max_bound_myosin"][0]),
+        "max_bound_myosin_cut": float(s["max_bound_myosin"][k_cut]),
+        "max_speed_cut": float(s["max_speed"][k_cut]),
+        "wall_time": time.perf_counter() - t0,
+    }
 
 
 def main(argv=None):
@@ -75,9 +89,12 @@ def main(argv=None):
     for c in cases:
         a, b = one(c, "fem"), one(c, "fd")
         rows += [a, b]
-        print(f"{c:22s} tau_L FEM {a['tau_L']:.4f} FD {b['tau_L']:.4f} ({100 * (a['tau_L'] / b['tau_L'] - 1):+.2f} %)  "
-              f"L_inf {a['final_length']:.4f} / {b['final_length']:.4f}  m_max(t0) {a['max_bound_myosin_t0']:.3g} / "
-              f"{b['max_bound_myosin_t0']:.3g}", flush=True)
+        print(
+            f"{c:22s} tau_L FEM {a['tau_L']:.4f} FD {b['tau_L']:.4f} ({100 * (a['tau_L'] / b['tau_L'] - 1):+.2f} %)  "
+            f"L_inf {a['final_length']:.4f} / {b['final_length']:.4f}  m_max(t0) {a['max_bound_myosin_t0']:.3g} / "
+            f"{b['max_bound_myosin_t0']:.3g}",
+            flush=True,
+        )
         write_csv(OUT / f"gap_{c}.csv", rows[-2:])
 
 

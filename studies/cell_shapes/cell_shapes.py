@@ -51,10 +51,26 @@ D0S = (0.00178, 0.00562)
 ALPHA = BETA = 0.5623
 
 PRESETS = {
-    "coarse": dict(shapes=("square", "motile-cell"), mus=(0.06,), h=1 / 12, h_fine=None, fd_grid=128,
-                   cap=0.1, fd3b_grid=32, save_every=0.01),
-    "paper": dict(shapes=ALL_SHAPES, mus=(0.006, 0.06, 0.6), h=1 / 32, h_fine=1 / 64, fd_grid=128,
-                  cap=15.0, fd3b_grid=64, save_every=0.05),
+    "coarse": dict(
+        shapes=("square", "motile-cell"),
+        mus=(0.06,),
+        h=1 / 12,
+        h_fine=None,
+        fd_grid=128,
+        cap=0.1,
+        fd3b_grid=32,
+        save_every=0.01,
+    ),
+    "paper": dict(
+        shapes=ALL_SHAPES,
+        mus=(0.006, 0.06, 0.6),
+        h=1 / 32,
+        h_fine=1 / 64,
+        fd_grid=128,
+        cap=15.0,
+        fd3b_grid=64,
+        save_every=0.05,
+    ),
 }
 FRAME_MU = 0.06  # the flow drawn in the figure
 
@@ -88,19 +104,35 @@ def spot(center) -> list[dict]:
     return [{"gaussian": {"center": [float(center[0]), float(center[1])], "width": 0.1, "amplitude": 1.0}}]
 
 
-def scene(shape: str, center, mu: float, lam: float, method: str = "fem", h: float = 1 / 32, grid: int = 128,
-          myosin_order: int = 1, d0: float = D0S[0], free: bool = False, end: float = 0.0,
-          steady_tol: float | None = None, save_every: float | None = None) -> dict:
+def scene(
+    shape: str,
+    center,
+    mu: float,
+    lam: float,
+    method: str = "fem",
+    h: float = 1 / 32,
+    grid: int = 128,
+    myosin_order: int = 1,
+    d0: float = D0S[0],
+    free: bool = False,
+    end: float = 0.0,
+    steady_tol: float | None = None,
+    save_every: float | None = None,
+) -> dict:
     dom = {"shape": "rectangle", "origin": [0.0, 0.0], "size": [1.0, 1.0]} if method == "fd" else domain(shape)
     time = {"dt": 1e-3, "end": end}
     if steady_tol is not None:
         time["steady_tol"] = steady_tol
     if save_every is not None:
         time["save_every"] = save_every
-    return dict(name=f"cell-shapes-{shape}-{method}", domain=dom,
-                network=dict(mu=mu, lam=lam, zeta=1.0),
-                myosin=dict(alpha=ALPHA, beta=BETA, d0=d0, bound=spot(center), free=spot(center) if free else []),
-                time=time, solver=dict(method=method, mesh_size=h, grid=grid, myosin_order=myosin_order))
+    return dict(
+        name=f"cell-shapes-{shape}-{method}",
+        domain=dom,
+        network=dict(mu=mu, lam=lam, zeta=1.0),
+        myosin=dict(alpha=ALPHA, beta=BETA, d0=d0, bound=spot(center), free=spot(center) if free else []),
+        time=time,
+        solver=dict(method=method, mesh_size=h, grid=grid, myosin_order=myosin_order),
+    )
 
 
 def boundary_segments(model) -> np.ndarray:
@@ -144,20 +176,31 @@ def near_far(model, u, center) -> dict:
     return out
 
 
-def flow_case(shape: str, label: str, center, mu: float, method: str, h: float, grid: int,
-              keep_frame: bool = False) -> dict:
+def flow_case(
+    shape: str, label: str, center, mu: float, method: str, h: float, grid: int, keep_frame: bool = False
+) -> dict:
     wall = _time.perf_counter()
     run = femfib.simulate(scene(shape, center, mu, 2.0 * mu / 3.0, method=method, h=h, grid=grid), progress=False)
     model, u = run.model, run.final.u
     net = model.network
     probes = np.array([[center[0] - 0.15, center[1]], [center[0] + 0.15, center[1]]])
     ux = net.sample(u, probes)[:, 0]
-    res = dict(shape=shape if method == "fem" else "square", spot=label, x0=float(center[0]), y0=float(center[1]),
-               method=method, resolution=(f"h=1/{round(1 / h)}" if method == "fem" else f"{grid}²"),
-               mu=mu, lam=2.0 * mu / 3.0, max_speed=net.max_speed(u), max_gradient=net.gradient_max(u),
-               u_left=float(ux[0]), u_right=float(ux[1]),
-               centripetal=bool(ux[0] > 0.0 and ux[1] < 0.0),
-               finite=bool(np.all(np.isfinite(np.asarray(u)))))
+    res = dict(
+        shape=shape if method == "fem" else "square",
+        spot=label,
+        x0=float(center[0]),
+        y0=float(center[1]),
+        method=method,
+        resolution=(f"h=1/{round(1 / h)}" if method == "fem" else f"{grid}²"),
+        mu=mu,
+        lam=2.0 * mu / 3.0,
+        max_speed=net.max_speed(u),
+        max_gradient=net.gradient_max(u),
+        u_left=float(ux[0]),
+        u_right=float(ux[1]),
+        centripetal=bool(ux[0] > 0.0 and ux[1] < 0.0),
+        finite=bool(np.all(np.isfinite(np.asarray(u)))),
+    )
     res.update(near_far(model, u, center))
     res["n_dofs"] = int(np.asarray(u).size)
     res["wall_time"] = _time.perf_counter() - wall
@@ -180,13 +223,25 @@ def part_flow(p: dict) -> tuple[list, list]:
     for shape, label, c in spots(p["shapes"]):
         for mu in p["mus"]:
             fem.append(flow_case(shape, label, c, mu, "fem", p["h"], 64, keep_frame=np.isclose(mu, FRAME_MU)))
-            print(f"  flow {shape}/{label} μ = {mu:g}: max speed {fem[-1]['max_speed']:.5g}", file=sys.stderr, flush=True)
+            print(
+                f"  flow {shape}/{label} μ = {mu:g}: max speed {fem[-1]['max_speed']:.5g}", file=sys.stderr, flush=True
+            )
         if p["h_fine"] is not None:
             fem.append(flow_case(shape, label, c, FRAME_MU, "fem", p["h_fine"], 64))
     if "square" in p["shapes"]:
         for mu in p["mus"]:
-            fd.append(flow_case("square", "centroid", centroid("square"), mu, "fd", 1.0, p["fd_grid"],
-                                keep_frame=np.isclose(mu, FRAME_MU)))
+            fd.append(
+                flow_case(
+                    "square",
+                    "centroid",
+                    centroid("square"),
+                    mu,
+                    "fd",
+                    1.0,
+                    p["fd_grid"],
+                    keep_frame=np.isclose(mu, FRAME_MU),
+                )
+            )
     return fem, fd
 
 
@@ -194,8 +249,21 @@ def part_flow(p: dict) -> tuple[list, list]:
 
 
 def myosin_case(shape: str, center, d0: float, method: str, p: dict) -> dict:
-    sc = scene(shape, center, 0.6, 0.4, method=method, h=p["h"], grid=p["fd3b_grid"], myosin_order=0, d0=d0,
-               free=True, end=p["cap"], steady_tol=1e-4, save_every=p["save_every"])
+    sc = scene(
+        shape,
+        center,
+        0.6,
+        0.4,
+        method=method,
+        h=p["h"],
+        grid=p["fd3b_grid"],
+        myosin_order=0,
+        d0=d0,
+        free=True,
+        end=p["cap"],
+        steady_tol=1e-4,
+        save_every=p["save_every"],
+    )
     wall = _time.perf_counter()
     message = ""
     try:
@@ -204,17 +272,30 @@ def myosin_case(shape: str, center, d0: float, method: str, p: dict) -> dict:
     except SimulationError as e:
         run, status, message = e.run, "failed", str(e)
     s = run.series
-    out = dict(shape=shape if method == "fem" else "square", method=method,
-               resolution=(f"h=1/{round(1 / p['h'])}" if method == "fem" else f"{p['fd3b_grid']}²"),
-               d0=d0, cap=p["cap"], status=status, t_final=float(s["time"][-1]),
-               bound_amplitude=float(s["max_bound_myosin"][-1]), max_bound_ever=float(np.max(s["max_bound_myosin"])),
-               free_amplitude=float(s["max_free_myosin"][-1]), max_speed_final=float(s["max_speed"][-1]),
-               total_myosin_change=float(s["total_myosin"][-1] / s["total_myosin"][0] - 1.0),
-               wall_time=_time.perf_counter() - wall, message=message,
-               series={k: s[k] for k in ("time", "max_bound_myosin", "max_free_myosin", "max_speed")})
+    out = dict(
+        shape=shape if method == "fem" else "square",
+        method=method,
+        resolution=(f"h=1/{round(1 / p['h'])}" if method == "fem" else f"{p['fd3b_grid']}²"),
+        d0=d0,
+        cap=p["cap"],
+        status=status,
+        t_final=float(s["time"][-1]),
+        bound_amplitude=float(s["max_bound_myosin"][-1]),
+        max_bound_ever=float(np.max(s["max_bound_myosin"])),
+        free_amplitude=float(s["max_free_myosin"][-1]),
+        max_speed_final=float(s["max_speed"][-1]),
+        total_myosin_change=float(s["total_myosin"][-1] / s["total_myosin"][0] - 1.0),
+        wall_time=_time.perf_counter() - wall,
+        message=message,
+        series={k: s[k] for k in ("time", "max_bound_myosin", "max_free_myosin", "max_speed")},
+    )
     out["frame"] = frame(run.model, run.final)
-    print(f"  fig3b {out['shape']} ({method}) d0 = {d0:g}: {status} at t = {out['t_final']:.4g}, "
-          f"peak {out['bound_amplitude']:.4g} [{out['wall_time']:.0f} s]", file=sys.stderr, flush=True)
+    print(
+        f"  fig3b {out['shape']} ({method}) d0 = {d0:g}: {status} at t = {out['t_final']:.4g}, "
+        f"peak {out['bound_amplitude']:.4g} [{out['wall_time']:.0f} s]",
+        file=sys.stderr,
+        flush=True,
+    )
     return out
 
 
@@ -228,9 +309,12 @@ def run(preset: str = "coarse") -> dict:
     p = PRESETS[preset]
     flow_fem, flow_fd = part_flow(p)
     my_fem, my_fd = part_myosin(p)
-    return {"paper": paper_numbers(__file__), "preset": preset,
-            "femfib-fem": {"flow": flow_fem, "myosin": my_fem},
-            "femfib-fd (square)": {"flow": flow_fd, "myosin": my_fd}}
+    return {
+        "paper": paper_numbers(__file__),
+        "preset": preset,
+        "femfib-fem": {"flow": flow_fem, "myosin": my_fem},
+        "femfib-fd (square)": {"flow": flow_fd, "myosin": my_fd},
+    }
 
 
 # ----------------------------------------------------------------------------- tables
@@ -254,8 +338,11 @@ def flow_table(results) -> list[dict]:
     for shape, label, method in keys:
         rs = {r["mu"]: r for r in main if (r["shape"], r["spot"], r["method"]) == (shape, label, method)}
         first = next(iter(rs.values()))
-        row = {"shape": shape + (" (FD)" if method == "fd" else ""), "spot": f"{label} ({first['x0']:.3g}, {first['y0']:.3g})",
-               "res": first["resolution"]}
+        row = {
+            "shape": shape + (" (FD)" if method == "fd" else ""),
+            "spot": f"{label} ({first['x0']:.3g}, {first['y0']:.3g})",
+            "res": first["resolution"],
+        }
         for mu in mus:
             row[f"speed μ={mu:g}"] = rs[mu]["max_speed"]
         if len(mus) > 1:
@@ -265,8 +352,13 @@ def flow_table(results) -> list[dict]:
         row["/square"] = mid["max_speed"] / sq[FRAME_MU] if sq else np.nan
         row["near/far"] = mid["near_far_ratio"]
         row["d_edge"] = mid["near_distance"]
-        fine = [r for r in _flows(results) if (r["shape"], r["spot"], r["method"]) == (shape, label, method)
-                and r["resolution"] not in (first["resolution"],) and r["method"] == "fem"]
+        fine = [
+            r
+            for r in _flows(results)
+            if (r["shape"], r["spot"], r["method"]) == (shape, label, method)
+            and r["resolution"] not in (first["resolution"],)
+            and r["method"] == "fem"
+        ]
         if fine:
             row[f"speed {fine[0]['resolution']}"] = fine[0]["max_speed"]
             row["Δ"] = fine[0]["max_speed"] / mid["max_speed"] - 1.0
@@ -336,9 +428,14 @@ def write(results: dict, out: Path):
     write_csv(out / "flow.csv", [{k: v for k, v in r.items() if k not in skip} for r in _flows(results)])
     cases = results["femfib-fem"]["myosin"] + results["femfib-fd (square)"]["myosin"]
     write_csv(out / "myosin.csv", [{k: v for k, v in c.items() if k not in skip} for c in cases])
-    write_csv(out / "myosin_series.csv", [dict(shape=c["shape"], method=c["method"], d0=c["d0"],
-                                               **{k: float(v[i]) for k, v in c["series"].items()})
-                                          for c in cases for i in range(len(c["series"]["time"]))])
+    write_csv(
+        out / "myosin_series.csv",
+        [
+            dict(shape=c["shape"], method=c["method"], d0=c["d0"], **{k: float(v[i]) for k, v in c["series"].items()})
+            for c in cases
+            for i in range(len(c["series"]["time"]))
+        ],
+    )
     write_csv(out / "flow_table.csv", _fmt_delta(flow_table(results)))
     write_csv(out / "myosin_table.csv", myosin_table(results))
 
@@ -346,11 +443,17 @@ def write(results: dict, out: Path):
     fr = [r for r in _flows(results) if "frame" in r]
     fig, axs = plt.subplots(1, len(fr), figsize=(4.2 * len(fr), 4.2), squeeze=False)
     for ax, r in zip(axs[0], fr):
-        _draw(ax, r["frame"], f"{r['shape']} ({r['method']}, {r['resolution']}), {r['spot']}\n"
-                              f"μ = {r['mu']:g}: max |u| {r['max_speed']:.3g}, near/far {r['near_far_ratio']:.2f}",
-              quiver_scale=r["max_speed"] / 0.07)  # each panel's fastest arrow: 7% of its width
+        _draw(
+            ax,
+            r["frame"],
+            f"{r['shape']} ({r['method']}, {r['resolution']}), {r['spot']}\n"
+            f"μ = {r['mu']:g}: max |u| {r['max_speed']:.3g}, near/far {r['near_far_ratio']:.2f}",
+            quiver_scale=r["max_speed"] / 0.07,
+        )  # each panel's fastest arrow: 7% of its width
         ax.plot([r["x0"]], [r["y0"]], "+", color="w", ms=8)
-    fig.suptitle("Fig 2 on cell shapes: bound-myosin spot (P1-DG) and instantaneous flow (arrows scaled per panel to its max speed)")
+    fig.suptitle(
+        "Fig 2 on cell shapes: bound-myosin spot (P1-DG) and instantaneous flow (arrows scaled per panel to its max speed)"
+    )
     fig.tight_layout()
     fig.savefig(out / "cell_shapes_flow.png", dpi=100)
     plt.close(fig)
@@ -361,16 +464,24 @@ def write(results: dict, out: Path):
     gs = fig.add_gridspec(len(D0S) + 1, ncol)
     for i, d0 in enumerate(D0S):
         for j, c in enumerate([c for c in cases if c["d0"] == d0]):
-            _draw(fig.add_subplot(gs[i, j]), c["frame"],
-                  f"{c['shape']} ({c['method']}, {c['resolution']}), d0 = {d0:g}\n"
-                  f"t = {c['t_final']:.3g} ({c['status']}): peak m {c['bound_amplitude']:.3g}")
+            _draw(
+                fig.add_subplot(gs[i, j]),
+                c["frame"],
+                f"{c['shape']} ({c['method']}, {c['resolution']}), d0 = {d0:g}\n"
+                f"t = {c['t_final']:.3g} ({c['status']}): peak m {c['bound_amplitude']:.3g}",
+            )
     ax = fig.add_subplot(gs[-1, : max(1, ncol - 1)])
     colors = {s: f"C{i}" for i, s in enumerate(ALL_SHAPES)}
     for c in cases:
         fd = c["method"] == "fd"
-        ax.semilogy(c["series"]["time"], c["series"]["max_bound_myosin"], ls="-" if c["d0"] == D0S[0] else "--",
-                    color="k" if fd else colors[c["shape"]], lw=2.0 if fd else 1.2,
-                    label=f"{c['shape']} {c['method']} {c['resolution']}, d0={c['d0']:g}")
+        ax.semilogy(
+            c["series"]["time"],
+            c["series"]["max_bound_myosin"],
+            ls="-" if c["d0"] == D0S[0] else "--",
+            color="k" if fd else colors[c["shape"]],
+            lw=2.0 if fd else 1.2,
+            label=f"{c['shape']} {c['method']} {c['resolution']}, d0={c['d0']:g}",
+        )
     ax.axhline(0.6, color="k", lw=0.8, ls=":", label="paper square, d0=0.00178: ≈ 0.6")
     ax.set_xlabel("t")
     ax.set_title("peak bound myosin")
@@ -382,10 +493,13 @@ def write(results: dict, out: Path):
 
 
 def summary(results: dict) -> str:
-    return ("Fig 2 on shapes (max speed; slope over μ; |∇u|; speed / square's; near/far = max |u| toward the nearest "
-            "edge over away from it; d_edge; mesh check):\n" + markdown(_fmt_delta(flow_table(results)))
-            + "\n\nFig 3b on shapes (bound-myosin peak at the end, max over the run, status):\n"
-            + markdown(myosin_table(results)))
+    return (
+        "Fig 2 on shapes (max speed; slope over μ; |∇u|; speed / square's; near/far = max |u| toward the nearest "
+        "edge over away from it; d_edge; mesh check):\n"
+        + markdown(_fmt_delta(flow_table(results)))
+        + "\n\nFig 3b on shapes (bound-myosin peak at the end, max over the run, status):\n"
+        + markdown(myosin_table(results))
+    )
 
 
 def main(argv=None):

@@ -59,20 +59,29 @@ class Preset:
 PRESETS = {
     "paper": Preset(),
     # 16 nodes (gap 0.05): grid 16 (kernel 5 gaps wide) against grid 48 (1.7 gaps) and FEM at its r_h
-    "coarse": Preset(n_points=16, t_cut=0.2, end=1.2, fd_grids=(16, 48), fem_rh_of_grids=(48,), fem_graded=(),
-                     removes=(0, 2)),
+    "coarse": Preset(
+        n_points=16, t_cut=0.2, end=1.2, fd_grids=(16, 48), fem_rh_of_grids=(48,), fem_graded=(), removes=(0, 2)
+    ),
 }
 
 
 def scene(p: Preset, solver: dict, remove: int = 0) -> dict:
     a, b, e = 0.125, 0.875, 0.1
-    fiber = {"name": "left", "points": [[e, a], [e, b]], "n_points": p.n_points,
-             "adhesion": {"k": 100.0, "nodes": "ends"}, **FIBER}
-    return {"name": "cut-resolution", "network": NETWORK, "fiber": [fiber],
-            "event": [{"time": p.t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1,
-                                                    "remove": remove}}],
-            "time": {"dt": 1e-3, "end": p.end, "save_every": 0.05, "adaptive": {"tol": p.tol}},
-            "solver": {**solver, "coupling": "implicit", "stiff_forces": "implicit"}}
+    fiber = {
+        "name": "left",
+        "points": [[e, a], [e, b]],
+        "n_points": p.n_points,
+        "adhesion": {"k": 100.0, "nodes": "ends"},
+        **FIBER,
+    }
+    return {
+        "name": "cut-resolution",
+        "network": NETWORK,
+        "fiber": [fiber],
+        "event": [{"time": p.t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1, "remove": remove}}],
+        "time": {"dt": 1e-3, "end": p.end, "save_every": 0.05, "adaptive": {"tol": p.tol}},
+        "solver": {**solver, "coupling": "implicit", "stiff_forces": "implicit"},
+    }
 
 
 def configurations(p: Preset, graded: bool = True) -> list[tuple[str, dict, float, float]]:
@@ -83,8 +92,14 @@ def configurations(p: Preset, graded: bool = True) -> list[tuple[str, dict, floa
         h = RH_RATIO["fd"] / g / RH_RATIO["fem2"]
         out.append((f"FEM P2, r_h of {g}²", {"method": "fem", "mesh_size": h}, RH_RATIO["fem2"] * h, h))
     for h, hf in p.fem_graded if graded else ():
-        out.append((f"FEM P2, {hf:g} near the fiber", {"method": "fem", "mesh_size": h, "fiber_mesh_size": hf},
-                    RH_RATIO["fem2"] * hf, hf))
+        out.append(
+            (
+                f"FEM P2, {hf:g} near the fiber",
+                {"method": "fem", "mesh_size": h, "fiber_mesh_size": hf},
+                RH_RATIO["fem2"] * hf,
+                hf,
+            )
+        )
     return out
 
 
@@ -103,8 +118,17 @@ def run(preset: str = "coarse") -> dict:
         L = np.asarray(r.series["length:left.0"], float)
         ok = np.isfinite(L)
         L0 = float(L[ok][0])
-        row = {"run": label, "remove": remove, "gap": gap, "status": r.status, "r_h": r_h, "kernel_width": width,
-               "kernel_over_gap": width / gap, "length_at_cut": L0, "seconds": wall}
+        row = {
+            "run": label,
+            "remove": remove,
+            "gap": gap,
+            "status": r.status,
+            "r_h": r_h,
+            "kernel_width": width,
+            "kernel_over_gap": width / gap,
+            "length_at_cut": L0,
+            "seconds": wall,
+        }
         for x in p.times():
             row[f"retraction_t{x:g}"] = L0 - float(np.interp(x, t[ok], L[ok]))
         rows.append(row)
@@ -115,12 +139,19 @@ def run(preset: str = "coarse") -> dict:
 def summary(res) -> str:
     p = res["preset"]
     times = p.times()
-    lines = [f"one segment Δq = {p.gap:.4f}",
-             "| run | nodes removed | gap | r_h | kernel / gap | " + " | ".join(f"retraction at t = {x:g}" for x in times) + " |",
-             "|---|---|---|---|---|" + "---|" * len(times)]
+    lines = [
+        f"one segment Δq = {p.gap:.4f}",
+        "| run | nodes removed | gap | r_h | kernel / gap | "
+        + " | ".join(f"retraction at t = {x:g}" for x in times)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(times),
+    ]
     for r in res["rows"]:
-        lines.append(f"| {r['run']} | {r['remove']} | {r['gap']:.4f} | {r['r_h']:.4f} | {r['kernel_over_gap']:.2f} | "
-                     + " | ".join(f"{r[f'retraction_t{x:g}']:.5f}" for x in times) + " |")
+        lines.append(
+            f"| {r['run']} | {r['remove']} | {r['gap']:.4f} | {r['r_h']:.4f} | {r['kernel_over_gap']:.2f} | "
+            + " | ".join(f"{r[f'retraction_t{x:g}']:.5f}" for x in times)
+            + " |"
+        )
     return "\n".join(lines)
 
 
@@ -134,7 +165,7 @@ def write(res, out):
     p = res["preset"]
     fig, axes = plt.subplots(1, len(p.removes), figsize=(6.5 * len(p.removes), 4), squeeze=False)
     for ax, remove in zip(axes[0], p.removes):
-        for i, ((k, label), (t, L)) in enumerate((kv for kv in res["curves"].items() if kv[0][0] == remove)):
+        for i, ((_, label), (t, L)) in enumerate(kv for kv in res["curves"].items() if kv[0][0] == remove):
             ax.plot(t, L, "--" if label.startswith("FEM") else "-", color=f"C{i}", label=label)
         ax.set_xlabel("t")
         ax.set_ylabel("cut piece's length")

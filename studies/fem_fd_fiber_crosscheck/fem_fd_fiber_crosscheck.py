@@ -52,9 +52,15 @@ class Preset:
     grid: int = 100
     mesh_size: float = 0.05
     # (label, order, fiber_mesh_size); "matched" sizes come from RH_RATIO
-    fem_runs: tuple = (("P2 unmatched h=0.01", 2, 0.01), ("P2 unmatched h=0.02", 2, 0.02),
-                       ("P2 unmatched h=0.03", 2, 0.03), ("P2 uniform 0.05", 2, 0.05),
-                       ("P2 matched", 2, None), ("P1 matched", 1, None), ("P1 unmatched h=0.01", 1, 0.01))
+    fem_runs: tuple = (
+        ("P2 unmatched h=0.01", 2, 0.01),
+        ("P2 unmatched h=0.02", 2, 0.02),
+        ("P2 unmatched h=0.03", 2, 0.03),
+        ("P2 uniform 0.05", 2, 0.05),
+        ("P2 matched", 2, None),
+        ("P1 matched", 1, None),
+        ("P1 unmatched h=0.01", 1, 0.01),
+    )
     rho_fem: tuple = ((2, 0.01), (2, 0.02), (2, 0.03), (2, 0.05), (2, None), (1, None))
     end: float = 2.0
     dt: float = 1e-3
@@ -63,8 +69,13 @@ class Preset:
 
 
 PRESETS = {
-    "coarse": Preset(grid=100, fem_runs=(("P2 unmatched h=0.01", 2, 0.01), ("P2 matched", 2, None)),
-                     rho_fem=((2, 0.01), (2, None)), end=0.6, dt=2e-3),
+    "coarse": Preset(
+        grid=100,
+        fem_runs=(("P2 unmatched h=0.01", 2, 0.01), ("P2 matched", 2, None)),
+        rho_fem=((2, 0.01), (2, None)),
+        end=0.6,
+        dt=2e-3,
+    ),
     "paper": Preset(),
 }
 
@@ -80,12 +91,27 @@ def scene(method: str, preset: Preset, order: int = 2, fiber_mesh_size=None, cou
     else:
         fm = matched_size(order) if fiber_mesh_size is None else fiber_mesh_size
         solver.update(order=order, mesh_size=max(preset.mesh_size, fm), fiber_mesh_size=fm)
-    return femfib.load_scene(dict(
-        name="fig5-crosscheck", domain=dict(shape="rectangle", size=[1.0, 1.0]),
-        network=dict(mu=0.6, lam=0.4, zeta=1.0),
-        fiber=[dict(name="f", points=[[0.125, 0.1], [0.875, 0.1]], n_points=60, rest_length=0.75, KE=2.0,
-                    xi=xi, Fs=Fs, v0=v0)],
-        time=dict(dt=preset.dt, end=preset.end, save_every=0.01), solver=solver))
+    return femfib.load_scene(
+        dict(
+            name="fig5-crosscheck",
+            domain=dict(shape="rectangle", size=[1.0, 1.0]),
+            network=dict(mu=0.6, lam=0.4, zeta=1.0),
+            fiber=[
+                dict(
+                    name="f",
+                    points=[[0.125, 0.1], [0.875, 0.1]],
+                    n_points=60,
+                    rest_length=0.75,
+                    KE=2.0,
+                    xi=xi,
+                    Fs=Fs,
+                    v0=v0,
+                )
+            ],
+            time=dict(dt=preset.dt, end=preset.end, save_every=0.01),
+            solver=solver,
+        )
+    )
 
 
 def spacing_and_rh(model, sc, order=None):
@@ -98,7 +124,7 @@ def spacing_and_rh(model, sc, order=None):
 
 def tau_runs(preset: Preset):
     rows = []
-    runs = [("FD grid %d" % preset.grid, "fd", 2, None)] + [(lab, "fem", o, s) for lab, o, s in preset.fem_runs]
+    runs = [(f"FD grid {preset.grid}", "fd", 2, None)] + [(lab, "fem", o, s) for lab, o, s in preset.fem_runs]
     for label, method, order, size in runs:
         sc = scene(method, preset, order, size)
         model = build_model(sc)
@@ -108,12 +134,25 @@ def tau_runs(preset: Preset):
         secs = time.perf_counter() - t0
         t, L = run.series["time"], run.series["length:f"]
         tau, Linf, L0 = exponential_fit(t, L)
-        rows.append(dict(run=label, method=method, order=order if method == "fem" else "",
-                         fiber_mesh_size=sc.solver.fiber_mesh_size if method == "fem" else "",
-                         mesh_size=sc.solver.mesh_size if method == "fem" else "",
-                         h_near_fiber=h, r_h=rh, n_dofs=model.network.n_dofs, tau_L=tau, L_inf=Linf,
-                         L_end=float(L[-1]), max_iterations=int(np.max(run.series["iterations"])), seconds=secs,
-                         _t=t, _L=L))
+        rows.append(
+            dict(
+                run=label,
+                method=method,
+                order=order if method == "fem" else "",
+                fiber_mesh_size=sc.solver.fiber_mesh_size if method == "fem" else "",
+                mesh_size=sc.solver.mesh_size if method == "fem" else "",
+                h_near_fiber=h,
+                r_h=rh,
+                n_dofs=model.network.n_dofs,
+                tau_L=tau,
+                L_inf=Linf,
+                L_end=float(L[-1]),
+                max_iterations=int(np.max(run.series["iterations"])),
+                seconds=secs,
+                _t=t,
+                _L=L,
+            )
+        )
     tau_fd = rows[0]["tau_L"]
     for r in rows:
         r["tau_rel_to_fd"] = r["tau_L"] / tau_fd - 1
@@ -133,13 +172,27 @@ def rho_table(preset: Preset):
         C1 = fib.dashpot(st).toarray() / base
         rho1 = float(np.max(np.abs(np.linalg.eigvals(M @ C1))))
         h, rh = spacing_and_rh(model, sc, order)
-        label = f"FD grid {preset.grid}" if method == "fd" else (
-            f"P{order} fiber_mesh_size {sc.solver.fiber_mesh_size:.4g}" + (" (matched)" if size is None else ""))
+        label = (
+            f"FD grid {preset.grid}"
+            if method == "fd"
+            else (f"P{order} fiber_mesh_size {sc.solver.fiber_mesh_size:.4g}" + (" (matched)" if size is None else ""))
+        )
         for fsv in preset.fs_over_v0:
             for xi in preset.xis:
                 c = xi + fsv
-                rows.append(dict(case=label, h_near_fiber=h, r_h=rh, xi=xi, Fs_over_v0=fsv, c=c, rho1=rho1,
-                                 rho=c * rho1, fpi_converges=bool(c * rho1 < 1)))
+                rows.append(
+                    dict(
+                        case=label,
+                        h_near_fiber=h,
+                        r_h=rh,
+                        xi=xi,
+                        Fs_over_v0=fsv,
+                        c=c,
+                        rho1=rho1,
+                        rho=c * rho1,
+                        fpi_converges=bool(c * rho1 < 1),
+                    )
+                )
     return rows
 
 
@@ -165,8 +218,12 @@ def plot(res, out):
     for k, case in enumerate(cases):
         for fsv, ls in zip(sorted({r["Fs_over_v0"] for r in res["rho"]}, reverse=True), ("-", "--")):
             sel = [r for r in res["rho"] if r["case"] == case and r["Fs_over_v0"] == fsv]
-            ax[1].plot([r["xi"] for r in sel], [r["rho"] for r in sel], f"C{k}o" + ls,
-                       label=f"{case}, F_s/v0 = 1/{round(1 / fsv)}" if ls == "-" else None)
+            ax[1].plot(
+                [r["xi"] for r in sel],
+                [r["rho"] for r in sel],
+                f"C{k}o" + ls,
+                label=f"{case}, F_s/v0 = 1/{round(1 / fsv)}" if ls == "-" else None,
+            )
     ax[1].axhline(1.0, color="k", lw=0.8)
     ax[1].set_yscale("log")
     ax[1].set_xlabel("ξ (solid F_s/v0 = 1/30, dashed 1/120)")

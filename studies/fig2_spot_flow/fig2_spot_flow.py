@@ -44,8 +44,15 @@ def spot_flow(center, mu: float, lam: float, grid: int, keep_field: bool = False
     w = net.solve(net.myosin_load(m))
     xs = g.u_faces()[0]  # profile at the x-faces, boundaries included
     profile = net.sample(w, np.column_stack([xs, np.full_like(xs, center[1])]))[:, 0]
-    out = dict(mu=mu, lam=lam, max_speed=net.max_speed(w), max_gradient=net.gradient_max(w),
-               max_compression=float(-net.divergence(w).min()), profile_x=xs, profile_u=profile)
+    out = dict(
+        mu=mu,
+        lam=lam,
+        max_speed=net.max_speed(w),
+        max_gradient=net.gradient_max(w),
+        max_compression=float(-net.divergence(w).min()),
+        profile_x=xs,
+        profile_u=profile,
+    )
     if keep_field:
         out.update(cell_x=x, cell_y=y, velocity=net.velocity_at_cells(w))
     return out
@@ -118,8 +125,10 @@ def plot_mu_sweep(res: dict, paper: dict, title: str, path, profile_label: str):
 
     fig, axs = plt.subplots(1, 4, figsize=(17, 4.2))
     mu = res["mu"]
-    for ax, key, exp_key, label in ((axs[0], "max_speed", "speed_exponent", "max flow speed"),
-                                    (axs[1], "max_gradient", "gradient_exponent", "max flow gradient |∇u|")):
+    for ax, key, exp_key, label in (
+        (axs[0], "max_speed", "speed_exponent", "max flow speed"),
+        (axs[1], "max_gradient", "gradient_exponent", "max flow gradient |∇u|"),
+    ):
         ax.loglog(mu, res[key], "o-", label="femfib-fd")
         ref = res[key][0] * (mu / mu[0]) ** paper[exp_key]
         ax.loglog(mu, ref, "k--", lw=1, label=f"paper slope {paper[exp_key]:+.2f}")
@@ -134,15 +143,25 @@ def plot_mu_sweep(res: dict, paper: dict, title: str, path, profile_label: str):
     axs[2].set_xlabel("x")
     axs[2].set_ylabel(profile_label)
     xs = res["stagnation_x"]
-    axs[2].set_title(f"u ≷ 0 on either side of x0 = {res['center'][0]:g}: {res['centripetal']}\n"
-                     f"flow converges at x = {np.nanmin(xs):.4f}–{np.nanmax(xs):.4f}", fontsize=9)
+    axs[2].set_title(
+        f"u ≷ 0 on either side of x0 = {res['center'][0]:g}: {res['centripetal']}\n"
+        f"flow converges at x = {np.nanmin(xs):.4f}–{np.nanmax(xs):.4f}",
+        fontsize=9,
+    )
     axs[2].legend(fontsize=6)
     q = res.get("quiver")
     if q is not None:
         stride = max(1, q["x"].shape[0] // 16)
         s = (slice(stride // 2, None, stride), slice(stride // 2, None, stride))
-        axs[3].quiver(q["x"][s], q["y"][s], q["velocity"][..., 0][s], q["velocity"][..., 1][s],
-                      angles="xy", scale_units="xy", scale=1 / 0.07)  # speed 1 ↦ arrow 0.07, as in the paper
+        axs[3].quiver(
+            q["x"][s],
+            q["y"][s],
+            q["velocity"][..., 0][s],
+            q["velocity"][..., 1][s],
+            angles="xy",
+            scale_units="xy",
+            scale=1 / 0.07,
+        )  # speed 1 ↦ arrow 0.07, as in the paper
         axs[3].set_aspect("equal")
         axs[3].set_xlim(0, 1)
         axs[3].set_ylim(0, 1)
@@ -162,9 +181,11 @@ def write(results: dict, out):
 
 def summary(results: dict) -> str:
     res, paper = results["femfib-fd"], results["paper"]
-    return (f"Fig 2 ({res['grid']}²): speed exponent {res['speed_exponent']:+.3f} (paper ≈ {paper['speed_exponent']:+.2f}), "
-            f"gradient exponent {res['gradient_exponent']:+.3f} (paper ≈ {paper['gradient_exponent']:+.2f}), "
-            f"centripetal along y = 0.5: {res['centripetal']}")
+    return (
+        f"Fig 2 ({res['grid']}²): speed exponent {res['speed_exponent']:+.3f} (paper ≈ {paper['speed_exponent']:+.2f}), "
+        f"gradient exponent {res['gradient_exponent']:+.3f} (paper ≈ {paper['gradient_exponent']:+.2f}), "
+        f"centripetal along y = 0.5: {res['centripetal']}"
+    )
 
 
 def main(argv=None):

@@ -38,8 +38,11 @@ HERE = Path(__file__).resolve().parent
 ROWS = {"top": HERE / "top.sweep.toml", "bottom": HERE / "bottom.sweep.toml"}
 MEASURES = ("m_peak", "b_peak", "m_halfwidth", "b_halfwidth")
 PRESETS = {
-    "coarse": {"grid": 16, "end": 1.0, "values": {"top": ([0.001, 0.01], [0.1, 1.0]),
-                                                  "bottom": ([0.001, 0.01], [[0.06, 0.04], [0.6, 0.4]])}},
+    "coarse": {
+        "grid": 16,
+        "end": 1.0,
+        "values": {"top": ([0.001, 0.01], [0.1, 1.0]), "bottom": ([0.001, 0.01], [[0.06, 0.04], [0.6, 0.4]])},
+    },
     # the sweep files' points on 64²; the bottom row capped at t = 2 (at t = 12 a point took 6–13
     # minutes on this machine under a load average of 12: 25 points did not fit the time there was)
     "paper": {"grid": 64, "end": {"top": 12.0, "bottom": 2.0}, "values": None},
@@ -66,8 +69,12 @@ def run(preset: str = "coarse", workers: int = 2, scheduler: str | None = None, 
         sw = sweep_for(row, preset)
         t0 = _time.perf_counter()
         rows = run_sweep(sw, out / "runs" / row, workers=workers, scheduler=scheduler, progress=False)
-        res["femfib-fd"][row] = {"rows": rows, "keys": sw.keys, "wall_time": _time.perf_counter() - t0,
-                                 "cpu_time": float(np.nansum([r.get("wall_time", math.nan) for r in rows]))}
+        res["femfib-fd"][row] = {
+            "rows": rows,
+            "keys": sw.keys,
+            "wall_time": _time.perf_counter() - t0,
+            "cpu_time": float(np.nansum([r.get("wall_time", math.nan) for r in rows])),
+        }
         shutil.copyfile(out / "runs" / row / "summary.csv", out / f"{row}_summary.csv")
     return res
 
@@ -101,7 +108,9 @@ def draw(res: dict, path: Path) -> Path:
             ax = axes[r, c]
             xs, ys, Z, S = _grid(rows, "myosin.d0", ykey, measure)
             finite = Z[np.isfinite(Z) & (Z > 0)]
-            norm = LogNorm(vmin=finite.min(), vmax=finite.max()) if len(finite) and finite.max() > finite.min() else None
+            norm = (
+                LogNorm(vmin=finite.min(), vmax=finite.max()) if len(finite) and finite.max() > finite.min() else None
+            )
             im = ax.imshow(Z, origin="lower", cmap="viridis", norm=norm, aspect="auto")
             fig.colorbar(im, ax=ax, shrink=0.85)
             for i in range(len(ys)):
@@ -112,15 +121,21 @@ def draw(res: dict, path: Path) -> Path:
             ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys], fontsize=7)
             ax.set_xlabel("d0")
             ax.set_ylabel(ylabel)
-            name = {"m_peak": "bound m: peak", "b_peak": "free b: peak", "m_halfwidth": "bound m: half-width",
-                    "b_halfwidth": "free b: half-width"}[measure]
+            name = {
+                "m_peak": "bound m: peak",
+                "b_peak": "free b: peak",
+                "m_halfwidth": "bound m: half-width",
+                "b_halfwidth": "free b: half-width",
+            }[measure]
             ax.set_title(f"{'top' if r == 0 else 'bottom'}: {name}", fontsize=9)
     p = res.get("preset", {})
     grid, end = p.get("grid"), p.get("end")
     caps = ", ".join(f"{k} t = {v:g}" for k, v in end.items()) if isinstance(end, dict) else f"t = {end:g}"
-    fig.suptitle(f"Fig 3a (femfib FD {grid}², grid cell h = {1 / grid:.4g}, time cap {caps}): peak and FWHM of m and b "
-                 "at steady state; * = not steady by the cap (values at the cap). Initial peak 1, FWHM 0.1665",
-                 fontsize=10)
+    fig.suptitle(
+        f"Fig 3a (femfib FD {grid}², grid cell h = {1 / grid:.4g}, time cap {caps}): peak and FWHM of m and b "
+        "at steady state; * = not steady by the cap (values at the cap). Initial peak 1, FWHM 0.1665",
+        fontsize=10,
+    )
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -134,13 +149,17 @@ def summary(res: dict) -> str:
     for row, data in res["femfib-fd"].items():
         rows = data["rows"]
         n_steady = sum(r["status"] == "steady" for r in rows)
-        lines.append(f"{row}: {len(rows)} points, {n_steady} steady, wall {data['wall_time']:.0f} s, "
-                     f"CPU (sum over points) {data['cpu_time']:.0f} s")
+        lines.append(
+            f"{row}: {len(rows)} points, {n_steady} steady, wall {data['wall_time']:.0f} s, "
+            f"CPU (sum over points) {data['cpu_time']:.0f} s"
+        )
         for r in rows:
             vals = ", ".join(f"{k}={r[k]}" for k in data["keys"] if k not in ("myosin.beta", "network.lam"))
-            lines.append(f"  {vals}: {r['status']:9s} t={r.get('t_final', math.nan):<6.4g} m {r.get('m_peak', math.nan):.3g} "
-                         f"(FWHM {r.get('m_halfwidth', math.nan):.3g}), b {r.get('b_peak', math.nan):.3g} "
-                         f"(FWHM {r.get('b_halfwidth', math.nan):.3g})")
+            lines.append(
+                f"  {vals}: {r['status']:9s} t={r.get('t_final', math.nan):<6.4g} m {r.get('m_peak', math.nan):.3g} "
+                f"(FWHM {r.get('m_halfwidth', math.nan):.3g}), b {r.get('b_peak', math.nan):.3g} "
+                f"(FWHM {r.get('b_halfwidth', math.nan):.3g})"
+            )
     return "\n".join(lines)
 
 
@@ -152,8 +171,12 @@ def from_summaries(out: Path, preset: str) -> dict:
     for row in ROWS:
         rows = read_summary(Path(out) / f"{row}_summary.csv")
         keys = sweep_for(row, preset).keys
-        res["femfib-fd"][row] = {"rows": rows, "keys": keys, "wall_time": float("nan"),
-                                 "cpu_time": float(np.nansum([r["wall_time"] for r in rows]))}
+        res["femfib-fd"][row] = {
+            "rows": rows,
+            "keys": keys,
+            "wall_time": float("nan"),
+            "cpu_time": float(np.nansum([r["wall_time"] for r in rows])),
+        }
     return res
 
 

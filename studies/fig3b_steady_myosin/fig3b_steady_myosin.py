@@ -62,9 +62,13 @@ def peak_measures(x: np.ndarray, field: np.ndarray) -> tuple[float, float]:
 def case_scene(d0: float, grid: int, dt: float, end: float, free: str):
     base = load_scene(SCENE)
     myosin = dataclasses.replace(base.myosin, d0=d0, free=base.myosin.free if free == "spot" else ())
-    return dataclasses.replace(base, name=f"{base.name}-d0={d0:g}-{grid}-{free}", myosin=myosin,
-                               time=dataclasses.replace(base.time, dt=dt, end=end),
-                               solver=dataclasses.replace(base.solver, grid=grid))
+    return dataclasses.replace(
+        base,
+        name=f"{base.name}-d0={d0:g}-{grid}-{free}",
+        myosin=myosin,
+        time=dataclasses.replace(base.time, dt=dt, end=end),
+        solver=dataclasses.replace(base.solver, grid=grid),
+    )
 
 
 def run_case(label: str, d0: float, grid: int, dt: float, end: float, free: str) -> dict:
@@ -79,15 +83,26 @@ def run_case(label: str, d0: float, grid: int, dt: float, end: float, free: str)
     def sample(s):
         am, wm = peak_measures(x, s.m)
         ab, wb = peak_measures(x, s.b)
-        series.append(dict(time=s.t, max_bound=am, fwhm_bound=wm, max_free=ab, fwhm_free=wb,
-                           max_speed=model.network.max_speed(s.u), total=model.transport.total(s.m, s.b)))
+        series.append(
+            dict(
+                time=s.t,
+                max_bound=am,
+                fwhm_bound=wm,
+                max_free=ab,
+                fwhm_free=wb,
+                max_speed=model.network.max_speed(s.u),
+                total=model.transport.total(s.m, s.b),
+            )
+        )
 
     try:
         for s in steps(scene, model):
             if s.step % stride == 0 or s.steady:
                 sample(s)
                 if s.step % (100 * stride) == 0:
-                    print(f"  {label}: t = {s.t:.4g}, max m = {series[-1]['max_bound']:.4g}", file=sys.stderr, flush=True)
+                    print(
+                        f"  {label}: t = {s.t:.4g}, max m = {series[-1]['max_bound']:.4g}", file=sys.stderr, flush=True
+                    )
             last = s
             if s.steady:
                 status = "steady"
@@ -97,12 +112,27 @@ def run_case(label: str, d0: float, grid: int, dt: float, end: float, free: str)
         if last is not None and (not series or series[-1]["time"] != last.t):
             sample(last)
     final = series[-1]
-    return dict(label=label, d0=d0, grid=grid, dt=dt, cap=end, free0=free, status=status, message=message,
-                t_final=final["time"], bound_amplitude=final["max_bound"], bound_half_width=final["fwhm_bound"],
-                free_amplitude=final["max_free"], free_half_width=final["fwhm_free"],
-                max_bound_ever=max(r["max_bound"] for r in series), wall_time=_time.perf_counter() - wall,
-                series={k: np.array([r[k] for r in series]) for k in series[0]},
-                x=x, m=None if last is None else last.m, b=None if last is None else last.b)
+    return dict(
+        label=label,
+        d0=d0,
+        grid=grid,
+        dt=dt,
+        cap=end,
+        free0=free,
+        status=status,
+        message=message,
+        t_final=final["time"],
+        bound_amplitude=final["max_bound"],
+        bound_half_width=final["fwhm_bound"],
+        free_amplitude=final["max_free"],
+        free_half_width=final["fwhm_free"],
+        max_bound_ever=max(r["max_bound"] for r in series),
+        wall_time=_time.perf_counter() - wall,
+        series={k: np.array([r[k] for r in series]) for k in series[0]},
+        x=x,
+        m=None if last is None else last.m,
+        b=None if last is None else last.b,
+    )
 
 
 def run(preset: str = "coarse") -> dict:
@@ -111,8 +141,23 @@ def run(preset: str = "coarse") -> dict:
 
 # ----------------------------------------------------------------------------- output
 
-SUMMARY_KEYS = ("label", "d0", "grid", "dt", "cap", "free0", "status", "t_final", "bound_amplitude",
-                "bound_half_width", "free_amplitude", "free_half_width", "max_bound_ever", "wall_time", "message")
+SUMMARY_KEYS = (
+    "label",
+    "d0",
+    "grid",
+    "dt",
+    "cap",
+    "free0",
+    "status",
+    "t_final",
+    "bound_amplitude",
+    "bound_half_width",
+    "free_amplitude",
+    "free_half_width",
+    "max_bound_ever",
+    "wall_time",
+    "message",
+)
 
 
 def write(results: dict, out):
@@ -123,8 +168,14 @@ def write(results: dict, out):
 
     cases = results["femfib-fd"]
     write_csv(out / "summary.csv", [{k: c[k] for k in SUMMARY_KEYS} for c in cases])
-    write_csv(out / "series.csv", [dict(label=c["label"], **{k: float(v[i]) for k, v in c["series"].items()})
-                                   for c in cases for i in range(len(c["series"]["time"]))])
+    write_csv(
+        out / "series.csv",
+        [
+            dict(label=c["label"], **{k: float(v[i]) for k, v in c["series"].items()})
+            for c in cases
+            for i in range(len(c["series"]["time"]))
+        ],
+    )
     np.savez_compressed(out / "final_myosin.npz", **{f"{c['label']}:{f}": c[f] for c in cases for f in ("m", "b")})
 
     fig, axs = plt.subplots(1, 3, figsize=(15, 4))
@@ -164,11 +215,13 @@ def write(results: dict, out):
 def summary(results: dict) -> str:
     lines = []
     for c in results["femfib-fd"]:
-        lines.append(f"Fig 3b {c['label']} ({c['grid']}², dt {c['dt']:g}, b0 {c['free0']}): {c['status']} at t = {c['t_final']:.4g}; "
-                     f"m amplitude {c['bound_amplitude']:.4g}, FWHM {c['bound_half_width']:.4g}; "
-                     f"b amplitude {c['free_amplitude']:.4g}, FWHM {c['free_half_width']:.4g}; "
-                     f"max m over the run {c['max_bound_ever']:.4g} [{c['wall_time']:.0f} s]"
-                     + (f"\n    {c['message']}" if c["message"] else ""))
+        lines.append(
+            f"Fig 3b {c['label']} ({c['grid']}², dt {c['dt']:g}, b0 {c['free0']}): {c['status']} at t = {c['t_final']:.4g}; "
+            f"m amplitude {c['bound_amplitude']:.4g}, FWHM {c['bound_half_width']:.4g}; "
+            f"b amplitude {c['free_amplitude']:.4g}, FWHM {c['free_half_width']:.4g}; "
+            f"max m over the run {c['max_bound_ever']:.4g} [{c['wall_time']:.0f} s]"
+            + (f"\n    {c['message']}" if c["message"] else "")
+        )
     return "\n".join(lines)
 
 

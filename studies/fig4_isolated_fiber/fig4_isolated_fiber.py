@@ -42,35 +42,45 @@ from studies.common import cli, output_dir, paper_numbers, public, write_csv
 class Preset:
     # (a, b) contracting fiber
     n_points: int = 60
-    dt: float | None = 1e-4          # None: dt = τ_theory / steps_per_tau
+    dt: float | None = 1e-4  # None: dt = τ_theory / steps_per_tau
     steps_per_tau: int = 150
-    end: float | None = 1.0          # None: end = tau_windows × τ_theory
+    end: float | None = 1.0  # None: end = tau_windows × τ_theory
     tau_windows: float = 5.0
-    drag_per_length: float = 0.01    # ν of (a, b): small enough for 2 % over the 4b sweep
+    drag_per_length: float = 0.01  # ν of (a, b): small enough for 2 % over the 4b sweep
     drag_scan: tuple = (1.0, 0.1, 0.01)  # effect of ν on τ_L at Fig 4a parameters
     KE_sweep: tuple = (1.0, 2.0, 4.0, 6.0, 8.0, 10.0)
     xi_sweep: tuple = (0.05, 0.1, 0.2, 0.3, 0.5, 1.0)
-    xi_fixed: float = 0.3            # ξ of the K_E sweep
-    KE_fixed: float = 4.0            # K_E of the ξ sweep
+    xi_fixed: float = 0.3  # ξ of the K_E sweep
+    KE_fixed: float = 4.0  # K_E of the ξ sweep
     # (c, d) bending fiber
     bend_points: int = 60
     bend_KB: float = 0.02
     bend_drag: float = 3.0
     KB_sweep: tuple = (0.005, 0.01, 0.02, 0.04, 0.08)
     nu_sweep: tuple = (1.0, 2.0, 3.0, 5.0, 10.0)
-    bend_windows: float = 4.0        # T = bend_windows × ν L⁴/(K_B β⁴), β L = 4.730
+    bend_windows: float = 4.0  # T = bend_windows × ν L⁴/(K_B β⁴), β L = 4.730
     dt_safety: float = 0.8
 
 
 PRESETS = {
-    "coarse": Preset(n_points=12, dt=None, end=None, steps_per_tau=100, tau_windows=6.0,
-                     drag_scan=(), KE_sweep=(1.0, 4.0, 10.0), xi_sweep=(0.05, 0.3, 1.0),
-                     bend_points=12, KB_sweep=(0.01, 0.02, 0.04), nu_sweep=(1.5, 3.0),
-                     bend_windows=2.5),
+    "coarse": Preset(
+        n_points=12,
+        dt=None,
+        end=None,
+        steps_per_tau=100,
+        tau_windows=6.0,
+        drag_scan=(),
+        KE_sweep=(1.0, 4.0, 10.0),
+        xi_sweep=(0.05, 0.3, 1.0),
+        bend_points=12,
+        KB_sweep=(0.01, 0.02, 0.04),
+        nu_sweep=(1.5, 3.0),
+        bend_windows=2.5,
+    ),
     "paper": Preset(),
 }
 
-L0 = 0.5                 # (a, b) initial = rest length
+L0 = 0.5  # (a, b) initial = rest length
 V0 = 15.0
 FIG4A = dict(KE=4.0, xi=0.3, Fs=1.0)
 FS_4B = 0.5
@@ -101,9 +111,18 @@ def contracting_scene(KE, xi, Fs, n_points, drag_per_length, dt, end, save_every
     dq = L0 / (n_points - 1)
     return {
         "name": "fig4-contracting",
-        "fiber": [{"name": "fiber", "points": [[0.5 - L0 / 2, 0.5], [0.5 + L0 / 2, 0.5]],
-                   "n_points": n_points, "KE": KE, "xi": xi, "Fs": Fs, "v0": v0,
-                   "drag": drag_per_length * dq}],
+        "fiber": [
+            {
+                "name": "fiber",
+                "points": [[0.5 - L0 / 2, 0.5], [0.5 + L0 / 2, 0.5]],
+                "n_points": n_points,
+                "KE": KE,
+                "xi": xi,
+                "Fs": Fs,
+                "v0": v0,
+                "drag": drag_per_length * dq,
+            }
+        ],
         "time": {"dt": dt, "end": end, "save_every": save_every if save_every else dt},
     }
 
@@ -124,8 +143,16 @@ def bending_scene(KB, nu, n_points, dt, end, KE=BEND_KE, save_every=None):
     dq = BEND_LENGTH / (n_points - 1)
     return {
         "name": "fig4-bending",
-        "fiber": [{"name": "fiber", "points": bent_shape().tolist(), "n_points": n_points,
-                   "KE": KE, "KB": KB, "drag": nu * dq}],
+        "fiber": [
+            {
+                "name": "fiber",
+                "points": bent_shape().tolist(),
+                "n_points": n_points,
+                "KE": KE,
+                "KB": KB,
+                "drag": nu * dq,
+            }
+        ],
         "time": {"dt": dt, "end": end, "save_every": save_every if save_every else dt},
     }
 
@@ -162,8 +189,7 @@ def pure_exponential_fit(t, y):
     """Fit y = b exp(−t/τ) (the authors' fittype 'b*exp(-c*x)'); returns (τ, b)."""
     t, y = np.asarray(t, float), np.asarray(y, float)
     s = np.polyfit(t, np.log(y), 1)  # log-linear start
-    popt, _ = curve_fit(lambda t, b, tau: b * np.exp(-t / tau), t, y,
-                        p0=(math.exp(s[1]), -1.0 / s[0]), maxfev=20000)
+    popt, _ = curve_fit(lambda t, b, tau: b * np.exp(-t / tau), t, y, p0=(math.exp(s[1]), -1.0 / s[0]), maxfev=20000)
     return float(popt[1]), float(popt[0])
 
 
@@ -191,10 +217,23 @@ def contract(KE, xi, Fs, preset: Preset, drag_per_length=None, profile_time=None
     run = femfib.simulate(contracting_scene(KE, xi, Fs, preset.n_points, nu, dt, end), progress=False)
     t, L = run.series["time"], run.series["length:fiber"]
     tau, L_inf, _ = exponential_fit(t, L)
-    out = {"KE": KE, "xi": xi, "Fs": Fs, "v0": V0, "drag_per_length": nu, "n_points": preset.n_points,
-           "dt": dt, "end": end, "tau_L": tau, "tau_L_theory": tau_th,
-           "rel_dev": tau / tau_th - 1.0, "tau_L_drag_estimate": tau_L_with_drag(KE, xi, Fs, nu),
-           "L_final": float(L[-1]), "L_inf_fit": L_inf, "L_inf_theory": L0 * (1 - Fs / KE)}
+    out = {
+        "KE": KE,
+        "xi": xi,
+        "Fs": Fs,
+        "v0": V0,
+        "drag_per_length": nu,
+        "n_points": preset.n_points,
+        "dt": dt,
+        "end": end,
+        "tau_L": tau,
+        "tau_L_theory": tau_th,
+        "rel_dev": tau / tau_th - 1.0,
+        "tau_L_drag_estimate": tau_L_with_drag(KE, xi, Fs, nu),
+        "L_final": float(L[-1]),
+        "L_inf_fit": L_inf,
+        "L_inf_theory": L0 * (1 - Fs / KE),
+    }
     if profile_time is not None:
         k = int(np.argmin(np.abs(t - profile_time)))
         st = run.states[k]
@@ -239,31 +278,48 @@ def bend(KB, nu, preset: Preset, n_frames=200):
     dq = BEND_LENGTH / (preset.bend_points - 1)
     C = np.array([max_curvature(X, dq) for X in frames])
     tau, b = pure_exponential_fit(t, C)
-    return {"KB": KB, "drag_per_length": nu, "KE": BEND_KE, "n_points": preset.bend_points,
-            "dt": dt, "dt_stable": dt_max, "steps": n_steps, "end": T, "tau_C": tau, "C0_fit": b,
-            "C_max_0": float(C[0]), "C_max_end": float(C[-1]),
-            "tau_C_small_amplitude": tau_C_estimate(nu, KB), "_t": t, "_C": C, "_frames": frames}
+    return {
+        "KB": KB,
+        "drag_per_length": nu,
+        "KE": BEND_KE,
+        "n_points": preset.bend_points,
+        "dt": dt,
+        "dt_stable": dt_max,
+        "steps": n_steps,
+        "end": T,
+        "tau_C": tau,
+        "C0_fit": b,
+        "C_max_0": float(C[0]),
+        "C_max_end": float(C[-1]),
+        "tau_C_small_amplitude": tau_C_estimate(nu, KB),
+        "_t": t,
+        "_C": C,
+        "_frames": frames,
+    }
 
 
 def fig4a(preset: Preset):
     p = FIG4A
     main = contract(p["KE"], p["xi"], p["Fs"], preset, profile_time=0.01)
-    scan = [main if nu == preset.drag_per_length else contract(p["KE"], p["xi"], p["Fs"], preset, drag_per_length=nu)
-            for nu in preset.drag_scan]
+    scan = [
+        main if nu == preset.drag_per_length else contract(p["KE"], p["xi"], p["Fs"], preset, drag_per_length=nu)
+        for nu in preset.drag_scan
+    ]
     return {"main": main, "drag_scan": scan}
 
 
 def fig4b(preset: Preset):
     by_KE = [contract(KE, preset.xi_fixed, FS_4B, preset) for KE in preset.KE_sweep]
     shared = {(r["KE"], r["xi"]): r for r in by_KE}
-    by_xi = [shared.get((preset.KE_fixed, xi)) or contract(preset.KE_fixed, xi, FS_4B, preset)
-             for xi in preset.xi_sweep]
+    by_xi = [
+        shared.get((preset.KE_fixed, xi)) or contract(preset.KE_fixed, xi, FS_4B, preset) for xi in preset.xi_sweep
+    ]
     rows = by_KE + by_xi
     return {
-        "by_KE": by_KE, "by_xi": by_xi,
+        "by_KE": by_KE,
+        "by_xi": by_xi,
         "slope_tau_vs_KE": power_law_exponent([r["KE"] for r in by_KE], [r["tau_L"] for r in by_KE]),
-        "slope_tau_vs_xi_eff": power_law_exponent([r["xi"] + FS_4B / V0 for r in by_xi],
-                                                  [r["tau_L"] for r in by_xi]),
+        "slope_tau_vs_xi_eff": power_law_exponent([r["xi"] + FS_4B / V0 for r in by_xi], [r["tau_L"] for r in by_xi]),
         "max_abs_rel_dev": float(max(abs(r["rel_dev"]) for r in rows)),
         # L(T) still carries exp(−T/τ_L) of the transient where T/τ_L is only 3 (K_E = 1, T = 1)
         "max_final_length_rel_dev": float(max(abs(r["L_final"] / r["L_inf_theory"] - 1) for r in rows)),
@@ -276,7 +332,9 @@ def fig4cd(preset: Preset):
     by_KB = [ref if KB == preset.bend_KB else bend(KB, preset.bend_drag, preset) for KB in preset.KB_sweep]
     by_nu = [ref if nu == preset.bend_drag else bend(preset.bend_KB, nu, preset) for nu in preset.nu_sweep]
     return {
-        "reference": ref, "by_KB": by_KB, "by_nu": by_nu,
+        "reference": ref,
+        "by_KB": by_KB,
+        "by_nu": by_nu,
         "slope_tau_vs_KB": power_law_exponent([r["KB"] for r in by_KB], [r["tau_C"] for r in by_KB]),
         "slope_tau_vs_nu": power_law_exponent([r["drag_per_length"] for r in by_nu], [r["tau_C"] for r in by_nu]),
     }
@@ -322,8 +380,11 @@ def visualize(results: dict, out):
             st = run_.states[k]
             s, v = telescopic_profile(st.fibers[0].X, st.U[0])
             ax[1].plot(s, v, ".-", color=cmap(i / 5), label=f"t = {times[k]:.3f}")
-        ax[1].set(xlabel="distance from midpoint", ylabel="tangential velocity",
-                  title=f"telescopic profile (R² = {a['profile_r2']:.6f} at t = {a['profile_time']:.3f})")
+        ax[1].set(
+            xlabel="distance from midpoint",
+            ylabel="tangential velocity",
+            title=f"telescopic profile (R² = {a['profile_r2']:.6f} at t = {a['profile_time']:.3f})",
+        )
         ax[1].legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(out / "fig4a.png", dpi=120)
@@ -353,8 +414,9 @@ def visualize(results: dict, out):
         cmap = plt.get_cmap("Blues_r")
         picks = np.unique(np.linspace(0, len(frames) - 1, 8).astype(int))
         for i, k in enumerate(picks):
-            ax[0].plot(frames[k][:, 0], frames[k][:, 1], ".-", color=cmap(0.8 * i / len(picks)),
-                       label=f"t = {t[k]:.3f}")
+            ax[0].plot(
+                frames[k][:, 0], frames[k][:, 1], ".-", color=cmap(0.8 * i / len(picks)), label=f"t = {t[k]:.3f}"
+            )
         ax[0].set_aspect("equal")
         ax[0].set(xlabel="x", ylabel="y", title=f"Fig 4c: K_B = {ref['KB']}, ν = {ref['drag_per_length']}")
         ax[0].legend(fontsize=7)
@@ -366,8 +428,10 @@ def visualize(results: dict, out):
         fig.savefig(out / "fig4c.png", dpi=120)
         plt.close(fig)
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-        for axis, rows, key, slope, lab in ((ax[0], c["by_KB"], "KB", c["slope_tau_vs_KB"], "K_B"),
-                                            (ax[1], c["by_nu"], "drag_per_length", c["slope_tau_vs_nu"], "ν")):
+        for axis, rows, key, slope, lab in (
+            (ax[0], c["by_KB"], "KB", c["slope_tau_vs_KB"], "K_B"),
+            (ax[1], c["by_nu"], "drag_per_length", c["slope_tau_vs_nu"], "ν"),
+        ):
             x = np.array([r[key] for r in rows])
             y = np.array([r["tau_C"] for r in rows])
             axis.loglog(x, y, "o", label="femfib")
@@ -386,18 +450,24 @@ def write(results: dict, out):
     if "fig4a" in ours:
         a = ours["fig4a"]
         write_csv(out / "fig4a_length.csv", [{"t": t, "L": L} for t, L in zip(a["main"]["_t"], a["main"]["_L"])])
-        write_csv(out / "fig4a_summary.csv", [public(a["main"])] + [public(r) for r in a["drag_scan"] if r is not a["main"]])
+        write_csv(
+            out / "fig4a_summary.csv", [public(a["main"])] + [public(r) for r in a["drag_scan"] if r is not a["main"]]
+        )
     if "fig4b" in ours:
         b = ours["fig4b"]
-        write_csv(out / "fig4b_tau.csv", [dict(sweep="KE", **public(r)) for r in b["by_KE"]]
-                  + [dict(sweep="xi", **public(r)) for r in b["by_xi"]])
+        write_csv(
+            out / "fig4b_tau.csv",
+            [dict(sweep="KE", **public(r)) for r in b["by_KE"]] + [dict(sweep="xi", **public(r)) for r in b["by_xi"]],
+        )
         write_csv(out / "fig4b_summary.csv", [{k: v for k, v in b.items() if not isinstance(v, list)}])
     if "fig4cd" in ours:
         c = ours["fig4cd"]
         ref = c["reference"]
         write_csv(out / "fig4c_curvature.csv", [{"t": t, "C_max": C} for t, C in zip(ref["_t"], ref["_C"])])
-        write_csv(out / "fig4d_tau.csv", [dict(sweep="KB", **public(r)) for r in c["by_KB"]]
-                  + [dict(sweep="nu", **public(r)) for r in c["by_nu"]])
+        write_csv(
+            out / "fig4d_tau.csv",
+            [dict(sweep="KB", **public(r)) for r in c["by_KB"]] + [dict(sweep="nu", **public(r)) for r in c["by_nu"]],
+        )
         write_csv(out / "fig4d_summary.csv", [{k: v for k, v in c.items() if isinstance(v, float)}])
 
 
@@ -413,24 +483,32 @@ def main(argv=None):
     if "fig4a" in ours:
         a = ours["fig4a"]
         for r in [a["main"]] + [r for r in a["drag_scan"] if r is not a["main"]]:
-            print(f"4a ν={r['drag_per_length']:g}: τ_L = {r['tau_L']:.5f} (theory {r['tau_L_theory']:.5f}, "
-                  f"{100 * r['rel_dev']:+.2f} %; drag estimate {r['tau_L_drag_estimate']:.5f}), "
-                  f"L_final = {r['L_final']:.5f} (theory {r['L_inf_theory']:.5f})"
-                  + (f", profile R² = {r['profile_r2']:.8f}" if "profile_r2" in r else ""))
+            print(
+                f"4a ν={r['drag_per_length']:g}: τ_L = {r['tau_L']:.5f} (theory {r['tau_L_theory']:.5f}, "
+                f"{100 * r['rel_dev']:+.2f} %; drag estimate {r['tau_L_drag_estimate']:.5f}), "
+                f"L_final = {r['L_final']:.5f} (theory {r['L_inf_theory']:.5f})"
+                + (f", profile R² = {r['profile_r2']:.8f}" if "profile_r2" in r else "")
+            )
     if "fig4b" in ours:
         b = ours["fig4b"]
         for r in b["by_KE"] + b["by_xi"]:
-            print(f"4b KE={r['KE']:g} ξ={r['xi']:g}: τ_L = {r['tau_L']:.5f} theory {r['tau_L_theory']:.5f} "
-                  f"({100 * r['rel_dev']:+.3f} %)")
-        print(f"4b slopes: KE {b['slope_tau_vs_KE']:.4f}, ξ+Fs/v0 {b['slope_tau_vs_xi_eff']:.4f}; "
-              f"max dev {100 * b['max_abs_rel_dev']:.3f} %, final length dev {100 * b['max_final_length_rel_dev']:.3f} % "
-              f"(fitted L_inf: {100 * b['max_L_inf_fit_rel_dev']:.4f} %)")
+            print(
+                f"4b KE={r['KE']:g} ξ={r['xi']:g}: τ_L = {r['tau_L']:.5f} theory {r['tau_L_theory']:.5f} "
+                f"({100 * r['rel_dev']:+.3f} %)"
+            )
+        print(
+            f"4b slopes: KE {b['slope_tau_vs_KE']:.4f}, ξ+Fs/v0 {b['slope_tau_vs_xi_eff']:.4f}; "
+            f"max dev {100 * b['max_abs_rel_dev']:.3f} %, final length dev {100 * b['max_final_length_rel_dev']:.3f} % "
+            f"(fitted L_inf: {100 * b['max_L_inf_fit_rel_dev']:.4f} %)"
+        )
     if "fig4cd" in ours:
         c = ours["fig4cd"]
         for r in c["by_KB"] + c["by_nu"]:
-            print(f"4d KB={r['KB']:g} ν={r['drag_per_length']:g}: τ_C = {r['tau_C']:.5f} "
-                  f"(small-amplitude {r['tau_C_small_amplitude']:.5f}), dt = {r['dt']:.3g} "
-                  f"(stable {r['dt_stable']:.3g}), {r['steps']} steps")
+            print(
+                f"4d KB={r['KB']:g} ν={r['drag_per_length']:g}: τ_C = {r['tau_C']:.5f} "
+                f"(small-amplitude {r['tau_C_small_amplitude']:.5f}), dt = {r['dt']:.3g} "
+                f"(stable {r['dt_stable']:.3g}), {r['steps']} steps"
+            )
         print(f"4d slopes: KB {c['slope_tau_vs_KB']:.4f}, ν {c['slope_tau_vs_nu']:.4f}")
     print(f"wrote {out}")
     return results

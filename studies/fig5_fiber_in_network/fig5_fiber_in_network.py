@@ -43,7 +43,7 @@ from studies.fig4_isolated_fiber.fig4_isolated_fiber import linear_r2, telescopi
 L0 = 0.75
 X_ENDS = (0.125, 0.875)
 XI, FS, V0 = 0.018, 0.5, 15.0
-POSITIONS = {"edge": 0.1, "centre": 0.5}   # y0 of Fig 5 and of Fig S3
+POSITIONS = {"edge": 0.1, "centre": 0.5}  # y0 of Fig 5 and of Fig S3
 
 
 @dataclass(frozen=True)
@@ -57,19 +57,19 @@ class Preset:
     # one τ_L(K_E) curve per μ. Cut to μ = 0.6 for wall time: at 100² FD + FPI diverges for
     # μ ≤ 0.19 (and 0.1), and those runs fall back to the slower implicit coupling
     mu_of_KE_sweep: tuple = (0.6,)
-    mu_sweep: tuple = (0.19, 0.6, 1.9)          # log-spaced, λ = 2μ/3 (0.06 cut for wall time)
+    mu_sweep: tuple = (0.19, 0.6, 1.9)  # log-spaced, λ = 2μ/3 (0.06 cut for wall time)
     centre_mu_sweep: tuple | None = (0.6, 1.9)  # the centre's μ sweep (None: mu_sweep); cut for wall time
-    KE_of_mu_sweep: tuple = (1.0, 6.0)          # one τ_L(μ) curve per K_E
+    KE_of_mu_sweep: tuple = (1.0, 6.0)  # one τ_L(μ) curve per K_E
     positions: tuple = ("edge", "centre")
-    snapshot_mu: float = 0.6                    # Fig 5c–e / S3: configurations at μ = 0.6 ...
-    snapshot_KE: tuple = (1.0, 2.0, 4.0)        # ... for these K_E
+    snapshot_mu: float = 0.6  # Fig 5c–e / S3: configurations at μ = 0.6 ...
+    snapshot_KE: tuple = (1.0, 2.0, 4.0)  # ... for these K_E
     snapshot_times: tuple = (0.0, 0.1, 0.5, 1.0, 3.0)
-    profile_KE: float = 2.0                     # Fig 5b: K_E = 2, μ = 0.6
-    profile_time: float = 0.01                  # "early time" of the R² of the tangential profile
+    profile_KE: float = 2.0  # Fig 5b: K_E = 2, μ = 0.6
+    profile_time: float = 0.01  # "early time" of the R² of the tangential profile
     profile_times: tuple = (0.0, 0.01, 0.05, 0.1, 0.3, 1.0)
-    flow_time: float = 0.1                      # perpendicular flow probes
+    flow_time: float = 0.1  # perpendicular flow probes
     flow_offset: float = 0.05
-    bend_KE: tuple = (1.0, 4.0)                 # straightness compared at T
+    bend_KE: tuple = (1.0, 4.0)  # straightness compared at T
     quiver_n: int = 15
     # FEM (method = "fem"): P2 with its hydrodynamic radius matched to FD grid 100 (r_h = 1.05 h_FD =
     # 0.19 h_FEM, studies/hydrodynamic_radius): a uniform mesh of size 0.0553
@@ -78,10 +78,21 @@ class Preset:
 
 
 PRESETS = {
-    "coarse": Preset(grid=32, n_points=24, end=0.5, KE_sweep=(1.0, 4.0), mu_of_KE_sweep=(0.6,),
-                     mu_sweep=(0.19, 0.6), centre_mu_sweep=None, KE_of_mu_sweep=(1.0,), snapshot_KE=(1.0, 4.0),
-                     snapshot_times=(0.0, 0.1, 0.5), profile_KE=1.0,
-                     profile_times=(0.0, 0.01, 0.05, 0.1, 0.3), quiver_n=9),
+    "coarse": Preset(
+        grid=32,
+        n_points=24,
+        end=0.5,
+        KE_sweep=(1.0, 4.0),
+        mu_of_KE_sweep=(0.6,),
+        mu_sweep=(0.19, 0.6),
+        centre_mu_sweep=None,
+        KE_of_mu_sweep=(1.0,),
+        snapshot_KE=(1.0, 4.0),
+        snapshot_times=(0.0, 0.1, 0.5),
+        profile_KE=1.0,
+        profile_times=(0.0, 0.01, 0.05, 0.1, 0.3),
+        quiver_n=9,
+    ),
     "paper": Preset(),
 }
 
@@ -104,8 +115,19 @@ def scene(KE: float, mu: float, y0: float, preset: Preset, method: str = "fd") -
     return {
         "name": f"fig5-KE{KE:g}-mu{mu:g}-y{y0:g}",
         "network": {"mu": mu, "lam": 2.0 * mu / 3.0},
-        "fiber": [{"name": "fiber", "points": [[X_ENDS[0], y0], [X_ENDS[1], y0]], "n_points": preset.n_points,
-                   "rest_length": L0, "KE": KE, "KB": 0.0, "xi": XI, "Fs": FS, "v0": V0}],
+        "fiber": [
+            {
+                "name": "fiber",
+                "points": [[X_ENDS[0], y0], [X_ENDS[1], y0]],
+                "n_points": preset.n_points,
+                "rest_length": L0,
+                "KE": KE,
+                "KB": 0.0,
+                "xi": XI,
+                "Fs": FS,
+                "v0": V0,
+            }
+        ],
         "time": {"dt": preset.dt, "end": preset.end, "save_every": preset.save_every},
         "solver": solver,
     }
@@ -193,16 +215,36 @@ def contract(KE: float, mu: float, position: str, preset: Preset, method: str = 
     kp = _frame(t, preset.profile_time)
     sp_, vp = telescopic_profile(run.states[kp].fibers[0].X, run.states[kp].U[0])
     out = {
-        "position": position, "y0": y0, "KE": KE, "mu": mu, "lam": 2 * mu / 3, "method": method,
-        "coupling": coupling, "fpi_diverged": bool(fpi_failure), "status": status, "t_end": float(t[-1]), "tau_L": tau, "L_inf_fit": L_inf, "L0_fit": L0_fit,
-        "L_final": float(L[-1]), "tau_L_isolated": tau_L_isolated(KE), "mu_xi_eff": mu + XI + FS / V0,
+        "position": position,
+        "y0": y0,
+        "KE": KE,
+        "mu": mu,
+        "lam": 2 * mu / 3,
+        "method": method,
+        "coupling": coupling,
+        "fpi_diverged": bool(fpi_failure),
+        "status": status,
+        "t_end": float(t[-1]),
+        "tau_L": tau,
+        "L_inf_fit": L_inf,
+        "L0_fit": L0_fit,
+        "L_final": float(L[-1]),
+        "tau_L_isolated": tau_L_isolated(KE),
+        "mu_xi_eff": mu + XI + FS / V0,
         "chord_deviation_T": chord_deviation(frames[-1]),
-        "flow_time": float(t[kf]), "perp_flow_above": above, "perp_flow_below": below,
-        "profile_time": float(t[kp]), "profile_r2": linear_r2(sp_, vp),
+        "flow_time": float(t[kf]),
+        "perp_flow_above": above,
+        "perp_flow_below": below,
+        "profile_time": float(t[kp]),
+        "profile_r2": linear_r2(sp_, vp),
         # network solves per step over every step after t = 0 (step 0 starts from U = 0)
-        "iterations_step0": int(its[0]), "iterations_mean": float(its[1:].mean()) if len(its) > 1 else np.nan,
-        "iterations_max": int(its[1:].max()) if len(its) > 1 else 0, "wall_s": wall, "message": message[:200],
-        "_t": t, "_L": L,
+        "iterations_step0": int(its[0]),
+        "iterations_mean": float(its[1:].mean()) if len(its) > 1 else np.nan,
+        "iterations_max": int(its[1:].max()) if len(its) > 1 else 0,
+        "wall_s": wall,
+        "message": message[:200],
+        "_t": t,
+        "_L": L,
     }
     if position in preset.positions and np.isclose(mu, preset.snapshot_mu) and any(np.isclose(KE, preset.snapshot_KE)):
         snaps = []
@@ -211,8 +253,10 @@ def contract(KE: float, mu: float, position: str, preset: Preset, method: str = 
             snaps.append({"t": float(t[k]), "X": frames[k], "quiver": quiver_field(run, k, preset.quiver_n)})
         out["_snapshots"] = snaps
     if np.isclose(mu, preset.snapshot_mu) and np.isclose(KE, preset.profile_KE):
-        out["_profiles"] = [(float(t[k]), *telescopic_profile(run.states[k].fibers[0].X, run.states[k].U[0]))
-                            for k in (_frame(t, tp) for tp in preset.profile_times)]
+        out["_profiles"] = [
+            (float(t[k]), *telescopic_profile(run.states[k].fibers[0].X, run.states[k].U[0]))
+            for k in (_frame(t, tp) for tp in preset.profile_times)
+        ]
     return out
 
 
@@ -225,30 +269,44 @@ def sweep(position: str, preset: Preset, method: str = "fd") -> dict:
         if key not in cache:
             cache[key] = contract(KE, mu, position, preset, method)
             r = cache[key]
-            print(f"  {position} KE={KE:g} mu={mu:g}: tau_L={r['tau_L']:.4f} L(T)={r['L_final']:.4f} "
-                  f"solves/step {r['iterations_mean']:.2f} (max {r['iterations_max']}) {r['coupling']} "
-                  f"[{r['wall_s']:.1f} s] {r['status']}",
-                  flush=True)
+            print(
+                f"  {position} KE={KE:g} mu={mu:g}: tau_L={r['tau_L']:.4f} L(T)={r['L_final']:.4f} "
+                f"solves/step {r['iterations_mean']:.2f} (max {r['iterations_max']}) {r['coupling']} "
+                f"[{r['wall_s']:.1f} s] {r['status']}",
+                flush=True,
+            )
         return cache[key]
 
     by_KE = {mu: [get(KE, mu) for KE in preset.KE_sweep] for mu in preset.mu_of_KE_sweep}
     mus = preset.centre_mu_sweep if position == "centre" and preset.centre_mu_sweep else preset.mu_sweep
     by_mu = {KE: [get(KE, mu) for mu in mus] for KE in preset.KE_of_mu_sweep}
     res = {"by_KE": by_KE, "by_mu": by_mu, "runs": list(cache.values())}
-    res["slope_tau_vs_KE"] = {mu: power_law_exponent([r["KE"] for r in rows], [r["tau_L"] for r in rows])
-                              for mu, rows in by_KE.items()}
+    res["slope_tau_vs_KE"] = {
+        mu: power_law_exponent([r["KE"] for r in rows], [r["tau_L"] for r in rows]) for mu, rows in by_KE.items()
+    }
     # local slope between the two smallest K_E (the paper: "a bit shallower at small K_E")
-    res["slope_tau_vs_KE_small"] = {mu: power_law_exponent([r["KE"] for r in rows[:2]], [r["tau_L"] for r in rows[:2]])
-                                    for mu, rows in by_KE.items()}
-    res["slope_tau_vs_mu_eff"] = {KE: power_law_exponent([r["mu_xi_eff"] for r in rows], [r["tau_L"] for r in rows])
-                                  for KE, rows in by_mu.items()}
-    bends = {KE: cache[(float(KE), float(preset.snapshot_mu))]["chord_deviation_T"]
-             for KE in preset.bend_KE if (float(KE), float(preset.snapshot_mu)) in cache}
+    res["slope_tau_vs_KE_small"] = {
+        mu: power_law_exponent([r["KE"] for r in rows[:2]], [r["tau_L"] for r in rows[:2]])
+        for mu, rows in by_KE.items()
+    }
+    res["slope_tau_vs_mu_eff"] = {
+        KE: power_law_exponent([r["mu_xi_eff"] for r in rows], [r["tau_L"] for r in rows]) for KE, rows in by_mu.items()
+    }
+    bends = {
+        KE: cache[(float(KE), float(preset.snapshot_mu))]["chord_deviation_T"]
+        for KE in preset.bend_KE
+        if (float(KE), float(preset.snapshot_mu)) in cache
+    }
     res["chord_deviation_T"] = bends
     ref = cache.get((float(preset.profile_KE), float(preset.snapshot_mu)))
     if ref is not None:
-        res["flow"] = {"above": ref["perp_flow_above"], "below": ref["perp_flow_below"], "t": ref["flow_time"],
-                       "KE": ref["KE"], "mu": ref["mu"]}
+        res["flow"] = {
+            "above": ref["perp_flow_above"],
+            "below": ref["perp_flow_below"],
+            "t": ref["flow_time"],
+            "KE": ref["KE"],
+            "mu": ref["mu"],
+        }
         res["profile_r2"] = ref["profile_r2"]
     its = [r for r in cache.values()]
     fpi = [r for r in its if r["coupling"] == "fpi"] or its
@@ -267,13 +325,15 @@ def run(preset: str = "coarse", method: str = "fd") -> dict:
         e = {(r["KE"], r["mu"]): r["tau_L"] for r in ours["edge"]["runs"]}
         c = {(r["KE"], r["mu"]): r["tau_L"] for r in ours["centre"]["runs"]}
         ratios = [c[k] / e[k] for k in e if k in c]
-        ours["centre_over_edge_tau"] = {"mean": float(np.mean(ratios)), "min": float(np.min(ratios)),
-                                        "max": float(np.max(ratios))}
+        ours["centre_over_edge_tau"] = {
+            "mean": float(np.mean(ratios)),
+            "min": float(np.min(ratios)),
+            "max": float(np.max(ratios)),
+        }
     return {"paper": paper_numbers(__file__), f"femfib-{method}": ours}
 
 
 # ----------------------------------------------------------------------------- output
-
 
 
 def write(results: dict, out):
@@ -288,10 +348,19 @@ def write(results: dict, out):
             rows += [dict(source=source, **public(r)) for r in res["runs"]]
             for mu, s in res["slope_tau_vs_KE"].items():
                 summary.append(dict(source=source, position=pos, measure="slope_tau_vs_KE", at=f"mu={mu:g}", value=s))
-                summary.append(dict(source=source, position=pos, measure="slope_tau_vs_KE_smallest_two", at=f"mu={mu:g}",
-                                    value=res["slope_tau_vs_KE_small"][mu]))
+                summary.append(
+                    dict(
+                        source=source,
+                        position=pos,
+                        measure="slope_tau_vs_KE_smallest_two",
+                        at=f"mu={mu:g}",
+                        value=res["slope_tau_vs_KE_small"][mu],
+                    )
+                )
             for KE, s in res["slope_tau_vs_mu_eff"].items():
-                summary.append(dict(source=source, position=pos, measure="slope_tau_vs_mu_xi_Fs/v0", at=f"KE={KE:g}", value=s))
+                summary.append(
+                    dict(source=source, position=pos, measure="slope_tau_vs_mu_xi_Fs/v0", at=f"KE={KE:g}", value=s)
+                )
             for KE, d in res["chord_deviation_T"].items():
                 summary.append(dict(source=source, position=pos, measure="chord_deviation_T", at=f"KE={KE:g}", value=d))
             if "flow" in res:
@@ -300,19 +369,35 @@ def write(results: dict, out):
                 summary.append(dict(source=source, position=pos, measure="perp_flow_above", at=at, value=f["above"]))
                 summary.append(dict(source=source, position=pos, measure="perp_flow_below", at=at, value=f["below"]))
                 summary.append(dict(source=source, position=pos, measure="profile_r2", at=at, value=res["profile_r2"]))
-            summary.append(dict(source=source, position=pos, measure="iterations_mean", at="steps 1..n", value=res["iterations_mean"]))
-            summary.append(dict(source=source, position=pos, measure="iterations_max", at="steps 1..n", value=res["iterations_max"]))
+            summary.append(
+                dict(
+                    source=source,
+                    position=pos,
+                    measure="iterations_mean",
+                    at="steps 1..n",
+                    value=res["iterations_mean"],
+                )
+            )
+            summary.append(
+                dict(
+                    source=source, position=pos, measure="iterations_max", at="steps 1..n", value=res["iterations_max"]
+                )
+            )
             summary.append(dict(source=source, position=pos, measure="wall_s", at="sweep", value=res["wall_s"]))
         if "centre_over_edge_tau" in ours:
             for k, v in ours["centre_over_edge_tau"].items():
-                summary.append(dict(source=source, position="both", measure=f"centre_over_edge_tau_{k}", at="all", value=v))
+                summary.append(
+                    dict(source=source, position="both", measure=f"centre_over_edge_tau_{k}", at="all", value=v)
+                )
         write_csv(out / "tau_L.csv", rows)
         write_csv(out / "summary.csv", summary)
         lengths = []
         for pos in ("edge", "centre"):
             for r in ours.get(pos, {}).get("runs", []):
-                lengths += [{"position": pos, "KE": r["KE"], "mu": r["mu"], "t": float(t), "L": float(L)}
-                            for t, L in zip(r["_t"], r["_L"])]
+                lengths += [
+                    {"position": pos, "KE": r["KE"], "mu": r["mu"], "t": float(t), "L": float(L)}
+                    for t, L in zip(r["_t"], r["_L"])
+                ]
         write_csv(out / "lengths.csv", lengths)
 
 
@@ -324,15 +409,19 @@ def visualize(results: dict, out):
 
     source = next(k for k in results if k != "paper")
     ours = results[source]
-    for pos, name, title in (("edge", "fig5a", "Fig 5a (fiber 0.1 from the edge)"),
-                             ("centre", "figS3a", "Fig S3a (fiber at the centre)")):
+    for pos, name, title in (
+        ("edge", "fig5a", "Fig 5a (fiber 0.1 from the edge)"),
+        ("centre", "figS3a", "Fig S3a (fiber at the centre)"),
+    ):
         if pos not in ours:
             continue
         res = ours[pos]
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         for mu, rows in res["by_KE"].items():
             KE = np.array([r["KE"] for r in rows])
-            ax[0].loglog(KE, [r["tau_L"] for r in rows], "o-", label=f"μ = {mu:g}: slope {res['slope_tau_vs_KE'][mu]:.2f}")
+            ax[0].loglog(
+                KE, [r["tau_L"] for r in rows], "o-", label=f"μ = {mu:g}: slope {res['slope_tau_vs_KE'][mu]:.2f}"
+            )
         KE = np.array(sorted({r["KE"] for rows in res["by_KE"].values() for r in rows}))
         ref = max(r["tau_L"] for rows in res["by_KE"].values() for r in rows)
         ax[0].loglog(KE, ref * KE[0] / KE, "k:", label="slope −1")
@@ -340,7 +429,9 @@ def visualize(results: dict, out):
         ax[0].legend(fontsize=8)
         for KE_, rows in res["by_mu"].items():
             x = np.array([r["mu_xi_eff"] for r in rows])
-            ax[1].loglog(x, [r["tau_L"] for r in rows], "s-", label=f"K_E = {KE_:g}: slope {res['slope_tau_vs_mu_eff'][KE_]:.2f}")
+            ax[1].loglog(
+                x, [r["tau_L"] for r in rows], "s-", label=f"K_E = {KE_:g}: slope {res['slope_tau_vs_mu_eff'][KE_]:.2f}"
+            )
         rows = next(iter(res["by_mu"].values()))
         x = np.array([r["mu_xi_eff"] for r in rows])
         ax[1].loglog(x, rows[0]["tau_L"] * x / x[0], "k:", label="slope +1")
@@ -376,9 +467,12 @@ def visualize(results: dict, out):
             P = prof["_profiles"]
             for i, (tt, s, v) in enumerate(P):
                 ax.plot(s, v, ".-", color=cmap(i / max(1, len(P) - 1)), label=f"t = {tt:.2f}")
-            ax.set(xlabel="distance from the midpoint along the fiber", ylabel="tangential velocity",
-                   title=f"{'Fig 5b' if pos == 'edge' else 'S3'}: K_E = {prof['KE']:g}, μ = {prof['mu']:g}; "
-                         f"R²(t={prof['profile_time']:.2f}) = {prof['profile_r2']:.3f}")
+            ax.set(
+                xlabel="distance from the midpoint along the fiber",
+                ylabel="tangential velocity",
+                title=f"{'Fig 5b' if pos == 'edge' else 'S3'}: K_E = {prof['KE']:g}, μ = {prof['mu']:g}; "
+                f"R²(t={prof['profile_time']:.2f}) = {prof['profile_r2']:.3f}",
+            )
             ax.title.set_fontsize(9)
             ax.legend(fontsize=7)
             fig.tight_layout()
@@ -395,19 +489,34 @@ def report(results: dict):
             if pos not in ours:
                 continue
             r = ours[pos]
-            print(f"[{source} {pos}] slope τ vs K_E: " + ", ".join(f"μ={m:g}: {s:.3f} (smallest two {r['slope_tau_vs_KE_small'][m]:.3f})"
-                                                           for m, s in r["slope_tau_vs_KE"].items())
-                  + f"  (paper ≈ {paper['slope_tau_vs_KE']})")
-            print(f"[{source} {pos}] slope τ vs μ+ξ+Fs/v0: " + ", ".join(f"K_E={k:g}: {s:.3f}" for k, s in r["slope_tau_vs_mu_eff"].items())
-                  + f"  (paper K_E=1: {paper['slope_tau_vs_mu_eff_KE1']}, K_E=6: ≈ {paper['slope_tau_vs_mu_eff_KE6']})")
-            print(f"[{source} {pos}] chord deviation at T: " + ", ".join(f"K_E={k:g}: {d:.4f}" for k, d in r["chord_deviation_T"].items()))
+            print(
+                f"[{source} {pos}] slope τ vs K_E: "
+                + ", ".join(
+                    f"μ={m:g}: {s:.3f} (smallest two {r['slope_tau_vs_KE_small'][m]:.3f})"
+                    for m, s in r["slope_tau_vs_KE"].items()
+                )
+                + f"  (paper ≈ {paper['slope_tau_vs_KE']})"
+            )
+            print(
+                f"[{source} {pos}] slope τ vs μ+ξ+Fs/v0: "
+                + ", ".join(f"K_E={k:g}: {s:.3f}" for k, s in r["slope_tau_vs_mu_eff"].items())
+                + f"  (paper K_E=1: {paper['slope_tau_vs_mu_eff_KE1']}, K_E=6: ≈ {paper['slope_tau_vs_mu_eff_KE6']})"
+            )
+            print(
+                f"[{source} {pos}] chord deviation at T: "
+                + ", ".join(f"K_E={k:g}: {d:.4f}" for k, d in r["chord_deviation_T"].items())
+            )
             if "flow" in r:
                 f = r["flow"]
-                print(f"[{source} {pos}] perpendicular flow at t={f['t']:.2f} (K_E={f['KE']:g}, μ={f['mu']:g}): "
-                      f"above {f['above']:+.4f}, below {f['below']:+.4f}; tangential profile R² = {r['profile_r2']:.4f}")
+                print(
+                    f"[{source} {pos}] perpendicular flow at t={f['t']:.2f} (K_E={f['KE']:g}, μ={f['mu']:g}): "
+                    f"above {f['above']:+.4f}, below {f['below']:+.4f}; tangential profile R² = {r['profile_r2']:.4f}"
+                )
             print(f"[{source} {pos}] FPI diverged (rerun implicit) at (K_E, μ): {r['fpi_diverged']}")
-            print(f"[{source} {pos}] FPI runs, network solves per step (steps ≥ 1): mean {r['iterations_mean']:.3f}, max {r['iterations_max']}; "
-                  f"wall {r['wall_s']:.0f} s")
+            print(
+                f"[{source} {pos}] FPI runs, network solves per step (steps ≥ 1): mean {r['iterations_mean']:.3f}, max {r['iterations_max']}; "
+                f"wall {r['wall_s']:.0f} s"
+            )
         if "centre_over_edge_tau" in ours:
             c = ours["centre_over_edge_tau"]
             print(f"[{source}] τ_centre/τ_edge: mean {c['mean']:.3f} (range {c['min']:.3f}–{c['max']:.3f})")

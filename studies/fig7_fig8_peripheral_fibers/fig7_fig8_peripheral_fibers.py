@@ -43,7 +43,7 @@ class Preset:
     grid: int = 128
     n_points: int = 64
     dt: float = 1e-3
-    myosin_cap: float = 30.0   # time cap for the Fig 3b steady state (femfib compacts, see fig3b study)
+    myosin_cap: float = 30.0  # time cap for the Fig 3b steady state (femfib compacts, see fig3b study)
     t_cut: float = 30.0
     end: float = 50.0
     passive_end: float = 20.0  # passive S4 runs: cut at passive_cut, run this long after
@@ -73,8 +73,20 @@ def matched_fem_mesh_size(grid: int) -> float:
 
 PRESETS = {
     # the coarse preset takes femfib's implicit coupling and forces, for a large step
-    "coarse": Preset(grid=24, n_points=16, dt=4e-3, myosin_cap=1.0, t_cut=1.0, end=9.0, passive_end=8.0,
-                     passive_cut=0.2, fit_delay=1.0, save_every=0.1, coupling="implicit", stiff_forces="implicit"),
+    "coarse": Preset(
+        grid=24,
+        n_points=16,
+        dt=4e-3,
+        myosin_cap=1.0,
+        t_cut=1.0,
+        end=9.0,
+        passive_end=8.0,
+        passive_cut=0.2,
+        fit_delay=1.0,
+        save_every=0.1,
+        coupling="implicit",
+        stiff_forces="implicit",
+    ),
     "paper": Preset(),
     # the paper's scene with femfib's error-controlled step (implicit coupling and stiff forces)
     "adaptive": Preset(coupling="implicit", stiff_forces="implicit", adaptive=ADAPTIVE_TOL),
@@ -83,43 +95,68 @@ PRESETS = {
 
 def peripheral_fibers(n_points: int, which=("bottom", "top", "left", "right")) -> list[dict]:
     a, b, e = 0.125, 0.875, 0.1
-    ends = {"bottom": [[a, e], [b, e]], "top": [[a, 1 - e], [b, 1 - e]],
-            "left": [[e, a], [e, b]], "right": [[1 - e, a], [1 - e, b]]}
-    return [{"name": w, "points": ends[w], "n_points": n_points, "adhesion": {"k": 100.0, "nodes": "ends"}, **FIBER}
-            for w in which]
+    ends = {
+        "bottom": [[a, e], [b, e]],
+        "top": [[a, 1 - e], [b, 1 - e]],
+        "left": [[e, a], [e, b]],
+        "right": [[1 - e, a], [1 - e, b]],
+    }
+    return [
+        {"name": w, "points": ends[w], "n_points": n_points, "adhesion": {"k": 100.0, "nodes": "ends"}, **FIBER}
+        for w in which
+    ]
 
 
 def _solver(p: Preset, method: str) -> dict:
     if method == "fd":
         return {"method": "fd", "grid": p.grid, "coupling": p.coupling, "stiff_forces": p.stiff_forces}
-    return {"method": "fem", "mesh_size": p.fem_mesh_size or 2.0 / p.grid * 2,
-            "fiber_mesh_size": p.fem_fiber_mesh_size or 1.0 / p.grid * 1.3,
-            "coupling": "implicit", "stiff_forces": p.stiff_forces}
+    return {
+        "method": "fem",
+        "mesh_size": p.fem_mesh_size or 2.0 / p.grid * 2,
+        "fiber_mesh_size": p.fem_fiber_mesh_size or 1.0 / p.grid * 1.3,
+        "coupling": "implicit",
+        "stiff_forces": p.stiff_forces,
+    }
 
 
 def steady_myosin(p: Preset, method: str, out: Path) -> tuple[Path, dict]:
     """Run the Fig 3b (top) scene to steady state; its checkpoint seeds the fiber runs."""
     folder = out / "fig3b_top_steady"
-    scene = {"name": "fig3b-top", "network": NETWORK,
-             "myosin": {**MYOSIN, "bound": SPOT, "free": SPOT},
-             "time": p.time(p.myosin_cap, 1.0, steady_tol=1e-4),
-             "solver": {k: v for k, v in _solver(p, method).items() if k not in ("coupling", "stiff_forces")}}
+    scene = {
+        "name": "fig3b-top",
+        "network": NETWORK,
+        "myosin": {**MYOSIN, "bound": SPOT, "free": SPOT},
+        "time": p.time(p.myosin_cap, 1.0, steady_tol=1e-4),
+        "solver": {k: v for k, v in _solver(p, method).items() if k not in ("coupling", "stiff_forces")},
+    }
     if method == "fem":  # the FEM mesh for the fibers must be the one the myosin lives on
         scene["fiber"] = peripheral_fibers(p.n_points)
         for f in scene["fiber"]:
             f.update(KE=0.0, Fs=0.0, xi=0.0, KB=0.0, adhesion={"k": 0.0, "nodes": "ends"})
     run = femfib.simulate(scene, out=folder, progress=False)
     s = run.series
-    info = {"status": run.status, "t_end": float(s["time"][-1]), "max_bound_myosin": float(s["max_bound_myosin"][-1]),
-            "max_free_myosin": float(s["max_free_myosin"][-1])}
+    info = {
+        "status": run.status,
+        "t_end": float(s["time"][-1]),
+        "max_bound_myosin": float(s["max_bound_myosin"][-1]),
+        "max_free_myosin": float(s["max_free_myosin"][-1]),
+    }
     return folder / "checkpoint.npz", info
 
 
-def _fiber_scene(p: Preset, method: str, name: str, fibers: list[dict], myosin_file: Path | None,
-                 t_cut: float, end: float) -> dict:
-    d = {"name": name, "network": NETWORK, "fiber": fibers,
-         "event": [{"time": t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1, "remove": p.cut_remove}}],
-         "time": p.time(end, p.save_every), "solver": _solver(p, method)}
+def _fiber_scene(
+    p: Preset, method: str, name: str, fibers: list[dict], myosin_file: Path | None, t_cut: float, end: float
+) -> dict:
+    d = {
+        "name": name,
+        "network": NETWORK,
+        "fiber": fibers,
+        "event": [
+            {"time": t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1, "remove": p.cut_remove}}
+        ],
+        "time": p.time(end, p.save_every),
+        "solver": _solver(p, method),
+    }
     if myosin_file is not None:
         d["myosin"] = {**MYOSIN, "from_file": str(myosin_file)}
     return d
@@ -130,9 +167,14 @@ def _piece_fit(run, p: Preset, t_cut: float, piece="left.0") -> dict:
     L = run.series[f"length:{piece}"]
     rest = 0.75 * (p.n_points // 2 - 1) / (p.n_points - 1)
     tau, L_inf, _ = exponential_fit(t, L, t_start=t_cut + p.fit_delay)
-    return {"tau_L": tau, "final_length": L_inf, "rest_length": rest,
-            "isolated_prediction": rest * (1 - FIBER["Fs"] / FIBER["KE"]),
-            "apparent_Fs_over_KE": 1 - L_inf / rest, "length_at_end": float(L[-1])}
+    return {
+        "tau_L": tau,
+        "final_length": L_inf,
+        "rest_length": rest,
+        "isolated_prediction": rest * (1 - FIBER["Fs"] / FIBER["KE"]),
+        "apparent_Fs_over_KE": 1 - L_inf / rest,
+        "length_at_end": float(L[-1]),
+    }
 
 
 def _fiber_speed(state, name):
@@ -154,15 +196,23 @@ def _analyse_active(run, p: Preset) -> dict:
     u_pre = run.velocity(mid, frame=k_pre)[:, 0]
     near_left = u_pre[(xs > 0.1) & (xs < 0.2)]
     near_right = u_pre[(xs > 0.8) & (xs < 0.9)]
-    out = {"stationary_time": stationary, "t_pre_cut": float(t[k_pre]),
-           "midline_u_near_left_min": float(near_left.min()), "midline_u_near_left_max": float(near_left.max()),
-           "midline_u_near_right_min": float(near_right.min()), "midline_u_near_right_max": float(near_right.max())}
+    out = {
+        "stationary_time": stationary,
+        "t_pre_cut": float(t[k_pre]),
+        "midline_u_near_left_min": float(near_left.min()),
+        "midline_u_near_left_max": float(near_left.max()),
+        "midline_u_near_right_min": float(near_right.min()),
+        "midline_u_near_right_max": float(near_right.max()),
+    }
     # after the cut: the right fiber's outward (x) velocity, and symmetry breaking
     target = p.t_cut + 0.335 * (p.end - p.t_cut)  # paper's t ≈ 36.69 for a 30 → 50 run
     k = int(np.argmin(np.abs(t - target)))
     Ur = states[k].U[[f.name for f in states[k].fibers].index("right")]
-    out.update(t_right=float(t[k]), right_fiber_mean_vx=float(Ur[:, 0].mean()),
-               right_fiber_mean_vx_end=float(states[-1].U[[f.name for f in states[-1].fibers].index("right")][:, 0].mean()))
+    out.update(
+        t_right=float(t[k]),
+        right_fiber_mean_vx=float(Ur[:, 0].mean()),
+        right_fiber_mean_vx_end=float(states[-1].U[[f.name for f in states[-1].fibers].index("right")][:, 0].mean()),
+    )
     m = states[-1].m
     model = run.model
     if model.kind == "fd":
@@ -179,17 +229,31 @@ def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
     p = PRESETS[preset]
     outdir = output_dir(__file__, out, preset if method == "fd" else f"{preset}-{method}")
     myosin_file, myosin_info = steady_myosin(p, method, outdir)
-    active = femfib.simulate(_fiber_scene(p, method, "fig7-fig8-active", peripheral_fibers(p.n_points), myosin_file,
-                                          p.t_cut, p.end), progress=False)
+    active = femfib.simulate(
+        _fiber_scene(p, method, "fig7-fig8-active", peripheral_fibers(p.n_points), myosin_file, p.t_cut, p.end),
+        progress=False,
+    )
     res = {"myosin_start": myosin_info, "active": _analyse_active(active, p)}
     passive = {}
     for label, which in (("passive_one_fiber", ("left",)), ("passive_four_fibers", ("bottom", "top", "left", "right"))):
-        r = femfib.simulate(_fiber_scene(p, method, label, peripheral_fibers(p.n_points, which), None,
-                                         p.passive_cut, p.passive_cut + p.passive_end), progress=False)
+        r = femfib.simulate(
+            _fiber_scene(
+                p,
+                method,
+                label,
+                peripheral_fibers(p.n_points, which),
+                None,
+                p.passive_cut,
+                p.passive_cut + p.passive_end,
+            ),
+            progress=False,
+        )
         passive[label] = _piece_fit(r, p, p.passive_cut)
     res.update(passive)
-    res["iterations"] = {"mean": float(active.series["iterations"][1:].mean()),
-                         "max": float(active.series["iterations"].max())}
+    res["iterations"] = {
+        "mean": float(active.series["iterations"][1:].mean()),
+        "max": float(active.series["iterations"].max()),
+    }
     res["wall_time_active"] = active.wall_time
     results = {"paper": paper_numbers(__file__), f"femfib-{method}": res}
     _write(outdir, results, active, p, method)
@@ -224,8 +288,16 @@ def _figures(outdir: Path, run, p: Preset):
 
     from femfib.tools.plots import draw_frame
 
-    times = [0.0, p.t_cut / 3, 2 * p.t_cut / 3, p.t_cut - p.dt, p.t_cut + 0.025 * (p.end - p.t_cut),
-             p.t_cut + 0.15 * (p.end - p.t_cut), p.t_cut + 0.335 * (p.end - p.t_cut), p.end]
+    times = [
+        0.0,
+        p.t_cut / 3,
+        2 * p.t_cut / 3,
+        p.t_cut - p.dt,
+        p.t_cut + 0.025 * (p.end - p.t_cut),
+        p.t_cut + 0.15 * (p.end - p.t_cut),
+        p.t_cut + 0.335 * (p.end - p.t_cut),
+        p.end,
+    ]
     t = run.times
     fig, axes = plt.subplots(2, 4, figsize=(18, 8.5))
     for ax, target in zip(axes.ravel(), times):
@@ -233,7 +305,7 @@ def _figures(outdir: Path, run, p: Preset):
         st = run.states[k]
         pts, cells, pdata, cdata = frame_fields(run.model, st)
         draw_frame(ax, pts, cells, pdata, cdata, [f.X for f in st.fibers], title=f"t = {st.t:.2f}")
-    fig.suptitle("Figs 7–8: peripheral fibers in a contractile network; the left fiber cut at t = %g" % p.t_cut)
+    fig.suptitle(f"Figs 7–8: peripheral fibers in a contractile network; the left fiber cut at t = {p.t_cut:g}")
     fig.tight_layout()
     fig.savefig(outdir / "fig7_fig8_snapshots.png", dpi=90)
     plt.close(fig)
@@ -242,15 +314,23 @@ def _figures(outdir: Path, run, p: Preset):
     for k in s:
         if k.startswith("length:"):
             ax[0].plot(s["time"], s[k], label=k[7:])
-    ax[0].set_xlabel("time"); ax[0].set_ylabel("fiber length"); ax[0].legend(fontsize=7)
+    ax[0].set_xlabel("time")
+    ax[0].set_ylabel("fiber length")
+    ax[0].legend(fontsize=7)
     ax[1].plot(s["time"], s["max_bound_myosin"], label="max m")
     ax[1].plot(s["time"], s["max_free_myosin"], label="max b")
-    ax[1].set_xlabel("time"); ax[1].legend()
+    ax[1].set_xlabel("time")
+    ax[1].legend()
     xs = np.linspace(0.02, 0.98, 97)
     for target in (p.t_cut - p.dt, p.t_cut + 0.335 * (p.end - p.t_cut)):
         k = int(np.argmin(np.abs(t - target)))
-        ax[2].plot(xs, run.velocity(np.column_stack([xs, np.full_like(xs, 0.5)]), frame=k)[:, 0], label=f"t = {t[k]:.2f}")
-    ax[2].axhline(0, color="k", lw=0.5); ax[2].set_xlabel("x"); ax[2].set_ylabel("u(x, 0.5)"); ax[2].legend()
+        ax[2].plot(
+            xs, run.velocity(np.column_stack([xs, np.full_like(xs, 0.5)]), frame=k)[:, 0], label=f"t = {t[k]:.2f}"
+        )
+    ax[2].axhline(0, color="k", lw=0.5)
+    ax[2].set_xlabel("x")
+    ax[2].set_ylabel("u(x, 0.5)")
+    ax[2].legend()
     fig.tight_layout()
     fig.savefig(outdir / "fig7_fig8_series.png", dpi=100)
     plt.close(fig)

@@ -47,14 +47,19 @@ def write(results: dict, out):
 def summary(results: dict) -> str:
     res, paper = results["femfib-fd"], results["paper"]
     ratio = res["near_side_speed"] / res["far_side_speed"]
-    return (f"Fig S1 ({res['grid']}²): speed exponent {res['speed_exponent']:+.3f} (paper ≈ {paper['speed_exponent']:+.2f}), "
-            f"gradient exponent {res['gradient_exponent']:+.3f} (paper ≈ {paper['gradient_exponent']:+.2f}); "
-            f"max |u| along y = 0.25, x < 0.25 over x > 0.25: {ratio.min():.2f}–{ratio.max():.2f} "
-            f"(μ = {res['mu'][0]:.3g}: {res['near_side_speed'][0]:.3f} vs {res['far_side_speed'][0]:.3f}); "
-            f"faster toward the boundary for every μ: {res['faster_toward_boundary']}; the line's flow converges at "
-            f"x = {res['stagnation_x'].min():.4f}–{res['stagnation_x'].max():.4f} (spot at x0 = 0.25"
-            + ("; right of it: the network at the spot moves away from the near boundary)"
-               if res["stagnation_x"].min() > 0.25 else ")"))
+    return (
+        f"Fig S1 ({res['grid']}²): speed exponent {res['speed_exponent']:+.3f} (paper ≈ {paper['speed_exponent']:+.2f}), "
+        f"gradient exponent {res['gradient_exponent']:+.3f} (paper ≈ {paper['gradient_exponent']:+.2f}); "
+        f"max |u| along y = 0.25, x < 0.25 over x > 0.25: {ratio.min():.2f}–{ratio.max():.2f} "
+        f"(μ = {res['mu'][0]:.3g}: {res['near_side_speed'][0]:.3f} vs {res['far_side_speed'][0]:.3f}); "
+        f"faster toward the boundary for every μ: {res['faster_toward_boundary']}; the line's flow converges at "
+        f"x = {res['stagnation_x'].min():.4f}–{res['stagnation_x'].max():.4f} (spot at x0 = 0.25"
+        + (
+            "; right of it: the network at the spot moves away from the near boundary)"
+            if res["stagnation_x"].min() > 0.25
+            else ")"
+        )
+    )
 
 
 def main(argv=None):

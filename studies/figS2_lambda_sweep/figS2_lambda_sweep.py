@@ -32,13 +32,16 @@ def lam_sweep(mu: float, grid: int, n_lam: int, lam_factor: float) -> dict:
     lams = np.geomspace(2.0 * mu / 3.0, lam_factor * 2.0 * mu / 3.0, n_lam)
     flows = [spot_flow(CENTER, mu, lam, grid) for lam in lams]
     res = {k: np.array([f[k] for f in flows]) for k in ("mu", "lam", "max_speed", "max_gradient", "max_compression")}
-    res.update(grid=grid, center=CENTER, profile_x=flows[0]["profile_x"],
-               profile_u=np.array([f["profile_u"] for f in flows]))
+    res.update(
+        grid=grid, center=CENTER, profile_x=flows[0]["profile_x"], profile_u=np.array([f["profile_u"] for f in flows])
+    )
     res["stagnation_x"] = np.array([stagnation_x(res["profile_x"], p, CENTER[0]) for p in res["profile_u"]])
     for key in ("max_speed", "max_gradient"):
         res[f"{key}_exponent"] = power_law_exponent(lams, res[key])
         res[f"{key}_local_slopes"] = local_slopes(lams, res[key])
-    res["slower_as_lambda_grows"] = bool(np.all(np.diff(res["max_speed"]) < 0) and np.all(np.diff(res["max_gradient"]) < 0))
+    res["slower_as_lambda_grows"] = bool(
+        np.all(np.diff(res["max_speed"]) < 0) and np.all(np.diff(res["max_gradient"]) < 0)
+    )
     return res
 
 
@@ -59,11 +62,17 @@ def write(results: dict, out):
     fig, axs = plt.subplots(len(sweeps), 3, figsize=(13, 3.8 * len(sweeps)), squeeze=False)
     for row, (mu, res) in zip(axs, sweeps.items()):
         lam = res["lam"]
-        for ax, key, label in ((row[0], "max_speed", "max flow speed"), (row[1], "max_gradient", "max flow gradient |∇u|")):
+        for ax, key, label in (
+            (row[0], "max_speed", "max flow speed"),
+            (row[1], "max_gradient", "max flow gradient |∇u|"),
+        ):
             ax.loglog(lam, res[key], "o-")
             s = res[f"{key}_local_slopes"]
-            ax.set_title(f"μ = {mu:g}: {label}\nfit slope {res[f'{key}_exponent']:+.3f}, local slopes "
-                         f"{s[0]:+.2f} → {s[-1]:+.2f}", fontsize=9)
+            ax.set_title(
+                f"μ = {mu:g}: {label}\nfit slope {res[f'{key}_exponent']:+.3f}, local slopes "
+                f"{s[0]:+.2f} → {s[-1]:+.2f}",
+                fontsize=9,
+            )
             ax.set_xlabel("λ")
         colors = plt.cm.viridis(np.linspace(0.0, 0.9, len(lam)))  # lighter = larger λ
         for i, c in enumerate(colors):
@@ -87,7 +96,8 @@ def summary(results: dict) -> str:
             f"speed {res['max_speed'][0]:.4g} → {res['max_speed'][-1]:.4g} (fit slope {res['max_speed_exponent']:+.3f}, "
             f"local {s.max():+.2f} … {s.min():+.2f}); gradient {res['max_gradient'][0]:.4g} → {res['max_gradient'][-1]:.4g} "
             f"(fit slope {res['max_gradient_exponent']:+.3f}, local {g.max():+.2f} … {g.min():+.2f}); "
-            f"monotonically slower: {res['slower_as_lambda_grows']}")
+            f"monotonically slower: {res['slower_as_lambda_grows']}"
+        )
     return "\n".join(lines)
 
 

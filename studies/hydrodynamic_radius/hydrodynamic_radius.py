@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from femfib.fibers import drag
-from femfib.tools import mobility
 from femfib.fibers.slip import RH_RATIO, hydrodynamic_radius, slip_coefficient
 from femfib.geometry.mesh import build_mesh
 from femfib.network.fd import FDNetwork, StaggeredGrid
 from femfib.network.fem import FEMNetwork
 from femfib.scene import Domain, Network
+from femfib.tools import mobility
 from studies.common import cli, output_dir, paper_numbers, write_csv
 
 MU, LAM, ZETA = 0.6, 0.4, 1.0
@@ -50,8 +50,14 @@ class Preset:
 
 
 PRESETS = {
-    "coarse": Preset(fd_grids=(16, 32, 64), fem_sizes=(1 / 8, 1 / 16, 1 / 32), n_positions=6,
-                     check_radii=(0.05,), correction_radii=(0.01,), fiber_nodes=tuple(range(20, 40, 4))),
+    "coarse": Preset(
+        fd_grids=(16, 32, 64),
+        fem_sizes=(1 / 8, 1 / 16, 1 / 32),
+        n_positions=6,
+        check_radii=(0.05,),
+        correction_radii=(0.01,),
+        fiber_nodes=tuple(range(20, 40, 4)),
+    ),
     "paper": Preset(),
 }
 
@@ -70,8 +76,17 @@ def drag_checks(preset):
         t = time.perf_counter()
         Df = mobility.disk_drag_fem((0.0, 0.0), a, MU, LAM, ZETA, outer=("disk", 0.0, 0.0, 8.0), h_far=0.5)
         D = drag.disk_drag(a, MU, LAM, ZETA)
-        rows.append(dict(a=a, D_analytic=D, D_fem=Df, rel_diff=Df / D - 1, D_small_a=drag.disk_drag_small(a, MU, LAM, ZETA),
-                         D_brinkman_lam1e8=drag.disk_drag(a, MU, 1e8, ZETA), seconds=time.perf_counter() - t))
+        rows.append(
+            dict(
+                a=a,
+                D_analytic=D,
+                D_fem=Df,
+                rel_diff=Df / D - 1,
+                D_small_a=drag.disk_drag_small(a, MU, LAM, ZETA),
+                D_brinkman_lam1e8=drag.disk_drag(a, MU, 1e8, ZETA),
+                seconds=time.perf_counter() - t,
+            )
+        )
     return rows
 
 
@@ -91,8 +106,20 @@ def radius_rows(net, label, h_nominal, delta, n, rng):
             h = mobility.local_spacing(net, x)
             r = drag.radius_from_mobility(mi - delta, MU, LAM, ZETA)
             r_raw = drag.radius_from_mobility(mi, MU, LAM, ZETA)
-            rows.append(dict(method=label, h_nominal=h_nominal, h_local=h, x=x[0], y=x[1], direction=int(d[1]),
-                             mobility=mi, r_h=r, ratio=r / h, ratio_raw=r_raw / h))
+            rows.append(
+                dict(
+                    method=label,
+                    h_nominal=h_nominal,
+                    h_local=h,
+                    x=x[0],
+                    y=x[1],
+                    direction=int(d[1]),
+                    mobility=mi,
+                    r_h=r,
+                    ratio=r / h,
+                    ratio_raw=r_raw / h,
+                )
+            )
     return rows
 
 
@@ -102,8 +129,18 @@ def summarize(rows):
     for k in keys:
         sel = np.array([r["ratio"] for r in rows if (r["method"], r["h_nominal"]) == k])
         raw = np.array([r["ratio_raw"] for r in rows if (r["method"], r["h_nominal"]) == k])
-        out.append(dict(method=k[0], h=k[1], ratio_mean=sel.mean(), ratio_std=sel.std(), ratio_min=sel.min(),
-                        ratio_max=sel.max(), ratio_raw_mean=raw.mean(), n=len(sel)))
+        out.append(
+            dict(
+                method=k[0],
+                h=k[1],
+                ratio_mean=sel.mean(),
+                ratio_std=sel.std(),
+                ratio_min=sel.min(),
+                ratio_max=sel.max(),
+                ratio_raw_mean=raw.mean(),
+                n=len(sel),
+            )
+        )
     return out
 
 
@@ -123,11 +160,24 @@ def slip_rows(preset, nets, a):
         m, mn, mx = node_mobilities(net, preset.fiber_nodes)
         line = mobility.line_mobility(net, FIBER)
         line_s = mobility.line_mobility(net, FIBER, slip=inv_gamma)
-        rows.append(dict(method=label, h=size, a=a, r_h=r_h, inv_gamma=inv_gamma, node_mobility_ibm=m,
-                         node_mobility_slip=m + inv_gamma, node_min_ibm=mn, node_max_ibm=mx,
-                         target_1_over_D_a=1 / drag.disk_drag(a, MU, LAM, ZETA),
-                         line_tangential_ibm=line["tangential"], line_tangential_slip=line_s["tangential"],
-                         line_normal_ibm=line["normal"], line_normal_slip=line_s["normal"]))
+        rows.append(
+            dict(
+                method=label,
+                h=size,
+                a=a,
+                r_h=r_h,
+                inv_gamma=inv_gamma,
+                node_mobility_ibm=m,
+                node_mobility_slip=m + inv_gamma,
+                node_min_ibm=mn,
+                node_max_ibm=mx,
+                target_1_over_D_a=1 / drag.disk_drag(a, MU, LAM, ZETA),
+                line_tangential_ibm=line["tangential"],
+                line_tangential_slip=line_s["tangential"],
+                line_normal_ibm=line["normal"],
+                line_normal_slip=line_s["normal"],
+            )
+        )
     for label in {r["method"] for r in rows}:
         sel = [r for r in rows if r["method"] == label]
         for key in ("node_mobility_ibm", "node_mobility_slip", "line_tangential_ibm", "line_tangential_slip"):
@@ -175,8 +225,14 @@ def plot(res, out):
     for method, mk in (("fd", "o"), ("fem2", "s"), ("fem1", "^")):
         sel = [r for r in res["ratios"] if r["method"] == method]
         if sel:
-            ax[0].errorbar([r["h"] for r in sel], [r["ratio_mean"] for r in sel], yerr=[r["ratio_std"] for r in sel],
-                           fmt=mk + "-", capsize=3, label=f"{method} (RH_RATIO {RH_RATIO[method]})")
+            ax[0].errorbar(
+                [r["h"] for r in sel],
+                [r["ratio_mean"] for r in sel],
+                yerr=[r["ratio_std"] for r in sel],
+                fmt=mk + "-",
+                capsize=3,
+                label=f"{method} (RH_RATIO {RH_RATIO[method]})",
+            )
     ax[0].set_xscale("log")
     ax[0].set_xlabel("h")
     ax[0].set_ylabel("r_h / h")

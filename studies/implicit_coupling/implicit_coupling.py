@@ -50,13 +50,31 @@ PRESETS = {
 
 
 def scene(p: Preset, xi, coupling="fpi", method="fd", dt=None, tol=1e-5, stiff="explicit", end=None):
-    return {"name": "fig5", "network": {"mu": 0.6, "lam": 0.4},
-            "fiber": [{"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": p.n_points, "KE": 2.0,
-                       "xi": xi, "Fs": 0.5, "v0": 15.0}],
-            "time": {"dt": dt or p.dt, "end": p.end if end is None else end, "save_every": 0.01},
-            "solver": {"method": method, "grid": p.grid, "mesh_size": p.fem_mesh_size,
-                       "fiber_mesh_size": p.fem_mesh_size, "coupling": coupling, "tol": tol,
-                       "stiff_forces": stiff}}
+    return {
+        "name": "fig5",
+        "network": {"mu": 0.6, "lam": 0.4},
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.125, 0.1], [0.875, 0.1]],
+                "n_points": p.n_points,
+                "KE": 2.0,
+                "xi": xi,
+                "Fs": 0.5,
+                "v0": 15.0,
+            }
+        ],
+        "time": {"dt": dt or p.dt, "end": p.end if end is None else end, "save_every": 0.01},
+        "solver": {
+            "method": method,
+            "grid": p.grid,
+            "mesh_size": p.fem_mesh_size,
+            "fiber_mesh_size": p.fem_mesh_size,
+            "coupling": coupling,
+            "tol": tol,
+            "stiff_forces": stiff,
+        },
+    }
 
 
 def critical_xi(p: Preset, method: str) -> dict:
@@ -91,8 +109,14 @@ def large_step(p: Preset) -> dict:
     for stiff in ("implicit", "trapezoidal"):
         big, msg = _run(scene(p, 0.018, "implicit", dt=p.dt_big, stiff=stiff))
         tau = _tau(big) if big else np.nan
-        out[f"large_step_{stiff}"] = {"dt_ref": p.dt_ref, "tau_ref": tau_ref, "dt": p.dt_big, "tau": tau,
-                                      "relative_difference": abs(tau - tau_ref) / tau_ref, "message": msg}
+        out[f"large_step_{stiff}"] = {
+            "dt_ref": p.dt_ref,
+            "tau_ref": tau_ref,
+            "dt": p.dt_big,
+            "tau": tau,
+            "relative_difference": abs(tau - tau_ref) / tau_ref,
+            "message": msg,
+        }
     return out
 
 
@@ -106,13 +130,22 @@ def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
     if xc > 0:
         below, _ = _run(scene(p, 0.8 * xc, "fpi", end=probe_end))
         above, msg = _run(scene(p, 1.5 * xc, "fpi", end=probe_end))
-        res["fpi_check_fd"] = {"xi_below": 0.8 * xc, "runs_below": below is not None,
-                               "xi_above": 1.5 * xc, "runs_above": above is not None, "message_above": msg}
+        res["fpi_check_fd"] = {
+            "xi_below": 0.8 * xc,
+            "runs_below": below is not None,
+            "xi_above": 1.5 * xc,
+            "runs_above": above is not None,
+            "message_above": msg,
+        }
     xi10 = 10 * max(xc, 0.018)
     big, msg = _run(scene(p, xi10, "implicit"))
-    res["implicit_at_10x"] = {"xi": xi10, "ran": big is not None, "message": msg,
-                              "L_end": float(big.series["length:f"][-1]) if big else np.nan,
-                              "solves_per_step": float(big.series["iterations"][1:].mean()) if big else np.nan}
+    res["implicit_at_10x"] = {
+        "xi": xi10,
+        "ran": big is not None,
+        "message": msg,
+        "L_end": float(big.series["length:f"][-1]) if big else np.nan,
+        "solves_per_step": float(big.series["iterations"][1:].mean()) if big else np.nan,
+    }
     xi_both = 0.5 * xc if xc > 0 else 0.0
     a, _ = _run(scene(p, xi_both, "fpi", tol=1e-10))
     b, _ = _run(scene(p, xi_both, "implicit", tol=1e-10))
@@ -122,9 +155,13 @@ def run(preset: str = "coarse", method: str = "fd", out=None) -> dict:
     fd, _ = _run(scene(p, 0.018, "fpi"))
     fem_fpi, fem_msg = _run(scene(p, 0.018, "fpi", method="fem", end=probe_end))
     fem, msg = _run(scene(p, 0.018, "implicit", method="fem"))
-    res["fem_implicit_fig5"] = {"fd_fpi_tau_L": _tau(fd) if fd else np.nan,
-                                "fem_fpi_runs": fem_fpi is not None, "fem_fpi_message": fem_msg,
-                                "fem_implicit_tau_L": _tau(fem) if fem else np.nan, "message": msg}
+    res["fem_implicit_fig5"] = {
+        "fd_fpi_tau_L": _tau(fd) if fd else np.nan,
+        "fem_fpi_runs": fem_fpi is not None,
+        "fem_fpi_message": fem_msg,
+        "fem_implicit_tau_L": _tau(fem) if fem else np.nan,
+        "message": msg,
+    }
     if fd and fem:
         res["fem_implicit_fig5"]["relative_difference"] = abs(_tau(fem) - _tau(fd)) / _tau(fd)
     res.update(large_step(p))

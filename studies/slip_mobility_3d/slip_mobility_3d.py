@@ -33,19 +33,36 @@ def mobilities(h_near: float, points: int, a: float, network: Network, R: float 
     """(rows, h_mean): per point and direction the mobility without and with slip."""
     rng = np.random.default_rng(seed)
     X = rng.uniform(-0.03, 0.03, size=(points, 3))
-    mesh = meshes3d.ball((0, 0, 0), R, max(0.2, 2 * h_near), refine_near=[X[[k, k]] for k in range(points)],
-                         refine_size=h_near, refine_distance=0.15)
+    mesh = meshes3d.ball(
+        (0, 0, 0),
+        R,
+        max(0.2, 2 * h_near),
+        refine_near=[X[[k, k]] for k in range(points)],
+        refine_size=h_near,
+        refine_distance=0.15,
+    )
     net = FEMNetwork3D(mesh, network, order=2, solver="direct")
     rows = []
     for k in range(points):
-        P = net.interpolation(X[k:k + 1])
-        r_h = hydrodynamic_radius(net, X[k:k + 1])
+        P = net.interpolation(X[k : k + 1])
+        r_h = hydrodynamic_radius(net, X[k : k + 1])
         inv_gamma = 1.0 / slip_coefficient_3d(a, r_h, network.mu, network.lam)
         for c in range(3):
             u = net.solve(P[c].toarray().ravel())
             m = float((P[c] @ u)[0])
-            rows.append(dict(h=h_near, h_near=net.spacing_near(X[k:k + 1]), r_h=r_h, point=k, direction=c,
-                             mobility=m, slip=inv_gamma, mobility_slip=m + inv_gamma, n_dofs=net.n_dofs))
+            rows.append(
+                dict(
+                    h=h_near,
+                    h_near=net.spacing_near(X[k : k + 1]),
+                    r_h=r_h,
+                    point=k,
+                    direction=c,
+                    mobility=m,
+                    slip=inv_gamma,
+                    mobility_slip=m + inv_gamma,
+                    n_dofs=net.n_dofs,
+                )
+            )
     return rows
 
 
@@ -71,9 +88,18 @@ def main(argv=None):
         all_rows += rows
         m = np.array([r["mobility"] for r in rows])
         ms = np.array([r["mobility_slip"] for r in rows])
-        table.append(dict(h=h, h_near=np.mean([r["h_near"] for r in rows]), n_dofs=rows[0]["n_dofs"],
-                          mobility=m.mean(), mobility_std=m.std(), mobility_slip=ms.mean(), mobility_slip_std=ms.std(),
-                          seconds=time.perf_counter() - t0))
+        table.append(
+            dict(
+                h=h,
+                h_near=np.mean([r["h_near"] for r in rows]),
+                n_dofs=rows[0]["n_dofs"],
+                mobility=m.mean(),
+                mobility_std=m.std(),
+                mobility_slip=ms.mean(),
+                mobility_slip_std=ms.std(),
+                seconds=time.perf_counter() - t0,
+            )
+        )
     with open(out / "mobility.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(all_rows[0]))
         w.writeheader()
@@ -82,14 +108,21 @@ def main(argv=None):
     print("| h | h_near | unknowns | mobility (no slip) | mobility with slip | s |")
     print("|---|---|---|---|---|---|")
     for r in table:
-        print(f"| {r['h']:.3g} | {r['h_near']:.3g} | {r['n_dofs']} | {r['mobility']:.4g} ± {r['mobility_std']:.2g} "
-              f"| {r['mobility_slip']:.4g} ± {r['mobility_slip_std']:.2g} | {r['seconds']:.1f} |")
+        print(
+            f"| {r['h']:.3g} | {r['h_near']:.3g} | {r['n_dofs']} | {r['mobility']:.4g} ± {r['mobility_std']:.2g} "
+            f"| {r['mobility_slip']:.4g} ± {r['mobility_slip_std']:.2g} | {r['seconds']:.1f} |"
+        )
     m = np.array([r["mobility"] for r in table])
     ms = np.array([r["mobility_slip"] for r in table])
-    spread = dict(no_slip=float(np.ptp(m) / m.mean()), slip=float(np.ptp(ms) / ms.mean()),
-                  target=1.0 / __import__("femfib").slip.sphere_drag_3d(net.mu, net.lam, args.radius))
-    print(f"relative spread over meshes: no slip {spread['no_slip']:.3f}, with slip {spread['slip']:.3f}; "
-          f"1/D(a) = {spread['target']:.4g}")
+    spread = dict(
+        no_slip=float(np.ptp(m) / m.mean()),
+        slip=float(np.ptp(ms) / ms.mean()),
+        target=1.0 / __import__("femfib").slip.sphere_drag_3d(net.mu, net.lam, args.radius),
+    )
+    print(
+        f"relative spread over meshes: no slip {spread['no_slip']:.3f}, with slip {spread['slip']:.3f}; "
+        f"1/D(a) = {spread['target']:.4g}"
+    )
     return table, spread
 
 

@@ -39,13 +39,13 @@ LAMBDAS = {"lam=2mu/3": 2.0 / 3.0, "lam=10mu": 10.0}
 
 @dataclass(frozen=True)
 class Preset:
-    radii: tuple = (0.05, 0.075, 0.1, 0.125)   # a, with R = 1
+    radii: tuple = (0.05, 0.075, 0.1, 0.125)  # a, with R = 1
     R: float = 1.0
-    sphere_cells: float = 6.0                  # sphere_size = a / sphere_cells
-    mesh_size: float = 0.25                    # at r = R
+    sphere_cells: float = 6.0  # sphere_size = a / sphere_cells
+    mesh_size: float = 0.25  # at r = R
     grading: float = 0.3
     order: int = 2
-    wall_degree: int = 2                       # degree of the fit of 1/D in β = a/R
+    wall_degree: int = 2  # degree of the fit of 1/D in β = a/R
 
 
 # measured on the paper preset: the fitted β² coefficient of a/D is small (0.016 at λ = 2μ/3, 0.083
@@ -57,9 +57,17 @@ PRESETS = {
 }
 
 
-def fem_drags(mu: float, lams, a: float, R: float = 1.0, mesh_size: float = 0.25,
-              sphere_size: float | None = None, grading: float = 0.3, order: int = 2,
-              direct_max: int = 3000) -> dict:
+def fem_drags(
+    mu: float,
+    lams,
+    a: float,
+    R: float = 1.0,
+    mesh_size: float = 0.25,
+    sphere_size: float | None = None,
+    grading: float = 0.3,
+    order: int = 2,
+    direct_max: int = 3000,
+) -> dict:
     """P2 (or P1) FEM drag per unit velocity on a sphere of radius a in a ball of radius R for each
     λ in `lams`, on one mesh (module docstring). SuperLU up to `direct_max` free unknowns, AMG-CG
     (rtol 1e-10) above (SuperLU's fill grows too fast in 3D: studies/bench_network_3d.py).
@@ -118,17 +126,28 @@ def run(preset: str = "coarse", lambdas=tuple(LAMBDAS)) -> dict:
         r = fem_drags(MU, list(lams.values()), a, P.R, P.mesh_size * P.R, a / P.sphere_cells, P.grading, P.order)
         for name, lam in lams.items():
             drags[name].append(r["drag"][lam])
-            out["rows"].append({"lam_over_mu": lam / MU, "a": a, "R": P.R, "n_dofs": r["n_dofs"],
-                                "drag_over_pi_mu_a": r["drag"][lam] / (math.pi * MU * a),
-                                "seconds_both_lambdas": round(r["seconds"], 2)})
+            out["rows"].append(
+                {
+                    "lam_over_mu": lam / MU,
+                    "a": a,
+                    "R": P.R,
+                    "n_dofs": r["n_dofs"],
+                    "drag_over_pi_mu_a": r["drag"][lam] / (math.pi * MU * a),
+                    "seconds_both_lambdas": round(r["seconds"], 2),
+                }
+            )
     for name, lam in lams.items():
         d_inf, coeffs = extrapolate(P.radii, P.R, drags[name], P.wall_degree)
         exact = sphere_drag_3d(MU, lam, 1.0)
-        out["femfib-fem"][name] = {"drag_over_pi_mu_a": d_inf / math.pi,
-                                   "wall_coefficients": [float(c) for c in coeffs]}
+        out["femfib-fem"][name] = {
+            "drag_over_pi_mu_a": d_inf / math.pi,
+            "wall_coefficients": [float(c) for c in coeffs],
+        }
         out["closed-form"][name] = {"drag_over_pi_mu_a": exact / math.pi}
-        out["paper"][name] = {"drag_over_pi_mu_a": float(paper["drag_over_pi_mu_a"][name]),
-                              "formula_check": appendix_sphere_drag_3d(MU, lam, 1.0) / math.pi}
+        out["paper"][name] = {
+            "drag_over_pi_mu_a": float(paper["drag_over_pi_mu_a"][name]),
+            "formula_check": appendix_sphere_drag_3d(MU, lam, 1.0) / math.pi,
+        }
         out["femfib-fem"][name]["rel_error_vs_closed_form"] = d_inf / exact - 1.0
         out["femfib-fem"][name]["rel_error_vs_appendix"] = d_inf / appendix_sphere_drag_3d(MU, lam, 1.0) - 1.0
     return out
@@ -138,19 +157,27 @@ def summary(res: dict) -> str:
     lines = ["F/(π μ a U)      FEM (R → ∞)   closed form   appendix   FEM/closed − 1   FEM/appendix − 1"]
     for name in LAMBDAS:
         f, c, p = res["femfib-fem"][name], res["closed-form"][name], res["paper"][name]
-        lines.append(f"{name:14s} {f['drag_over_pi_mu_a']:12.4f} {c['drag_over_pi_mu_a']:13.4f} "
-                     f"{p['drag_over_pi_mu_a']:10.4f} {f['rel_error_vs_closed_form']:+15.4f} "
-                     f"{f['rel_error_vs_appendix']:+17.4f}")
+        lines.append(
+            f"{name:14s} {f['drag_over_pi_mu_a']:12.4f} {c['drag_over_pi_mu_a']:13.4f} "
+            f"{p['drag_over_pi_mu_a']:10.4f} {f['rel_error_vs_closed_form']:+15.4f} "
+            f"{f['rel_error_vs_appendix']:+17.4f}"
+        )
     return "\n".join(lines)
 
 
 def write(res: dict, out):
     write_csv(out / "drag_by_radius.csv", res["rows"])
-    rows = [{"case": n, "fem_extrapolated": res["femfib-fem"][n]["drag_over_pi_mu_a"],
-             "closed_form": res["closed-form"][n]["drag_over_pi_mu_a"],
-             "appendix": res["paper"][n]["drag_over_pi_mu_a"],
-             "fem_vs_closed_form": res["femfib-fem"][n]["rel_error_vs_closed_form"],
-             "fem_vs_appendix": res["femfib-fem"][n]["rel_error_vs_appendix"]} for n in LAMBDAS]
+    rows = [
+        {
+            "case": n,
+            "fem_extrapolated": res["femfib-fem"][n]["drag_over_pi_mu_a"],
+            "closed_form": res["closed-form"][n]["drag_over_pi_mu_a"],
+            "appendix": res["paper"][n]["drag_over_pi_mu_a"],
+            "fem_vs_closed_form": res["femfib-fem"][n]["rel_error_vs_closed_form"],
+            "fem_vs_appendix": res["femfib-fem"][n]["rel_error_vs_appendix"],
+        }
+        for n in LAMBDAS
+    ]
     write_csv(out / "drag.csv", rows)
     plot(res, out / "sphere_drag_3d.png")
 
@@ -174,10 +201,23 @@ def plot(res: dict, path):
         bb = np.linspace(0, beta.max(), 50)
         ax.plot(beta, d, "o", color=color, label=f"FEM, {name}")
         ax.plot(bb, 1.0 / (math.pi * np.polyval(c, bb)), "-", color=color, lw=1)
-        ax.plot([0], [res["closed-form"][name]["drag_over_pi_mu_a"]], "*", ms=12, color=color,
-                label=f"12(3λ+4μ)/(6λ+11μ), {name}")
-        ax.plot([0], [res["paper"][name]["drag_over_pi_mu_a"]], "x", ms=10, mew=2, color=color,
-                label=f"appendix formula, {name}")
+        ax.plot(
+            [0],
+            [res["closed-form"][name]["drag_over_pi_mu_a"]],
+            "*",
+            ms=12,
+            color=color,
+            label=f"12(3λ+4μ)/(6λ+11μ), {name}",
+        )
+        ax.plot(
+            [0],
+            [res["paper"][name]["drag_over_pi_mu_a"]],
+            "x",
+            ms=10,
+            mew=2,
+            color=color,
+            label=f"appendix formula, {name}",
+        )
     ax.axhline(6.0, color="gray", ls=":", lw=1, label="Stokes 6 (λ → ∞)")
     ax.set_xlabel("β = a / R (sphere radius / outer ball radius)")
     ax.set_ylabel("drag / (π μ a U)")

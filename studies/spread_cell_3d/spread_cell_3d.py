@@ -51,8 +51,10 @@ from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBE
 MESHES = Path(__file__).resolve().parents[2] / "meshes"
 WIDTH = 0.9
 SIDES = {  # counter-clockwise from → to, the nearest outline points
-    "bottom": ((0.125, 0.05), (0.875, 0.05)), "right": ((0.95, 0.125), (0.95, 0.875)),
-    "top": ((0.875, 0.95), (0.125, 0.95)), "left": ((0.05, 0.875), (0.05, 0.125)),
+    "bottom": ((0.125, 0.05), (0.875, 0.05)),
+    "right": ((0.95, 0.125), (0.95, 0.875)),
+    "top": ((0.875, 0.95), (0.125, 0.95)),
+    "left": ((0.05, 0.875), (0.05, 0.125)),
 }
 
 
@@ -60,25 +62,35 @@ SIDES = {  # counter-clockwise from → to, the nearest outline points
 class Preset:
     n_points: int = 16
     mesh_size: float = 0.15
-    fiber_mesh_sizes: tuple = (0.06,)   # 3D runs, one per size (mesh convergence)
+    fiber_mesh_sizes: tuple = (0.06,)  # 3D runs, one per size (mesh convergence)
     fem2d_mesh_size: float = 0.06
     fem2d_fiber_mesh_size: float = 0.03
     layers: int | None = 2
     offset: float = 0.05
     z_fiber: float = 0.008
-    radius: float = 0.003              # fiber radius a of the 3D slip law
+    radius: float = 0.003  # fiber radius a of the 3D slip law
     dt: float = 4e-3
     t_cut: float = 0.5
     end: float = 3.0
     fit_delay: float = 0.3
     adaptive: float | None = 1e-3
-    bulk_drag_fraction: float = 0.1   # of the 2D drag ζ₂ = 1: the rest is friction on the basal face
+    bulk_drag_fraction: float = 0.1  # of the 2D drag ζ₂ = 1: the rest is friction on the basal face
 
 
 PRESETS = {
     "coarse": Preset(),
-    "medium": Preset(n_points=24, mesh_size=0.12, fiber_mesh_sizes=(0.06, 0.045), fem2d_mesh_size=0.04,
-                     fem2d_fiber_mesh_size=0.02, layers=3, t_cut=1.0, end=6.0, fit_delay=0.5, adaptive=1e-4),
+    "medium": Preset(
+        n_points=24,
+        mesh_size=0.12,
+        fiber_mesh_sizes=(0.06, 0.045),
+        fem2d_mesh_size=0.04,
+        fem2d_fiber_mesh_size=0.02,
+        layers=3,
+        t_cut=1.0,
+        end=6.0,
+        fit_delay=0.5,
+        adaptive=1e-4,
+    ),
 }
 
 
@@ -110,25 +122,41 @@ def scene(p: Preset, dim: int, fiber_mesh_size: float, slip: bool = True, thickn
         t["adaptive"] = {"tol": p.adaptive}
     solver = {"method": "fem", "coupling": "implicit", "implicit_solver": "krylov", "stiff_forces": "implicit"}
     if dim == 2:
-        return {"name": "spread-cell-2d", "domain": footprint(), "network": dict(NETWORK, zeta=1.0),
-                "myosin": {**MYOSIN, "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
-                           "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}]},
-                "fiber": fibers(p, 2, False), "event": [{"time": p.t_cut, "ablate": {"fiber": "left",
-                                                                                    "after_node": p.n_points // 2 - 1}}],
-                "time": t, "solver": {**solver, "mesh_size": p.fem2d_mesh_size,
-                                      "fiber_mesh_size": p.fem2d_fiber_mesh_size}}
+        return {
+            "name": "spread-cell-2d",
+            "domain": footprint(),
+            "network": dict(NETWORK, zeta=1.0),
+            "myosin": {
+                **MYOSIN,
+                "bound": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+                "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.1}}],
+            },
+            "fiber": fibers(p, 2, False),
+            "event": [{"time": p.t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
+            "time": t,
+            "solver": {**solver, "mesh_size": p.fem2d_mesh_size, "fiber_mesh_size": p.fem2d_fiber_mesh_size},
+        }
     H = thickness
     spot = [{"gaussian": {"center": [0.5, 0.5, 0.5 * height], "width": 0.1, "amplitude": 1.0 / H}}]
     dom = {"shape": "spread-cell", "footprint": footprint(), "height": height}
     if p.layers is not None:
         dom["layers"] = p.layers
-    return {"name": "spread-cell-3d", "domain": dom,
-            "network": {"mu": NETWORK["mu"] / H, "lam": NETWORK["lam"] / H, "zeta": p.bulk_drag_fraction / H,
-                        "basal_friction": 1.0 - p.bulk_drag_fraction, "basal_contact": "no-penetration"},
-            "myosin": {**MYOSIN, "bound": spot, "free": spot},
-            "fiber": fibers(p, 3, slip),
-            "event": [{"time": p.t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
-            "time": t, "solver": {**solver, "mesh_size": p.mesh_size, "fiber_mesh_size": fiber_mesh_size}}
+    return {
+        "name": "spread-cell-3d",
+        "domain": dom,
+        "network": {
+            "mu": NETWORK["mu"] / H,
+            "lam": NETWORK["lam"] / H,
+            "zeta": p.bulk_drag_fraction / H,
+            "basal_friction": 1.0 - p.bulk_drag_fraction,
+            "basal_contact": "no-penetration",
+        },
+        "myosin": {**MYOSIN, "bound": spot, "free": spot},
+        "fiber": fibers(p, 3, slip),
+        "event": [{"time": p.t_cut, "ablate": {"fiber": "left", "after_node": p.n_points // 2 - 1}}],
+        "time": t,
+        "solver": {**solver, "mesh_size": p.mesh_size, "fiber_mesh_size": fiber_mesh_size},
+    }
 
 
 def mean_thickness(p: Preset, fiber_mesh_size: float) -> float:
@@ -146,13 +174,21 @@ def analyse(run, p: Preset, wall: float) -> dict:
     tau, L_inf, _ = exponential_fit(t, L, t_start=p.t_cut + p.fit_delay)
     pre = t < p.t_cut - 1e-9
     net = run.model.network
-    return {"tau_L": tau, "final_length_fit": L_inf, "length_at_end": float(L[np.isfinite(L)][-1]),
-            "length_at_cut": float(L[np.isfinite(L)][0]),
-            "max_speed_pre_cut": float(np.nanmax(run.series["max_speed"][pre])),
-            "network_unknowns": int(net.n_dofs), "steps": int(len(t) - 1),
-            "wall_s": wall, "wall_per_step_s": wall / max(1, len(t) - 1),
-            "mean_iterations": float(np.nanmean(run.series["iterations"][1:])),
-            "_t": t, "_L": L, "_fit": (tau, L_inf)}
+    return {
+        "tau_L": tau,
+        "final_length_fit": L_inf,
+        "length_at_end": float(L[np.isfinite(L)][-1]),
+        "length_at_cut": float(L[np.isfinite(L)][0]),
+        "max_speed_pre_cut": float(np.nanmax(run.series["max_speed"][pre])),
+        "network_unknowns": int(net.n_dofs),
+        "steps": int(len(t) - 1),
+        "wall_s": wall,
+        "wall_per_step_s": wall / max(1, len(t) - 1),
+        "mean_iterations": float(np.nanmean(run.series["iterations"][1:])),
+        "_t": t,
+        "_L": L,
+        "_fit": (tau, L_inf),
+    }
 
 
 def run_one(sc: dict, p: Preset) -> dict:
@@ -175,14 +211,19 @@ def figure(rows, p: Preset, path: Path):
     for r in rows:
         t, L = r["_t"], r["_L"]
         ok = np.isfinite(L)
-        line, = ax.plot(t[ok], L[ok], label=f"{r['model']}, fiber mesh {r['fiber_mesh_size']}: τ_L = {r['tau_L']:.3g}")
+        (line,) = ax.plot(
+            t[ok], L[ok], label=f"{r['model']}, fiber mesh {r['fiber_mesh_size']}: τ_L = {r['tau_L']:.3g}"
+        )
         tau, L_inf = r["_fit"]
         s = t[ok][t[ok] >= p.t_cut + p.fit_delay]
         if len(s):
             L0 = L[ok][t[ok] >= p.t_cut + p.fit_delay][0]
             ax.plot(s, L_inf + (L0 - L_inf) * np.exp(-(s - s[0]) / tau), "--", color=line.get_color(), lw=0.8)
-    ax.set(xlabel="t", ylabel="length of the cut piece left.0",
-           title="spread cell: ablation of the left fiber, 2D against 3D")
+    ax.set(
+        xlabel="t",
+        ylabel="length of the cut piece left.0",
+        title="spread cell: ablation of the left fiber, 2D against 3D",
+    )
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -207,18 +248,30 @@ def main(argv=None):
     for hf in p.fiber_mesh_sizes:
         H = mean_thickness(p, hf)
         r3 = run_one(scene(p, 3, hf, slip=not args.no_slip, thickness=H), p)
-        rows.append({"model": "3D" + ("" if args.no_slip else " slip"), "fiber_mesh_size": hf, "mean_thickness": H, **r3})
+        rows.append(
+            {"model": "3D" + ("" if args.no_slip else " slip"), "fiber_mesh_size": hf, "mean_thickness": H, **r3}
+        )
         print(json.dumps(public(rows[-1]), default=float), flush=True)
     write_csv(out / "spread_cell_3d.csv", [public(r) for r in rows])
-    write_csv(out / "cut_piece_length.csv", [{"model": r["model"], "fiber_mesh_size": r["fiber_mesh_size"], "time": float(t),
-                                              "length": float(L)} for r in rows for t, L in zip(r["_t"], r["_L"])
-                                             if np.isfinite(L)])
+    write_csv(
+        out / "cut_piece_length.csv",
+        [
+            {"model": r["model"], "fiber_mesh_size": r["fiber_mesh_size"], "time": float(t), "length": float(L)}
+            for r in rows
+            for t, L in zip(r["_t"], r["_L"])
+            if np.isfinite(L)
+        ],
+    )
     figure(rows, p, out / "spread_cell_3d.png")
-    print("| model | fiber mesh | unknowns | steps | s/step | τ_L (cut piece) | final length | L at end | max speed before cut |")
+    print(
+        "| model | fiber mesh | unknowns | steps | s/step | τ_L (cut piece) | final length | L at end | max speed before cut |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['model']} | {r['fiber_mesh_size']} | {r['network_unknowns']} | {r['steps']} | {r['wall_per_step_s']:.3f} "
-              f"| {r['tau_L']:.4g} | {r['final_length_fit']:.4g} | {r['length_at_end']:.4g} | {r['max_speed_pre_cut']:.4g} |")
+        print(
+            f"| {r['model']} | {r['fiber_mesh_size']} | {r['network_unknowns']} | {r['steps']} | {r['wall_per_step_s']:.3f} "
+            f"| {r['tau_L']:.4g} | {r['final_length_fit']:.4g} | {r['length_at_end']:.4g} | {r['max_speed_pre_cut']:.4g} |"
+        )
     print(f"wrote {out}")
     return rows
 

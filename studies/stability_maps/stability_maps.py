@@ -56,8 +56,16 @@ class Preset:
 
 
 PRESETS = {
-    "coarse": Preset(grid=24, n_points=16, end_A=0.05, xi_over_mu=(0.0, 1.0), dts_A=(1e-3, 1e-2), end_B=0.02,
-                     KBs=(0.02,), dts_B=(1e-4, 2e-3)),
+    "coarse": Preset(
+        grid=24,
+        n_points=16,
+        end_A=0.05,
+        xi_over_mu=(0.0, 1.0),
+        dts_A=(1e-3, 1e-2),
+        end_B=0.02,
+        KBs=(0.02,),
+        dts_B=(1e-4, 2e-3),
+    ),
     "paper": Preset(),
 }
 MU, LAM = 0.6, 0.4
@@ -65,11 +73,23 @@ SCHEMES = (("explicit", "explicit"), ("fpi", "explicit"), ("implicit", "explicit
 
 
 def _fig5_scene(p: Preset, xi: float, dt: float, coupling: str, stiff: str, end: float) -> dict:
-    return {"name": "map-A", "network": {"mu": MU, "lam": LAM},
-            "fiber": [{"name": "f", "points": [[0.125, 0.1], [0.875, 0.1]], "n_points": p.n_points, "KE": 2.0,
-                       "xi": xi, "Fs": 0.5, "v0": 15.0}],
-            "time": {"dt": dt, "end": end, "save_every": end},
-            "solver": {"method": "fd", "grid": p.grid, "coupling": coupling, "stiff_forces": stiff}}
+    return {
+        "name": "map-A",
+        "network": {"mu": MU, "lam": LAM},
+        "fiber": [
+            {
+                "name": "f",
+                "points": [[0.125, 0.1], [0.875, 0.1]],
+                "n_points": p.n_points,
+                "KE": 2.0,
+                "xi": xi,
+                "Fs": 0.5,
+                "v0": 15.0,
+            }
+        ],
+        "time": {"dt": dt, "end": end, "save_every": end},
+        "solver": {"method": "fd", "grid": p.grid, "coupling": coupling, "stiff_forces": stiff},
+    }
 
 
 def bent_points():
@@ -81,11 +101,15 @@ def bent_points():
 
 def _fig6_scene(p: Preset, KB: float, dt: float, coupling: str, stiff: str, end: float) -> dict:
     pts = bent_points()
-    return {"name": "map-B", "network": {"mu": p.mu_B, "lam": 2 * p.mu_B / 3},
-            "fiber": [{"name": "b", "points": [list(map(float, q)) for q in pts], "n_points": p.n_points, "KE": 100.0,
-                       "KB": KB}],
-            "time": {"dt": dt, "end": end, "save_every": end},
-            "solver": {"method": "fd", "grid": p.grid, "coupling": coupling, "stiff_forces": stiff}}
+    return {
+        "name": "map-B",
+        "network": {"mu": p.mu_B, "lam": 2 * p.mu_B / 3},
+        "fiber": [
+            {"name": "b", "points": [list(map(float, q)) for q in pts], "n_points": p.n_points, "KE": 100.0, "KB": KB}
+        ],
+        "time": {"dt": dt, "end": end, "save_every": end},
+        "solver": {"method": "fd", "grid": p.grid, "coupling": coupling, "stiff_forces": stiff},
+    }
 
 
 def _outcome(scene: dict, measure):
@@ -118,8 +142,19 @@ def map_A(p: Preset):
         for dt in p.dts_A:
             for coupling, stiff in SCHEMES:
                 out, L, it = _outcome(_fig5_scene(p, xi, dt, coupling, stiff, p.end_A), length)
-                cells.append({"map": "A", "xi_over_mu": ratio, "xi": xi, "dt": dt, "coupling": coupling,
-                              "stiff_forces": stiff, "outcome": out, "length": L, "solves_per_step": it})
+                cells.append(
+                    {
+                        "map": "A",
+                        "xi_over_mu": ratio,
+                        "xi": xi,
+                        "dt": dt,
+                        "coupling": coupling,
+                        "stiff_forces": stiff,
+                        "outcome": out,
+                        "length": L,
+                        "solves_per_step": it,
+                    }
+                )
         rows += _classify(cells, ref, "length")
     return rows
 
@@ -137,8 +172,18 @@ def map_B(p: Preset):
         for dt in p.dts_B:
             for coupling, stiff in (("explicit", "explicit"), ("implicit", "implicit")):
                 out, sag, it = _outcome(_fig6_scene(p, KB, dt, coupling, stiff, p.end_B), _sag)
-                cells.append({"map": "B", "KB": KB, "dt": dt, "coupling": coupling, "stiff_forces": stiff,
-                              "outcome": out, "sag": sag, "solves_per_step": it})
+                cells.append(
+                    {
+                        "map": "B",
+                        "KB": KB,
+                        "dt": dt,
+                        "coupling": coupling,
+                        "stiff_forces": stiff,
+                        "outcome": out,
+                        "sag": sag,
+                        "solves_per_step": it,
+                    }
+                )
         rows += _classify(cells, ref, "sag")
     return rows
 
@@ -162,8 +207,16 @@ def map_C(p: Preset):
         w = g.join(-omega * (yu - 0.5), omega * (xv - 0.5))
         predicted = tr.stable_dt(w)
         measured = _largest_stable(lambda dt: _bounded(lambda m, dt: tr.advect(m, w, dt), m0, dt), predicted)
-        rows.append({"map": "C", "method": "fd-ctu", "rotation_rate": omega, "predicted_dt": predicted,
-                     "measured_dt": measured, "measured_over_predicted": measured / predicted})
+        rows.append(
+            {
+                "map": "C",
+                "method": "fd-ctu",
+                "rotation_rate": omega,
+                "predicted_dt": predicted,
+                "measured_dt": measured,
+                "measured_over_predicted": measured / predicted,
+            }
+        )
     try:
         from femfib.geometry.mesh import build_mesh
         from femfib.network.fem import FEMNetwork
@@ -181,16 +234,33 @@ def map_C(p: Preset):
             u[net.component_dofs[:, 1]] = omega * (nodes[:, 0] - 0.5)
             predicted = fm.stable_dt(u)
             measured = _largest_stable(lambda dt: _bounded(lambda m, dt: fm.advect(m, u, dt), m0f, dt), predicted)
-            rows.append({"map": "C", "method": "fem-dg-p0", "rotation_rate": omega, "predicted_dt": predicted,
-                         "measured_dt": measured, "measured_over_predicted": measured / predicted})
+            rows.append(
+                {
+                    "map": "C",
+                    "method": "fem-dg-p0",
+                    "rotation_rate": omega,
+                    "predicted_dt": predicted,
+                    "measured_dt": measured,
+                    "measured_over_predicted": measured / predicted,
+                }
+            )
             # P1-DG: no limiter, so the criterion is that its L2 norm does not grow
             f1 = FEMMyosin(mesh, Myosin(alpha=0, beta=0, d0=0), net, dg_order=1)
             m1 = f1.project_bound(lambda x, y: bump(x, y))
             predicted = f1.stable_dt(u)
             l2 = lambda m: float(np.sqrt(m @ (f1.Mm @ m)))
             measured = _largest_stable(lambda dt: _l2_bounded(lambda m, dt: f1.advect(m, u, dt), m1, dt, l2), predicted)
-            rows.append({"map": "C", "method": "fem-dg-p1", "criterion": "bounded", "rotation_rate": omega,
-                         "predicted_dt": predicted, "measured_dt": measured, "measured_over_predicted": measured / predicted})
+            rows.append(
+                {
+                    "map": "C",
+                    "method": "fem-dg-p1",
+                    "criterion": "bounded",
+                    "rotation_rate": omega,
+                    "predicted_dt": predicted,
+                    "measured_dt": measured,
+                    "measured_over_predicted": measured / predicted,
+                }
+            )
     except Exception as e:  # the FEM part needs gmsh; report rather than lose map C
         rows.append({"map": "C", "method": "fem-dg-p0", "error": repr(e)})
     for r in rows:
@@ -216,17 +286,30 @@ def map_C_positivity(p: Preset):
     flows = {"rotation": g.join(-(yu - 0.5), xv - 0.5), "contraction": contraction, "divergence": -contraction}
     # the CTU update of a cell reads only its 3×3 neighbourhood: indicators of every third cell in
     # each direction have disjoint images, so 9 probes give every entry of the update matrix
-    probes = [((np.arange(g.Nx)[:, None] % 3 == a) & (np.arange(g.Ny)[None, :] % 3 == c)).astype(float)
-              for a in range(3) for c in range(3)]
+    probes = [
+        ((np.arange(g.Nx)[:, None] % 3 == a) & (np.arange(g.Ny)[None, :] % 3 == c)).astype(float)
+        for a in range(3)
+        for c in range(3)
+    ]
     fd_positive = lambda w, dt: min(tr.advect(e, w, dt).min() for e in probes) >= -1e-13
     for name, w in flows.items():
         u, v = g.split(w)
         paper = 1.0 / max(np.abs(u).max() / g.hx, np.abs(v).max() / g.hy)
         predicted = tr.stable_dt(w)
         measured = _largest_stable(lambda dt: fd_positive(w, dt), predicted)
-        rows.append({"map": "C", "method": "fd-ctu", "criterion": "positive", "flow": name, "predicted_dt": predicted,
-                     "measured_dt": measured, "measured_over_predicted": measured / predicted,
-                     "paper_bound_dt": paper, "paper_bound_positive": bool(fd_positive(w, paper))})
+        rows.append(
+            {
+                "map": "C",
+                "method": "fd-ctu",
+                "criterion": "positive",
+                "flow": name,
+                "predicted_dt": predicted,
+                "measured_dt": measured,
+                "measured_over_predicted": measured / predicted,
+                "paper_bound_dt": paper,
+                "paper_bound_positive": bool(fd_positive(w, paper)),
+            }
+        )
     try:
         from femfib.geometry.mesh import build_mesh
         from femfib.network.fem import FEMNetwork
@@ -247,8 +330,17 @@ def map_C_positivity(p: Preset):
             positive = lambda dt: min(fm.advect(eye[k], u, dt).min() for k in range(fm.n_m)) >= -1e-13
             predicted = fm.stable_dt(u)
             measured = _largest_stable(positive, predicted)
-            rows.append({"map": "C", "method": "fem-dg-p0", "criterion": "positive", "flow": name,
-                         "predicted_dt": predicted, "measured_dt": measured, "measured_over_predicted": measured / predicted})
+            rows.append(
+                {
+                    "map": "C",
+                    "method": "fem-dg-p0",
+                    "criterion": "positive",
+                    "flow": name,
+                    "predicted_dt": predicted,
+                    "measured_dt": measured,
+                    "measured_over_predicted": measured / predicted,
+                }
+            )
     except Exception as e:
         rows.append({"map": "C", "method": "fem-dg-p0", "criterion": "positive", "error": repr(e)})
     return rows
@@ -305,16 +397,20 @@ def _plot(outdir, rows_A, rows_B, p: Preset):
                 ax.scatter(x, r["dt"], c=COLORS[r["outcome"]], s=120, marker="s")
         for xi in (0.018, 0.035):
             ax.scatter(xi / MU, 1e-3, marker="*", c="k", s=120, zorder=5)
-        ax.set_xscale("log"); ax.set_yscale("log")
-        ax.set_xlabel("ξ/μ (0 drawn at 0.003)"); ax.set_ylabel("dt")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("ξ/μ (0 drawn at 0.003)")
+        ax.set_ylabel("dt")
         ax.set_title(f"Fig 5 fiber: {coupling} coupling,\n{stiff} stiff forces", fontsize=9)
-    for ax, (coupling, stiff) in zip(axes[len(SCHEMES):], (("explicit", "explicit"), ("implicit", "implicit"))):
+    for ax, (coupling, stiff) in zip(axes[len(SCHEMES) :], (("explicit", "explicit"), ("implicit", "implicit"))):
         for r in rows_B:
             if r["coupling"] == coupling and r["stiff_forces"] == stiff:
                 ax.scatter(r["KB"], r["dt"], c=COLORS[r["outcome"]], s=120, marker="s")
         ax.scatter(0.02, 5e-5, marker="*", c="k", s=120, zorder=5)
-        ax.set_xscale("log"); ax.set_yscale("log")
-        ax.set_xlabel("K_B"); ax.set_ylabel("dt")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("K_B")
+        ax.set_ylabel("dt")
         ax.set_title(f"Fig 6 bent fiber: {coupling} coupling,\n{stiff} stiff forces", fontsize=9)
     handles = [plt.Line2D([], [], marker="s", ls="", color=c, label=k) for k, c in COLORS.items()]
     handles.append(plt.Line2D([], [], marker="*", ls="", color="k", label="paper's operating point"))
@@ -338,8 +434,7 @@ def run(preset: str = "coarse", method: str = "fd", out=None, maps: str = "ABC")
             _plot(outdir, rows_A, rows_B, p)
         except Exception as e:
             print(f"(plot failed: {e})")
-    return {"paper": {"fpi_xi_max": 0.018, "fig6_dt": 5e-5},
-            "femfib-fd": {"A": rows_A, "B": rows_B, "C": rows_C}}
+    return {"paper": {"fpi_xi_max": 0.018, "fig6_dt": 5e-5}, "femfib-fd": {"A": rows_A, "B": rows_B, "C": rows_C}}
 
 
 def main(argv=None):
