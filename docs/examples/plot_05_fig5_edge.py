@@ -1,0 +1,51 @@
+"""
+Fig 5 (edge): a fiber near the boundary is stretched by inflow
+==============================================================
+
+The built-in ``fig5-edge`` scene: the same fiber as ``fig5-centre`` but at y = 0.1, close to the
+free (no-stress) boundary. The paper finds the edge fiber bent by the flow perpendicular to it
+for small K_E. femfib's study (FD 100², FPI) finds the centre fiber 1.26–1.42× *slower* than the
+edge one, where the paper says "slightly faster"; the authors' own code agrees with femfib
+(``shared/reference/paper-results.md`` and the :doc:`/validation` page).
+
+This example runs both positions at a coarse grid and compares their lengths.
+"""
+
+import tomllib
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import femfib
+
+runs = {}
+for name in ("fig5-edge", "fig5-centre"):
+    d = tomllib.loads(femfib.builtin_scenes()[name].read_text())
+    d["solver"]["grid"] = 40
+    d["time"].update(dt=2e-3, end=0.6, save_every=0.02)
+    runs[name] = femfib.simulate(femfib.load_scene(d), out=None, progress=False)
+
+# %%
+# The edge fiber contracts faster than the centre one over the same time.
+fig, ax = plt.subplots(figsize=(6, 4))
+for name, run in runs.items():
+    ax.plot(run.series["time"], run.series["length:fiber"], label=name)
+ax.set_xlabel("time")
+ax.set_ylabel("fiber length")
+ax.legend()
+fig.tight_layout()
+
+# %%
+# The flow across the edge fiber at its midpoint (x = 0.5): the component u_y along x = 0.5.
+# Below the fiber the network is pulled up toward it from the boundary side as well.
+y = np.linspace(0.0, 0.5, 101)
+fig, ax = plt.subplots(figsize=(6, 3.5))
+for name, run in runs.items():
+    u = run.velocity(np.column_stack([np.full_like(y, 0.5), y]), frame=-1)
+    ax.plot(y, u[:, 1], label=name)
+ax.axvline(0.1, color="tab:orange", ls=":", label="edge fiber at y = 0.1")
+ax.axhline(0, color="k", lw=0.5)
+ax.set_xlabel("y (x = 0.5)")
+ax.set_ylabel("u_y")
+ax.legend(fontsize=8)
+fig.tight_layout()
