@@ -36,7 +36,7 @@ from pathlib import Path
 with tempfile.TemporaryDirectory() as tmp:
     png = femfib.plots.overview(run, Path(tmp) / "overview.png")
     img = plt.imread(png)
-fig, ax = plt.subplots(figsize=(11, 4.5))
+fig, ax = plt.subplots(figsize=(12, 5), dpi=100)
 ax.imshow(img)
 ax.set_axis_off()
 

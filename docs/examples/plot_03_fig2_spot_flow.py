@@ -59,6 +59,8 @@ for mu in mus:
 slope = np.polyfit(np.log(mus), np.log(speeds), 1)[0]
 fig, ax = plt.subplots(figsize=(5, 4))
 ax.loglog(mus, speeds, "o-")
+ax.set_xticks(mus, [f"{m:g}" for m in mus])
+ax.minorticks_off()
 ax.set_xlabel("μ")
 ax.set_ylabel("max |u| at t = 0")
 ax.set_title(f"slope {slope:.2f} (48² grid; the study at 128²: −0.879)")

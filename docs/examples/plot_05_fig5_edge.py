@@ -36,14 +36,18 @@ ax.legend()
 fig.tight_layout()
 
 # %%
-# The flow across the edge fiber at its midpoint (x = 0.5): the component u_y along x = 0.5.
-# Below the fiber the network is pulled up toward it from the boundary side as well.
-y = np.linspace(0.0, 0.5, 101)
+# The flow perpendicular to the fibers, u_y along the line x = 0.5 through their midpoints. The
+# centre fiber pushes the network away from itself on both sides (u_y < 0 below it, > 0 above):
+# the perpendicular outflow of Fig S3. Around the edge fiber the network moves toward the
+# interior on both sides, carrying the fiber with it; with a small K_E this bends the fiber
+# (Fig 5c–e on the :doc:`/validation` page).
+y = np.linspace(0.0, 1.0, 201)
 fig, ax = plt.subplots(figsize=(6, 3.5))
 for name, run in runs.items():
     u = run.velocity(np.column_stack([np.full_like(y, 0.5), y]), frame=-1)
     ax.plot(y, u[:, 1], label=name)
-ax.axvline(0.1, color="tab:orange", ls=":", label="edge fiber at y = 0.1")
+ax.axvline(0.1, color="tab:blue", ls=":", label="edge fiber (y = 0.1)")
+ax.axvline(0.5, color="tab:orange", ls=":", label="centre fiber (y = 0.5)")
 ax.axhline(0, color="k", lw=0.5)
 ax.set_xlabel("y (x = 0.5)")
 ax.set_ylabel("u_y")

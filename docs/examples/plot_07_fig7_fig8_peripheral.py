@@ -58,14 +58,16 @@ ax.set_title("at the cut (dotted) and at t = 3")
 # %%
 # Lengths over time: the pieces of the cut fiber retract; the series holds NaN for a fiber in the
 # frames where it does not exist.
-fig, ax = plt.subplots(figsize=(6.5, 4))
+fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
 for col, v in run.series.items():
     if col.startswith("length:"):
-        ax.plot(run.series["time"], v, label=col)
-ax.axvline(1.0, color="k", ls=":", lw=0.8)
-ax.set_xlabel("time")
-ax.set_ylabel("length")
-ax.legend(fontsize=8)
+        ax[1 if "." in col else 0].plot(run.series["time"], v, label=col)
+for a, title in zip(ax, ("intact fibers", "pieces of the cut fiber")):
+    a.axvline(1.0, color="k", ls=":", lw=0.8)
+    a.set_xlabel("time")
+    a.set_title(title)
+    a.legend(fontsize=8)
+ax[0].set_ylabel("length")
 fig.tight_layout()
 
 # %%

@@ -48,10 +48,10 @@ ax.set_title(f"t = {run.series['time'][-1]:g}")
 # %%
 # Far from the fibers the network flows more slowly than next to them: ``network_speed`` is the
 # largest speed farther than 4 local mesh spacings from every fiber, ``fiber_speed`` the largest
-# node speed.
+# node speed (here the fastest point is a fiber node, so max_speed and fiber_speed coincide).
 fig, ax = plt.subplots(figsize=(6, 3.5))
-for col in ("max_speed", "network_speed", "fiber_speed"):
-    ax.plot(run.series["time"], run.series[col], "o-", label=col)
+for col, style in (("max_speed", "o-"), ("fiber_speed", "x--"), ("network_speed", "s-")):
+    ax.plot(run.series["time"], run.series[col], style, label=col)
 ax.set_xlabel("time")
 ax.legend()
 fig.tight_layout()

@@ -28,8 +28,8 @@ scene = {
                "free": [{"gaussian": {"center": [0.5, 0.5, 0.05], "width": 0.12, "amplitude": 1.0}}]},
     "fiber": [{"name": "basal", "points": [[0.3, 0.4, 0.03], [0.7, 0.4, 0.03]], "n_points": 16,
                "KE": 2.0, "xi": 0.018, "Fs": 0.5, "adhesion": {"k": 100.0, "nodes": "ends"}}],
-    "time": {"dt": 0.005, "end": 0.05, "save_every": 0.01},
-    "solver": {"method": "fem", "mesh_size": 0.12, "coupling": "implicit", "stiff_forces": "implicit"},
+    "time": {"dt": 0.01, "end": 0.2, "save_every": 0.02},
+    "solver": {"method": "fem", "mesh_size": 0.1, "coupling": "implicit", "stiff_forces": "implicit"},
 }
 run = femfib.simulate(femfib.load_scene(scene), out=None, progress=False)
 print(run)
@@ -55,17 +55,17 @@ P, U = sample([(x, y, 0.03) for y in g for x in g])
 S, V = sample([(x, 0.5, z) for z in np.linspace(0.005, 0.15, 8) for x in np.linspace(0.05, 0.95, 25)])
 X = run.fibers["basal"]
 
-fig, ax = plt.subplots(1, 2, figsize=(11, 4.5), gridspec_kw={"width_ratios": [1, 1.6]})
+fig, ax = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1, 1.4]})
 ax[0].quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:blue")
 ax[0].plot(X[-1, :, 0], X[-1, :, 1], "-", color="tab:orange", lw=2.5, label="basal fiber")
 ax[0].set_aspect("equal")
 ax[0].legend(fontsize=8)
 ax[0].set_title("slice z = 0.03")
-ax[1].quiver(S[:, 0], S[:, 2], V[:, 0], V[:, 2], color="tab:blue")
-ax[1].set_aspect("equal")
+ax[1].quiver(S[:, 0], S[:, 2], V[:, 0], V[:, 2], color="tab:blue", angles="xy")
+ax[1].set_aspect(3.0)  # z stretched threefold
 ax[1].set_xlabel("x")
 ax[1].set_ylabel("z")
-ax[1].set_title("section y = 0.5 (u_x, u_z)")
+ax[1].set_title("section y = 0.5 (u_x, u_z; z stretched 3×)")
 fig.tight_layout()
 
 # %%
