@@ -9,10 +9,15 @@ retract (the paper's Fig 8 and S4). The shipped scene runs the paper's scheme (F
 dt = 1e-3, 50 000 steps); the study ``studies/fig7_fig8_peripheral_fibers`` finds the cut piece's
 τ_L = 3.89 and final length 0.3072 (the paper: 3.86 and 0.307).
 
-Here the same scene runs at 48² with the cut moved to t = 1, on the adaptive time step with the
-implicit coupling and implicit stiff forces (``time.adaptive = true``,
-``solver.coupling = "implicit"``, ``solver.stiff_forces = "implicit"``): the combination
-``studies/bench_flagship.py`` measures as the fast one.
+Here the same scene runs at 96² with the cut moved to t = 1 and made four segments wide
+(``ablate.remove = 3``), on the adaptive time step with the implicit coupling and implicit stiff
+forces (``time.adaptive = true``, ``solver.coupling = "implicit"``,
+``solver.stiff_forces = "implicit"``): the combination ``studies/bench_flagship.py`` measures as
+the fast one. Why the wider cut: a one-segment cut leaves a gap of 0.0119, narrower than the FD
+kernel (4 h = 0.042 at 96²); the two new ends' pulls then land on the same unknowns and cancel,
+and the pieces hardly retract. femfib warns about such a cut (``UnresolvedCutWarning``), and
+``studies/cut_resolution`` shows that even the paper's 128² does not resolve it
+(:doc:`/validation`).
 """
 
 import tomllib
@@ -24,21 +29,16 @@ import numpy as np
 import femfib
 
 scene = tomllib.loads(femfib.builtin_scenes()["fig7-fig8-peripheral"].read_text())
-scene["solver"].update(grid=48, coupling="implicit", stiff_forces="implicit")
+scene["solver"].update(grid=96, coupling="implicit", stiff_forces="implicit")
 scene["time"].update(dt=1e-3, end=3.0, save_every=0.1, adaptive=True)
 scene["event"][0]["time"] = 1.0
+scene["event"][0]["ablate"]["remove"] = 3  # a gap of four segments
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always", femfib.UnresolvedCutWarning)
     run = femfib.simulate(femfib.load_scene(scene), out=None, progress=False)
 print(run)
 for w in caught:
     print(f"{w.category.__name__}: {w.message}")
-
-# %%
-# femfib warns that this cut is not resolved: the gap it leaves (one segment, 0.0119) is
-# narrower than the FD kernel (4 h = 0.083 at 48²), so the two new ends' pulls partly cancel and
-# the pieces retract too slowly. ``studies/cut_resolution`` measures this; the paper's own 128²
-# is not converged either (see :doc:`/validation`).
 
 # %%
 # The fibers before the cut and at the end; the left fiber's two pieces are named
@@ -56,8 +56,8 @@ ax.legend(fontsize=8, loc="center")
 ax.set_title("at the cut (dotted) and at t = 3")
 
 # %%
-# Lengths over time: the pieces of the cut fiber retract; the series holds NaN for a fiber in the
-# frames where it does not exist.
+# Lengths over time: the pieces of the cut fiber retract, the intact fibers hardly change. The
+# series holds NaN for a fiber in the frames where it does not exist.
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
 for col, v in run.series.items():
     if col.startswith("length:"):
