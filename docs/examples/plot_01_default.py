@@ -8,7 +8,7 @@ contracting around a central bound-myosin spot. Finite elements (P2 velocity on 
 toward the fibers) with the implicit fiber–network coupling.
 
 Here the scene is read from its TOML file into a dict, coarsened and shortened, and run in memory
-(``out=None``): the result is a :class:`~femfib.output.Run` with the series, the fibers and the
+(``out=None``): the result is a :class:`~femfib.Run` with the series, the fibers and the
 velocity field.
 """
 
@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import femfib
-import femfib.plots  # submodule import (moves with the package restructuring)
+from femfib.tools import plots
 
 scene = tomllib.loads(femfib.builtin_scenes()["default"].read_text())
 scene["time"]["end"] = 0.5  # the shipped scene runs to t = 1
@@ -34,7 +34,7 @@ import tempfile
 from pathlib import Path
 
 with tempfile.TemporaryDirectory() as tmp:
-    png = femfib.plots.overview(run, Path(tmp) / "overview.png")
+    png = plots.overview(run, Path(tmp) / "overview.png")
     img = plt.imread(png)
 fig, ax = plt.subplots(figsize=(12, 5), dpi=100)
 ax.imshow(img)

@@ -20,7 +20,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 import femfib
-import femfib.plots  # submodule import (moves with the package restructuring)
+from femfib.tools import plots
 
 path = femfib.builtin_scenes()["mask-cell"]
 scene = tomllib.loads(path.read_text())
@@ -43,9 +43,9 @@ print(sorted(p.name for p in out.iterdir() if not p.name.endswith(".vtu")))
 # with one VTU per saved frame (for ParaView), the resolved ``scene.toml``, ``status.txt`` and the
 # checkpoint.
 #
-# ``femfib.plots.myosin_map`` (``femfib plot DIR --kind myosin``) draws one saved frame from the
+# ``plots.myosin_map`` (``femfib plot DIR --kind myosin``) draws one saved frame from the
 # folder alone: the bound myosin, the flow arrows, the fiber and the domain.
-png = femfib.plots.myosin_map(out, Path(tmp) / "myosin.png")
+png = plots.myosin_map(out, Path(tmp) / "myosin.png")
 fig, ax = plt.subplots(figsize=(6.5, 5.5))
 ax.imshow(plt.imread(png))
 ax.set_axis_off()

@@ -13,7 +13,6 @@ a different scale from the ``mask-cell`` scene: the image spans 1.2 units instea
 cell has two open fibers, one along each flank, and a uniform myosin start.
 """
 
-import tomllib
 import warnings
 
 import matplotlib.pyplot as plt
@@ -37,18 +36,41 @@ scene = {
     "name": "traced-cell",
     "domain": {"shape": "mask", "file": str(image), "pixel_size": s, "origin": [x0, y0], "threshold": 0.5},
     "network": {"mu": 0.6, "lam": 0.4, "zeta": 1.0},
-    "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178,
-               "bound": [{"uniform": {"amplitude": 0.5}}],
-               "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.15, "amplitude": 1.0}}]},
+    "myosin": {
+        "alpha": 0.5623,
+        "beta": 0.5623,
+        "d0": 0.00178,
+        "bound": [{"uniform": {"amplitude": 0.5}}],
+        "free": [{"gaussian": {"center": [0.5, 0.5], "width": 0.15, "amplitude": 1.0}}],
+    },
     "fiber": [
-        {"name": "lower", "boundary": {"from": [0.2, 0.3], "to": [0.8, 0.3], "offset": 0.04},
-         "n_points": 30, "KE": 2.0, "xi": 0.018, "Fs": 0.5, "adhesion": {"k": 100.0, "nodes": "ends"}},
-        {"name": "upper", "boundary": {"from": [0.8, 0.7], "to": [0.2, 0.7], "offset": 0.04},
-         "n_points": 30, "KE": 2.0, "xi": 0.018, "Fs": 0.5, "adhesion": {"k": 100.0, "nodes": "ends"}},
+        {
+            "name": "lower",
+            "boundary": {"from": [0.2, 0.3], "to": [0.8, 0.3], "offset": 0.04},
+            "n_points": 30,
+            "KE": 2.0,
+            "xi": 0.018,
+            "Fs": 0.5,
+            "adhesion": {"k": 100.0, "nodes": "ends"},
+        },
+        {
+            "name": "upper",
+            "boundary": {"from": [0.8, 0.7], "to": [0.2, 0.7], "offset": 0.04},
+            "n_points": 30,
+            "KE": 2.0,
+            "xi": 0.018,
+            "Fs": 0.5,
+            "adhesion": {"k": 100.0, "nodes": "ends"},
+        },
     ],
     "time": {"dt": 5e-3, "end": 0.3, "save_every": 0.05},
-    "solver": {"method": "fem", "mesh_size": 0.08, "fiber_mesh_size": 0.04, "coupling": "implicit",
-               "stiff_forces": "implicit"},
+    "solver": {
+        "method": "fem",
+        "mesh_size": 0.08,
+        "fiber_mesh_size": 0.04,
+        "coupling": "implicit",
+        "stiff_forces": "implicit",
+    },
 }
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")

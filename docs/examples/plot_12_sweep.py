@@ -8,7 +8,7 @@ dask.distributed: ``femfib sweep SWEEP.toml --out DIR`` with ``--workers N`` loc
 row per point with the varied values, ``status``, ``wall_time`` and headline numbers: final
 max speed, myosin peak and width, and each fiber's final length and τ_L.
 
-From Python the same engine is ``femfib.sweep.run_sweep``. It takes an existing dask ``client``;
+From Python the same engine is ``femfib.tools.sweep.run_sweep``. It takes an existing dask ``client``;
 here an in-process one (threads, no worker processes), which is enough for small FD points. The
 sweep varies the network viscosity μ and the fiber's stall force for the ``fig5-centre`` fiber.
 """
@@ -22,19 +22,21 @@ import numpy as np
 from dask.distributed import Client
 
 import femfib
-from femfib.sweep import load_sweep, run_sweep  # submodule import (moves with the restructuring)
+from femfib.tools.sweep import load_sweep, run_sweep
 
 base = tomllib.loads(femfib.builtin_scenes()["fig5-centre"].read_text())
 base["solver"].update(grid=32, coupling="implicit")  # implicit: FPI fails at small μ
 base["time"].update(dt=4e-3, end=0.8, save_every=0.04)
-sweep = load_sweep({
-    "base": base,
-    "combine": "grid",  # every combination; "zip" takes the i-th values together
-    "vary": [
-        {"key": "network.mu", "values": [0.1, 0.3, 0.6, 1.2]},
-        {"key": "fiber.fiber.Fs", "values": [0.25, 0.5]},  # fiber keys as fiber.<name>.<key>
-    ],
-})
+sweep = load_sweep(
+    {
+        "base": base,
+        "combine": "grid",  # every combination; "zip" takes the i-th values together
+        "vary": [
+            {"key": "network.mu", "values": [0.1, 0.3, 0.6, 1.2]},
+            {"key": "fiber.fiber.Fs", "values": [0.25, 0.5]},  # fiber keys as fiber.<name>.<key>
+        ],
+    }
+)
 print(len(sweep.points()), "points")
 
 out = Path(tempfile.mkdtemp()) / "sweep"

@@ -21,7 +21,7 @@ import numpy as np
 from dask.distributed import Client
 
 import femfib
-from femfib.fit import fit  # submodule import (moves with the restructuring)
+from femfib.tools.fit import fit
 
 SCENE = """
 name = "passive-recoil"
@@ -61,8 +61,10 @@ run = femfib.simulate(femfib.load_scene(truth), out=None, progress=False)
 t, L = run.series["time"], run.series["length:fiber.0"]  # the piece left of the cut
 keep = t > 0.55
 rng = np.random.default_rng(1)
-data = {"time": t[keep] - 0.5,  # data times count from the cut
-        "length:fiber.0": L[keep] * (1 + 0.01 * rng.standard_normal(keep.sum()))}
+data = {
+    "time": t[keep] - 0.5,  # data times count from the cut
+    "length:fiber.0": L[keep] * (1 + 0.01 * rng.standard_normal(keep.sum())),
+}
 
 # %%
 # The fit starts from K_E = 1.5, F_s = 0.1 (the values in the scene it is given). An in-process
@@ -75,8 +77,10 @@ for q, v, e in zip(result.parameters, result.value, result.stderr):
     print(f"{q.name} = {v:.4f} ± {e:.4f}")
 print(f"{result.forward_runs} forward runs")
 nv = result.naive["length:fiber.0"]
-print(f"naive isolated fit: tau = {nv['tau']:.3f}, apparent Fs/KE = {nv['Fs_over_KE']:.3f}, "
-      f"implied xi = {nv['xi']:.3f} (true 0.035)")
+print(
+    f"naive isolated fit: tau = {nv['tau']:.3f}, apparent Fs/KE = {nv['Fs_over_KE']:.3f}, "
+    f"implied xi = {nv['xi']:.3f} (true 0.035)"
+)
 
 # %%
 # The naive fit reads the recoil's time constant as if the piece were alone, and so attributes
@@ -87,8 +91,13 @@ print(f"naive isolated fit: tau = {nv['tau']:.3f}, apparent Fs/KE = {nv['Fs_over
 # The data, the network-corrected fit and the naive one.
 fig, ax = plt.subplots(figsize=(6.5, 4))
 ax.plot(data["time"], data["length:fiber.0"], "o", ms=3, color="0.4", label="synthetic data (1 % noise)")
-ax.plot(data["time"], result.best["length:fiber.0"], "-", lw=2,
-        label="femfib fit: " + ", ".join(f"{q.name} = {v:.3f}" for q, v in zip(result.parameters, result.value)))
+ax.plot(
+    data["time"],
+    result.best["length:fiber.0"],
+    "-",
+    lw=2,
+    label="femfib fit: " + ", ".join(f"{q.name} = {v:.3f}" for q, v in zip(result.parameters, result.value)),
+)
 Lf = nv["L_inf"] + (nv["L0"] - nv["L_inf"]) * np.exp(-(data["time"] - nv["t0"]) / nv["tau"])
 ax.plot(data["time"], Lf, "--", label=f"naive isolated fit: τ = {nv['tau']:.3g}")
 ax.set_xlabel("time since the cut")

@@ -20,14 +20,31 @@ import femfib
 
 scene = {
     "name": "spread-cell",
-    "domain": {"shape": "spread-cell", "height": 0.15, "rim": 0.03,
-               "footprint": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.45}},
+    "domain": {
+        "shape": "spread-cell",
+        "height": 0.15,
+        "rim": 0.03,
+        "footprint": {"shape": "disk", "center": [0.5, 0.5], "radius": 0.45},
+    },
     "network": {"mu": 0.6, "lam": 0.4, "zeta": 1.0, "basal_friction": 2.0},
-    "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178,
-               "bound": [{"gaussian": {"center": [0.5, 0.5, 0.05], "width": 0.12, "amplitude": 1.0}}],
-               "free": [{"gaussian": {"center": [0.5, 0.5, 0.05], "width": 0.12, "amplitude": 1.0}}]},
-    "fiber": [{"name": "basal", "points": [[0.3, 0.4, 0.03], [0.7, 0.4, 0.03]], "n_points": 16,
-               "KE": 2.0, "xi": 0.018, "Fs": 0.5, "adhesion": {"k": 100.0, "nodes": "ends"}}],
+    "myosin": {
+        "alpha": 0.5623,
+        "beta": 0.5623,
+        "d0": 0.00178,
+        "bound": [{"gaussian": {"center": [0.5, 0.5, 0.05], "width": 0.12, "amplitude": 1.0}}],
+        "free": [{"gaussian": {"center": [0.5, 0.5, 0.05], "width": 0.12, "amplitude": 1.0}}],
+    },
+    "fiber": [
+        {
+            "name": "basal",
+            "points": [[0.3, 0.4, 0.03], [0.7, 0.4, 0.03]],
+            "n_points": 16,
+            "KE": 2.0,
+            "xi": 0.018,
+            "Fs": 0.5,
+            "adhesion": {"k": 100.0, "nodes": "ends"},
+        }
+    ],
     "time": {"dt": 0.01, "end": 0.2, "save_every": 0.02},
     "solver": {"method": "fem", "mesh_size": 0.1, "coupling": "implicit", "stiff_forces": "implicit"},
 }

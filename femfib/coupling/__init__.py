@@ -8,25 +8,32 @@ velocity solves
 
     A u = b_m + Pᵀ (F_pos − C U),      U = P u,
 
-where b_m is the myosin load. The schemes differ in how they treat U:
+where b_m is the myosin load. The schemes differ in how they treat U::
 
-explicit   U lagged from the previous step: one network solve (the traditional IBM when C = 0).
-fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when
-           the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
-           spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
-implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
-           the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
-           Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
-           (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
-           product (:class:`femfib.krylov.Krylov`); "auto" (default) tries both on the first
-           steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
+    explicit   U lagged from the previous step: one network solve (the traditional IBM when C = 0).
+    fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when
+               the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
+               spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
+    implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
+               the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
+               Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
+               (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
+               product (:class:`femfib.coupling.krylov.Krylov`); "auto" (default) tries both on the first
+               steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.
 
 Every scheme takes an optional ``slip`` (1/γ per dof): the paper's modified IBM,
 U = P u + F/γ, for fibers thinner than the discretisation's hydrodynamic radius
-(:mod:`femfib.slip`). The implicit scheme then uses the mobility M + diag(1/γ).
+(:mod:`femfib.fibers.slip`). The implicit scheme then uses the mobility M + diag(1/γ).
+
+Holds: :mod:`~femfib.coupling.base` (what every scheme shares), :mod:`~femfib.coupling.fpi`,
+:mod:`~femfib.coupling.direct`, :mod:`~femfib.coupling.krylov`, :mod:`~femfib.coupling.auto`, and
+here the registry of schemes (:func:`coupler`, :func:`solve_coupled`).
+
+May import: nothing of femfib but what a network solver and a fiber dashpot are (it works on
+their matrices); it never imports the scene, the time loop or files.
 """
 
 from __future__ import annotations

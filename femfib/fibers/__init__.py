@@ -1,7 +1,13 @@
 """Stress fibers: state (nodes, rest spacings, adhesions, ablation) and discrete force laws.
 
 Pure functions on arrays; the time loop and the network couplings are built on top of them.
-See :mod:`femfib.fibers.state` and :mod:`femfib.fibers.forces`.
+Holds: :mod:`~femfib.fibers.state`, :mod:`~femfib.fibers.forces` (one function per force law),
+:mod:`~femfib.fibers.assembly` (all live fibers at once on sparsity patterns built once), the slip
+law and hydrodynamic radius (:mod:`~femfib.fibers.slip`) and the analytic drag of an immersed disk
+(:mod:`~femfib.fibers.drag`).
+
+May import: :mod:`femfib.scene` and the small shared helpers of :mod:`femfib.network`'s package
+module (the index dtype of sparse patterns).
 """
 
 from femfib.fibers import forces as _forces
