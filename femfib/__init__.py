@@ -16,7 +16,7 @@ time loop), :mod:`femfib.validate`, :mod:`femfib.io` (runs and their files), :mo
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from femfib.io.output import Run
 from femfib.io.run import default_scene, restart, simulate

@@ -7,6 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from femfib import __version__
 from femfib.io.output import OutputError
 from femfib.model import load_scene
 from femfib.scene.checks import SceneError
@@ -393,6 +394,7 @@ def _add_fit_parser(sub) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
+    ap.add_argument("--version", action="version", version=f"femfib {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scene (default: the built-in default scene)")
     r.add_argument("scene", nargs="?", help="scene TOML file or built-in scene name (see `femfib scenes`)")

@@ -1,0 +1,7 @@
+"""``python -m femfib``: the command line (:mod:`femfib.cli`)."""
+
+import sys
+
+from femfib.cli import main
+
+sys.exit(main())
