@@ -11,7 +11,17 @@ import pytest
 
 import femfib
 from femfib.cli import main
-from femfib.tools.fit import FitError, fit, model_series, naive_fit, parse_bounds, read_data, resolve_parameters
+from femfib.tools.fit import (
+    FORWARD_ACCURACY,
+    FitError,
+    fit,
+    forward_tolerance,
+    model_series,
+    naive_fit,
+    parse_bounds,
+    read_data,
+    resolve_parameters,
+)
 from femfib.tools.fit_report import write_fit
 from femfib.tools.sweep import dask_client
 
@@ -256,7 +266,8 @@ def test_passive_network_fit_recovers_the_truth_from_50_percent_off(client, file
     res = fit(start, {"time": t, "length:fiber.0": L}, "KE,Fs", client=client, progress=False)
     assert res.determined.all()
     assert res.value[0] == pytest.approx(1.0, rel=1e-2) and res.value[1] == pytest.approx(0.2, rel=1e-2)
-    assert res.forward_runs >= 3 and res.forward_runs % 3 == 0  # batches of p + 1
+    # batches of p + 1, then the p runs of the second-step check at the optimum
+    assert res.forward_runs >= 5 and (res.forward_runs - 2) % 3 == 0
     # the network slows the recoil: the naive isolated fit's implied ξ is far above the true 0.035
     nv = res.naive["length:fiber.0"]
     assert nv["xi"] > 3 * 0.035
@@ -326,3 +337,72 @@ def test_profile_likelihood_interval_matches_the_linear_one_for_a_nearly_linear_
     assert lo < res.value[0] < hi
     assert (hi - lo) == pytest.approx(whi - wlo, rel=0.05)
     assert lo == pytest.approx(wlo, abs=0.05 * (whi - wlo)) and hi == pytest.approx(whi, abs=0.05 * (whi - wlo))
+
+
+# ----------------------------------------------------------------------------- trust: smooth forward runs
+
+
+def test_forward_runs_are_solved_to_what_the_step_needs():
+    """min(solver.tol, FORWARD_ACCURACY h² / n): 125 steps of 0.02 at h = 5e-3 give 2e-10; a scene
+    that already asks for less keeps its tolerance."""
+    scene = femfib.load_scene(tomllib.loads(PASSIVE))
+    assert forward_tolerance(scene, 5e-3) == pytest.approx(FORWARD_ACCURACY * 25e-6 / 125)
+    assert forward_tolerance(scene, 5e-3) < scene.solver.tol
+    d = tomllib.loads(PASSIVE)
+    d["solver"]["tol"] = 1e-12
+    assert forward_tolerance(femfib.load_scene(d), 5e-3) == 1e-12
+
+
+def _recoil(adaptive=True, method="fd"):
+    """The passive recoil (true K_E = 1, F_s = 0.2) at its own default tolerances, its two pieces'
+    lengths at 20 times after the cut, and the scene started 50 % off."""
+    d = tomllib.loads(PASSIVE)
+    if not adaptive:
+        d["time"].pop("adaptive")
+    if method == "fem":
+        d["solver"] = {
+            "method": "fem",
+            "mesh_size": 0.1,
+            "fiber_mesh_size": 0.04,
+            "coupling": "implicit",
+            "stiff_forces": "implicit",
+        }
+    run = femfib.simulate(d, progress=False)
+    t = np.round(np.arange(1, 21) * 0.1, 10)
+    data = {"time": t, **model_series(run, ["length:fiber.0", "length:fiber.1"], t + 0.5)}
+    d["fiber"][0].update(KE=1.5, Fs=0.1)
+    return d, data
+
+
+@pytest.mark.parametrize("adaptive", [False, True], ids=["fixed-dt", "adaptive"])
+def test_noise_free_recoil_recovers_its_parameters(client, adaptive):
+    """Noise-free data made by the scene itself: both parameters back to 1e-3 from 50 % off, and the
+    estimate does not depend on the forward-difference step (no warning)."""
+    start, data = _recoil(adaptive)
+    res = fit(start, data, "KE,Fs", client=client, progress=False)
+    assert res.determined.all()
+    np.testing.assert_allclose(res.value, [1.0, 0.2], rtol=1e-3)
+    assert np.all(res.step_shift <= 0.2 * res.stderr)
+    assert "finite-difference step" not in res.message
+
+
+@pytest.mark.slow
+def test_noise_free_recoil_recovers_its_parameters_on_fem(client):
+    start, data = _recoil(adaptive=False, method="fem")
+    res = fit(start, data, "KE,Fs", client=client, progress=False)
+    np.testing.assert_allclose(res.value, [1.0, 0.2], rtol=1e-3)
+
+
+def test_a_rough_forward_model_is_named_and_its_interval_widened(client, monkeypatch):
+    """Forward runs left at a loose coupling tolerance (1e-3, as if the fit did not tighten them):
+    the second-step check sees the estimate move with the step, warns naming the scene keys to
+    tighten, and the reported standard error includes that shift."""
+    import femfib.tools.fit as fitting
+
+    start, data = _recoil(adaptive=False)
+    monkeypatch.setattr(fitting, "forward_tolerance", lambda scene, rel_step: 1e-3)
+    res = fit(start, data, "KE,Fs", client=client, progress=False)
+    assert "finite-difference step" in res.message and "solver.tol" in res.message and "time.dt" in res.message
+    big = res.step_shift > 0.2 * res.stderr
+    assert big.any()
+    assert np.all(res.stderr >= res.step_shift - 1e-15)

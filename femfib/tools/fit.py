@@ -27,6 +27,23 @@ eq. (tauL) and studies/fig4_isolated_fiber): L(t) = L∞ + (L0 − L∞) e^{−t
 
 so that F_s/K_E = 1 − L∞/L_rest and (ξ + F_s/v0)/K_E = τ; with K_E (or F_s) taken as the network
 fit's value, the other two follow.
+
+What a fit assumes, and how it keeps its answer honest:
+
+- The model is the scene: everything not fitted (network, geometry, the other fiber parameters,
+  the cut) is taken as known, and the data's noise is independent between points (Gaussian, of
+  the given ``sigma:`` or of one unknown size per fit).
+- The forward model must be smooth in θ: the coupling's own error (up to ``solver.tol`` ‖X‖ per
+  step) changes with every parameter step and would bias both the forward-difference Jacobian and
+  the optimum. Forward runs are therefore solved to :func:`forward_tolerance`, a coupling
+  tolerance chosen with the forward-difference step h: ``min(solver.tol, FORWARD_ACCURACY h² / n)``
+  for n steps, so that the accumulated coupling error stays far below h² (the derivative's own
+  truncation error).
+- The answer must not depend on the step: at the optimum a second Jacobian is taken with steps 2h
+  and the Gauss–Newton step it implies, δ₂ = −J₂⁺ r, is the estimate's numerical uncertainty. It is
+  added to the statistical standard error (in quadrature) and, where it exceeds STEP_SHIFT of
+  that error, a warning names the scene keys to tighten (``solver.tol``, ``time.dt`` or
+  ``time.adaptive.tol``).
 """
 
 from __future__ import annotations
@@ -60,6 +77,7 @@ __all__ = [
     "naive_fit",
     "RCOND",
     "LOADING",
+    "forward_tolerance",
 ]
 
 
@@ -68,6 +86,12 @@ RCOND = 1e-3
 #: a parameter whose squared loading on undetermined directions exceeds this is not determined
 LOADING = 0.01
 MIN_POINTS = 3
+#: forward runs' coupling tolerance: FORWARD_ACCURACY h² / (number of steps), h the relative step
+FORWARD_ACCURACY = 1e-3
+#: the tightest coupling tolerance a forward run is given (round-off in the coupling's own test)
+FORWARD_TOL_MIN = 1e-13
+#: a second-step shift of the estimate above this fraction of its standard error is warned about
+STEP_SHIFT = 0.2
 
 
 class FitError(ValueError):
@@ -492,6 +516,9 @@ class FitResult:
     message: str = ""
     optimizer: dict = field(default_factory=dict)
     profile: dict = field(default_factory=dict)  # name → {ci95, values, chi2}
+    #: the estimate's shift under a Gauss–Newton step with a Jacobian of steps 2h (its numerical
+    #: uncertainty, included in stderr and ci95)
+    step_shift: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         pars = {}
@@ -507,6 +534,8 @@ class FitResult:
                 d["ci95"] = [float(self.ci95[i, 0]), float(self.ci95[i, 1])]
             if p.lower > -math.inf or p.upper < math.inf:
                 d["bounds"] = [p.lower if p.lower > -math.inf else -1e308, p.upper if p.upper < math.inf else 1e308]
+            if self.step_shift is not None and self.determined[i]:
+                d["step_shift"] = float(self.step_shift[i])
             if p.name in self.profile:
                 d["profile_ci95"] = [float(v) for v in self.profile[p.name]["ci95"]]
             pars[p.name] = d
@@ -607,6 +636,17 @@ class _Forward:
             self.bar.close()
 
 
+def forward_tolerance(scene, rel_step: float) -> float:
+    """The coupling tolerance of a fit's forward runs: the scene's ``solver.tol`` or tighter.
+
+    The coupling's error per step is up to tol ‖X‖ (its test is on the relative change of Xⁿ⁺¹); over
+    n steps it is at most n tol. A forward difference of relative step h divides that by h, and its
+    truncation error is O(h): the tolerance FORWARD_ACCURACY h² / n keeps the noise a thousandth of
+    the truncation. n is the run's length over its (first) step."""
+    n = max(1.0, min(scene.time.end / scene.time.dt, 1e6))
+    return float(min(scene.solver.tol, max(FORWARD_ACCURACY * rel_step**2 / n, FORWARD_TOL_MIN)))
+
+
 def _steps(x, params, rel_step):
     h = []
     for v, p in zip(x, params):
@@ -661,6 +701,42 @@ def _analyse(J, x, r, n, p, weighted, names):
     corr[~np.isfinite(corr)] = np.nan
     np.fill_diagonal(corr, [1.0 if d else np.nan for d in determined])
     return sd, determined, corr, S, combos, s
+
+
+def _second_step_shift(fw, x, r, params, rel_step, determined) -> np.ndarray:
+    """|δ₂|: how far a Gauss–Newton step taken with a forward-difference Jacobian of steps 2h would
+    move the estimate (p more forward runs). Zero for a smooth model at its optimum, up to O(h)
+    times the residual; large when the forward model's noise, divided by h, dominates J."""
+    p = len(params)
+    h = 2.0 * _steps(x, params, rel_step)
+    h = np.where(x + h > np.array([q.upper for q in params]), -np.abs(h), h)
+    rows = fw.evaluate([x + h[k] * np.eye(p)[k] for k in range(p)])
+    J2 = np.zeros((len(r), p))
+    for k, row in enumerate(rows):
+        rk = fw.residual_of(row)
+        if rk is None:
+            return np.full(p, np.inf)
+        J2[:, k] = (rk - r) / h[k]
+    cols = np.flatnonzero(determined)
+    shift = np.zeros(p)
+    if len(cols):
+        delta, *_ = np.linalg.lstsq(J2[:, cols], -r, rcond=None)
+        shift[cols] = np.abs(delta)
+    return shift
+
+
+def _step_warning(scene, names, shift, sd, determined) -> str:
+    """A warning when the second-step shift exceeds STEP_SHIFT of a determined parameter's stderr."""
+    bad = [k for k in range(len(names)) if determined[k] and shift[k] > STEP_SHIFT * sd[k]]
+    if not bad:
+        return ""
+    keys = ["solver.tol"] + (["time.adaptive.tol"] if scene.time.adaptive is not None else ["time.dt"])
+    what = ", ".join(f"{names[k]} by {shift[k]:.3g} ({shift[k] / sd[k]:.3g}× its stderr)" for k in bad)
+    return (
+        f"the estimate depends on the finite-difference step: a Jacobian of twice the step moves {what}; "
+        f"its interval includes that shift, but the forward runs are not smooth enough in the parameters "
+        f"— tighten {' and '.join(keys)} in the scene (or fit with a larger --step)"
+    )
 
 
 def _suggestion(names, determined, combos, data: Data) -> str:
@@ -718,6 +794,7 @@ def fit(
     except SceneError as e:
         raise FitError(f"scene: {e}") from None
     base = scene_to_dict(sc)
+    base["solver"]["tol"] = forward_tolerance(sc, rel_step)
     data = read_data(data)
     check_columns(sc, data)
     cuts = [ev.time for ev in sc.events if ev.ablate is not None]
@@ -815,6 +892,9 @@ def fit(
         J = jac(x)
         names = [q.name for q in parameters]
         sd, determined, corr, S, combos, s = _analyse(J, x, r, data.n_values, p, bool(data.sigma), names)
+        shift = _second_step_shift(fw, x, r, parameters, rel_step, determined)
+        step_warning = _step_warning(sc, names, shift, sd, determined)
+        sd = np.where(determined, np.hypot(sd, shift), sd)
         z = 1.959963984540054
         if not data.sigma and data.n_values - p > 0:
             from scipy.stats import t as student
@@ -844,10 +924,15 @@ def fit(
             naive={},
             optimizer={"status": int(res.status), "message": str(res.message), "evaluations": int(res.nfev)},
         )
+        result.step_shift = shift
         if not determined.all():
             result.message = _suggestion(names, determined, combos, data)
             if log is not None:
                 log(f"femfib fit: {result.message}")
+        if step_warning:
+            result.message = "; ".join(m for m in (result.message, step_warning) if m)
+            if log is not None:
+                log(f"femfib fit: warning: {step_warning}")
         if naive:
             result.naive = _naive_all(sc, data, parameters, x)
         if profile:
