@@ -121,7 +121,8 @@ def test_package_does_not_import_matplotlib():
     code = (
         "import sys, pkgutil, importlib, femfib\n"
         "for m in pkgutil.walk_packages(femfib.__path__, 'femfib.'):\n"
-        "    importlib.import_module(m.name)\n"
+        "    if m.name != 'femfib.__main__':  # the command line itself, run on import\n"
+        "        importlib.import_module(m.name)\n"
         "assert 'femfib.tools.plots' in sys.modules\n"
         "print('matplotlib' in sys.modules)\n"
         "femfib.simulate({'network': {'mu': 0.6}, 'myosin': {'bound': [{'gaussian': {'width': 0.1}}]}, "
