@@ -8,10 +8,9 @@ import sys
 from pathlib import Path
 
 from femfib import __version__
-from femfib.io.output import OutputError
+from femfib.io.output import OutputError, resolved_toml
 from femfib.model import load_scene
 from femfib.scene.checks import SceneError
-from femfib.scene.toml import scene_to_dict, to_toml
 from femfib.stepping.stepper import SimulationError
 from femfib.tools.sweep import SweepError
 
@@ -73,9 +72,7 @@ def _cmd_run(args) -> int:
 
 def _cmd_check(args) -> int:
     scene, _ = _resolve_scene(args.scene)
-    d = scene_to_dict(scene)
-    d["physics"] = scene.physics
-    sys.stdout.write(to_toml(d))
+    sys.stdout.write(resolved_toml(scene, versions=False))
     return 0
 
 

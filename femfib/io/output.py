@@ -33,7 +33,7 @@ from femfib.scene.toml import scene_to_dict, to_toml
 from femfib.stepping.diagnostics import fiber_speed, max_speed, network_speed
 from femfib.stepping.stepper import State, fiber_names
 
-__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "series_columns"]
+__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "resolved_toml", "series_columns"]
 
 
 def series_columns(scene: Scene) -> list[str]:
@@ -201,23 +201,41 @@ _OWN_FILES = (
 _OWN_PATTERNS = ("fields_*.vtu", "fibers_*.vtu", ".*.tmp", ".*.tmp.*", "plot_*.png")
 
 
+def resolved_toml(scene: Scene, versions: bool = True) -> str:
+    """The resolved scene as a scene file: every default filled in, loadable as it is.
+
+    What is derived from it (the physics it switches on) and the package versions that ran it
+    are comments above the scene, so that the file reruns, and can be copied or edited, as it is
+    (``femfib run DIR/scene.toml``)."""
+    on = [k for k, v in scene.physics.items() if v] or ["nothing"]
+    head = [
+        f"# the scene '{scene.name}' as femfib resolved it: every default filled in",
+        f"# physics switched on: {', '.join(on)}",
+    ]
+    if versions:
+        head.append("# " + ", ".join(f"{k} {v}" for k, v in package_versions().items()))
+    return "\n".join(head) + "\n" + to_toml(scene_to_dict(scene))
+
+
 def _resolved(scene: Scene) -> dict:
     """The resolved scene as TOML data, as it is written to and read back from scene.toml."""
     import tomllib
 
-    d = scene_to_dict(scene)
-    d["physics"] = scene.physics
-    return tomllib.loads(to_toml(d))
+    return tomllib.loads(resolved_toml(scene, versions=False))
+
+
+#: tables an older femfib wrote into scene.toml beside the scene (now comments)
+_DERIVED_TABLES = ("versions", "physics")
 
 
 def _same_run(a: dict, b: dict) -> bool:
     """Two scene.toml contents describe the same scene (package versions aside). A file written
     by an older femfib lacks the keys added since; it is read again with their defaults."""
-    strip = lambda d: {k: v for k, v in d.items() if k not in ("versions",)}
+    strip = lambda d: {k: v for k, v in d.items() if k not in _DERIVED_TABLES}
     if strip(a) == strip(b):
         return True
     try:
-        a_now = _resolved(load_scene({k: v for k, v in a.items() if k not in ("versions", "physics")}))
+        a_now = _resolved(load_scene(strip(a)))
     except Exception:  # noqa: BLE001 — an unreadable or refused old scene is simply another scene
         return False
     return strip(a_now) == strip(b)
@@ -372,10 +390,7 @@ class OutputFolder:
         self.columns = series_columns(scene)
         self._pvd: list[tuple[float, str, int]] = []
         self._frame = 0
-        resolved = scene_to_dict(scene)
-        resolved["physics"] = scene.physics
-        resolved["versions"] = package_versions()
-        atomic_write(self.dir / "scene.toml", to_toml(resolved).encode())
+        atomic_write(self.dir / "scene.toml", resolved_toml(scene).encode())
         self.snapshot = None  # set by the caller: () -> picklable object to resume from
         self._csv = open(self.dir / "series.csv", "w", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
