@@ -1,4 +1,4 @@
-"""Adaptive, error-controlled time steps and the resumable stepper (femfib.simulation.Stepper)."""
+"""Adaptive, error-controlled time steps and the resumable stepper (femfib.stepping.stepper.Stepper)."""
 
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ def isolated(adaptive=None, end=1.0, save_every=0.01, dt=1e-3):
             }
         ],
         "time": t,
+        "solver": {"stiff_forces": "explicit"},  # the scheme these tests measure (the default is "auto")
     }
 
 

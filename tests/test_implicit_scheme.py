@@ -57,13 +57,18 @@ def test_linearised_backward_euler_is_first_order_and_stable_beyond_the_explicit
             }
         ],
         "time": {"dt": 4e-4, "end": 0.02},
-        "solver": {"coupling": "explicit"},
+        "solver": {"coupling": "explicit", "stiff_forces": "explicit"},
     }
     try:
         X = femfib.simulate(d).fibers["b"][-1]
         assert not np.all(np.abs(X) < 10)  # blew up without non-finite values
     except femfib.SimulationError:
         pass
+    # stiff_forces = "auto" (the default) sees dt λ_max(M K) past the explicit limit: implicit, stable
+    d["solver"].pop("stiff_forces")
+    run = femfib.simulate(d)
+    assert run.status == "completed" and np.all(np.abs(run.fibers["b"][-1]) < 1)
+    assert any("stiff_forces = auto chose implicit" in c for c in run.choices), run.choices
 
 
 def test_linearised_trapezoidal_rule_is_second_order():

@@ -20,6 +20,9 @@ where b_m is the myosin load. The schemes differ in how they treat U::
                (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
                product (:class:`femfib.coupling.krylov.Krylov`); "auto" (default) tries both on the first
                steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
+    auto       (the default) FPI while the estimated ρ(M̃ C) < 0.5, the implicit coupling elsewhere,
+               re-estimated after every ablation; a run in which FPI stalls or diverges goes on with
+               the implicit coupling (:class:`~femfib.coupling.choice.AutoCoupling`).
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.
@@ -29,8 +32,9 @@ U = P u + F/γ, for fibers thinner than the discretisation's hydrodynamic radius
 (:mod:`femfib.fibers.slip`). The implicit scheme then uses the mobility M + diag(1/γ).
 
 Holds: :mod:`~femfib.coupling.base` (what every scheme shares), :mod:`~femfib.coupling.fpi`,
-:mod:`~femfib.coupling.direct`, :mod:`~femfib.coupling.krylov`, :mod:`~femfib.coupling.auto`, and
-here the registry of schemes (:func:`coupler`, :func:`solve_coupled`).
+:mod:`~femfib.coupling.direct`, :mod:`~femfib.coupling.krylov`, :mod:`~femfib.coupling.auto`,
+:mod:`~femfib.coupling.choice` (coupling = "auto"), :mod:`~femfib.coupling.spectral` (the estimates
+it is chosen from), and here the registry of schemes (:func:`coupler`, :func:`solve_coupled`).
 
 May import: nothing of femfib but what a network solver and a fiber dashpot are (it works on
 their matrices); it never imports the scene, the time loop or files.
@@ -38,25 +42,25 @@ their matrices); it never imports the scene, the time loop or files.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-
 from femfib.coupling.auto import AutoImplicit
 from femfib.coupling.base import Coupled, explicit
+from femfib.coupling.choice import AutoCoupling
 from femfib.coupling.direct import Implicit
 from femfib.coupling.fpi import FPI, fpi
 from femfib.coupling.krylov import Krylov
 
-__all__ = ["coupler", "solve_coupled", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS"]
+__all__ = ["coupler", "solve_coupled", "AutoCoupling", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS"]
 
 
 IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": Krylov}
 
 
-COUPLING_SCHEMES = {"explicit": lambda: explicit, "fpi": lambda: fpi, "implicit": AutoImplicit}
+COUPLING_SCHEMES = {
+    "explicit": lambda: explicit,
+    "fpi": lambda: fpi,
+    "implicit": AutoImplicit,
+    "auto": lambda: AutoCoupling(AutoImplicit()),
+}
 
 
 def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None = None):
@@ -64,7 +68,8 @@ def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None 
 
     ``scheme`` is a coupling name or a scene's :class:`femfib.scene.Solver`, whose ``coupling``,
     ``implicit_solver``, ``tol_measure`` and ``tol`` it then uses. With a bare name, the implicit
-    coupling is "auto" and FPI's stopping measure "position" unless given here.
+    coupling is "auto" and FPI's stopping measure "position" unless given here. "auto" is FPI or the
+    implicit coupling, chosen from ρ(M C) (:class:`~femfib.coupling.choice.AutoCoupling`).
     """
     tol = None
     if not isinstance(scheme, str):
@@ -75,11 +80,12 @@ def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None 
         tol = getattr(solver, "tol", None)
     if scheme not in COUPLING_SCHEMES:
         raise ValueError(f"unknown coupling scheme '{scheme}'; known: {', '.join(COUPLING_SCHEMES)}")
-    if scheme == "implicit":
+    if scheme in ("implicit", "auto"):
         name = implicit_solver or "auto"
         if name not in IMPLICIT_SOLVERS:
             raise ValueError(f"unknown implicit solver '{name}'; known: {', '.join(IMPLICIT_SOLVERS)}")
-        return IMPLICIT_SOLVERS[name](tol) if tol is not None else IMPLICIT_SOLVERS[name]()
+        implicit = IMPLICIT_SOLVERS[name](tol) if tol is not None else IMPLICIT_SOLVERS[name]()
+        return implicit if scheme == "implicit" else AutoCoupling(implicit, tol_measure or "position")
     if scheme == "fpi" and tol_measure not in (None, "position"):
         return FPI(tol_measure)
     return COUPLING_SCHEMES[scheme]()

@@ -98,6 +98,8 @@ class Run:
         self.out: Path | None = None
         self.wall_time = 0.0
         self.timings: dict[str, float] = {}  # wall time per phase of the time loop (seconds)
+        #: what coupling = "auto" and stiff_forces = "auto" chose, one line each (Stepper.choices)
+        self.choices: list[str] = []
         self._t_start = _time.perf_counter()
 
     def _clock(self) -> float:
@@ -201,7 +203,7 @@ _OWN_FILES = (
 _OWN_PATTERNS = ("fields_*.vtu", "fibers_*.vtu", ".*.tmp", ".*.tmp.*", "plot_*.png")
 
 
-def resolved_toml(scene: Scene, versions: bool = True) -> str:
+def resolved_toml(scene: Scene, versions: bool = True, notes=()) -> str:
     """The resolved scene as a scene file: every default filled in, loadable as it is.
 
     What is derived from it (the physics it switches on) and the package versions that ran it
@@ -212,6 +214,7 @@ def resolved_toml(scene: Scene, versions: bool = True) -> str:
         f"# the scene '{scene.name}' as femfib resolved it: every default filled in",
         f"# physics switched on: {', '.join(on)}",
     ]
+    head += [f"# {line}" for line in notes]  # what the automatic choices decided in the run
     if versions:
         head.append("# " + ", ".join(f"{k} {v}" for k, v in package_versions().items()))
     return "\n".join(head) + "\n" + to_toml(scene_to_dict(scene))
@@ -398,6 +401,10 @@ class OutputFolder:
         self._csv.flush()
         self._status("running")
 
+    def note(self, notes) -> None:
+        """Record what the automatic choices decided, as comments in scene.toml."""
+        atomic_write(self.dir / "scene.toml", resolved_toml(self.scene, notes=notes).encode())
+
     def _status(self, text: str):
         atomic_write(self.dir / "status.txt", (text.rstrip() + "\n").encode())
 
@@ -575,6 +582,12 @@ class Recorder:
         if f is not None and _time.monotonic() - f._last_checkpoint >= f.checkpoint_seconds:
             f.checkpoint(state, self.run)
 
+    def note(self, notes) -> None:
+        """What the automatic choices decided so far (``run.choices``; comments in scene.toml)."""
+        self.run.choices = list(notes)
+        if self.folder is not None:
+            self.folder.note(notes)
+
     def finish(self, last: State | None, status: str, error: str | None = None, checkpoint: bool = True):
         # an interrupted run saves no extra frame: its restart then writes the same series as an
         # uninterrupted run; the checkpoint still holds the last state
@@ -584,4 +597,6 @@ class Recorder:
         self.run.error = error
         self.run.wall_time += self.run._clock()
         if self.folder is not None:
-            self.folder.close(last, self.run, status if error is None else f"{status}: {error}", checkpoint)
+            text = status if error is None else f"{status}: {error}"
+            switches = [c for c in self.run.choices if "did not converge" in c]  # said in the status too
+            self.folder.close(last, self.run, "\n".join([text, *switches]), checkpoint)

@@ -146,8 +146,9 @@ def _build(scene: Scene) -> Model:
         ) from e
 
 
-def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
-    """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder."""
+def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> Run:
+    """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder.
+    What the automatic choices decide is logged and recorded (:meth:`Recorder.note`) as it happens."""
     if rec.folder is not None:
         rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # pickled at once
     rec.run.timings = stepper.timings  # wall time per phase of the loop
@@ -158,12 +159,24 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress) -> Run:
         and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t))
     ):
         rec._last_saved = stepper.state  # resumed at a saved frame: do not save it twice
+    if stepper.state is not None:  # resumed: what was chosen before is recorded already
+        rec.run.choices = stepper.choices()
     bar = _Progress(scene, progress, start=stepper.state)
     last = stepper.state
     try:
         with _Signals() as sig:
             try:
                 for state in stepper:
+                    notes = stepper.choices()
+                    if len(notes) > len(rec.run.choices):  # a choice made, or a switch, in this step
+                        new = [
+                            line if state.step == 0 else f"at t = {state.t:.6g}: {line}"
+                            for line in notes[len(rec.run.choices) :]
+                        ]
+                        for line in new:
+                            if log is not None:
+                                log(f"femfib: {line}")
+                        rec.note(rec.run.choices + new)
                     if state.save or state.events:
                         rec.save(state)
                     last = state
@@ -220,7 +233,7 @@ def simulate(
             log(f"femfib: {note}")
     model = model or _build(scene)
     rec = Recorder(scene, model, out, checkpoint_seconds=checkpoint_seconds)
-    return _loop(scene, Stepper(scene, model), rec, progress)
+    return _loop(scene, Stepper(scene, model), rec, progress, log)
 
 
 class NothingToDo(Exception):
@@ -238,7 +251,9 @@ def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoi
     folder = Path(folder)
     if not (folder / "scene.toml").exists():
         raise OutputError(f"'{folder}' is not a femfib output folder (no scene.toml)")
-    status = (folder / "status.txt").read_text().strip() if (folder / "status.txt").exists() else "running"
+    status = (
+        (folder / "status.txt").read_text().strip().split("\n")[0] if (folder / "status.txt").exists() else "running"
+    )
     if status in ("completed", "steady"):
         raise NothingToDo(f"the run in '{folder}' is already {status}: nothing to continue")
     if status.startswith("failed"):

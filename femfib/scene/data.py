@@ -459,8 +459,8 @@ class Time:
 
 
 SOLVER_METHODS = ("fem", "fd")
-COUPLINGS = ("explicit", "fpi", "implicit")
-STIFF_FORCE_TREATMENTS = ("explicit", "implicit", "trapezoidal")
+COUPLINGS = ("auto", "explicit", "fpi", "implicit")
+STIFF_FORCE_TREATMENTS = ("auto", "explicit", "implicit", "trapezoidal")
 IMPLICIT_SOLVERS = ("auto", "direct", "krylov")
 TOL_MEASURES = ("position", "velocity")
 
@@ -474,12 +474,12 @@ class Solver:
     fiber_mesh_size: float | None = None  # fem: mesh size near fibers (default: mesh_size)
     mesh_file: str | None = None  # fem: a gmsh .msh file to use instead of meshing the domain
     grid: int = 64  # fd: cells along the longer side
-    coupling: str = "fpi"
+    coupling: str = "auto"
     # elastic, bending, adhesion and stall forces: "explicit" (at Xⁿ, the paper's scheme),
     # "implicit" (linearised backward Euler F(Xⁿ⁺¹) ≈ F(Xⁿ) + dt J U: first order, L-stable) or
     # "trapezoidal" (F at Xⁿ + ½ dt U: linearised trapezoidal rule, second order, A-stable);
     # the last two with coupling = "implicit" (or "explicit")
-    stiff_forces: str = "explicit"
+    stiff_forces: str = "auto"
     tol: float = 1e-5
     max_iterations: int = 200
     # coupling = "implicit": "direct" (Newton on a stored dense mobility, 2N solves to set up),
@@ -507,7 +507,7 @@ class Solver:
             fail("solver.grid", f"must be >= 8 cells, got {g}")
         choice("solver.coupling", self.coupling, COUPLINGS)
         choice("solver.stiff_forces", self.stiff_forces, STIFF_FORCE_TREATMENTS)
-        if self.stiff_forces != "explicit" and self.coupling == "fpi":
+        if self.stiff_forces not in ("explicit", "auto") and self.coupling == "fpi":
             fail(
                 "solver.stiff_forces",
                 'implicit stiff forces need coupling = "implicit" (or "explicit"): '

@@ -45,6 +45,7 @@ import numpy as np
 from femfib import fibers as fib
 from femfib.coupling import coupler, solve_coupled
 from femfib.coupling.base import CouplingError, solve_isolated
+from femfib.coupling.spectral import drag_mobility, mobility_times, spectral_radius
 from femfib.fibers import FiberSet
 from femfib.model import Model, build_model
 from femfib.network import CFLError, OutsideDomainError
@@ -117,6 +118,10 @@ COUPLING_BOOST_MIN = 1e-4
 
 # θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
+#: stiff_forces = "auto": explicit while dt λ_max(M̃ K) stays below this (forward Euler's stability
+#: limit is 2; λ_max(M̃ K) bounds the rate of the stiffest fiber mode, the dashpot only slowing it),
+#: implicit (θ = 1) above it and in adaptive runs, whose steps grow past any explicit limit
+STIFF_EXPLICIT_LIMIT = 1.0
 
 #: an adaptive step reuses the velocity solved for a step up to this many times longer (θ-method
 #: stiff forces; see Stepper._adaptive)
@@ -156,6 +161,8 @@ class Snapshot:
     accepted: int = 0
     rejected: int = 0
     coupling_boost: float = 1.0  # the adaptive loop's present tightening of the coupling tolerance
+    theta: float | None = None  # the stiff forces' θ (chosen at t = 0 for stiff_forces = "auto")
+    stiff_choice: dict | None = None  # what stiff_forces = "auto" chose, and from which estimate
 
 
 def _outside(e: OutsideDomainError, fibers) -> OutsideDomainError:
@@ -192,7 +199,9 @@ class Stepper:
         self.scene = scene
         self.model = model or build_model(scene)
         self.timings = PhaseTimes()
-        self.theta = STIFF_THETA[scene.solver.stiff_forces]
+        # stiff_forces = "auto": θ is chosen at t = 0 (:meth:`_choose_stiff_forces`)
+        self.theta = STIFF_THETA.get(scene.solver.stiff_forces)
+        self.stiff_choice: dict | None = None
         self.adaptive = scene.time.adaptive
         self._fiberset: FiberSet | None = None
         self._length = self._domain_size()
@@ -215,6 +224,8 @@ class Stepper:
             self.h, self.m_ref, self.t_ref = snap.h, snap.m_ref, snap.t_ref
             self.accepted, self.rejected = snap.accepted, snap.rejected
             self.coupling_boost = getattr(snap, "coupling_boost", 1.0)
+            if self.theta is None:
+                self.theta, self.stiff_choice = snap.theta, snap.stiff_choice
 
     # -- resumption --------------------------------------------------------------------------
 
@@ -233,6 +244,8 @@ class Stepper:
             self.accepted,
             self.rejected,
             self.coupling_boost,
+            self.theta,
+            self.stiff_choice,
         )
         return copy.deepcopy(snap) if copy_state else snap
 
@@ -270,6 +283,69 @@ class Stepper:
             )
         return tol
 
+    def choices(self) -> list[str]:
+        """What ``coupling = "auto"`` and ``stiff_forces = "auto"`` chose so far, one line each (a
+        switch from FPI to the implicit coupling in mid-run included)."""
+        out = []
+        sc = self.scheme
+        for k, e in enumerate(getattr(sc, "estimates", ())):
+            when = "at the first step" if k == 0 else f"after change {k} of the fibers"
+            bound = "≥" if e["rho"] >= sc.rho_fpi else "≈"  # the estimate stops once past the threshold
+            out.append(
+                f"coupling = auto chose {e['choice']} {when}: ρ(M C) {bound} {e['rho']:.3g} "
+                f"(FPI below {sc.rho_fpi:g}; {e['solves']} network solves to estimate)"
+            )
+        if getattr(sc, "switched", None):
+            out.append(f"coupling = auto: {sc.switched}")
+        if self.stiff_choice is not None:
+            out.append(f"stiff_forces = auto chose {self.stiff_choice['choice']}: {self.stiff_choice['reason']}")
+        return out
+
+    def _slip(self, fibers) -> np.ndarray | None:
+        """1/γ per fiber dof (the slip law's mobility), or None when every fiber moves with the network."""
+        if not any(f.params.motion == "slip" for f in fibers):
+            return None
+        from femfib.fibers.slip import node_slip
+
+        network = self.model.network
+        return np.concatenate(
+            [
+                np.full(f.X.size, node_slip(f, self.scene.network, network) if f.params.motion == "slip" else 0.0)
+                for f in fibers
+            ]
+        )
+
+    def _choose_stiff_forces(self, fibers) -> float:
+        """θ for stiff_forces = "auto", recorded in :attr:`stiff_choice` (see STIFF_EXPLICIT_LIMIT)."""
+        dt = self.scene.time.dt
+        if not fibers or self.scene.solver.coupling == "fpi":
+            name, rate = "explicit", 0.0
+            why = "no fibers" if not fibers else "coupling = fpi, which diverges on implicit stiff forces"
+        elif self.adaptive is not None:
+            name, rate, why = "implicit", math.nan, "adaptive steps grow past any explicit limit"
+        else:
+            rate = self._stiffness_rate(fibers, stop_above=STIFF_EXPLICIT_LIMIT / dt)
+            name = "implicit" if dt * rate > STIFF_EXPLICIT_LIMIT else "explicit"
+            bound = "≥" if dt * rate > STIFF_EXPLICIT_LIMIT else "≈"
+            why = f"dt λ_max(M K) {bound} {dt * rate:.3g} (explicit up to {STIFF_EXPLICIT_LIMIT:g})"
+        self.stiff_choice = {"choice": name, "rate": rate, "reason": why}
+        return STIFF_THETA[name]
+
+    def _stiffness_rate(self, fibers, stop_above: float = math.inf) -> float:
+        """λ_max(M̃ K): the rate of the stiffest fiber mode, K = −∂F_pos/∂X (a few network solves)."""
+        network = self.model.network
+        fs = self._fibers_of(fibers)
+        Xs = fs.positions(fibers)
+        if network is None:
+            mobility = drag_mobility(np.concatenate([np.full(f.X.size, f.params.drag) for f in fibers]))
+        else:
+            try:
+                P = network.interpolation(Xs)
+            except OutsideDomainError as e:
+                raise _outside(e, fibers) from None
+            mobility = mobility_times(network, P, self._slip(fibers))
+        return spectral_radius(mobility, -fs.jacobian(Xs), stop_above=stop_above)[0]
+
     def _velocity(self, m, fibers, U_prev, dt):
         """Solve the coupled velocity at one time level: (u, [U per fiber], network solves)."""
         network, times = self.model.network, self.timings
@@ -296,18 +372,7 @@ class Stepper:
                     P = network.interpolation(Xs)
                 except OutsideDomainError as e:
                     raise _outside(e, fibers) from None
-            slip = None
-            if any(f.params.motion == "slip" for f in fibers):
-                from femfib.fibers.slip import node_slip
-
-                slip = np.concatenate(
-                    [
-                        np.full(
-                            f.X.size, node_slip(f, self.scene.network, network) if f.params.motion == "slip" else 0.0
-                        )
-                        for f in fibers
-                    ]
-                )
+            slip = self._slip(fibers)
             with times("coupling"):
                 res = solve_coupled(
                     self.scheme,
@@ -370,6 +435,8 @@ class Stepper:
         fibers = tuple(fib.initial_state(f) for f in scene.fibers)
         U = tuple(np.zeros_like(f.X) for f in fibers)
         fibers, U, done = self._apply_events(0.0, scene.time.dt, fibers, U)
+        if self.theta is None:
+            self.theta = self._choose_stiff_forces(fibers)
         try:
             u, U, it = self._velocity(m, fibers, U, self.h)
         except (OutsideDomainError, CouplingError) as e:
