@@ -183,7 +183,7 @@ def _cmd_validate(args) -> int:
     src = args.scene
     if not Path(src).exists() and src in builtin_scenes():
         src = builtin_scenes()[src]
-    _, findings = validate(Path(src))
+    _, findings = validate(Path(src), estimate=True)
     where = f"{src}: "
     for f in findings:
         print(where + str(f), file=sys.stderr if f.level == "error" else sys.stdout)

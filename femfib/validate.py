@@ -17,8 +17,13 @@ from typing import Any
 
 import numpy as np
 
+from femfib import fibers as fib
+from femfib.coupling.choice import RHO_FPI
+from femfib.coupling.spectral import mobility_times, spectral_radius
+from femfib.fibers import FiberSet
+from femfib.fibers.slip import node_slip
 from femfib.geometry.curves import domain_points, inside_polygon
-from femfib.model import load_scene
+from femfib.model import build_model, load_scene
 from femfib.scene.checks import SceneError
 from femfib.scene.data import Scene
 
@@ -32,7 +37,7 @@ _FD_BYTES, _FEM_BYTES, _SECONDS_PER_DOF = 200.0, 350.0, 2e-7
 
 @dataclass(frozen=True)
 class Finding:
-    level: str  # "error" or "warning"
+    level: str  # "error", "warning" or "note"
     key: str
     message: str
 
@@ -306,8 +311,56 @@ def _from_error(e: Exception) -> Finding:
     return Finding("error", "", msg)
 
 
-def validate(source: Any) -> tuple[Scene | None, list[Finding]]:
-    """(scene or None, findings) for a scene path, dict or Scene; never raises on bad input."""
+#: the coupling estimate of :func:`validate` builds the model: only up to this many velocity unknowns
+ESTIMATE_MAX_DOFS = 200_000
+
+
+def coupling_estimate(scene: Scene) -> list[Finding]:
+    """What ``coupling = "auto"`` will choose at t = 0, and whether an explicit ``"fpi"`` diverges:
+    ρ(M C) at the initial fibers (a model build and a few network solves; :mod:`femfib.coupling.spectral`).
+
+    Returns a note (level "note") with the estimate, a warning where the scene asks for FPI and
+    ρ(M C) ≥ 1, or nothing where there is no dashpot to estimate or the model is too large to build
+    here (over ESTIMATE_MAX_DOFS unknowns)."""
+    solver = scene.solver
+    if scene.network is None or not any(f.velocity_dependent for f in scene.fibers):
+        return []
+    if solver.coupling not in ("auto", "fpi") or memory_estimate(scene)[0] > ESTIMATE_MAX_DOFS:
+        return []
+    model = build_model(scene)
+    fibers = [fib.initial_state(f) for f in scene.fibers]
+    fs = FiberSet(fibers)
+    X = fs.positions(fibers)
+    P = model.network.interpolation(X)
+    slip = None
+    if any(f.params.motion == "slip" for f in fibers):
+        slip = np.concatenate(
+            [
+                np.full(f.X.size, node_slip(f, scene.network, model.network) if f.params.motion == "slip" else 0.0)
+                for f in fibers
+            ]
+        )
+    rho, solves = spectral_radius(mobility_times(model.network, P, slip), fs.dashpot(X))
+    if solver.coupling == "fpi" and rho >= 1.0:
+        return [
+            Finding(
+                "warning",
+                "solver.coupling",
+                f"FPI will diverge: ρ(M C) ≈ {rho:.3g} ≥ 1 at t = 0 (mobility × dashpot, {solves} network solves "
+                f'to estimate); use coupling = "auto" or "implicit"',
+            )
+        ]
+    if solver.coupling == "fpi":
+        what = f"FPI converges, by a factor of about {rho:.2g} per iteration"
+    else:
+        what = f"coupling = auto will use {'fpi' if rho < RHO_FPI else 'the implicit coupling'} (FPI below {RHO_FPI:g})"
+    return [Finding("note", "solver.coupling", f"ρ(M C) ≈ {rho:.3g} at t = 0 (mobility × dashpot): {what}")]
+
+
+def validate(source: Any, estimate: bool = False) -> tuple[Scene | None, list[Finding]]:
+    """(scene or None, findings) for a scene path, dict or Scene; never raises on bad input.
+
+    ``estimate``: also :func:`coupling_estimate` (a model build), when the scene has no error."""
     try:
         scene = load_scene(source)
     except SceneError as e:
@@ -315,6 +368,9 @@ def validate(source: Any) -> tuple[Scene | None, list[Finding]]:
     except RecursionError:
         return None, [Finding("error", "", "the scene is nested too deeply to read")]
     try:
-        return scene, check_scene(scene)
+        findings = check_scene(scene)
+        if estimate and not any(f.level == "error" for f in findings):
+            findings += coupling_estimate(scene)
+        return scene, findings
     except SceneError as e:
         return scene, [_from_error(e)]

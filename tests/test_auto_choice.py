@@ -131,3 +131,20 @@ def test_the_choice_is_made_again_after_an_ablation():
     list(st)
     assert len(st.scheme.estimates) == 2
     assert "after change 1 of the fibers" in st.choices()[1]
+
+
+def test_validate_reports_the_estimate_and_warns_where_fpi_will_diverge(capsys):
+    """`femfib validate` builds the model and estimates ρ(M C) at t = 0: a note for the paper's Fig 5
+    (FPI converges there, ρ ≈ 0.89), a warning for FPI at μ = 0.06 (ρ ≈ 9), which the run confirms."""
+    from femfib.validate import validate
+
+    _, found = validate(femfib.builtin_scenes()["fig5-edge"], estimate=True)
+    (note,) = [f for f in found if f.key == "solver.coupling"]
+    assert note.level == "note" and "FPI converges" in note.message
+    d = fig5(grid=48, coupling="fpi")
+    d["network"].update(mu=0.06, lam=0.04)
+    _, found = validate(d, estimate=True)
+    (warn,) = [f for f in found if f.key == "solver.coupling"]
+    assert warn.level == "warning" and "FPI will diverge" in warn.message
+    with pytest.raises(femfib.SimulationError, match="fixed-point iteration did not converge"):
+        femfib.simulate(d, progress=False)
