@@ -27,7 +27,8 @@ def test_defaults_are_filled_in():
     assert s.network.zeta == 1.0
     assert s.myosin.alpha == 1.0 and s.myosin.free == ()
     assert s.domain.shape == "rectangle" and s.domain.size == (1.0, 1.0)
-    assert s.solver.coupling == "fpi" and s.solver.tol == 1e-5
+    assert s.solver.coupling == "auto" and s.solver.stiff_forces == "auto" and s.solver.tol == 1e-5
+    assert s.network.basal_contact == "friction"  # 2D: no substrate face
 
 
 def test_round_trip_through_dict_and_toml(tmp_path):

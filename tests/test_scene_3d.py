@@ -52,6 +52,24 @@ def test_3d_domains_load_and_round_trip(domain):
         assert s.domain.origin == (0.0, 0.0, 0.0)
 
 
+def test_spread_and_extruded_cells_sit_on_an_impenetrable_substrate_by_default():
+    """network.basal_contact: "no-penetration" for spread-cell and extruded domains unless the scene
+    says otherwise; "friction" (the natural condition) for a ball or box; what is written reloads."""
+    for domain, contact in (
+        ({"shape": "spread-cell", "footprint": SQUARE, "height": 0.1}, "no-penetration"),
+        ({"shape": "extruded", "footprint": SQUARE, "thickness": 0.1}, "no-penetration"),
+        ({"shape": "ball", "center": [0.5, 0.5, 0.5], "radius": 0.5}, "friction"),
+    ):
+        s = load_scene(scene3d(domain))
+        assert s.network.basal_contact == contact, domain["shape"]
+        assert load_scene(scene_to_dict(s)).network.basal_contact == contact
+    chosen = load_scene(
+        scene3d({"shape": "spread-cell", "footprint": SQUARE, "height": 0.1}, network={"basal_contact": "friction"})
+    )
+    assert chosen.network.basal_contact == "friction"
+    assert load_scene(scene_to_dict(chosen)).network.basal_contact == "friction"
+
+
 def test_2d_scene_unchanged():
     d = scene3d({"shape": "rectangle"}, myosin={"bound": [{"gaussian": {"center": [0.5, 0.5]}}]})
     s = load_scene(d)

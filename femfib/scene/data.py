@@ -11,6 +11,7 @@ in ``__post_init__``, so a replaced value is checked too.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from dataclasses import dataclass, field
@@ -173,12 +174,14 @@ class Network:
     zeta: float = 1.0
     basal_friction: float = 0.0  # 3D: friction k on the basal face, ∫_basal k u·v (besides ζ)
     # 3D: "friction" (the basal face has the friction k in every direction) or "no-penetration"
-    # (the substrate is impenetrable: u·n = 0 there, friction k on the tangential part)
-    basal_contact: str = "friction"
+    # (the substrate is impenetrable: u·n = 0 there, friction k on the tangential part); None: the
+    # domain's own (BASAL_CONTACT_DEFAULT: a spread or extruded cell sits on an impenetrable substrate)
+    basal_contact: str | None = None
 
     def __post_init__(self):
         nonnegative("network.basal_friction", self.basal_friction)
-        choice("network.basal_contact", self.basal_contact, BASAL_CONTACTS)
+        if self.basal_contact is not None:
+            choice("network.basal_contact", self.basal_contact, BASAL_CONTACTS)
         positive("network.mu", self.mu)
         lam = as_number("network.lam", self.lam)
         if lam < 0:
@@ -187,6 +190,9 @@ class Network:
 
 
 BASAL_CONTACTS = ("friction", "no-penetration")
+#: network.basal_contact when a scene gives none: a cell spread on glass (or an extruded one) does
+#: not flow into its substrate; every other domain has the natural (friction, k = 0) condition
+BASAL_CONTACT_DEFAULT = {"spread-cell": "no-penetration", "extruded": "no-penetration"}
 SPOT_KINDS = ("gaussian", "uniform")
 
 
@@ -535,6 +541,9 @@ class Scene:
     source: str | None = None  # where the scene was read from, if a file
 
     def __post_init__(self):
+        if self.network is not None and self.network.basal_contact is None:  # the domain's default
+            contact = BASAL_CONTACT_DEFAULT.get(self.domain.shape, "friction")
+            object.__setattr__(self, "network", dataclasses.replace(self.network, basal_contact=contact))
         if self.myosin is None and not self.fibers:
             fail("myosin", "scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]")
         if self.myosin is not None and self.network is None:

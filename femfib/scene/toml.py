@@ -43,8 +43,8 @@ def scene_to_dict(scene: Scene) -> dict:
         d["network"] = dataclasses.asdict(scene.network)
         if d["network"]["basal_friction"] == 0.0:  # a 2D scene's table stays as it was
             del d["network"]["basal_friction"]
-        if d["network"]["basal_contact"] == "friction":
-            del d["network"]["basal_contact"]
+        if d["network"]["basal_contact"] == "friction" and not scene.domain.has_basal_face:
+            del d["network"]["basal_contact"]  # 2D: no substrate face
     if scene.myosin is not None:
         m = scene.myosin
         d["myosin"] = {
