@@ -169,9 +169,11 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> 
                 for state in stepper:
                     notes = stepper.choices()
                     if len(notes) > len(rec.run.choices):  # a choice made, or a switch, in this step
+                        seen = {c.split(": ", 1)[-1] if c.startswith("at t = ") else c for c in rec.run.choices}
                         new = [
                             line if state.step == 0 else f"at t = {state.t:.6g}: {line}"
-                            for line in notes[len(rec.run.choices) :]
+                            for line in notes
+                            if line not in seen
                         ]
                         for line in new:
                             if log is not None:
