@@ -113,13 +113,7 @@ def mesh_for_scene_3d(scene: Scene):
 def _build_model_3d(scene: Scene) -> Model:
     from femfib.network.fem3d import FEMNetwork3D
     from femfib.network.fem3d_myosin import FEMMyosin3D
-    from femfib.scene.checks import SceneError
 
-    if scene.solver.myosin_order != 0:
-        raise SceneError(
-            "scene key 'solver.myosin_order': 3D bound myosin is P0 (myosin_order = 0), "
-            f"got {scene.solver.myosin_order}"
-        )
     cell_mesh = mesh_for_scene_3d(scene)
     mesh = cell_mesh.to_skfem()
     network = FEMNetwork3D(
@@ -129,5 +123,9 @@ def _build_model_3d(scene: Scene) -> Model:
         basal_friction=scene.network.basal_friction,
         basal_contact=scene.network.basal_contact,
     )
-    transport = FEMMyosin3D(mesh, scene.myosin, network) if scene.myosin is not None else None
+    transport = (
+        FEMMyosin3D(mesh, scene.myosin, network, dg_order=scene.solver.myosin_order)
+        if scene.myosin is not None
+        else None
+    )
     return Model(kind="fem", network=network, transport=transport, grid=mesh, mesh=cell_mesh, dimension=3)

@@ -7,6 +7,7 @@ import pytest
 import skfem
 
 from femfib.network import CFLError
+from femfib.network.dg_upwind import EDGE_GAUSS_RULE
 from femfib.network.fem import FEMNetwork
 from femfib.network.fem_myosin import FEMMyosin
 from femfib.scene import Myosin, Network, Spot
@@ -36,12 +37,12 @@ def bump(x, y, c):
     return np.where(r < W, np.cos(np.pi * np.minimum(r, W) / (2 * W)) ** 4, 0.0)
 
 
-def rotation_errors(dg, levels, T=np.pi / 4, cfl=0.9):
+def rotation_errors(dg, levels, T=np.pi / 4, cfl=0.9, limiter="vertex"):
     hs, e1, e2 = [], [], []
     for r in levels:
         net = network(r)
         u = p2_field(net, rotation)
-        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg, limiter=limiter)
         m = my.project_bound(lambda x, y: bump(x, y, (0.5, 0.3)))
         b = np.zeros(my.n_b)
         n = int(np.ceil(T / (cfl * my.stable_dt(u))))
@@ -68,22 +69,31 @@ def test_p0_rotation_order_fine():
     assert r1 > 0.85 and r2 > 0.8, (r1, r2)
 
 
-def test_p1dg_rotation_order():
+def test_limited_p1dg_rotation_order():
+    # the limited scheme (vertex-based slopes, Zhang–Shu positivity) at 0.9 of its stable dt:
+    # measured L1 2.41, L2 2.10 over levels 3-5 (L2 finest 1.0e-3; 1.79 over 2-4, pre-asymptotic)
+    r1, r2, e1, e2 = rotation_errors(1, (3, 4, 5))
+    assert r1 > 1.8 and r2 > 1.8, (r1, r2)
+    assert e2 < 1.1e-3, e2
+
+
+def test_unlimited_p1dg_rotation_order():
     # measured: L2 2.02 over levels 2-5 (finest 3.3e-4); 2-4 here to stay fast
-    r1, r2, e1, e2 = rotation_errors(1, (2, 3, 4))
+    r1, r2, e1, e2 = rotation_errors(1, (2, 3, 4), limiter="none")
     assert r1 > 1.7 and r2 > 1.7, (r1, r2)
     assert e2 < 1.6e-3, e2
 
 
-@pytest.mark.parametrize("dg", [0, 1])
-def test_compression_against_exact(dg):
+@pytest.mark.parametrize("dg,limiter,err_max", [(0, "vertex", 0.15), (1, "none", 0.01), (1, "vertex", 0.012)])
+def test_compression_against_exact(dg, limiter, err_max):
+    # measured at level 4: P0 7 %, unlimited P1-DG < 1 %, limited 1.11 %
     # u = −c (x − ½): m(x, t) = e^{2ct} m0(½ + (x − ½) e^{ct}); the div u term is exercised
     cc, T = 0.5, 0.4
     errs = []
     for r in (3, 4):
         net = network(r)
         u = p2_field(net, lambda x, y: -cc * np.array([x - 0.5, y - 0.5]))
-        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg)
+        my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=dg, limiter=limiter)
         g = lambda x, y: np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.15**2)
         m, b = my.project_bound(g), np.zeros(my.n_b)
         n = int(np.ceil(T / (0.9 * my.stable_dt(u))))
@@ -92,7 +102,7 @@ def test_compression_against_exact(dg):
         s = np.exp(cc * T)
         ex = my.project_bound(lambda x, y: s**2 * g(0.5 + (x - 0.5) * s, 0.5 + (y - 0.5) * s))
         errs.append(np.sqrt((m - ex) @ (my.Mm @ (m - ex))) / np.sqrt(ex @ (my.Mm @ ex)))
-    assert errs[1] < errs[0] and errs[1] < (0.15 if dg == 0 else 0.01), errs
+    assert errs[1] < errs[0] and errs[1] < err_max, errs
 
 
 @pytest.mark.parametrize("dg,free_order", [(0, 1), (0, 2), (1, 1), (1, 2)])
@@ -146,9 +156,9 @@ def test_p0_stable_dt_is_the_sharp_positivity_bound():
     assert my.advect(e, u, 1.01 * dt)[k] < 0
 
 
-def _rotating_exchange(net, dg, factor, T):
+def _rotating_exchange(net, dg, factor, T, limiter="vertex"):
     u = p2_field(net, rotation)
-    my = FEMMyosin(net.mesh, Myosin(alpha=0.8, beta=0.5, d0=0.003), net, dg_order=dg)
+    my = FEMMyosin(net.mesh, Myosin(alpha=0.8, beta=0.5, d0=0.003), net, dg_order=dg, limiter=limiter)
     m = my.project_bound(lambda x, y: bump(x, y, (0.5, 0.3)))
     xb = my.b_basis.doflocs
     b = 0.5 * Spot(center=(0.5, 0.6), width=0.1)(xb[0], xb[1])
@@ -161,20 +171,21 @@ def _rotating_exchange(net, dg, factor, T):
 
 
 @pytest.mark.parametrize(
-    "dg,levels,T,order_min,err_max",
+    "dg,limiter,levels,T,order_min,err_max",
     [
-        (0, (3, 4, 5), 0.3, 0.85, 0.02),  # measured 0.90 (pairwise 0.87, 0.92), finest 1.6 % of ‖m‖
-        (1, (3, 4), 0.6, 0.95, 0.02),  # measured 1.07 (0.99 from level 4 to 5), finest 1.2 %
+        (0, "vertex", (3, 4, 5), 0.3, 0.85, 0.02),  # measured 0.90 (pairwise 0.87, 0.92), finest 1.6 % of ‖m‖
+        (1, "none", (3, 4), 0.6, 0.95, 0.02),  # measured 1.07 (0.99 from level 4 to 5), finest 1.2 %
+        (1, "vertex", (3, 4, 5), 0.6, 0.95, 0.02),  # limited: measured 0.99 (pairwise 0.99, 0.99), finest 1.6 %
     ],
 )
-def test_subcycled_step_converges_to_the_fine_dt_result(dg, levels, T, order_min, err_max):
+def test_subcycled_step_converges_to_the_fine_dt_result(dg, limiter, levels, T, order_min, err_max):
     # dt ≈ 10× the stable dt (9–10 substeps, one CN step) against dt = stable dt / 4 on the same
     # mesh: first order with dt ∝ h (Lie splitting; P0 upwind at another Courant number)
     hs, errs = [], []
     for r in levels:
         net = network(r)
-        my, m, b, subs, h = _rotating_exchange(net, dg, 10.0, T)
-        _, mf, bf, subsf, _ = _rotating_exchange(net, dg, 0.25, T)
+        my, m, b, subs, h = _rotating_exchange(net, dg, 10.0, T, limiter)
+        _, mf, bf, subsf, _ = _rotating_exchange(net, dg, 0.25, T, limiter)
         assert min(subs) >= 9 and subsf == {1}
         dm, db = m - mf, b - bf
         hs.append(h)
@@ -371,4 +382,25 @@ def test_p0_advection_rate_is_the_rate_of_the_upwind_step():
     outflow = (np.maximum(phi[boundary], 0) * m[my.f2t[0][boundary]]).sum()
     assert outflow > 0
     assert abs(rate @ my.areas + outflow) < 1e-12 * np.abs(rate) @ my.areas
-    assert not hasattr(FEMMyosin(net.mesh, PASSIVE, net, dg_order=1), "advection_rate")
+
+
+def test_p1dg_advection_rate_is_the_semi_discrete_rate():
+    """P1-DG: advection_rate is M⁻¹ G(u) m, the rate the unlimited SSP-RK2 step takes as its step
+    shrinks; it integrates to minus the outflow."""
+    net = network(3)
+    u = p2_field(net, lambda x, y: np.array([np.sin(3 * x + y), np.cos(2 * y - x)]))
+    my = FEMMyosin(net.mesh, PASSIVE, net, dg_order=1, limiter="none")
+    m = my.project_bound(lambda x, y: bump(x, y, (0.45, 0.55)) + 0.1)
+    rate = my.advection_rate(m, u)
+    d = 1e-6
+    assert np.abs((my.advect(m, u, d) - m) / d - rate).max() < 1e-4 * np.abs(rate).max()
+    un, wq = my.facet_rule(u)
+    boundary = ~my.interior
+    lam = EDGE_GAUSS_RULE[0]  # (3 points, 2 ends)
+    ends = [m[3 * my.f2t[0] + my.facet_slots[0, a]] for a in range(2)]
+    mq = ends[0][:, None] * lam[None, :, 0] + ends[1][:, None] * lam[None, :, 1]  # inner trace (nf, 3)
+    outflow = (np.maximum(un, 0) * wq * mq)[boundary].sum()
+    assert outflow > 0
+    assert abs(my.wm @ rate + outflow) < 1e-12 * np.abs(my.wm @ np.abs(rate))
+    limited = FEMMyosin(net.mesh, PASSIVE, net, dg_order=1)
+    assert np.array_equal(limited.advection_rate(m, u), rate)

@@ -6,11 +6,15 @@
 The 3D counterpart of :mod:`femfib.network.fem_myosin` (read its docstring: the same scheme).
 
 Representation
-    ``m`` (bound) is P0, one value per tetrahedron; ``b`` (free) is continuous P1, one value per
-    vertex. ``FEMNetwork3D.myosin_load`` takes ``m`` in this representation.
+    ``m`` (bound) is P0, one value per tetrahedron (``dg_order=0``), or P1-DG, four values per
+    tetrahedron (``dg_order=1``: ``m[4e + k]`` at vertex ``mesh.t[k, e]``); ``b`` (free) is
+    continuous P1, one value per vertex. ``FEMNetwork3D.myosin_load`` takes ``m`` in either.
 
 One step (Lie splitting):
-    1. advection of m with u held fixed: first-order upwind finite volumes on the tetrahedra,
+    1. advection of m with u held fixed. P1-DG: the limited upwind scheme with SSP-RK2 of
+       :mod:`femfib.network.dg_advection` (face fluxes by the 6-point degree-4 rule, exact for
+       u·n m φ; conservative, m ≥ 0 below ``stable_dt``, the sharp mean-positivity bound).
+       P0: first-order upwind finite volumes on the tetrahedra,
        forward Euler. The face fluxes are the exact integrals of u·n over each triangular face
        (u·n is quadratic on a face for P2 velocity: the edge-midpoint rule, exact for quadratics,
        weights |f|/3 at the three edge midpoints, the vertices weighing zero; P1: the vertex mean),
@@ -19,7 +23,8 @@ One step (Lie splitting):
        (``last_substeps`` = n).
     2. exchange and diffusion over the whole dt: Crank–Nicolson with consistent mass matrices, the
        bound block Mm = diag |K| eliminated exactly, the free myosin from the SPD Schur complement
-       S b⁺ = g, S = (1 + dtβ/2) Mb + (dt d0/2) Kb − c Cᵀ Mm⁻¹ C, by Jacobi-preconditioned CG warm
+       S b⁺ = g, S = (1 + dtβ/2) Mb + (dt d0/2) Kb − c Cᵀ Mm⁻¹ C (Mm diagonal for P0, 4 × 4 blocks
+       for P1-DG), by Jacobi-preconditioned CG warm
        started from b (any dt, no factorisation), followed by the correction along the constant
        mode that restores ∫(m + b) to round-off.
 """
@@ -29,9 +34,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import Basis, ElementTetP0, ElementTetP1, asm
+from skfem import Basis, ElementTetP1, asm
 
 from femfib.network import substep_count
+from femfib.network.dg import dg_element_3d
+from femfib.network.dg_advection import LIMITERS, DG1Advection
+from femfib.network.dg_upwind import TRIANGLE_FACE_RULE
 
 # the forms and the CG cap are the 2D transport's (the forms do not depend on the dimension)
 from femfib.network.fem_myosin import (
@@ -59,22 +67,29 @@ def _edge_index(edges: np.ndarray, a: np.ndarray, b: np.ndarray, nv: int) -> np.
     return idx
 
 
-class FEMMyosin3D:
-    """Bound (P0) and free (P1) myosin on a skfem.MeshTet.
+class FEMMyosin3D(DG1Advection):
+    """Bound (P0 or limited P1-DG) and free (P1) myosin on a skfem.MeshTet.
 
     ``velocity_basis``: the network's vector basis or the FEMNetwork3D itself (P1 or P2 Lagrange).
+    ``dg_order``: 0 (P0) or 1 (P1-DG, ``limiter`` as in :mod:`femfib.network.dg_advection`).
     ``last_substeps``: advection substeps of the last ``step``; ``last_cg_iterations``: CG
     iterations of its exchange–diffusion solve.
     """
 
-    def __init__(self, mesh, myosin, velocity_basis, free_tol: float = 1e-10):
+    def __init__(
+        self, mesh, myosin, velocity_basis, free_tol: float = 1e-10, dg_order: int = 0, limiter: str = "vertex"
+    ):
         if hasattr(mesh, "to_skfem"):
             mesh = mesh.to_skfem()
         if not 0 < free_tol < 1:
             raise ValueError(f"free-myosin solver tolerance must be in (0, 1), got {free_tol!r}")
+        if dg_order not in (0, 1):
+            raise ValueError(f"bound-myosin DG order must be 0 or 1, got {dg_order}")
+        if limiter not in LIMITERS:
+            raise ValueError(f"P1-DG limiter must be one of {', '.join(LIMITERS)}, got {limiter!r}")
         vb = getattr(velocity_basis, "basis", velocity_basis)
         self.mesh, self.myosin, self.free_tol = mesh, myosin, float(free_tol)
-        self.dg_order = 0
+        self.dg_order, self.limiter = dg_order, limiter
         self.alpha, self.beta, self.d0 = myosin.alpha, myosin.beta, myosin.d0
         self.last_substeps = 1
         self.last_cg_iterations = 0
@@ -117,15 +132,26 @@ class FEMMyosin3D:
         if ed is None and vb.elem.elem.__class__ is not ElementTetP1:
             raise ValueError("FEMMyosin3D needs a P1 or P2 Lagrange vector velocity basis")
 
-        self.m_basis = Basis(mesh, ElementTetP0(), intorder=2)
+        self.m_basis = Basis(mesh, dg_element_3d(dg_order), intorder=2)
         self.b_basis = Basis(mesh, ElementTetP1(), intorder=2)
         self.Mb = asm(mass, self.b_basis).tocsr()
         self.Kb = asm(laplace, self.b_basis).tocsr()
         self.Cmb = asm(mass, self.b_basis, self.m_basis).tocsr()  # rows: m tests, cols: b trials
-        self.wm = self.volumes.copy()
+        self.n_m, self.n_b = self.m_basis.N, self.b_basis.N
+        if dg_order == 1:
+            self._face_ops = self._face_normal_velocity_operator(vb, ed, nv)
+            order3 = dict(intorder=3)  # u·∇φ φ: degree 3 for P2 velocity
+            self.setup_dg1(
+                mesh,
+                self.volumes,
+                TRIANGLE_FACE_RULE[0],
+                Basis(mesh, vb.elem, **order3),
+                Basis(mesh, dg_element_3d(1), **order3),
+                limiter,
+            )
+        self.wm = self.volumes.copy() if dg_order == 0 else np.repeat(self.volumes / 4, 4)
         self.wb = np.asarray(self.Mb.sum(axis=0)).ravel()
-        self.n_m, self.n_b = nt, self.b_basis.N
-        Q = (self.Cmb.T @ sp.diags(1.0 / self.volumes) @ self.Cmb).tocsr()
+        Q = (self.Cmb.T @ self._mm_inverse_matrix() @ self.Cmb).tocsr()
         # one sparsity pattern for Mb, Kb, Q (all have the P1 vertex graph): S is refilled per dt
         pattern = (abs(self.Mb) + abs(self.Kb) + abs(Q)).tocsr()
         pattern.sort_indices()
@@ -146,7 +172,45 @@ class FEMMyosin3D:
         d[np.searchsorted(keys, xk)] = X.data
         return d
 
+    def _mm_inverse_matrix(self) -> sp.csr_matrix:
+        return sp.diags(1.0 / self.volumes).tocsr() if self.dg_order == 0 else self.mass_inverse_matrix()
+
+    def _mm_inverse(self, r):
+        """Mm⁻¹ r (Mm diagonal for P0, 4 × 4 blocks for P1-DG)."""
+        return r / self.volumes if self.dg_order == 0 else self.apply_mass_inverse(r)
+
     # -- advection ---------------------------------------------------------------------------
+
+    def _face_normal_velocity_operator(self, vb, edge_dofs, nv) -> sp.csr_matrix:
+        """Sparse (faces · quadrature points × velocity dofs) u ↦ u·n at the face rule's points
+        (P2: the quadratic on the face from its vertex and edge-midpoint values; P1: linear)."""
+        f, n = self.mesh.facets, self.normals
+        nf = f.shape[1]
+        lam = TRIANGLE_FACE_RULE[0]
+        nq = lam.shape[0]
+        vd = vb.nodal_dofs.T
+        rows, cols, vals = [], [], []
+        for q in range(nq):
+            nodes = []
+            for a in range(3):
+                w = lam[q, a] * (2 * lam[q, a] - 1) if edge_dofs is not None else lam[q, a]
+                nodes.append((vd[f[a]], w))
+            if edge_dofs is not None:
+                for a, b in ((0, 1), (1, 2), (0, 2)):
+                    nodes.append((edge_dofs[_edge_index(self.mesh.edges, f[a], f[b], nv)], 4 * lam[q, a] * lam[q, b]))
+            for dofs, w in nodes:
+                for c in range(3):
+                    rows.append(np.arange(nf) * nq + q)
+                    cols.append(dofs[:, c])
+                    vals.append(w * n[c])
+        return sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nf * nq, vb.N)
+        )
+
+    def facet_rule(self, u):
+        """P1-DG: (u·n at the 6 points of each face (nf, 6), their weights times the face area)."""
+        un = (self._face_ops @ np.asarray(u, dtype=float)).reshape(-1, TRIANGLE_FACE_RULE[1].size)
+        return un, self.face_areas[:, None] * TRIANGLE_FACE_RULE[1][None, :]
 
     def facet_fluxes(self, u) -> np.ndarray:
         """∫_f u·n dS for every face, n pointing out of f2t[0] (exact for P1/P2 velocity)."""
@@ -158,25 +222,41 @@ class FEMMyosin3D:
         return out
 
     def stable_dt(self, u, phi=None) -> float:
-        """min |K| / Σ outgoing face fluxes: the positivity bound of the forward Euler upwind step."""
+        """P0: min |K| / Σ outgoing face fluxes, the positivity bound of the forward Euler upwind step.
+        Limited P1-DG: the sharp mean-positivity bound of one forward Euler stage (dg_upwind);
+        unlimited: 0.3 of the P0 bound (as in 2D)."""
+        if self.dg_order == 1:
+            if self.limiter != "none":
+                return self.mean_positivity_dt(u)
+            return 0.3 * self.stable_dt_p0(u)
+        return self.stable_dt_p0(u, phi)
+
+    def stable_dt_p0(self, u, phi=None) -> float:
+        """min |K| / Σ outgoing face fluxes."""
         out = self._outflow(self.facet_fluxes(u) if phi is None else phi)
         pos = out > 0
         return float((self.volumes[pos] / out[pos]).min()) if pos.any() else float("inf")
 
     def advection_rate(self, m, u) -> np.ndarray:
-        """−div(u m) of the upwind face fluxes per unit volume (the forward Euler step's exact rate)."""
+        """−div(u m): P0 of the upwind face fluxes per unit volume (the forward Euler step's exact
+        rate), P1-DG M⁻¹ G(u) m (the unlimited semi-discrete rate)."""
+        if self.dg_order == 1:
+            return self.dg1_rate(m, u)
         return upwind_p0_rate(np.asarray(m, dtype=float), self.facet_fluxes(u), self.f2t, self.interior, self.volumes)
 
     def advect(self, m, u, dt, phi=None):
-        """m after one forward Euler upwind step (no stability check)."""
+        """m after one explicit step (no stability check): forward Euler upwind (P0) or limited
+        SSP-RK2 (P1-DG)."""
+        if self.dg_order == 1:
+            return self.ssp_rk2_step(m, u, dt)
         phi = self.facet_fluxes(u) if phi is None else phi
         return upwind_p0_step(np.asarray(m, dtype=float), phi, self.f2t, self.interior, self.volumes, dt)
 
     def advect_subcycled(self, m, u, dt):
         """m after time dt of advection in n = ⌈dt / stable_dt(u)⌉ equal substeps (``last_substeps``)."""
         m = np.asarray(m, dtype=float)
-        phi = self.facet_fluxes(u)
-        n = substep_count(dt, self.stable_dt(u, phi), " (FEM 3D, P0)")
+        phi = self.facet_fluxes(u) if self.dg_order == 0 else None
+        n = substep_count(dt, self.stable_dt(u, phi), f" (FEM 3D, P{self.dg_order}-DG)")
         self.last_substeps = n
         for _ in range(n):
             m = self.advect(m, u, dt / n, phi)
@@ -188,7 +268,7 @@ class FEMMyosin3D:
         key = float(dt)
         if key not in self._lu:
             a, be, d0 = self.alpha, self.beta, self.d0
-            Mm = sp.diags(self.volumes)
+            Mm = sp.diags(self.volumes) if self.dg_order == 0 else asm(mass, self.m_basis)
             L = sp.bmat([[-a * Mm, be * self.Cmb], [a * self.Cmb.T, -be * self.Mb - d0 * self.Kb]])
             M = sp.block_diag([Mm, self.Mb])
             if len(self._lu) > 8:
@@ -210,13 +290,21 @@ class FEMMyosin3D:
         g = T @ b + (2 * a / (1 + a)) * (self.Cmb.T @ m)
         b1, self.last_cg_iterations, ok = jacobi_cg(S, g, b, dinv, self.free_tol, CG_MAX_ITERATIONS)
         if ok:
-            m1 = ((1 - a) * m + be * (self.Cmb @ (b + b1)) / self.volumes) / (1 + a)
+            m1 = ((1 - a) * m + be * self._mm_inverse(self.Cmb @ (b + b1))) / (1 + a)
         else:
             m1, b1 = self._direct(m, b, dt)
         kappa = be / (1 + a)
         defect = self.total(m, b) - self.total(m1, b1)
         delta = defect / ((1 + kappa) * self.wb.sum())
-        return m1 + kappa * delta, b1 + delta
+        return self._bound_positive(m1 + kappa * delta), b1 + delta
+
+    def _bound_positive(self, m):
+        """Limited P1-DG: m after the positivity scaling (each cell's mean kept). The exchange brings
+        the free myosin's vertex values into m, and the continuous P1 free myosin of the CN step can
+        dip below 0 where its spot is steep; P0 takes cell means of it, which stay ≥ 0."""
+        if self.dg_order == 1 and self.limiter != "none":
+            return self.limit(m, slopes=False)
+        return m
 
     # -- the interface -----------------------------------------------------------------------
 
@@ -236,15 +324,21 @@ class FEMMyosin3D:
 
             return read_saved_myosin(myosin.from_file, (self.n_m,), (self.n_b,))
         m = self.project_bound(lambda x, y, z: density(myosin.bound, x, y, z))
+        if self.dg_order == 1 and self.limiter != "none":
+            m = self.limit(m, slopes=False)  # the projection of a spot ≥ 0 may dip below 0 at a vertex
         xb = self.b_basis.doflocs
         b = density(myosin.free, xb[0], xb[1], xb[2]).astype(float)
         return m, b
 
     def project_bound(self, f) -> np.ndarray:
-        """Cell averages of f(x, y, z) (the L2 projection onto P0)."""
-        qb = Basis(self.mesh, ElementTetP0(), intorder=6)
+        """The L2 projection of f(x, y, z) onto the bound-myosin space (P0: cell averages)."""
+        qb = Basis(self.mesh, dg_element_3d(self.dg_order), intorder=6)
         x = np.asarray(qb.global_coordinates())
-        return (f(x[0], x[1], x[2]) * qb.dx).sum(axis=1) / self.volumes
+        fx = f(x[0], x[1], x[2])
+        if self.dg_order == 0:
+            return (fx * qb.dx).sum(axis=1) / self.volumes
+        phi = np.array([np.asarray(qb.basis[k][0]) for k in range(4)])
+        return self.apply_mass_inverse(np.einsum("keq,eq->ek", phi, fx * qb.dx).ravel())
 
     def total(self, m, b) -> float:
         return float(self.wm @ m + self.wb @ b)
@@ -253,12 +347,16 @@ class FEMMyosin3D:
         return float(np.max(m)), float(np.max(b))
 
     def cell_values(self, m) -> np.ndarray:
-        return np.asarray(m)
+        """m averaged per tetrahedron."""
+        m = np.asarray(m)
+        return m if self.dg_order == 0 else m.reshape(-1, 4).mean(axis=1)
 
     def values_at_vertices(self, m, b) -> tuple[np.ndarray, np.ndarray]:
         """(m, b) at the vertices: m volume-weighted over the tetrahedra around each vertex."""
         t = self.mesh.t
         nv = self.mesh.p.shape[1]
         w = np.bincount(t.ravel(), np.tile(self.volumes, 4), minlength=nv)
-        num = np.bincount(t.ravel(), np.tile(np.asarray(m) * self.volumes, 4), minlength=nv)
+        m = np.asarray(m)
+        mv = np.tile(m, 4) if self.dg_order == 0 else m.reshape(-1, 4).T.ravel()
+        num = np.bincount(t.ravel(), mv * np.tile(self.volumes, 4), minlength=nv)
         return num / w, np.asarray(b)[self.b_basis.nodal_dofs[0]]

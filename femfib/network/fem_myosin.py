@@ -42,16 +42,20 @@ from skfem.helpers import dot, grad
 
 from femfib.network import substep_count
 from femfib.network.dg import dg_element
+from femfib.network.dg_advection import LIMITERS, DG1Advection
+from femfib.network.dg_upwind import EDGE_GAUSS_RULE
 
-__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "FREE_SOLVERS"]
+__all__ = ["FEMMyosin", "P1DG_CFL_FRACTION", "P1DG_POSITIVITY_FRACTION", "FREE_SOLVERS", "LIMITERS"]
 
 #: how the Crank–Nicolson exchange–diffusion system is solved
 FREE_SOLVERS = ("cg", "direct")
 #: CG iterations after which a step's exchange–diffusion system is solved directly instead
 CG_MAX_ITERATIONS = 500
 
-#: P1-DG with SSP-RK2 takes this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
+#: P1-DG without a limiter (``limiter="none"``): this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
 P1DG_CFL_FRACTION = 0.3
+#: limited P1-DG: this fraction of the sharp mean-positivity bound (femfib.network.dg_upwind.mean_positivity_dt)
+P1DG_POSITIVITY_FRACTION = 1.0
 
 _GAUSS_S = 0.5 + 0.5 * np.array([-np.sqrt(3 / 5), 0.0, np.sqrt(3 / 5)])
 _GAUSS_W = np.array([5 / 18, 8 / 18, 5 / 18])
@@ -136,7 +140,7 @@ def upwind_p0_rate(m, phi, f2t, interior, measure):
     return _upwind_p0_change(m, phi, f2t, interior, measure) / measure
 
 
-class FEMMyosin:
+class FEMMyosin(DG1Advection):
     """Bound (DG) and free (continuous) myosin on a skfem.MeshTri.
 
     ``velocity_basis``: the network's vector CellBasis (or the FEMNetwork itself); the velocity
@@ -159,7 +163,10 @@ class FEMMyosin:
         free_order: int = 1,
         free_solver: str = "cg",
         free_tol: float = 1e-10,
+        limiter: str = "vertex",
     ):
+        if limiter not in LIMITERS:
+            raise ValueError(f"P1-DG limiter must be one of {', '.join(LIMITERS)}, got {limiter!r}")
         if free_solver not in FREE_SOLVERS:
             raise ValueError(f"free-myosin solver must be one of {', '.join(FREE_SOLVERS)}, got {free_solver!r}")
         if not 0 < free_tol < 1:
@@ -220,22 +227,9 @@ class FEMMyosin:
         self.n_m, self.n_b = self.m_basis.N, self.b_basis.N
         self._cn: dict[float, tuple] = {}
 
-        if dg_order == 1:
-            # vertex k of triangle e <-> DG dof 3e + k (checked)
-            assert np.array_equal(self.m_basis.element_dofs, np.arange(3 * nt).reshape(nt, 3).T)
-            inv = np.array([[3.0, -1, -1], [-1, 3, -1], [-1, -1, 3]])
-            self._Minv_local = 3.0 * inv[None] / A[:, None, None]
-            # local index of each facet's end vertices in both neighbours
-            self._loc = np.full((2, 2, f.shape[1]), -1, dtype=np.int64)  # [side, end, facet]
-            for side in range(2):
-                e = self.f2t[side]
-                ok = e >= 0
-                for end in range(2):
-                    k = np.argmax(t[:, e[ok]] == f[end, ok], axis=0)
-                    self._loc[side, end, ok] = k
-            # DG basis values and gradients at the quadrature points
-            self._phi = np.array([np.asarray(self.m_basis.basis[k][0]) for k in range(3)])  # (3, nt, nq)
-            self._dphi = np.array([self.m_basis.basis[k][0].grad for k in range(3)])  # (3, 2, nt, nq)
+        self.limiter = limiter
+        if dg_order == 1:  # vertex k of triangle e <-> DG dof 3e + k (checked there)
+            self.setup_dg1(mesh, A, EDGE_GAUSS_RULE[0], self._vq, self.m_basis, limiter)
 
     # -- velocity on facets ------------------------------------------------------------------
 
@@ -298,7 +292,12 @@ class FEMMyosin:
         others are inflows (≥ 0), so every m ≥ 0 stays ≥ 0 up to this dt and the indicator of the
         limiting triangle goes negative above it (bounded, smooth data stay stable up to 1.88× it,
         measured in studies/stability_maps, but not m ≥ 0).
-        P1-DG: P1DG_CFL_FRACTION of that (SSP-RK2; no positivity claim, L2-stable)."""
+        Limited P1-DG: P1DG_POSITIVITY_FRACTION of the sharp bound that keeps every cell mean ≥ 0
+        under one forward Euler stage (:func:`femfib.network.dg_upwind.mean_positivity_dt`); the
+        SSP-RK2 step keeps it, the limiter then makes every vertex value ≥ 0.
+        Unlimited P1-DG: P1DG_CFL_FRACTION of the P0 bound (SSP-RK2; no positivity claim, L2-stable)."""
+        if self.dg_order == 1 and self.limiter != "none":
+            return P1DG_POSITIVITY_FRACTION * self.mean_positivity_dt(u)
         out = self._outflow(u, phi)
         with np.errstate(divide="ignore"):
             dt = np.where(out > 0, self.areas / np.where(out > 0, out, 1.0), np.inf).min()
@@ -310,59 +309,22 @@ class FEMMyosin:
         phi = self.facet_fluxes(u) if phi is None else phi
         return upwind_p0_step(m, phi, self.f2t, self.interior, self.areas, dt)
 
-    def advection_matrix(self, u) -> sp.csr_matrix:
-        """P1-DG: G with (M dm/dt) = G m for the upwind discretisation of −div(u m)."""
-        nt = self.n_cells
-        # volume: ∫_K m u·∇φ_i
-        uq = np.asarray(self._vq.interpolate(u))  # (2, nt, nq)
-        dx = self.m_basis.dx  # (nt, nq)
-        udphi = np.einsum("ceq,iceq->ieq", uq, self._dphi)  # u·∇φ_i: (3, nt, nq)
-        V = np.einsum("ieq,jeq,eq->eij", udphi, self._phi, dx)  # (nt, 3, 3)
-        e = np.arange(nt)
-        rows = [np.repeat(3 * e[:, None] + np.arange(3)[None, :], 3, axis=1).ravel()]
-        cols = [np.tile(3 * e[:, None] + np.arange(3)[None, :], (1, 3)).ravel()]
-        vals = [V.ravel()]
-        # facets: −∫_f (u·n_K) m_up φ_i
-        un = self._facet_un_gauss(u)  # (nf, 3)
-        s = _GAUSS_S
-        lin = np.array([1 - s, s])  # (end, q): basis of end vertex along the facet
-        wq = self.flen[:, None] * _GAUSS_W[None, :]
-        t0, t1 = self.f2t
-        for up_side in (0, 1):
-            flow = np.where(un > 0, un, 0.0) if up_side == 0 else np.where(un < 0, un, 0.0)
-            ok = np.ones_like(self.interior) if up_side == 0 else self.interior
-            for test_side, sign in ((0, -1.0), (1, 1.0)):
-                okk = ok & (self.interior if test_side == 1 else True)
-                eu, et = self.f2t[up_side][okk], self.f2t[test_side][okk]
-                for a in range(2):  # test end
-                    for bnd in range(2):  # trial end
-                        w = sign * (flow[okk] * wq[okk] * lin[a] * lin[bnd]).sum(axis=1)
-                        rows.append(3 * et + self._loc[test_side, a, okk])
-                        cols.append(3 * eu + self._loc[up_side, bnd, okk])
-                        vals.append(w)
-        G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * nt, 3 * nt))
-        return G.tocsr()
-
-    def _minv(self, r):
-        return np.einsum("eij,ej->ei", self._Minv_local, r.reshape(-1, 3)).ravel()
+    def facet_rule(self, u):
+        """(u·n at the facets' Gauss points (nf, 3), their weights times the facet length (nf, 3))."""
+        return self._facet_un_gauss(u), self.flen[:, None] * _GAUSS_W[None, :]
 
     def _advect_p1(self, m, u, dt):
-        u = np.asarray(u, dtype=float)
-        cached = getattr(self, "_G_cache", None)
-        if cached is not None and cached[0].shape == u.shape and np.array_equal(cached[0], u):
-            G = cached[1]
-        else:
-            G = self.advection_matrix(u)
-            self._G_cache = (u.copy(), G)
-        m1 = m + dt * self._minv(G @ m)
-        return 0.5 * m + 0.5 * (m1 + dt * self._minv(G @ m1))
+        """One SSP-RK2 (Heun) step of the upwind P1-DG scheme, limited after each stage (unless
+        ``limiter="none"``)."""
+        return self.ssp_rk2_step(m, u, dt)
 
     @property
     def advection_rate(self):
-        """P0: (m, u) ↦ −div(u m) of the upwind facet fluxes per unit area (:func:`upwind_p0_rate`).
-        Absent for P1-DG, whose SSP-RK2 step is not linear in dt."""
+        """(m, u) ↦ −div(u m) of the semi-discrete upwind scheme: P0 per unit area
+        (:func:`upwind_p0_rate`; the forward Euler step's exact rate), P1-DG M⁻¹ G(u) m (the
+        unlimited rate; the limiter acts only where the solution is not smooth)."""
         if self.dg_order != 0:
-            raise AttributeError("advection_rate: P0 bound myosin only")
+            return self.dg1_rate
         return lambda m, u: upwind_p0_rate(
             np.asarray(m, float), self.facet_fluxes(u), self.f2t, self.interior, self.areas
         )
@@ -399,7 +361,7 @@ class FEMMyosin:
 
     def _mm_inverse(self, r):
         """Mm⁻¹ r (Mm diagonal for P0, 3×3 blocks for P1-DG)."""
-        return r / self.areas if self.dg_order == 0 else self._minv(r)
+        return r / self.areas if self.dg_order == 0 else self.apply_mass_inverse(r)
 
     def _schur_parts(self):
         """Mb, Kb and Q = Cᵀ Mm⁻¹ C on one sparsity pattern: (pattern, data of Mb, Kb, Q, diagonal positions)."""
@@ -425,13 +387,7 @@ class FEMMyosin:
         return self._schur
 
     def _mm_inverse_matrix(self) -> sp.csr_matrix:
-        if self.dg_order == 0:
-            return sp.diags(1.0 / self.areas).tocsr()
-        nt = self.n_cells
-        idx = 3 * np.arange(nt)[:, None] + np.arange(3)[None, :]
-        rows = np.repeat(idx, 3, axis=1).ravel()
-        cols = np.tile(idx, (1, 3)).ravel()
-        return sp.csr_matrix((self._Minv_local.ravel(), (rows, cols)), shape=(3 * nt, 3 * nt))
+        return sp.diags(1.0 / self.areas).tocsr() if self.dg_order == 0 else self.mass_inverse_matrix()
 
     def _react_diffuse_cg(self, m, b, dt):
         a, be = 0.5 * dt * self.alpha, 0.5 * dt * self.beta
@@ -448,7 +404,15 @@ class FEMMyosin:
         kappa = be / (1 + a)
         defect = self.total(m, b) - self.total(m1, b1)
         delta = defect / ((1 + kappa) * self.wb.sum())
-        return m1 + kappa * delta, b1 + delta
+        return self._bound_positive(m1 + kappa * delta), b1 + delta
+
+    def _bound_positive(self, m):
+        """Limited P1-DG: m after the positivity scaling (each cell's mean kept). The exchange brings
+        the free myosin's vertex values into m, and the continuous P1 free myosin of the CN step can
+        dip below 0 where its spot is steep; P0 takes cell means of it, which stay ≥ 0."""
+        if self.dg_order == 1 and self.limiter != "none":
+            return self.limit(m, slopes=False)
+        return m
 
     def react_diffuse(self, m, b, dt):
         """Crank–Nicolson step of the exchange and the free-myosin diffusion."""
@@ -459,7 +423,7 @@ class FEMMyosin:
             return self._react_diffuse_cg(m, b, dt)
         lu, rhs = self._cn_system(dt)
         x = lu.solve(rhs @ np.concatenate([m, b]))
-        return x[: self.n_m], x[self.n_m :]
+        return self._bound_positive(x[: self.n_m]), x[self.n_m :]
 
     # -- the interface -----------------------------------------------------------------------
 
@@ -480,6 +444,8 @@ class FEMMyosin:
 
             return read_saved_myosin(myosin.from_file, (self.n_m,), (self.n_b,))
         m = self.project_bound(lambda x, y: density(myosin.bound, x, y))
+        if self.dg_order == 1 and self.limiter != "none":
+            m = self.limit(m, slopes=False)  # the projection of a spot ≥ 0 may dip below 0 at a vertex
         xb = self.b_basis.doflocs
         b = density(myosin.free, xb[0], xb[1]).astype(float)
         return m, b
@@ -493,7 +459,7 @@ class FEMMyosin:
             return (fx * qb.dx).sum(axis=1) / self.areas
         phi = np.array([np.asarray(qb.basis[k][0]) for k in range(3)])
         r = np.einsum("keq,eq->ek", phi, fx * qb.dx).ravel()
-        return self._minv(r)
+        return self.apply_mass_inverse(r)
 
     def total(self, m, b) -> float:
         return float(self.wm @ m + self.wb @ b)
