@@ -7,7 +7,7 @@ limited after each stage (:class:`femfib.network.dg_limiter.VertexLimiter`):
 
 L keeping every cell mean (∫ m exactly) and making every vertex value ≥ 0. Each stage is a forward
 Euler step, so below the sharp mean-positivity bound of one such step
-(:func:`femfib.network.dg_upwind.mean_positivity_dt`) every mean stays ≥ 0 and the limiter can
+(:meth:`femfib.network.dg_upwind.UpwindDG1.mean_positivity_dt`) every mean stays ≥ 0 and the limiter can
 restore m ≥ 0 everywhere.
 """
 
@@ -21,7 +21,6 @@ from femfib.network.dg_upwind import (
     UpwindDG1,
     facet_vertex_slots,
     local_mass_inverse,
-    mean_positivity_dt,
     volume_map,
 )
 
@@ -58,7 +57,7 @@ class DG1Advection:
         self._dg1_f2t, self._dg1_interior = mesh.f2t, mesh.f2t[1] >= 0
         self._dg1_quadratures = (velocity_quadrature, dg_quadrature)
         self._dg1_upwind = self._dg1_volume = None  # built on first use
-        self._dg1_cache = []  # (u, G) of the last three velocities
+        self._dg1_cache = []  # per velocity (the last three): its facet values and G
 
     def apply_mass_inverse(self, r) -> np.ndarray:
         """M⁻¹ r cell by cell (M the P1-DG mass matrix, block diagonal: M_K⁻¹ = k(k + 1)/|K| (I − J/(k + 1)),
@@ -75,34 +74,49 @@ class DG1Advection:
 
     def advection_matrix(self, u) -> sp.csr_matrix:
         """G with M dm/dt = G m, the upwind discretisation of −div(u m) (dg_upwind.UpwindDG1)."""
-        if self._dg1_upwind is None:
+        if self._dg1_volume is None:
             vq, mq = self._dg1_quadratures
             phi = np.array([np.asarray(mq.basis[i][0]) for i in range(self.dg1_k)])
             dphi = np.array([mq.basis[i][0].grad for i in range(self.dg1_k)])
             self._dg1_volume = volume_map(vq, phi, dphi, mq.dx)
+        u = np.asarray(u, dtype=float)
+        return self._upwind_operator().matrix(self._dg1_volume @ u, *self._facet_values(u))
+
+    def _upwind_operator(self) -> UpwindDG1:
+        if self._dg1_upwind is None:
             self._dg1_upwind = UpwindDG1(
                 self.facet_lam, self._dg1_f2t, self._dg1_interior, self.facet_slots, self.dg1_measure.size
             )
-        u = np.asarray(u, dtype=float)
-        return self._dg1_upwind.matrix(self._dg1_volume @ u, *self.facet_rule(u))
+        return self._dg1_upwind
 
-    def advection_operator(self, u) -> sp.csr_matrix:
-        """G for velocity u, kept for the last three velocities (a step's substeps, the adaptive
+    def _velocity_entry(self, u) -> dict:
+        """The cache entry of velocity u (the last three kept: a step's substeps, the adaptive
         estimate's two levels)."""
         u = np.asarray(u, dtype=float)
-        for v, G in self._dg1_cache:
-            if v.shape == u.shape and np.array_equal(v, u):
-                return G
-        G = self.advection_matrix(u)
-        self._dg1_cache = [(u.copy(), G)] + self._dg1_cache[:2]
-        return G
+        for entry in self._dg1_cache:
+            if entry["u"].shape == u.shape and np.array_equal(entry["u"], u):
+                return entry
+        entry = {"u": u.copy()}
+        self._dg1_cache = [entry] + self._dg1_cache[:2]
+        return entry
+
+    def _facet_values(self, u):
+        entry = self._velocity_entry(u)
+        if "facet" not in entry:
+            entry["facet"] = self.facet_rule(u)
+        return entry["facet"]
+
+    def advection_operator(self, u) -> sp.csr_matrix:
+        """G for velocity u (cached per velocity)."""
+        entry = self._velocity_entry(u)
+        if "G" not in entry:
+            entry["G"] = self.advection_matrix(u)
+        return entry["G"]
 
     def mean_positivity_dt(self, u) -> float:
-        """The sharp forward Euler step that keeps every cell mean ≥ 0 (dg_upwind.mean_positivity_dt)."""
-        un, wq = self.facet_rule(u)
-        return mean_positivity_dt(
-            un, wq, self.facet_lam, self._dg1_f2t, self._dg1_interior, self.facet_slots, self.dg1_measure
-        )
+        """The sharp forward Euler step that keeps every cell mean ≥ 0 (dg_upwind.UpwindDG1.mean_positivity_dt)."""
+        un, wq = self._facet_values(u)
+        return self._upwind_operator().mean_positivity_dt(un, wq, self.dg1_measure)
 
     def limit(self, m, slopes: bool | None = None) -> np.ndarray:
         """m limited (the transport's limiter; ``slopes=False``: the positivity scaling alone)."""

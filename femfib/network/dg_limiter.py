@@ -19,7 +19,7 @@ Two factors θ, the smaller taken per cell:
     mean ≥ 0 (θ = m̄ / (m̄ − min m_i) where a vertex value is negative).
 
 The cell means themselves stay ≥ 0 under the upwind forward Euler step below the bound of
-:func:`femfib.network.dg_upwind.mean_positivity_dt`; the SSP Runge–Kutta stages are convex
+:meth:`femfib.network.dg_upwind.UpwindDG1.mean_positivity_dt`; the SSP Runge–Kutta stages are convex
 combinations of such steps, so limiting after every stage keeps m ≥ 0 throughout.
 """
 
@@ -35,20 +35,21 @@ def cell_means(m: np.ndarray, k: int) -> np.ndarray:
     return np.asarray(m).reshape(-1, k).mean(axis=1)
 
 
-def slope_factor(local: np.ndarray, means: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """θ per cell with m̄ + θ (m_i − m̄) between low_i and high_i at every vertex i (local, low, high:
-    (cells, k); means: (cells,)): the vertex-based slope limiter's factor."""
-    d = local - means[:, None]
-    room = np.where(d > 0, high, low) - means[:, None]
-    ratio = np.divide(room, d, out=np.ones_like(d), where=d != 0)
-    return np.clip(ratio.min(axis=1), 0.0, 1.0)
+def slope_factor(deviation: np.ndarray, means: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """θ per cell with m̄ + θ d_i between low_i and high_i at every vertex i, d_i = m_i − m̄ the
+    ``deviation`` (deviation, low, high: (k, cells); means: (cells,)): the vertex-based slope
+    limiter's factor."""
+    room = np.where(deviation > 0, high, low) - means
+    ratio = np.divide(room, deviation, out=np.ones_like(deviation), where=deviation != 0)
+    return np.clip(ratio.min(axis=0), 0.0, 1.0)
 
 
-def positivity_factor(local: np.ndarray, means: np.ndarray) -> np.ndarray:
-    """θ per cell, the largest in [0, 1] with m̄ + θ (m_i − m̄) ≥ 0 at every vertex (Zhang–Shu's
-    scaling; 0 where the mean itself is not positive)."""
-    drop = means - local.min(axis=1)
-    theta = np.divide(np.maximum(means, 0.0), drop, out=np.ones_like(means), where=drop > np.maximum(means, 0.0))
+def positivity_factor(deviation: np.ndarray, means: np.ndarray) -> np.ndarray:
+    """θ per cell, the largest in [0, 1] with m̄ + θ d_i ≥ 0 at every vertex (deviation d: (k, cells);
+    Zhang–Shu's scaling; 0 where the mean itself is not positive)."""
+    drop = -deviation.min(axis=0)
+    room = np.maximum(means, 0.0)
+    theta = np.divide(room, drop, out=np.ones_like(means), where=drop > room)
     return np.clip(theta, 0.0, 1.0)
 
 
@@ -68,22 +69,24 @@ class VertexLimiter:
         self._starts = np.flatnonzero(np.r_[True, sorted_vertices[1:] != sorted_vertices[:-1]])
         self._cells_by_vertex = order // self.k  # the cell of every dof, grouped by vertex
         group = np.repeat(np.arange(self._starts.size), np.diff(np.r_[self._starts, flat.size]))
-        self._group_of_dof = np.empty_like(group)
-        self._group_of_dof[order] = group
+        group_of_dof = np.empty_like(group)
+        group_of_dof[order] = group
+        self._group = group_of_dof.reshape(self.n_cells, self.k).T.copy()  # (k, cells)
         self.last_limited = 0
 
     def vertex_bounds(self, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(low, high), each (cells, k): the smallest and largest mean around each vertex of each cell."""
+        """(low, high), each (k, cells): the smallest and largest mean around each vertex of each cell."""
         around = means[self._cells_by_vertex]
-        low = np.minimum.reduceat(around, self._starts)[self._group_of_dof]
-        high = np.maximum.reduceat(around, self._starts)[self._group_of_dof]
-        return low.reshape(self.n_cells, self.k), high.reshape(self.n_cells, self.k)
+        low = np.minimum.reduceat(around, self._starts)[self._group]
+        high = np.maximum.reduceat(around, self._starts)[self._group]
+        return low, high
 
     def limit(self, m: np.ndarray, slopes: bool = True) -> np.ndarray:
-        local = np.asarray(m, dtype=float).reshape(self.n_cells, self.k)
-        means = local.mean(axis=1)
-        theta = positivity_factor(local, means)
+        values = np.asarray(m, dtype=float).reshape(self.n_cells, self.k).T.copy()  # (k, cells)
+        means = values.sum(axis=0) / self.k
+        deviation = values - means
+        theta = positivity_factor(deviation, means)
         if slopes:
-            theta = np.minimum(theta, slope_factor(local, means, *self.vertex_bounds(means)))
+            theta = np.minimum(theta, slope_factor(deviation, means, *self.vertex_bounds(means)))
         self.last_limited = int(np.count_nonzero(theta < 1.0))
-        return (means[:, None] + theta[:, None] * (local - means[:, None])).ravel()
+        return (means + theta * deviation).T.ravel()

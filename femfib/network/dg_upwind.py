@@ -23,7 +23,7 @@ such field exactly when
     dt ≤ (|K| / k) / Σ_{f ∋ i} ∫_f (u·n_K)⁺ λ_i        for every cell K and vertex i,
 
 and the hat function of the vertex attaining the minimum goes negative in the mean above it: the
-bound (:func:`mean_positivity_dt`) is sharp for one forward Euler stage, and SSP Runge–Kutta
+bound (:meth:`UpwindDG1.mean_positivity_dt`) is sharp for one forward Euler stage, and SSP Runge–Kutta
 schemes (convex combinations of such stages) keep it.
 """
 
@@ -37,7 +37,6 @@ __all__ = [
     "EDGE_GAUSS_RULE",
     "facet_vertex_slots",
     "local_mass_inverse",
-    "mean_positivity_dt",
     "UpwindDG1",
     "volume_entries",
     "volume_map",
@@ -139,7 +138,27 @@ class UpwindDG1:
         itype = np.int32 if max(n, unique.size) < np.iinfo(np.int32).max else np.int64
         self._indices = (unique % n).astype(itype)
         self._indptr = np.r_[0, np.cumsum(np.bincount(unique // n, minlength=n))].astype(itype)
+        self._outflow_dofs = None  # the dof of each facet vertex in its cells, on first use
         self._pairs = (lam[:, :, None] * lam[:, None, :]).reshape(lam.shape[0], nend * nend)  # (nq, a·b)
+
+    def mean_positivity_dt(self, un, wq, measure) -> float:
+        """The largest forward Euler step that keeps every cell mean ≥ 0 for every P1-DG field ≥ 0
+        (sharp; see the module docstring): min over cells K and vertices i of
+        (|K|/k) / Σ_{f ∋ i} ∫_f (u·n_K)⁺ λ_i."""
+        if self._outflow_dofs is None:
+            inner = self.interior
+            self._outflow_dofs = np.concatenate(
+                [
+                    (self.k * self.f2t[0] + self.slots[0]).ravel(),
+                    (self.k * self.f2t[1][inner] + self.slots[1][:, inner]).ravel(),
+                ]
+            )
+        out0 = (np.maximum(un, 0.0) * wq) @ self.lam  # (nf, k − 1): out of the first cell, per vertex
+        out1 = (np.maximum(-un[self.interior], 0.0) * wq[self.interior]) @ self.lam
+        out = np.bincount(self._outflow_dofs, np.concatenate([out0.T.ravel(), out1.T.ravel()]), minlength=self.n)
+        pos = out > 0
+        cap = np.repeat(measure / self.k, self.k)
+        return float((cap[pos] / out[pos]).min()) if pos.any() else float("inf")
 
     def matrix(self, V, un, wq) -> sp.csr_matrix:
         vals = [np.asarray(V).ravel()]
@@ -148,22 +167,3 @@ class UpwindDG1:
             vals.append((sign * weights[up_side][okk]).T.ravel())  # (a·b, facets), as the pattern
         data = np.bincount(self._position, np.concatenate(vals), minlength=self._indices.size)
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
-
-
-def mean_positivity_dt(un, wq, lam, f2t, interior, slots, measure) -> float:
-    """The largest forward Euler step that keeps every cell mean ≥ 0 for every P1-DG field ≥ 0
-    (sharp; see the module docstring): min over cells K and vertices i of
-    (|K|/k) / Σ_{f ∋ i} ∫_f (u·n_K)⁺ λ_i."""
-    nt = measure.size
-    nend = lam.shape[1]
-    k = nend + 1
-    out = np.zeros(k * nt)
-    for side, flow in enumerate((np.maximum(un, 0.0), np.maximum(-un, 0.0))):
-        ok = np.ones_like(interior) if side == 0 else interior
-        cells = f2t[side][ok]
-        fw = flow[ok] * wq[ok]
-        for a in range(nend):
-            out += np.bincount(k * cells + slots[side, a, ok], fw @ lam[:, a], minlength=k * nt)
-    cap = np.repeat(measure / k, k)
-    pos = out > 0
-    return float((cap[pos] / out[pos]).min()) if pos.any() else float("inf")

@@ -54,7 +54,7 @@ CG_MAX_ITERATIONS = 500
 
 #: P1-DG without a limiter (``limiter="none"``): this fraction of the P0 (forward Euler) limit |K| / Σ outflow.
 P1DG_CFL_FRACTION = 0.3
-#: limited P1-DG: this fraction of the sharp mean-positivity bound (femfib.network.dg_upwind.mean_positivity_dt)
+#: limited P1-DG: this fraction of the sharp mean-positivity bound (dg_upwind.UpwindDG1.mean_positivity_dt)
 P1DG_POSITIVITY_FRACTION = 1.0
 
 _GAUSS_S = 0.5 + 0.5 * np.array([-np.sqrt(3 / 5), 0.0, np.sqrt(3 / 5)])
@@ -293,7 +293,7 @@ class FEMMyosin(DG1Advection):
         limiting triangle goes negative above it (bounded, smooth data stay stable up to 1.88× it,
         measured in studies/stability_maps, but not m ≥ 0).
         Limited P1-DG: P1DG_POSITIVITY_FRACTION of the sharp bound that keeps every cell mean ≥ 0
-        under one forward Euler stage (:func:`femfib.network.dg_upwind.mean_positivity_dt`); the
+        under one forward Euler stage (:meth:`femfib.network.dg_upwind.UpwindDG1.mean_positivity_dt`); the
         SSP-RK2 step keeps it, the limiter then makes every vertex value ≥ 0.
         Unlimited P1-DG: P1DG_CFL_FRACTION of the P0 bound (SSP-RK2; no positivity claim, L2-stable)."""
         if self.dg_order == 1 and self.limiter != "none":
