@@ -118,6 +118,11 @@ class DG1Advection:
         un, wq = self._facet_values(u)
         return self._upwind_operator().mean_positivity_dt(un, wq, self.dg1_measure)
 
+    def vertex_positivity_dt(self, u) -> np.ndarray:
+        """Per dof, the forward Euler step at which its vertex's hat function reaches a zero cell mean."""
+        un, wq = self._facet_values(u)
+        return self._upwind_operator().vertex_positivity_dt(un, wq, self.dg1_measure)
+
     def limit(self, m, slopes: bool | None = None) -> np.ndarray:
         """m limited (the transport's limiter; ``slopes=False``: the positivity scaling alone)."""
         if self.limiter == "none" and slopes is None:

@@ -89,4 +89,8 @@ class VertexLimiter:
         if slopes:
             theta = np.minimum(theta, slope_factor(deviation, means, *self.vertex_bounds(means)))
         self.last_limited = int(np.count_nonzero(theta < 1.0))
-        return (means + theta * deviation).T.ravel()
+        out = means + theta * deviation
+        # where θ put a vertex value at 0, rounding can leave it an ulp of the mean below: 0 then
+        # (∫ m changes by that ulp, round-off)
+        np.maximum(out, 0.0, out=out, where=means >= 0)
+        return out.T.ravel()

@@ -143,8 +143,12 @@ class UpwindDG1:
 
     def mean_positivity_dt(self, un, wq, measure) -> float:
         """The largest forward Euler step that keeps every cell mean ≥ 0 for every P1-DG field ≥ 0
-        (sharp; see the module docstring): min over cells K and vertices i of
-        (|K|/k) / Σ_{f ∋ i} ∫_f (u·n_K)⁺ λ_i."""
+        (sharp; see the module docstring): the smallest of :meth:`vertex_positivity_dt`."""
+        return float(self.vertex_positivity_dt(un, wq, measure).min())
+
+    def vertex_positivity_dt(self, un, wq, measure) -> np.ndarray:
+        """Per dof (cell K, vertex i): (|K|/k) / Σ_{f ∋ i} ∫_f (u·n_K)⁺ λ_i, the step at which the
+        hat function of that vertex reaches a zero mean in K (inf without outflow)."""
         if self._outflow_dofs is None:
             inner = self.interior
             self._outflow_dofs = np.concatenate(
@@ -156,9 +160,8 @@ class UpwindDG1:
         out0 = (np.maximum(un, 0.0) * wq) @ self.lam  # (nf, k − 1): out of the first cell, per vertex
         out1 = (np.maximum(-un[self.interior], 0.0) * wq[self.interior]) @ self.lam
         out = np.bincount(self._outflow_dofs, np.concatenate([out0.T.ravel(), out1.T.ravel()]), minlength=self.n)
-        pos = out > 0
         cap = np.repeat(measure / self.k, self.k)
-        return float((cap[pos] / out[pos]).min()) if pos.any() else float("inf")
+        return np.divide(cap, out, out=np.full(self.n, np.inf), where=out > 0)
 
     def matrix(self, V, un, wq) -> sp.csr_matrix:
         vals = [np.asarray(V).ravel()]
