@@ -57,6 +57,9 @@ OUT = Path(__file__).resolve().parent / "bench_flagship" / "output"
 ROOT = Path(__file__).resolve().parent.parent
 
 PHASES = ("fibers", "interpolation", "solves", "coupling", "myosin", "control", "output")
+#: a FEM config with this suffix (fem-adaptive-p1, fem-uniform-p1) runs the limited P1-DG bound
+#: myosin (solver.myosin_order = 1) in its pre-run and fiber run; without it, P0 (the default)
+P1_SUFFIX = "-p1"
 
 
 def _preset(
@@ -69,6 +72,7 @@ def _preset(
 ):
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
+    config = config.removesuffix(P1_SUFFIX)
     p = flag.PRESETS["paper"]
     if config.startswith("fd-fixed"):
         p = dataclasses.replace(p, dt=dt or p.dt)
@@ -118,10 +122,45 @@ def _fiber_run_scene(config: str, p, tmp: Path):
     from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
 
     method = "fem" if config.startswith("fem") else "fd"
+    if config.endswith(P1_SUFFIX):
+        scene = flag._fiber_scene(p, method, "flagship", flag.peripheral_fibers(p.n_points), None, p.t_cut, p.end)
+        scene["solver"]["myosin_order"] = 1
+        myosin_file, info = steady_myosin_of_order(p, scene["solver"], tmp)
+        scene["myosin"] = {**flag.MYOSIN, "from_file": str(myosin_file)}
+        return scene, info
     myosin_file, info = flag.steady_myosin(p, method, tmp)
     return flag._fiber_scene(
         p, method, "flagship", flag.peripheral_fibers(p.n_points), myosin_file, p.t_cut, p.end
     ), info
+
+
+def steady_myosin_of_order(p, fiber_solver: dict, out: Path) -> tuple[Path, dict]:
+    """The flagship's FEM myosin pre-run (the scene of fig7_fig8_peripheral_fibers.steady_myosin)
+    with the fiber run's solver keys, solver.myosin_order among them."""
+    import femfib
+    from studies.fig7_fig8_peripheral_fibers import fig7_fig8_peripheral_fibers as flag
+
+    folder = out / "fig3b_top_steady"
+    fibers = flag.peripheral_fibers(p.n_points)
+    for f in fibers:  # the mesh of the fiber run, passive fibers
+        f.update(KE=0.0, Fs=0.0, xi=0.0, KB=0.0, adhesion={"k": 0.0, "nodes": "ends"})
+    scene = {
+        "name": "fig3b-top",
+        "network": flag.NETWORK,
+        "myosin": {**flag.MYOSIN, "bound": flag.SPOT, "free": flag.SPOT},
+        "time": p.time(p.myosin_cap, 1.0, steady_tol=1e-4),
+        "solver": {k: v for k, v in fiber_solver.items() if k not in ("coupling", "stiff_forces")},
+        "fiber": fibers,
+    }
+    run = femfib.simulate(scene, out=folder, progress=False)
+    s = run.series
+    info = {
+        "status": run.status,
+        "t_end": float(s["time"][-1]),
+        "max_bound_myosin": float(s["max_bound_myosin"][-1]),
+        "max_free_myosin": float(s["max_free_myosin"][-1]),
+    }
+    return folder / "checkpoint.npz", info
 
 
 def child(config: str, quick: bool, tol=None, dt=None, grid=None, remove=0) -> dict:
@@ -149,6 +188,8 @@ def child(config: str, quick: bool, tol=None, dt=None, grid=None, remove=0) -> d
         "fiber_run_wall": wall,
         "total_wall": pre + wall,
         "pre_run_end": info["t_end"],
+        "pre_run_max_bound_myosin": info["max_bound_myosin"],
+        "myosin_order": 1 if config.endswith(P1_SUFFIX) else 0,
         "steps": n_steps,
         "solves_per_step": solves.columns / max(n_steps, 1),
         "one_solve_ms": one * 1e3,
