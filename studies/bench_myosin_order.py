@@ -3,7 +3,7 @@
 Three measurements (each wall time beside the other order's, measured in the same run):
 
 ``fig2``   the Fig 2 spot's flow (centred spot of width 0.1, λ = 2μ/3, μ = 0.06 and 0.6): max |u|
-           against the P2 flow of the exact spot on a mesh of 0.005 (its load integrated from the
+           against the P2 flow of the exact spot on a mesh of 0.0071 (its load integrated from the
            exact field), per mesh size and order, with the wall time of build + projection + solve.
 ``fig3b``  the Fig 3b (top) spot before its collapse: max m at t = 1 against wall time to t = 1,
            from the refinement runs of studies/fig3b_steady_myosin/collapse.py (its
@@ -53,7 +53,7 @@ def spot_flow_max_speed(mu: float, h: float, order: int) -> tuple[float, float]:
     return model.network.max_speed(u), time.perf_counter() - t
 
 
-def exact_spot_max_speed(mu: float, h: float = 0.005) -> float:
+def exact_spot_max_speed(mu: float, h: float = 0.0071) -> float:
     """max |u| of the P2 flow of the exact spot on a fine mesh (load from the exact field)."""
     import skfem
     from skfem import LinearForm, asm
@@ -71,7 +71,7 @@ def exact_spot_max_speed(mu: float, h: float = 0.005) -> float:
     return net.max_speed(net.solve(asm(load, skfem.Basis(net.mesh, net.basis.elem, intorder=8))))
 
 
-def fig2(meshes=(0.08, 0.05, 0.035, 0.025, 0.0177)) -> list[dict]:
+def fig2(meshes=(0.08, 0.05, 0.035, 0.025)) -> list[dict]:
     rows = []
     for mu in (0.06, 0.6):
         ref = exact_spot_max_speed(mu)

@@ -101,7 +101,7 @@ def test_stable_dt_is_the_sharp_mean_positivity_bound(dim):
     hat[j] = 1.0
     assert mean_after(hat, dt).min() >= -1e-15
     assert mean_after(hat, 1.01 * dt)[j // k] < 0
-    # against P0's bound |K| / Σ outflow on the same flow: measured 0.67 (2D), 0.74 (3D)
+    # against P0's bound |K| / Σ outflow on the same flow: measured 0.65 (2D), 0.72 (3D)
     p0 = transport(net, dg=0).stable_dt(u)
     assert 0.5 * p0 < dt < p0, (dt, p0)
 

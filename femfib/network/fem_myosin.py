@@ -14,10 +14,16 @@ One step (Lie splitting, first order in dt for the coupling):
     1. advection of m with the velocity u held fixed: upwind DG. The facet fluxes are the exact
        integrals of u·n over each facet (u·n is quadratic along a facet for P2: Simpson's rule
        on the nodal values), so P0 is conservative to round-off. Forward Euler (P0) or SSP-RK2
-       (P1-DG, upwinding pointwise at 3 Gauss points per facet), explicit: ``stable_dt(u)`` is
-       the P0 positivity bound (sharp: every m ≥ 0 stays ≥ 0, and not above it), P1-DG a fraction
-       of it. A longer step dt is taken as n = ⌈dt / stable_dt(u)⌉ equal substeps
-       (``last_substeps`` = n).
+       (P1-DG, upwinding pointwise at 3 Gauss points per facet, conservative likewise), explicit.
+       P1-DG is limited after each stage (``limiter="vertex"``, :mod:`femfib.network.dg_advection`:
+       a vertex-based slope limiter and Zhang–Shu's positivity scaling about the cell means), so
+       m ≥ 0 everywhere; ``limiter="none"`` keeps the unlimited scheme. ``stable_dt(u)``: P0 the
+       positivity bound |K| / Σ outflow (sharp: every m ≥ 0 stays ≥ 0, and not above it); limited
+       P1-DG the sharp bound that keeps every cell mean ≥ 0 under one forward Euler stage
+       (0.65–0.72 of P0's on the tests' flows; on the tests' rotated bump, level 4, the L2 error
+       is 4.51e-3 from 0.5× to 1.5× it, 6.7e-3 at 2×, and the scheme is unstable at 3×);
+       unlimited P1-DG 0.3 of P0's. A longer step dt is taken as n = ⌈dt / stable_dt(u)⌉ equal
+       substeps (``last_substeps`` = n).
     2. exchange and diffusion for (m, b) over the whole dt, linear with constant coefficients:
        Crank–Nicolson on the block system with consistent mass matrices. The bound block is
        Mm (block diagonal), so m⁺ is eliminated exactly and the free myosin solves the SPD Schur
@@ -29,6 +35,9 @@ One step (Lie splitting, first order in dt for the coupling):
        correction along the constant mode removes (the S-orthogonal projection of the error on
        the constants: it lowers the error's S-norm and restores ∫(m + b) to round-off).
        ``free_solver="direct"`` keeps the sparse LU of the block system, factored per dt value.
+       Limited P1-DG: the exchange brings b's vertex values into m, and the CN free myosin (not
+       positivity-preserving) can dip below 0 in a steep spot's tails; m then passes through the
+       positivity scaling (each cell mean kept), which restores m ≥ 0 wherever the mean is ≥ 0.
        Step 1 changes ∫(m + b) only by the outflow.
 """
 

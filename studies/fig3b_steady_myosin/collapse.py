@@ -366,6 +366,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--case", type=int, default=None, help="run one 2D case (index into CASES) and print its JSON")
     ap.add_argument("--radial", action="store_true", help="the radial runs only")
+    ap.add_argument("--end", type=float, default=2.0, help="--case: the run's end time")
     ap.add_argument("--report", action="store_true", help="write collapse.md from radial.json and refinement.json")
     args = ap.parse_args(argv)
     if args.report:
@@ -375,7 +376,7 @@ def main(argv=None):
         print((OUT / "collapse.md").read_text())
         return
     if args.case is not None:
-        print(json.dumps(refinement_case(*CASES[args.case])))
+        print(json.dumps(refinement_case(*CASES[args.case], end=args.end)))
         return
     OUT.mkdir(parents=True, exist_ok=True)
     p = FIG3B
