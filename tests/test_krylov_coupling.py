@@ -355,3 +355,60 @@ def test_krylov_shape_block_with_crowded_nodes(slip):
     err = opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U)
     assert err < 1e-9, err
     assert out.iterations < 2 * len(opts["X"]) + 1
+
+
+def test_velocity_history_extrapolates_quadratically_at_a_tight_tolerance_only():
+    from femfib.coupling.base import EXTRAPOLATE_TOL, VelocityHistory
+
+    history = VelocityHistory()
+    velocity = lambda t: np.array([1.0 + 2.0 * t + 3.0 * t**2, -t * t])  # quadratic in time
+    assert np.array_equal(history.start(velocity(0.0), 1e-9), velocity(0.0))  # nothing known yet
+    history.remember(velocity(0.0))
+    history.remember(velocity(1.0))
+    linear = history.start(velocity(1.0), 1e-9)
+    assert np.allclose(linear, 2 * velocity(1.0) - velocity(0.0))
+    history.remember(velocity(2.0))
+    assert np.allclose(history.start(velocity(2.0), EXTRAPOLATE_TOL), velocity(3.0))  # exact for a quadratic
+    assert np.array_equal(history.start(velocity(2.0), 10 * EXTRAPOLATE_TOL), velocity(2.0))  # loose: no extrapolation
+    assert np.array_equal(history.start(np.zeros(4), 1e-9), np.zeros(4))  # a new node count (an ablation)
+    history.remember(np.ones(4))
+    assert np.array_equal(history.start(np.ones(4), 1e-9), np.ones(4))  # older levels of another shape unused
+    again = pickle.loads(pickle.dumps(history))
+    assert [U.tolist() for U in again.levels] == [U.tolist() for U in history.levels]
+
+
+def test_a_coupler_pickled_before_the_velocity_history_resumes_with_its_last_velocities():
+    for method in (Krylov(), Implicit()):
+        state = dict(method.__dict__)
+        del state["history"]
+        state["U_last"], state["U_older"] = np.ones(2), np.zeros(2)
+        old = type(method).__new__(type(method))
+        old.__setstate__(state)
+        assert np.array_equal(old.history.start(np.ones(2), 1e-9), 2 * np.ones(2))  # linear from the two
+
+
+def test_quadratic_start_meets_a_tight_tolerance_with_one_solve_on_some_steps():
+    # measured on this fiber at tol 1e-9 over 30 steps: 2.03 solves a step from the linear start, 1.57
+    # from the quadratic one
+    s = scene([straight(n=40)])
+    method = Krylov()
+    _, per_step = _run(s, method, steps=30)
+    assert per_step < 1.9, per_step
+
+
+def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
+    # 20 Krylov calls of 1.75 solves (15 of them past their first solve), 180 calls left, a
+    # 121-solve set-up: the direct solver could win back nothing (it too needs two solves where
+    # the Krylov solver's first one missed, 1.75 a step at best), so it is not tried
+    auto = AutoImplicit(trial=20)
+    auto.solve_flops, auto.n_unknowns, auto.expected_calls, auto._calls = 1e30, 120, 201, 21
+    auto.cost = {"krylov": [35.0, 20, 35], "direct": [0.0, 0, 0]}
+    auto.krylov_repeats = 15
+    auto._decide()
+    assert auto.method_used == "krylov" and auto.decided
+    many = AutoImplicit(trial=20)  # the same trial with most first solves missing by far (3 GMRES steps)
+    many.solve_flops, many.n_unknowns, many.expected_calls, many._calls = 1e30, 120, 201, 21
+    many.cost = {"krylov": [80.0, 20, 80], "direct": [0.0, 0, 0]}
+    many.krylov_repeats = 20
+    many._decide()
+    assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 121: worth a trial

@@ -30,11 +30,13 @@ class AutoImplicit:
 
     The Krylov solver takes the set-up at t = 0 (a few solves, against 2N + 1 for the direct
     one) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
-    its mobility set-up included, unless that set-up alone would cost more than ``horizon``
-    times the Krylov trial. The solver with the lower cost per step over its window runs to the
-    end. ``method_used`` says which: "krylov" or "direct" (during the direct trial, "direct").
-    Both meet the same tolerance on the change of Xⁿ⁺¹, so the choice is one of cost, not of
-    accuracy.
+    its mobility set-up included, unless that set-up alone would cost more than the direct solver
+    could win back at best over the steps left (a fixed-step run says how many; otherwise over
+    ``horizon`` trials): one solve a step where the Krylov solver's first solve met the tolerance,
+    two where it did not (both start from the same extrapolated velocity), and no dense work. The
+    solver with the lower cost per step over its window runs to the end. ``method_used`` says
+    which: "krylov" or "direct" (during the direct trial, "direct"). Both meet the same tolerance
+    on the change of Xⁿ⁺¹, so the choice is one of cost, not of accuracy.
 
     Cost is measured as work, in units of one network solve: the solves each step counted, plus
     the dense linear algebra the solver did (its factorisations, mobility products, Newton or
@@ -46,6 +48,7 @@ class AutoImplicit:
 
     def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
         self.krylov, self.direct = Krylov(tol), Implicit(tol)
+        self.direct.history = self.krylov.history  # one run's velocities: whichever solver takes over extrapolates them
         self.trial, self.horizon = trial, horizon
         self.cost = {"krylov": [0.0, 0, 0], "direct": [0.0, 0, 0]}  # work (solves), calls, solves (after t = 0)
         self.method_used = "krylov"
@@ -53,6 +56,7 @@ class AutoImplicit:
         self.solve_flops = None  # flops of one network solve
         self.n_unknowns = 0
         self._calls = 0
+        self.krylov_repeats = 0  # Krylov trial calls whose first solve missed the tolerance
         self.expected_calls = None  # calls the run will make, when known (a fixed-step run sets it)
 
     def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
@@ -83,9 +87,6 @@ class AutoImplicit:
         out = method(network, base, P, F_pos, C, U_prev, **options)
         n = len(F_pos)
         work = out.iterations + self._dense_work(method, n, before, out, P.nnz) / (DENSE_SPEEDUP * self.solve_flops)
-        other = self.direct if method is self.krylov else self.krylov
-        # the other solver extrapolates from the same history when it takes over
-        other.U_older, other.U_last = getattr(method, "U_older", None), getattr(method, "U_last", None)
         self.n_unknowns = n
         self._calls += 1
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
@@ -93,6 +94,7 @@ class AutoImplicit:
             c[0] += work
             c[1] += 1
             c[2] += out.iterations
+            self.krylov_repeats += name == "krylov" and out.iterations > 1
             self._decide()
         return out
 
@@ -101,10 +103,12 @@ class AutoImplicit:
         if self.method_used == "krylov" and k[1] >= self.trial:
             n = self.n_unknowns
             direct_setup = (n + 1) + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
-            # the direct solver could at best take one solve a step: what it could win back over the
-            # calls left (when the run says how many), or over `horizon` trials' worth of work
-            left = None if self.expected_calls is None else self.expected_calls - self._calls
-            gain = self.horizon * k[0] if left is None else left * max(k[0] / k[1] - 1.0, 0.0)
+            # what the direct solver could win back over the calls left (when the run says how many),
+            # or over `horizon` trials: it starts from the same extrapolated velocity, so it takes one
+            # solve a step where the Krylov solver did and at least two where its first solve missed
+            left = self.horizon * k[1] if self.expected_calls is None else self.expected_calls - self._calls
+            best = 1.0 + getattr(self, "krylov_repeats", 0) / k[1]
+            gain = left * max(k[0] / k[1] - best, 0.0)
             if direct_setup > gain:
                 self.decided = True  # the direct solver's set-up alone would cost more than it could win back
             else:

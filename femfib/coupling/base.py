@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["CouplingError", "Coupled", "solve_isolated", "TOL_MEASURES"]
+__all__ = ["CouplingError", "Coupled", "solve_isolated", "TOL_MEASURES", "VelocityHistory"]
 
 
 class CouplingError(RuntimeError):
@@ -57,3 +57,49 @@ def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
     """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N): 2N solves with the factored A."""
     Z = network.solve(P.T.toarray())
     return Z, np.asarray(P @ Z)
+
+
+#: the iterative implicit solvers start from an extrapolation of the last velocities only when the
+#: tolerance is at least this tight: at a loose tol the accepted iterates carry errors of order tol
+#: that extrapolation amplifies (measured: 1.0 vs 1.3 solves a step at tol 1e-5)
+EXTRAPOLATE_TOL = 1e-7
+
+
+class VelocityHistory:
+    """The fiber velocities of the last three solved levels, newest first, and the start they give
+    the next solve: the last velocity at a loose tolerance; at a tight one (tol ≤ EXTRAPOLATE_TOL)
+    its quadratic extrapolation 3U⁰ − 3U¹ + U² when three levels of the same shape are known, else
+    the linear 2U⁰ − U¹. On the Fig 5 run (FD 101², dt = 1e-3, tol 1e-9) the quadratic start's
+    residual is a median 1.3 tolerances against 21 for the linear one (the converged velocities,
+    steps 5–100), so that about half the steps pass on their first solve. Plain arrays: it pickles
+    with the coupler."""
+
+    def __init__(self):
+        self.levels: tuple = ()
+
+    @classmethod
+    def of_state(cls, state: dict) -> VelocityHistory:
+        """The history in a coupler's pickled state; one from before this class (U_last, U_older) too."""
+        if "history" in state:
+            return state["history"]
+        history = cls()
+        history.levels = tuple(U.copy() for U in (state.get("U_last"), state.get("U_older")) if U is not None)
+        return history
+
+    def remember(self, U: np.ndarray) -> None:
+        self.levels = (U.copy(),) + self.levels[:2]
+
+    def start(self, U_prev: np.ndarray, tol: float) -> np.ndarray:
+        U_prev = np.asarray(U_prev, dtype=float)
+        if tol > EXTRAPOLATE_TOL or not self.levels or self.levels[0].shape != U_prev.shape:
+            return U_prev.copy()
+        older = []
+        for U in self.levels[1:]:
+            if U.shape != U_prev.shape:
+                break
+            older.append(U)
+        if len(older) == 2:
+            return 3.0 * U_prev - 3.0 * older[0] + older[1]
+        if older:
+            return 2.0 * U_prev - older[0]
+        return U_prev.copy()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.coupling.base import Coupled, explicit, fiber_velocity, mobility, no_dashpot
+from femfib.coupling.base import Coupled, VelocityHistory, explicit, fiber_velocity, mobility, no_dashpot
 
 __all__ = ["Implicit"]
 
@@ -20,10 +20,10 @@ class Implicit:
     to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
     iteration, independently of ξ/μ. The mobility is computed lazily: only when the first iterate
     misses the tolerance and M̃ is missing or stale. The iteration starts from the last fiber
-    velocity (its linear extrapolation when tol ≤ 1e-7) and stops when dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the
-    change in Xⁿ⁺¹ as the paper's FPI criterion, so that both schemes at one tol are equally
-    accurate; the returned state is always consistent (U = P u). Slow convergence (more than
-    ``max_newton`` iterations) triggers a refresh.
+    velocity (its extrapolation when tol ≤ 1e-7, :class:`VelocityHistory`) and stops when
+    dt ‖rᵏ‖ / ‖Xⁿ⁺¹‖ < tol — the same measure of the change in Xⁿ⁺¹ as the paper's FPI criterion,
+    so that both schemes at one tol are equally accurate; the returned state is always consistent
+    (U = P u). Slow convergence (more than ``max_newton`` iterations) triggers a refresh.
     """
 
     method_used = "direct"
@@ -33,8 +33,12 @@ class Implicit:
         self._M = None
         self._X = None
         self.newton_lu = None  # LU of I + M̃ C, reused while the Newton iteration converges fast
-        self.U_older = None
+        self.history = VelocityHistory()
         self.refreshes = 0
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.history = VelocityHistory.of_state(state)
 
     def _newton_matrix(self, C, slip):
         """I + (M̃ + diag(slip)) C, with the sparse C applied from the right."""
@@ -56,18 +60,14 @@ class Implicit:
         h = getattr(network, "spacing", 1.0)
         import scipy.linalg as sla
 
-        # start: the last velocity, or its linear extrapolation when the tolerance is tight enough
-        # for the extrapolation's O(dt²) gain to matter (at a loose tol the accepted iterates carry
-        # errors of order tol that extrapolation would amplify: measured, 1.0 vs 1.3 solves/step)
-        extrapolate = tol <= 1e-7 and self.U_older is not None and self.U_older.shape == U_prev.shape
-        U = 2 * U_prev - self.U_older if extrapolate else U_prev
+        U = self.history.start(U_prev, tol)  # the last velocity, or its extrapolation at a tight tol
         for k in range(1, self.max_newton + 1):
             F = F_pos - C @ U
             u = network.solve(base + P.T @ F)
             G = fiber_velocity(P, u, F, slip)
             res = U - G
             if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
-                self._remember(G)
+                self.history.remember(G)
                 if k > 2:
                     self.newton_lu = None  # slow convergence: refactor the Newton matrix next step
                 return Coupled(u, G, k)
@@ -98,9 +98,5 @@ class Implicit:
         F = F_pos - C @ U
         u = u_b + Z @ F
         G = fiber_velocity(P, u, F, slip)
-        self._remember(G)
+        self.history.remember(G)
         return Coupled(u, G, n2 + 1)
-
-    def _remember(self, U):
-        self.U_older = getattr(self, "U_last", None)
-        self.U_last = U.copy()

@@ -34,11 +34,11 @@ on others are left out by a pivoted Cholesky factorisation of Yᵀ A Y; when the
 the oldest column is overwritten. A preconditioner is reused over calls until its extra GMRES
 steps add up to about a build (see :meth:`Krylov._reused_preconditioner`).
 
-The iteration starts from the last fiber velocity, or its linear extrapolation when tol ≤ 1e-7
-(as :class:`femfib.coupling.Implicit` does). It stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same
-measure of the change of Xⁿ⁺¹ as FPI and the direct scheme use, so that one tol means the same
-accuracy in each. ``iterations`` counts network solves (1 for the initial residual plus one per
-GMRES step).
+The iteration starts from the last fiber velocity, or its extrapolation when tol ≤ 1e-7
+(:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does). It
+stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
+scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
+(1 for the initial residual plus one per GMRES step).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femfib.coupling.base import explicit, fiber_velocity, no_dashpot
+from femfib.coupling.base import VelocityHistory, explicit, fiber_velocity, no_dashpot
 
 __all__ = ["Krylov"]
 
@@ -176,8 +176,7 @@ class Krylov:
         self.builds = 0  # preconditioners built, all calls together
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
-        self.U_last = None
-        self.U_older = None
+        self.history = VelocityHistory()
         self.solves = 0  # network solves, all calls together
         self.calls = 0
 
@@ -199,6 +198,7 @@ class Krylov:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        self.history = VelocityHistory.of_state(state)
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
             self._Y = None
@@ -336,14 +336,7 @@ class Krylov:
         P = sp.csr_matrix(P)
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
-        extrapolate = (
-            tol <= 1e-7
-            and self.U_older is not None
-            and self.U_older.shape == U_prev.shape
-            and self.U_last is not None
-            and self.U_last.shape == U_prev.shape
-        )
-        U = 2 * U_prev - self.U_older if extrapolate else np.array(U_prev, dtype=float)
+        U = self.history.start(U_prev, tol)
 
         # initial residual: one solve
         F = F_pos - C @ U
@@ -381,7 +374,7 @@ class Krylov:
             c = self._cache
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
-        self.U_older, self.U_last = self.U_last, G.copy()
+        self.history.remember(G)
         self.solves += solves
         return Coupled(u, G, solves)
 
