@@ -362,17 +362,18 @@ def test_velocity_history_extrapolates_quadratically_at_a_tight_tolerance_only()
 
     history = VelocityHistory()
     velocity = lambda t: np.array([1.0 + 2.0 * t + 3.0 * t**2, -t * t])  # quadratic in time
-    assert np.array_equal(history.start(velocity(0.0), 1e-9), velocity(0.0))  # nothing known yet
-    history.remember(velocity(0.0))
-    history.remember(velocity(1.0))
-    linear = history.start(velocity(1.0), 1e-9)
+    assert np.array_equal(history.start(velocity(0.0), 1e-9, 1.0), velocity(0.0))  # nothing known yet
+    history.remember(velocity(0.0), 1.0)
+    history.remember(velocity(1.0), 1.0)
+    linear = history.start(velocity(1.0), 1e-9, 1.0)
     assert np.allclose(linear, 2 * velocity(1.0) - velocity(0.0))
-    history.remember(velocity(2.0))
-    assert np.allclose(history.start(velocity(2.0), EXTRAPOLATE_TOL), velocity(3.0))  # exact for a quadratic
-    assert np.array_equal(history.start(velocity(2.0), 10 * EXTRAPOLATE_TOL), velocity(2.0))  # loose: no extrapolation
-    assert np.array_equal(history.start(np.zeros(4), 1e-9), np.zeros(4))  # a new node count (an ablation)
-    history.remember(np.ones(4))
-    assert np.array_equal(history.start(np.ones(4), 1e-9), np.ones(4))  # older levels of another shape unused
+    history.remember(velocity(2.0), 1.0)
+    assert np.allclose(history.start(velocity(2.0), EXTRAPOLATE_TOL, 1.0), velocity(3.0))  # exact for a quadratic
+    assert np.allclose(history.start(velocity(2.0), 1e-9, 2.0), 2 * velocity(2.0) - velocity(1.0))  # uneven: linear
+    assert np.array_equal(history.start(velocity(2.0), 10 * EXTRAPOLATE_TOL, 1.0), velocity(2.0))  # loose: none
+    assert np.array_equal(history.start(np.zeros(4), 1e-9, 1.0), np.zeros(4))  # a new node count (an ablation)
+    history.remember(np.ones(4), 1.0)
+    assert np.array_equal(history.start(np.ones(4), 1e-9, 1.0), np.ones(4))  # older levels of another shape unused
     again = pickle.loads(pickle.dumps(history))
     assert [U.tolist() for U in again.levels] == [U.tolist() for U in history.levels]
 
@@ -384,7 +385,7 @@ def test_a_coupler_pickled_before_the_velocity_history_resumes_with_its_last_vel
         state["U_last"], state["U_older"] = np.ones(2), np.zeros(2)
         old = type(method).__new__(type(method))
         old.__setstate__(state)
-        assert np.array_equal(old.history.start(np.ones(2), 1e-9), 2 * np.ones(2))  # linear from the two
+        assert np.array_equal(old.history.start(np.ones(2), 1e-9, 1e-3), 2 * np.ones(2))  # linear from the two
 
 
 def test_quadratic_start_meets_a_tight_tolerance_with_one_solve_on_some_steps():

@@ -68,14 +68,16 @@ EXTRAPOLATE_TOL = 1e-7
 class VelocityHistory:
     """The fiber velocities of the last three solved levels, newest first, and the start they give
     the next solve: the last velocity at a loose tolerance; at a tight one (tol ≤ EXTRAPOLATE_TOL)
-    its quadratic extrapolation 3U⁰ − 3U¹ + U² when three levels of the same shape are known, else
-    the linear 2U⁰ − U¹. On the Fig 5 run (FD 101², dt = 1e-3, tol 1e-9) the quadratic start's
-    residual is a median 1.3 tolerances against 21 for the linear one (the converged velocities,
-    steps 5–100), so that about half the steps pass on their first solve. Plain arrays: it pickles
-    with the coupler."""
+    its quadratic extrapolation 3U⁰ − 3U¹ + U² when three levels of the same shape, solved for the
+    same step, are known, else the linear 2U⁰ − U¹ (as before this class). On the Fig 5 run
+    (FD 101², dt = 1e-3, tol 1e-9) the quadratic start's residual is a median 1.3 tolerances
+    against 21 for the linear one (from the exact velocities, steps 5–100); in the run 57 of the
+    200 steps then take one solve (1.75 a step against 2.04). Plain arrays: it pickles with the
+    coupler."""
 
     def __init__(self):
-        self.levels: tuple = ()
+        self.levels: tuple = ()  # velocities, newest first
+        self.steps: tuple = ()  # the step each was solved for (the coupler's dt)
 
     @classmethod
     def of_state(cls, state: dict) -> VelocityHistory:
@@ -86,10 +88,15 @@ class VelocityHistory:
         history.levels = tuple(U.copy() for U in (state.get("U_last"), state.get("U_older")) if U is not None)
         return history
 
-    def remember(self, U: np.ndarray) -> None:
+    def remember(self, U: np.ndarray, dt: float | None = None) -> None:
+        """Keep U, the velocity of the level just solved for a step dt."""
         self.levels = (U.copy(),) + self.levels[:2]
+        self.steps = (dt,) + self.steps[:2]
 
-    def start(self, U_prev: np.ndarray, tol: float) -> np.ndarray:
+    def start(self, U_prev: np.ndarray, tol: float, dt: float | None = None) -> np.ndarray:
+        """The first iterate for the level after the newest kept one. The quadratic extrapolation
+        assumes equally spaced levels: it is taken only when the last three were solved for this
+        same step dt (fixed steps; adaptive steps while they hold), the linear one otherwise."""
         U_prev = np.asarray(U_prev, dtype=float)
         if tol > EXTRAPOLATE_TOL or not self.levels or self.levels[0].shape != U_prev.shape:
             return U_prev.copy()
@@ -98,7 +105,8 @@ class VelocityHistory:
             if U.shape != U_prev.shape:
                 break
             older.append(U)
-        if len(older) == 2:
+        even = len(self.steps) == 3 and all(h is not None and abs(h - dt) <= 1e-12 * abs(dt) for h in self.steps)
+        if len(older) == 2 and dt is not None and even:
             return 3.0 * U_prev - 3.0 * older[0] + older[1]
         if older:
             return 2.0 * U_prev - older[0]

@@ -60,20 +60,20 @@ class Implicit:
         h = getattr(network, "spacing", 1.0)
         import scipy.linalg as sla
 
-        U = self.history.start(U_prev, tol)  # the last velocity, or its extrapolation at a tight tol
+        U = self.history.start(U_prev, tol, dt)  # the last velocity, or its extrapolation at a tight tol
         for k in range(1, self.max_newton + 1):
             F = F_pos - C @ U
             u = network.solve(base + P.T @ F)
             G = fiber_velocity(P, u, F, slip)
             res = U - G
             if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
-                self.history.remember(G)
+                self.history.remember(G, dt)
                 if k > 2:
                     self.newton_lu = None  # slow convergence: refactor the Newton matrix next step
                 return Coupled(u, G, k)
             if k == 1 and self._stale(X, h):
                 # the mobility is needed only now, and it is missing or stale: the exact solution
-                out = self._direct(network, base, P, F_pos, C, X, slip)
+                out = self._direct(network, base, P, F_pos, C, X, slip, dt)
                 out.iterations += 1
                 return out
             if self.newton_lu is None:
@@ -82,11 +82,11 @@ class Implicit:
             if k == 2:
                 self.newton_lu = None  # the stored Jacobian is getting stale
         # the stored mobility is too stale for this step: start afresh from the exact solution
-        out = self._direct(network, base, P, F_pos, C, X, slip)
+        out = self._direct(network, base, P, F_pos, C, X, slip, dt)
         out.iterations += self.max_newton
         return out
 
-    def _direct(self, network, base, P, F_pos, C, X, slip=None):
+    def _direct(self, network, base, P, F_pos, C, X, slip=None, dt=None):
         """Fresh mobility and the direct (Woodbury) solution, exact to round-off: 2N + 1 solves."""
         n2 = len(F_pos)
         Z, M = mobility(network, P)
@@ -98,5 +98,5 @@ class Implicit:
         F = F_pos - C @ U
         u = u_b + Z @ F
         G = fiber_velocity(P, u, F, slip)
-        self.history.remember(G)
+        self.history.remember(G, dt)
         return Coupled(u, G, n2 + 1)

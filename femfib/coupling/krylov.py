@@ -336,7 +336,7 @@ class Krylov:
         P = sp.csr_matrix(P)
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
-        U = self.history.start(U_prev, tol)
+        U = self.history.start(U_prev, tol, dt)
 
         # initial residual: one solve
         F = F_pos - C @ U
@@ -374,7 +374,7 @@ class Krylov:
             c = self._cache
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
-        self.history.remember(G)
+        self.history.remember(G, dt)
         self.solves += solves
         return Coupled(u, G, solves)
 
