@@ -357,25 +357,39 @@ def test_krylov_shape_block_with_crowded_nodes(slip):
     assert out.iterations < 2 * len(opts["X"]) + 1
 
 
-def test_velocity_history_extrapolates_quadratically_at_a_tight_tolerance_only():
+def test_velocity_history_extrapolates_quadratically_where_that_has_been_closer():
     from femfib.coupling.base import EXTRAPOLATE_TOL, VelocityHistory
 
     history = VelocityHistory()
     velocity = lambda t: np.array([1.0 + 2.0 * t + 3.0 * t**2, -t * t])  # quadratic in time
     assert np.array_equal(history.start(velocity(0.0), 1e-9, 1.0), velocity(0.0))  # nothing known yet
-    history.remember(velocity(0.0), 1.0)
-    history.remember(velocity(1.0), 1.0)
-    linear = history.start(velocity(1.0), 1e-9, 1.0)
-    assert np.allclose(linear, 2 * velocity(1.0) - velocity(0.0))
+    for t in (0.0, 1.0):
+        history.remember(velocity(t), 1.0)
+    assert np.allclose(history.start(velocity(1.0), 1e-9, 1.0), 2 * velocity(1.0) - velocity(0.0))  # linear
     history.remember(velocity(2.0), 1.0)
-    assert np.allclose(history.start(velocity(2.0), EXTRAPOLATE_TOL, 1.0), velocity(3.0))  # exact for a quadratic
-    assert np.allclose(history.start(velocity(2.0), 1e-9, 2.0), 2 * velocity(2.0) - velocity(1.0))  # uneven: linear
-    assert np.array_equal(history.start(velocity(2.0), 10 * EXTRAPOLATE_TOL, 1.0), velocity(2.0))  # loose: none
+    linear = 2 * velocity(2.0) - velocity(1.0)
+    assert np.allclose(history.start(velocity(2.0), 1e-9, 1.0), linear)  # quadratic not yet compared
+    history.remember(velocity(3.0), 1.0)  # the quadratic one would have hit it, the linear one not
+    assert np.allclose(history.start(velocity(3.0), EXTRAPOLATE_TOL, 1.0), velocity(4.0))  # exact for a quadratic
+    assert np.allclose(history.start(velocity(3.0), 1e-9, 2.0), 2 * velocity(3.0) - velocity(2.0))  # uneven: linear
+    assert np.array_equal(history.start(velocity(3.0), 10 * EXTRAPOLATE_TOL, 1.0), velocity(3.0))  # loose: none
     assert np.array_equal(history.start(np.zeros(4), 1e-9, 1.0), np.zeros(4))  # a new node count (an ablation)
     history.remember(np.ones(4), 1.0)
     assert np.array_equal(history.start(np.ones(4), 1e-9, 1.0), np.ones(4))  # older levels of another shape unused
     again = pickle.loads(pickle.dumps(history))
     assert [U.tolist() for U in again.levels] == [U.tolist() for U in history.levels]
+    assert again.misses == history.misses
+
+
+def test_velocity_history_keeps_the_linear_start_where_the_quadratic_one_missed_more():
+    from femfib.coupling.base import VelocityHistory
+
+    history = VelocityHistory()
+    noise = np.array([1e-3, -1e-3])  # velocities linear in time with alternating errors (accepted iterates)
+    for n in range(8):
+        history.remember(np.array([1.0 + n, 2.0]) + (-1) ** n * noise, 1.0)
+    U = history.levels[0]
+    assert np.allclose(history.start(U, 1e-9, 1.0), 2 * U - history.levels[1])
 
 
 def test_a_coupler_pickled_before_the_velocity_history_resumes_with_its_last_velocities():

@@ -68,16 +68,24 @@ EXTRAPOLATE_TOL = 1e-7
 class VelocityHistory:
     """The fiber velocities of the last three solved levels, newest first, and the start they give
     the next solve: the last velocity at a loose tolerance; at a tight one (tol ≤ EXTRAPOLATE_TOL)
-    its quadratic extrapolation 3U⁰ − 3U¹ + U² when three levels of the same shape, solved for the
-    same step, are known, else the linear 2U⁰ − U¹ (as before this class). On the Fig 5 run
-    (FD 101², dt = 1e-3, tol 1e-9) the quadratic start's residual is a median 1.3 tolerances
-    against 21 for the linear one (from the exact velocities, steps 5–100); in the run 57 of the
-    200 steps then take one solve (1.75 a step against 2.04). Plain arrays: it pickles with the
-    coupler."""
+    its linear extrapolation 2U⁰ − U¹ (as before this class), or the quadratic 3U⁰ − 3U¹ + U²
+    where that has been the closer of the two to the velocities solved over the last ``WINDOW``
+    levels (it needs three levels of the same shape, solved for the step at hand: equally spaced).
+
+    Which one is closer depends on the tolerance: the accepted velocities carry errors of order tol,
+    which the quadratic weights amplify more (√19 against √5), and on the step. Measured on the
+    Fig 5 run (FD 101², dt = 1e-3): from the exact velocities, the quadratic start's residual is a
+    median 1.3 tolerances of 1e-9 against 21 for the linear one; with the quadratic start always,
+    1.75 solves a step at tol 1e-9 (2.04 linear) and 1.63 at 1e-8 (1.78), but 1.62 at 1e-7 (1.41).
+    Plain arrays and floats: it pickles with the coupler."""
+
+    #: the levels over which the two extrapolations are compared
+    WINDOW = 4
 
     def __init__(self):
         self.levels: tuple = ()  # velocities, newest first
         self.steps: tuple = ()  # the step each was solved for (the coupler's dt)
+        self.misses: tuple = ()  # (linear, quadratic) distance from each of the last levels solved
 
     @classmethod
     def of_state(cls, state: dict) -> VelocityHistory:
@@ -88,26 +96,45 @@ class VelocityHistory:
         history.levels = tuple(U.copy() for U in (state.get("U_last"), state.get("U_older")) if U is not None)
         return history
 
-    def remember(self, U: np.ndarray, dt: float | None = None) -> None:
-        """Keep U, the velocity of the level just solved for a step dt."""
-        self.levels = (U.copy(),) + self.levels[:2]
-        self.steps = (dt,) + self.steps[:2]
-
-    def start(self, U_prev: np.ndarray, tol: float, dt: float | None = None) -> np.ndarray:
-        """The first iterate for the level after the newest kept one. The quadratic extrapolation
-        assumes equally spaced levels: it is taken only when the last three were solved for this
-        same step dt (fixed steps; adaptive steps while they hold), the linear one otherwise."""
-        U_prev = np.asarray(U_prev, dtype=float)
-        if tol > EXTRAPOLATE_TOL or not self.levels or self.levels[0].shape != U_prev.shape:
-            return U_prev.copy()
+    def extrapolations(self, U_prev: np.ndarray, dt: float | None) -> tuple:
+        """(linear, quadratic) extrapolations to the level after U_prev, None where the kept levels
+        do not give one (too few, another node count, unequal steps)."""
+        if not self.levels or self.levels[0].shape != U_prev.shape:
+            return None, None
         older = []
         for U in self.levels[1:]:
             if U.shape != U_prev.shape:
                 break
             older.append(U)
-        even = len(self.steps) == 3 and all(h is not None and abs(h - dt) <= 1e-12 * abs(dt) for h in self.steps)
-        if len(older) == 2 and dt is not None and even:
-            return 3.0 * U_prev - 3.0 * older[0] + older[1]
-        if older:
-            return 2.0 * U_prev - older[0]
-        return U_prev.copy()
+        if not older:
+            return None, None
+        even = len(self.steps) == 3 and all(
+            h is not None and dt is not None and abs(h - dt) <= 1e-12 * abs(dt) for h in self.steps
+        )
+        quadratic = 3.0 * U_prev - 3.0 * older[0] + older[1] if len(older) == 2 and even else None
+        return 2.0 * U_prev - older[0], quadratic
+
+    def remember(self, U: np.ndarray, dt: float | None = None) -> None:
+        """Keep U, the velocity of the level just solved for a step dt, and how far each
+        extrapolation from the levels before it was."""
+        if self.levels and self.levels[0].shape == U.shape:
+            linear, quadratic = self.extrapolations(self.levels[0], dt)
+            if quadratic is not None:
+                miss = (float(np.linalg.norm(linear - U)), float(np.linalg.norm(quadratic - U)))
+                self.misses = (miss,) + self.misses[: self.WINDOW - 1]
+        self.levels = (U.copy(),) + self.levels[:2]
+        self.steps = (dt,) + self.steps[:2]
+
+    def start(self, U_prev: np.ndarray, tol: float, dt: float | None = None) -> np.ndarray:
+        """The first iterate for the level after the newest kept one."""
+        U_prev = np.asarray(U_prev, dtype=float)
+        if tol > EXTRAPOLATE_TOL:
+            return U_prev.copy()
+        linear, quadratic = self.extrapolations(U_prev, dt)
+        if (
+            quadratic is not None
+            and self.misses
+            and sum(q for _, q in self.misses) < sum(lin for lin, _ in self.misses)
+        ):
+            return quadratic
+        return U_prev.copy() if linear is None else linear
