@@ -6,8 +6,9 @@ The authors' MATLAB code (mariyasavinov/ContractileStressFibers), configured for
 under Octave 7.3 on this machine in December 2026, gave L(0.2) = 0.62489695671732 in 526 s of CPU
 time (two runs, 525.7 and 527.0 s; see the closing note of issue 8). This script runs femfib's
 implicit coupling at several tolerances and implicit solvers and prints, for each, the CPU time of
-the run (model built outside the timer; the best of ``--reps``), the network solves a step,
-L(0.2), its difference from the authors' value and from femfib's own tightest result, and the
+the run (model built outside the timer; the best of ``--reps``), the network solves a step, a step's
+CPU time in units of one network solve timed (CPU) right after the run (which the machine's load
+moves less than either time), L(0.2), its difference from the authors' value and from femfib's own tightest result, and the
 speed-up against the authors' 526 s.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_fig5 [--reps 3]
@@ -69,6 +70,7 @@ def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "expl
         run = femfib.simulate(scene, model=model, progress=False)
         best, best_build = min(best, time.process_time() - b), min(best_build, time.process_time() - c)
     L = float(run.series["length:f"][-1])
+    solve = solve_cpu_time(model.network)
     return {
         "tol": tol,
         "solver": solver,
@@ -80,7 +82,23 @@ def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "expl
         "L": L,
         "vs_authors": L / AUTHORS_L - 1,
         "speedup": AUTHORS_CPU_S / best,
+        "solve_ms": 1e3 * solve,
+        "step_over_solve": best / (round(0.2 / dt) * solve),
     }
+
+
+def solve_cpu_time(network, repeats: int = 20) -> float:
+    """CPU time of one network solve (s), one BLAS thread as in the steps, timed like the run
+    (process_time), right after it: the run's steps in units of it do not move with the machine's load."""
+    from femfib.stepping.threads import blas_threads
+
+    b = np.random.default_rng(0).normal(size=network.n_dofs)
+    with blas_threads(1):
+        network.solve(b)
+        c = time.process_time()
+        for _ in range(repeats):
+            network.solve(b)
+        return (time.process_time() - c) / repeats
 
 
 def convergence(reps: int) -> None:
@@ -111,15 +129,17 @@ def convergence(reps: int) -> None:
         )
     print(f"\nAt the authors' accuracy (|time error| ≤ {abs(authors_err):.2e}), timed (best of {reps}):")
     print(
-        "| stiff forces | dt | tol | CPU s | solves/step | time error | vs authors | speed-up | with the model build |"
+        "| stiff forces | dt | tol | CPU s | solves/step | step / one solve | time error | vs authors | speed-up | "
+        "with the model build |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
         r = one(tol, "krylov", reps, dt, "trapezoidal")
         err = r["L"] / limit - 1
         mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
         print(
-            f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {err:+.2e}{mark} | "
+            f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | "
+            f"{r['step_over_solve']:.2f} (solve {r['solve_ms']:.2f} ms) | {err:+.2e}{mark} | "
             f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× | {r['cpu_with_build_s']:.3f} s, "
             f"{AUTHORS_CPU_S / r['cpu_with_build_s']:.0f}× |"
         )
@@ -137,11 +157,15 @@ def main(argv=None):
         one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")
     ]
     tight = rows[0]["L"]
-    print("| tol | implicit solver | CPU s | solves/step | L(0.2) | vs authors | vs femfib tol 1e-9 | speed-up |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "| tol | implicit solver | CPU s | solves/step | step / one solve | one solve ms | L(0.2) | vs authors | "
+        "vs femfib tol 1e-9 | speed-up |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['tol']:g} | {r['solver']} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | {r['L']:.10f} | "
+            f"| {r['tol']:g} | {r['solver']} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | "
+            f"{r['step_over_solve']:.2f} | {r['solve_ms']:.2f} | {r['L']:.10f} | "
             f"{r['vs_authors']:+.2e} | {r['L'] / tight - 1:+.1e} | {r['speedup']:.0f}× |"
         )
 
