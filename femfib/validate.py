@@ -246,7 +246,7 @@ def check_scene(scene: Scene) -> list[Finding]:
     try:
         area, box = _domain_area_and_box(scene)
     except SceneError as e:
-        return [_from_error(e)]
+        return _from_error(e)
     scale = max(box[2] - box[0], box[3] - box[1]) if box is not None else 1.0
     if not (math.isfinite(scale) and scale > 0):
         out.append(Finding("error", "domain", "the domain has no extent"))
@@ -297,24 +297,29 @@ def check_scene(scene: Scene) -> list[Finding]:
     return out
 
 
-def _from_error(e: Exception) -> Finding:
+def _from_error(e: Exception) -> list[Finding]:
+    """One error Finding per error a SceneError lists."""
+    if isinstance(e, SceneError) and e.problems:
+        return [Finding("error", key, reason) for key, reason in e.problems]
     msg = str(e)
     prefix = "scene key '"
     if msg.startswith(prefix):
         key, _, rest = msg[len(prefix) :].partition("'")
-        return Finding("error", key, rest.lstrip(": ").strip())
-    return Finding("error", "", msg)
+        return [Finding("error", key, rest.lstrip(": ").strip())]
+    return [Finding("error", "", msg)]
 
 
 def validate(source: Any) -> tuple[Scene | None, list[Finding]]:
-    """(scene or None, findings) for a scene path, dict or Scene; never raises on bad input."""
+    """(scene or None, findings) for a scene path, dict or Scene; never raises on bad input.
+
+    Every error of the scene file is a Finding of its own (all of them, not only the first)."""
     try:
         scene = load_scene(source)
     except SceneError as e:
-        return None, [_from_error(e)]
+        return None, _from_error(e)
     except RecursionError:
         return None, [Finding("error", "", "the scene is nested too deeply to read")]
     try:
         return scene, check_scene(scene)
     except SceneError as e:
-        return scene, [_from_error(e)]
+        return scene, _from_error(e)
