@@ -1,5 +1,5 @@
-"""Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib scenes`, `femfib plot DIR`,
-`femfib mask IMAGE --out PREVIEW.png`."""
+"""Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib validate SCENE`, `femfib schema`,
+`femfib scenes`, `femfib plot DIR`, `femfib mask IMAGE --out PREVIEW.png`."""
 
 from __future__ import annotations
 
@@ -192,6 +192,15 @@ def _cmd_validate(args) -> int:
     return 2 if any(f.level == "error" for f in findings) else 0
 
 
+def _cmd_schema(args) -> int:
+    import json
+
+    from femfib.scene.schema import json_schema
+
+    sys.stdout.write(json.dumps(json_schema(), indent=2) + "\n")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     from femfib.tools.sweep import run_sweep
 
@@ -303,7 +312,11 @@ _EPILOG = {
     "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
     "solver.mesh_size and solver.order, the FD run solver.grid.",
     "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
-    "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
+    "Errors and warnings, one line each (file, key, reason), every error of the scene at once;\n"
+    "exit status 2 when there is an error.",
+    "schema": "example:\n  femfib schema > femfib-scene.schema.json   # for an editor's TOML/JSON schema support\n\n"
+    "The JSON Schema (draft 2020-12) of a scene file: every key by its TOML name, with its type,\n"
+    "bounds, default and a one-line description.",
     "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
     "  femfib sweep my_sweep.toml --out sweep-out --scheduler tcp://10.0.0.5:8786\n\n"
     "Each point runs in DIR/point_NNNN; DIR/summary.csv has one row per point. A rerun skips\n"
@@ -462,6 +475,13 @@ def main(argv=None) -> int:
     )
     v.add_argument("scene", help="scene TOML file or built-in scene name")
     v.set_defaults(func=_cmd_validate)
+    sc = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of a scene file (every key, its type, bounds, default, description)",
+        epilog=_EPILOG["schema"],
+        formatter_class=raw,
+    )
+    sc.set_defaults(func=_cmd_schema)
     w = sub.add_parser(
         "sweep",
         help="run every point of a sweep file on dask; DIR/summary.csv",
