@@ -109,13 +109,17 @@ def _many(lo: int, hi: int, what: str, each: str) -> BeforeValidator:
     return BeforeValidator(check)
 
 
-def _tables(v):
+def _tables(what: str) -> BeforeValidator:
     """An array of tables; a single table stands for an array of one."""
-    if isinstance(v, Mapping):
-        return [v]
-    if not isinstance(v, (list, tuple)):
-        raise problem(f"must be an array of tables, got {_what(v)}")
-    return v
+
+    def check(v):
+        if isinstance(v, Mapping):
+            return [v]
+        if not isinstance(v, (list, tuple)):
+            raise problem(f"must be {what}, got {_what(v)}")
+        return v
+
+    return BeforeValidator(check)
 
 
 def _integer(v):
@@ -277,18 +281,18 @@ def _translated(cls: type[Table], err) -> InitErrorDetails:
         hint = difflib.get_close_matches(v, choices, n=1) if isinstance(v, str) else []
         got = f"'{v}'" if isinstance(v, str) else repr(v)
         reason = f"must be one of {', '.join(choices)}; got {got}" + (f" (did you mean '{hint[0]}'?)" if hint else "")
-    elif kind in ("list_type", "tuple_type"):
-        reason = f"must be an array, got {_what(v)}"
+        if note:  # why only these values
+            reason += f" ({note})"
     elif kind in ("model_type", "model_attributes_type", "dict_type", "dataclass_type"):
         reason = f"must be a table, got {_what(v)}"
     elif kind == "missing":
         reason = f"missing: {field.description}" if direct and field.description else "missing"
     elif kind in ("too_short", "too_long"):
         reason = f"must have {ctx.get('min_length', ctx.get('max_length'))} entries, got {v!r}"
+    elif kind in ("list_type", "tuple_type"):
+        reason = f"must be an array, got {_what(v)}"
     else:
         reason = str(err.get("msg", kind))
-    if note:
-        reason += f" ({note})"
     return _line(loc, reason, v)
 
 
@@ -512,7 +516,7 @@ def _choice_reason(v: Any, options: tuple) -> str:
     return f"must be one of {', '.join(options)}; got '{v}'" + (f" (did you mean '{hint[0]}'?)" if hint else "")
 
 
-Spots = Annotated[list[SpotTable], BeforeValidator(_tables)]
+Spots = Annotated[list[SpotTable], _tables("a list of spots")]
 
 
 class MyosinTable(Table):
@@ -779,8 +783,8 @@ class SolverTable(Table):
 
 # ----------------------------------------------------------------------------- the scene file
 
-Fibers = Annotated[list[FiberTable], BeforeValidator(_tables)]
-Events = Annotated[list[EventTable], BeforeValidator(_tables)]
+Fibers = Annotated[list[FiberTable], _tables("an array of tables ([[fiber]])")]
+Events = Annotated[list[EventTable], _tables("an array of tables ([[event]])")]
 
 
 class SceneFile(Table):
