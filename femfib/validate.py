@@ -251,7 +251,7 @@ def check_scene(scene: Scene) -> list[Finding]:
     try:
         area, box = _domain_area_and_box(scene)
     except SceneError as e:
-        return [_from_error(e)]
+        return _from_error(e)
     scale = max(box[2] - box[0], box[3] - box[1]) if box is not None else 1.0
     if not (math.isfinite(scale) and scale > 0):
         out.append(Finding("error", "domain", "the domain has no extent"))
@@ -302,13 +302,16 @@ def check_scene(scene: Scene) -> list[Finding]:
     return out
 
 
-def _from_error(e: Exception) -> Finding:
+def _from_error(e: Exception) -> list[Finding]:
+    """One error Finding per error a SceneError lists."""
+    if isinstance(e, SceneError) and e.problems:
+        return [Finding("error", key, reason) for key, reason in e.problems]
     msg = str(e)
     prefix = "scene key '"
     if msg.startswith(prefix):
         key, _, rest = msg[len(prefix) :].partition("'")
-        return Finding("error", key, rest.lstrip(": ").strip())
-    return Finding("error", "", msg)
+        return [Finding("error", key, rest.lstrip(": ").strip())]
+    return [Finding("error", "", msg)]
 
 
 #: the coupling estimate of :func:`validate` builds the model: only up to this many velocity unknowns
@@ -360,11 +363,12 @@ def coupling_estimate(scene: Scene) -> list[Finding]:
 def validate(source: Any, estimate: bool = False) -> tuple[Scene | None, list[Finding]]:
     """(scene or None, findings) for a scene path, dict or Scene; never raises on bad input.
 
+    Every error of the scene file is a Finding of its own (all of them, not only the first).
     ``estimate``: also :func:`coupling_estimate` (a model build), when the scene has no error."""
     try:
         scene = load_scene(source)
     except SceneError as e:
-        return None, [_from_error(e)]
+        return None, _from_error(e)
     except RecursionError:
         return None, [Finding("error", "", "the scene is nested too deeply to read")]
     try:
@@ -373,4 +377,4 @@ def validate(source: Any, estimate: bool = False) -> tuple[Scene | None, list[Fi
             findings += coupling_estimate(scene)
         return scene, findings
     except SceneError as e:
-        return scene, [_from_error(e)]
+        return scene, _from_error(e)
