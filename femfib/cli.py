@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import warnings
 from pathlib import Path
 
 from femfib.io.output import OutputError
@@ -15,15 +17,39 @@ from femfib.stepping.stepper import SimulationError
 from femfib.tools.sweep import SweepError
 
 
-def _resolve_scene(name: str | None):
+def _scene_source(name: str | None) -> tuple[Path, str]:
+    """(scene file, stem) for a scene argument: a TOML file, or a built-in scene's name (also when a
+    folder of that name, such as an earlier `--out NAME`, is in the way). SceneError with one line,
+    and the built-in scenes whose names are like it, when neither."""
+    import difflib
+
     from femfib.io.run import builtin_scenes
 
+    builtins = builtin_scenes()
     if name is None:
-        return load_scene(builtin_scenes()["default"]), "default"
+        return builtins["default"], "default"
     p = Path(name)
-    if not p.exists() and name in builtin_scenes():
-        return load_scene(builtin_scenes()[name]), name
-    return load_scene(p), p.stem
+    if name in builtins and not p.is_file():
+        return builtins[name], name
+    if p.is_dir():
+        inner = p / "scene.toml"
+        hint = f"; the scene of the run in it is {inner}" if inner.is_file() else ""
+        raise SceneError(f"'{name}' is a folder, not a scene file{hint}")
+    if not p.exists():
+        like = [n for n in builtins if n.startswith(name) or name.startswith(n)]
+        like += [n for n in difflib.get_close_matches(name, list(builtins), n=3, cutoff=0.6) if n not in like]
+        hint = (
+            f"; built-in scenes with a name like it: {', '.join(like)}"
+            if like
+            else " and no built-in scene has that name (`femfib scenes` lists them)"
+        )
+        raise SceneError(f"scene file '{name}' does not exist{hint}")
+    return p, p.stem
+
+
+def _resolve_scene(name: str | None):
+    src, stem = _scene_source(name)
+    return load_scene(src), stem
 
 
 def _cmd_run(args) -> int:
@@ -31,8 +57,13 @@ def _cmd_run(args) -> int:
 
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / stem
+    steps = (
+        f"adaptive steps to t = {scene.time.end:g}"
+        if scene.time.adaptive is not None
+        else f"{scene.time.n_steps} steps"
+    )
     print(
-        f"femfib: running scene '{scene.name}' ({scene.solver.method}, {scene.time.n_steps} steps, "
+        f"femfib: running scene '{scene.name}' ({scene.solver.method}, {steps}, "
         f"physics: {', '.join(k for k, v in scene.physics.items() if v)})",
         flush=True,
     )
@@ -44,9 +75,12 @@ def _cmd_run(args) -> int:
             overwrite=args.overwrite,
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
+            keep_checkpoint=args.keep_checkpoint,
         )
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
+        if not args.no_plot and (out / "series.csv").exists():
+            _picture(out, "picture of the last good state (marked failed)")
         print(f"femfib: everything saved up to the last good state is in {out.resolve()}", file=sys.stderr)
         return 3
     except KeyboardInterrupt as e:
@@ -59,19 +93,32 @@ def _cmd_run(args) -> int:
         + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:"))
     )
     if not args.no_plot:
-        try:
-            from femfib.tools.plots import overview
-
-            png = overview(run, out / "overview.png")
-            print(f"femfib: picture of the final state: {png.resolve()}")
-        except Exception as e:  # a picture is a convenience: never fail a finished run over it
-            print(f"femfib: (no overview picture: {e})", file=sys.stderr)
+        _picture(out, "picture of the final state")
     print(f"femfib: output written to {out.resolve()}")
     return 0
 
 
+def _picture(folder: Path, what: str) -> None:
+    """overview.png of an output folder (the same picture `femfib plot` draws); a picture is a
+    convenience: a failure to draw it is one line, never the end of a run."""
+    try:
+        from femfib.tools.plots import overview_from_folder
+
+        png = overview_from_folder(folder)
+        print(f"femfib: {what}: {png.resolve()}")
+    except Exception as e:  # noqa: BLE001
+        print(f"femfib: (no overview picture: {type(e).__name__}: {e})", file=sys.stderr)
+
+
 def _cmd_check(args) -> int:
+    from femfib.validate import check_scene
+
     scene, _ = _resolve_scene(args.scene)
+    findings = check_scene(scene)  # what `femfib validate` finds beyond load_scene's errors
+    for f in findings:
+        print(f"{args.scene}: {f}", file=sys.stderr)
+    if any(f.level == "error" for f in findings):
+        return 2
     d = scene_to_dict(scene)
     d["physics"] = scene.physics
     sys.stdout.write(to_toml(d))
@@ -93,11 +140,16 @@ def _cmd_plot(args) -> int:
     folder = Path(args.folder)
     if not (folder / "series.csv").exists():
         raise FileNotFoundError(f"'{folder}' is not a femfib output folder (no series.csv)")
+    n = len(plots.frames(folder))
+    if n and not -n <= args.frame < n:
+        raise FileNotFoundError(
+            f"'{folder}' has no frame {args.frame}: it saved {n} frames (0 to {n - 1}; -1 is the last)"
+        )
     kinds = ["overview", "myosin", "lengths", "line"] if args.kind == "all" else [args.kind]
     for kind in kinds:
         try:
             if kind == "overview":
-                png = plots.overview_from_folder(folder)
+                png = plots.overview_from_folder(folder, frame=args.frame)
             elif kind == "myosin":
                 png = plots.myosin_map(folder, frame=args.frame)
             elif kind == "lengths":
@@ -114,8 +166,6 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_mask(args) -> int:
-    import warnings
-
     from femfib.geometry.mask import outline_points, read_mask_image, trace_mask
     from femfib.scene.data import Domain
     from femfib.tools.plots import mask_preview
@@ -179,14 +229,16 @@ def _midline(folder: Path) -> list[float]:
 
 
 def _cmd_validate(args) -> int:
-    from femfib.io.run import builtin_scenes
     from femfib.validate import validate
 
-    src = args.scene
-    if not Path(src).exists() and src in builtin_scenes():
-        src = builtin_scenes()[src]
-    _, findings = validate(Path(src))
+    try:
+        src, _ = _scene_source(args.scene)
+    except SceneError as e:
+        print(f"{args.scene}: error: {e}", file=sys.stderr)
+        return 2
     where = f"{src}: "
+    args.warning_prefix = (where, sys.stdout)  # warnings while reading the scene: validate's lines
+    _, findings = validate(Path(src))
     for f in findings:
         print(where + str(f), file=sys.stderr if f.level == "error" else sys.stdout)
     return 2 if any(f.level == "error" for f in findings) else 0
@@ -260,17 +312,22 @@ def _cmd_restart(args) -> int:
             progress=None if not args.quiet else False,
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
+            keep_checkpoint=args.keep_checkpoint,
         )
     except NothingToDo as e:
         print(f"femfib: {e}")
         return 0
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
+        if not args.no_plot:
+            _picture(folder, "picture of the last good state (marked failed)")
         return 3
     except KeyboardInterrupt as e:
         print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {folder}", file=sys.stderr)
         return 130
     last = {k: float(v[-1]) for k, v in run.series.items()}
+    if not args.no_plot:
+        _picture(folder, "picture of the final state")
     print(
         f"femfib: {run.status} at t = {last['time']:g}; wall time {run.wall_time:.1f} s in all; "
         f"output in {folder.resolve()}"
@@ -302,6 +359,10 @@ _EPILOG = {
     "  femfib compare my_scene.toml --out cmp    # cmp/fem, cmp/fd, cmp/compare.png, cmp/differences.csv\n\n"
     "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
     "solver.mesh_size and solver.order, the FD run solver.grid.",
+    "mask": "examples:\n  femfib mask cell.png --pixel-size 0.004          # cell.outline.png beside the image\n"
+    "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n\n"
+    "Prints the traced regions and holes and the [domain] table to paste into a scene; the\n"
+    "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.",
     "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
     "Errors and warnings, one line each (file, key, reason); exit status 2 when there is an error.",
     "sweep": "example:\n  femfib sweep studies/fig3a_myosin_sweep/coarse_top.toml --out sweep-out --workers 2\n"
@@ -401,6 +462,11 @@ def main(argv=None) -> int:
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
     r.add_argument(
+        "--keep-checkpoint",
+        action="store_true",
+        help="keep checkpoint.pkl when the run completes (by default it is removed: nothing is left to continue)",
+    )
+    r.add_argument(
         "--checkpoint-every",
         type=float,
         default=30.0,
@@ -496,6 +562,8 @@ def main(argv=None) -> int:
     rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
+    rs.add_argument("--keep-checkpoint", action="store_true", help="keep checkpoint.pkl when the run completes")
     rs.add_argument(
         "--checkpoint-every",
         type=float,
@@ -509,6 +577,28 @@ def main(argv=None) -> int:
         if parser.epilog is None and name in _EPILOG:
             parser.epilog, parser.formatter_class = _EPILOG[name], raw
     args = ap.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _warning_printer(args)
+        return _run_command(args)
+
+
+def _warning_printer(args):
+    """Python warnings as one `femfib: warning: …` line each on stderr (in `validate`, as its own
+    `FILE: warning: …` lines on stdout), each text once per command."""
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if text in seen:
+            return
+        seen.add(text)
+        where, stream = getattr(args, "warning_prefix", None) or ("femfib: ", sys.stderr)
+        print(f"{where}warning: {text}", file=stream, flush=True)
+
+    return show
+
+
+def _run_command(args) -> int:
     try:
         return args.func(args)
     except SceneError as e:
@@ -521,6 +611,22 @@ def main(argv=None) -> int:
     except FileNotFoundError as e:
         print(f"femfib: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # a folder where a file was expected, no permission, a full disk
+        name = f"'{e.filename}': " if getattr(e, "filename", None) else ""
+        print(f"femfib: {name}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("femfib: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 — a bug of femfib's, not the user's: one line, the traceback on request
+        if os.environ.get("FEMFIB_TRACEBACK"):
+            raise
+        print(
+            f"femfib: internal error ({type(e).__name__}: {e}); please report it with the command and scene "
+            "(FEMFIB_TRACEBACK=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

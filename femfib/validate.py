@@ -294,7 +294,113 @@ def check_scene(scene: Scene) -> list[Finding]:
                 Finding("warning", "domain", f"domain size {scale:g}: the model is nondimensional (size about 1)")
             )
     _time_checks(scene, dofs, out)
+    _event_checks(scene, out)
+    _adhesion_stability_checks(scene, box, out)
     return out
+
+
+def _event_checks(scene: Scene, out: list[Finding]):
+    """Events the run never reaches."""
+    end = scene.time.end
+    for i, ev in enumerate(scene.events):
+        if ev.time > end * (1 + 1e-12):
+            what = f" (ablate '{ev.ablate.fiber}')" if getattr(ev, "ablate", None) is not None else ""
+            out.append(
+                Finding(
+                    "warning",
+                    f"event[{i}].time",
+                    f"{ev.time:g}{what} is after time.end = {end:g}: the event never happens",
+                )
+            )
+
+
+#: an explicit spring of stiffness k on a node of mobility M is forward Euler on dX/dt = −M k X:
+#: stable for dt < 2/(M k). Measured here (FD 32², fiber ends 0.2 from the free edge, M = 1.8):
+#: k M dt = 0.54 stable, 1.8 a node left the domain; the built-in default with explicit stiff
+#: forces (P2, its fiber ends in the cell's corners, M = 5.4) fails already at k M dt ≈ 0.5.
+#: M is estimated from the open-network disk drag at a radius of a quarter of the local grid or
+#: mesh size, times (1 + e^(−d/ℓ_s)) for the free edge at distance d (within 10% of the measured
+#: point mobility away from corners); the warning comes at a quarter of the limit 2/(M k).
+ADHESION_STABILITY_MARGIN = 0.25
+
+
+def _boundary_distance(scene: Scene, X: np.ndarray) -> np.ndarray | None:
+    """Distance from points to the domain's edge (rectangle, disk, polygon); None for other shapes."""
+    d = scene.domain
+    if d.shape == "rectangle":
+        (x0, y0), (w, h) = d.origin, d.size
+        return np.minimum.reduce([X[:, 0] - x0, x0 + w - X[:, 0], X[:, 1] - y0, y0 + h - X[:, 1]])
+    if d.shape == "disk":
+        return d.radius - np.hypot(X[:, 0] - d.center[0], X[:, 1] - d.center[1])
+    if d.shape == "polygon":
+        P = _polygon(scene)
+        A, B = P, np.roll(P, -1, axis=0)
+        AB = B - A
+        t = np.clip(
+            np.einsum("pkd,kd->pk", X[:, None, :] - A[None], AB) / np.maximum(np.einsum("kd,kd->k", AB, AB), 1e-300),
+            0,
+            1,
+        )
+        C = A[None] + t[..., None] * AB[None]
+        return np.linalg.norm(X[:, None, :] - C, axis=2).min(axis=1)
+    return None
+
+
+def _adhesion_stability_checks(scene: Scene, box, out: list[Finding]):
+    """Adhesion springs treated explicitly (solver.stiff_forces = "explicit") that a fixed step
+    dt cannot keep stable (see ADHESION_STABILITY_MARGIN)."""
+    from femfib.fibers.drag import disk_drag, screening_lengths
+    from femfib.fibers.state import resample_polyline
+
+    if scene.solver.stiff_forces != "explicit" or box is None:
+        return
+    t = scene.time
+    dt = t.dt if t.adaptive is None else t.adaptive.dt_max
+    if dt is None:
+        return
+    net, s = scene.network, scene.solver
+    worst = []
+    for f in scene.fibers:
+        a = f.adhesion
+        if a is None or a.k <= 0:
+            continue
+        X = resample_polyline(np.asarray(f.points, float), f.n_points, closed=f.closed)
+        if isinstance(a.nodes, str):
+            nodes = np.arange(len(X)) if a.nodes == "all" else np.array([0, len(X) - 1])
+        else:
+            nodes = np.asarray(a.nodes, int)
+        k = a.k
+        if isinstance(a.nodes, str) and a.nodes == "all":  # along the length: k / Δq at each node
+            L = float(np.linalg.norm(np.diff(X, axis=0), axis=1).sum())
+            k = a.k / (L / max(len(X) - 1, 1))
+        if net is None:
+            if not f.drag:
+                continue
+            M, how = 1.0 / f.drag, f"{1.0 / f.drag:.3g}, 1/drag"
+        else:
+            w = box[2] - box[0], box[3] - box[1]
+            h = max(w) / s.grid if s.method == "fd" else (s.fiber_mesh_size or s.mesh_size)
+            M0 = 1.0 / disk_drag(0.25 * h, net.mu, net.lam, net.zeta)
+            _, ls = screening_lengths(net.mu, net.lam, net.zeta)
+            dist = _boundary_distance(scene, X[nodes])
+            factor = 1.0 + (float(np.exp(-max(float(dist.min()), 0.0) / ls)) if dist is not None else 1.0)
+            M = M0 * factor
+            how = f"{M:.3g}, the estimated mobility of an adhered node"
+        worst.append((2.0 / (M * k), f.name, a.k, how))
+    risky = sorted(w for w in worst if dt > ADHESION_STABILITY_MARGIN * w[0])
+    if risky:
+        limit, _, k, how = risky[0]
+        names = ", ".join(f"'{w[1]}'" for w in risky)
+        out.append(
+            Finding(
+                "warning",
+                "time.dt" if t.adaptive is None else "time.adaptive.dt_max",
+                f"{dt:g} with explicit stiff forces: the adhesion springs (k = {k:g}) of fiber{'s' * (len(risky) > 1)} "
+                f"{names} are stable only for dt < 2/(M k) ≈ {limit:.3g} (M ≈ {how}; less near corners): "
+                f"{'the run will blow up' if dt > limit else 'little margin'}; use solver.stiff_forces = "
+                f'"implicit" with coupling = "implicit", or dt < {ADHESION_STABILITY_MARGIN * limit:.2g}',
+            )
+        )
 
 
 def _from_error(e: Exception) -> Finding:

@@ -352,9 +352,19 @@ class OutputFolder:
     """Writes a run's folder as it goes; see the module docstring."""
 
     def __init__(
-        self, out: str | Path, scene: Scene, model: Model, checkpoint_every: int = 20, checkpoint_seconds: float = 30.0
+        self,
+        out: str | Path,
+        scene: Scene,
+        model: Model,
+        checkpoint_every: int = 20,
+        checkpoint_seconds: float = 30.0,
+        keep_checkpoint: bool = True,
     ):
         self.dir = Path(out)
+        # a completed run has nothing to continue: without keep_checkpoint its checkpoint.pkl (the
+        # resume data, most of a folder's size with the Krylov store) goes once the status is written;
+        # checkpoint.npz (the last state as plain arrays) stays
+        self.keep_checkpoint = keep_checkpoint
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scene, self.model = scene, model
         # a checkpoint (and fibers.npz) at the first saved frame, then every checkpoint_every frames
@@ -522,18 +532,28 @@ class OutputFolder:
         finally:
             self._csv.close()
             self._status(status)
+        if status in ("completed", "steady") and not self.keep_checkpoint:
+            (self.dir / "checkpoint.pkl").unlink(missing_ok=True)  # after the status: restart says "nothing to do"
 
 
 class Recorder:
     """Keeps the saved frames of a run in memory and, optionally, in an output folder."""
 
     def __init__(
-        self, scene: Scene, model: Model, out=None, checkpoint_seconds: float = 30.0, resume: dict | None = None
+        self,
+        scene: Scene,
+        model: Model,
+        out=None,
+        checkpoint_seconds: float = 30.0,
+        resume: dict | None = None,
+        keep_checkpoint: bool = True,
     ):
         self.scene, self.model = scene, model
         self.run = Run(scene, model)
         self.folder = (
-            OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds) if out is not None else None
+            OutputFolder(out, scene, model, checkpoint_seconds=checkpoint_seconds, keep_checkpoint=keep_checkpoint)
+            if out is not None
+            else None
         )
         if resume is not None:
             self.run._rows = list(resume["rows"])

@@ -200,6 +200,7 @@ def simulate(
     overwrite: bool = False,
     log=None,
     checkpoint_seconds: float = 30.0,
+    keep_checkpoint: bool = True,
 ) -> Run:
     """Run a scene (path, dict or Scene); write its output folder when `out` is given.
 
@@ -209,8 +210,10 @@ def simulate(
     `log(line)` receives one-line notes (warnings, a replaced folder). The folder gets a checkpoint
     at the first saved frame, then at least every `checkpoint_seconds` of wall time, at the end and
     on SIGINT/SIGTERM (status ``interrupted``, then :class:`Interrupted` is raised; continue with
-    :func:`restart`). If the run stops early, the SimulationError raised carries the partial run as
-    ``error.run``; everything saved up to the last good state stays in `out`.
+    :func:`restart`). A completed run keeps its checkpoint.pkl only with `keep_checkpoint` (the
+    command line's ``--keep-checkpoint``; the default here keeps it). If the run stops early, the
+    SimulationError raised carries the partial run as ``error.run``; everything saved up to the last
+    good state stays in `out`.
     """
     scene = load_scene(scene)
     check_before_running(scene, log)
@@ -219,7 +222,7 @@ def simulate(
         if note and log is not None:
             log(f"femfib: {note}")
     model = model or _build(scene)
-    rec = Recorder(scene, model, out, checkpoint_seconds=checkpoint_seconds)
+    rec = Recorder(scene, model, out, checkpoint_seconds=checkpoint_seconds, keep_checkpoint=keep_checkpoint)
     return _loop(scene, Stepper(scene, model), rec, progress)
 
 
@@ -227,7 +230,13 @@ class NothingToDo(Exception):
     """restart on a run that already finished."""
 
 
-def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoint_seconds: float = 30.0) -> Run:
+def restart(
+    folder: str | Path,
+    progress: bool | None = None,
+    log=None,
+    checkpoint_seconds: float = 30.0,
+    keep_checkpoint: bool = True,
+) -> Run:
     """Continue an interrupted or killed run from its folder's checkpoint; returns the whole run's Run
     (series from the start; states in memory only from the restart on).
 
@@ -257,6 +266,8 @@ def restart(folder: str | Path, progress: bool | None = None, log=None, checkpoi
             f"at t = {snap.state.t:g} (step {snap.state.step})"
         )
     model = _build(scene)
-    rec = Recorder(scene, model, folder, checkpoint_seconds=checkpoint_seconds, resume=data)
+    rec = Recorder(
+        scene, model, folder, checkpoint_seconds=checkpoint_seconds, resume=data, keep_checkpoint=keep_checkpoint
+    )
     rec.folder._status("running")
     return _loop(scene, Stepper(scene, model, resume=data["snapshot"]), rec, progress)

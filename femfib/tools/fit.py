@@ -259,21 +259,29 @@ def model_series(run, columns, times) -> dict[str, np.ndarray]:
 
 
 def forward_task(scene_dict, out, mesh, digest, *, columns, times):
-    """What a worker runs for one parameter set: the run, then its series at the data times."""
+    """What a worker runs for one parameter set: the run, then its series at the data times (the
+    warnings it raised returned in the row, for the calling process to show once)."""
+    import warnings
+
     from femfib.io.run import simulate
     from femfib.stepping.stepper import SimulationError
+    from femfib.tools.sweep import captured_warnings
 
     t0 = _time.perf_counter()
     row: dict[str, Any] = {"status": "failed", "error": "", "digest": digest}
-    try:
-        scene = load_scene(scene_dict)
-        run = simulate(scene, out=None, progress=False, model=model_for(scene, mesh))
-        row["values"] = model_series(run, columns, times)
-        row["status"] = run.status
-    except SimulationError as e:
-        row["error"] = str(e)
-    except Exception as e:  # a failed forward run is the optimiser's to handle, never a crash here
-        row["error"] = f"{type(e).__name__}: {e}"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            scene = load_scene(scene_dict)
+            run = simulate(scene, out=None, progress=False, model=model_for(scene, mesh))
+            row["values"] = model_series(run, columns, times)
+            row["status"] = run.status
+        except SimulationError as e:
+            row["error"] = str(e)
+        except Exception as e:  # a failed forward run is the optimiser's to handle, never a crash here
+            row["error"] = f"{type(e).__name__}: {e}"
+    if caught:
+        row["warnings"] = captured_warnings(caught)
     row["wall_time"] = _time.perf_counter() - t0
     return row
 

@@ -54,6 +54,9 @@ __all__ = [
     "set_key",
     "run_points",
     "run_sweep",
+    "check_points",
+    "captured_warnings",
+    "show_worker_warnings",
     "headline",
     "read_summary",
 ]
@@ -333,33 +336,73 @@ def model_for(scene, mesh):
     return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
 
 
-def _atomic_json(path: Path, data: dict):
+def _json_safe(v):
+    """NaN and infinities as null (JSON has no NaN); numpy scalars as Python numbers."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, (np.floating, np.integer)):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
-    atomic_write(path, json.dumps(data, indent=1, default=float).encode())
+
+def _atomic_json(path: Path, data: dict):
+    atomic_write(path, json.dumps(_json_safe(data), indent=1, default=float, allow_nan=False).encode())
+
+
+def _read_point_json(path: Path) -> dict:
+    """point.json back as written by run_point, null numbers as NaN."""
+    row = json.loads(path.read_text())
+    return {k: math.nan if v is None and k not in ("status", "error", "digest") else v for k, v in row.items()}
+
+
+def captured_warnings(caught) -> list[str]:
+    """The distinct texts of recorded warnings, in order (a worker returns them in its row for the
+    calling process to show once: a worker's own stderr would print them once per run)."""
+    return list(dict.fromkeys(" ".join(str(w.message).split()) for w in caught))
+
+
+def show_worker_warnings(row: dict, seen: set) -> None:
+    """Re-issue, in this process, the warnings a worker returned in `row` that were not shown yet."""
+    import warnings
+
+    for text in row.get("warnings") or ():
+        if text not in seen:
+            seen.add(text)
+            warnings.warn(text, UserWarning, stacklevel=2)
 
 
 def run_point(scene_dict: dict, out: str | Path | None, mesh=None, digest: str = "") -> dict:
     """Run one scene (in a worker); never raises. Returns {status, error, wall_time, headline...} and
     writes it to ``out/point.json`` when `out` is given."""
+    import warnings
+
     from femfib.io.run import simulate
     from femfib.stepping.stepper import SimulationError
 
     t0 = _time.perf_counter()
     row: dict[str, Any] = {"status": "failed", "error": ""}
-    try:
-        scene = load_scene(scene_dict)
-        model = model_for(scene, mesh)
-        run = simulate(scene, out=out, progress=False, model=model, overwrite=True)
-        row.update(status=run.status, **headline(run))
-    except SimulationError as e:
-        row["error"] = str(e)
-        if getattr(e, "run", None) is not None and e.run.states:
-            try:
-                row.update(headline(e.run))
-            except Exception:
-                pass
-    except Exception as e:  # a failed point is recorded, never the end of the sweep
-        row["error"] = f"{type(e).__name__}: {e}"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            scene = load_scene(scene_dict)
+            model = model_for(scene, mesh)
+            run = simulate(scene, out=out, progress=False, model=model, overwrite=True, keep_checkpoint=False)
+            row.update(status=run.status, **headline(run))
+        except SimulationError as e:
+            row["error"] = str(e)
+            if getattr(e, "run", None) is not None and e.run.states:
+                try:
+                    row.update(headline(e.run))
+                except Exception:
+                    pass
+        except Exception as e:  # a failed point is recorded, never the end of the sweep
+            row["error"] = f"{type(e).__name__}: {e}"
+    if caught:
+        row["warnings"] = captured_warnings(caught)
     row["wall_time"] = _time.perf_counter() - t0
     row["digest"] = digest
     if out is not None:
@@ -418,10 +461,27 @@ class _Progress:
             self.bar.close()
 
 
+def _probe(address: str, timeout: float = 5.0) -> None:
+    """Fail at once (OSError) when nothing listens at a tcp://host:port address, instead of dask's
+    30 s of retries; other address forms are left to dask."""
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme not in ("tcp", "tls") or not u.hostname or u.port is None:
+        return
+    with socket.create_connection((u.hostname, u.port), timeout=timeout):
+        pass
+
+
 def dask_client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
+        try:
+            _probe(scheduler)
+        except ValueError as e:  # a port that is not a number
+            raise OSError(f"not a scheduler address ({e})") from None
         return Client(scheduler, timeout="30s"), None
     cluster = LocalCluster(
         n_workers=max(1, workers or 1),
@@ -460,7 +520,7 @@ def run_points(
         prev = None
         if out is not None and skip_finished and (out / p.name / "point.json").exists():
             try:
-                prev = json.loads((out / p.name / "point.json").read_text())
+                prev = _read_point_json(out / p.name / "point.json")
             except (OSError, ValueError):
                 prev = None
         if prev is not None and prev.get("status") in FINISHED and prev.get("digest") == p.digest:
@@ -475,6 +535,7 @@ def run_points(
     meshes = _meshes(todo)
     own = client is None and todo
     cluster = None
+    shown: set[str] = set()
     try:
         if todo:
             if own:
@@ -514,15 +575,16 @@ def run_points(
                         "digest": p.digest,
                     }
                 results[p.index] = row
+                show_worker_warnings(row, shown)
                 bar.update(p.name, row["status"])
                 if on_result is not None:
                     on_result(p, row)
     finally:
         bar.close()
-        if own:
+        if own and client is not None:  # None: the scheduler was never reached
             client.close()
-            if cluster is not None:
-                cluster.close()
+        if own and cluster is not None:
+            cluster.close()
     return [results[p.index] for p in points]
 
 
@@ -539,7 +601,7 @@ def write_summary(path: Path, sweep: Sweep, points: list[Point], rows: list[dict
     heads: list[str] = []
     for r in rows:
         for k in r:
-            if k not in ("status", "error", "wall_time", "digest", "skipped") and k not in heads:
+            if k not in ("status", "error", "wall_time", "digest", "skipped", "warnings") and k not in heads:
                 heads.append(k)
     cols = ["point"] + sweep.keys + ["status", "wall_time"] + heads + ["error"]
     buf = io.StringIO()
@@ -557,6 +619,23 @@ def write_summary(path: Path, sweep: Sweep, points: list[Point], rows: list[dict
     return path
 
 
+def check_points(sweep: Sweep, points: list[Point]) -> None:
+    """Refuse a sweep with a point `femfib validate` finds an error in, before any point runs: a
+    SweepError naming every such point, its values and the error (one line each)."""
+    from femfib.validate import validate
+
+    where = f"{sweep.source}: " if sweep.source else ""
+    bad = []
+    for p in points:
+        _, findings = validate(p.scene)
+        errors = [f for f in findings if f.level == "error"]
+        if errors:
+            vals = ", ".join(f"{k} = {v!r}" for k, v in p.values.items())
+            bad.append(f"{where}{p.name} ({vals}): {errors[0]}")
+    if bad:
+        raise SweepError(f"{len(bad)} of {len(points)} points would be refused; nothing was run:\n" + "\n".join(bad))
+
+
 def run_sweep(
     sweep: Sweep | str | Path | Mapping,
     out: str | Path,
@@ -570,8 +649,9 @@ def run_sweep(
     rows (varied values, status, wall_time, headline numbers, error) in point order."""
     sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     points = sweep.points()
+    check_points(sweep, points)
+    out.mkdir(parents=True, exist_ok=True)
     rows = run_points(points, out, workers=workers, scheduler=scheduler, client=client, progress=progress)
     write_summary(out / "summary.csv", sweep, points, rows)
     return [{"point": p.name, **p.values, **r} for p, r in zip(points, rows)]
