@@ -2,7 +2,11 @@
 
 Both runs go to their own folder (``OUT/fem``, ``OUT/fd``); :func:`differences` is a table of what
 they disagree on (the time series at the saved times, the final velocity on a lattice, the final
-myosin peaks, the final fiber positions), written as ``OUT/differences.csv``.
+myosin peaks, the final fiber positions), written as ``OUT/differences.csv``. Every relative
+difference is |FEM − FD| over the FD value's largest magnitude (over the saved times for a series,
+over the domain for a field, the FD fiber's length for positions); the ``relative_to`` column says
+which. Series that describe the solver rather than the solution (iterations, dt, myosin substeps)
+are left out.
 """
 
 from __future__ import annotations
@@ -35,14 +39,19 @@ def _variants(scene):
     }
 
 
+#: series of the solver's own working, not of the solution: no FEM-vs-FD difference to speak of
+SOLVER_COLUMNS = ("time", "iterations", "dt", "myosin_substeps")
+
+
 def differences(fem, fd) -> list[dict]:
-    """Rows (quantity, fem, fd, abs_diff, rel_diff): series maxima over the common saved times, the
-    final velocity on a 21 × 21 lattice (max and relative L2), peaks, fiber positions."""
+    """Rows (quantity, fem, fd, abs_diff, rel_diff, relative_to): each series' worst difference over
+    the common saved times, the final velocity on a 21 × 21 lattice, peaks, fiber positions; rel_diff
+    is abs_diff over the FD value's largest magnitude (named in relative_to)."""
     rows = []
     sf, sd = fem.series, fd.series
     n = min(len(sf["time"]), len(sd["time"]))
     for k in sd:
-        if k == "time" or k not in sf or k == "iterations":
+        if k in SOLVER_COLUMNS or k not in sf:
             continue
         a, b = sf[k][:n], sd[k][:n]
         ok = np.isfinite(a) & np.isfinite(b)
@@ -57,6 +66,7 @@ def differences(fem, fd) -> list[dict]:
                 "fd": b[ok][i],
                 "abs_diff": diff[i],
                 "rel_diff": diff[i] / max(np.abs(b[ok]).max(), 1e-300),
+                "relative_to": f"max |FD {k}| over the saved times",
             }
         )
     d = fd.scene.domain
@@ -65,13 +75,15 @@ def differences(fem, fd) -> list[dict]:
     P = np.array([[x0 + w * x, y0 + h * y] for x in g for y in g])
     uf, ud = fem.velocity(P), fd.velocity(P)
     err = np.linalg.norm(uf - ud, axis=1)
+    fd_max = float(np.linalg.norm(ud, axis=1).max())
     rows.append(
         {
-            "quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd|; rel: L2)",
+            "quantity": "final velocity on a 21x21 lattice (max |u_fem - u_fd| over the lattice)",
             "fem": float(np.linalg.norm(uf, axis=1).max()),
-            "fd": float(np.linalg.norm(ud, axis=1).max()),
+            "fd": fd_max,
             "abs_diff": float(err.max()),
-            "rel_diff": float(np.linalg.norm(err) / max(np.linalg.norm(ud), 1e-300)),
+            "rel_diff": float(err.max() / max(fd_max, 1e-300)),
+            "relative_to": "max |u_fd| over the lattice",
         }
     )
     from femfib.tools.sweep import headline
@@ -86,30 +98,38 @@ def differences(fem, fd) -> list[dict]:
                     "fd": hd[k],
                     "abs_diff": abs(hf[k] - hd[k]),
                     "rel_diff": abs(hf[k] - hd[k]) / max(abs(hd[k]), 1e-300),
+                    "relative_to": f"|FD {k}|",
                 }
             )
     for name, X in fd.fibers.items():
         if name in fem.fibers and fem.fibers[name].shape[1:] == X.shape[1:]:
             dist = np.linalg.norm(fem.fibers[name][-1] - X[-1], axis=1)
+            length = float(np.linalg.norm(np.diff(X[-1], axis=0), axis=1).sum())
             rows.append(
                 {
                     "quantity": f"final position of fiber '{name}' (max node distance)",
                     "fem": np.nan,
                     "fd": np.nan,
                     "abs_diff": float(dist.max()),
-                    "rel_diff": np.nan,
+                    "rel_diff": float(dist.max() / max(length, 1e-300)),
+                    "relative_to": f"the FD fiber '{name}''s length",
                 }
             )
     return rows
 
 
 def table_text(rows: list[dict]) -> str:
+    """The table as text; the relative column is |fem − fd| over the FD value's largest magnitude."""
     w = max(len(r["quantity"]) for r in rows)
-    lines = [f"{'quantity':{w}s}  {'fem':>11s}  {'fd':>11s}  {'|fem - fd|':>11s}  {'relative':>9s}"]
+    lines = [f"{'quantity':{w}s}  {'fem':>11s}  {'fd':>11s}  {'|fem - fd|':>11s}  {'relative*':>9s}"]
     for r in rows:
         lines.append(
             f"{r['quantity']:{w}s}  {r['fem']:11.5g}  {r['fd']:11.5g}  {r['abs_diff']:11.3g}  {r['rel_diff']:9.2e}"
         )
+    lines.append(
+        "* |fem - fd| / max |fd|: over the saved times for a series, over the domain for a field, the FD "
+        "fiber's length for positions (differences.csv: relative_to)"
+    )
     return "\n".join(lines)
 
 
@@ -121,12 +141,12 @@ def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool
     scene = load_scene(scene)
     out = Path(out)
     runs = {
-        m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite)
+        m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite, keep_checkpoint=False)
         for m, s in _variants(scene).items()
     }
     rows = differences(runs["fem"], runs["fd"])
     buf = io.StringIO()
-    wr = csv.DictWriter(buf, fieldnames=["quantity", "fem", "fd", "abs_diff", "rel_diff"])
+    wr = csv.DictWriter(buf, fieldnames=["quantity", "fem", "fd", "abs_diff", "rel_diff", "relative_to"])
     wr.writeheader()
     wr.writerows(rows)
     atomic_write(out / "differences.csv", buf.getvalue().encode())
