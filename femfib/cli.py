@@ -256,6 +256,7 @@ def _cmd_sweep(args) -> int:
         workers=args.workers or 2,
         scheduler=args.scheduler,
         progress=None if not args.quiet else False,
+        check=True,  # a point validate refuses stops the sweep before any point runs
     )
     failed = [r for r in rows if r["status"] not in ("completed", "steady")]
     print(

@@ -87,7 +87,7 @@ def _fiber_colours(names, n, order=None):
 
 
 #: flow arrows are at most this many lattice spacings long
-ARROW_CAP = 2.5
+ARROW_CAP = 1.6
 
 
 def _nice(x: float) -> float:
@@ -121,7 +121,7 @@ def draw_frame(
     colour, labelled when `fiber_names` are given) of one frame on a matplotlib axis.
 
     m_range: (lo, hi) colour limits (default: the frame's own range of the stored values);
-    speed_scale: the speed drawn as an arrow of one lattice spacing and a half, and keyed (default:
+    speed_scale: the speed drawn as an arrow of one lattice spacing, and keyed (default:
     the frame's largest); speed_floor: no arrow below this speed; closed: per fiber, drawn closed;
     fiber_order: the scene's fiber names (the colours); colorbar_note: added to the bar's label.
     `quiver_scale` is matplotlib's own (kept for old callers; speed_scale is preferred)."""
@@ -155,7 +155,7 @@ def draw_frame(
     vel = point_data.get("velocity")
     if vel is not None:
         # arrows on a regular 21 × 21 lattice over the domain, interpolated on the triangulation
-        # (masked outside it); one spacing and a half for `speed_scale`
+        # (masked outside it); one spacing for `speed_scale`
         x0, x1, y0, y1 = xy[:, 0].min(), xy[:, 0].max(), xy[:, 1].min(), xy[:, 1].max()
         gx, gy = np.linspace(x0, x1, 21), np.linspace(y0, y1, 21)
         GX, GY = np.meshgrid(gx, gy)
@@ -169,7 +169,7 @@ def draw_frame(
             if quiver_scale is not None and speed_scale is None:  # an old caller's own matplotlib scale
                 ax.quiver(GX[keep], GY[keep], U[keep], V[keep], color="tab:cyan", scale=quiver_scale, width=0.003)
             else:
-                scale = ref / (1.5 * step)  # data units per speed unit: `ref` is 1.5 spacings long
+                scale = ref / step  # speed per data unit: `ref` is one lattice spacing long
                 # an arrow longer than ARROW_CAP spacings (a transient far above the run's typical
                 # speed) is drawn at that length, so that none leaves the domain
                 cap = ARROW_CAP * step * scale
@@ -189,8 +189,8 @@ def draw_frame(
                 capped = " (longer arrows capped)" if (speed[keep] > cap).any() else ""
                 ax.quiverkey(
                     q,
-                    0.80,
-                    1.02,
+                    0.97,
+                    1.025,
                     key,
                     f"speed {key:g}{capped}",
                     labelpos="W",
@@ -225,7 +225,7 @@ def draw_frame(
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    ax.set_title(title)
+    ax.set_title(title, loc="left")  # the arrows' key sits on the right
 
 
 def mask_preview(image, traced, outline, path, extent, title="") -> Path:
@@ -695,7 +695,7 @@ def myosin_map(folder: Path, path: Path | None = None, frame: int = -1, quiver_s
         draw_outline(ax, view.scene)
     _mark_failed(fig, [ax], view)
     if view.failed:
-        ax.set_title(f"{view.name}: t = {fr['t']:g} ({view.status.split(':')[0]})", color="tab:red")
+        ax.set_title(f"{view.name}: t = {fr['t']:g} ({view.status.split(':')[0]})", color="tab:red", loc="left")
     out = save_figure(fig, Path(path) if path else folder / "plot_myosin.png")
     plt.close(fig)
     return out
@@ -815,7 +815,7 @@ def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 
         if f["points"] is None:
             draw_outline(ax, view.scene)
         if view.failed and i == len(fr) - 1:
-            ax.set_title(f"{title} ({view.status.split(':')[0]})", color="tab:red")
+            ax.set_title(f"{title} ({view.status.split(':')[0]})", color="tab:red", loc="left")
             _mark_failed(fig, [ax], view)
         fig.canvas.draw()
         img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()

@@ -644,13 +644,17 @@ def run_sweep(
     scheduler: str | None = None,
     client=None,
     progress: bool | None = None,
+    check: bool = False,
 ) -> list[dict]:
     """Run every point of a sweep into ``out/point_NNNN`` and write ``out/summary.csv``; returns the
-    rows (varied values, status, wall_time, headline numbers, error) in point order."""
+    rows (varied values, status, wall_time, headline numbers, error) in point order. A point the
+    scene checks refuse is recorded as failed with its error; with `check` (``femfib sweep``) the
+    whole sweep is refused first instead (:func:`check_points`), before any point runs."""
     sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
     out = Path(out)
     points = sweep.points()
-    check_points(sweep, points)
+    if check:
+        check_points(sweep, points)
     out.mkdir(parents=True, exist_ok=True)
     rows = run_points(points, out, workers=workers, scheduler=scheduler, client=client, progress=progress)
     write_summary(out / "summary.csv", sweep, points, rows)
