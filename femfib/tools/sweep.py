@@ -276,13 +276,16 @@ def _peak_and_width(model, values_m, values_b):
     from scipy.interpolate import LinearNDInterpolator
 
     mv, bv = model.transport.values_at_vertices(values_m, values_b)
+    # the peaks of the fields themselves (the DG values of m, not their vertex averages, which
+    # understate a sharp peak); the width from the vertex profile
+    peaks = dict(zip("mb", model.transport.maxima(values_m, values_b)))
     p = model.grid.p.T
     for name, f in (("m", mv), ("b", bv)):
         k = int(np.argmax(f))
         xs = np.linspace(p[:, 0].min(), p[:, 0].max(), 401)
         prof = LinearNDInterpolator(p, f)(np.column_stack([xs, np.full_like(xs, p[k, 1])]))
         keep = np.isfinite(prof)
-        out[f"{name}_peak"] = float(np.max(f))
+        out[f"{name}_peak"] = peaks[name]
         out[f"{name}_halfwidth"] = full_width_half_max(xs[keep], prof[keep]) if keep.sum() > 2 else math.nan
     return out
 
