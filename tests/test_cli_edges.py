@@ -181,8 +181,11 @@ def test_validate_predicts_events_after_the_end_and_unstable_explicit_adhesion(t
     p.write_text(CUT.format(name="late", dt=2e-3, end=0.004, save=0.002))
     line = one_line(femfib("validate", p, cwd=tmp_path), "warning: scene key 'event[0].time'", rc=0, stream="stdout")
     assert "never happens" in line
-    stiff = SPOT.format(name="stiff", dt=1e-3, end=0.05, save=0.01).replace(
-        "xi = 0.018\n", 'xi = 0.018\nadhesion = { k = 10000.0, nodes = "ends" }\n'
+    # explicit stiff forces named (auto would take them implicitly here: dt λ_max(M K) > 1)
+    stiff = (
+        SPOT.format(name="stiff", dt=1e-3, end=0.05, save=0.01)
+        .replace("xi = 0.018\n", 'xi = 0.018\nadhesion = { k = 10000.0, nodes = "ends" }\n')
+        .replace('coupling = "implicit"', 'coupling = "implicit"\nstiff_forces = "explicit"')
     )
     p = tmp_path / "stiff.toml"
     p.write_text(stiff)
@@ -193,7 +196,7 @@ def test_validate_predicts_events_after_the_end_and_unstable_explicit_adhesion(t
     assert r.returncode == 3 and "Traceback" not in r.stderr and "marked failed" in r.stdout, r.stderr
     assert (tmp_path / "stiff" / "overview.png").stat().st_size > 20_000
     # the same springs treated implicitly: nothing to say
-    p.write_text(stiff.replace('coupling = "implicit"', 'coupling = "implicit"\nstiff_forces = "implicit"'))
+    p.write_text(stiff.replace('stiff_forces = "explicit"', 'stiff_forces = "implicit"'))
     r = femfib("validate", p, cwd=tmp_path)
     assert r.returncode == 0 and r.stdout == "", r.stdout
 

@@ -47,6 +47,8 @@ def series_columns(scene: Scene) -> list[str]:
         cols += ["myosin_substeps"]
     if scene.network is not None and scene.fibers:
         cols += ["network_speed", "fiber_speed"]
+    if scene.myosin is not None:
+        cols += ["myosin_outflow"]
     return cols
 
 
@@ -75,6 +77,9 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
     if scene.network is not None and scene.fibers:
         row["network_speed"] = network_speed(model, state, speeds)
         row["fiber_speed"] = fiber_speed(state)
+    if scene.myosin is not None:
+        # bound myosin that has left through the outline since t = 0: total_myosin + this is constant
+        row["myosin_outflow"] = state.outflow
     return row
 
 

@@ -133,8 +133,23 @@ class DG1Advection:
         """M⁻¹ G(u) m: the unlimited semi-discrete rate of change."""
         return self.apply_mass_inverse(self.advection_operator(u) @ np.asarray(m, dtype=float))
 
+    def dg1_outflow(self, m, u) -> float:
+        """The rate at which myosin leaves through the boundary under the semi-discrete scheme:
+        −1ᵀ G(u) m (the test functions sum to one, so the interior facet fluxes cancel and only the
+        boundary's outgoing upwind fluxes remain)."""
+        entry = self._velocity_entry(u)
+        if "outflow" not in entry:
+            entry["outflow"] = -np.asarray(self.advection_operator(u).sum(axis=0)).ravel()
+        return float(entry["outflow"] @ np.asarray(m, dtype=float))
+
     def ssp_rk2_step(self, m, u, dt) -> np.ndarray:
         """One SSP-RK2 (Heun) substep, limited after each stage."""
+        return self.ssp_rk2_step_outflow(m, u, dt)[0]
+
+    def ssp_rk2_step_outflow(self, m, u, dt) -> tuple[np.ndarray, float]:
+        """(m after one SSP-RK2 substep, the amount that left through the boundary in it): the
+        limiter keeps each cell's mean, so the amount lost is dt/2 times the two stages' outflows."""
         m = np.asarray(m, dtype=float)
         m1 = self.limit(m + dt * self.dg1_rate(m, u))
-        return self.limit(0.5 * m + 0.5 * (m1 + dt * self.dg1_rate(m1, u)))
+        out = 0.5 * dt * (self.dg1_outflow(m, u) + self.dg1_outflow(m1, u))
+        return self.limit(0.5 * m + 0.5 * (m1 + dt * self.dg1_rate(m1, u))), out

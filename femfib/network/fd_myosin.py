@@ -86,6 +86,7 @@ class FDMyosin:
             _neumann_eigenvalues_1d(g.Nx, g.hx)[:, None] + _neumann_eigenvalues_1d(g.Ny, g.hy)[None, :]
         )
         self.last_substeps = 1
+        self.last_outflow = 0.0  # bound myosin that left through the boundary in the last step
         self._cn_dt = None
         self._cn = None
 
@@ -130,6 +131,11 @@ class FDMyosin:
 
     def advect(self, m: np.ndarray, w: np.ndarray, dt: float, parts=None) -> np.ndarray:
         """One CTU step of ∂m/∂t + div(u m) = 0 with inflow m = 0 (``parts``: ``_upwind_parts(w)``)."""
+        return self.advect_outflow(m, w, dt, parts)[0]
+
+    def advect_outflow(self, m: np.ndarray, w: np.ndarray, dt: float, parts=None) -> tuple[np.ndarray, float]:
+        """(m after one CTU step, the amount of myosin that left through the grid's edges in it: dt
+        times the fluxes through the boundary faces, corner corrections included)."""
         g = self.grid
         up, um, vp, vm = self._upwind_parts(w) if parts is None else parts
         hx, hy = g.hx, g.hy
@@ -142,11 +148,12 @@ class FDMyosin:
         dFx = np.diff(F, axis=0) * (0.5 * dt / hx)
         F -= _donor_fluxes(up, um, dGy, axis=0)
         G -= _donor_fluxes(vp, vm, dFx, axis=1)
+        lost = dt * (hy * (F[-1].sum() - F[0].sum()) + hx * (G[:, -1].sum() - G[:, 0].sum()))
         out = np.diff(F, axis=0)
         out *= -dt / hx
         out -= np.diff(G, axis=1) * (dt / hy)
         out += m
-        return out
+        return out, float(lost)
 
     def advection_rate(self, m: np.ndarray, w: np.ndarray) -> np.ndarray:
         """−div(u m) of the donor-cell fluxes (inflow m = 0): the rate of change the CTU step tends to
@@ -161,8 +168,10 @@ class FDMyosin:
         parts = self._upwind_parts(w)
         n = substep_count(dt, self.stable_dt(w, parts), " (corner transport upwind, dt · cell outflow rate ≤ 1)")
         self.last_substeps = n
+        self.last_outflow = 0.0
         for _ in range(n):
-            m = self.advect(m, w, dt / n, parts)
+            m, lost = self.advect_outflow(m, w, dt / n, parts)
+            self.last_outflow += lost
         return m
 
     # exchange and diffusion -----------------------------------------------------------------

@@ -48,6 +48,7 @@ from femfib.network.fem_myosin import (
     laplace,
     mass,
     schur_cn_operators,
+    upwind_p0_outflow,
     upwind_p0_rate,
     upwind_p0_step,
 )
@@ -92,6 +93,7 @@ class FEMMyosin3D(DG1Advection):
         self.dg_order, self.limiter = dg_order, limiter
         self.alpha, self.beta, self.d0 = myosin.alpha, myosin.beta, myosin.d0
         self.last_substeps = 1
+        self.last_outflow = 0.0  # bound myosin that left through the boundary in the last step
         self.last_cg_iterations = 0
         p, t, f = mesh.p, mesh.t, mesh.facets
         nv, nt, nf = p.shape[1], t.shape[1], f.shape[1]
@@ -258,8 +260,15 @@ class FEMMyosin3D(DG1Advection):
         phi = self.facet_fluxes(u) if self.dg_order == 0 else None
         n = substep_count(dt, self.stable_dt(u, phi), f" (FEM 3D, P{self.dg_order}-DG)")
         self.last_substeps = n
+        out = 0.0
         for _ in range(n):
-            m = self.advect(m, u, dt / n, phi)
+            if self.dg_order == 1:
+                m, lost = self.ssp_rk2_step_outflow(m, u, dt / n)
+                out += lost
+            else:
+                out += dt / n * upwind_p0_outflow(m, phi, self.f2t, self.interior)
+                m = self.advect(m, u, dt / n, phi)
+        self.last_outflow = out
         return m
 
     # -- exchange and diffusion --------------------------------------------------------------

@@ -136,6 +136,13 @@ def _upwind_p0_change(m, phi, f2t, interior, measure):
     return dm
 
 
+def upwind_p0_outflow(m, phi, f2t, interior) -> float:
+    """The rate at which P0 myosin leaves through the boundary facets: Σ over them of the outgoing
+    flux times the inside cell's m (nothing flows in) — what the upwind step loses per unit time."""
+    boundary = ~interior
+    return float(np.dot(np.maximum(phi[boundary], 0.0), m[f2t[0][boundary]]))
+
+
 def upwind_p0_step(m, phi, f2t, interior, measure, dt):
     """m after one forward Euler upwind step of P0 myosin (2D or 3D): facet fluxes phi (outward from
     the facet's first cell f2t[0]; f2t[1] the second, < 0 on the boundary, where nothing flows in),
@@ -182,6 +189,7 @@ class FEMMyosin(DG1Advection):
             raise ValueError(f"free-myosin solver tolerance must be in (0, 1), got {free_tol!r}")
         self.free_solver, self.free_tol = free_solver, float(free_tol)
         self.last_substeps = 1
+        self.last_outflow = 0.0  # bound myosin that left through the boundary in the last step
         self.last_cg_iterations = 0
         self._schur = None
         self._schur_ops = {}  # dt -> (S, T, 1/diag S) of the CN Schur complement
@@ -349,8 +357,15 @@ class FEMMyosin(DG1Advection):
         phi = self.facet_fluxes(u) if self.dg_order == 0 else None
         n = substep_count(dt, self.stable_dt(u, phi), f" (FEM, P{self.dg_order}-DG)")
         self.last_substeps = n
+        out = 0.0
         for _ in range(n):
-            m = self._advect_p0(m, u, dt / n, phi) if self.dg_order == 0 else self._advect_p1(m, u, dt / n)
+            if self.dg_order == 0:
+                out += dt / n * upwind_p0_outflow(m, phi, self.f2t, self.interior)
+                m = self._advect_p0(m, u, dt / n, phi)
+            else:
+                m, lost = self.ssp_rk2_step_outflow(m, u, dt / n)
+                out += lost
+        self.last_outflow = out
         return m
 
     # -- exchange and diffusion --------------------------------------------------------------

@@ -82,6 +82,7 @@ class State:
     substeps: int = 0  # bound-myosin advection substeps in that step
     save: bool = True  # a saved frame (fixed dt: every save_stride steps; adaptive: on save times)
     rejected: int = 0  # adaptive steps rejected before this one was accepted
+    outflow: float = 0.0  # bound myosin that has left through the boundary since t = 0
     dt_solved: float | None = None  # the step the θ-method dashpot in U was taken for (None: dt)
 
     def fiber(self, name: str):
@@ -417,15 +418,18 @@ class Stepper:
         return tuple(fibers), tuple(U), tuple(done)
 
     def _advance(self, state: State, h: float):
-        """Fibers and myosin at t + h from the velocities of `state` (no velocity solve)."""
+        """(fibers, m, b, advection substeps, bound myosin lost through the boundary since t = 0) at
+        t + h from the velocities of `state` (no velocity solve)."""
         fibers = tuple(fib.with_positions(f, f.X + h * Uf) for f, Uf in zip(state.fibers, state.U))
         m, b, sub = state.m, state.b, 0
         transport = self.model.transport
+        outflow = state.outflow
         if transport is not None:
             with self.timings("myosin"):
                 m, b = transport.step(state.m, state.b, state.u, h)
             sub = int(getattr(transport, "last_substeps", 1))
-        return fibers, m, b, sub
+            outflow += float(getattr(transport, "last_outflow", 0.0))
+        return fibers, m, b, sub, outflow
 
     def _start(self) -> State:
         scene, transport = self.scene, self.model.transport
@@ -486,14 +490,26 @@ class Stepper:
         for n in range(last.step + 1, n_steps + 1):
             t = n * dt
             try:
-                fibers, m, b, sub = self._advance(last, dt)
+                fibers, m, b, sub, outflow = self._advance(last, dt)
                 fibers, U, done = self._apply_events(t, dt, fibers, last.U)
                 if static_load:
                     u, it = last.u, 0
                 else:
                     u, U, it = self._velocity(m, fibers, U, dt)
                 state = State(
-                    t, n, u, m, b, fibers, U, it, events=done, dt=dt, substeps=sub, save=n % stride == 0 or n == n_steps
+                    t,
+                    n,
+                    u,
+                    m,
+                    b,
+                    fibers,
+                    U,
+                    it,
+                    events=done,
+                    dt=dt,
+                    substeps=sub,
+                    save=n % stride == 0 or n == n_steps,
+                    outflow=outflow,
                 )
                 _check_finite(state)
             except (OutsideDomainError, CouplingError, CFLError) as e:
@@ -584,7 +600,7 @@ class Stepper:
                     last = State(**{**last.__dict__, "u": u0, "U": U0})
                     solves += it
                     h_solved = h
-                fibers, m, b, sub = self._advance(last, h)
+                fibers, m, b, sub, outflow = self._advance(last, h)
                 fibers, U_in, done = self._apply_events(t_new, h, fibers, last.U)
                 # the new level's velocity is taken for the step before any shortening, so that
                 # the step after a landing does not need it again
@@ -604,6 +620,7 @@ class Stepper:
                     dt=h,
                     substeps=sub,
                     dt_solved=h_vel,
+                    outflow=outflow,
                     save=tm.save_every is None or (lands and round(target, 12) in save_times),
                 )
                 _check_finite(state)
