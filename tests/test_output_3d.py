@@ -36,3 +36,66 @@ def test_3d_run_writes_tetra10_frames(tmp_path):
     assert m.point_data["free_myosin"].shape == (len(p),)
     rows = list(csv.DictReader(open(tmp_path / "run" / "series.csv")))
     assert len(rows) == 3 and float(rows[-1]["total_myosin"]) > 0
+
+
+def cube_frame(n=3):
+    """A unit cube of 6 n³ tetrahedra (Kuhn's split), with f = x + 2y + 3z at the vertices."""
+    import skfem
+
+    mesh = skfem.MeshTet.init_tensor(*(np.linspace(0, 1, n + 1),) * 3)
+    p = mesh.p.T
+    f = p @ [1.0, 2.0, 3.0]
+    return {
+        "t": 0.0,
+        "points": p,
+        "cells": [("tetra", mesh.t.T)],
+        "point_data": {"f": f, "velocity": np.tile([1.0, 2.0, 3.0], (len(p), 1))},
+        "cell_data": {"bound_myosin": [np.arange(mesh.t.shape[1], dtype=float)]},
+        "fibers": [np.array([[0.2, 0.1, 0.3], [0.2, 0.9, 0.3], [0.8, 0.9, 0.7], [0.8, 0.1, 0.5]])],
+        "names": ["f"],
+    }
+
+
+def test_a_plane_section_of_tetrahedra_is_exact_for_linear_fields():
+    from femfib.tools.sections import section
+
+    fr = cube_frame()
+    for axis, value in [(2, 0.3), (1, 0.5), (0, 1 / 3)]:  # the last through a layer of vertices
+        s = section(fr, axis, value, stretch=2.0)
+        P, T = s["points"], s["cells"][0][1]
+        a = P[T[:, 1]] - P[T[:, 0]]
+        b = P[T[:, 2]] - P[T[:, 0]]
+        assert np.isclose(0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), 2.0)  # 1 × 1, stretched 2
+        i, j = {2: (0, 1), 1: (0, 2), 0: (1, 2)}[axis]
+        x = np.zeros((len(P), 3))
+        x[:, axis], x[:, i], x[:, j] = value, P[:, 0], P[:, 1] / 2.0
+        assert np.allclose(s["point_data"]["f"], x @ [1.0, 2.0, 3.0])
+        assert np.allclose(s["point_data"]["velocity"], [[(1.0, 2.0, 3.0)[i], 2.0 * (1.0, 2.0, 3.0)[j]]])
+        assert len(s["cell_data"]["bound_myosin"][0]) == len(T)
+    # fibers: the (x, y) polyline on a horizontal plane, its crossings on a vertical one
+    assert np.allclose(section(fr, 2, 0.3)["fibers"][0], fr["fibers"][0][:, :2])
+    assert np.allclose(section(fr, 1, 0.5)["fibers"][0], [[0.2, 0.3], [0.8, 0.6]])
+
+
+def test_a_3d_run_draws_its_overview_plot_and_movie(tmp_path):
+    import subprocess
+    import sys
+
+    import tomli_w
+
+    d = femfib.scene_to_dict(femfib.load_scene(femfib.builtin_scenes()["spread-cell"]))
+    d["time"].update(end=0.02, save_every=0.01)
+    d["event"] = []
+    (tmp_path / "cell.toml").write_text(tomli_w.dumps(d))
+    cli = [sys.executable, "-m", "femfib"]
+    run = lambda *a: subprocess.run(cli + list(a), capture_output=True, text=True, cwd=tmp_path)
+    r = run("run", "cell.toml", "--out", "out", "--quiet")
+    assert r.returncode == 0 and "no overview" not in r.stderr, r.stderr
+    first = (tmp_path / "out" / "overview.png").read_bytes()
+    assert len(first) > 50_000
+    r = run("plot", "out", "--kind", "all")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out" / "overview.png").read_bytes() == first  # the run's and plot's pictures agree
+    assert (tmp_path / "out" / "plot_myosin.png").stat().st_size > 20_000
+    r = run("movie", "out", "--gif")
+    assert r.returncode == 0 and (tmp_path / "out" / "movie.gif").stat().st_size > 20_000, r.stderr

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from femfib.tools.sections import section
+
 __all__ = [
     "overview",
     "overview_from_folder",
@@ -524,37 +526,94 @@ def _suptitle(fig, view: _RunView, t: float):
         fig.suptitle(f"{head} ({view.status.split(':')[0]})", fontsize=11)
 
 
+def is_3d(fr: dict) -> bool:
+    """True for a frame of a 3D run (tetrahedral cells)."""
+    return fr.get("points") is not None and str(fr["cells"][0][0]).startswith("tetra")
+
+
+def _fiber_points_as_polylines(fr: dict) -> dict:
+    """A section's fiber crossings as one-point polylines each (named after their fiber), so that
+    no line joins two crossings of one fiber; fibers that do not cross are left out."""
+    fibers, names = [], []
+    for X, n in zip(fr["fibers"], fr["names"]):
+        for P in np.asarray(X).reshape(-1, 2):
+            fibers.append(P[None, :])
+            names.append(n)
+    return {**fr, "fibers": fibers, "names": names}
+
+
+def sections_3d(fr: dict) -> list[tuple[dict, str, str]]:
+    """(2D frame, title, vertical axis label) of the two sections a 3D frame is drawn by: the basal
+    plane at the fibers' mean height (a tenth of the cell's height without fibers), and the vertical
+    x–z section through the fibers' mean y (the cell's centre without fibers), stretched so that a
+    flat cell's section is legible."""
+    pts = np.asarray(fr["points"])
+    fibers = [np.asarray(X) for X in fr["fibers"] if len(X)]
+    z0, z1 = pts[:, 2].min(), pts[:, 2].max()
+    nodes = np.vstack(fibers) if fibers else None
+    z = float(nodes[:, 2].mean()) if nodes is not None else z0 + 0.1 * (z1 - z0)
+    y = float(nodes[:, 1].mean()) if nodes is not None else float(pts[:, 1].mean())
+    width = np.ptp(pts[:, 0])
+    stretch = float(np.clip(0.35 * width / max(z1 - z0, 1e-300), 1.0, 4.0))
+    basal = section(fr, 2, z)
+    vertical = _fiber_points_as_polylines(section(fr, 1, y, stretch=stretch))
+    zlabel = "z" if stretch == 1.0 else f"z (× {stretch:.2g})"
+    at_fibers = ", the fibers' height" if nodes is not None else ""
+    return [
+        (basal, f"z = {z:.3g} (basal plane{at_fibers})", "y"),
+        (vertical, f"y = {y:.3g} (vertical section)", zlabel),
+    ]
+
+
+def _draw_maps(axes, fr: dict, view: _RunView, title: str, **kw):
+    """The frame's map on one axis (2D), or its two sections on two axes (3D)."""
+    if not is_3d(fr):
+        _draw_map(axes[0], fr, view, title, **kw)
+        return
+    for ax, (part, where, ylabel) in zip(axes, sections_3d(fr)):
+        _draw_map(ax, part, view, f"{title}, {where}", **kw)
+        ax.set_ylabel(ylabel)
+
+
 def _overview_figure(fr: dict, view: _RunView, path) -> Path:
     plt = pyplot()
     kinds = _panel_kinds(view.series)
-    fig = plt.figure(figsize=(12, 5.8), layout="constrained")
-    gs = fig.add_gridspec(len(kinds), 2, width_ratios=[1.15, 1])
-    ax_map = fig.add_subplot(gs[:, 0])
-    axes = [fig.add_subplot(gs[i, 1]) for i in range(len(kinds))]
+    three = is_3d(fr)
+    fig = plt.figure(figsize=(12, 7.5 if three else 5.8), layout="constrained")
+    rows = max(len(kinds), 2) if three else len(kinds)
+    gs = fig.add_gridspec(rows, 2, width_ratios=[1.15, 1])
+    if three:
+        split = rows - rows // 3  # the basal plane above, the flat vertical section below
+        map_axes = [fig.add_subplot(gs[:split, 0]), fig.add_subplot(gs[split:, 0])]
+    else:
+        map_axes = [fig.add_subplot(gs[:, 0])]
+    axes = [fig.add_subplot(gs[i * rows // len(kinds) : (i + 1) * rows // len(kinds), 1]) for i in range(len(kinds))]
     for a in axes[1:]:
         a.sharex(axes[0])
     for a in axes[:-1]:
         a.tick_params(labelbottom=False)
-    _draw_map(ax_map, fr, view, f"t = {fr['t']:g}")
+    _draw_maps(map_axes, fr, view, f"t = {fr['t']:g}")
     _series_panels(axes, view, t_now=fr["t"])
     _suptitle(fig, view, fr["t"])
-    _mark_failed(fig, [ax_map], view)
+    _mark_failed(fig, map_axes, view)
     out = save_figure(fig, path)
     plt.close(fig)
     return out
 
 
 def _fiber_polylines(path) -> list[np.ndarray]:
-    """The fibers of a fibers_*.vtu frame as (n, 2) polylines, one per fiber id."""
+    """The fibers of a fibers_*.vtu frame as polylines, one per fiber id: (n, 2), or (n, 3) for the
+    fibers of a 3D run (VTU points always have three coordinates; a planar run's z are 0)."""
     import meshio
 
     fm = meshio.read(path)
     ids = fm.cell_data["fiber"][0]
     lines = fm.cells[0].data
+    dim = 3 if np.any(fm.points[:, 2] != 0) else 2
     out = []
     for i in np.unique(ids):
         seg = lines[ids == i]
-        out.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :2])
+        out.append(fm.points[np.concatenate([seg[:, 0], seg[-1:, 1]]), :dim])
     return out
 
 
@@ -690,7 +749,11 @@ def myosin_map(folder: Path, path: Path | None = None, frame: int = -1, quiver_s
     fr = _frame_of_folder(folder, frame)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 6.0), layout="constrained")
-    _draw_map(ax, fr, view, f"{view.name}: t = {fr['t']:g}")
+    if is_3d(fr):  # the basal plane (the overview shows the vertical section too)
+        part, where, _ = sections_3d(fr)[0]
+        _draw_map(ax, part, view, f"{view.name}: t = {fr['t']:g}, {where}")
+    else:
+        _draw_map(ax, fr, view, f"{view.name}: t = {fr['t']:g}")
     if fr["points"] is None:
         draw_outline(ax, view.scene)
     _mark_failed(fig, [ax], view)
@@ -809,8 +872,11 @@ def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 
     note = f"(0 to {view.m_max:.3g}, the run's max, in every frame)" if m_range else ""
     for i in range(len(fr)):
         f = _frame_of_folder(folder, i)
+        if is_3d(f):  # a 3D run's movie: its basal plane (the overview shows the vertical section too)
+            part, where, _ = sections_3d(f)[0]
+            f = {**part, "where": where}
         fig, ax = plt.subplots(figsize=(6.4, 6.0), dpi=100, layout="constrained")
-        title = f"{view.name}   t = {f['t']:.4g}"
+        title = f"{view.name}   t = {f['t']:.4g}" + (f", {f['where']}" if "where" in f else "")
         _draw_map(ax, f, view, title, m_range=m_range, note=note)
         if f["points"] is None:
             draw_outline(ax, view.scene)
