@@ -1,8 +1,7 @@
 """Sphinx extension: the scene-key reference, rendered from the scene's JSON Schema.
 
-At ``builder-inited`` the schema is taken from ``femfib.scene.json_schema()`` when that function
-exists, otherwise from ``sample_schema.json`` beside this file (a hand-written stand-in), and
-rendered as Markdown into ``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One
+At ``builder-inited`` the schema is taken from ``femfib.scene.json_schema()`` (the scene keys'
+pydantic declarations, :mod:`femfib.scene.schema`) and rendered as Markdown into ``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One
 table per scene table ([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and
 one per nested table (``fiber.adhesion``, ``time.adaptive`` ...): key, type, default, allowed
 values or bounds, description.
@@ -25,7 +24,6 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SAMPLE = HERE / "sample_schema.json"
 #: the scene's top-level tables in the order of a scene file, with their TOML headers
 SECTIONS = [
     ("domain", "[domain]"),
@@ -40,13 +38,9 @@ SECTIONS = [
 
 def load_schema() -> tuple[dict, str]:
     """The scene's JSON Schema and where it came from."""
-    try:
-        from femfib.scene import json_schema  # added with the pydantic schema
-    except ImportError:
-        json_schema = None
-    if json_schema is not None:
-        return json_schema(), "femfib.scene.json_schema()"
-    return json.loads(SAMPLE.read_text()), "docs/_ext/sample_schema.json (femfib.scene.json_schema() not available)"
+    from femfib.scene import json_schema
+
+    return json_schema(), "femfib.scene.json_schema()"
 
 
 class Renderer:
