@@ -75,7 +75,9 @@ class AutoCoupling:
         return getattr(self.implicit, "method_used", "implicit")
 
     def _choose(self, network, P, C, slip) -> None:
-        rho, solves = spectral_radius(mobility_times(network, P, slip), C, stop_above=self.rho_fpi)
+        rho, solves = spectral_radius(
+            mobility_times(network, P, slip), C, stop_above=self.rho_fpi, stop_below=0.5 * self.rho_fpi
+        )
         self.estimate_solves += solves
         self.estimate = rho
         if self.switched is None:  # after a switch the implicit coupling keeps the run

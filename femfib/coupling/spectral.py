@@ -21,6 +21,8 @@ __all__ = ["POWER_ITERATIONS", "POWER_RTOL", "spectral_radius", "mobility_times"
 POWER_ITERATIONS = 30
 #: the estimate stops when two successive ones agree to this
 POWER_RTOL = 1e-3
+#: a choice's estimate may stop once it changes by less than this, far below the threshold
+SETTLED_RTOL = 0.05
 
 
 def mobility_times(network, P, slip=None):
@@ -38,7 +40,9 @@ def drag_mobility(drag):
     return lambda v: v / drag
 
 
-def spectral_radius(mobility, B, seed: int = 0, stop_above: float = np.inf) -> tuple[float, int]:
+def spectral_radius(
+    mobility, B, seed: int = 0, stop_above: float = np.inf, stop_below: float = 0.0
+) -> tuple[float, int]:
     """The largest |λ| of M̃ B (B = C, the dashpot, or K, the stiffness; M̃ applied by ``mobility``,
     e.g. :func:`mobility_times`), and the products it took (network solves). Zero when B is zero.
 
@@ -47,17 +51,25 @@ def spectral_radius(mobility, B, seed: int = 0, stop_above: float = np.inf) -> t
     converging far faster than power iteration. Where ⟨v, v⟩_B ≤ 0 turns up (a stiffness under
     compression is indefinite), plain power iteration's growth ‖M̃ B v‖ is the estimate instead.
     The estimates rise toward λ₁, so a choice that only asks whether λ₁ exceeds a threshold stops
-    as soon as one does (``stop_above``)."""
+    as soon as one does (``stop_above``); and one that the estimate has settled far below (under
+    ``stop_below``, changing by at most SETTLED_RTOL) is made then too: a choice against a threshold
+    T passes stop_above = T, stop_below = T/2, and does not pay for digits it does not use."""
     if B is None or B.nnz == 0 or not np.any(B.data):
         return 0.0, 0
     v = np.random.default_rng(seed).standard_normal(B.shape[0])
-    found = _lanczos(mobility, B, v, stop_above)
+    found = _lanczos(mobility, B, v, stop_above, stop_below)
     if found is not None:
         return found
-    return _power(mobility, B, v / np.linalg.norm(v), stop_above)
+    return _power(mobility, B, v / np.linalg.norm(v), stop_above, stop_below)
 
 
-def _lanczos(mobility, B, v, stop_above):
+def _settled(new: float, old: float, stop_below: float) -> bool:
+    """The estimate converged to POWER_RTOL, or settled to SETTLED_RTOL far below the threshold."""
+    change = abs(new - old)
+    return old > 0 and (change <= POWER_RTOL * abs(new) or (new < stop_below and change <= SETTLED_RTOL * abs(new)))
+
+
+def _lanczos(mobility, B, v, stop_above, stop_below=0.0):
     """(λ₁, solves) by Lanczos with full reorthogonalisation in ⟨·,·⟩_B; None where B turns out not
     to be positive semidefinite on the Krylov space."""
     q = mobility(B @ v)  # a start in M̃'s range: ⟨q, q⟩_B > 0 unless B q = 0
@@ -81,7 +93,7 @@ def _lanczos(mobility, B, v, stop_above):
         estimate = float(np.linalg.eigvalsh(T)[-1])
         if beta2 < -1e-10 * max(abs(estimate), 1e-300) ** 2:
             return None
-        done = top > 0 and abs(estimate - top) <= POWER_RTOL * abs(estimate)
+        done = _settled(estimate, top, stop_below)
         top = estimate
         if done or estimate > stop_above or beta2 <= 1e-24 * max(estimate, 1e-300) ** 2:
             break
@@ -92,7 +104,7 @@ def _lanczos(mobility, B, v, stop_above):
     return top, solves
 
 
-def _power(mobility, B, v, stop_above):
+def _power(mobility, B, v, stop_above, stop_below=0.0):
     """(max |λ|, solves) by power iteration: the growth ‖M̃ B v‖ of a unit iterate."""
     rho, solves = 0.0, 0
     for _ in range(POWER_ITERATIONS):
@@ -101,7 +113,7 @@ def _power(mobility, B, v, stop_above):
         norm = float(np.linalg.norm(w))
         if norm == 0.0:
             return 0.0, solves
-        done = rho > 0 and abs(norm - rho) <= POWER_RTOL * norm
+        done = _settled(norm, rho, stop_below)
         rho, v = norm, w / norm
         if done or norm > stop_above:
             break

@@ -318,22 +318,26 @@ class Stepper:
 
     def _choose_stiff_forces(self, fibers) -> float:
         """θ for stiff_forces = "auto", recorded in :attr:`stiff_choice` (see STIFF_EXPLICIT_LIMIT)."""
-        dt = self.scene.time.dt
+        dt, solves = self.scene.time.dt, 0
         if not fibers or self.scene.solver.coupling == "fpi":
             name, rate = "explicit", 0.0
             why = "no fibers" if not fibers else "coupling = fpi, which diverges on implicit stiff forces"
         elif self.adaptive is not None:
             name, rate, why = "implicit", math.nan, "adaptive steps grow past any explicit limit"
         else:
-            rate = self._stiffness_rate(fibers, stop_above=STIFF_EXPLICIT_LIMIT / dt)
+            limit = STIFF_EXPLICIT_LIMIT / dt
+            rate, solves = self._stiffness_rate(fibers, stop_above=limit, stop_below=0.5 * limit)
             name = "implicit" if dt * rate > STIFF_EXPLICIT_LIMIT else "explicit"
             bound = "≥" if dt * rate > STIFF_EXPLICIT_LIMIT else "≈"
-            why = f"dt λ_max(M K) {bound} {dt * rate:.3g} (explicit up to {STIFF_EXPLICIT_LIMIT:g})"
-        self.stiff_choice = {"choice": name, "rate": rate, "reason": why}
+            why = (
+                f"dt λ_max(M K) {bound} {dt * rate:.3g} (explicit up to {STIFF_EXPLICIT_LIMIT:g}; "
+                f"{solves} network solve{'s' * (solves != 1)} to estimate)"
+            )
+        self.stiff_choice = {"choice": name, "rate": rate, "reason": why, "solves": solves}
         return STIFF_THETA[name]
 
-    def _stiffness_rate(self, fibers, stop_above: float = math.inf) -> float:
-        """λ_max(M̃ K): the rate of the stiffest fiber mode, K = −∂F_pos/∂X (a few network solves)."""
+    def _stiffness_rate(self, fibers, stop_above: float = math.inf, stop_below: float = 0.0) -> tuple[float, int]:
+        """(λ_max(M̃ K), the network solves it took): the rate of the stiffest fiber mode, K = −∂F_pos/∂X."""
         network = self.model.network
         fs = self._fibers_of(fibers)
         Xs = fs.positions(fibers)
@@ -345,7 +349,7 @@ class Stepper:
             except OutsideDomainError as e:
                 raise _outside(e, fibers) from None
             mobility = mobility_times(network, P, self._slip(fibers))
-        return spectral_radius(mobility, -fs.jacobian(Xs), stop_above=stop_above)[0]
+        return spectral_radius(mobility, -fs.jacobian(Xs), stop_above=stop_above, stop_below=stop_below)
 
     def _velocity(self, m, fibers, U_prev, dt):
         """Solve the coupled velocity at one time level: (u, [U per fiber], network solves)."""
@@ -439,12 +443,15 @@ class Stepper:
         fibers = tuple(fib.initial_state(f) for f in scene.fibers)
         U = tuple(np.zeros_like(f.X) for f in fibers)
         fibers, U, done = self._apply_events(0.0, scene.time.dt, fibers, U)
+        estimate = 0
         if self.theta is None:
             self.theta = self._choose_stiff_forces(fibers)
+            estimate = self.stiff_choice["solves"]  # counted with the first level's solves
         try:
             u, U, it = self._velocity(m, fibers, U, self.h)
         except (OutsideDomainError, CouplingError) as e:
             raise SimulationError(f"at t = 0: {e}") from e
+        it += estimate
         state = State(0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h)
         _check_finite(state)
         if scene.time.steady_tol is not None and m is not None:
