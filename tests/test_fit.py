@@ -74,6 +74,10 @@ def isolated(KE=4.0, xi=0.3, Fs=1.0, end=0.5):
         ],
         "event": [{"time": 0.0, "ablate": {"fiber": "f", "after_node": 0}}],
         "time": {"dt": 1e-3, "end": end, "save_every": 0.01},
+        # forward Euler, whose dt/2 shift of τ the naive-fit test accounts for: auto would take the
+        # stiff forces implicitly here (the string's transverse modes, resisted by the drag 1e-6
+        # alone, have dt λ_max(M K) ≈ 7e5; a straight fiber never excites them)
+        "solver": {"stiff_forces": "explicit"},
     }
 
 

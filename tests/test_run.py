@@ -39,6 +39,7 @@ def test_series_contract_and_output_folder(tmp_path):
         "total_myosin",
         "dt",
         "myosin_substeps",
+        "myosin_outflow",  # added in 0.2 after the others, as every new column is
     ]
     assert np.all(s["dt"] == 1e-3) and np.all(s["myosin_substeps"][1:] == 1)
     assert np.allclose(s["time"], [0, 0.005, 0.01, 0.015, 0.02])
