@@ -298,13 +298,17 @@ def _cmd_compare(args) -> int:
     scene, stem = _resolve_scene(args.scene)
     out = Path(args.out) if args.out else Path("femfib-output") / f"{stem}-compare"
     print(f"femfib: running '{scene.name}' with FEM and with FD", flush=True)
-    rows, png = compare(
-        scene,
-        out,
-        progress=None if not args.quiet else False,
-        overwrite=args.overwrite,
-        log=lambda line: print(line, file=sys.stderr),
-    )
+    try:
+        rows, png = compare(
+            scene,
+            out,
+            progress=None if not args.quiet else False,
+            overwrite=args.overwrite,
+            log=lambda line: print(line, file=sys.stderr),
+        )
+    except SimulationError as e:
+        print(f"femfib: a run of the comparison stopped: {e}", file=sys.stderr)
+        return 3
     print(table_text(rows))
     print(f"femfib: figure {png.resolve()}; table {(out / 'differences.csv').resolve()}")
     return 0

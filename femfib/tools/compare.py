@@ -25,7 +25,14 @@ from femfib.scene.checks import SceneError
 __all__ = ["compare", "differences"]
 
 
-def _variants(scene):
+#: the note a comparison logs when the scene's FPI is replaced on the FEM side
+FPI_ON_FEM = (
+    'compare: the FEM run takes coupling = "auto" for the scene\'s "fpi" (FPI diverges on P2 point '
+    "loads wherever ρ(M C) ≥ 1; auto keeps FPI where it converges and solves implicitly elsewhere)"
+)
+
+
+def _variants(scene, log=None):
     if not scene.domain.is_rectangle:
         raise SceneError(
             f"scene key 'domain.shape': compare needs a rectangle (the finite-difference solver's "
@@ -33,14 +40,22 @@ def _variants(scene):
         )
     if scene.network is None:
         raise SceneError("scene key 'network': an isolated-fiber scene has no network to discretise two ways")
-    return {
+    out = {
         m: dataclasses.replace(scene, name=f"{scene.name}-{m}", solver=dataclasses.replace(scene.solver, method=m))
         for m in ("fem", "fd")
     }
+    if scene.solver.coupling == "fpi":
+        fem = out["fem"]
+        out["fem"] = dataclasses.replace(fem, solver=dataclasses.replace(fem.solver, coupling="auto"))
+        if log is not None:
+            log(f"femfib: {FPI_ON_FEM}")
+    return out
 
 
 #: series of the solver's own working, not of the solution: no FEM-vs-FD difference to speak of
 SOLVER_COLUMNS = ("time", "iterations", "dt", "myosin_substeps")
+#: myosin_outflow below this fraction of the total myosin in both runs is left out of the table
+OUTFLOW_NEGLIGIBLE = 1e-9
 
 
 def differences(fem, fd) -> list[dict]:
@@ -57,6 +72,12 @@ def differences(fem, fd) -> list[dict]:
         ok = np.isfinite(a) & np.isfinite(b)
         if not ok.any():
             continue
+        if (
+            k == "myosin_outflow"
+            and max(np.abs(a[ok]).max(), np.abs(b[ok]).max())
+            <= OUTFLOW_NEGLIGIBLE * np.abs(sd.get("total_myosin", np.ones(1))).max()
+        ):
+            continue  # nothing left the domain in either run: round-off, not a difference to report
         diff = np.abs(a[ok] - b[ok])
         i = int(np.argmax(diff))
         rows.append(
@@ -142,7 +163,7 @@ def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool
     out = Path(out)
     runs = {
         m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite, keep_checkpoint=False)
-        for m, s in _variants(scene).items()
+        for m, s in _variants(scene, log).items()
     }
     rows = differences(runs["fem"], runs["fd"])
     buf = io.StringIO()
