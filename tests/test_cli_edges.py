@@ -254,3 +254,16 @@ def test_no_traceback_for_an_internal_error(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path)
     one_line(r, "internal error (RuntimeError: boom)", "FEMFIB_TRACEBACK=1", rc=1)
+
+
+def test_compare_takes_auto_for_the_fem_side_of_an_fpi_scene():
+    """FPI diverges on P2 point loads: compare's FEM run of a scene asking for it uses auto, and says so."""
+    import femfib
+    from femfib.tools.compare import FPI_ON_FEM, method_variants
+
+    said = []
+    scene = femfib.load_scene(femfib.builtin_scenes()["square-fiber-fd"])
+    assert scene.solver.coupling == "fpi"
+    v = method_variants(scene, said.append)
+    assert v["fem"].solver.coupling == "auto" and v["fd"].solver.coupling == "fpi"
+    assert said == [f"femfib: {FPI_ON_FEM}"]

@@ -22,7 +22,7 @@ from femfib.io.files import atomic_write
 from femfib.model import load_scene
 from femfib.scene.checks import SceneError
 
-__all__ = ["compare", "differences"]
+__all__ = ["compare", "differences", "method_variants"]
 
 
 #: the note a comparison logs when the scene's FPI is replaced on the FEM side
@@ -32,7 +32,9 @@ FPI_ON_FEM = (
 )
 
 
-def _variants(scene, log=None):
+def method_variants(scene, log=None) -> dict:
+    """{"fem": scene, "fd": scene}: the scene with each method (named <name>-fem, <name>-fd), for a
+    rectangle with a network; a scene asking for FPI gets coupling = "auto" on the FEM side (logged)."""
     if not scene.domain.is_rectangle:
         raise SceneError(
             f"scene key 'domain.shape': compare needs a rectangle (the finite-difference solver's "
@@ -163,7 +165,7 @@ def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool
     out = Path(out)
     runs = {
         m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite, keep_checkpoint=False)
-        for m, s in _variants(scene, log).items()
+        for m, s in method_variants(scene, log).items()
     }
     rows = differences(runs["fem"], runs["fd"])
     buf = io.StringIO()
