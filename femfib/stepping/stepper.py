@@ -119,10 +119,14 @@ COUPLING_BOOST_MIN = 1e-4
 
 # θ of the linearised θ-method for the position-dependent fiber forces (0: explicit)
 STIFF_THETA = {"explicit": 0.0, "implicit": 1.0, "trapezoidal": 0.5}
-#: stiff_forces = "auto": explicit while dt λ_max(M̃ K) stays below this (forward Euler's stability
-#: limit is 2; λ_max(M̃ K) bounds the rate of the stiffest fiber mode, the dashpot only slowing it),
-#: implicit (θ = 1) above it and in adaptive runs, whose steps grow past any explicit limit
-STIFF_EXPLICIT_LIMIT = 1.0
+#: stiff_forces = "auto": explicit while dt λ_max(M̃ K) stays below this, implicit (θ = 1) above it
+#: and in adaptive runs, whose steps grow past any explicit limit. Forward Euler is stable up to
+#: dt λ = 2; λ_max(M̃ K) bounds the rate of the stiffest fiber mode from above (the dashpot, solved
+#: with the velocity, only slows it) and its Lanczos estimate approaches it from below to 1e-3, so
+#: 1.8 leaves 10 % for both. Measured: the flagship's four adhered fibers at the paper's dt = 1e-3
+#: have dt λ_max(M K) = 1.55 (FD 128² and FEM) and run explicitly, as in the paper; at 1.0 auto
+#: took them implicitly, 1.2-1.4x slower (studies/bench_auto_choice.py)
+STIFF_EXPLICIT_LIMIT = 1.8
 
 #: an adaptive step reuses the velocity solved for a step up to this many times longer (θ-method
 #: stiff forces; see Stepper._adaptive)
