@@ -19,6 +19,7 @@ import time
 
 import femfib
 from femfib.scene import scene_to_dict
+from femfib.stepping.stepper import SimulationError
 from studies.common import TimedSolves
 
 CHOICES = [
@@ -84,16 +85,19 @@ def one(d: dict, steps: int, coupling: str, stiff: str) -> dict:
     t0 = time.perf_counter()
     try:
         run = femfib.simulate(scene, model=model, progress=False)
+        status, choices = run.status, run.choices
+    except SimulationError as e:
+        status, choices = f"failed: {str(e)[:70]}", []
     finally:
         solves.restore()
     wall = time.perf_counter() - t0
-    estimate = sum(int(n) for n in re.findall(r"(\d+) network solves? to estimate", " ".join(run.choices)))
-    chose = "; ".join(c.split(":")[0].replace(" chose", "") for c in run.choices) if coupling == "auto" else ""
+    estimate = sum(int(n) for n in re.findall(r"(\d+) network solves? to estimate", " ".join(choices)))
+    chose = "; ".join(c.split(":")[0].replace(" chose", "") for c in choices) if coupling == "auto" else ""
     return {
         "coupling": coupling,
         "stiff": stiff,
-        "ok": run.status == "completed",
-        "status": run.status if run.error is None else f"{run.status}: {str(run.error)[:60]}",
+        "ok": status == "completed",
+        "status": status,
         "wall": wall,
         "solves": solves.columns,
         "per_step": solves.columns / steps,
