@@ -410,3 +410,14 @@ def test_a_rough_forward_model_is_named_and_its_interval_widened(client, monkeyp
     big = res.step_shift > 0.2 * res.stderr
     assert big.any()
     assert np.all(res.stderr >= res.step_shift - 1e-15)
+
+
+@pytest.mark.slow
+def test_intervals_cover_the_truth_with_one_percent_noise(client):
+    """20 noise seeds (1 % of each length, given as sigma): each 95 % interval covers the truth in at
+    least 18 of them (studies/ablation_inference/coverage.py; about 4 min here)."""
+    from studies.ablation_inference.coverage import coverage
+
+    rows = coverage(20, 0.01, client, log=None)
+    for name in ("KE", "Fs"):
+        assert sum(r[name][3] for r in rows) >= 18, name
