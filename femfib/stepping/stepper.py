@@ -551,10 +551,14 @@ class Stepper:
         return landings, set(np.round(saves, 12)), set(np.round(windows, 12))
 
     def _advection_rate_change(self, m, u_old, u_new, h) -> float:
-        """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above)."""
+        """‖R(m, u_new) − R(m, u_old)‖_∞ · h/2, R the bound-myosin advection rate (e_m above), on the
+        cells' means (P1-DG: the conserved amounts, not the limited slopes; P0 and FD: the values)."""
         tr = self.model.transport
-        if hasattr(tr, "advection_rate"):  # the semi-discrete rate itself (FD, FEM P0)
-            return 0.5 * h * float(np.abs(tr.advection_rate(m, u_new) - tr.advection_rate(m, u_old)).max())
+        if hasattr(tr, "advection_rate"):  # the semi-discrete rate itself (FD, FEM P0 and P1-DG)
+            change = tr.advection_rate(m, u_new) - tr.advection_rate(m, u_old)
+            if hasattr(tr, "cell_values"):  # P1-DG: the cells' amounts, as P0 measures them (P0: itself)
+                change = tr.cell_values(change)
+            return 0.5 * h * float(np.abs(change).max())
         # otherwise the rate of one short explicit step (exact for P0 upwinding, which is linear in dt)
         delta = 0.5 * min(h, tr.stable_dt(u_old), tr.stable_dt(u_new))
         if not np.isfinite(delta) or delta <= 0:
@@ -568,7 +572,8 @@ class Stepper:
             dU = max(float(np.abs(a - b).max()) if a.size else 0.0 for a, b in zip(U_new, old.U))
             err = 0.5 * h * dU / (tol * self._length)
         if m_new is not None and self.model.network is not None:
-            scale = max(float(np.abs(m_new).max()), 1e-300)
+            cells = getattr(self.model.transport, "cell_values", None)
+            scale = max(float(np.abs(m_new if cells is None else cells(m_new)).max()), 1e-300)
             err = max(err, self._advection_rate_change(m_new, old.u, u_new, h) / (tol * scale))
         return err
 
