@@ -25,7 +25,8 @@ Time steps
     before it, a mild retry —; only a longer step, or one less than half as long, solves it again).
     The estimate costs no extra network solve: the velocity at the new level is needed for the next
     step anyway. The myosin term reads the transport's semi-discrete rate where it has one
-    (``advection_rate``: FD, FEM P0) and the rate of a short explicit step otherwise. Steps land
+    (``advection_rate``: FD, FEM P0 and P1-DG, the latter on its cells' means, with max m theirs too)
+    and the rate of a short explicit step otherwise. Steps land
     exactly on saved frames, events and the end; the step after an event (an ablation changes the
     forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a
     fiftieth of the step tolerance (per node), so its own error does not pollute the estimate.
