@@ -1,7 +1,14 @@
 """Independent references the discretisations are validated against (analytic or 1D solutions).
 
 Holds: :mod:`~femfib.reference.radial` (the radially symmetric flow of a myosin spot on a disk or
-ball). The analytic drag laws of an immersed disk are in :mod:`femfib.fibers.drag`.
+ball) and :mod:`~femfib.reference.free_disk` (a radially symmetric spot on a free disk whose outline
+moves with the network: bound myosin on a Lagrangian grid, free myosin by conservative finite volumes,
+second order in space and time). The analytic drag laws of an immersed disk are in
+:mod:`femfib.fibers.drag`.
 
 May import: nothing of femfib (a reference must not share code with what it checks).
 """
+
+from femfib.reference.free_disk import FreeDiskSolution, free_disk, uniform_myosin_edge_speed
+
+__all__ = ["free_disk", "FreeDiskSolution", "uniform_myosin_edge_speed"]
