@@ -14,10 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from femfib.geometry import resolve_scene
 from femfib.scene import Scene, parse_scene
 
-__all__ = ["Model", "build_model", "load_scene"]
+__all__ = ["Model", "FreeOutline", "MeshMotionError", "build_model", "load_scene"]
 
 
 def load_scene(source) -> Scene:
@@ -37,6 +39,15 @@ class Model:
     grid: Any = None  # the FD StaggeredGrid or the FEM mesh
     mesh: Any = None  # the femfib.geometry.mesh.CellMesh for FEM (femfib.geometry.mesh3d.CellMesh3D in 3D)
     dimension: int = 2
+    motion: Any = None  # a free outline (domain.boundary = "free"): its FreeOutline, which moves the mesh
+
+    def at(self, mesh) -> Model:
+        """The model on `mesh` (a saved level's skfem mesh of a free outline's run), for sampling and
+        pictures: itself when that is its mesh (or the outline is fixed), else a network that only
+        interpolates (no factorisation) and the myosin transport on that mesh."""
+        if self.motion is None or mesh is None or mesh is self.grid:
+            return self
+        return self.motion.sampling_model(mesh)
 
 
 def build_model(scene: Scene) -> Model:
@@ -60,7 +71,171 @@ def build_model(scene: Scene) -> Model:
 
     cell_mesh = mesh_for_scene(scene)
     network, transport = build_fem(cell_mesh, scene)
-    return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=cell_mesh)
+    model = Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=cell_mesh)
+    if scene.domain.free:
+        model.motion = FreeOutline(scene, model)
+    return model
+
+
+class MeshMotionError(ValueError):
+    """The moving mesh cannot take a step (a triangle would turn over)."""
+
+
+class FreeOutline:
+    """A free outline's motion (``domain.boundary = "free"``, 2D FEM): moves the mesh of a
+    :class:`Model` each step and rebuilds what depends on the geometry (the network's operator and
+    its factorisation, its point locator, the myosin transport's matrices), carrying the myosin over
+    conservatively (:mod:`femfib.network.ale`: the outline's vertices move with the normal network
+    velocity plus the protrusion, pins do not move, the interior follows by harmonic extension), and
+    remeshes the current outline when a triangle's radius ratio falls below solver.remesh_quality.
+
+    ``mesh`` is the present skfem mesh; ``remeshes`` counts remeshes; ``last_quality`` is the worst
+    radius ratio after the last step; ``timings`` the wall time of moving (mesh velocity, myosin
+    transfer) and rebuilding (assembly, factorisation).
+    """
+
+    def __init__(self, scene: Scene, model: Model):
+        from femfib.network.ale import boundary_loop
+
+        self.scene, self.model = scene, model
+        self.remeshes = 0
+        self.timings: dict[str, float] = {}
+        self._previous = None
+        mesh = model.grid
+        loop = boundary_loop(mesh.t, mesh.p)
+        xy = mesh.p[:, loop].T
+        # the pins: the boundary vertices nearest the scene's points, kept by position (a remesh keeps
+        # the outline's vertices, so a pinned vertex is found again where it stays)
+        from femfib.network.ale import nearest_loop_vertices
+
+        pins = scene.domain.pins
+        self.pin_points = xy[nearest_loop_vertices(xy, pins)] if pins else np.zeros((0, 2))
+        self._bind(mesh)
+        self.last_quality = float(self.quality().min())
+
+    # -- the present mesh ------------------------------------------------------------------------
+
+    def _bind(self, mesh) -> None:
+        from femfib.network.ale import boundary_loop, nearest_loop_vertices
+
+        self.mesh = mesh
+        self.loop = boundary_loop(mesh.t, mesh.p)
+        xy = mesh.p[:, self.loop].T
+        self.pinned = nearest_loop_vertices(xy, self.pin_points) if len(self.pin_points) else np.zeros(0, np.int64)
+
+    def outline(self, mesh=None) -> np.ndarray:
+        """The outline's vertices (k, 2), counter-clockwise, of the present mesh (or of `mesh`)."""
+        from femfib.network.ale import boundary_loop
+
+        if mesh is None or mesh is self.mesh:
+            return self.mesh.p[:, self.loop].T.copy()
+        return mesh.p[:, boundary_loop(mesh.t, mesh.p)].T.copy()
+
+    def quality(self) -> np.ndarray:
+        from femfib.network.ale import radius_ratios
+
+        return radius_ratios(self.mesh.p, self.mesh.t)
+
+    def _discretise(self, mesh, factor: bool = True):
+        from femfib.network.fem import FEMNetwork
+        from femfib.network.fem_myosin import FEMMyosin
+
+        sc = self.scene
+        net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
+        tr = FEMMyosin(mesh, sc.myosin, net, dg_order=0) if sc.myosin is not None else None
+        return net, tr
+
+    def _install(self, mesh, net, tr) -> None:
+        self._previous = (self.mesh, self.model.network, self.model.transport)
+        self.model.network, self.model.transport, self.model.grid = net, tr, mesh
+        self._bind(mesh)
+
+    def use(self, mesh) -> None:
+        """Put the model on `mesh` (a level's mesh: the previous one after a failed step, or a
+        checkpoint's on restart)."""
+        if mesh is None or mesh is self.mesh:
+            return
+        if self._previous is not None and self._previous[0] is mesh:
+            _, net, tr = self._previous
+        else:
+            net, tr = self._discretise(mesh)
+        self._install(mesh, net, tr)
+
+    def sampling_model(self, mesh) -> Model:
+        net, tr = self._discretise(mesh, factor=False)
+        return Model(kind="fem", network=net, transport=tr, grid=mesh, mesh=None, motion=None)
+
+    # -- one step --------------------------------------------------------------------------------
+
+    def boundary_velocity(self, u) -> np.ndarray:
+        """V (k, 2) at the outline's vertices: (u·n + v_p) n, zero at the pins."""
+        from femfib.network.ale import protrusion_speeds, vertex_normals
+
+        xy = self.mesh.p[:, self.loop].T
+        n = vertex_normals(xy)
+        uv = self.model.network.velocity_at_vertices(u)[self.loop]
+        V = ((uv * n).sum(axis=1) + protrusion_speeds(xy, self.scene.domain.protrusion))[:, None] * n
+        V[self.pinned] = 0.0
+        return V
+
+    def mesh_velocity(self, u) -> np.ndarray:
+        """w (nv, 2): the harmonic extension of the outline's velocity."""
+        from femfib.network.ale import harmonic_extension
+
+        return harmonic_extension(self.mesh, self.loop, self.boundary_velocity(u))
+
+    def advance(self, m, b, u, dt: float, w: np.ndarray | None = None):
+        """(m, b, advection substeps) at the next level, the model moved onto its mesh. `w`: a
+        prescribed mesh velocity (nv, 2) instead of the outline's (tests)."""
+        import time as _time
+
+        from femfib.network.ale import (
+            ale_bound_step,
+            ale_free_step,
+            facet_velocities,
+            moved_mesh,
+            radius_ratios,
+            turned_over,
+        )
+
+        t0 = _time.perf_counter()
+        mesh, net, tr = self.mesh, self.model.network, self.model.transport
+        w = self.mesh_velocity(u) if w is None else np.asarray(w, float)
+        new = moved_mesh(mesh, w, dt)
+        over = turned_over(mesh.p, new.p, mesh.t)
+        if over.any():
+            k = int(np.argmax(over))
+            x, y = new.p[:, new.t[:, k]].mean(axis=1)
+            raise MeshMotionError(
+                f"the moving mesh turns over a triangle near ({x:.4g}, {y:.4g}) in one step of dt = {dt:g}: "
+                "lower time.dt or raise solver.remesh_quality"
+            )
+        q = radius_ratios(new.p, new.t)
+        sub = 0
+        if tr is not None:
+            ends, mid = facet_velocities(net, u)
+            m, sub = ale_bound_step(mesh, m, ends, mid, w, dt)
+        t1 = _time.perf_counter()
+        net1, tr1 = self._discretise(new)
+        t2 = _time.perf_counter()
+        if tr is not None:
+            b = ale_free_step(mesh, b, w, dt, tr.Mb, tr1.Mb)
+            m, b = tr1.react_diffuse(m, b, dt)
+        self._install(new, net1, tr1)
+        self.last_quality = float(q.min())
+        t3 = _time.perf_counter()
+        self.timings["move"] = self.timings.get("move", 0.0) + (t1 - t0) + (t3 - t2)
+        self.timings["rebuild"] = self.timings.get("rebuild", 0.0) + (t2 - t1)
+        if self.scene.solver.remesh_quality > 0 and self.last_quality < self.scene.solver.remesh_quality:
+            m, b = self.remesh(m, b)
+        return m, b, sub
+
+    def remesh(self, m, b):
+        """(m, b) on a new mesh of the present outline."""
+        raise MeshMotionError(
+            f"the moving mesh's worst radius ratio fell to {self.last_quality:.3g}, below solver.remesh_quality = "
+            f"{self.scene.solver.remesh_quality:g}, and remeshing is not available yet: set remesh_quality = 0 to go on"
+        )
 
 
 def mesh_for_scene_3d(scene: Scene):

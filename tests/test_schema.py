@@ -101,7 +101,7 @@ def test_dataclass_defaults_are_the_declared_ones_key_by_key():
     python_only = {data.Scene: {"source"}}
     # keys a scene file must give, which Python code may leave out (the dataclass's own default)
     required_in_files = {(data.BoundaryPath, "offset"), (data.Ablation, "fiber"), (data.Ablation, "after_node")}
-    required_in_files |= {(data.Event, "time")}
+    required_in_files |= {(data.Event, "time"), (data.Protrusion, "speed")}
     pairs = [(cls, table) for table, cls in data.DATACLASSES.items() if table is not schema.FootprintTable]
     pairs += [(data.Scene, schema.SceneFile)]
     assert {cls for cls, _ in pairs} >= {

@@ -255,10 +255,11 @@ class FEMNetwork(LagrangePoints):
     ``n_dofs``, ``spacing`` (mean edge length of the mesh; ``spacing_near(X)`` gives the mean
     edge length of the triangles containing X), ``component_dofs`` ((n_nodes, 2): vector dof of
     each Lagrange node and component), ``nodes`` ((n_nodes, 2) Lagrange node coordinates),
-    ``factor_time`` (s).
+    ``factor_time`` (s). ``factor=False``: no factorisation (a network that only interpolates, such as
+    the one of a saved frame of a free outline's run).
     """
 
-    def __init__(self, mesh, network, order: int = 2, permc_spec: str = "MMD_AT_PLUS_A"):
+    def __init__(self, mesh, network, order: int = 2, permc_spec: str = "MMD_AT_PLUS_A", factor: bool = True):
         if order not in (1, 2):
             raise ValueError(f"velocity order must be 1 or 2, got {order}")
         self.mesh = mesh
@@ -275,7 +276,9 @@ class FEMNetwork(LagrangePoints):
         A = sum(asm(f, self.basis) for f in self.forms.values())
         self.operator = A.tocsr()
         t0 = _time.perf_counter()
-        if permc_spec in ("MMD_AT_PLUS_A",):
+        if not factor:  # sampling and interpolation only (a saved frame's mesh): no solve
+            self.lu = None
+        elif permc_spec in ("MMD_AT_PLUS_A",):
             self.lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec, options=dict(SymmetricMode=True))
         else:
             self.lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec)

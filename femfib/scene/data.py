@@ -45,6 +45,7 @@ from femfib.scene.schema import (
     GaussianTable,
     MyosinTable,
     NetworkTable,
+    ProtrusionTable,
     SceneFile,
     SolverTable,
     SpotTable,
@@ -56,6 +57,7 @@ from femfib.scene.schema import (
 
 __all__ = [
     "Domain",
+    "Protrusion",
     "Network",
     "Spot",
     "Myosin",
@@ -161,6 +163,12 @@ def table_data(table: type[Table], **python_defaults):
 # ----------------------------------------------------------------------------- parts
 
 
+@table_data(ProtrusionTable, speed=0.0)
+class Protrusion:
+    """The outward normal speed a free outline adds to the network's (``domain.protrusion``): uniform,
+    or a Gaussian speed · exp(−s²/width²) in the arc length s from the outline point nearest `center`."""
+
+
 @table_data(DomainTable)
 class Domain:
     """The cell outline Ω. Only the keys of the chosen shape are used."""
@@ -177,6 +185,11 @@ class Domain:
     def dimension(self) -> int:
         """2 for the planar shapes, 3 for box, ball, spread-cell and extruded."""
         return 3 if self.shape in DOMAIN_SHAPES_3D else 2
+
+    @property
+    def free(self) -> bool:
+        """True when the outline moves (``boundary = "free"``)."""
+        return self.boundary == "free"
 
     @property
     def has_basal_face(self) -> bool:
@@ -374,6 +387,7 @@ class Scene:
                 'solver.coupling = "implicit" (or "fpi")',
             )
         yield from self._dimension_problems()
+        yield from self._free_boundary_problems()
         if self.network is not None and self.solver.method == "fd" and not self.domain.is_rectangle:
             yield (
                 "solver.method",
@@ -402,6 +416,27 @@ class Scene:
                     f"event[{i}].ablate.remove",
                     f"fiber '{fib.name}' has only {room} node(s) to remove after node {a.after_node}, got {a.remove}",
                 )
+
+    def _free_boundary_problems(self) -> Iterator[tuple[str, str]]:
+        """What a free outline (issue 25) does not run with yet, each refused naming its key."""
+        if not self.domain.free or self.domain.dimension == 3:  # 3D: refused by the domain table
+            return
+        if self.network is None:
+            yield "domain.boundary", "a free outline moves with the network: the scene needs a [network]"
+        if self.solver.method == "fd":
+            yield "solver.method", 'the FD grid is fixed: use method = "fem" for a free outline (domain.boundary)'
+        if self.solver.mesh_file:
+            yield (
+                "solver.mesh_file",
+                "a free outline is meshed (and remeshed) from its domain: give the shape, not a mesh file",
+            )
+        if self.solver.myosin_order != 0:
+            yield (
+                "solver.myosin_order",
+                "a free outline transports bound myosin by the conservative ALE P0 scheme only: use myosin_order = 0",
+            )
+        if self.time.adaptive is not None:
+            yield "time.adaptive", "a free outline moves with fixed steps only: remove time.adaptive"
 
     @property
     def dimension(self) -> int:

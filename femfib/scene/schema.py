@@ -52,6 +52,7 @@ __all__ = [
     "ADHESION_NODE_CHOICES",
     "SPOT_KINDS",
     "SHAPE_KEYS",
+    "FREE_BOUNDARY_KEYS",
     "DOMAIN_SHAPES_2D",
     "DOMAIN_SHAPES_3D",
     "DOMAIN_SHAPES",
@@ -352,6 +353,30 @@ SHAPE_KEYS = {
 }
 
 
+class ProtrusionTable(Table):
+    """An outward normal velocity of a free outline (``domain.protrusion``), added to the network's normal
+    velocity: ``speed`` everywhere, or speed · exp(−s²/width²) in the arc length s from the outline point
+    nearest ``center`` (a leading edge)."""
+
+    key: ClassVar[str] = "protrusion"
+    speed: Number = Field(description="the outward normal speed (negative: retraction)")
+    center: Pair | None = Field(
+        None, description="where a localised protrusion peaks: the outline point nearest it (absent: uniform)"
+    )
+    width: Positive | None = Field(None, description="with center: the Gaussian's width in arc length")
+
+    def rules(self, context):
+        if (self.center is None) != (self.width is None):
+            yield (
+                "width" if self.width is None else "center",
+                "give both center and width (a protrusion localised along the outline), or neither (uniform)",
+            )
+
+
+#: the keys of a free outline (issue 25), which every 2D shape takes besides its own
+FREE_BOUNDARY_KEYS = ("boundary", "protrusion", "pins")
+
+
 class DomainTable(Table):
     """The cell outline Ω: a shape and that shape's own keys."""
 
@@ -388,16 +413,32 @@ class DomainTable(Table):
         None, description="spread-cell: tetrahedra layers through the height (default from mesh_size)"
     )
     thickness: Positive | None = Field(None, description="extruded: the 2D domain spans z in [0, thickness]")
+    boundary: Literal["fixed", "free"] = Field(
+        "fixed",
+        description="2D, fem: fixed (the outline does not move) | free (it moves with the network's normal "
+        "velocity plus the protrusion; the mesh follows, arbitrary Lagrangian-Eulerian)",
+    )
+    protrusion: ProtrusionTable | None = Field(
+        None, description="free outline: an outward normal speed added to the network's, uniform or localised"
+    )
+    pins: Pairs = Field((), description="free outline: points [x, y] at which it does not move (nearest vertices)")
 
     @classmethod
     def known_keys(cls, data: Mapping) -> tuple[str, ...]:
         shape = data.get("shape", "rectangle")
         if isinstance(shape, str) and shape in SHAPE_KEYS:
-            return ("shape",) + SHAPE_KEYS[shape]
+            free = FREE_BOUNDARY_KEYS if cls is DomainTable else ()  # a 3D shape is refused in rules
+            return ("shape",) + SHAPE_KEYS[shape] + free
         return super().known_keys(data)
 
     def rules(self, context):
         s = self.shape
+        if self.boundary == "fixed":
+            for k in ("protrusion", "pins"):
+                if getattr(self, k):
+                    yield k, 'acts on a free outline only: set domain.boundary = "free"'
+        elif s in DOMAIN_SHAPES_3D:
+            yield "boundary", f'a free outline is 2D only (not a {s}): use boundary = "fixed"'
         if s in DOMAIN_SHAPES_3D:
             yield from self._rules_3d(context)
             return
@@ -782,6 +823,11 @@ class SolverTable(Table):
         "position", description="FPI's stopping test: relative change of Xⁿ⁺¹ (position) or of U (velocity)"
     )
     blas_threads: Annotated[Integer, Ge(1)] = Field(1, description="BLAS threads while steps are computed")
+    remesh_quality: Annotated[NonNegative, Lt(1), Why("a triangle's radius ratio is at most 1")] = Field(
+        0.3,
+        description="free outline: remesh (gmsh, the current outline) once a triangle's radius ratio "
+        "2 r_in / r_circ falls below this (0: never)",
+    )
 
     def rules(self, context):
         if context is not None and self.mesh_file is not None and not Path(self.mesh_file).exists():

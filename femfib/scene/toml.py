@@ -32,6 +32,15 @@ def _domain_dict(dom: Domain) -> dict:
             out[k] = _domain_dict(v)
         else:
             out[k] = [list(p) for p in v] if k == "points" else (list(v) if isinstance(v, tuple) else v)
+    if dom.free:  # a fixed outline's table stays as it was
+        out["boundary"] = "free"
+        if dom.protrusion is not None:
+            pr = dom.protrusion
+            out["protrusion"] = {"speed": pr.speed}
+            if pr.center is not None:
+                out["protrusion"].update(center=list(pr.center), width=pr.width)
+        if dom.pins:
+            out["pins"] = [list(p) for p in dom.pins]
     return out
 
 
@@ -91,6 +100,8 @@ def scene_to_dict(scene: Scene) -> dict:
             "dt_max": scene.time.dt_max,
         }
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
+    if not scene.domain.free:  # a fixed outline's solver table stays as it was
+        del d["solver"]["remesh_quality"]
     return d
 
 

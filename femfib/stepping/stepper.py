@@ -47,7 +47,7 @@ from femfib.coupling import coupler, solve_coupled
 from femfib.coupling.base import CouplingError, solve_isolated
 from femfib.coupling.spectral import drag_mobility, mobility_times, spectral_radius
 from femfib.fibers import FiberSet
-from femfib.model import Model, build_model
+from femfib.model import MeshMotionError, Model, build_model
 from femfib.network import CFLError, OutsideDomainError
 from femfib.scene.data import Scene
 from femfib.stepping.threads import blas_threads
@@ -83,6 +83,7 @@ class State:
     save: bool = True  # a saved frame (fixed dt: every save_stride steps; adaptive: on save times)
     rejected: int = 0  # adaptive steps rejected before this one was accepted
     dt_solved: float | None = None  # the step the θ-method dashpot in U was taken for (None: dt)
+    mesh: object = None  # a free outline: the skfem mesh of this level (None: the model's fixed mesh)
 
     def fiber(self, name: str):
         for f in self.fibers:
@@ -224,6 +225,8 @@ class Stepper:
             self.h, self.m_ref, self.t_ref = snap.h, snap.m_ref, snap.t_ref
             self.accepted, self.rejected = snap.accepted, snap.rejected
             self.coupling_boost = getattr(snap, "coupling_boost", 1.0)
+            if self.model.motion is not None:  # a free outline: the mesh the run had reached
+                self.model.motion.use(self.state.mesh)
             if self.theta is None:
                 self.theta, self.stiff_choice = snap.theta, snap.stiff_choice
 
@@ -420,8 +423,11 @@ class Stepper:
         """Fibers and myosin at t + h from the velocities of `state` (no velocity solve)."""
         fibers = tuple(fib.with_positions(f, f.X + h * Uf) for f, Uf in zip(state.fibers, state.U))
         m, b, sub = state.m, state.b, 0
-        transport = self.model.transport
-        if transport is not None:
+        transport, motion = self.model.transport, self.model.motion
+        if motion is not None:  # a free outline: the mesh moves, the myosin with it
+            with self.timings("mesh motion"):
+                m, b, sub = motion.advance(state.m, state.b, state.u, h)
+        elif transport is not None:
             with self.timings("myosin"):
                 m, b = transport.step(state.m, state.b, state.u, h)
             sub = int(getattr(transport, "last_substeps", 1))
@@ -441,15 +447,23 @@ class Stepper:
             u, U, it = self._velocity(m, fibers, U, self.h)
         except (OutsideDomainError, CouplingError) as e:
             raise SimulationError(f"at t = 0: {e}") from e
-        state = State(0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h)
+        state = State(0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h, mesh=self._mesh())
         _check_finite(state)
         if scene.time.steady_tol is not None and m is not None:
             self.m_ref, self.t_ref = m.copy(), 0.0
         return state
 
+    def _mesh(self):
+        """The present mesh of a free outline (None for a fixed one)."""
+        motion = self.model.motion
+        return None if motion is None else motion.mesh
+
     def _steady(self, state: State) -> bool:
         """The paper's steady-state test: relative L∞ change of m over steady_window below steady_tol."""
         if self.m_ref is None:
+            return False
+        if self.m_ref.shape != state.m.shape:  # remeshed since: start the window again
+            self.m_ref, self.t_ref = state.m.copy(), state.t
             return False
         change = np.abs(state.m - self.m_ref).max() / max(np.abs(state.m).max(), 1e-300)
         self.m_ref, self.t_ref = state.m.copy(), state.t
@@ -493,12 +507,26 @@ class Stepper:
                 else:
                     u, U, it = self._velocity(m, fibers, U, dt)
                 state = State(
-                    t, n, u, m, b, fibers, U, it, events=done, dt=dt, substeps=sub, save=n % stride == 0 or n == n_steps
+                    t,
+                    n,
+                    u,
+                    m,
+                    b,
+                    fibers,
+                    U,
+                    it,
+                    events=done,
+                    dt=dt,
+                    substeps=sub,
+                    save=n % stride == 0 or n == n_steps,
+                    mesh=self._mesh(),
                 )
                 _check_finite(state)
-            except (OutsideDomainError, CouplingError, CFLError) as e:
+            except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
+                self._back_to(last)
                 raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
             except SimulationError as e:
+                self._back_to(last)
                 e.state = e.state or last
                 raise
             self.accepted += 1
@@ -509,6 +537,11 @@ class Stepper:
                 return
             self.state = last = state
             yield state
+
+    def _back_to(self, state: State) -> None:
+        """A free outline's model back on the mesh of `state` (the last good level) after a failed step."""
+        if self.model.motion is not None and state is not None:
+            self.model.motion.use(state.mesh)
 
     def _landings(self):
         """(times the adaptive step must land on — saves, events, steady windows, the end —, the save

@@ -1,0 +1,306 @@
+"""A free outline on the 2D FEM mesh: arbitrary Lagrangian–Eulerian (ALE) motion and myosin on it.
+
+Outline motion
+    Each boundary vertex moves with V = (u·n + v_p) n: the network's normal velocity at the vertex
+    plus the protrusion speed v_p (``domain.protrusion``), along the vertex normal n (the mean of the
+    two adjacent edges' outward normals, weighted by their lengths). The tangential part of u is left
+    out, so boundary vertices do not bunch up where the network slides along the outline; the outline
+    as a curve moves as the network's does. A pinned vertex (``domain.pins``, the boundary vertex
+    nearest each pin) does not move at all: the outline is held there while the network flows past
+    it (an adhesion site anchoring the membrane, not the network).
+
+Mesh velocity
+    w is the harmonic extension of V: each component solves the P1 Laplace equation on the current
+    mesh with w = V on the boundary vertices. Harmonic extension reproduces affine fields exactly,
+    so a mesh moved by an affine velocity stays the affine image of itself.
+
+Time stepping (first order, as the fixed-mesh scheme): the vertices move x ↦ x + dt w over a step,
+the network velocity's dofs held at their values (the ALE identification: a field's dofs ride with
+the mesh). The geometric conservation law is exact because every geometric quantity of a step is
+taken at the midpoint configuration x + dt/2 w, where the rule is exact for the area of a triangle
+(quadratic in t): |K⁺| − |K| = dt Σ_facets ∫ w·n.
+
+Bound myosin (P0, conservative ALE upwinding)
+    A_K = |K| m_K changes by upwind facet fluxes of the velocity relative to the mesh:
+    A_K⁺ = A_K − dt Σ_f F_f, F_f = m_up ∫_f (u − w)·n (midpoint configuration; u·n by Simpson's rule on
+    the P2 nodal values, w·n exactly), m⁺ = A⁺/|K⁺|. On the outline the relative normal velocity is
+    −v_p (the membrane moves with the network plus the protrusion), an inflow of m = 0: no bound myosin
+    leaves the cell, and ∫ m changes only by the exchange. A uniform m stays uniform under any
+    motion of the mesh whose outline moves with the network (GCL). Subcycled at the positivity bound.
+
+Free myosin (P1, continuous)
+    The membrane moves and no myosin crosses it: the flux relative to the moving outline is zero,
+    −d0 ∂b/∂n = b V_n. With the basis functions riding the mesh (∂φ_i/∂t = −w·∇φ_i at a fixed point),
+    Reynolds' theorem and that condition give the ALE weak form
+
+        d/dt (M(t) b) = −d0 K b − A_w b + M·(exchange),    A_w[i, j] = ∫ φ_j w·∇φ_i,
+
+    the outline's terms cancelling. Σ_i φ_i = 1 makes the columns of A_w (and K) sum to zero, so ∫ b
+    changes only by the exchange, on any mesh. The mesh-motion part is a backward Euler step
+    (M⁺ + dt A_w) b* = M b with A_w at the midpoint configuration (GCL: a uniform b stays uniform when
+    the outline does not move); the exchange and diffusion are then the fixed-mesh Crank–Nicolson step
+    on the new mesh (:class:`femfib.network.fem_myosin.FEMMyosin`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+import skfem
+from skfem import Basis, BilinearForm, ElementTriP1, asm
+from skfem.helpers import dot, grad
+
+from femfib.network import substep_count
+from femfib.network.fem_myosin import upwind_p0_rate
+
+__all__ = [
+    "boundary_loop",
+    "vertex_normals",
+    "outline_measures",
+    "protrusion_speeds",
+    "nearest_loop_vertices",
+    "harmonic_extension",
+    "radius_ratios",
+    "signed_areas",
+    "turned_over",
+    "moved_mesh",
+    "ale_bound_step",
+    "ale_free_step",
+    "facet_velocities",
+    "relative_fluxes",
+    "ALE_POSITIVITY_FRACTION",
+]
+
+#: the ALE P0 substeps are this fraction of the positivity bound at the step's start (the cells'
+#: areas change within the step)
+ALE_POSITIVITY_FRACTION = 0.9
+
+
+# ----------------------------------------------------------------------------- the outline
+
+
+def boundary_loop(t: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The boundary vertices (indices) of the triangles t (3, nt) at positions p (2, nv), in order,
+    counter-clockwise. One closed outline: a domain with holes is refused."""
+    t = np.asarray(t)
+    e = np.sort(np.concatenate([t[[0, 1]], t[[1, 2]], t[[2, 0]]], axis=1).T, axis=1)
+    u, cnt = np.unique(e, axis=0, return_counts=True)
+    b = u[cnt == 1]
+    nbr: dict[int, list[int]] = {}
+    for a, c in b.tolist():
+        nbr.setdefault(a, []).append(c)
+        nbr.setdefault(c, []).append(a)
+    start = int(b[0, 0])
+    loop, prev = [start], -1
+    while True:
+        here = loop[-1]
+        nxt = [v for v in nbr[here] if v != prev]
+        v = nxt[0] if prev != -1 else nbr[here][0]
+        if v == start:
+            break
+        prev = here
+        loop.append(v)
+        if len(loop) > len(b):  # pragma: no cover - a broken boundary
+            raise ValueError("the mesh boundary is not a closed loop")
+    if len(loop) != len(b):
+        raise ValueError("a free outline needs one closed boundary; this mesh has more than one (holes)")
+    loop = np.asarray(loop, dtype=np.int64)
+    x, y = p[0, loop], p[1, loop]
+    if (x * np.roll(y, -1) - np.roll(x, -1) * y).sum() < 0:
+        loop = loop[::-1].copy()
+    return loop
+
+
+def vertex_normals(xy: np.ndarray) -> np.ndarray:
+    """Outward unit normals (k, 2) at the vertices of a counter-clockwise closed polygon xy (k, 2):
+    the sum of the two adjacent edges' outward normals times their lengths, normalised."""
+    d = np.roll(xy, -1, axis=0) - xy  # edge i: vertex i -> i + 1
+    en = np.column_stack([d[:, 1], -d[:, 0]])  # outward normal × length (domain on the left)
+    n = en + np.roll(en, 1, axis=0)
+    return n / np.linalg.norm(n, axis=1)[:, None]
+
+
+def outline_measures(xy: np.ndarray) -> dict[str, float]:
+    """Area, centroid and perimeter of a closed polygon xy (k, 2) (counter-clockwise: area > 0)."""
+    x, y = xy[:, 0], xy[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cr = x * yn - xn * y
+    a = 0.5 * cr.sum()
+    return {
+        "area": float(a),
+        "centroid_x": float(((x + xn) * cr).sum() / (6 * a)),
+        "centroid_y": float(((y + yn) * cr).sum() / (6 * a)),
+        "perimeter": float(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1).sum()),
+    }
+
+
+def nearest_loop_vertices(xy: np.ndarray, points) -> np.ndarray:
+    """For each point, the position in the loop xy (k, 2) of the vertex nearest it."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    return np.array([int(np.argmin(np.linalg.norm(xy - p, axis=1))) for p in P], dtype=np.int64)
+
+
+def protrusion_speeds(xy: np.ndarray, protrusion) -> np.ndarray:
+    """The protrusion's outward speed at each vertex of the loop xy: uniform, or
+    speed · exp(−s²/width²) with s the arc length (either way round the closed outline) from the vertex
+    nearest protrusion.center."""
+    k = len(xy)
+    if protrusion is None or protrusion.speed == 0:
+        return np.zeros(k)
+    if protrusion.center is None:
+        return np.full(k, float(protrusion.speed))
+    seg = np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)[:-1]])
+    c = nearest_loop_vertices(xy, [protrusion.center])[0]
+    d = np.abs(s - s[c])
+    d = np.minimum(d, seg.sum() - d)
+    return protrusion.speed * np.exp(-((d / protrusion.width) ** 2))
+
+
+# ----------------------------------------------------------------------------- mesh velocity
+
+
+@BilinearForm
+def _laplace(u, v, w):
+    return dot(grad(u), grad(v))
+
+
+def harmonic_extension(mesh, boundary: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """w (nv, 2) at every vertex: each component P1-harmonic on `mesh`, equal to `values` (nb, 2) on
+    the vertices `boundary`."""
+    nv = mesh.p.shape[1]
+    w = np.zeros((nv, 2))
+    w[boundary] = values
+    if not np.any(values):
+        return w
+    L = asm(_laplace, Basis(mesh, ElementTriP1())).tocsr()
+    interior = np.setdiff1d(np.arange(nv), boundary)
+    if len(interior):
+        Lii = L[interior][:, interior].tocsc()
+        rhs = -(L[interior][:, boundary] @ values)
+        w[interior] = spla.splu(Lii, permc_spec="MMD_AT_PLUS_A").solve(np.ascontiguousarray(rhs))
+    return w
+
+
+def signed_areas(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Each triangle's signed area (its sign the orientation of its vertex order in t)."""
+    d1, d2 = p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]
+    return 0.5 * (d1[0] * d2[1] - d1[1] * d2[0])
+
+
+def turned_over(p_old: np.ndarray, p_new: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The triangles whose orientation differs (or which are degenerate) at p_new from p_old."""
+    return signed_areas(p_old, t) * signed_areas(p_new, t) <= 0
+
+
+def radius_ratios(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Each triangle's quality 2 r_in / r_circ (1 for an equilateral triangle, 0 for a degenerate one)."""
+    a = np.linalg.norm(p[:, t[1]] - p[:, t[2]], axis=0)
+    b = np.linalg.norm(p[:, t[2]] - p[:, t[0]], axis=0)
+    c = np.linalg.norm(p[:, t[0]] - p[:, t[1]], axis=0)
+    area = signed_areas(p, t)
+    s = 0.5 * (a + b + c)
+    # r_in = area / s, r_circ = abc / (4 area): 2 r_in / r_circ = 8 area² / (s a b c)
+    return 8.0 * area**2 / (s * a * b * c)
+
+
+def moved_mesh(mesh, w: np.ndarray, dt: float):
+    """The skfem mesh with its vertices moved by dt w (same triangles)."""
+    return skfem.MeshTri(np.ascontiguousarray(mesh.p + dt * w.T), mesh.t)
+
+
+# ----------------------------------------------------------------------------- bound myosin
+
+
+def _areas(p, t):
+    return np.abs(signed_areas(p, t))
+
+
+def _facet_normals(p, mesh):
+    """Outward normal × length (2, nf) of each facet at the positions p, out of its first cell f2t[0]."""
+    f, t = mesh.facets, mesh.t
+    edge = p[:, f[1]] - p[:, f[0]]
+    n = np.array([edge[1], -edge[0]])
+    cen = p[:, t].mean(axis=1)
+    mid = 0.5 * (p[:, f[0]] + p[:, f[1]])
+    flip = ((mid - cen[:, mesh.f2t[0]]) * n).sum(axis=0) < 0
+    n[:, flip] *= -1
+    return n
+
+
+def relative_fluxes(mesh, p, u_ends, u_mid, w):
+    """∫_f (u − w)·n per facet at positions p (n out of f2t[0]): u by Simpson's rule on its values at
+    the facet's ends (2, nf, 2) and midpoint (nf, 2), w (nv, 2) linear along the facet. Zero on the
+    outline, where the membrane moves with the network (the protrusion's inflow carries m = 0)."""
+    f = mesh.facets
+    n = _facet_normals(p, mesh)
+    u_f = (u_ends[0] + 4.0 * u_mid + u_ends[1]) / 6.0
+    w_f = 0.5 * (w[f[0]] + w[f[1]])
+    phi = ((u_f - w_f) * n.T).sum(axis=1)
+    phi[mesh.f2t[1] < 0] = 0.0
+    return phi
+
+
+def ale_bound_step(mesh, m, u_ends, u_mid, w, dt):
+    """(m on the moved mesh, substeps): P0 bound myosin carried from `mesh` to its vertices moved by
+    dt w, conservatively (module docstring). u_ends (2, nf, 2), u_mid (nf, 2): the network velocity at
+    each facet's ends and midpoint (its dofs held fixed over the step)."""
+    t = mesh.t
+    interior = mesh.f2t[1] >= 0
+    p0 = mesh.p
+    m = np.asarray(m, float)
+    # the number of substeps from the start's geometry (the positivity bound |K| / Σ outflow)
+    phi0 = relative_fluxes(mesh, p0, u_ends, u_mid, w)
+    out = np.bincount(mesh.f2t[0], np.maximum(phi0, 0.0), minlength=t.shape[1])
+    out += np.bincount(mesh.f2t[1][interior], np.maximum(-phi0[interior], 0.0), minlength=t.shape[1])
+    with np.errstate(divide="ignore"):
+        bound = np.where(out > 0, _areas(p0, t) / np.where(out > 0, out, 1.0), np.inf).min()
+    n = substep_count(dt, ALE_POSITIVITY_FRACTION * bound, " (FEM, ALE P0)")
+    tau = dt / n
+    ones = np.ones(t.shape[1])
+    for k in range(n):
+        pa = p0 + (k * tau) * w.T
+        pb = p0 + ((k + 1) * tau) * w.T
+        pm = p0 + ((k + 0.5) * tau) * w.T
+        phi = relative_fluxes(mesh, pm, u_ends, u_mid, w)
+        A = m * _areas(pa, t) + tau * upwind_p0_rate(m, phi, mesh.f2t, interior, ones)
+        m = A / _areas(pb, t)
+    return m, n
+
+
+def facet_velocities(network, u):
+    """(u at each facet's two ends (2, nf, 2), at its midpoint (nf, 2)) of a P1 or P2 FEMNetwork."""
+    mesh = network.mesh
+    uv = network.velocity_at_vertices(u)
+    ends = np.stack([uv[mesh.facets[0]], uv[mesh.facets[1]]])
+    fd = network.basis.facet_dofs
+    mid = np.asarray(u)[fd.T] if fd.shape[0] == 2 else 0.5 * (ends[0] + ends[1])
+    return ends, mid
+
+
+# ----------------------------------------------------------------------------- free myosin
+
+
+def _mesh_advection_form(u, v, w):
+    # A_w[i, j] = ∫ φ_j w·∇φ_i: trial u = φ_j, test v = φ_i
+    return u * (w["wx"] * grad(v)[0] + w["wy"] * grad(v)[1])
+
+
+_MESH_ADVECTION = BilinearForm(_mesh_advection_form)
+
+
+def ale_free_step(mesh, b, w, dt, mass_old, mass_new):
+    """b* on the moved mesh: (M⁺ + dt A_w) b* = M b (module docstring), A_w at the midpoint
+    configuration; P1 b (vertex values). ∫ b* over the new mesh equals ∫ b over the old to round-off."""
+    b = np.asarray(b, float)
+    if not np.any(w):
+        return b.copy()
+    mid = moved_mesh(mesh, w, 0.5 * dt)
+    basis = Basis(mid, ElementTriP1(), intorder=2)
+    Aw = asm(_MESH_ADVECTION, basis, wx=basis.interpolate(w[:, 0]), wy=basis.interpolate(w[:, 1]))
+    lhs = (mass_new + dt * Aw).tocsc()
+    x = spla.splu(lhs).solve(mass_old @ b)
+    # the columns of A_w sum to zero: the solve keeps ∫ b up to its own round-off, restored here
+    ones_new = np.asarray(mass_new.sum(axis=0)).ravel()
+    defect = float(np.asarray(mass_old.sum(axis=0)).ravel() @ b - ones_new @ x)
+    return x + defect / ones_new.sum()

@@ -1,0 +1,197 @@
+"""A free outline (issue 25): scene keys, ALE mesh motion, conservative myosin on the moving mesh,
+outputs and remeshing. Every test here is fast (a coarse disk)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import femfib
+from femfib.model import build_model
+from femfib.network import ale
+from femfib.scene.checks import SceneError
+from femfib.stepping.stepper import Stepper
+
+
+def free_disk(**over) -> dict:
+    scene = dict(
+        name="free-disk",
+        domain=dict(shape="disk", center=[0.0, 0.0], radius=1.0, boundary="free"),
+        network=dict(mu=0.6, lam=0.4, zeta=1.0),
+        myosin=dict(
+            alpha=1.0,
+            beta=1.0,
+            d0=0.01,
+            bound=[{"gaussian": {"center": [0.0, 0.0], "width": 0.4, "amplitude": 1.0}}],
+            free=[{"uniform": {"amplitude": 0.5}}],
+        ),
+        time=dict(dt=0.02, end=0.2),
+        solver=dict(method="fem", mesh_size=0.15),
+    )
+    for k, v in over.items():
+        scene[k] = {**scene[k], **v} if isinstance(v, dict) and isinstance(scene.get(k), dict) else v
+    return scene
+
+
+# ----------------------------------------------------------------------------- scene keys
+
+
+def test_free_boundary_keys_load_and_write_back():
+    from femfib.scene.toml import scene_to_dict
+
+    d = free_disk(domain=dict(protrusion={"speed": 0.1, "center": [1.0, 0.0], "width": 0.3}, pins=[[0.0, 1.0]]))
+    s = femfib.load_scene(d)
+    assert s.domain.free and s.domain.protrusion.speed == 0.1 and s.domain.pins == ((0.0, 1.0),)
+    back = scene_to_dict(s)
+    assert back["domain"]["boundary"] == "free" and back["domain"]["pins"] == [[0.0, 1.0]]
+    assert back["solver"]["remesh_quality"] == 0.3
+    assert femfib.load_scene(back) == s
+    fixed = scene_to_dict(femfib.load_scene(free_disk(domain=dict(boundary="fixed"))))
+    assert "boundary" not in fixed["domain"] and "remesh_quality" not in fixed["solver"]  # unchanged files
+
+
+@pytest.mark.parametrize(
+    "over, key, words",
+    [
+        (dict(solver=dict(method="fd")), "solver.method", "the FD grid is fixed"),
+        (dict(solver=dict(myosin_order=1)), "solver.myosin_order", "myosin_order = 0"),
+        (dict(time=dict(adaptive={"tol": 1e-3})), "time.adaptive", "fixed steps"),
+        (dict(domain=dict(boundary="fixed", pins=[[0.0, 1.0]])), "domain.pins", "free outline only"),
+        (dict(domain=dict(protrusion={"speed": 1.0, "center": [1.0, 0.0]})), "domain.protrusion.width", "both"),
+        (
+            dict(domain=dict(shape="ball", center=[0, 0, 0], radius=1.0, boundary="free")),
+            "domain.boundary",
+            "2D only",
+        ),
+        (dict(solver=dict(remesh_quality=1.0)), "solver.remesh_quality", "radius ratio"),
+    ],
+)
+def test_free_boundary_refusals_name_the_key(over, key, words):
+    with pytest.raises(SceneError) as e:
+        femfib.load_scene(free_disk(**over))
+    assert f"'{key}'" in str(e.value) and words in str(e.value)
+
+
+def test_mesh_file_refused_with_a_free_outline(tmp_path):
+    f = tmp_path / "m.msh"
+    f.write_text("")
+    with pytest.raises(SceneError, match="'solver.mesh_file'"):
+        femfib.load_scene(free_disk(solver=dict(mesh_file=str(f))))
+
+
+# ----------------------------------------------------------------------------- mesh motion
+
+
+def affine_dofs(network, A, c):
+    """The P2 dofs of u(x) = A x + c (exact in P2)."""
+    u = np.zeros(network.n_dofs)
+    X = network.nodes
+    vals = X @ np.asarray(A).T + np.asarray(c)
+    u[network.component_dofs] = vals
+    return u
+
+
+def test_harmonic_extension_is_exact_for_affine_fields():
+    model = build_model(femfib.load_scene(free_disk()))
+    mesh, loop = model.grid, model.motion.loop
+    A, c = np.array([[0.3, -0.2], [0.1, 0.25]]), np.array([0.05, -0.1])
+    exact = mesh.p.T @ A.T + c
+    w = ale.harmonic_extension(mesh, loop, exact[loop])
+    assert np.abs(w - exact).max() < 1e-13
+
+
+def test_affine_mesh_velocity_moves_the_mesh_by_the_exact_map():
+    """Prescribed w = u = A x + c: the vertices follow forward Euler's affine map to round-off, hence
+    the exact flow map exp(A t) to first order in dt (the integrator's order); bound myosin is carried
+    with the mesh (no relative flux) and a uniform m stays uniform."""
+    A, c = np.array([[0.3, -0.2], [0.1, 0.25]]), np.array([0.05, -0.1])
+    T = 0.4
+    errors = []
+    for n in (4, 8, 16):
+        sc = femfib.load_scene(free_disk(myosin=dict(bound=[{"uniform": {"amplitude": 1.0}}], alpha=0.0, beta=0.0)))
+        model = build_model(sc)
+        motion = model.motion
+        p0 = model.grid.p.copy()
+        m, b = model.transport.initial()
+        total = model.transport.total(m, b)
+        dt = T / n
+        for _ in range(n):
+            u = affine_dofs(model.network, A, c)
+            w = model.grid.p.T @ A.T + c
+            m, b, _ = motion.advance(m, b, u, dt, w=w)
+        # forward Euler: x ↦ (I + dt A) x + dt c, n times
+        x = p0.T.copy()
+        for _ in range(n):
+            x = x + dt * (x @ A.T + c)
+        assert np.abs(model.grid.p.T - x).max() < 1e-13
+        assert np.abs(m - m.mean()).max() < 1e-12 * m.mean()
+        assert abs(model.transport.total(m, b) - total) < 1e-12 * total
+        # the exact map: x(T) = e^{AT} x0 + A⁻¹(e^{AT} − I) c
+        from scipy.linalg import expm
+
+        E = expm(A * T)
+        exact = p0.T @ E.T + np.linalg.solve(A, (E - np.eye(2)) @ c)
+        errors.append(np.abs(model.grid.p.T - exact).max())
+    order = np.polyfit(np.log([4, 8, 16]), np.log(errors), 1)[0]
+    assert -1.15 < order < -0.85, errors  # first order in dt
+    assert errors[-1] < 5e-3
+
+
+def test_outline_moves_with_the_normal_velocity_of_an_affine_flow():
+    """The outline moved by u·n only (tangential part left out) stays on the exact image of the circle
+    under the affine flow, to the time integrator's O(dt) and the vertex normals' O(h²)."""
+    from scipy.linalg import expm
+
+    A = np.array([[0.2, 0.1], [0.1, -0.15]])  # symmetric: a pure strain
+    T, n = 0.4, 20
+    model = build_model(femfib.load_scene(free_disk(myosin=dict(alpha=0.0, beta=0.0))))
+    m, b = model.transport.initial()
+    for _ in range(n):
+        m, b, _ = model.motion.advance(m, b, affine_dofs(model.network, A, [0.0, 0.0]), T / n)
+    xy = model.motion.outline()
+    # the image of the unit circle is the ellipse |E⁻¹ x| = 1
+    r = np.linalg.norm(xy @ np.linalg.inv(expm(A * T)).T, axis=1)
+    assert np.abs(r - 1.0).max() < 0.01
+
+
+def test_uniform_myosin_stays_uniform_under_interior_mesh_motion():
+    """u = 0, w a bump inside (zero on the outline): A_K changes only by the mesh's own fluxes
+    (GCL), so uniform m and b stay uniform to round-off."""
+    sc = femfib.load_scene(
+        free_disk(
+            myosin=dict(
+                bound=[{"uniform": {"amplitude": 1.0}}],
+                free=[{"uniform": {"amplitude": 0.5}}],
+                alpha=0.0,
+                beta=0.0,
+                d0=0.01,
+            )
+        )
+    )
+    model = build_model(sc)
+    m, b = model.transport.initial()
+    for _ in range(5):
+        p = model.grid.p
+        r2 = (p**2).sum(axis=0)
+        w = np.column_stack([(1 - r2) * 0.3, (1 - r2) * (0.2 + 0.1 * p[0])])
+        w[model.motion.loop] = 0.0
+        m, b, _ = model.motion.advance(m, b, np.zeros(model.network.n_dofs), 0.05, w=w)
+    assert np.abs(m - 1.0).max() < 1e-13 and np.abs(b - 0.5).max() < 1e-13
+
+
+def test_free_run_conserves_myosin_to_round_off():
+    """A free run with a protrusion and a pin: ∫(m + b) kept to round-off, bound myosin ≥ 0, the
+    outline moved."""
+    sc = femfib.load_scene(
+        free_disk(domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}, pins=[[-1.0, 0.0]]))
+    )
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+    totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
+    assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
+    assert min(s.m.min() for s in states) >= 0.0
+    xy0, xy1 = model.motion.outline(states[0].mesh), model.motion.outline(states[-1].mesh)
+    pin = np.argmin(np.linalg.norm(xy0 - [-1.0, 0.0], axis=1))
+    assert np.array_equal(xy0[pin], xy1[pin])  # the pinned vertex did not move
+    front = np.argmax(xy0[:, 0])
+    assert xy1[front, 0] > xy0[front, 0] + 0.01  # the protruding front moved out
