@@ -195,3 +195,59 @@ def test_free_run_conserves_myosin_to_round_off():
     assert np.array_equal(xy0[pin], xy1[pin])  # the pinned vertex did not move
     front = np.argmax(xy0[:, 0])
     assert xy1[front, 0] > xy0[front, 0] + 0.01  # the protruding front moved out
+
+
+# ----------------------------------------------------------------------------- outputs and restart
+
+
+def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
+    """series.csv gains area, centroid_x, centroid_y, perimeter (free runs only); outline.npz holds each
+    saved frame's outline; run.outline(frame) and run.area; the VTU frames are on the moved mesh (the
+    pictures draw its outline); a run interrupted and restarted ends as an uninterrupted one."""
+    import os
+    import signal
+
+    from femfib.io.run import Interrupted, restart
+    from femfib.tools.plots import read_frame, read_series
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}),
+        time=dict(dt=0.02, end=0.16, save_every=0.04),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    series = read_series(tmp_path / "ref")
+    for c in ("area", "centroid_x", "centroid_y", "perimeter"):
+        assert c in series and np.allclose(series[c], ref.series[c])
+    assert np.allclose(ref.area, ref.series["area"]) and ref.area[-1] < ref.area[0]  # the spot contracts the cell
+    assert ref.series["centroid_x"][-1] > 0.0  # the front protrudes
+    o = np.load(tmp_path / "ref" / "outline.npz")
+    assert len(o["time"]) == len(ref.times) == 5
+    last = o["points"][o["offsets"][-2] : o["offsets"][-1]]
+    assert np.array_equal(last, ref.outline(-1))
+    assert abs(ale.outline_measures(last)["area"] - ref.area[-1]) < 1e-14
+    _, pts, cells, _, _, _ = read_frame(tmp_path / "ref", -1)
+    assert np.abs(pts[:, :2].max(axis=0)[0] - ref.outline(-1)[:, 0].max()) < 1e-12
+    fixed = femfib.simulate(free_disk(domain=dict(boundary="fixed"), time=dict(end=0.04)), progress=False)
+    assert "area" not in fixed.series
+    with pytest.raises(ValueError, match="fixed"):
+        fixed.outline(0)
+
+    # interrupted after the 5th step, then restarted: the same series and outline
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    advance, calls = model.motion.advance, []
+
+    def interrupting(*a, **k):
+        calls.append(1)
+        if len(calls) == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+        return advance(*a, **k)
+
+    model.motion.advance = interrupting
+    with pytest.raises(Interrupted):
+        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("total_myosin", "area", "perimeter", "max_bound_myosin"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-12, atol=1e-14), c
+    assert np.allclose(again.outline(-1), ref.outline(-1), atol=1e-14)
+    assert np.allclose(again.velocity([[0.3, 0.2]]), ref.velocity([[0.3, 0.2]]), atol=1e-13)

@@ -10,6 +10,7 @@ from femfib.stepping.stepper import State
 
 def frame_fields(model: Model, state: State):
     """(points (n, 3), cells, point_data, cell_data) of the network fields for one VTU file."""
+    model = model.at(state.mesh)
     net = model.network
     if model.kind == "fd":
         g = model.grid

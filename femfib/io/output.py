@@ -28,12 +28,23 @@ from femfib import fibers as fib
 from femfib.io.fields import frame_fields_p2, xyz
 from femfib.io.files import atomic_savez, atomic_write, npz_bytes, package_versions
 from femfib.model import Model, load_scene
+from femfib.network.ale import outline_measures
 from femfib.scene.data import Scene
 from femfib.scene.toml import scene_to_dict, to_toml
 from femfib.stepping.diagnostics import fiber_speed, max_speed, network_speed
 from femfib.stepping.stepper import State, fiber_names
 
-__all__ = ["Run", "Recorder", "OutputFolder", "OutputError", "prepare_folder", "resolved_toml", "series_columns"]
+__all__ = [
+    "Run",
+    "Recorder",
+    "OutputFolder",
+    "OutputError",
+    "prepare_folder",
+    "resolved_toml",
+    "series_columns",
+    "frame_outline",
+    "OUTLINE_COLUMNS",
+]
 
 
 def series_columns(scene: Scene) -> list[str]:
@@ -47,10 +58,24 @@ def series_columns(scene: Scene) -> list[str]:
         cols += ["myosin_substeps"]
     if scene.network is not None and scene.fibers:
         cols += ["network_speed", "fiber_speed"]
+    if scene.domain.free:  # a fixed outline's are constants: its series stays as it was
+        cols += list(OUTLINE_COLUMNS)
     return cols
 
 
+#: the series columns of a free outline (domain.boundary = "free"), from its polygon of boundary vertices
+OUTLINE_COLUMNS = ("area", "centroid_x", "centroid_y", "perimeter")
+
+
+def frame_outline(model: Model, state: State) -> np.ndarray | None:
+    """A free outline's vertices (k, 2), counter-clockwise, at `state` (None for a fixed outline)."""
+    if model.motion is None:
+        return None
+    return model.motion.outline(state.mesh)
+
+
 def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
+    model = model.at(state.mesh)  # a free outline: the discretisation on this level's mesh
     # the network's node speeds (max_speed's measure), shared with network_speed when there are fibers
     speeds = (
         model.network.node_speeds(state.u)
@@ -75,6 +100,9 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
     if scene.network is not None and scene.fibers:
         row["network_speed"] = network_speed(model, state, speeds)
         row["fiber_speed"] = fiber_speed(state)
+    outline = frame_outline(model, state)
+    if outline is not None:
+        row.update(outline_measures(outline))
     return row
 
 
@@ -84,7 +112,8 @@ class Run:
     ``series``: column name → array (row 0 is the initial state); ``fibers``: fiber name → node
     positions over the frames in which the fiber exists (frames × nodes × 2), with
     ``fiber_times`` giving those frames' times; ``velocity(points, frame)`` samples the network
-    velocity of a saved frame.
+    velocity of a saved frame. A free outline (``domain.boundary = "free"``): ``outline(frame)`` is
+    its vertices (k, 2, counter-clockwise) in a saved frame, ``area`` the enclosed area per frame.
     """
 
     def __init__(self, scene: Scene, model: Model):
@@ -93,6 +122,7 @@ class Run:
         self._frames: list[State] = []
         self._fiber_frames: dict[str, list] = {}
         self._fiber_times: dict[str, list] = {}
+        self._outlines: list[np.ndarray] = []  # a free outline's vertices per saved frame
         self.status = "running"
         self.error: str | None = None
         self.out: Path | None = None
@@ -113,6 +143,23 @@ class Run:
         for f in state.fibers:
             self._fiber_frames.setdefault(f.name, []).append(np.array(f.X))
             self._fiber_times.setdefault(f.name, []).append(state.t)
+        outline = frame_outline(self.model, state)
+        if outline is not None:
+            self._outlines.append(outline)
+
+    def outline(self, frame: int = -1) -> np.ndarray:
+        """The free outline's vertices (k, 2), counter-clockwise, in a saved frame (from the start,
+        also after a restart)."""
+        if not self.scene.domain.free:
+            raise ValueError('the outline of this scene is fixed (domain.boundary = "fixed"): see scene.domain')
+        return self._outlines[frame].copy()
+
+    @property
+    def area(self) -> np.ndarray:
+        """The area enclosed by the outline per saved frame (a free outline: the series column)."""
+        if not self.scene.domain.free:
+            raise ValueError('the outline of this scene is fixed (domain.boundary = "fixed"): its area is constant')
+        return self.series["area"]
 
     @property
     def series(self) -> dict[str, np.ndarray]:
@@ -143,7 +190,8 @@ class Run:
         """Network velocity (n, 2) at the given points in a saved frame."""
         if self.model.network is None:
             raise ValueError("this scene has no network: there is no velocity field to sample")
-        return self.model.network.sample(self._frames[frame].u, np.atleast_2d(points))
+        state = self._frames[frame]
+        return self.model.at(state.mesh).network.sample(state.u, np.atleast_2d(points))
 
     def myosin(self, frame: int = -1):
         s = self._frames[frame]
@@ -194,6 +242,7 @@ _OWN_FILES = (
     "scene.toml",
     "checkpoint.npz",
     "checkpoint.pkl",
+    "outline.npz",
     "status.txt",
     "overview.png",
     "point.json",
@@ -472,6 +521,8 @@ class OutputFolder:
             arrays["velocity"] = state.u
         if state.m is not None:
             arrays["bound_myosin"], arrays["free_myosin"] = state.m, state.b
+        if state.mesh is not None:  # a free outline: the moved mesh (checkpoint.pkl holds it for restart)
+            arrays["mesh_points"], arrays["mesh_triangles"] = state.mesh.p.T, state.mesh.t.T
         for f, U in zip(state.fibers, state.U):
             arrays[f"fiber:{f.name}:X"] = np.array(f.X)
             arrays[f"fiber:{f.name}:U"] = np.array(U)
@@ -484,6 +535,8 @@ class OutputFolder:
             ("checkpoint.npz", npz_bytes(**arrays)),
             ("fibers.npz", npz_bytes(**self._fiber_arrays(run))),
         ]
+        if self.scene.domain.free:
+            files.append(("outline.npz", npz_bytes(**self._outline_arrays(run))))
         self._frames.submit(self._write_checkpoint, [(n, b) for n, b in files if b is not None])
         self._last_checkpoint = _time.monotonic()
         self._checkpoint_cost = self._last_checkpoint - start + self._checkpoint_write_cost
@@ -504,6 +557,7 @@ class OutputFolder:
             "rows": run._rows,
             "fiber_frames": run._fiber_frames,
             "fiber_times": run._fiber_times,
+            "outlines": run._outlines,
             "frame": self._frame,
             "pvd": self._pvd,
             "wall_time": run.wall_time + run._clock(),
@@ -538,8 +592,19 @@ class OutputFolder:
             arrays[f"{name}:time"] = run.fiber_times[name]
         return arrays
 
+    @staticmethod
+    def _outline_arrays(run: Run) -> dict:
+        """outline.npz: ``time`` (frames,), ``offsets`` (frames + 1,) and ``points`` (Σ k, 2): frame i's
+        outline is points[offsets[i]:offsets[i + 1]] (counter-clockwise vertices)."""
+        loops = run._outlines
+        offsets = np.cumsum([0] + [len(x) for x in loops])
+        points = np.concatenate(loops) if loops else np.zeros((0, 2))
+        return {"time": np.array([r["time"] for r in run._rows[: len(loops)]]), "offsets": offsets, "points": points}
+
     def write_fibers(self, run: Run):
         atomic_savez(self.dir / "fibers.npz", **self._fiber_arrays(run))
+        if self.scene.domain.free:
+            atomic_savez(self.dir / "outline.npz", **self._outline_arrays(run))
 
     def close(self, state: State | None, run: Run, status: str, checkpoint: bool = True):
         try:
@@ -581,6 +646,7 @@ class Recorder:
             self.run._rows = list(resume["rows"])
             self.run._fiber_frames = {k: list(v) for k, v in resume["fiber_frames"].items()}
             self.run._fiber_times = {k: list(v) for k, v in resume["fiber_times"].items()}
+            self.run._outlines = list(resume.get("outlines", ()))
             self.run.wall_time = float(resume.get("wall_time", 0.0))
             if self.folder is not None:
                 self.folder.resume(resume)
