@@ -230,12 +230,28 @@ class FreeOutline:
             m, b = self.remesh(m, b)
         return m, b, sub
 
-    def remesh(self, m, b):
-        """(m, b) on a new mesh of the present outline."""
-        raise MeshMotionError(
-            f"the moving mesh's worst radius ratio fell to {self.last_quality:.3g}, below solver.remesh_quality = "
-            f"{self.scene.solver.remesh_quality:g}, and remeshing is not available yet: set remesh_quality = 0 to go on"
-        )
+    def remesh(self, m, b, mesh_size: float | None = None):
+        """(m, b) on a new mesh of the present outline (gmsh, every outline vertex kept, so the domain
+        is the same polygon), carried over conservatively (:mod:`femfib.network.remap`: m by exact
+        overlap, b interpolated with a constant fix-up; ∫ m and ∫ b kept to round-off). The new mesh
+        is uniform at `mesh_size` (default solver.mesh_size; a grading toward the fibers is not
+        kept). The velocity is solved afresh on it by the time loop; the fibers do not change."""
+        from femfib.geometry.mesh import mesh_polygon
+        from femfib.network.remap import interpolate_free, overlap_matrix, remap_bound
+
+        old, net, tr = self.mesh, self.model.network, self.model.transport
+        cell_mesh = mesh_polygon(self.outline(), mesh_size or self.scene.solver.mesh_size)
+        new = cell_mesh.to_skfem()
+        net1, tr1 = self._discretise(new)
+        if tr is not None:
+            W = overlap_matrix(old.p, old.t, new.p, new.t)
+            m = remap_bound(m, W, tr.areas, tr1.areas)
+            b = interpolate_free(b, net.locator, old.t, new.p.T, tr.wb, tr1.wb)
+        self._install(new, net1, tr1)
+        self.model.mesh = cell_mesh
+        self.remeshes += 1
+        self.last_quality = float(self.quality().min())
+        return m, b
 
 
 def mesh_for_scene_3d(scene: Scene):

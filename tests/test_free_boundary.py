@@ -251,3 +251,56 @@ def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
         assert np.allclose(again.series[c], ref.series[c], rtol=1e-12, atol=1e-14), c
     assert np.allclose(again.outline(-1), ref.outline(-1), atol=1e-14)
     assert np.allclose(again.velocity([[0.3, 0.2]]), ref.velocity([[0.3, 0.2]]), atol=1e-13)
+
+
+# ----------------------------------------------------------------------------- remeshing
+
+
+def test_triangle_intersection_areas():
+    from femfib.network.remap import triangle_intersection_areas
+
+    S = np.array([[[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]]], float)
+    C = np.array([[[0, 0], [1, 1], [0, 1]], [[2, 2], [3, 2], [2, 3]], [[0, 0], [0, 1], [1, 0]]], float)
+    assert np.allclose(triangle_intersection_areas(S, C), [0.25, 0.0, 0.5], atol=1e-15)
+
+
+def test_remesh_of_an_unchanged_outline_keeps_myosin_and_converges():
+    """A remesh of the initial outline (at 0.77 of the mesh size): ∫ m and ∫ b kept to round-off; the
+    transferred fields against the new mesh's own projection (m) and interpolant (b) of the initial
+    spots converge at the transfers' orders (measured: m 0.032, 0.015, 0.0072, order 1.08; b 0.0186,
+    0.0057, 0.0014, order 1.85 in L2)."""
+    errors = []
+    for h in (0.2, 0.1, 0.05):
+        free = [{"gaussian": {"center": [0.2, 0.0], "width": 0.4, "amplitude": 1.0}}]
+        model = build_model(femfib.load_scene(free_disk(solver=dict(mesh_size=h), myosin=dict(free=free))))
+        tr = model.transport
+        m, b = tr.initial()
+        m1, b1 = model.motion.remesh(m, b, mesh_size=0.77 * h)
+        tr1 = model.transport
+        assert tr1.n_cells != tr.n_cells
+        assert abs(tr1.wm @ m1 - tr.wm @ m) < 1e-14 * (tr.wm @ m)
+        assert abs(tr1.wb @ b1 - tr.wb @ b) < 1e-14 * (tr.wb @ b)
+        assert np.array_equal(model.motion.outline()[:, 0].max(), model.motion.outline(tr.mesh)[:, 0].max())
+        me, be = tr1.initial()
+        errors.append((np.sqrt(tr1.areas @ (m1 - me) ** 2), np.sqrt((b1 - be) @ (tr1.Mb @ (b1 - be)))))
+    e = np.array(errors)
+    hs = np.log([0.2, 0.1, 0.05])
+    assert np.polyfit(hs, np.log(e[:, 0]), 1)[0] > 0.9 and e[-1, 0] < 0.01
+    assert np.polyfit(hs, np.log(e[:, 1]), 1)[0] > 1.6 and e[-1, 1] < 0.002
+
+
+def test_free_run_through_remeshes_conserves_myosin():
+    """remesh_quality above the mesh's own: a remesh after every step, ∫(m + b) kept to round-off."""
+    sc = femfib.load_scene(
+        free_disk(
+            domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
+            solver=dict(remesh_quality=0.9),
+            time=dict(dt=0.02, end=0.1),
+        )
+    )
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+    assert model.motion.remeshes == len(states) - 1
+    assert len({s.m.shape for s in states}) > 1  # the meshes changed
+    totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
+    assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]

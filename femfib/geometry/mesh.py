@@ -40,7 +40,7 @@ from femfib.geometry.occ import GmshSession, occ_geometry, positive_size
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
-__all__ = ["CellMesh", "build_mesh", "mesh_for_scene", "read_mesh", "write_mesh"]
+__all__ = ["CellMesh", "build_mesh", "mesh_for_scene", "mesh_polygon", "read_mesh", "write_mesh"]
 
 
 # ----------------------------------------------------------------------------- the mesh
@@ -292,6 +292,42 @@ def build_mesh(
                 stacklevel=2,
             )
     return mesh
+
+
+def mesh_polygon(points, mesh_size: float) -> CellMesh:
+    """Mesh the closed polygon through `points` (k, 2), keeping every one of them as a mesh vertex (a
+    free outline's remesh: the domain is exactly the polygon). Edges longer than `mesh_size` are split
+    on the straight segment (the new vertices lie on it), so the polygon's area is kept to round-off;
+    inside, triangles of size `mesh_size` (gmsh's built-in kernel, Frontal-Delaunay)."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    h = positive_size("solver.mesh_size", mesh_size)
+    with GmshSession() as gmsh:
+        geo = gmsh.model.geo
+        pt = [geo.addPoint(x, y, 0.0) for x, y in P]
+        n = len(pt)
+        lines = [geo.addLine(pt[k], pt[(k + 1) % n]) for k in range(n)]
+        surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
+        geo.synchronize()
+        for k, line in enumerate(lines):
+            length = float(np.linalg.norm(P[(k + 1) % n] - P[k]))
+            gmsh.model.mesh.setTransfiniteCurve(line, max(2, int(math.ceil(length / h)) + 1))
+        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, lines), "boundary")
+        gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
+        opt = gmsh.option.setNumber
+        opt("Mesh.MeshSizeExtendFromBoundary", 0)
+        opt("Mesh.MeshSizeFromPoints", 0)
+        opt("Mesh.MeshSizeFromCurvature", 0)
+        opt("Mesh.MeshSizeMin", 0.0)
+        opt("Mesh.MeshSizeMax", h)
+        opt("Mesh.Algorithm", 6)
+        opt("Mesh.ElementOrder", 1)
+        opt("Mesh.RecombineAll", 0)
+        fld = gmsh.model.mesh.field
+        fc = fld.add("MathEval")
+        fld.setString(fc, "F", repr(h))
+        fld.setAsBackgroundMesh(fc)
+        gmsh.model.mesh.generate(2)
+        return _extract(gmsh)
 
 
 def _file_stamp(domain: Domain):

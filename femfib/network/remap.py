@@ -1,0 +1,110 @@
+"""Conservative transfer of the myosin from one triangle mesh to another of the same domain (a free
+outline's remesh, :class:`femfib.model.FreeOutline`).
+
+Bound myosin (P0)
+    Cell by cell by exact overlap: W[j, i] = |K_new_j ∩ K_old_i|, the intersection of two triangles
+    (Sutherland–Hodgman clipping of one by the other's three half-planes, vectorised over the pairs
+    whose bounding boxes overlap, found by a k-d tree of centroids). The new cell means are
+    m_new = W m_old / |K_new|. Each old cell's overlaps are scaled to sum to its area (they do to
+    round-off when the meshes cover the same polygon), so ∫ m is kept to round-off; the transfer is
+    first order (exact for a constant, and for any field the new mesh's cells refine).
+Free myosin (P1)
+    Linear interpolation at the new vertices (their old triangle, barycentric weights: second order,
+    exact for a linear field), then a constant added so that ∫ b is kept to round-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+__all__ = ["overlap_matrix", "remap_bound", "interpolate_free", "triangle_intersection_areas"]
+
+
+def _cross(a, b, p):
+    """(b − a) × (p − a), broadcast over the leading axes."""
+    return (b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (p[..., 0] - a[..., 0])
+
+
+def _ccw(T):
+    """Triangles (n, 3, 2) with their vertices counter-clockwise."""
+    T = T.copy()
+    flip = _cross(T[:, 0], T[:, 1], T[:, 2]) < 0
+    T[flip] = T[flip][:, [0, 2, 1]]
+    return T
+
+
+def triangle_intersection_areas(S: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """|S_k ∩ C_k| for pairs of triangles S, C (n, 3, 2): S clipped by C's three half-planes."""
+    n = len(S)
+    S, C = _ccw(S), _ccw(C)
+    MAXV = 9  # a triangle clipped by three half-planes has at most 6 vertices
+    P = np.zeros((n, MAXV, 2))
+    P[:, :3] = S
+    cnt = np.full(n, 3)
+    rows = np.arange(n)
+    for e in range(3):
+        a, b = C[:, e][:, None, :], C[:, (e + 1) % 3][:, None, :]
+        k = P.shape[1]
+        idx = np.arange(k)[None, :]
+        valid = idx < cnt[:, None]
+        nxt_i = (idx + 1) % np.maximum(cnt, 1)[:, None]
+        cur = P
+        nxt = np.take_along_axis(P, nxt_i[..., None].repeat(2, axis=2), axis=1)
+        dc, dn = _cross(a, b, cur), _cross(a, b, nxt)
+        ic, inn = dc >= 0, dn >= 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(ic != inn, dc / (dc - dn), 0.0)
+        inter = cur + s[..., None] * (nxt - cur)
+        emit = np.stack([valid & ic, valid & (ic != inn)], axis=2).reshape(n, 2 * k)
+        pts = np.stack([cur, inter], axis=2).reshape(n, 2 * k, 2)
+        pos = np.cumsum(emit, axis=1) - 1
+        out = np.zeros((n, MAXV, 2))
+        r, c = np.nonzero(emit)
+        keep = pos[r, c] < MAXV
+        out[rows[r[keep]], pos[r[keep], c[keep]]] = pts[r[keep], c[keep]]
+        P, cnt = out, np.minimum(emit.sum(axis=1), MAXV)
+    idx = np.arange(MAXV)[None, :]
+    nxt_i = (idx + 1) % np.maximum(cnt, 1)[:, None]
+    nxt = np.take_along_axis(P, nxt_i[..., None].repeat(2, axis=2), axis=1)
+    cr = P[..., 0] * nxt[..., 1] - nxt[..., 0] * P[..., 1]
+    area = 0.5 * np.where(idx < cnt[:, None], cr, 0.0).sum(axis=1)
+    return np.where(cnt >= 3, np.abs(area), 0.0)
+
+
+def overlap_matrix(p_old, t_old, p_new, t_new) -> sp.csr_matrix:
+    """W (n_new × n_old): W[j, i] = |K_new_j ∩ K_old_i| (p: (2, nv), t: (3, nt), scikit-fem's layout)."""
+    To = np.moveaxis(p_old[:, t_old], 0, -1)  # (3, nt, 2) -> (nt, 3, 2) below
+    To = np.transpose(To, (1, 0, 2))
+    Tn = np.transpose(np.moveaxis(p_new[:, t_new], 0, -1), (1, 0, 2))
+    co, cn = To.mean(axis=1), Tn.mean(axis=1)
+    ro = np.linalg.norm(To - co[:, None], axis=2).max(axis=1)
+    rn = np.linalg.norm(Tn - cn[:, None], axis=2).max(axis=1)
+    tree = cKDTree(co)
+    near = tree.query_ball_point(cn, rn + ro.max())
+    j = np.repeat(np.arange(len(Tn)), [len(x) for x in near])
+    i = np.concatenate([np.asarray(x, dtype=np.int64) for x in near]) if len(j) else np.zeros(0, np.int64)
+    lo_o, hi_o, lo_n, hi_n = To.min(axis=1), To.max(axis=1), Tn.min(axis=1), Tn.max(axis=1)
+    boxes = np.all((lo_n[j] <= hi_o[i]) & (lo_o[i] <= hi_n[j]), axis=1)
+    j, i = j[boxes], i[boxes]
+    a = triangle_intersection_areas(Tn[j], To[i])
+    keep = a > 0
+    return sp.csr_matrix((a[keep], (j[keep], i[keep])), shape=(len(Tn), len(To)))
+
+
+def remap_bound(m_old, W: sp.csr_matrix, areas_old, areas_new) -> np.ndarray:
+    """P0 cell means on the new mesh, ∫ m kept to round-off (module docstring)."""
+    covered = np.asarray(W.sum(axis=0)).ravel()
+    scale = np.where(covered > 0, np.asarray(areas_old) / np.where(covered > 0, covered, 1.0), 0.0)
+    return (W @ (np.asarray(m_old) * scale)) / np.asarray(areas_new)
+
+
+def interpolate_free(b_old, locate, t_old, points_new, weights_old, weights_new) -> np.ndarray:
+    """P1 values at the new vertices by linear interpolation in the old mesh (`locate`: a point locator
+    giving (cells, reference coordinates)), plus the constant that keeps ∫ b (``weights``: ∫ φ_i)."""
+    cells, xi = locate(points_new)
+    lam = np.column_stack([1.0 - xi[:, 0] - xi[:, 1], xi[:, 0], xi[:, 1]])
+    b = (np.asarray(b_old)[t_old[:, cells].T] * lam).sum(axis=1)
+    defect = float(np.asarray(weights_old) @ b_old - np.asarray(weights_new) @ b)
+    return b + defect / np.sum(weights_new)
