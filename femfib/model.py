@@ -102,6 +102,10 @@ class FreeOutline:
         self.timings: dict[str, float] = {}
         self._previous = None
         mesh = model.grid
+        from femfib.network.ale import MovingOperator, WarmFactor
+
+        self._assembler = MovingOperator(model.network)  # the operator on this mesh's moved vertices
+        self._solver = WarmFactor(model.network.operator, lu=model.network.lu)
         loop = boundary_loop(mesh.t, mesh.p)
         xy = mesh.p[:, loop].T
         # the pins: the boundary vertices nearest the scene's points, kept by position (a remesh keeps
@@ -137,11 +141,23 @@ class FreeOutline:
         return radius_ratios(self.mesh.p, self.mesh.t)
 
     def _discretise(self, mesh, factor: bool = True):
+        """(network, transport) on `mesh`. A moved mesh (the triangles of the present one) has its
+        operator reassembled in closed form and solved by CG preconditioned with an earlier
+        factorisation, refactored when CG slows (:class:`femfib.network.ale.WarmFactor`); a new mesh
+        (a remesh, a saved frame's) is assembled and factored afresh."""
+        from femfib.network.ale import MovingOperator, WarmFactor
         from femfib.network.fem import FEMNetwork
         from femfib.network.fem_myosin import FEMMyosin
 
         sc = self.scene
-        net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
+        same = self._assembler is not None and np.array_equal(mesh.t, self._assembler.mesh.t)
+        if factor and same:
+            A = self._assembler(mesh.p)
+            net = FEMNetwork(mesh, sc.network, order=sc.solver.order, operator=A, solver=self._solver.with_operator(A))
+        else:
+            net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
+            if factor:
+                self._assembler, self._solver = MovingOperator(net), WarmFactor(net.operator, lu=net.lu)
         tr = FEMMyosin(mesh, sc.myosin, net, dg_order=0) if sc.myosin is not None else None
         return net, tr
 
@@ -222,6 +238,7 @@ class FreeOutline:
             b = ale_free_step(mesh, b, w, dt, tr.Mb, tr1.Mb)
             m, b = tr1.react_diffuse(m, b, dt)
         self._install(new, net1, tr1)
+        self._solver = net1.lu
         self.last_quality = float(q.min())
         t3 = _time.perf_counter()
         self.timings["move"] = self.timings.get("move", 0.0) + (t1 - t0) + (t3 - t2)

@@ -304,3 +304,27 @@ def test_free_run_through_remeshes_conserves_myosin():
     assert len({s.m.shape for s in states}) > 1  # the meshes changed
     totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
     assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
+
+
+# ----------------------------------------------------------------------------- the moved network's cost
+
+
+def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
+    """The closed-form reassembly on moved vertices is scikit-fem's matrix to round-off; CG
+    preconditioned by the unmoved factorisation solves it to the direct solve's accuracy."""
+    from femfib.network.fem import FEMNetwork
+
+    model = build_model(femfib.load_scene(free_disk()))
+    net = model.network
+    op = ale.MovingOperator(net)
+    p = net.mesh.p
+    w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
+    moved = ale.moved_mesh(net.mesh, w, 0.2)
+    assert np.array_equal(moved.t, net.mesh.t)
+    fresh = FEMNetwork(moved, net.network, order=2)
+    A = op(moved.p)
+    assert abs(A - fresh.operator).max() < 1e-13 * abs(fresh.operator).max()
+    solver = ale.WarmFactor(net.operator, lu=net.lu).with_operator(A)
+    rhs = np.random.default_rng(1).normal(size=net.n_dofs)
+    x, x0 = solver.solve(rhs), fresh.solve(rhs)
+    assert np.linalg.norm(x - x0) < 1e-10 * np.linalg.norm(x0) and solver.refactors == 0 and solver.iterations > 0

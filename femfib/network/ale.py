@@ -45,6 +45,7 @@ Free myosin (P1, continuous)
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import skfem
 from skfem import Basis, BilinearForm, ElementTriP1, asm
@@ -69,6 +70,8 @@ __all__ = [
     "facet_velocities",
     "relative_fluxes",
     "ALE_POSITIVITY_FRACTION",
+    "MovingOperator",
+    "WarmFactor",
 ]
 
 #: the ALE P0 substeps are this fraction of the positivity bound at the step's start (the cells'
@@ -178,7 +181,8 @@ def harmonic_extension(mesh, boundary: np.ndarray, values: np.ndarray) -> np.nda
     if len(interior):
         Lii = L[interior][:, interior].tocsc()
         rhs = -(L[interior][:, boundary] @ values)
-        w[interior] = spla.splu(Lii, permc_spec="MMD_AT_PLUS_A").solve(np.ascontiguousarray(rhs))
+        lu = spla.splu(Lii, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True))
+        w[interior] = lu.solve(np.ascontiguousarray(rhs))
     return w
 
 
@@ -205,8 +209,132 @@ def radius_ratios(p: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def moved_mesh(mesh, w: np.ndarray, dt: float):
-    """The skfem mesh with its vertices moved by dt w (same triangles)."""
-    return skfem.MeshTri(np.ascontiguousarray(mesh.p + dt * w.T), mesh.t)
+    """The skfem mesh with its vertices moved by dt w (same triangles, and the same facet tables: they
+    are topology only, and finding them again is most of a small mesh's set-up)."""
+    new = skfem.MeshTri(np.ascontiguousarray(mesh.p + dt * w.T), mesh.t, sort_t=False)
+    for name in ("_facets", "_t2f", "_f2t"):
+        if hasattr(mesh, name):
+            object.__setattr__(new, name, getattr(mesh, name))
+    return new
+
+
+# ----------------------------------------------------------------------------- the moved network
+
+
+class MovingOperator:
+    """The network operator A (viscous + bulk + drag, :class:`femfib.network.fem.FEMNetwork`) reassembled
+    on moved vertex positions of one mesh (same triangles) in closed form: every local matrix is a
+    combination of the reference element's integrals R[c, i, d, j] = ∫ ∂_c φ̂_i ∂_d φ̂_j and M̂ = ∫ φ̂_i φ̂_j
+    with the element's inverse Jacobian, scattered onto the pattern found once. For the local pair
+    (test φ_i e_b, trial φ_j e_a), with D[x, i, y, j] = ∫_K ∂_x φ_i ∂_y φ_j and c = λ − 2μ/3:
+
+        μ (δ_ab Σ_x D[x, i, x, j] + D[a, i, b, j]) + c D[b, i, a, j] + ζ δ_ab ∫_K φ_i φ_j.
+
+    The same matrix as scikit-fem's assembly to round-off (tests), in a tenth of its time."""
+
+    def __init__(self, network):
+        from skfem import ElementTriP1, ElementTriP2, MeshTri
+
+        self.mesh, self.order = network.mesh, network.order
+        nw = network.network
+        self.mu, self.c, self.zeta = nw.mu, nw.lam - 2.0 * nw.mu / 3.0, nw.zeta
+        ref = MeshTri(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), np.array([[0], [1], [2]]))
+        elem = ElementTriP2() if self.order == 2 else ElementTriP1()
+        rb = Basis(ref, elem, intorder=2 * self.order)
+        local = rb.element_dofs[:, 0]
+        phi = np.array([np.asarray(rb.basis[k][0])[0] for k in range(len(local))])  # (nloc, nq)
+        dphi = np.array([np.asarray(rb.basis[k][0].grad)[:, 0] for k in range(len(local))])  # (nloc, 2, nq)
+        wq = np.asarray(rb.dx)[0]  # quadrature weights × |det J| of the reference (1)
+        nloc = len(local)
+        R = np.einsum("icq,jdq,q->cdij", dphi, dphi, wq)  # (2, 2, nloc, nloc): ∫ ∂_c φ̂_i ∂_d φ̂_j
+        self.R = R.reshape(4, nloc * nloc)
+        self.Mhat = np.einsum("iq,jq,q->ij", phi, phi, wq)
+        vd = network.basis.element_dofs  # (2 nloc, ne), rows 2k + component
+        ne = vd.shape[1]
+        rows = np.broadcast_to(vd[:, None, :], (2 * nloc, 2 * nloc, ne))
+        cols = np.broadcast_to(vd[None, :, :], (2 * nloc, 2 * nloc, ne))
+        n = network.n_dofs
+        keys = (rows.astype(np.int64) * n + cols).transpose(2, 0, 1).ravel()
+        uniq, self._inverse = np.unique(keys, return_inverse=True)
+        r, cc = np.divmod(uniq, n)
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
+        self._indices = cc
+        self._shape = (n, n)
+        self.nloc = nloc
+
+    def __call__(self, p: np.ndarray):
+        """A (CSR) on the vertex positions p (2, nv) of the same triangles."""
+        t = self.mesh.t
+        J = np.stack([p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]], axis=-1)  # (2, ne, 2): J[x, e, c]
+        J = np.moveaxis(J, 1, 0)  # (ne, 2, 2)
+        det = np.abs(J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0])
+        Jinv = np.linalg.inv(J)  # (ne, 2 ref, 2 physical): ∂_x = Σ_c Jinv[c, x] ∂̂_c
+        nl = self.nloc
+        # B[e, (x, y), (c, d)] = |det J| Jinv[c, x] Jinv[d, y]; D[e, x, y, i, j] = B R
+        B = det[:, None, None, None, None] * Jinv[:, :, :, None, None] * Jinv[:, None, None, :, :]  # e c x d y
+        B = B.transpose(0, 2, 4, 1, 3).reshape(-1, 4, 4)
+        D = (B @ self.R).reshape(-1, 2, 2, nl, nl)  # D[e, x, y, i, j] = ∫ ∂_x φ_i ∂_y φ_j
+        K = np.empty((len(det), nl, 2, nl, 2))  # local (test i, b; trial j, a)
+        G = D[:, 0, 0] + D[:, 1, 1]
+        Mk = det[:, None, None] * self.Mhat[None]
+        for b in range(2):
+            for a in range(2):
+                blk = self.mu * D[:, a, b] + self.c * D[:, b, a]
+                if a == b:
+                    blk = blk + self.mu * G + self.zeta * Mk
+                K[:, :, b, :, a] = blk
+        data = np.bincount(self._inverse, K.reshape(-1, 2 * nl, 2 * nl).ravel(), minlength=len(self._indices))
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=self._shape)
+
+
+class WarmFactor:
+    """Solves with an operator A through conjugate gradients preconditioned by the factorisation of an
+    earlier one (the same mesh a few steps of motion ago): a few iterations while the mesh has moved
+    little; refactored (``refactors`` counts) once CG needs more than ``max_iterations``. ``rtol``:
+    CG's relative residual, near the direct solve's own round-off."""
+
+    def __init__(self, A, lu=None, rtol: float = 1e-12, max_iterations: int = 12):
+        self.A = A.tocsr()
+        self.rtol, self.max_iterations = rtol, max_iterations
+        self.refactors = 0
+        self.iterations = 0
+        self.lu = lu if lu is not None else self._factor()
+
+    def _factor(self):
+        self.refactors += 1
+        return spla.splu(self.A.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True))
+
+    def with_operator(self, A) -> WarmFactor:
+        """The solver of a new operator A, preconditioned by this one's factorisation."""
+        out = WarmFactor(A, lu=self.lu, rtol=self.rtol, max_iterations=self.max_iterations)
+        out.refactors = self.refactors
+        return out
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=float)
+        if b.ndim == 2:
+            return np.column_stack([self.solve(b[:, k]) for k in range(b.shape[1])])
+        x = self.lu.solve(b)
+        r = b - self.A @ x
+        target = self.rtol * np.linalg.norm(b)
+        if np.linalg.norm(r) <= target:
+            return x
+        z = self.lu.solve(r)
+        d = z.copy()
+        rz = r @ z
+        for _ in range(self.max_iterations):
+            q = self.A @ d
+            step = rz / (d @ q)
+            x += step * d
+            r -= step * q
+            self.iterations += 1
+            if np.linalg.norm(r) <= target:
+                return x
+            z = self.lu.solve(r)
+            rz, rz_old = r @ z, rz
+            d = z + (rz / rz_old) * d
+        self.lu = self._factor()  # the mesh has moved too far from the factored one
+        return self.lu.solve(b)
 
 
 # ----------------------------------------------------------------------------- bound myosin

@@ -256,10 +256,21 @@ class FEMNetwork(LagrangePoints):
     edge length of the triangles containing X), ``component_dofs`` ((n_nodes, 2): vector dof of
     each Lagrange node and component), ``nodes`` ((n_nodes, 2) Lagrange node coordinates),
     ``factor_time`` (s). ``factor=False``: no factorisation (a network that only interpolates, such as
-    the one of a saved frame of a free outline's run).
+    the one of a saved frame of a free outline's run). A moving mesh's network comes with its
+    ``operator`` assembled and a ``solver`` (anything with ``solve(load)``) made elsewhere
+    (:mod:`femfib.network.ale`).
     """
 
-    def __init__(self, mesh, network, order: int = 2, permc_spec: str = "MMD_AT_PLUS_A", factor: bool = True):
+    def __init__(
+        self,
+        mesh,
+        network,
+        order: int = 2,
+        permc_spec: str = "MMD_AT_PLUS_A",
+        factor: bool = True,
+        operator: sp.csr_matrix | None = None,
+        solver=None,
+    ):
         if order not in (1, 2):
             raise ValueError(f"velocity order must be 1 or 2, got {order}")
         self.mesh = mesh
@@ -273,10 +284,13 @@ class FEMNetwork(LagrangePoints):
         self.n_dofs = int(self.basis.N)
         mu, lam, zeta = network.mu, network.lam, network.zeta
         self.forms = {"viscous": viscous_form(mu), "bulk": bulk_form(mu, lam), "drag": drag_form(zeta)}
-        A = sum(asm(f, self.basis) for f in self.forms.values())
-        self.operator = A.tocsr()
+        if operator is None:
+            operator = sum(asm(f, self.basis) for f in self.forms.values())
+        self.operator = operator.tocsr()
         t0 = _time.perf_counter()
-        if not factor:  # sampling and interpolation only (a saved frame's mesh): no solve
+        if solver is not None:  # a solver of this operator made elsewhere (a moving mesh's)
+            self.lu = solver
+        elif not factor:  # sampling and interpolation only (a saved frame's mesh): no solve
             self.lu = None
         elif permc_spec in ("MMD_AT_PLUS_A",):
             self.lu = spla.splu(self.operator.tocsc(), permc_spec=permc_spec, options=dict(SymmetricMode=True))
