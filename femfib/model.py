@@ -115,6 +115,18 @@ class FreeOutline:
         pins = scene.domain.pins
         self.pin_points = xy[nearest_loop_vertices(xy, pins)] if pins else np.zeros((0, 2))
         self._bind(mesh)
+        self.initial = (mesh, model.mesh)  # where every run of the model starts (reset)
+        self.last_quality = float(self.quality().min())
+
+    def reset(self) -> None:
+        """Back on the initial mesh (a new run of a model that has run before)."""
+        mesh, cell_mesh = self.initial
+        if self.mesh is not mesh:
+            self._assembler = self._solver = None
+            net, tr = self._discretise(mesh)
+            self._install(mesh, net, tr)
+            self.model.mesh = cell_mesh
+        self.remeshes = 0
         self.last_quality = float(self.quality().min())
 
     # -- the present mesh ------------------------------------------------------------------------

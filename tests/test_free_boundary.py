@@ -328,3 +328,33 @@ def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
     rhs = np.random.default_rng(1).normal(size=net.n_dofs)
     x, x0 = solver.solve(rhs), fresh.solve(rhs)
     assert np.linalg.norm(x - x0) < 1e-10 * np.linalg.norm(x0) and solver.refactors == 0 and solver.iterations > 0
+
+
+def test_fibers_in_a_free_outline_and_a_model_run_twice():
+    """A fiber in a free outline: the implicit coupling's two solvers agree (the mesh, its operator and
+    the point locator rebuilt every step); a model run a second time starts again on its initial mesh."""
+    d = free_disk(time=dict(dt=0.01, end=0.06), solver=dict(coupling="implicit", implicit_solver="direct"))
+    d["fiber"] = [dict(name="f", points=[[-0.5, 0.3], [0.5, 0.3]], n_points=20, Fs=0.5, xi=0.05, KE=2.0)]
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    a = femfib.simulate(sc, model=model, progress=False)
+    again = femfib.simulate(sc, model=model, progress=False)
+    assert np.array_equal(a.series["length:f"], again.series["length:f"])
+    assert np.array_equal(a.outline(-1), again.outline(-1))
+    d["solver"]["implicit_solver"] = "krylov"
+    b = femfib.simulate(d, progress=False)
+    assert a.series["length:f"][-1] < 0.97  # the contractile fiber shortens
+    assert np.allclose(a.series["length:f"], b.series["length:f"], rtol=1e-4)
+    assert np.abs(a.series["total_myosin"] - a.series["total_myosin"][0]).max() < 1e-12
+
+
+def test_contracting_disk_study_coarse():
+    """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
+    radial reference (same no-flux condition for b on the moving outline)."""
+    from studies.free_boundary.contracting_disk import run
+
+    res = run("coarse")
+    rows = res["femfib-fem"]
+    assert all(r["drift"] < 1e-12 for r in rows)
+    assert rows[-1]["max_rel_error_R"] < 1e-3 and rows[-1]["error_Rv_end"] < 1e-5
+    assert rows[-1]["error_m_peak_end"] < rows[0]["error_m_peak_end"] / 3  # max m converges

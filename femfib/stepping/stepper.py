@@ -434,6 +434,8 @@ class Stepper:
         return fibers, m, b, sub
 
     def _start(self) -> State:
+        if self.model.motion is not None:  # a free outline starts on its initial mesh, whatever ran before
+            self.model.motion.reset()
         scene, transport = self.scene, self.model.transport
         m = b = None
         if transport is not None:

@@ -329,14 +329,17 @@ def headline(run) -> dict[str, float]:
 
 def model_for(scene, mesh):
     """build_model, with a FEM mesh made elsewhere (the calling process) instead of meshing here."""
-    from femfib.model import Model, build_model
+    from femfib.model import FreeOutline, Model, build_model
 
     if mesh is None or scene.network is None or scene.solver.method != "fem":
         return build_model(scene)
     from femfib.network.fem import build_fem
 
     network, transport = build_fem(mesh, scene)
-    return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
+    model = Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
+    if scene.domain.free:  # the point's own moving mesh, started from the shared one
+        model.motion = FreeOutline(scene, model)
+    return model
 
 
 def _json_safe(v):
