@@ -14,6 +14,14 @@ the drift of ∫(m + b), the remeshes and the wall time. Reference: n_cells = 80
 errors, radial_reference.txt: below 1e-10 in R, 1e-4 in max m). Orders are least-squares slopes of
 log |error at t_end| against log h.
 
+Measured (paper preset, dt = 0.005; output/paper/contracting_disk.txt): R(t) within 5.4e-4, 1.3e-4,
+3.3e-5 (relative, over the whole run) at h = 0.04, 0.02, 0.01 — order 2.06 at t_end, far inside the
+issue's 0.5 % —; R_v within 5e-6 everywhere (its error is the time step's, ~1e-6 at dt = 0.005, partly
+cancelling the mesh's: no clean order in h); max m off by 0.049, 0.022, 0.0043 (order 1.76; most of it
+the P0 cell mean of the peak, already 0.51 against 0.52 at t = 0); first order in dt (successive
+differences at h = 0.02: R 1.00, max m 0.98); ∫(m + b) drifts by 5e-15 at most; no remesh needed (the
+disk shrinks by 3 %).
+
     OMP_NUM_THREADS=1 python -m studies.free_boundary.contracting_disk --preset paper   # or coarse
 
 Results (``contracting_disk.csv``, ``contracting_disk.png``) go to studies/free_boundary/output/<preset>.
@@ -112,11 +120,10 @@ def run(preset: str = "coarse") -> dict:
         for key in ("R", "Rv", "m_peak"):
             e = np.array([r[f"error_{key}_end"] for r in rows])
             orders[key] = float(np.polyfit(hs, np.log(np.maximum(e, 1e-300)), 1)[0])
-    if len(in_time) > 1:
-        ldt = np.log([r["dt"] for r in in_time])
-        for key in ("Rv", "m_peak"):
-            e = np.array([r[f"error_{key}_end"] for r in in_time])
-            orders[f"{key}_dt"] = float(np.polyfit(ldt, np.log(np.maximum(e, 1e-300)), 1)[0])
+    if len(in_time) > 2:  # the time step's order from successive differences (the mesh's error cancels)
+        for key in ("R", "m_peak"):
+            q = [r[f"{key}_end"] for r in in_time]
+            orders[f"{key}_dt"] = float(np.log2(abs(q[0] - q[1]) / abs(q[1] - q[2])))
     ref["R_end"], ref["m_peak_end"] = float(ref["_R"][-1]), float(ref["_m_peak"][-1])
     return {"reference": ref, "femfib-fem": rows, "in_time": in_time, "orders": orders, "preset": preset}
 
@@ -138,10 +145,10 @@ def summary(results: dict) -> str:
     if results["orders"]:
         o = results["orders"]
         lines.append(f"orders in h at t_end: R {o['R']:.2f}, R_v {o['Rv']:.2f}, max m {o['m_peak']:.2f}")
-        if "Rv_dt" in o:
+        if "R_dt" in o:
             lines.append(
-                f"orders in dt at t_end (h = {results['in_time'][0]['h']:g}): R_v {o['Rv_dt']:.2f}, "
-                f"max m {o['m_peak_dt']:.2f}"
+                f"orders in dt at t_end (h = {results['in_time'][0]['h']:g}, successive differences): "
+                f"R {o['R_dt']:.2f}, max m {o['m_peak_dt']:.2f}"
             )
     return "\n".join(lines)
 
