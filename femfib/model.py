@@ -134,8 +134,10 @@ class FreeOutline:
     def _bind(self, mesh) -> None:
         from femfib.network.ale import boundary_loop, nearest_loop_vertices
 
+        same = getattr(self, "mesh", None) is not None and np.array_equal(mesh.t, self.mesh.t)
         self.mesh = mesh
-        self.loop = boundary_loop(mesh.t, mesh.p)
+        if not same:  # a moved mesh keeps its outline's vertices (and their order: no triangle turns over)
+            self.loop = boundary_loop(mesh.t, mesh.p)
         xy = mesh.p[:, self.loop].T
         self.pinned = nearest_loop_vertices(xy, self.pin_points) if len(self.pin_points) else np.zeros(0, np.int64)
 
