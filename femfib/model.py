@@ -81,6 +81,11 @@ class MeshMotionError(ValueError):
     """The moving mesh cannot take a step (a triangle would turn over)."""
 
 
+#: a remesh drops outline vertices closer than this many mesh sizes to a neighbour (where the outline
+#: contracts, normal motion crowds its vertices towards a corner)
+COARSEN_EDGE = 0.3
+
+
 class FreeOutline:
     """A free outline's motion (``domain.boundary = "free"``, 2D FEM): moves the mesh of a
     :class:`Model` each step and rebuilds what depends on the geometry (the network's operator and
@@ -101,6 +106,7 @@ class FreeOutline:
         self.remeshes = 0
         self.timings: dict[str, float] = {}
         self._previous = None
+        self._after_remesh = None  # the worst radius ratio right after the last remesh
         mesh = model.grid
         from femfib.network.ale import MovingOperator, WarmFactor
 
@@ -118,6 +124,15 @@ class FreeOutline:
         self.initial = (mesh, model.mesh)  # where every run of the model starts (reset)
         self.last_quality = float(self.quality().min())
 
+    def record(self) -> dict:
+        """What a restart needs besides the mesh: the remeshes so far and the quality after the last."""
+        return {"remeshes": self.remeshes, "after_remesh": self._after_remesh}
+
+    def restore(self, record: dict | None) -> None:
+        if record:
+            self.remeshes, self._after_remesh = record["remeshes"], record["after_remesh"]
+        self.last_quality = float(self.quality().min())
+
     def reset(self) -> None:
         """Back on the initial mesh (a new run of a model that has run before)."""
         mesh, cell_mesh = self.initial
@@ -127,6 +142,7 @@ class FreeOutline:
             self._install(mesh, net, tr)
             self.model.mesh = cell_mesh
         self.remeshes = 0
+        self._after_remesh = None
         self.last_quality = float(self.quality().min())
 
     # -- the present mesh ------------------------------------------------------------------------
@@ -235,11 +251,8 @@ class FreeOutline:
         over = turned_over(mesh.p, new.p, mesh.t)
         if over.any():
             k = int(np.argmax(over))
-            x, y = new.p[:, new.t[:, k]].mean(axis=1)
-            raise MeshMotionError(
-                f"the moving mesh turns over a triangle near ({x:.4g}, {y:.4g}) in one step of dt = {dt:g}: "
-                "lower time.dt or raise solver.remesh_quality"
-            )
+            x, y = mesh.p[:, mesh.t[:, k]].mean(axis=1)
+            raise MeshMotionError(self._turned_over(k, x, y, dt))
         q = radius_ratios(new.p, new.t)
         sub = 0
         if tr is not None:
@@ -257,21 +270,52 @@ class FreeOutline:
         t3 = _time.perf_counter()
         self.timings["move"] = self.timings.get("move", 0.0) + (t1 - t0) + (t3 - t2)
         self.timings["rebuild"] = self.timings.get("rebuild", 0.0) + (t2 - t1)
-        if self.scene.solver.remesh_quality > 0 and self.last_quality < self.scene.solver.remesh_quality:
+        # remesh below the threshold, but not again while the last remesh's own quality (set by the
+        # outline, whose vertices a remesh keeps: a spike at a pin) has not fallen by a further 30 %
+        floor = self._after_remesh
+        if 0 < self.last_quality < self.scene.solver.remesh_quality and (
+            floor is None or self.last_quality < 0.7 * floor
+        ):
             m, b = self.remesh(m, b)
+            self._after_remesh = self.last_quality
         return m, b, sub
 
+    def _turned_over(self, k: int, x: float, y: float, dt: float) -> str:
+        """The error of a step that would turn triangle k (centre (x, y)) over."""
+        mesh = self.mesh
+        at = f"near ({x:.4g}, {y:.4g})"
+        edge = float(np.linalg.norm(mesh.p[:, mesh.t[0, k]] - mesh.p[:, mesh.t[1, k]]))
+        if len(self.pin_points):
+            d = np.linalg.norm(self.pin_points - [x, y], axis=1)
+            j = int(np.argmin(d))
+            if d[j] < 4 * edge:
+                px, py = self.pin_points[j]
+                return (
+                    f"the outline has pinched to a spike at the pin domain.pins[{j}] ({px:.4g}, {py:.4g}) and folds "
+                    f"over {at}: the network retracts around the pin, which does not move (no membrane tension "
+                    "smooths it); move or drop the pin, or stop the run earlier"
+                )
+        return (
+            f"the moving mesh turns over a triangle {at} in one step of dt = {dt:g}: lower time.dt, or raise "
+            f"solver.remesh_quality (now {self.scene.solver.remesh_quality:g}) to remesh sooner"
+        )
+
     def remesh(self, m, b, mesh_size: float | None = None):
-        """(m, b) on a new mesh of the present outline (gmsh, every outline vertex kept, so the domain
-        is the same polygon), carried over conservatively (:mod:`femfib.network.remap`: m by exact
-        overlap, b interpolated with a constant fix-up; ∫ m and ∫ b kept to round-off). The new mesh
-        is uniform at `mesh_size` (default solver.mesh_size; a grading toward the fibers is not
-        kept). The velocity is solved afresh on it by the time loop; the fibers do not change."""
+        """(m, b) on a new mesh of the present outline, carried over conservatively
+        (:mod:`femfib.network.remap`: m by exact overlap, b interpolated with a constant fix-up; ∫ m and
+        ∫ b kept to round-off). gmsh keeps every outline vertex but those closer than COARSEN_EDGE
+        mesh sizes to a neighbour (pins are kept): an outline whose vertices are spaced well is the same
+        polygon. The new mesh is uniform at `mesh_size` (default solver.mesh_size; a grading toward the
+        fibers is not kept). The velocity is solved afresh on it by the time loop; the fibers do not
+        change."""
         from femfib.geometry.mesh import mesh_polygon
+        from femfib.network.ale import coarsened_outline
         from femfib.network.remap import interpolate_free, overlap_matrix, remap_bound
 
         old, net, tr = self.mesh, self.model.network, self.model.transport
-        cell_mesh = mesh_polygon(self.outline(), mesh_size or self.scene.solver.mesh_size)
+        h = mesh_size or self.scene.solver.mesh_size
+        xy = coarsened_outline(self.outline(), COARSEN_EDGE * h, self.pinned)
+        cell_mesh = mesh_polygon(xy, h)
         new = cell_mesh.to_skfem()
         net1, tr1 = self._discretise(new)
         if tr is not None:

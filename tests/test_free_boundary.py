@@ -300,7 +300,7 @@ def test_free_run_through_remeshes_conserves_myosin():
     )
     model = build_model(sc)
     states = list(Stepper(sc, model))
-    assert model.motion.remeshes == len(states) - 1
+    assert model.motion.remeshes >= 1
     assert len({s.m.shape for s in states}) > 1  # the meshes changed
     totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
     assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
@@ -358,3 +358,67 @@ def test_contracting_disk_study_coarse():
     assert all(r["drift"] < 1e-12 for r in rows)
     assert rows[-1]["max_rel_error_R"] < 1e-3 and rows[-1]["error_Rv_end"] < 1e-5
     assert rows[-1]["error_m_peak_end"] < rows[0]["error_m_peak_end"] / 3  # max m converges
+
+
+def test_free_myosin_stays_positive_at_a_fast_protrusion():
+    """A front protruding at 0.8 with d0 = 0.01 (mesh Péclet ≈ 10): the no-flux wall leaves a layer
+    thinner than the mesh; the ALE step's discrete upwinding keeps b ≥ 0 (the Galerkin form dipped to
+    −0.034 by t = 0.2 here) and ∫(m + b) to round-off."""
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.8, "center": [1.0, 0.0], "width": 0.4}),
+        time=dict(dt=0.02, end=0.2, save_every=0.1),
+        solver=dict(mesh_size=0.12),
+    )
+    run = femfib.simulate(d, progress=False)
+    assert min(s.b.min() for s in run.states) > 0.0 and min(s.m.min() for s in run.states) > 0.0
+    total = run.series["total_myosin"]
+    assert np.abs(total - total[0]).max() < 1e-12 * total[0]
+
+
+def test_coarsened_outline_keeps_pins_and_drops_crowded_vertices():
+    xy = np.array([[0.0, 0.0], [1.0, 0.0], [1.01, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.995]])
+    out = ale.coarsened_outline(xy, 0.05, keep=[2])
+    assert len(out) == 4 and [1.01, 0.0] in out.tolist() and [1.0, 0.0] not in out.tolist()
+
+
+def test_restart_after_a_remesh_and_a_pin_that_pinches(tmp_path):
+    """A checkpoint taken after remeshes restarts on the remeshed mesh with its remeshing record: the
+    restarted run ends as the uninterrupted one. An outline pinched to a spike at a pin stops the run
+    with a line naming the pin."""
+    import os
+    import signal
+
+    from femfib.io.run import Interrupted, restart
+    from femfib.stepping.stepper import SimulationError
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.8, "center": [1.0, 0.0], "width": 0.4}),
+        time=dict(dt=0.02, end=0.2, save_every=0.04),
+        solver=dict(mesh_size=0.12, remesh_quality=0.9),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    advance, calls = model.motion.advance, []
+
+    def interrupting(*a, **k):
+        calls.append(1)
+        if len(calls) == 6:
+            os.kill(os.getpid(), signal.SIGINT)
+        return advance(*a, **k)
+
+    model.motion.advance = interrupting
+    with pytest.raises(Interrupted):
+        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    assert model.motion.remeshes >= 1
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("total_myosin", "area", "max_bound_myosin", "max_free_myosin"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-9, atol=1e-12), c
+
+    pinned = free_disk(
+        domain=dict(protrusion={"speed": 0.6, "center": [1.0, 0.0], "width": 0.4}, pins=[[-1.0, 0.3], [-1.0, -0.3]]),
+        time=dict(dt=0.02, end=1.6),
+        solver=dict(mesh_size=0.12),
+    )
+    with pytest.raises(SimulationError, match=r"pinched to a spike at the pin domain\.pins\[\d\]"):
+        femfib.simulate(pinned, progress=False)

@@ -37,9 +37,10 @@ Free myosin (P1, continuous)
 
     the outline's terms cancelling. Σ_i φ_i = 1 makes the columns of A_w (and K) sum to zero, so ∫ b
     changes only by the exchange, on any mesh. The mesh-motion part is a backward Euler step
-    (M⁺ + dt A_w) b* = M b with A_w at the midpoint configuration (GCL: a uniform b stays uniform when
-    the outline does not move); the exchange and diffusion are then the fixed-mesh Crank–Nicolson step
-    on the new mesh (:class:`femfib.network.fem_myosin.FEMMyosin`).
+    M_L⁺ b* + dt (A_w − D) b* = M_L b with A_w at the midpoint configuration, lumped masses and the
+    discrete upwinding D (:func:`ale_free_step`: b* ≥ 0; GCL: a uniform b stays uniform when the outline
+    does not move); the exchange and diffusion are then the fixed-mesh Crank–Nicolson step on the new
+    mesh (:class:`femfib.network.fem_myosin.FEMMyosin`).
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ __all__ = [
     "outline_measures",
     "protrusion_speeds",
     "nearest_loop_vertices",
+    "coarsened_outline",
     "harmonic_extension",
     "radius_ratios",
     "signed_areas",
@@ -67,6 +69,7 @@ __all__ = [
     "moved_mesh",
     "ale_bound_step",
     "ale_free_step",
+    "discrete_upwinding",
     "facet_velocities",
     "relative_fluxes",
     "ALE_POSITIVITY_FRACTION",
@@ -135,6 +138,26 @@ def outline_measures(xy: np.ndarray) -> dict[str, float]:
         "centroid_y": float(((y + yn) * cr).sum() / (6 * a)),
         "perimeter": float(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1).sum()),
     }
+
+
+def coarsened_outline(xy: np.ndarray, min_edge: float, keep=()) -> np.ndarray:
+    """The closed polygon xy (k, 2) without the vertices that end an edge shorter than `min_edge`
+    (the shortest first; vertices at the positions `keep` indexes are never dropped), at least 3 left."""
+    xy = np.asarray(xy, float)
+    alive = np.ones(len(xy), bool)
+    protected = np.zeros(len(xy), bool)
+    protected[np.asarray(keep, dtype=np.int64)] = True
+    while alive.sum() > 3:
+        idx = np.flatnonzero(alive)
+        e = np.linalg.norm(xy[np.roll(idx, -1)] - xy[idx], axis=1)
+        k = int(np.argmin(e))
+        if e[k] >= min_edge:
+            break
+        a, b = idx[k], idx[(k + 1) % len(idx)]
+        if protected[a] and protected[b]:  # two pins this close: keep both (and look no further: rare)
+            break
+        alive[b if not protected[b] else a] = False
+    return xy[alive]
 
 
 def nearest_loop_vertices(xy: np.ndarray, points) -> np.ndarray:
@@ -417,20 +440,35 @@ def _mesh_advection_form(u, v, w):
 _MESH_ADVECTION = BilinearForm(_mesh_advection_form)
 
 
+def discrete_upwinding(A: sp.csr_matrix) -> sp.csr_matrix:
+    """The symmetric, zero-row-sum D (Kuzmin's discrete upwinding) with A − D free of positive
+    off-diagonal entries: D_ij = max(A_ij, A_ji, 0) off the diagonal."""
+    A = A.tocsr()
+    off = (A - sp.diags(A.diagonal())).tocsr()
+    D = off.maximum(off.T).maximum(0.0).tocsr()
+    return (D - sp.diags(np.asarray(D.sum(axis=1)).ravel())).tocsr()
+
+
 def ale_free_step(mesh, b, w, dt, mass_old, mass_new):
-    """b* on the moved mesh: (M⁺ + dt A_w) b* = M b (module docstring), A_w at the midpoint
-    configuration; P1 b (vertex values). ∫ b* over the new mesh equals ∫ b over the old to round-off."""
+    """b* on the moved mesh: M_L⁺ b* + dt (A_w − D) b* = M_L b (module docstring), A_w at the midpoint
+    configuration, lumped masses M_L and the discrete upwinding D of A_w, which make the step's matrix
+    an M-matrix: b* ≥ 0 wherever b ≥ 0, however steep the layer a fast-moving membrane makes in a
+    slowly diffusing b (mesh Péclet |w| h / d0 well above 1, where the Galerkin form undershoots; the
+    price is a diffusion of order |w| h on the mesh motion's part only). P1 b (vertex values). ∫ b*
+    over the new mesh equals ∫ b over the old to round-off; a uniform b stays uniform when the outline
+    does not move (the lumped masses keep the GCL)."""
     b = np.asarray(b, float)
     if not np.any(w):
         return b.copy()
     mid = moved_mesh(mesh, w, 0.5 * dt)
     basis = Basis(mid, ElementTriP1(), intorder=2)
-    Aw = asm(_MESH_ADVECTION, basis, wx=basis.interpolate(w[:, 0]), wy=basis.interpolate(w[:, 1]))
-    lhs = (mass_new + dt * Aw).tocsc()
-    # a mass matrix plus a small skew part: diagonally dominant, so the symmetric ordering and the
+    Aw = asm(_MESH_ADVECTION, basis, wx=basis.interpolate(w[:, 0]), wy=basis.interpolate(w[:, 1])).tocsr()
+    lumped_old = np.asarray(mass_old.sum(axis=1)).ravel()
+    lumped_new = np.asarray(mass_new.sum(axis=1)).ravel()
+    lhs = (sp.diags(lumped_new) + dt * (Aw - discrete_upwinding(Aw))).tocsc()
+    # a diagonal plus a small transport part: diagonally dominant, so the symmetric ordering and the
     # diagonal pivots of SuperLU's symmetric mode serve (a third of the default's time)
-    x = spla.splu(lhs, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(mass_old @ b)
-    # the columns of A_w sum to zero: the solve keeps ∫ b up to its own round-off, restored here
-    ones_new = np.asarray(mass_new.sum(axis=0)).ravel()
-    defect = float(np.asarray(mass_old.sum(axis=0)).ravel() @ b - ones_new @ x)
-    return x + defect / ones_new.sum()
+    x = spla.splu(lhs, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(lumped_old * b)
+    # the columns of A_w − D sum to zero: the solve keeps ∫ b up to its own round-off, restored here
+    defect = float(lumped_old @ b - lumped_new @ x)
+    return x + defect / lumped_new.sum()

@@ -94,16 +94,40 @@ def overlap_matrix(p_old, t_old, p_new, t_new) -> sp.csr_matrix:
 
 
 def remap_bound(m_old, W: sp.csr_matrix, areas_old, areas_new) -> np.ndarray:
-    """P0 cell means on the new mesh, ∫ m kept to round-off (module docstring)."""
+    """P0 cell means on the new mesh, ∫ m kept to round-off (module docstring). Where the new outline
+    leaves out a sliver of the old domain (a coarsened outline), each old cell's amount goes to the
+    new cells it overlaps, and a cell that overlaps none is restored by a factor on the whole field."""
+    m_old, areas_old, areas_new = (np.asarray(a, float) for a in (m_old, areas_old, areas_new))
     covered = np.asarray(W.sum(axis=0)).ravel()
-    scale = np.where(covered > 0, np.asarray(areas_old) / np.where(covered > 0, covered, 1.0), 0.0)
-    return (W @ (np.asarray(m_old) * scale)) / np.asarray(areas_new)
+    scale = np.where(covered > 0, areas_old / np.where(covered > 0, covered, 1.0), 0.0)
+    m = (W @ (m_old * scale)) / areas_new
+    total, got = float(areas_old @ m_old), float(areas_new @ m)
+    return m * (total / got) if got > 0 else m
+
+
+def _locate_each(locate, points):
+    """(cells, reference coordinates) point by point, a point outside taken to the nearest point of the
+    nearest triangle it was tested against (its coordinates clipped to the triangle)."""
+    cells, xi = np.zeros(len(points), np.int64), np.zeros((len(points), 2))
+    for k, x in enumerate(points):
+        try:
+            c, r = locate(x[None, :])
+        except ValueError:
+            # the triangle whose first vertex is nearest (PointLocator's b), the point clipped into it
+            c = np.array([int(np.argmin(np.linalg.norm(locate.b - x, axis=1)))])
+            r = np.clip((locate.Ainv[c[0]] @ (x - locate.b[c[0]]))[None, :], 0.0, 1.0)
+            r = r / max(1.0, float(r.sum()))
+        cells[k], xi[k] = c[0], r[0]
+    return cells, xi
 
 
 def interpolate_free(b_old, locate, t_old, points_new, weights_old, weights_new) -> np.ndarray:
     """P1 values at the new vertices by linear interpolation in the old mesh (`locate`: a point locator
     giving (cells, reference coordinates)), plus the constant that keeps ∫ b (``weights``: ∫ φ_i)."""
-    cells, xi = locate(points_new)
+    try:
+        cells, xi = locate(points_new)
+    except ValueError:  # a vertex of a coarsened outline just outside the old domain: its nearest point
+        cells, xi = _locate_each(locate, points_new)
     lam = np.column_stack([1.0 - xi[:, 0] - xi[:, 1], xi[:, 0], xi[:, 1]])
     b = (np.asarray(b_old)[t_old[:, cells].T] * lam).sum(axis=1)
     defect = float(np.asarray(weights_old) @ b_old - np.asarray(weights_new) @ b)

@@ -84,6 +84,7 @@ class State:
     rejected: int = 0  # adaptive steps rejected before this one was accepted
     dt_solved: float | None = None  # the step the θ-method dashpot in U was taken for (None: dt)
     mesh: object = None  # a free outline: the skfem mesh of this level (None: the model's fixed mesh)
+    outline: dict | None = None  # a free outline: its remeshing record at this level (FreeOutline.record)
 
     def fiber(self, name: str):
         for f in self.fibers:
@@ -227,6 +228,7 @@ class Stepper:
             self.coupling_boost = getattr(snap, "coupling_boost", 1.0)
             if self.model.motion is not None:  # a free outline: the mesh the run had reached
                 self.model.motion.use(self.state.mesh)
+                self.model.motion.restore(self.state.outline)
             if self.theta is None:
                 self.theta, self.stiff_choice = snap.theta, snap.stiff_choice
 
@@ -449,7 +451,9 @@ class Stepper:
             u, U, it = self._velocity(m, fibers, U, self.h)
         except (OutsideDomainError, CouplingError) as e:
             raise SimulationError(f"at t = 0: {e}") from e
-        state = State(0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h, mesh=self._mesh())
+        state = State(
+            0.0, 0, u, m, b, fibers, U, it, events=done, dt=self.h, mesh=self._mesh(), outline=self._outline_record()
+        )
         _check_finite(state)
         if scene.time.steady_tol is not None and m is not None:
             self.m_ref, self.t_ref = m.copy(), 0.0
@@ -459,6 +463,10 @@ class Stepper:
         """The present mesh of a free outline (None for a fixed one)."""
         motion = self.model.motion
         return None if motion is None else motion.mesh
+
+    def _outline_record(self):
+        motion = self.model.motion
+        return None if motion is None else motion.record()
 
     def _steady(self, state: State) -> bool:
         """The paper's steady-state test: relative L∞ change of m over steady_window below steady_tol."""
@@ -522,6 +530,7 @@ class Stepper:
                     substeps=sub,
                     save=n % stride == 0 or n == n_steps,
                     mesh=self._mesh(),
+                    outline=self._outline_record(),
                 )
                 _check_finite(state)
             except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
