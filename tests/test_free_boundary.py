@@ -422,3 +422,14 @@ def test_restart_after_a_remesh_and_a_pin_that_pinches(tmp_path):
     )
     with pytest.raises(SimulationError, match=r"pinched to a spike at the pin domain\.pins\[\d\]"):
         femfib.simulate(pinned, progress=False)
+
+
+def test_a_sweep_point_of_a_free_scene_moves_its_own_mesh():
+    from femfib.geometry.mesh import mesh_for_scene
+    from femfib.tools.sweep import run_point
+
+    d = free_disk(time=dict(dt=0.02, end=0.06))
+    mesh = mesh_for_scene(femfib.load_scene(d))
+    first, second = run_point(d, None, mesh=mesh), run_point(d, None, mesh=mesh)
+    assert first["status"] == "completed" and first["final_area"] < np.pi * 0.999
+    assert first["final_area"] == second["final_area"]  # the shared mesh did not move

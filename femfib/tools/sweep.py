@@ -309,12 +309,15 @@ def _tau_fit(t, L) -> float:
 def headline(run) -> dict[str, float]:
     """The numbers a sweep row reports for a run: final max speed, peak and half-width (FWHM along x
     through the peak) of m and b, each fiber's final length and τ_L (exponential fit; NaN when the
-    length hardly changes or no exponential fits)."""
+    length hardly changes or no exponential fits); a free outline's final area and centroid."""
     s = run.series
     out = {"t_final": float(s["time"][-1]), "final_max_speed": float(s["max_speed"][-1])}
     final = run.final
     if final.m is not None:
-        out.update(_peak_and_width(run.model, final.m, final.b))
+        out.update(_peak_and_width(run.model.at(final.mesh), final.m, final.b))
+    for k in ("area", "centroid_x", "centroid_y"):
+        if k in s:
+            out[f"final_{k}"] = float(s[k][-1])
     for k, v in s.items():
         if k.startswith("length:"):
             name = k.split(":", 1)[1]
