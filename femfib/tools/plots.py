@@ -280,6 +280,8 @@ class _RunView:
             for e in ([events] if isinstance(events, dict) else events)
             if "time" in e
         ]
+        #: a free outline's vertices at t = 0 (drawn dashed under every frame), None for a fixed one
+        self.initial_outline = None
 
     @property
     def failed(self) -> bool:
@@ -296,14 +298,22 @@ class _RunView:
     def of_folder(cls, folder: Path) -> _RunView:
         folder = Path(folder)
         st = folder / "status.txt"
-        return cls(_scene_of(folder), read_series(folder), st.read_text() if st.exists() else "running")
+        view = cls(_scene_of(folder), read_series(folder), st.read_text() if st.exists() else "running")
+        if (folder / "outline.npz").exists():
+            with np.load(folder / "outline.npz") as o:
+                if len(o["offsets"]) > 1:
+                    view.initial_outline = o["points"][o["offsets"][0] : o["offsets"][1]]
+        return view
 
     @classmethod
     def of_run(cls, run) -> _RunView:
         from femfib.scene.toml import scene_to_dict
 
         status = run.status if run.error is None else f"{run.status}: {run.error}"
-        return cls(scene_to_dict(run.scene), run.series, status)
+        view = cls(scene_to_dict(run.scene), run.series, status)
+        if run.scene.domain.free and run.states:
+            view.initial_outline = run.outline(0)
+        return view
 
 
 def _finite_median(v) -> float:
@@ -421,6 +431,9 @@ def _draw_map(ax, fr: dict, view: _RunView, title: str, m_range=None, speed_scal
         fiber_order=view.order,
         colorbar_note=note,
     )
+    if view.initial_outline is not None:  # a free outline: where it started
+        xy = np.vstack([view.initial_outline, view.initial_outline[:1]])
+        ax.plot(xy[:, 0], xy[:, 1], "--", color="0.55", lw=0.9, label="outline at t = 0")
 
 
 def _series_at(series: dict, t: float, key: str) -> float:
@@ -464,6 +477,12 @@ def _series_panels(axes, view: _RunView, t_now: float | None = None, style="-", 
         if "max_free_myosin" in s:
             ax.plot(t, s["max_free_myosin"], style, color=colour or "tab:olive", label=label_prefix + "max b (free)")
         ax.set_ylabel("myosin")
+    if "outline" in panels:  # a free outline: its area and perimeter against their initial values
+        ax = panels["outline"]
+        for k, lab, c in (("area", "area", "tab:green"), ("perimeter", "perimeter", "tab:brown")):
+            v = np.asarray(s[k], float)
+            ax.plot(t, v / v[0], style, color=colour or c, label=label_prefix + f"{lab} / its t = 0 value")
+        ax.set_ylabel("outline")
     for ax in axes:
         for te, lab in view.events:
             if len(t) and te <= t[-1] + 1e-12:
@@ -502,6 +521,8 @@ def _panel_kinds(series: dict) -> list[str]:
     kinds.append("speeds")
     if "max_bound_myosin" in series:
         kinds.append("myosin")
+    if "area" in series and len(series["area"]):
+        kinds.append("outline")
     return kinds
 
 
