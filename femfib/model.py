@@ -188,7 +188,7 @@ class FreeOutline:
             net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
             if factor:
                 self._assembler, self._solver = MovingOperator(net), WarmFactor(net.operator, lu=net.lu)
-        tr = FEMMyosin(mesh, sc.myosin, net, dg_order=0) if sc.myosin is not None else None
+        tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order) if sc.myosin is not None else None
         return net, tr
 
     def _install(self, mesh, net, tr) -> None:
@@ -237,6 +237,7 @@ class FreeOutline:
 
         from femfib.network.ale import (
             ale_bound_step,
+            ale_dg1_step,
             ale_free_step,
             facet_velocities,
             moved_mesh,
@@ -256,8 +257,11 @@ class FreeOutline:
         q = radius_ratios(new.p, new.t)
         sub = 0
         if tr is not None:
-            ends, mid = facet_velocities(net, u)
-            m, sub = ale_bound_step(mesh, m, ends, mid, w, dt)
+            if tr.dg_order == 0:
+                ends, mid = facet_velocities(net, u)
+                m, sub = ale_bound_step(mesh, m, ends, mid, w, dt)
+            else:
+                m, sub = ale_dg1_step(mesh, m, u, w, dt, net.basis.elem, self.scene.myosin, tr.limit)
         t1 = _time.perf_counter()
         net1, tr1 = self._discretise(new)
         t2 = _time.perf_counter()
@@ -303,11 +307,11 @@ class FreeOutline:
     def remesh(self, m, b, mesh_size: float | None = None):
         """(m, b) on a new mesh of the present outline, carried over conservatively
         (:mod:`femfib.network.remap`: m by exact overlap, b interpolated with a constant fix-up; ∫ m and
-        ∫ b kept to round-off). gmsh keeps every outline vertex but those closer than COARSEN_EDGE
-        mesh sizes to a neighbour (pins are kept): an outline whose vertices are spaced well is the same
-        polygon. The new mesh is uniform at `mesh_size` (default solver.mesh_size; a grading toward the
-        fibers is not kept). The velocity is solved afresh on it by the time loop; the fibers do not
-        change."""
+        ∫ b kept to round-off; limited P1-DG by its cell means, a constant in each new cell). gmsh
+        keeps every outline vertex but those closer than COARSEN_EDGE mesh sizes to a neighbour (pins
+        are kept): an outline whose vertices are spaced well is the same polygon. The new mesh is
+        uniform at `mesh_size` (default solver.mesh_size; a grading toward the fibers is not kept).
+        The velocity is solved afresh on it by the time loop; the fibers do not change."""
         from femfib.geometry.mesh import mesh_polygon
         from femfib.network.ale import coarsened_outline
         from femfib.network.remap import interpolate_free, overlap_matrix, remap_bound
@@ -320,7 +324,10 @@ class FreeOutline:
         net1, tr1 = self._discretise(new)
         if tr is not None:
             W = overlap_matrix(old.p, old.t, new.p, new.t)
-            m = remap_bound(m, W, tr.areas, tr1.areas)
+            # P1-DG: its cell means, each new cell taking its mean as a constant (first order)
+            m = remap_bound(tr.cell_values(m), W, tr.areas, tr1.areas)
+            if tr1.dg_order == 1:
+                m = np.repeat(m, 3)
             b = interpolate_free(b, net.locator, old.t, new.p.T, tr.wb, tr1.wb)
         self._install(new, net1, tr1)
         self.model.mesh = cell_mesh

@@ -54,7 +54,6 @@ def test_free_boundary_keys_load_and_write_back():
     "over, key, words",
     [
         (dict(solver=dict(method="fd")), "solver.method", "the FD grid is fixed"),
-        (dict(solver=dict(myosin_order=1)), "solver.myosin_order", "myosin_order = 0"),
         (dict(time=dict(adaptive={"tol": 1e-3})), "time.adaptive", "fixed steps"),
         (dict(domain=dict(boundary="fixed", pins=[[0.0, 1.0]])), "domain.pins", "free outline only"),
         (dict(domain=dict(protrusion={"speed": 1.0, "center": [1.0, 0.0]})), "domain.protrusion.width", "both"),
@@ -154,18 +153,21 @@ def test_outline_moves_with_the_normal_velocity_of_an_affine_flow():
     assert np.abs(r - 1.0).max() < 0.01
 
 
-def test_uniform_myosin_stays_uniform_under_interior_mesh_motion():
+@pytest.mark.parametrize("order", [0, 1])
+def test_uniform_myosin_stays_uniform_under_interior_mesh_motion(order):
     """u = 0, w a bump inside (zero on the outline): A_K changes only by the mesh's own fluxes
-    (GCL), so uniform m and b stay uniform to round-off."""
+    (GCL; P1-DG: its operator at each substep's midpoint configuration), so uniform m and b stay
+    uniform to round-off."""
     sc = femfib.load_scene(
         free_disk(
+            solver=dict(myosin_order=order),
             myosin=dict(
                 bound=[{"uniform": {"amplitude": 1.0}}],
                 free=[{"uniform": {"amplitude": 0.5}}],
                 alpha=0.0,
                 beta=0.0,
                 d0=0.01,
-            )
+            ),
         )
     )
     model = build_model(sc)
@@ -179,11 +181,15 @@ def test_uniform_myosin_stays_uniform_under_interior_mesh_motion():
     assert np.abs(m - 1.0).max() < 1e-13 and np.abs(b - 0.5).max() < 1e-13
 
 
-def test_free_run_conserves_myosin_to_round_off():
-    """A free run with a protrusion and a pin: ∫(m + b) kept to round-off, bound myosin ≥ 0, the
-    outline moved."""
+@pytest.mark.parametrize("order", [0, 1])
+def test_free_run_conserves_myosin_to_round_off(order):
+    """A free run with a protrusion and a pin (P0 and limited P1-DG bound myosin): ∫(m + b) kept to
+    round-off, bound myosin ≥ 0, the outline moved."""
     sc = femfib.load_scene(
-        free_disk(domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}, pins=[[-1.0, 0.0]]))
+        free_disk(
+            domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}, pins=[[-1.0, 0.0]]),
+            solver=dict(myosin_order=order),
+        )
     )
     model = build_model(sc)
     states = list(Stepper(sc, model))
@@ -296,12 +302,14 @@ def test_remesh_of_an_unchanged_outline_keeps_myosin_and_converges():
     assert np.polyfit(hs, np.log(e[:, 1]), 1)[0] > 1.6 and e[-1, 1] < 0.002
 
 
-def test_free_run_through_remeshes_conserves_myosin():
-    """remesh_quality above the mesh's own: a remesh after every step, ∫(m + b) kept to round-off."""
+@pytest.mark.parametrize("order", [0, 1])
+def test_free_run_through_remeshes_conserves_myosin(order):
+    """remesh_quality above the mesh's own: remeshes, ∫(m + b) kept to round-off (P1-DG: through its
+    cell means)."""
     sc = femfib.load_scene(
         free_disk(
             domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
-            solver=dict(remesh_quality=0.9),
+            solver=dict(remesh_quality=0.9, myosin_order=order),
             time=dict(dt=0.02, end=0.1),
         )
     )

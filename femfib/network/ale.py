@@ -28,6 +28,12 @@ Bound myosin (P0, conservative ALE upwinding)
     leaves the cell, and ∫ m changes only by the exchange. A uniform m stays uniform under any
     motion of the mesh whose outline moves with the network (GCL). Subcycled at the positivity bound.
 
+Bound myosin (limited P1-DG, ``solver.myosin_order = 1``)
+    The same ALE form for the DG basis riding the mesh, d/dt (M(t) m) = G(u − w) m, by SSP-RK2 with G at
+    each substep's midpoint configuration (GCL exact: a uniform m stays uniform), the vertex limiter
+    after each stage (means kept, m ≥ 0); the relative velocity is zero on the outline's nodes, so no
+    bound myosin leaves (:func:`ale_dg1_step`). A remesh carries its cell means (first order).
+
 Free myosin (P1, continuous)
     The membrane moves and no myosin crosses it: the flux relative to the moving outline is zero,
     −d0 ∂b/∂n = b V_n. With the basis functions riding the mesh (∂φ_i/∂t = −w·∇φ_i at a fixed point),
@@ -44,6 +50,8 @@ Free myosin (P1, continuous)
 """
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
@@ -69,6 +77,8 @@ __all__ = [
     "moved_mesh",
     "ale_bound_step",
     "ale_free_step",
+    "ale_dg1_step",
+    "relative_velocity_dofs",
     "discrete_upwinding",
     "facet_velocities",
     "relative_fluxes",
@@ -416,6 +426,62 @@ def ale_bound_step(mesh, m, u_ends, u_mid, w, dt):
         phi = relative_fluxes(mesh, pm, u_ends, u_mid, w)
         A = m * _areas(pa, t) + tau * upwind_p0_rate(m, phi, mesh.f2t, interior, ones)
         m = A / _areas(pb, t)
+    return m, n
+
+
+def relative_velocity_dofs(basis, u, w, boundary_vertices, boundary_facets) -> np.ndarray:
+    """The dofs of u − w in the vector Lagrange `basis` (P1 or P2; w P1 on the vertices, so the mean of
+    its ends at a facet's midpoint), zero on the outline's nodes: there the membrane moves with the
+    network (plus the protrusion, whose inflow carries m = 0), so no bound myosin crosses it."""
+    rel = np.array(u, dtype=float)
+    nd, fd = basis.nodal_dofs, basis.facet_dofs
+    f = basis.mesh.facets
+    for c in range(2):
+        rel[nd[c]] -= w[:, c]
+        if fd.shape[0] == 2:
+            rel[fd[c]] -= 0.5 * (w[f[0], c] + w[f[1], c])
+    rel[nd[:, boundary_vertices].ravel()] = 0.0
+    if fd.shape[0] == 2:
+        rel[fd[:, boundary_facets].ravel()] = 0.0
+    return rel
+
+
+def ale_dg1_step(mesh, m, u, w, dt, velocity_element, myosin, limit):
+    """(m on the moved mesh, substeps): limited P1-DG bound myosin carried from `mesh` to its vertices
+    moved by dt w, conservatively. The semi-discrete ALE form d/dt (M(t) m) = G(u − w; t) m (the DG
+    basis rides the mesh) with SSP-RK2, G taken at each substep's midpoint configuration, where the
+    rule is exact for the cells' areas (GCL: a uniform m stays uniform). Per cell M_K = |K| M̂, so a
+    stage is m ↦ (|K_a| m + τ |K_mid| M_mid⁻¹ G m) / |K_b|; `limit` (the vertex limiter, which needs the
+    topology only) after each stage keeps the means and m ≥ 0. The relative velocity is zero on the
+    outline's nodes (:func:`relative_velocity_dofs`): no bound myosin leaves. u: the network's dofs
+    (held over the step), of `velocity_element` (a vector P1 or P2)."""
+    from femfib.network.fem_myosin import FEMMyosin
+
+    t, p0 = mesh.t, mesh.p
+    bfacets = mesh.boundary_facets()
+    bverts = np.unique(mesh.facets[:, bfacets])
+    m = np.asarray(m, float)
+
+    def stage_operator(pm):
+        mid = skfem.MeshTri(np.ascontiguousarray(pm), t, sort_t=False)
+        for name in ("_facets", "_t2f", "_f2t"):
+            if hasattr(mesh, name):
+                object.__setattr__(mid, name, getattr(mesh, name))
+        vb = Basis(mid, velocity_element, intorder=4)
+        tm = FEMMyosin(mid, myosin, SimpleNamespace(basis=vb), dg_order=1)  # as a network holds its basis
+        rel = relative_velocity_dofs(vb, u, w, bverts, bfacets)
+        return tm, rel
+
+    tm, rel = stage_operator(p0 + (0.5 * dt) * w.T)
+    n = substep_count(dt, ALE_POSITIVITY_FRACTION * tm.mean_positivity_dt(rel), " (FEM, ALE P1-DG)")
+    tau = dt / n
+    for k in range(n):
+        pa, pb = p0 + (k * tau) * w.T, p0 + ((k + 1) * tau) * w.T
+        if n > 1:
+            tm, rel = stage_operator(p0 + ((k + 0.5) * tau) * w.T)
+        Aa, Ab, Am = (np.repeat(_areas(q, t), 3) for q in (pa, pb, p0 + ((k + 0.5) * tau) * w.T))
+        m1 = limit((Aa * m + tau * Am * tm.dg1_rate(m, rel)) / Ab)
+        m = limit((0.5 * Aa * m + 0.5 * (Ab * m1 + tau * Am * tm.dg1_rate(m1, rel))) / Ab)
     return m, n
 
 

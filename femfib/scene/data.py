@@ -430,11 +430,6 @@ class Scene:
                 "solver.mesh_file",
                 "a free outline is meshed (and remeshed) from its domain: give the shape, not a mesh file",
             )
-        if self.solver.myosin_order != 0:
-            yield (
-                "solver.myosin_order",
-                "a free outline transports bound myosin by the conservative ALE P0 scheme only: use myosin_order = 0",
-            )
         if self.time.adaptive is not None:
             yield "time.adaptive", "a free outline moves with fixed steps only: remove time.adaptive"
 

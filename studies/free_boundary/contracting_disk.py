@@ -43,11 +43,15 @@ PRESETS = {
     "paper": dict(
         mesh_sizes=(0.04, 0.02, 0.01), dt=0.005, t_end=1.0, save_every=0.05, time_h=0.02, time_dts=(0.02, 0.01)
     ),
+    # the same with the limited P1-DG bound myosin (solver.myosin_order = 1)
+    "paper-p1dg": dict(
+        mesh_sizes=(0.04, 0.02, 0.01), dt=0.005, t_end=1.0, save_every=0.05, time_h=0.02, time_dts=(), myosin_order=1
+    ),
 }
 REFERENCE = dict(n_cells=800, dt=0.0025)
 
 
-def scene(h: float, dt: float, t_end: float, save_every: float) -> dict:
+def scene(h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0) -> dict:
     """The contracting disk as a femfib scene (a free outline)."""
     case = contracting_spot_case()
     spots = [{"gaussian": {"center": [0.0, 0.0], "width": 0.1, "amplitude": 0.5}}, {"uniform": {"amplitude": 0.02}}]
@@ -57,14 +61,14 @@ def scene(h: float, dt: float, t_end: float, save_every: float) -> dict:
         "network": {"mu": case["mu"], "lam": case["lam"], "zeta": case["zeta"]},
         "myosin": {"alpha": case["alpha"], "beta": case["beta"], "d0": case["d0"], "bound": spots, "free": spots},
         "time": {"dt": dt, "end": t_end, "save_every": save_every},
-        "solver": {"method": "fem", "mesh_size": h},
+        "solver": {"method": "fem", "mesh_size": h, "myosin_order": myosin_order},
     }
 
 
-def fem_run(h: float, dt: float, t_end: float, save_every: float) -> dict:
+def fem_run(h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0) -> dict:
     """One FEM free-disk run: R(t), R_v(t), max m(t), the drift of ∫(m + b), remeshes and wall time."""
     t0 = time.perf_counter()
-    sc = femfib.load_scene(scene(h, dt, t_end, save_every))
+    sc = femfib.load_scene(scene(h, dt, t_end, save_every, myosin_order))
     model = femfib.model.build_model(sc)
     run = femfib.simulate(sc, model=model, progress=False)
     wall = time.perf_counter() - t0
@@ -78,6 +82,7 @@ def fem_run(h: float, dt: float, t_end: float, save_every: float) -> dict:
     return {
         "h": h,
         "dt": dt,
+        "myosin_order": myosin_order,
         "triangles": int(model.grid.t.shape[1]),
         "remeshes": int(model.motion.remeshes),
         "drift": float(np.abs(total - total[0]).max() / total[0]),
@@ -102,9 +107,10 @@ def run(preset: str = "coarse") -> dict:
     """{"reference": the 1D run, "femfib-fem": one row per mesh size, with its errors at t_end and orders}."""
     p = PRESETS[preset]
     ref = reference(p["t_end"], p["save_every"])
-    rows = [fem_run(h, p["dt"], p["t_end"], p["save_every"]) for h in p["mesh_sizes"]]
+    order = p.get("myosin_order", 0)
+    rows = [fem_run(h, p["dt"], p["t_end"], p["save_every"], order) for h in p["mesh_sizes"]]
     # the time step's share: the same mesh at longer steps (the scheme is first order in dt)
-    in_time = [fem_run(p["time_h"], dt, p["t_end"], p["save_every"]) for dt in p["time_dts"]]
+    in_time = [fem_run(p["time_h"], dt, p["t_end"], p["save_every"], order) for dt in p["time_dts"]]
     in_time += [r for r in rows if r["h"] == p["time_h"]]
     for r in rows + in_time:
         for key in ("R", "Rv", "m_peak"):
@@ -131,7 +137,8 @@ def run(preset: str = "coarse") -> dict:
 def summary(results: dict) -> str:
     ref = results["reference"]
     lines = [
-        f"contracting disk ({results['preset']}): reference R(t_end) = {ref['R_end']:.6f}, "
+        f"contracting disk ({results['preset']}; bound myosin P{results['femfib-fem'][0]['myosin_order']}"
+        f"{'-DG limited' if results['femfib-fem'][0]['myosin_order'] else ''}): reference R(t_end) = {ref['R_end']:.6f}, "
         f"max m(t_end) = {ref['m_peak_end']:.5f}",
         f"{'h':>6} {'dt':>6} {'tri':>6} {'R(t_end)':>10} {'err R':>9} {'max rel':>9} {'err R_v':>9} {'max m':>8} "
         f"{'err m':>9} {'drift':>9} {'remesh':>6} {'wall s':>7}",
