@@ -20,7 +20,8 @@ issue's 0.5 % —; R_v within 5e-6 everywhere (its error is the time step's, ~1e
 cancelling the mesh's: no clean order in h); max m off by 0.049, 0.022, 0.0043 (order 1.76; most of it
 the P0 cell mean of the peak, already 0.51 against 0.52 at t = 0); first order in dt (successive
 differences at h = 0.02: R 1.00, max m 0.98); ∫(m + b) drifts by 9e-15 at most; no remesh needed (the
-disk shrinks by 3 %).
+disk shrinks by 3 %). Preset paper-p1dg (limited P1-DG bound myosin, output/paper-p1dg): R the same to
+1e-6; max m off by 0.030, 0.014, 0.0022 (order 1.89), at 1.5× the wall time of P0.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.contracting_disk --preset paper   # or coarse
 
