@@ -37,7 +37,8 @@ class Model:
     network: Any = None  # NetworkSolver or None
     transport: Any = None  # MyosinTransport or None
     grid: Any = None  # the FD StaggeredGrid or the FEM mesh
-    mesh: Any = None  # the femfib.geometry.mesh.CellMesh for FEM (femfib.geometry.mesh3d.CellMesh3D in 3D)
+    mesh: Any = None  # the femfib.geometry.mesh.CellMesh for FEM (femfib.geometry.mesh3d.CellMesh3D in 3D;
+    # a free outline: the one it started from or was last remeshed to, before the motion since)
     dimension: int = 2
     motion: Any = None  # a free outline (domain.boundary = "free"): its FreeOutline, which moves the mesh
 
@@ -100,7 +101,7 @@ class FreeOutline:
     """
 
     def __init__(self, scene: Scene, model: Model):
-        from femfib.network.ale import boundary_loop
+        from femfib.network.ale import MovingOperator, WarmFactor, boundary_loop, nearest_loop_vertices
 
         self.scene, self.model = scene, model
         self.remeshes = 0
@@ -108,16 +109,12 @@ class FreeOutline:
         self._previous = None
         self._after_remesh = None  # the worst radius ratio right after the last remesh
         mesh = model.grid
-        from femfib.network.ale import MovingOperator, WarmFactor
-
         self._assembler = MovingOperator(model.network)  # the operator on this mesh's moved vertices
         self._solver = WarmFactor(model.network.operator, lu=model.network.lu)
         loop = boundary_loop(mesh.t, mesh.p)
         xy = mesh.p[:, loop].T
         # the pins: the boundary vertices nearest the scene's points, kept by position (a remesh keeps
-        # the outline's vertices, so a pinned vertex is found again where it stays)
-        from femfib.network.ale import nearest_loop_vertices
-
+        # the pinned vertices, so each is found again where it stays)
         pins = scene.domain.pins
         self.pin_points = xy[nearest_loop_vertices(xy, pins)] if pins else np.zeros((0, 2))
         self._bind(mesh)
