@@ -7,7 +7,10 @@ Outline motion
     out, so boundary vertices do not bunch up where the network slides along the outline; the outline
     as a curve moves as the network's does. A pinned vertex (``domain.pins``, the boundary vertex
     nearest each pin) does not move at all: the outline is held there while the network flows past
-    it (an adhesion site anchoring the membrane, not the network).
+    it (an adhesion site anchoring the membrane, not the network). What that means for the myosin: the
+    outline next to a pin no longer moves with the network's normal velocity, yet no bound myosin
+    crosses it (the fluxes through the outline are zero everywhere), so the network's flow towards or
+    away from a pin leaves its bound myosin in, or takes it from, the cells there: ∫ m is kept.
 
 Mesh velocity
     w is the harmonic extension of V: each component solves the P1 Laplace equation on the current
