@@ -1,8 +1,8 @@
 """Sphinx extension: the scene-key reference, rendered from the scene's JSON Schema.
 
 At ``builder-inited`` the schema is taken from ``femfib.scene.json_schema()`` (the scene keys'
-pydantic declarations, :mod:`femfib.scene.schema`) and rendered as Markdown into ``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One
-table per scene table ([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and
+pydantic declarations, :mod:`femfib.scene.schema`) and rendered as Markdown into
+``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One table per scene table ([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and
 one per nested table (``fiber.adhesion``, ``time.adaptive`` ...): key, type, default, allowed
 values or bounds, description.
 

@@ -309,12 +309,15 @@ def _tau_fit(t, L) -> float:
 def headline(run) -> dict[str, float]:
     """The numbers a sweep row reports for a run: final max speed, peak and half-width (FWHM along x
     through the peak) of m and b, each fiber's final length and τ_L (exponential fit; NaN when the
-    length hardly changes or no exponential fits)."""
+    length hardly changes or no exponential fits); a free outline's final area and centroid."""
     s = run.series
     out = {"t_final": float(s["time"][-1]), "final_max_speed": float(s["max_speed"][-1])}
     final = run.final
     if final.m is not None:
-        out.update(_peak_and_width(run.model, final.m, final.b))
+        out.update(_peak_and_width(run.model.at(final.mesh), final.m, final.b))
+    for k in ("area", "centroid_x", "centroid_y"):
+        if k in s:
+            out[f"final_{k}"] = float(s[k][-1])
     for k, v in s.items():
         if k.startswith("length:"):
             name = k.split(":", 1)[1]
@@ -329,14 +332,17 @@ def headline(run) -> dict[str, float]:
 
 def model_for(scene, mesh):
     """build_model, with a FEM mesh made elsewhere (the calling process) instead of meshing here."""
-    from femfib.model import Model, build_model
+    from femfib.model import FreeOutline, Model, build_model
 
     if mesh is None or scene.network is None or scene.solver.method != "fem":
         return build_model(scene)
     from femfib.network.fem import build_fem
 
     network, transport = build_fem(mesh, scene)
-    return Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
+    model = Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
+    if scene.domain.free:  # the point's own moving mesh, started from the shared one
+        model.motion = FreeOutline(scene, model)
+    return model
 
 
 def _json_safe(v):

@@ -1,0 +1,450 @@
+"""A free outline (issue 25): scene keys, ALE mesh motion, conservative myosin on the moving mesh,
+outputs and remeshing. Every test here is fast (a coarse disk)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import femfib
+from femfib.model import build_model
+from femfib.network import ale
+from femfib.scene.checks import SceneError
+from femfib.stepping.stepper import Stepper
+
+
+def free_disk(**over) -> dict:
+    scene = dict(
+        name="free-disk",
+        domain=dict(shape="disk", center=[0.0, 0.0], radius=1.0, boundary="free"),
+        network=dict(mu=0.6, lam=0.4, zeta=1.0),
+        myosin=dict(
+            alpha=1.0,
+            beta=1.0,
+            d0=0.01,
+            bound=[{"gaussian": {"center": [0.0, 0.0], "width": 0.4, "amplitude": 1.0}}],
+            free=[{"uniform": {"amplitude": 0.5}}],
+        ),
+        time=dict(dt=0.02, end=0.2),
+        solver=dict(method="fem", mesh_size=0.15),
+    )
+    for k, v in over.items():
+        scene[k] = {**scene[k], **v} if isinstance(v, dict) and isinstance(scene.get(k), dict) else v
+    return scene
+
+
+# ----------------------------------------------------------------------------- scene keys
+
+
+def test_free_boundary_keys_load_and_write_back():
+    from femfib.scene.toml import scene_to_dict
+
+    d = free_disk(domain=dict(protrusion={"speed": 0.1, "center": [1.0, 0.0], "width": 0.3}, pins=[[0.0, 1.0]]))
+    s = femfib.load_scene(d)
+    assert s.domain.free and s.domain.protrusion.speed == 0.1 and s.domain.pins == ((0.0, 1.0),)
+    back = scene_to_dict(s)
+    assert back["domain"]["boundary"] == "free" and back["domain"]["pins"] == [[0.0, 1.0]]
+    assert back["solver"]["remesh_quality"] == 0.3
+    assert femfib.load_scene(back) == s
+    fixed = scene_to_dict(femfib.load_scene(free_disk(domain=dict(boundary="fixed"))))
+    assert "boundary" not in fixed["domain"] and "remesh_quality" not in fixed["solver"]  # unchanged files
+
+
+@pytest.mark.parametrize(
+    "over, key, words",
+    [
+        (dict(solver=dict(method="fd")), "solver.method", "the FD grid is fixed"),
+        (dict(time=dict(adaptive={"tol": 1e-3})), "time.adaptive", "fixed steps"),
+        (dict(domain=dict(boundary="fixed", pins=[[0.0, 1.0]])), "domain.pins", "free outline only"),
+        (dict(domain=dict(protrusion={"speed": 1.0, "center": [1.0, 0.0]})), "domain.protrusion.width", "both"),
+        (
+            dict(domain=dict(shape="ball", center=[0, 0, 0], radius=1.0, boundary="free")),
+            "domain.boundary",
+            "2D only",
+        ),
+        (dict(solver=dict(remesh_quality=1.0)), "solver.remesh_quality", "radius ratio"),
+    ],
+)
+def test_free_boundary_refusals_name_the_key(over, key, words):
+    with pytest.raises(SceneError) as e:
+        femfib.load_scene(free_disk(**over))
+    assert f"'{key}'" in str(e.value) and words in str(e.value)
+
+
+def test_mesh_file_refused_with_a_free_outline(tmp_path):
+    f = tmp_path / "m.msh"
+    f.write_text("")
+    with pytest.raises(SceneError, match="'solver.mesh_file'"):
+        femfib.load_scene(free_disk(solver=dict(mesh_file=str(f))))
+
+
+# ----------------------------------------------------------------------------- mesh motion
+
+
+def affine_dofs(network, A, c):
+    """The P2 dofs of u(x) = A x + c (exact in P2)."""
+    u = np.zeros(network.n_dofs)
+    X = network.nodes
+    vals = X @ np.asarray(A).T + np.asarray(c)
+    u[network.component_dofs] = vals
+    return u
+
+
+def test_harmonic_extension_is_exact_for_affine_fields():
+    model = build_model(femfib.load_scene(free_disk()))
+    mesh, loop = model.grid, model.motion.loop
+    A, c = np.array([[0.3, -0.2], [0.1, 0.25]]), np.array([0.05, -0.1])
+    exact = mesh.p.T @ A.T + c
+    w = ale.harmonic_extension(mesh, loop, exact[loop])
+    assert np.abs(w - exact).max() < 1e-13
+
+
+def test_affine_mesh_velocity_moves_the_mesh_by_the_exact_map():
+    """Prescribed w = u = A x + c: the vertices follow forward Euler's affine map to round-off, hence
+    the exact flow map exp(A t) to first order in dt (the integrator's order); bound myosin is carried
+    with the mesh (no relative flux) and a uniform m stays uniform."""
+    A, c = np.array([[0.3, -0.2], [0.1, 0.25]]), np.array([0.05, -0.1])
+    T = 0.4
+    errors = []
+    for n in (4, 8, 16):
+        sc = femfib.load_scene(free_disk(myosin=dict(bound=[{"uniform": {"amplitude": 1.0}}], alpha=0.0, beta=0.0)))
+        model = build_model(sc)
+        motion = model.motion
+        p0 = model.grid.p.copy()
+        m, b = model.transport.initial()
+        total = model.transport.total(m, b)
+        dt = T / n
+        for _ in range(n):
+            u = affine_dofs(model.network, A, c)
+            w = model.grid.p.T @ A.T + c
+            m, b, _ = motion.advance(m, b, u, dt, w=w)
+        # forward Euler: x ↦ (I + dt A) x + dt c, n times
+        x = p0.T.copy()
+        for _ in range(n):
+            x = x + dt * (x @ A.T + c)
+        assert np.abs(model.grid.p.T - x).max() < 1e-13
+        assert np.abs(m - m.mean()).max() < 1e-12 * m.mean()
+        assert abs(model.transport.total(m, b) - total) < 1e-12 * total
+        # the exact map: x(T) = e^{AT} x0 + A⁻¹(e^{AT} − I) c
+        from scipy.linalg import expm
+
+        E = expm(A * T)
+        exact = p0.T @ E.T + np.linalg.solve(A, (E - np.eye(2)) @ c)
+        errors.append(np.abs(model.grid.p.T - exact).max())
+    order = np.polyfit(np.log([4, 8, 16]), np.log(errors), 1)[0]
+    assert -1.15 < order < -0.85, errors  # first order in dt
+    assert errors[-1] < 5e-3
+
+
+def test_outline_moves_with_the_normal_velocity_of_an_affine_flow():
+    """The outline moved by u·n only (tangential part left out) stays on the exact image of the circle
+    under the affine flow, to the time integrator's O(dt) and the vertex normals' O(h²)."""
+    from scipy.linalg import expm
+
+    A = np.array([[0.2, 0.1], [0.1, -0.15]])  # symmetric: a pure strain
+    T, n = 0.4, 20
+    model = build_model(femfib.load_scene(free_disk(myosin=dict(alpha=0.0, beta=0.0))))
+    m, b = model.transport.initial()
+    for _ in range(n):
+        m, b, _ = model.motion.advance(m, b, affine_dofs(model.network, A, [0.0, 0.0]), T / n)
+    xy = model.motion.outline()
+    # the image of the unit circle is the ellipse |E⁻¹ x| = 1
+    r = np.linalg.norm(xy @ np.linalg.inv(expm(A * T)).T, axis=1)
+    assert np.abs(r - 1.0).max() < 0.01
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_uniform_myosin_stays_uniform_under_interior_mesh_motion(order):
+    """u = 0, w a bump inside (zero on the outline): A_K changes only by the mesh's own fluxes
+    (GCL; P1-DG: its operator at each substep's midpoint configuration), so uniform m and b stay
+    uniform to round-off."""
+    sc = femfib.load_scene(
+        free_disk(
+            solver=dict(myosin_order=order),
+            myosin=dict(
+                bound=[{"uniform": {"amplitude": 1.0}}],
+                free=[{"uniform": {"amplitude": 0.5}}],
+                alpha=0.0,
+                beta=0.0,
+                d0=0.01,
+            ),
+        )
+    )
+    model = build_model(sc)
+    m, b = model.transport.initial()
+    for _ in range(5):
+        p = model.grid.p
+        r2 = (p**2).sum(axis=0)
+        w = np.column_stack([(1 - r2) * 0.3, (1 - r2) * (0.2 + 0.1 * p[0])])
+        w[model.motion.loop] = 0.0
+        m, b, _ = model.motion.advance(m, b, np.zeros(model.network.n_dofs), 0.05, w=w)
+    assert np.abs(m - 1.0).max() < 1e-13 and np.abs(b - 0.5).max() < 1e-13
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_free_run_conserves_myosin_to_round_off(order):
+    """A free run with a protrusion and a pin (P0 and limited P1-DG bound myosin): ∫(m + b) kept to
+    round-off, bound myosin ≥ 0, the outline moved."""
+    sc = femfib.load_scene(
+        free_disk(
+            domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}, pins=[[-1.0, 0.0]]),
+            solver=dict(myosin_order=order),
+        )
+    )
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+    totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
+    assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
+    assert min(s.m.min() for s in states) >= 0.0
+    xy0, xy1 = model.motion.outline(states[0].mesh), model.motion.outline(states[-1].mesh)
+    pin = np.argmin(np.linalg.norm(xy0 - [-1.0, 0.0], axis=1))
+    assert np.array_equal(xy0[pin], xy1[pin])  # the pinned vertex did not move
+    front = np.argmax(xy0[:, 0])
+    assert xy1[front, 0] > xy0[front, 0] + 0.01  # the protruding front moved out
+
+
+# ----------------------------------------------------------------------------- outputs and restart
+
+
+def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
+    """series.csv gains area, centroid_x, centroid_y, perimeter (free runs only); outline.npz holds each
+    saved frame's outline; run.outline(frame) and run.area; the VTU frames are on the moved mesh (the
+    pictures draw its outline); a run interrupted and restarted ends as an uninterrupted one."""
+    import os
+    import signal
+
+    from femfib.io.run import Interrupted, restart
+    from femfib.tools.plots import read_frame, read_series
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.2, "center": [1.0, 0.0], "width": 0.5}),
+        time=dict(dt=0.02, end=0.16, save_every=0.04),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    series = read_series(tmp_path / "ref")
+    for c in ("area", "centroid_x", "centroid_y", "perimeter"):
+        assert c in series and np.allclose(series[c], ref.series[c])
+    assert np.allclose(ref.area, ref.series["area"]) and ref.area[-1] < ref.area[0]  # the spot contracts the cell
+    assert ref.series["centroid_x"][-1] > 0.0  # the front protrudes
+    o = np.load(tmp_path / "ref" / "outline.npz")
+    assert len(o["time"]) == len(ref.times) == 5
+    last = o["points"][o["offsets"][-2] : o["offsets"][-1]]
+    assert np.array_equal(last, ref.outline(-1))
+    assert abs(ale.outline_measures(last)["area"] - ref.area[-1]) < 1e-14
+    _, pts, cells, _, _, _ = read_frame(tmp_path / "ref", -1)
+    assert np.abs(pts[:, :2].max(axis=0)[0] - ref.outline(-1)[:, 0].max()) < 1e-12
+    from femfib.tools import plots
+
+    view = plots._RunView.of_folder(tmp_path / "ref")
+    assert np.array_equal(view.initial_outline, ref.outline(0))  # drawn dashed under every frame
+    assert plots._panel_kinds(ref.series)[-1] == "outline"
+    assert plots.overview(ref, tmp_path / "ov.png").exists()
+    assert plots.overview_from_folder(tmp_path / "ref").exists()
+    fixed = femfib.simulate(free_disk(domain=dict(boundary="fixed"), time=dict(end=0.04)), progress=False)
+    assert "area" not in fixed.series
+    with pytest.raises(ValueError, match="fixed"):
+        fixed.outline(0)
+
+    # interrupted after the 5th step, then restarted: the same series and outline
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    advance, calls = model.motion.advance, []
+
+    def interrupting(*a, **k):
+        calls.append(1)
+        if len(calls) == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+        return advance(*a, **k)
+
+    model.motion.advance = interrupting
+    with pytest.raises(Interrupted):
+        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("total_myosin", "area", "perimeter", "max_bound_myosin"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-12, atol=1e-14), c
+    assert np.allclose(again.outline(-1), ref.outline(-1), atol=1e-14)
+    assert np.allclose(again.velocity([[0.3, 0.2]]), ref.velocity([[0.3, 0.2]]), atol=1e-13)
+
+
+# ----------------------------------------------------------------------------- remeshing
+
+
+def test_triangle_intersection_areas():
+    from femfib.network.remap import triangle_intersection_areas
+
+    S = np.array([[[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]]], float)
+    C = np.array([[[0, 0], [1, 1], [0, 1]], [[2, 2], [3, 2], [2, 3]], [[0, 0], [0, 1], [1, 0]]], float)
+    assert np.allclose(triangle_intersection_areas(S, C), [0.25, 0.0, 0.5], atol=1e-15)
+
+
+def test_remesh_of_an_unchanged_outline_keeps_myosin_and_converges():
+    """A remesh of the initial outline (at 0.77 of the mesh size): ∫ m and ∫ b kept to round-off; the
+    transferred fields against the new mesh's own projection (m) and interpolant (b) of the initial
+    spots converge at the transfers' orders (measured: m 0.032, 0.015, 0.0072, order 1.08; b 0.0186,
+    0.0057, 0.0014, order 1.85 in L2)."""
+    errors = []
+    for h in (0.2, 0.1, 0.05):
+        free = [{"gaussian": {"center": [0.2, 0.0], "width": 0.4, "amplitude": 1.0}}]
+        model = build_model(femfib.load_scene(free_disk(solver=dict(mesh_size=h), myosin=dict(free=free))))
+        tr = model.transport
+        m, b = tr.initial()
+        m1, b1 = model.motion.remesh(m, b, mesh_size=0.77 * h)
+        tr1 = model.transport
+        assert tr1.n_cells != tr.n_cells
+        assert abs(tr1.wm @ m1 - tr.wm @ m) < 1e-14 * (tr.wm @ m)
+        assert abs(tr1.wb @ b1 - tr.wb @ b) < 1e-14 * (tr.wb @ b)
+        assert np.array_equal(model.motion.outline()[:, 0].max(), model.motion.outline(tr.mesh)[:, 0].max())
+        me, be = tr1.initial()
+        errors.append((np.sqrt(tr1.areas @ (m1 - me) ** 2), np.sqrt((b1 - be) @ (tr1.Mb @ (b1 - be)))))
+    e = np.array(errors)
+    hs = np.log([0.2, 0.1, 0.05])
+    assert np.polyfit(hs, np.log(e[:, 0]), 1)[0] > 0.9 and e[-1, 0] < 0.01
+    assert np.polyfit(hs, np.log(e[:, 1]), 1)[0] > 1.6 and e[-1, 1] < 0.002
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_free_run_through_remeshes_conserves_myosin(order):
+    """remesh_quality above the mesh's own: remeshes, ∫(m + b) kept to round-off (P1-DG: through its
+    cell means)."""
+    sc = femfib.load_scene(
+        free_disk(
+            domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
+            solver=dict(remesh_quality=0.9, myosin_order=order),
+            time=dict(dt=0.02, end=0.1),
+        )
+    )
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+    assert model.motion.remeshes >= 1
+    assert len({s.m.shape for s in states}) > 1  # the meshes changed
+    totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
+    assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
+
+
+# ----------------------------------------------------------------------------- the moved network's cost
+
+
+def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
+    """The closed-form reassembly on moved vertices is scikit-fem's matrix to round-off; CG
+    preconditioned by the unmoved factorisation solves it to the direct solve's accuracy."""
+    from femfib.network.fem import FEMNetwork
+
+    model = build_model(femfib.load_scene(free_disk()))
+    net = model.network
+    op = ale.MovingOperator(net)
+    p = net.mesh.p
+    w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
+    moved = ale.moved_mesh(net.mesh, w, 0.2)
+    assert np.array_equal(moved.t, net.mesh.t)
+    fresh = FEMNetwork(moved, net.network, order=2)
+    A = op(moved.p)
+    assert abs(A - fresh.operator).max() < 1e-13 * abs(fresh.operator).max()
+    solver = ale.WarmFactor(net.operator, lu=net.lu).with_operator(A)
+    rhs = np.random.default_rng(1).normal(size=net.n_dofs)
+    x, x0 = solver.solve(rhs), fresh.solve(rhs)
+    assert np.linalg.norm(x - x0) < 1e-10 * np.linalg.norm(x0) and solver.refactors == 0 and solver.iterations > 0
+
+
+def test_fibers_in_a_free_outline_and_a_model_run_twice():
+    """A fiber in a free outline: the implicit coupling's two solvers agree (the mesh, its operator and
+    the point locator rebuilt every step); a model run a second time starts again on its initial mesh."""
+    d = free_disk(time=dict(dt=0.01, end=0.06), solver=dict(coupling="implicit", implicit_solver="direct"))
+    d["fiber"] = [dict(name="f", points=[[-0.5, 0.3], [0.5, 0.3]], n_points=20, Fs=0.5, xi=0.05, KE=2.0)]
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    a = femfib.simulate(sc, model=model, progress=False)
+    again = femfib.simulate(sc, model=model, progress=False)
+    assert np.array_equal(a.series["length:f"], again.series["length:f"])
+    assert np.array_equal(a.outline(-1), again.outline(-1))
+    d["solver"]["implicit_solver"] = "krylov"
+    b = femfib.simulate(d, progress=False)
+    assert a.series["length:f"][-1] < 0.97  # the contractile fiber shortens
+    assert np.allclose(a.series["length:f"], b.series["length:f"], rtol=1e-4)
+    assert np.abs(a.series["total_myosin"] - a.series["total_myosin"][0]).max() < 1e-12
+
+
+def test_contracting_disk_study_coarse():
+    """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
+    radial reference (same no-flux condition for b on the moving outline)."""
+    from studies.free_boundary.contracting_disk import run
+
+    res = run("coarse")
+    rows = res["femfib-fem"]
+    assert all(r["drift"] < 1e-12 for r in rows)
+    assert rows[-1]["max_rel_error_R"] < 1e-3 and rows[-1]["error_Rv_end"] < 1e-5
+    assert rows[-1]["error_m_peak_end"] < rows[0]["error_m_peak_end"] / 3  # max m converges
+
+
+def test_free_myosin_stays_positive_at_a_fast_protrusion():
+    """A front protruding at 0.8 with d0 = 0.01 (mesh Péclet ≈ 10): the no-flux wall leaves a layer
+    thinner than the mesh; the ALE step's discrete upwinding keeps b ≥ 0 (the Galerkin form dipped to
+    −0.034 by t = 0.2 here) and ∫(m + b) to round-off."""
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.8, "center": [1.0, 0.0], "width": 0.4}),
+        time=dict(dt=0.02, end=0.2, save_every=0.1),
+        solver=dict(mesh_size=0.12),
+    )
+    run = femfib.simulate(d, progress=False)
+    assert min(s.b.min() for s in run.states) > 0.0 and min(s.m.min() for s in run.states) > 0.0
+    total = run.series["total_myosin"]
+    assert np.abs(total - total[0]).max() < 1e-12 * total[0]
+
+
+def test_coarsened_outline_keeps_pins_and_drops_crowded_vertices():
+    xy = np.array([[0.0, 0.0], [1.0, 0.0], [1.01, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.995]])
+    out = ale.coarsened_outline(xy, 0.05, keep=[2])
+    assert len(out) == 4 and [1.01, 0.0] in out.tolist() and [1.0, 0.0] not in out.tolist()
+
+
+def test_restart_after_a_remesh_and_a_pin_that_pinches(tmp_path):
+    """A checkpoint taken after remeshes restarts on the remeshed mesh with its remeshing record: the
+    restarted run ends as the uninterrupted one. An outline pinched to a spike at a pin stops the run
+    with a line naming the pin."""
+    import os
+    import signal
+
+    from femfib.io.run import Interrupted, restart
+    from femfib.stepping.stepper import SimulationError
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.8, "center": [1.0, 0.0], "width": 0.4}),
+        time=dict(dt=0.02, end=0.2, save_every=0.04),
+        solver=dict(mesh_size=0.12, remesh_quality=0.9),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    advance, calls = model.motion.advance, []
+
+    def interrupting(*a, **k):
+        calls.append(1)
+        if len(calls) == 6:
+            os.kill(os.getpid(), signal.SIGINT)
+        return advance(*a, **k)
+
+    model.motion.advance = interrupting
+    with pytest.raises(Interrupted):
+        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    assert model.motion.remeshes >= 1
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("total_myosin", "area", "max_bound_myosin", "max_free_myosin"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-9, atol=1e-12), c
+
+    pinned = free_disk(
+        domain=dict(protrusion={"speed": 0.6, "center": [1.0, 0.0], "width": 0.4}, pins=[[-1.0, 0.3], [-1.0, -0.3]]),
+        time=dict(dt=0.02, end=1.6),
+        solver=dict(mesh_size=0.12),
+    )
+    with pytest.raises(SimulationError, match=r"pinched to a spike at the pin domain\.pins\[\d\]"):
+        femfib.simulate(pinned, progress=False)
+
+
+def test_a_sweep_point_of_a_free_scene_moves_its_own_mesh():
+    from femfib.geometry.mesh import mesh_for_scene
+    from femfib.tools.sweep import run_point
+
+    d = free_disk(time=dict(dt=0.02, end=0.06))
+    mesh = mesh_for_scene(femfib.load_scene(d))
+    first, second = run_point(d, None, mesh=mesh), run_point(d, None, mesh=mesh)
+    assert first["status"] == "completed" and first["final_area"] < np.pi * 0.999
+    assert first["final_area"] == second["final_area"]  # the shared mesh did not move
