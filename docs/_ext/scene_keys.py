@@ -2,9 +2,10 @@
 
 At ``builder-inited`` the schema is taken from ``femfib.scene.json_schema()`` (the scene keys'
 pydantic declarations, :mod:`femfib.scene.schema`) and rendered as Markdown into
-``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One table per scene table ([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and
-one per nested table (``fiber.adhesion``, ``time.adaptive`` ...): key, type, default, allowed
-values or bounds, description.
+``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One table per scene table
+([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and one per nested table
+(``fiber.adhesion``, ``time.adaptive`` ...): key, type, default, allowed values or bounds,
+description.
 
 The schema shape expected is pydantic v2's ``model_json_schema()``: a root object whose
 ``properties`` are the scene's top-level keys, the nested models under ``$defs`` and referred to
