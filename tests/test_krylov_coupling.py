@@ -293,7 +293,7 @@ def test_krylov_with_a_full_store_pickles_and_continues_identically():
     """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
     s = scene([straight(n=12)])
     k = Krylov(rank=10)
-    _run(s, k, steps=30)
+    _run(s, k, steps=60)  # the recycled start leaves most steps without a GMRES step
     assert k.kept == 10
     again = pickle.loads(pickle.dumps(k))
     assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
@@ -409,6 +409,33 @@ def test_quadratic_start_meets_a_tight_tolerance_with_one_solve_on_some_steps():
     method = Krylov()
     _, per_step = _run(s, method, steps=30)
     assert per_step < 1.9, per_step
+
+
+def test_recycled_start_leaves_most_tight_steps_at_one_solve():
+    # measured on this fiber at tol 1e-9 over 30 steps: 1.63 solves a step from the extrapolated
+    # start, 1.17 from the recycled Galerkin model's (the first three steps have no model yet)
+    s = scene([straight(n=40)])
+    _, extrapolated = _run(s, Krylov(recycled_start=False), steps=30)
+    _, recycled = _run(s, Krylov(), steps=30)
+    assert recycled < 1.3 < extrapolated, (recycled, extrapolated)
+
+
+def test_recycled_start_solves_the_model_with_slip_as_a_dense_solve_does():
+    from femfib.coupling.krylov import _model_solve
+
+    rng = np.random.default_rng(3)
+    n2, k = 12, 4
+    Q = rng.normal(size=(n2, k))
+    Y = rng.normal(size=(k, k))
+    G = Y @ Y.T + k * np.eye(k)
+    D = sp.diags(rng.uniform(0.5, 1.0, n2 - 1))
+    Dm = sp.diags([np.ones(n2 - 1), -np.ones(n2 - 1)], [0, 1], shape=(n2 - 1, n2))
+    C = (Dm.T @ D @ Dm).tocsr()
+    rhs = rng.normal(size=n2)
+    for slip in (None, rng.uniform(0.1, 0.3, n2)):
+        M = Q @ np.linalg.solve(G, Q.T) + (0 if slip is None else np.diag(slip))
+        want = np.linalg.solve(np.eye(n2) + M @ C.toarray(), rhs)
+        assert np.allclose(_model_solve(Q, G, C, slip, rhs), want, rtol=1e-10, atol=1e-12)
 
 
 def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():

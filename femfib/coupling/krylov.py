@@ -35,7 +35,11 @@ the oldest column is overwritten. A preconditioner is reused over calls until it
 steps add up to about a build (see :meth:`Krylov._reused_preconditioner`).
 
 The iteration starts from the last fiber velocity, or its extrapolation when tol ≤ 1e-7
-(:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does). It
+(:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does); at
+such a tol, where it has been closer, from the velocity of the recycled Galerkin model instead: the
+kept velocities Y give M̃ = P Y (Yᵀ A Y)⁻¹ Yᵀ Pᵀ at the nodes' present positions, and the model's
+defect, extrapolated from the last three levels, the rest (:class:`RecycledStart`; Fig 5 at tol
+1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.23 solves a step). It
 stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
 scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
 (1 for the initial residual plus one per GMRES step).
@@ -49,9 +53,9 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femfib.coupling.base import VelocityHistory, explicit, fiber_velocity, no_dashpot
+from femfib.coupling.base import EXTRAPOLATE_TOL, VelocityHistory, explicit, fiber_velocity, no_dashpot
 
-__all__ = ["Krylov"]
+__all__ = ["Krylov", "RecycledStart"]
 
 
 def _relative_change_ok(dt, res_norm, X_next_norm, tol):
@@ -113,6 +117,13 @@ def _shape_block(E, F, C, slip):
     return solve_full
 
 
+def _rows_to_nodes(P, V):
+    """P W from V = W[P.indices], the rows of W that P's stored entries reach, in their order:
+    the kept columns at the nodes from the few rows the interpolation reads (a few per node),
+    against a sparse product walking the whole n_dofs × rank store."""
+    return np.add.reduceat(P.data[:, None] * V, P.indptr[:-1], axis=0)
+
+
 class _Preconditioner:
     """x ↦ (I + (M̃ + S) C)⁻¹ x, M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ the Galerkin mobility on the load
     shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
@@ -145,6 +156,85 @@ class _Preconditioner:
         self._factor()
 
 
+class RecycledStart:
+    """The start a tight solve takes from the recycled Galerkin mobility: the velocity of the
+    model U = (M̃ + S)(F_pos − C U) + d, with M̃ = Q G⁻¹ Qᵀ the Galerkin mobility of the kept
+    network velocities Y at the nodes' *present* positions (Q = P Y, G = Yᵀ A Y) and d the
+    model's defect, extrapolated from the last three levels solved.
+
+    Why: the extrapolated velocity (:class:`femfib.coupling.base.VelocityHistory`) misses where the
+    mobility changes fast, i.e. where nodes cross the network's grid lines or elements (measured on
+    the Fig 5 run from the exact velocities: the mobility's change makes all of the quadratic
+    extrapolation's misses, the forces' and dashpot's change a fifth of a tolerance). The model
+    follows the nodes through their present interpolation P, and what it leaves out, the defect
+    d = U − (M̃ + S) f of each solved level (f its fiber force), changes smoothly; both are
+    recomputed with the present model for each of the three levels, so a model that gains columns
+    stays consistent. Measured there: 81–100 % of the steps need no GMRES step from this start,
+    against 35–93 % from the quadratic extrapolation of the same exact velocities.
+
+    The model's start is taken only where it has been the closer of the two to the velocities
+    solved over the last ``WINDOW`` levels (as VelocityHistory chooses its extrapolation): a
+    myosin load, which the model does not follow, or a store whose columns do not reach the
+    present loads, fall back to the extrapolation by themselves. Plain arrays: it pickles."""
+
+    #: the levels over which the two starts are compared
+    WINDOW = 4
+
+    def __init__(self):
+        self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
+        self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
+        self._starts = None  # (extrapolated, model) starts of the call under way
+
+    def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext, dt) -> np.ndarray:
+        """The first iterate: the model's velocity where it has been the closer start, else
+        ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept columns whose
+        energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+        model = self._model_start(at_nodes, G, Q, F_pos, C, slip, dt)
+        self._starts = (U_ext, model) if model is not None else None
+        trusted = self.misses and sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
+        return model if model is not None and trusted else U_ext
+
+    def remember(self, P, f, U, slip, dt) -> None:
+        """Keep the level just solved (velocity U from force f, interpolation P in the form ``at_nodes``
+        takes) and how far each start was from it."""
+        if self._starts is not None and self._starts[0].shape == U.shape:
+            ext, model = self._starts
+            miss = (float(np.linalg.norm(ext - U)), float(np.linalg.norm(model - U)))
+            self.misses = (miss,) + self.misses[: self.WINDOW - 1]
+        self._starts = None
+        level = (P, np.array(f, dtype=float), np.array(U, dtype=float), slip, dt)
+        self.levels = (level,) + self.levels[:2]
+
+    def _model_start(self, at_nodes, G, Q, F_pos, C, slip, dt):
+        if len(self.levels) < 3 or not G.shape[0]:
+            return None
+        if any(lev[2].shape != F_pos.shape or lev[4] is None or dt is None for lev in self.levels):
+            return None
+        if any(abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
+            return None  # unequal steps: no quadratic extrapolation
+        chol = sla.cho_factor(G, check_finite=False)
+        # the model's velocities (M̃ + S) f at the three levels and for F_pos now: one Cholesky solve
+        Qs = [at_nodes(Pk) for Pk, *_ in self.levels] + [Q]
+        fs = [lev[1] for lev in self.levels] + [F_pos]
+        w = sla.cho_solve(chol, np.column_stack([Qk.T @ f for Qk, f in zip(Qs, fs)]), check_finite=False)
+        slips = [lev[3] for lev in self.levels] + [slip]
+        v = [Qk @ w[:, i] + (0.0 if s is None else s * f) for i, (Qk, f, s) in enumerate(zip(Qs, fs, slips))]
+        d = [lev[2] - vi for lev, vi in zip(self.levels, v)]
+        return _model_solve(Q, G, C, slip, v[3] + 3.0 * d[0] - 3.0 * d[1] + d[2])
+
+
+def _model_solve(Q, G, C, slip, rhs):
+    """U with (I + (Q G⁻¹ Qᵀ + S) C) U = rhs, by Woodbury on the rank of Q: with B = I + S C
+    (the identity without slip), U = B⁻¹ rhs − B⁻¹ Q (G + Qᵀ C B⁻¹ Q)⁻¹ Qᵀ C B⁻¹ rhs."""
+    CQ = np.asarray(C.T @ Q)  # Cᵀ Q = C Q, C symmetric
+    if slip is None:
+        K = sla.cho_factor(G + Q.T @ CQ, check_finite=False)
+        return rhs - Q @ sla.cho_solve(K, CQ.T @ rhs, check_finite=False)
+    B = spla.splu((sp.identity(C.shape[0], format="csr") + sp.diags(np.broadcast_to(slip, C.shape[0])) @ C).tocsc())
+    x, BQ = B.solve(np.asarray(rhs, dtype=float)), B.solve(np.asarray(Q, dtype=float))
+    return x - BQ @ sla.solve(G + CQ.T @ BQ, CQ.T @ x, check_finite=False)
+
+
 class Krylov:
     """The implicit coupling by GMRES in fiber space, preconditioned by a recycled Galerkin
     approximation of the network's inverse.
@@ -164,6 +254,7 @@ class Krylov:
         memory: float = 4e8,
         reuse: int = 50,
         rebuild_cost: float = 3.0,
+        recycled_start: bool = True,
     ):
         self.tol, self.rank, self.restart, self.memory = tol, rank, restart, memory
         self.reuse, self.rebuild_cost = reuse, rebuild_cost
@@ -177,6 +268,8 @@ class Krylov:
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self.history = VelocityHistory()
+        self.recycled = RecycledStart() if recycled_start else None
+        self.model_starts = 0  # starts computed from the recycled model, all calls together
         self.solves = 0  # network solves, all calls together
         self.calls = 0
 
@@ -199,6 +292,8 @@ class Krylov:
     def __setstate__(self, state):
         self.__dict__.update(state)
         self.history = VelocityHistory.of_state(state)
+        self.__dict__.setdefault("recycled", None)  # pickled before the recycled start: none
+        self.__dict__.setdefault("model_starts", 0)
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
             self._Y = None
@@ -216,6 +311,8 @@ class Krylov:
             # pending columns as rows (a harvest writes contiguous memory)
             self._buf_Y, self._buf_L = np.zeros((self.FLUSH, n_dofs)), np.zeros((self.FLUSH, n_dofs))
             self._filled, self._next, self._pending = 0, 0, []
+            if getattr(self, "recycled", None) is not None:
+                self.recycled.levels = ()  # their P Y were of the store just dropped
         return self._Y
 
     def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
@@ -268,11 +365,39 @@ class Krylov:
     def _at_nodes(self, P, store, buf):
         """P times the kept columns of `store` (_Y or _L), the pending ones (in `buf`, its
         buffer) included."""
-        out = np.asarray(P @ store)[:, : self._filled]
+        P = sp.csr_matrix(P)
+        if not np.all(np.diff(P.indptr)):  # a row without entries (not an interpolation): the plain product
+            out = np.asarray(P @ store)[:, : self._filled]
+            if self._pending:
+                last = {s: c for s, c in self._pending}
+                out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
+            return out
+        out = _rows_to_nodes(P, store[P.indices, : self._filled])
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
-            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
+            out[:, list(last)] = _rows_to_nodes(P, buf[np.ix_(list(last.values()), P.indices)].T)
         return out
+
+    def _kept_at_level(self, level: dict) -> np.ndarray:
+        """P Y for a level's interpolation (``level["P"]``), kept in ``level`` and brought up to
+        date with the columns harvested since: a level's P does not change, only the store does."""
+        k, cap = self._filled, self._Y.shape[1]
+        new = self._harvested - level.get("harvested", -cap)
+        Q = level.get("Q")
+        if Q is not None and new == 0 and Q.shape[1] == k:
+            return Q
+        P = level["P"]
+        if Q is None or new >= cap or Q.shape[1] > k or not np.all(np.diff(P.indptr)):
+            Q = self._at_nodes(P, self._Y, self._buf_Y)
+        else:
+            slots = (self._next - new + np.arange(new)) % cap  # the slots written since
+            Q = np.concatenate([Q, np.zeros((Q.shape[0], k - Q.shape[1]))], axis=1)
+            pending = {s: c for s, c in self._pending}
+            rows = P.indices
+            cols = [self._buf_Y[pending[j], rows] if j in pending else self._Y[rows, j] for j in slots]
+            Q[:, slots] = _rows_to_nodes(P, np.stack(cols, 1))
+        level["Q"], level["harvested"] = Q, self._harvested
+        return Q
 
     def _preconditioner(self, network, P, C, slip):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
@@ -337,6 +462,21 @@ class Krylov:
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
         U = self.history.start(U_prev, tol, dt)
+        tight = self.recycled is not None and tol <= EXTRAPOLATE_TOL
+        kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y) if tight and self._filled else None
+        if kept_at_nodes is not None:
+            self.model_starts += 1
+            sel = _independent(self._G[: self._filled, : self._filled])
+            U = self.recycled.start(
+                lambda level: self._kept_at_level(level)[:, sel],
+                self._G[np.ix_(sel, sel)],
+                kept_at_nodes[:, sel],
+                F_pos,
+                C,
+                slip,
+                U,
+                dt,
+            )
 
         # initial residual: one solve
         F = F_pos - C @ U
@@ -346,7 +486,7 @@ class Krylov:
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
         new_F, new_L, new_Y, new_MF = [], [], [], []
-        precond = Q = None
+        precond, Q = None, kept_at_nodes
         gmres_steps = 0
         while not _relative_change_ok(dt, np.linalg.norm(r), X_next, tol):
             if solves >= max_iterations:
@@ -357,7 +497,8 @@ class Krylov:
                     f'implicit_solver = "direct"'
                 )
             if precond is None:
-                precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt)
+                precond, Q_now = self._reused_preconditioner(network, P, C, slip, n2, dt)
+                Q = Q if tight else Q_now
             target = tol * X_next / dt
             m = min(self.restart, max_iterations - solves)
             delta, du, n_it = self._gmres(network, P, C, slip, precond, r, target, m, new_F, new_L, new_Y, new_MF)
@@ -375,6 +516,8 @@ class Krylov:
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
         self.history.remember(G, dt)
+        if tight:
+            self.recycled.remember({"P": P}, F, G, slip, dt)
         self.solves += solves
         return Coupled(u, G, solves)
 
