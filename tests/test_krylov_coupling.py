@@ -171,7 +171,7 @@ def test_krylov_solves_per_step_do_not_grow_with_the_number_of_fiber_nodes():
 def test_auto_chooses_by_measured_cost():
     # cost in units of one network solve; solve_flops so large that the dense terms vanish
     auto = AutoImplicit(trial=3)
-    auto.solve_flops, auto.n_unknowns = 1e30, 99  # the direct set-up: 100 solves
+    auto.solve_flops, auto.n_unknowns = 1e30, 99  # the direct set-up: 99 columns, 49.5 solves' worth
     auto.cost = {"krylov": [30.0, 3, 30], "direct": [0.0, 0, 0]}
     auto._decide()
     assert auto.method_used == "direct" and not auto.decided  # its set-up is cheap enough to try
@@ -186,13 +186,15 @@ def test_auto_chooses_by_measured_cost():
     won._decide()
     assert won.method_used == "direct" and won.decided
     big = AutoImplicit(trial=3)
-    big.solve_flops, big.n_unknowns = 1e30, 2048  # 2049 solves of set-up against a 3-solve trial
+    big.solve_flops, big.n_unknowns = 1e30, 2048  # 1024 solves' worth of set-up against a 3-solve trial
     big.cost = {"krylov": [3.0, 3, 3], "direct": [0.0, 0, 0]}
     big._decide()
     assert big.method_used == "krylov" and big.decided  # never tried
-    dense = AutoImplicit(trial=3)  # 2049 set-up solves alone would be tried; with the dense LU, not
+    # the set-up's 2048 columns alone (1024 solves' worth) would be tried against a gain of at most
+    # 15 × 89 = 1335 solves; with the dense LU (572 solves' worth at 1e6 flops a solve), not
+    dense = AutoImplicit(trial=3)
     dense.solve_flops, dense.n_unknowns = 1e6, 2048
-    dense.cost = {"krylov": [500.0, 3, 500], "direct": [0.0, 0, 0]}
+    dense.cost = {"krylov": [270.0, 3, 270], "direct": [0.0, 0, 0]}
     dense._decide()
     assert dense.method_used == "krylov" and dense.decided
 
@@ -440,7 +442,7 @@ def test_recycled_start_solves_the_model_with_slip_as_a_dense_solve_does():
 
 def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     # 20 Krylov calls of 1.75 solves (15 of them past their first solve), 180 calls left, a
-    # 121-solve set-up: the direct solver could win back nothing (it too needs two solves where
+    # 60-solve set-up: the direct solver could win back nothing (it too needs two solves where
     # the Krylov solver's first one missed, 1.75 a step at best), so it is not tried
     auto = AutoImplicit(trial=20)
     auto.solve_flops, auto.n_unknowns, auto.expected_calls, auto._calls = 1e30, 120, 201, 21
@@ -453,4 +455,4 @@ def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     many.cost = {"krylov": [80.0, 20, 80], "direct": [0.0, 0, 0]}
     many.krylov_repeats = 20
     many._decide()
-    assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 121: worth a trial
+    assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 60: worth a trial

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from femfib.coupling.base import MULTI_RHS_COLUMN
 from femfib.coupling.direct import Implicit
 from femfib.coupling.krylov import Krylov
 
@@ -28,8 +29,9 @@ def solve_flops(network) -> float:
 class AutoImplicit:
     """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
 
-    The Krylov solver takes the set-up at t = 0 (a few solves, against 2N + 1 for the direct
-    one) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
+    The Krylov solver takes the set-up at t = 0 (a few solves, against one of 2N right-hand
+    sides for the direct one, :data:`~femfib.coupling.base.MULTI_RHS_COLUMN` solves' worth a
+    column) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
     its mobility set-up included, unless that set-up alone would cost more than the direct solver
     could win back at best over the steps left (a fixed-step run says how many; otherwise over
     ``horizon`` trials): one solve a step where the Krylov solver's first solve met the tolerance,
@@ -62,7 +64,7 @@ class AutoImplicit:
     def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
         """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""
         if method is self.direct:
-            refreshes, lu, _ = before
+            refreshes, lu = before[:2]
             w = out.iterations * 2.0 * n * n  # Newton corrections / matrix–vector work per solve
             if self.direct.refreshes > refreshes:  # a fresh mobility: M = P Z and a dense solve
                 w += 2.0 * nnz_P * n + (2.0 / 3.0) * n**3
@@ -72,10 +74,13 @@ class AutoImplicit:
         k = self.krylov.kept
         # per call: the kept columns at the nodes (P Y); per GMRES vector: the preconditioner's
         # Schur correction and the Arnoldi step; per preconditioner build: its Schur complement
-        # (two n × k × k products) and LU
+        # (two n × k × k products) and LU; per recycled start: Qᵀ C Q, the Cholesky factors of the
+        # Gram and of the Woodbury matrix, and the model's products at the four levels
         w = 2.0 * nnz_P * k + out.iterations * (4.0 * n * k + 2.0 * n * min(out.iterations, self.krylov.restart))
         if self.krylov.builds > before[2]:
             w += 4.0 * n * k * k + (2.0 / 3.0) * k**3
+        if self.krylov.model_starts > before[3]:
+            w += 2.0 * n * k * k + (2.0 / 3.0) * k**3 + 16.0 * n * k
         return w
 
     def __call__(self, network, base, P, F_pos, C, U_prev, **options):
@@ -83,10 +88,12 @@ class AutoImplicit:
             self.solve_flops = solve_flops(network)
         name = self.method_used
         method = self.krylov if name == "krylov" else self.direct
-        before = (self.direct.refreshes, self.direct.newton_lu, self.krylov.builds)
+        before = (self.direct.refreshes, self.direct.newton_lu, self.krylov.builds, self.krylov.model_starts)
         out = method(network, base, P, F_pos, C, U_prev, **options)
         n = len(F_pos)
         work = out.iterations + self._dense_work(method, n, before, out, P.nnz) / (DENSE_SPEEDUP * self.solve_flops)
+        if method is self.direct and self.direct.refreshes > before[0]:
+            work -= (1.0 - MULTI_RHS_COLUMN) * n  # the mobility's 2N columns came as one solve
         self.n_unknowns = n
         self._calls += 1
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
@@ -102,10 +109,11 @@ class AutoImplicit:
         k, d = self.cost["krylov"], self.cost["direct"]
         if self.method_used == "krylov" and k[1] >= self.trial:
             n = self.n_unknowns
-            direct_setup = (n + 1) + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
+            direct_setup = MULTI_RHS_COLUMN * n + (2.0 / 3.0) * n**3 / (DENSE_SPEEDUP * (self.solve_flops or np.inf))
             # what the direct solver could win back over the calls left (when the run says how many),
-            # or over `horizon` trials: it starts from the same extrapolated velocity, so it takes one
-            # solve a step where the Krylov solver did and at least two where its first solve missed
+            # or over `horizon` trials: at best one solve a step where the Krylov solver's first solve
+            # met the tolerance and two where it missed (its start, the extrapolated velocity, is
+            # never closer than the Krylov solver's, which is that or the recycled model's)
             left = self.horizon * k[1] if self.expected_calls is None else self.expected_calls - self._calls
             best = 1.0 + getattr(self, "krylov_repeats", 0) / k[1]
             gain = left * max(k[0] / k[1] - best, 0.0)

@@ -59,6 +59,24 @@ def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
     return Z, np.asarray(P @ Z)
 
 
+#: a right-hand side of a solve with many (here 120 on FD 101²) costs this fraction of a solve of
+#: its own: SuperLU's triangular solves run on all columns at once (measured here: 120 columns in
+#: 55–63 single solves' wall time, 2 in 1.35–1.44, 8 in 3.5–4.1)
+MULTI_RHS_COLUMN = 0.5
+
+
+def mobility_with(network, P: sp.spmatrix, load: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Z, M, A⁻¹ load) as :func:`mobility` gives Z and M, with the network's response to `load`
+    (the myosin's) solved as one more column of the same multi-right-hand-side solve; no column
+    where `load` is absent or zero (its response is zero)."""
+    if load is None or not np.any(load):
+        Z, M = mobility(network, P)
+        return Z, M, np.zeros(Z.shape[0])
+    n2 = P.shape[0]
+    Zb = network.solve(np.column_stack([P.T.toarray(), load]))
+    return Zb[:, :n2], np.asarray(P @ Zb[:, :n2]), Zb[:, n2]
+
+
 #: the iterative implicit solvers start from an extrapolation of the last velocities only when the
 #: tolerance is at least this tight: at a loose tol the accepted iterates carry errors of order tol
 #: that extrapolation amplifies (measured: 1.0 vs 1.3 solves a step at tol 1e-5)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.coupling.base import Coupled, VelocityHistory, explicit, fiber_velocity, mobility, no_dashpot
+from femfib.coupling.base import Coupled, VelocityHistory, explicit, fiber_velocity, mobility_with, no_dashpot
 
 __all__ = ["Implicit"]
 
@@ -87,16 +87,16 @@ class Implicit:
         return out
 
     def _direct(self, network, base, P, F_pos, C, X, slip=None, dt=None):
-        """Fresh mobility and the direct (Woodbury) solution, exact to round-off: 2N + 1 solves."""
-        n2 = len(F_pos)
-        Z, M = mobility(network, P)
+        """Fresh mobility and the direct (Woodbury) solution, exact to round-off: one solve of
+        2N right-hand sides, and the myosin load's response as one more column where there is one
+        (:func:`femfib.coupling.base.mobility_with`); the network velocity is their combination."""
+        Z, M, u_b = mobility_with(network, P, base)
         self._M, self._X, self.refreshes = M, X.copy(), self.refreshes + 1
         self.newton_lu = None
         Ms = M if slip is None else M + np.diag(slip)
-        u_b = network.solve(base)
         U = np.linalg.solve(self._newton_matrix(C, slip), P @ u_b + Ms @ F_pos)
         F = F_pos - C @ U
         u = u_b + Z @ F
         G = fiber_velocity(P, u, F, slip)
         self.history.remember(G, dt)
-        return Coupled(u, G, n2 + 1)
+        return Coupled(u, G, Z.shape[1] + (0 if base is None or not np.any(base) else 1))
