@@ -117,13 +117,6 @@ def _shape_block(E, F, C, slip):
     return solve_full
 
 
-def _rows_to_nodes(P, V):
-    """P W from V = W[P.indices], the rows of W that P's stored entries reach, in their order:
-    the kept columns at the nodes from the few rows the interpolation reads (a few per node),
-    against a sparse product walking the whole n_dofs × rank store."""
-    return np.add.reduceat(P.data[:, None] * V, P.indptr[:-1], axis=0)
-
-
 class _Preconditioner:
     """x ↦ (I + (M̃ + S) C)⁻¹ x, M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ the Galerkin mobility on the load
     shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
@@ -304,6 +297,8 @@ class Krylov:
     # -- the recycled Galerkin inverse ------------------------------------------------------------
     def _store(self, n_dofs):
         if self._Y is None or self._Y.shape[0] != n_dofs:
+            if self._Y is not None and getattr(self, "recycled", None) is not None:
+                self.recycled.levels = ()  # their P Y were of the store this one replaces
             cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
             self._Y = np.zeros((n_dofs, cap))
             self._L = np.zeros((n_dofs, cap))
@@ -311,8 +306,6 @@ class Krylov:
             # pending columns as rows (a harvest writes contiguous memory)
             self._buf_Y, self._buf_L = np.zeros((self.FLUSH, n_dofs)), np.zeros((self.FLUSH, n_dofs))
             self._filled, self._next, self._pending = 0, 0, []
-            if getattr(self, "recycled", None) is not None:
-                self.recycled.levels = ()  # their P Y were of the store just dropped
         return self._Y
 
     def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
@@ -365,17 +358,10 @@ class Krylov:
     def _at_nodes(self, P, store, buf):
         """P times the kept columns of `store` (_Y or _L), the pending ones (in `buf`, its
         buffer) included."""
-        P = sp.csr_matrix(P)
-        if not np.all(np.diff(P.indptr)):  # a row without entries (not an interpolation): the plain product
-            out = np.asarray(P @ store)[:, : self._filled]
-            if self._pending:
-                last = {s: c for s, c in self._pending}
-                out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
-            return out
-        out = _rows_to_nodes(P, store[P.indices, : self._filled])
+        out = np.asarray(P @ store)[:, : self._filled]
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
-            out[:, list(last)] = _rows_to_nodes(P, buf[np.ix_(list(last.values()), P.indices)].T)
+            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
         return out
 
     def _kept_at_level(self, level: dict) -> np.ndarray:
@@ -387,15 +373,14 @@ class Krylov:
         if Q is not None and new == 0 and Q.shape[1] == k:
             return Q
         P = level["P"]
-        if Q is None or new >= cap or Q.shape[1] > k or not np.all(np.diff(P.indptr)):
+        if Q is None or new >= cap or Q.shape[1] > k:
             Q = self._at_nodes(P, self._Y, self._buf_Y)
         else:
             slots = (self._next - new + np.arange(new)) % cap  # the slots written since
             Q = np.concatenate([Q, np.zeros((Q.shape[0], k - Q.shape[1]))], axis=1)
             pending = {s: c for s, c in self._pending}
-            rows = P.indices
-            cols = [self._buf_Y[pending[j], rows] if j in pending else self._Y[rows, j] for j in slots]
-            Q[:, slots] = _rows_to_nodes(P, np.stack(cols, 1))
+            for j in slots:
+                Q[:, j] = P @ (self._buf_Y[pending[j]] if j in pending else self._Y[:, j])
         level["Q"], level["harvested"] = Q, self._harvested
         return Q
 
@@ -464,6 +449,7 @@ class Krylov:
         U = self.history.start(U_prev, tol, dt)
         tight = self.recycled is not None and tol <= EXTRAPOLATE_TOL
         kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y) if tight and self._filled else None
+        harvested = self._harvested
         if kept_at_nodes is not None:
             self.model_starts += 1
             sel = _independent(self._G[: self._filled, : self._filled])
@@ -516,8 +502,9 @@ class Krylov:
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
         self.history.remember(G, dt)
-        if tight:
-            self.recycled.remember({"P": P}, F, G, slip, dt)
+        if tight:  # the level's P Y as it was at the start of this call: brought up to date when next used
+            level = {"P": P} if kept_at_nodes is None else {"P": P, "Q": kept_at_nodes, "harvested": harvested}
+            self.recycled.remember(level, F, G, slip, dt)
         self.solves += solves
         return Coupled(u, G, solves)
 
