@@ -168,20 +168,33 @@ class RecycledStart:
     The model's start is taken only where it has been the closer of the two to the velocities
     solved over the last ``WINDOW`` levels (as VelocityHistory chooses its extrapolation): a
     myosin load, which the model does not follow, or a store whose columns do not reach the
-    present loads, fall back to the extrapolation by themselves. Plain arrays: it pickles."""
+    present loads, fall back to the extrapolation by themselves. Where the model lost all of the
+    last ``WINDOW`` comparisons it is computed (its cost: Qᵀ C Q and two k × k Cholesky factors)
+    only every ``WINDOW + 1``-th call, to see whether it wins again (measured: with trapezoidal
+    stiff forces at dt = 4e-3 it mostly loses, and cost 0.14 solves' worth a step). Plain arrays:
+    it pickles."""
 
     #: the levels over which the two starts are compared
     WINDOW = 4
+
+    skipped = 0  # (a class default for states pickled without it)
 
     def __init__(self):
         self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
         self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
         self._starts = None  # (extrapolated, model) starts of the call under way
+        self.skipped = 0  # calls since the model was last computed, while it lost every comparison
 
     def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext, dt) -> np.ndarray:
         """The first iterate: the model's velocity where it has been the closer start, else
         ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept columns whose
         energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+        lost = len(self.misses) == self.WINDOW and all(m >= e for e, m in self.misses)
+        if lost and self.skipped < self.WINDOW:  # the model lost every comparison lately: tried again later
+            self.skipped += 1
+            self._starts = None
+            return U_ext
+        self.skipped = 0
         model = self._model_start(at_nodes, G, Q, F_pos, C, slip, dt)
         self._starts = (U_ext, model) if model is not None else None
         trusted = self.misses and sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
@@ -384,7 +397,7 @@ class Krylov:
         level["Q"], level["harvested"] = Q, self._harvested
         return Q
 
-    def _preconditioner(self, network, P, C, slip):
+    def _preconditioner(self, network, P, C, slip, Q=None):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
         there; None when none are kept) for the harvest."""
         self.builds += 1
@@ -395,19 +408,19 @@ class Krylov:
         if not k:
             none = np.zeros((P.shape[0], 0))
             return _Preconditioner(E, F, C, slip, none, none, np.zeros((0, 0))), None
-        Q = self._at_nodes(P, self._Y, self._buf_Y)
+        Q = self._at_nodes(P, self._Y, self._buf_Y) if Q is None else Q
         H = self._at_nodes(P, self._L, self._buf_L)  # the shapes against the kept velocities: P A Y
         sel = _independent(self._G[:k, :k])
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
-    def _reused_preconditioner(self, network, P, C, slip, n2, dt):
+    def _reused_preconditioner(self, network, P, C, slip, n2, dt, Q=None):
         """The preconditioner built at an earlier call, or a fresh one. A build costs about
         ``rebuild_cost`` network solves' worth (O(2N k²)); an old preconditioner costs the GMRES
         steps its calls take beyond the fewest any of them took. It is rebuilt once those extra
         steps add up to a build (so neither cost can exceed the other by more than one build),
         once ``FRESH`` new columns are kept that it does not use, when dt has changed by more
         than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
-        ``reuse`` calls."""
+        ``reuse`` calls. ``Q``: P Y at the present nodes, where the caller has it."""
         c = self._cache
         if (
             c is not None
@@ -418,9 +431,10 @@ class Krylov:
             and c["extra"] < self.rebuild_cost
             and self._harvested - c["harvested"] < self.FRESH
         ):
-            Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
+            if Q is None and self._filled:
+                Q = self._at_nodes(P, self._Y, self._buf_Y)
             return c["apply"], Q
-        apply, Q = self._preconditioner(network, P, C, slip)
+        apply, Q = self._preconditioner(network, P, C, slip, Q)
         self._cache = {
             "apply": apply,
             "call": self.calls,
@@ -483,8 +497,7 @@ class Krylov:
                     f'implicit_solver = "direct"'
                 )
             if precond is None:
-                precond, Q_now = self._reused_preconditioner(network, P, C, slip, n2, dt)
-                Q = Q if tight else Q_now
+                precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt, kept_at_nodes)
             target = tol * X_next / dt
             m = min(self.restart, max_iterations - solves)
             delta, du, n_it = self._gmres(network, P, C, slip, precond, r, target, m, new_F, new_L, new_Y, new_MF)
