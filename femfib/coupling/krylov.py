@@ -168,20 +168,28 @@ class RecycledStart:
     The model's start is taken only where it has been the closer of the two to the velocities
     solved over the last ``WINDOW`` levels (as VelocityHistory chooses its extrapolation): a
     myosin load, which the model does not follow, or a store whose columns do not reach the
-    present loads, fall back to the extrapolation by themselves. Where the model lost all of the
-    last ``WINDOW`` comparisons it is computed (its cost: Qᵀ C Q and two k × k Cholesky factors)
-    only every ``WINDOW + 1``-th call, to see whether it wins again (measured: with trapezoidal
-    stiff forces at dt = 4e-3 it mostly loses, and cost 0.14 solves' worth a step). Plain arrays:
-    it pickles."""
+    present loads, fall back to the extrapolation by themselves. A closer start saves solves only
+    near the tolerance: where the model's start has been more than ``NEAR`` tolerances from the
+    solution at each of the last ``WINDOW`` levels, it is computed (its cost: Qᵀ C Q and two
+    k × k Cholesky factors) only every ``WINDOW + 1``-th call (measured: on the 188-node ring,
+    whose steps take three GMRES steps from either start, it came 0.6–1 times as far as the
+    extrapolation and saved nothing, at 0.18 solves' worth a step; on Fig 5 0.1–0.6 times, at
+    about a tolerance). Plain arrays: it pickles."""
 
     #: the levels over which the two starts are compared
     WINDOW = 4
 
-    skipped = 0  # (a class default for states pickled without it)
+    #: the model is computed only while its start came within this many tolerances (in velocity,
+    #: tol ‖Xⁿ⁺¹‖ / dt) of the solution at one of the last WINDOW levels (else every WINDOW + 1-th
+    #: call, to see whether it comes so close again)
+    NEAR = 4.0
+
+    skipped, radii = 0, ()  # (class defaults for states pickled without them)
 
     def __init__(self):
         self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
         self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
+        self.radii: tuple = ()  # the tolerance in velocity at each of them
         self._starts = None  # (extrapolated, model) starts of the call under way
         self.skipped = 0  # calls since the model was last computed, while it lost every comparison
 
@@ -189,8 +197,9 @@ class RecycledStart:
         """The first iterate: the model's velocity where it has been the closer start, else
         ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept columns whose
         energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
-        lost = len(self.misses) == self.WINDOW and all(m >= e for e, m in self.misses)
-        if lost and self.skipped < self.WINDOW:  # the model lost every comparison lately: tried again later
+        near = any(m <= self.NEAR * r for (_, m), r in zip(self.misses, self.radii))
+        if len(self.misses) == self.WINDOW and not near and self.skipped < self.WINDOW:
+            # the model's start has been far from the solution lately: not worth its cost, tried again later
             self.skipped += 1
             self._starts = None
             return U_ext
@@ -200,13 +209,14 @@ class RecycledStart:
         trusted = self.misses and sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
         return model if model is not None and trusted else U_ext
 
-    def remember(self, P, f, U, slip, dt) -> None:
+    def remember(self, P, f, U, slip, dt, radius: float = np.inf) -> None:
         """Keep the level just solved (velocity U from force f, interpolation P in the form ``at_nodes``
-        takes) and how far each start was from it."""
+        takes) and how far each start was from it; ``radius``: the tolerance in velocity there."""
         if self._starts is not None and self._starts[0].shape == U.shape:
             ext, model = self._starts
             miss = (float(np.linalg.norm(ext - U)), float(np.linalg.norm(model - U)))
             self.misses = (miss,) + self.misses[: self.WINDOW - 1]
+            self.radii = (float(radius),) + self.radii[: self.WINDOW - 1]
         self._starts = None
         level = (P, np.array(f, dtype=float), np.array(U, dtype=float), slip, dt)
         self.levels = (level,) + self.levels[:2]
@@ -517,7 +527,7 @@ class Krylov:
         self.history.remember(G, dt)
         if tight:  # the level's P Y as it was at the start of this call: brought up to date when next used
             level = {"P": P} if kept_at_nodes is None else {"P": P, "Q": kept_at_nodes, "harvested": harvested}
-            self.recycled.remember(level, F, G, slip, dt)
+            self.recycled.remember(level, F, G, slip, dt, tol * X_next / dt)
         self.solves += solves
         return Coupled(u, G, solves)
 
