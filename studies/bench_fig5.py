@@ -22,6 +22,9 @@ table: the fewest steps of the trapezoidal rule whose error stays below the auth
 time and speed-up.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.bench_fig5 --convergence [--reps 3]
+
+``--breakdown`` counts where a step's network solves go (initial residual, GMRES or Newton steps,
+final network velocity, the direct solver's mobility) at tol 1e-9, 1e-8 and 1e-7.
 """
 
 from __future__ import annotations
@@ -101,6 +104,54 @@ def solve_cpu_time(network, repeats: int = 20) -> float:
         return (time.process_time() - c) / repeats
 
 
+def breakdown(tol: float, solver: str) -> dict:
+    """Where the network solves of the Fig 5 run go, a step on average: the initial residual (one
+    solve at the start, every step), the GMRES steps (one solve each), the final network velocity
+    (none: the combination of the responses already solved) and the direct solver's mobility
+    (2N right-hand sides in one solve, counted as 2N); the set-up at t = 0 apart. Counts, not times."""
+    import femfib
+    import femfib.stepping.stepper as stepper
+    from femfib.coupling import coupler
+    from studies.common import TimedSolves
+
+    d = {**SCENE, "solver": {**SCENE["solver"], "tol": tol, "implicit_solver": solver, "stiff_forces": "explicit"}}
+    scene = femfib.load_scene(d)
+    model = femfib.build_model(scene)
+    made = []
+    original = stepper.coupler
+    stepper.coupler = lambda solver_keys, **kw: made.append(coupler(solver_keys, **kw)) or made[-1]
+    timed = TimedSolves(model.network)
+    rows = []
+    try:
+        for st in femfib.steps(scene, model):
+            c = made[0]
+            direct = getattr(c, "direct", c if getattr(c, "method_used", "") == "direct" else None)
+            refreshes = getattr(direct, "refreshes", 0)
+            rows.append((st.step, st.iterations, timed.calls, getattr(c, "method_used", ""), refreshes))
+    finally:
+        stepper.coupler = original
+        timed.restore()
+    n2 = 2 * SCENE["fiber"][0]["n_points"]
+    steps = rows[1:]
+    its = np.array([r[1] for r in steps], dtype=float)
+    fresh = np.diff([rows[0][4]] + [r[4] for r in steps]) > 0  # steps whose mobility was (re)computed
+    mobility = n2 * fresh
+    gmres = np.where([r[3] == "krylov" for r in steps], its - 1, its - 1 - mobility)
+    return {
+        "tol": tol,
+        "solver": solver,
+        "setup": rows[0][1],
+        "steps": len(steps),
+        "initial": 1.0,
+        "gmres": float(np.mean(gmres)),
+        "final_u": 0.0,
+        "mobility": float(np.mean(mobility)),
+        "total": float(np.mean(its)),
+        "one_solve_steps": int(np.sum(its == 1)),
+        "calls": (rows[-1][2] - rows[0][2]) / len(steps),
+    }
+
+
 def convergence(reps: int) -> None:
     """The time error of L(0.2): femfib's own dt → 0 limit, and each run's (the authors' too) distance
     from it; then the trapezoidal rule at the authors' accuracy."""
@@ -149,9 +200,24 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--convergence", action="store_true", help="the time error of L(0.2) and the equal-accuracy runs")
+    ap.add_argument("--breakdown", action="store_true", help="where a step's network solves go (counts)")
     args = ap.parse_args(argv)
     if args.convergence:
         convergence(args.reps)
+        return
+    if args.breakdown:
+        print(
+            "| tol | implicit solver | set-up (t = 0) | initial residual | GMRES / Newton steps | final u | "
+            "mobility columns | solves a step | steps at one solve | solve calls a step |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for tol in (1e-9, 1e-8, 1e-7):
+            for solver in ("auto", "direct"):
+                r = breakdown(tol, solver)
+                print(
+                    f"| {tol:g} | {solver} | {r['setup']} | {r['initial']:.2f} | {r['gmres']:.3f} | {r['final_u']:.0f} | "
+                    f"{r['mobility']:.2f} | {r['total']:.3f} | {r['one_solve_steps']} of {r['steps']} | {r['calls']:.3f} |"
+                )
         return
     rows = [
         one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")
