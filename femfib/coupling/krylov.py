@@ -228,7 +228,10 @@ class RecycledStart:
             return None
         if any(abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
             return None  # unequal steps: no quadratic extrapolation
-        chol = sla.cho_factor(G, check_finite=False)
+        try:
+            chol = sla.cho_factor(G, check_finite=False)
+        except np.linalg.LinAlgError:  # the kept columns' Gram not definite to round-off: no model this call
+            return None
         # the model's velocities (M̃ + S) f at the three levels and for F_pos now: one Cholesky solve
         Qs = [at_nodes(Pk) for Pk, *_ in self.levels] + [Q]
         fs = [lev[1] for lev in self.levels] + [F_pos]
@@ -240,12 +243,11 @@ class RecycledStart:
 
 
 def _model_solve(Q, G, C, slip, rhs):
-    """U with (I + (Q G⁻¹ Qᵀ + S) C) U = rhs, by Woodbury on the rank of Q: with B = I + S C
+    """U with (I + (Q G⁻¹ Qᵀ + S) C) U = rhs, by Woodbury on the rank of Q (k × k dense solves): with B = I + S C
     (the identity without slip), U = B⁻¹ rhs − B⁻¹ Q (G + Qᵀ C B⁻¹ Q)⁻¹ Qᵀ C B⁻¹ rhs."""
     CQ = np.asarray(C.T @ Q)  # Cᵀ Q = C Q, C symmetric
-    if slip is None:
-        K = sla.cho_factor(G + Q.T @ CQ, check_finite=False)
-        return rhs - Q @ sla.cho_solve(K, CQ.T @ rhs, check_finite=False)
+    if slip is None:  # G + Qᵀ C Q: not definite where implicit stiff forces make C indefinite
+        return rhs - Q @ sla.solve(G + Q.T @ CQ, CQ.T @ rhs, check_finite=False)
     B = spla.splu((sp.identity(C.shape[0], format="csr") + sp.diags(np.broadcast_to(slip, C.shape[0])) @ C).tocsc())
     x, BQ = B.solve(np.asarray(rhs, dtype=float)), B.solve(np.asarray(Q, dtype=float))
     return x - BQ @ sla.solve(G + CQ.T @ BQ, CQ.T @ x, check_finite=False)
