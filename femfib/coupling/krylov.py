@@ -36,10 +36,11 @@ steps add up to about a build (see :meth:`Krylov._reused_preconditioner`).
 
 The iteration starts from the last fiber velocity, or its extrapolation when tol ≤ 1e-7
 (:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does); at
-such a tol, where it has been closer, from the velocity of the recycled Galerkin model instead: the
+tol ≤ 1e-6, where it has been closer, from the velocity of the recycled Galerkin model instead: the
 kept velocities Y give M̃ = P Y (Yᵀ A Y)⁻¹ Yᵀ Pᵀ at the nodes' present positions, and the model's
 defect, extrapolated from the last three levels, the rest (:class:`RecycledStart`; Fig 5 at tol
-1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.23 solves a step). It
+1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.23 solves a step; at 1e-6, where nothing
+was extrapolated, 2.00 → 1.19). It
 stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
 scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
 (1 for the initial residual plus one per GMRES step).
@@ -53,7 +54,7 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femfib.coupling.base import EXTRAPOLATE_TOL, VelocityHistory, explicit, fiber_velocity, no_dashpot
+from femfib.coupling.base import VelocityHistory, explicit, fiber_velocity, no_dashpot
 
 __all__ = ["Krylov", "RecycledStart"]
 
@@ -149,6 +150,12 @@ class _Preconditioner:
         self._factor()
 
 
+#: the recycled start is tried at tolerances at least this tight (its defects come from consistent
+#: pairs of force and velocity, so a loose tol's accepted iterates do not spoil it as they do the
+#: extrapolation, base.EXTRAPOLATE_TOL)
+RECYCLED_TOL = 1e-6
+
+
 class RecycledStart:
     """The start a tight solve takes from the recycled Galerkin mobility: the velocity of the
     model U = (M̃ + S)(F_pos − C U) + d, with M̃ = Q G⁻¹ Qᵀ the Galerkin mobility of the kept
@@ -193,18 +200,27 @@ class RecycledStart:
         self._starts = None  # (extrapolated, model) starts of the call under way
         self.skipped = 0  # calls since the model was last computed, while it lost every comparison
 
-    def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext, dt) -> np.ndarray:
-        """The first iterate: the model's velocity where it has been the closer start, else
-        ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept columns whose
-        energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+    def wanted(self, n2: int, dt) -> bool:
+        """Whether to compute the model this call: three levels of n2 velocities solved for this
+        step dt (a quadratic extrapolation), and the model's start near the solution at one of the
+        last levels, or every WINDOW + 1-th call where it was not (the calls skipped are counted)."""
+        self._starts = None
+        if len(self.levels) < 3 or dt is None:
+            return False
+        if any(lev[2].shape != (n2,) or lev[4] is None or abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
+            return False
         near = any(m <= self.NEAR * r for (_, m), r in zip(self.misses, self.radii))
         if len(self.misses) == self.WINDOW and not near and self.skipped < self.WINDOW:
-            # the model's start has been far from the solution lately: not worth its cost, tried again later
-            self.skipped += 1
-            self._starts = None
-            return U_ext
+            self.skipped += 1  # the model's start has been far from the solution lately: tried again later
+            return False
         self.skipped = 0
-        model = self._model_start(at_nodes, G, Q, F_pos, C, slip, dt)
+        return True
+
+    def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext) -> np.ndarray:
+        """The first iterate (where :meth:`wanted`): the model's velocity where it has been the
+        closer start, else ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept
+        columns whose energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+        model = self._model_start(at_nodes, G, Q, F_pos, C, slip)
         self._starts = (U_ext, model) if model is not None else None
         trusted = self.misses and sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
         return model if model is not None and trusted else U_ext
@@ -221,13 +237,9 @@ class RecycledStart:
         level = (P, np.array(f, dtype=float), np.array(U, dtype=float), slip, dt)
         self.levels = (level,) + self.levels[:2]
 
-    def _model_start(self, at_nodes, G, Q, F_pos, C, slip, dt):
-        if len(self.levels) < 3 or not G.shape[0]:
+    def _model_start(self, at_nodes, G, Q, F_pos, C, slip):
+        if not G.shape[0]:
             return None
-        if any(lev[2].shape != F_pos.shape or lev[4] is None or dt is None for lev in self.levels):
-            return None
-        if any(abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
-            return None  # unequal steps: no quadratic extrapolation
         try:
             chol = sla.cho_factor(G, check_finite=False)
         except np.linalg.LinAlgError:  # the kept columns' Gram not definite to round-off: no model this call
@@ -473,11 +485,11 @@ class Krylov:
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
         U = self.history.start(U_prev, tol, dt)
-        tight = self.recycled is not None and tol <= EXTRAPOLATE_TOL
-        kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y) if tight and self._filled else None
-        harvested = self._harvested
-        if kept_at_nodes is not None:
+        tight = self.recycled is not None and tol <= RECYCLED_TOL
+        kept_at_nodes, harvested = None, self._harvested
+        if tight and self._filled and self.recycled.wanted(n2, dt):
             self.model_starts += 1
+            kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y)
             sel = _independent(self._G[: self._filled, : self._filled])
             U = self.recycled.start(
                 lambda level: self._kept_at_level(level)[:, sel],
@@ -487,7 +499,6 @@ class Krylov:
                 C,
                 slip,
                 U,
-                dt,
             )
 
         # initial residual: one solve
