@@ -178,7 +178,8 @@ class RecycledStart:
     present loads, fall back to the extrapolation by themselves. A closer start saves solves only
     near the tolerance: where the model's start has been more than ``NEAR`` tolerances from the
     solution at each of the last ``WINDOW`` levels, it is computed (its cost: Qᵀ C Q and two
-    k × k Cholesky factors) only every ``WINDOW + 1``-th call (measured: on the 188-node ring,
+    k × k factors) only after ``WINDOW`` calls, then after twice as many, up to 16 ``WINDOW``
+    while it stays far (measured: on the 188-node ring,
     whose steps take three GMRES steps from either start, it came 0.6–1 times as far as the
     extrapolation and saved nothing, at 0.18 solves' worth a step; on Fig 5 0.1–0.6 times, at
     about a tolerance). Plain arrays: it pickles."""
@@ -187,33 +188,37 @@ class RecycledStart:
     WINDOW = 4
 
     #: the model is computed only while its start came within this many tolerances (in velocity,
-    #: tol ‖Xⁿ⁺¹‖ / dt) of the solution at one of the last WINDOW levels (else every WINDOW + 1-th
-    #: call, to see whether it comes so close again)
+    #: tol ‖Xⁿ⁺¹‖ / dt) of the solution at one of the last WINDOW levels (else at probes, to see
+    #: whether it comes so close again)
     NEAR = 4.0
 
-    skipped, radii = 0, ()  # (class defaults for states pickled without them)
+    skipped, probe, radii = 0, WINDOW, ()  # (class defaults for states pickled without them)
 
     def __init__(self):
         self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
         self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
         self.radii: tuple = ()  # the tolerance in velocity at each of them
         self._starts = None  # (extrapolated, model) starts of the call under way
-        self.skipped = 0  # calls since the model was last computed, while it lost every comparison
+        self.skipped = 0  # calls since the model was last computed, while its start was far
+        self.probe = self.WINDOW  # calls to skip before it is computed again (doubled by each far probe)
 
     def wanted(self, n2: int, dt) -> bool:
         """Whether to compute the model this call: three levels of n2 velocities solved for this
         step dt (a quadratic extrapolation), and the model's start near the solution at one of the
-        last levels, or every WINDOW + 1-th call where it was not (the calls skipped are counted)."""
+        last levels, or a probe where it was not (see the class docstring; skipped calls counted)."""
         self._starts = None
         if len(self.levels) < 3 or dt is None:
             return False
         if any(lev[2].shape != (n2,) or lev[4] is None or abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
             return False
         near = any(m <= self.NEAR * r for (_, m), r in zip(self.misses, self.radii))
-        if len(self.misses) == self.WINDOW and not near and self.skipped < self.WINDOW:
+        if near or len(self.misses) < self.WINDOW:
+            self.skipped, self.probe = 0, self.WINDOW
+            return True
+        if self.skipped < self.probe:
             self.skipped += 1  # the model's start has been far from the solution lately: tried again later
             return False
-        self.skipped = 0
+        self.skipped, self.probe = 0, min(2 * self.probe, 16 * self.WINDOW)  # each probe that misses waits longer
         return True
 
     def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext) -> np.ndarray:
