@@ -19,7 +19,8 @@ where b_m is the myosin load. The schemes differ in how they treat U::
                Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
                (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
                product (:class:`femfib.coupling.krylov.Krylov`); "auto" (default) tries both on the first
-               steps and keeps the cheaper by measured wall time (:class:`AutoImplicit`).
+               steps where the direct set-up can pay, and keeps the cheaper by counted work (solves,
+               dense flops; :class:`AutoImplicit`).
     auto       (the default) FPI while the estimated ρ(M̃ C) < 0.5, the implicit coupling elsewhere,
                re-estimated after every ablation; a run in which FPI stalls or diverges goes on with
                the implicit coupling (:class:`~femfib.coupling.choice.AutoCoupling`).

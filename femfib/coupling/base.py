@@ -54,7 +54,7 @@ TOL_MEASURES = ("position", "velocity")
 
 
 def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
-    """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N): 2N solves with the factored A."""
+    """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N): one solve of 2N right-hand sides with the factored A."""
     Z = network.solve(P.T.toarray())
     return Z, np.asarray(P @ Z)
 

@@ -14,8 +14,8 @@ class Implicit:
 
     In fiber space the system is (I + M C) U = P A⁻¹(b_m + Pᵀ F_pos) with the mobility
     M = P A⁻¹ Pᵀ. It is solved by a Newton iteration whose Jacobian uses a mobility M̃ computed
-    (2N solves) at positions X̃ and reused while the nodes stay within ``refresh`` grid spacings
-    of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
+    (one solve of 2N right-hand sides) at positions X̃ and reused while the nodes stay within
+    ``refresh`` grid spacings of X̃:  Uᵏ⁺¹ = Uᵏ − (I + M̃ C)⁻¹ rᵏ,  rᵏ = Uᵏ − P A⁻¹(b_m + Pᵀ(F_pos − C Uᵏ)), one network
     solve per iteration. With M̃ = M (a refresh step) the solution is direct (Woodbury) and exact
     to round-off; with a slightly stale M̃ the residual shrinks by about ‖(M − M̃) C‖ per
     iteration, independently of ξ/μ. The mobility is computed lazily: only when the first iterate
