@@ -223,11 +223,12 @@ class RecycledStart:
 
     def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext) -> np.ndarray:
         """The first iterate (where :meth:`wanted`): the model's velocity where it has been the
-        closer start, else ``U_ext`` (the extrapolated one). ``at_nodes(P)`` gives P Y for the kept
-        columns whose energy Gram is ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+        closer start, or before the two have been compared, else ``U_ext`` (the extrapolated one).
+        ``at_nodes(P)`` gives P Y for the kept columns whose energy Gram is ``G`` (P as a level
+        keeps it); Q = P Y at the present nodes."""
         model = self._model_start(at_nodes, G, Q, F_pos, C, slip)
         self._starts = (U_ext, model) if model is not None else None
-        trusted = self.misses and sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
+        trusted = not self.misses or sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
         return model if model is not None and trusted else U_ext
 
     def remember(self, P, f, U, slip, dt, radius: float = np.inf) -> None:
