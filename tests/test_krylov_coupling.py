@@ -171,7 +171,7 @@ def test_krylov_solves_per_step_do_not_grow_with_the_number_of_fiber_nodes():
 def test_auto_chooses_by_measured_cost():
     # cost in units of one network solve; solve_flops so large that the dense terms vanish
     auto = AutoImplicit(trial=3)
-    auto.solve_flops, auto.n_unknowns = 1e30, 99  # the direct set-up: 100 solves
+    auto.solve_flops, auto.n_unknowns = 1e30, 99  # the direct set-up: 99 columns, 49.5 solves' worth
     auto.cost = {"krylov": [30.0, 3, 30], "direct": [0.0, 0, 0]}
     auto._decide()
     assert auto.method_used == "direct" and not auto.decided  # its set-up is cheap enough to try
@@ -186,13 +186,15 @@ def test_auto_chooses_by_measured_cost():
     won._decide()
     assert won.method_used == "direct" and won.decided
     big = AutoImplicit(trial=3)
-    big.solve_flops, big.n_unknowns = 1e30, 2048  # 2049 solves of set-up against a 3-solve trial
+    big.solve_flops, big.n_unknowns = 1e30, 2048  # 1024 solves' worth of set-up against a 3-solve trial
     big.cost = {"krylov": [3.0, 3, 3], "direct": [0.0, 0, 0]}
     big._decide()
     assert big.method_used == "krylov" and big.decided  # never tried
-    dense = AutoImplicit(trial=3)  # 2049 set-up solves alone would be tried; with the dense LU, not
+    # the set-up's 2048 columns alone (1024 solves' worth) would be tried against a gain of at most
+    # 15 × 89 = 1335 solves; with the dense LU (572 solves' worth at 1e6 flops a solve), not
+    dense = AutoImplicit(trial=3)
     dense.solve_flops, dense.n_unknowns = 1e6, 2048
-    dense.cost = {"krylov": [500.0, 3, 500], "direct": [0.0, 0, 0]}
+    dense.cost = {"krylov": [270.0, 3, 270], "direct": [0.0, 0, 0]}
     dense._decide()
     assert dense.method_used == "krylov" and dense.decided
 
@@ -293,7 +295,7 @@ def test_krylov_with_a_full_store_pickles_and_continues_identically():
     """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
     s = scene([straight(n=12)])
     k = Krylov(rank=10)
-    _run(s, k, steps=30)
+    _run(s, k, steps=60)  # the recycled start leaves most steps without a GMRES step
     assert k.kept == 10
     again = pickle.loads(pickle.dumps(k))
     assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
@@ -411,9 +413,36 @@ def test_quadratic_start_meets_a_tight_tolerance_with_one_solve_on_some_steps():
     assert per_step < 1.9, per_step
 
 
+def test_recycled_start_leaves_most_tight_steps_at_one_solve():
+    # measured on this fiber at tol 1e-9 over 30 steps: 1.63 solves a step from the extrapolated
+    # start, 1.17 from the recycled Galerkin model's (the first three steps have no model yet)
+    s = scene([straight(n=40)])
+    _, extrapolated = _run(s, Krylov(recycled_start=False), steps=30)
+    _, recycled = _run(s, Krylov(), steps=30)
+    assert recycled < 1.3 < extrapolated, (recycled, extrapolated)
+
+
+def test_recycled_start_solves_the_model_with_slip_as_a_dense_solve_does():
+    from femfib.coupling.krylov import _model_solve
+
+    rng = np.random.default_rng(3)
+    n2, k = 12, 4
+    Q = rng.normal(size=(n2, k))
+    Y = rng.normal(size=(k, k))
+    G = Y @ Y.T + k * np.eye(k)
+    D = sp.diags(rng.uniform(0.5, 1.0, n2 - 1))
+    Dm = sp.diags([np.ones(n2 - 1), -np.ones(n2 - 1)], [0, 1], shape=(n2 - 1, n2))
+    C = (Dm.T @ D @ Dm).tocsr()
+    rhs = rng.normal(size=n2)
+    for slip in (None, rng.uniform(0.1, 0.3, n2)):
+        M = Q @ np.linalg.solve(G, Q.T) + (0 if slip is None else np.diag(slip))
+        want = np.linalg.solve(np.eye(n2) + M @ C.toarray(), rhs)
+        assert np.allclose(_model_solve(Q, G, C, slip, rhs), want, rtol=1e-10, atol=1e-12)
+
+
 def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     # 20 Krylov calls of 1.75 solves (15 of them past their first solve), 180 calls left, a
-    # 121-solve set-up: the direct solver could win back nothing (it too needs two solves where
+    # 60-solve set-up: the direct solver could win back nothing (it too needs two solves where
     # the Krylov solver's first one missed, 1.75 a step at best), so it is not tried
     auto = AutoImplicit(trial=20)
     auto.solve_flops, auto.n_unknowns, auto.expected_calls, auto._calls = 1e30, 120, 201, 21
@@ -426,4 +455,4 @@ def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     many.cost = {"krylov": [80.0, 20, 80], "direct": [0.0, 0, 0]}
     many.krylov_repeats = 20
     many._decide()
-    assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 121: worth a trial
+    assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 60: worth a trial

@@ -35,7 +35,12 @@ the oldest column is overwritten. A preconditioner is reused over calls until it
 steps add up to about a build (see :meth:`Krylov._reused_preconditioner`).
 
 The iteration starts from the last fiber velocity, or its extrapolation when tol ≤ 1e-7
-(:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does). It
+(:class:`femfib.coupling.base.VelocityHistory`, as :class:`femfib.coupling.Implicit` does); at
+tol ≤ 1e-6, where it has been closer, from the velocity of the recycled Galerkin model instead: the
+kept velocities Y give M̃ = P Y (Yᵀ A Y)⁻¹ Yᵀ Pᵀ at the nodes' present positions, and the model's
+defect, extrapolated from the last three levels, the rest (:class:`RecycledStart`; Fig 5 at tol
+1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.22 solves a step; at 1e-6, where nothing
+was extrapolated, 2.00 → 1.19). It
 stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
 scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
 (1 for the initial residual plus one per GMRES step).
@@ -51,7 +56,7 @@ import scipy.sparse.linalg as spla
 
 from femfib.coupling.base import VelocityHistory, explicit, fiber_velocity, no_dashpot
 
-__all__ = ["Krylov"]
+__all__ = ["Krylov", "RecycledStart"]
 
 
 def _relative_change_ok(dt, res_norm, X_next_norm, tol):
@@ -145,6 +150,127 @@ class _Preconditioner:
         self._factor()
 
 
+#: the recycled start is tried at tolerances at least this tight (its defects come from consistent
+#: pairs of force and velocity, so a loose tol's accepted iterates do not spoil it as they do the
+#: extrapolation, base.EXTRAPOLATE_TOL)
+RECYCLED_TOL = 1e-6
+
+
+class RecycledStart:
+    """The start a tight solve takes from the recycled Galerkin mobility: the velocity of the
+    model U = (M̃ + S)(F_pos − C U) + d, with M̃ = Q G⁻¹ Qᵀ the Galerkin mobility of the kept
+    network velocities Y at the nodes' *present* positions (Q = P Y, G = Yᵀ A Y) and d the
+    model's defect, extrapolated from the last three levels solved.
+
+    Why: the extrapolated velocity (:class:`femfib.coupling.base.VelocityHistory`) misses where the
+    mobility changes fast, i.e. where nodes cross the network's grid lines or elements (measured on
+    the Fig 5 run from the exact velocities: the mobility's change makes all of the quadratic
+    extrapolation's misses, the forces' and dashpot's change a fifth of a tolerance). The model
+    follows the nodes through their present interpolation P, and what it leaves out, the defect
+    d = U − (M̃ + S) f of each solved level (f its fiber force), changes smoothly; both are
+    recomputed with the present model for each of the three levels, so a model that gains columns
+    stays consistent. Measured there: 81–100 % of the steps need no GMRES step from this start,
+    against 35–93 % from the quadratic extrapolation of the same exact velocities.
+
+    The model's start is taken only where it has been the closer of the two to the velocities
+    solved over the last ``WINDOW`` levels (as VelocityHistory chooses its extrapolation): a
+    myosin load, which the model does not follow, or a store whose columns do not reach the
+    present loads, fall back to the extrapolation by themselves. A closer start saves solves only
+    near the tolerance: where the model's start has been more than ``NEAR`` tolerances from the
+    solution at each of the last ``WINDOW`` levels, it is computed (its cost: Qᵀ C Q and two
+    k × k factors) only after ``WINDOW`` calls, then after twice as many, up to 16 ``WINDOW``
+    while it stays far (measured: on the 188-node ring,
+    whose steps take three GMRES steps from either start, it came 0.6–1 times as far as the
+    extrapolation and saved nothing, at 0.18 solves' worth a step; on Fig 5 0.1–0.6 times, at
+    about a tolerance). Plain arrays: it pickles."""
+
+    #: the levels over which the two starts are compared
+    WINDOW = 4
+
+    #: the model is computed only while its start came within this many tolerances (in velocity,
+    #: tol ‖Xⁿ⁺¹‖ / dt) of the solution at one of the last WINDOW levels (else at probes, to see
+    #: whether it comes so close again)
+    NEAR = 4.0
+
+    skipped, probe, radii = 0, WINDOW, ()  # (class defaults for states pickled without them)
+
+    def __init__(self):
+        self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
+        self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
+        self.radii: tuple = ()  # the tolerance in velocity at each of them
+        self._starts = None  # (extrapolated, model) starts of the call under way
+        self.skipped = 0  # calls since the model was last computed, while its start was far
+        self.probe = self.WINDOW  # calls to skip before it is computed again (doubled by each far probe)
+
+    def wanted(self, n2: int, dt) -> bool:
+        """Whether to compute the model this call: three levels of n2 velocities solved for this
+        step dt (a quadratic extrapolation), and the model's start near the solution at one of the
+        last levels, or a probe where it was not (see the class docstring; skipped calls counted)."""
+        self._starts = None
+        if len(self.levels) < 3 or dt is None:
+            return False
+        if any(lev[2].shape != (n2,) or lev[4] is None or abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
+            return False
+        near = any(m <= self.NEAR * r for (_, m), r in zip(self.misses, self.radii))
+        if near or len(self.misses) < self.WINDOW:
+            self.skipped, self.probe = 0, self.WINDOW
+            return True
+        if self.skipped < self.probe:
+            self.skipped += 1  # the model's start has been far from the solution lately: tried again later
+            return False
+        self.skipped, self.probe = 0, min(2 * self.probe, 16 * self.WINDOW)  # each probe that misses waits longer
+        return True
+
+    def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext) -> np.ndarray:
+        """The first iterate (where :meth:`wanted`): the model's velocity where it has been the
+        closer start, or before the two have been compared, else ``U_ext`` (the extrapolated one).
+        ``at_nodes(P)`` gives P Y for the kept columns whose energy Gram is ``G`` (P as a level
+        keeps it); Q = P Y at the present nodes."""
+        model = self._model_start(at_nodes, G, Q, F_pos, C, slip)
+        self._starts = (U_ext, model) if model is not None else None
+        trusted = not self.misses or sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
+        return model if model is not None and trusted else U_ext
+
+    def remember(self, P, f, U, slip, dt, radius: float = np.inf) -> None:
+        """Keep the level just solved (velocity U from force f, interpolation P in the form ``at_nodes``
+        takes) and how far each start was from it; ``radius``: the tolerance in velocity there."""
+        if self._starts is not None and self._starts[0].shape == U.shape:
+            ext, model = self._starts
+            miss = (float(np.linalg.norm(ext - U)), float(np.linalg.norm(model - U)))
+            self.misses = (miss,) + self.misses[: self.WINDOW - 1]
+            self.radii = (float(radius),) + self.radii[: self.WINDOW - 1]
+        self._starts = None
+        level = (P, np.array(f, dtype=float), np.array(U, dtype=float), slip, dt)
+        self.levels = (level,) + self.levels[:2]
+
+    def _model_start(self, at_nodes, G, Q, F_pos, C, slip):
+        if not G.shape[0]:
+            return None
+        try:
+            chol = sla.cho_factor(G, check_finite=False)
+        except np.linalg.LinAlgError:  # the kept columns' Gram not definite to round-off: no model this call
+            return None
+        # the model's velocities (M̃ + S) f at the three levels and for F_pos now: one Cholesky solve
+        Qs = [at_nodes(Pk) for Pk, *_ in self.levels] + [Q]
+        fs = [lev[1] for lev in self.levels] + [F_pos]
+        w = sla.cho_solve(chol, np.column_stack([Qk.T @ f for Qk, f in zip(Qs, fs)]), check_finite=False)
+        slips = [lev[3] for lev in self.levels] + [slip]
+        v = [Qk @ w[:, i] + (0.0 if s is None else s * f) for i, (Qk, f, s) in enumerate(zip(Qs, fs, slips))]
+        d = [lev[2] - vi for lev, vi in zip(self.levels, v)]
+        return _model_solve(Q, G, C, slip, v[3] + 3.0 * d[0] - 3.0 * d[1] + d[2])
+
+
+def _model_solve(Q, G, C, slip, rhs):
+    """U with (I + (Q G⁻¹ Qᵀ + S) C) U = rhs, by Woodbury on the rank of Q (k × k dense solves): with B = I + S C
+    (the identity without slip), U = B⁻¹ rhs − B⁻¹ Q (G + Qᵀ C B⁻¹ Q)⁻¹ Qᵀ C B⁻¹ rhs."""
+    CQ = np.asarray(C.T @ Q)  # Cᵀ Q = C Q, C symmetric
+    if slip is None:  # G + Qᵀ C Q: not definite where implicit stiff forces make C indefinite
+        return rhs - Q @ sla.solve(G + Q.T @ CQ, CQ.T @ rhs, check_finite=False)
+    B = spla.splu((sp.identity(C.shape[0], format="csr") + sp.diags(np.broadcast_to(slip, C.shape[0])) @ C).tocsc())
+    x, BQ = B.solve(np.asarray(rhs, dtype=float)), B.solve(np.asarray(Q, dtype=float))
+    return x - BQ @ sla.solve(G + CQ.T @ BQ, CQ.T @ x, check_finite=False)
+
+
 class Krylov:
     """The implicit coupling by GMRES in fiber space, preconditioned by a recycled Galerkin
     approximation of the network's inverse.
@@ -164,6 +290,7 @@ class Krylov:
         memory: float = 4e8,
         reuse: int = 50,
         rebuild_cost: float = 3.0,
+        recycled_start: bool = True,
     ):
         self.tol, self.rank, self.restart, self.memory = tol, rank, restart, memory
         self.reuse, self.rebuild_cost = reuse, rebuild_cost
@@ -177,6 +304,8 @@ class Krylov:
         self._pending = []  # (slot, buffer column) harvested, not yet written into _Y, _L (_flush)
         self._next = 0  # the slot the next pair goes to (the oldest once full)
         self.history = VelocityHistory()
+        self.recycled = RecycledStart() if recycled_start else None
+        self.model_starts = 0  # starts computed from the recycled model, all calls together
         self.solves = 0  # network solves, all calls together
         self.calls = 0
 
@@ -199,6 +328,8 @@ class Krylov:
     def __setstate__(self, state):
         self.__dict__.update(state)
         self.history = VelocityHistory.of_state(state)
+        self.__dict__.setdefault("recycled", None)  # pickled before the recycled start: none
+        self.__dict__.setdefault("model_starts", 0)
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
             self._Y = None
@@ -209,6 +340,8 @@ class Krylov:
     # -- the recycled Galerkin inverse ------------------------------------------------------------
     def _store(self, n_dofs):
         if self._Y is None or self._Y.shape[0] != n_dofs:
+            if self._Y is not None and getattr(self, "recycled", None) is not None:
+                self.recycled.levels = ()  # their P Y were of the store this one replaces
             cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
             self._Y = np.zeros((n_dofs, cap))
             self._L = np.zeros((n_dofs, cap))
@@ -274,7 +407,27 @@ class Krylov:
             out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
         return out
 
-    def _preconditioner(self, network, P, C, slip):
+    def _kept_at_level(self, level: dict) -> np.ndarray:
+        """P Y for a level's interpolation (``level["P"]``), kept in ``level`` and brought up to
+        date with the columns harvested since: a level's P does not change, only the store does."""
+        k, cap = self._filled, self._Y.shape[1]
+        new = self._harvested - level.get("harvested", -cap)
+        Q = level.get("Q")
+        if Q is not None and new == 0 and Q.shape[1] == k:
+            return Q
+        P = level["P"]
+        if Q is None or new >= cap or Q.shape[1] > k:
+            Q = self._at_nodes(P, self._Y, self._buf_Y)
+        else:
+            slots = (self._next - new + np.arange(new)) % cap  # the slots written since
+            Q = np.concatenate([Q, np.zeros((Q.shape[0], k - Q.shape[1]))], axis=1)
+            pending = {s: c for s, c in self._pending}
+            for j in slots:
+                Q[:, j] = P @ (self._buf_Y[pending[j]] if j in pending else self._Y[:, j])
+        level["Q"], level["harvested"] = Q, self._harvested
+        return Q
+
+    def _preconditioner(self, network, P, C, slip, Q=None):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
         there; None when none are kept) for the harvest."""
         self.builds += 1
@@ -285,19 +438,19 @@ class Krylov:
         if not k:
             none = np.zeros((P.shape[0], 0))
             return _Preconditioner(E, F, C, slip, none, none, np.zeros((0, 0))), None
-        Q = self._at_nodes(P, self._Y, self._buf_Y)
+        Q = self._at_nodes(P, self._Y, self._buf_Y) if Q is None else Q
         H = self._at_nodes(P, self._L, self._buf_L)  # the shapes against the kept velocities: P A Y
         sel = _independent(self._G[:k, :k])
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
-    def _reused_preconditioner(self, network, P, C, slip, n2, dt):
+    def _reused_preconditioner(self, network, P, C, slip, n2, dt, Q=None):
         """The preconditioner built at an earlier call, or a fresh one. A build costs about
         ``rebuild_cost`` network solves' worth (O(2N k²)); an old preconditioner costs the GMRES
         steps its calls take beyond the fewest any of them took. It is rebuilt once those extra
         steps add up to a build (so neither cost can exceed the other by more than one build),
         once ``FRESH`` new columns are kept that it does not use, when dt has changed by more
         than 2× (the dashpot may depend on dt), when the slip law comes or goes, or after
-        ``reuse`` calls."""
+        ``reuse`` calls. ``Q``: P Y at the present nodes, where the caller has it."""
         c = self._cache
         if (
             c is not None
@@ -308,9 +461,10 @@ class Krylov:
             and c["extra"] < self.rebuild_cost
             and self._harvested - c["harvested"] < self.FRESH
         ):
-            Q = self._at_nodes(P, self._Y, self._buf_Y) if self._filled else None
+            if Q is None and self._filled:
+                Q = self._at_nodes(P, self._Y, self._buf_Y)
             return c["apply"], Q
-        apply, Q = self._preconditioner(network, P, C, slip)
+        apply, Q = self._preconditioner(network, P, C, slip, Q)
         self._cache = {
             "apply": apply,
             "call": self.calls,
@@ -337,6 +491,21 @@ class Krylov:
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
         U = self.history.start(U_prev, tol, dt)
+        tight = self.recycled is not None and tol <= RECYCLED_TOL
+        kept_at_nodes, harvested = None, self._harvested
+        if tight and self._filled and self.recycled.wanted(n2, dt):
+            self.model_starts += 1
+            kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y)
+            sel = _independent(self._G[: self._filled, : self._filled])
+            U = self.recycled.start(
+                lambda level: self._kept_at_level(level)[:, sel],
+                self._G[np.ix_(sel, sel)],
+                kept_at_nodes[:, sel],
+                F_pos,
+                C,
+                slip,
+                U,
+            )
 
         # initial residual: one solve
         F = F_pos - C @ U
@@ -346,7 +515,7 @@ class Krylov:
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
         new_F, new_L, new_Y, new_MF = [], [], [], []
-        precond = Q = None
+        precond, Q = None, kept_at_nodes
         gmres_steps = 0
         while not _relative_change_ok(dt, np.linalg.norm(r), X_next, tol):
             if solves >= max_iterations:
@@ -357,7 +526,7 @@ class Krylov:
                     f'implicit_solver = "direct"'
                 )
             if precond is None:
-                precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt)
+                precond, Q = self._reused_preconditioner(network, P, C, slip, n2, dt, kept_at_nodes)
             target = tol * X_next / dt
             m = min(self.restart, max_iterations - solves)
             delta, du, n_it = self._gmres(network, P, C, slip, precond, r, target, m, new_F, new_L, new_Y, new_MF)
@@ -375,6 +544,9 @@ class Krylov:
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
         self.history.remember(G, dt)
+        if tight:  # the level's P Y as it was at the start of this call: brought up to date when next used
+            level = {"P": P} if kept_at_nodes is None else {"P": P, "Q": kept_at_nodes, "harvested": harvested}
+            self.recycled.remember(level, F, G, slip, dt, tol * X_next / dt)
         self.solves += solves
         return Coupled(u, G, solves)
 
