@@ -456,3 +456,20 @@ def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     many.krylov_repeats = 20
     many._decide()
     assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 60: worth a trial
+
+
+def test_auto_counts_the_direct_set_up_again_for_each_refresh_the_nodes_force():
+    # the trial of the issue-26 ring: 4.5 solves a step against at best 2, 80 steps left, 376 columns
+    # (188 solves' worth): tried while the nodes stand still, not where they would move the 4 spacings
+    # after which the direct solver's mobility is stale in 40 steps (two more set-ups)
+    def decided(step):
+        auto = AutoImplicit(trial=20)
+        auto.solve_flops, auto.n_unknowns, auto.expected_calls, auto._calls = 1e30, 376, 101, 21
+        auto.cost, auto.krylov_repeats = {"krylov": [90.0, 20, 90], "direct": [0.0, 0, 0]}, 20
+        X0 = np.zeros(376)
+        auto.trial_drift = (X0, X0 + 19 * step, 0.01)
+        auto._decide()
+        return auto.method_used
+
+    assert decided(0.0) == "direct"
+    assert decided(1e-3) == "krylov"

@@ -32,13 +32,15 @@ class AutoImplicit:
     The Krylov solver takes the set-up at t = 0 (a few solves, against one of 2N right-hand
     sides for the direct one, :data:`~femfib.coupling.base.MULTI_RHS_COLUMN` solves' worth a
     column) and the first ``trial`` steps. The direct solver then takes the next ``trial`` steps,
-    its mobility set-up included, unless that set-up alone would cost more than the direct solver
-    could win back at best over the steps left (a fixed-step run says how many; otherwise over
-    ``horizon`` trials): one solve a step where the Krylov solver's first solve met the tolerance,
-    two where it did not (both start from the same extrapolated velocity), and no dense work. The
-    solver with the lower cost per step over its window runs to the end. ``method_used`` says
-    which: "krylov" or "direct" (during the direct trial, "direct"). Both meet the same tolerance
-    on the change of Xⁿ⁺¹, so the choice is one of cost, not of accuracy.
+    its mobility set-up included, unless that set-up would cost more than the direct solver could
+    win back at best over the steps left (a fixed-step run says how many; otherwise over
+    ``horizon`` trials): the set-up counted once more for each time the nodes, moving as fast as
+    over the Krylov trial, would make its mobility stale (:meth:`direct_refreshes`), against one
+    solve a step where the Krylov solver's first solve met the tolerance, two where it did not
+    (both start from the same extrapolated velocity), and no dense work. The solver with the lower
+    cost per step over its window runs to the end. ``method_used`` says which: "krylov" or
+    "direct" (during the direct trial, "direct"). Both meet the same tolerance on the change of
+    Xⁿ⁺¹, so the choice is one of cost, not of accuracy.
 
     Cost is measured as work, in units of one network solve: the solves each step counted, plus
     the dense linear algebra the solver did (its factorisations, mobility products, Newton or
@@ -60,6 +62,7 @@ class AutoImplicit:
         self._calls = 0
         self.krylov_repeats = 0  # Krylov trial calls whose first solve missed the tolerance
         self.expected_calls = None  # calls the run will make, when known (a fixed-step run sets it)
+        self.trial_drift = None  # (positions at the first counted Krylov call, the latest, the network's spacing)
 
     def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
         """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""
@@ -96,6 +99,7 @@ class AutoImplicit:
             work -= (1.0 - MULTI_RHS_COLUMN) * n  # the mobility's 2N columns came as one solve
         self.n_unknowns = n
         self._calls += 1
+        self._track_drift(network, options.get("X"))
         if self._calls > 1 and not self.decided:  # t = 0 is set-up: not part of the comparison
             c = self.cost[name]
             c[0] += work
@@ -104,6 +108,28 @@ class AutoImplicit:
             self.krylov_repeats += name == "krylov" and out.iterations > 1
             self._decide()
         return out
+
+    def _track_drift(self, network, X) -> None:
+        """Keep the fiber positions of the first counted Krylov trial call and of the latest one."""
+        if X is None or self.decided or self.method_used != "krylov" or self._calls < 2:
+            return
+        X = np.asarray(X, dtype=float).ravel()
+        drift = getattr(self, "trial_drift", None)  # (None in a state pickled before it)
+        if drift is None or drift[0].shape != X.shape:
+            self.trial_drift = (X.copy(), X, float(getattr(network, "spacing", 1.0)))
+        else:
+            self.trial_drift = (drift[0], X, drift[2])
+
+    def direct_refreshes(self, calls_left: float) -> float:
+        """The direct solver's mobility set-ups over the calls left: one, and one more each time the
+        nodes move ``refresh`` spacings (when :meth:`Implicit._stale` refreshes it), at the fastest
+        node's speed over the Krylov trial (a contracting ring: measured, 2 in its 20 trial steps)."""
+        if getattr(self, "trial_drift", None) is None:
+            return 1.0
+        X0, X, h = self.trial_drift
+        calls = max(self.cost["krylov"][1] - 1, 1)
+        per_call = float(np.abs(X - X0).max()) / calls
+        return 1.0 + calls_left * per_call / (self.direct.refresh * h)
 
     def _decide(self):
         k, d = self.cost["krylov"], self.cost["direct"]
@@ -117,6 +143,7 @@ class AutoImplicit:
             left = self.horizon * k[1] if self.expected_calls is None else self.expected_calls - self._calls
             best = 1.0 + getattr(self, "krylov_repeats", 0) / k[1]
             gain = left * max(k[0] / k[1] - best, 0.0)
+            direct_setup *= self.direct_refreshes(left)  # the set-up recurs as the nodes move
             if direct_setup > gain:
                 self.decided = True  # the direct solver's set-up alone would cost more than it could win back
             else:
