@@ -270,6 +270,25 @@ class FDNetwork:
             masks.append(mask.ravel())
         return np.concatenate(masks)
 
+    def near(self, points: np.ndarray, d: float, unknowns: np.ndarray) -> np.ndarray:
+        """Which of the velocity unknowns `unknowns` (indices in :meth:`node_speeds`' order) lie
+        within distance d (inclusive) of any of `points` (k, 2): :meth:`near_mask` for those
+        unknowns alone, by the same arithmetic (so the same answer), in O(k × len(unknowns))."""
+        g = self.grid
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        unknowns = np.asarray(unknowns, dtype=np.int64)
+        out = np.zeros(len(unknowns), bool)
+        first = 0
+        for fx, fy in (g.u_faces(), g.v_faces()):
+            n = len(fx) * len(fy)
+            sel = (unknowns >= first) & (unknowns < first + n)
+            i, j = np.divmod(unknowns[sel] - first, len(fy))  # the (nx, ny) mask raveled row by row
+            dx = fx[0] + i * g.hx - points[:, :1]  # (k, m), as near_mask's face-to-point offsets
+            dy = fy[0] + j * g.hy - points[:, 1:]
+            out[sel] = (dx**2 + dy**2 <= d * d).any(axis=0)
+            first += n
+        return out
+
     def sample(self, w: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Velocity at arbitrary points in Ω by bilinear interpolation of each component."""
         from scipy.interpolate import RegularGridInterpolator

@@ -46,34 +46,40 @@ def network_speed(model: Model, state: State, speeds=None) -> float:
             pts.append(f.X[i[sel]] + (s / k[sel])[:, None] * D[sel])
     pts = np.vstack(pts)
     xy, speed = net.node_speeds(state.u) if speeds is None else speeds
-    if hasattr(net, "near_mask"):  # FD: index arithmetic on the grid
-        mask = ~net.near_mask(pts, d)
-        return float(speed[mask].max()) if mask.any() else np.nan
+    if hasattr(net, "near"):  # FD: index arithmetic on the grid
+        return fastest_where(speed, lambda top: ~net.near(pts, d, top))
     return fastest_away(xy, speed, pts, d)
+
+
+def fastest_where(speed: np.ndarray, far) -> float:
+    """The largest of `speed` over the unknowns for which ``far(indices)`` is true, NaN when there
+    is none. The fastest unknowns are looked at first, in blocks that grow fourfold until one holds
+    a far unknown: any unknown outside the block is slower than all in it, so the answer is the
+    maximum over all far unknowns, exactly."""
+    n = len(speed)
+    if n == 0:
+        return np.nan
+    k = min(n, 256)
+    while True:
+        top = np.argpartition(speed, n - k)[n - k :] if k < n else np.arange(n)
+        hit = far(top)
+        if hit.any():
+            return float(speed[top[hit]].max())
+        if k == n:
+            return np.nan
+        k = min(n, 4 * k)
 
 
 def fastest_away(xy: np.ndarray, speed: np.ndarray, points: np.ndarray, d: float) -> float:
     """The largest of `speed` over the unknowns at `xy` farther than d from every one of `points`,
-    NaN when there is none. The fastest unknowns are looked at first, their distance to the
-    nearest point read off a k-d tree of the points, in blocks that grow fourfold until one holds
-    a far unknown: any unknown outside the block is slower than all in it. (A ball around every
-    point on a tree of the unknowns took 8–10 ms a frame on FEM P2 at mesh 0.0216; this takes
-    under 1 ms.)"""
+    NaN when there is none: :func:`fastest_where`, the distance to the nearest point read off a
+    k-d tree of the points. (A ball around every point on a tree of the unknowns took 8–10 ms a
+    frame on FEM P2 at mesh 0.0216; this takes under 1 ms; on FD the grid's ``near`` does the same
+    by index arithmetic, 0.6 → 0.1 ms a row on Fig 5's FD 101².)"""
     from scipy.spatial import cKDTree
 
-    n = len(speed)
-    if n == 0:
-        return np.nan
     tree = cKDTree(points)
-    k = min(n, 256)
-    while True:
-        top = np.argpartition(speed, n - k)[n - k :] if k < n else np.arange(n)
-        far = tree.query(xy[top])[0] > d
-        if far.any():
-            return float(speed[top[far]].max())
-        if k == n:
-            return np.nan
-        k = min(n, 4 * k)
+    return fastest_where(speed, lambda top: tree.query(xy[top])[0] > d)
 
 
 def fiber_speed(state: State) -> float:
