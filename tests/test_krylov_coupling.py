@@ -291,6 +291,21 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
 
 
+def test_krylov_store_grows_as_it_fills_with_the_same_answers():
+    """The store starts narrow and doubles as columns are harvested (P Y then costs only the width in
+    use): bit for bit the run of a store preallocated at its capacity, through a pickle too."""
+    s = scene([straight(n=12)])
+    narrow, wide = Krylov(rank=30), Krylov(rank=30)
+    narrow.FIRST_WIDTH, wide.FIRST_WIDTH = 2, 30
+    a, b = _run(s, narrow, steps=12), _run(s, wide, steps=12)
+    assert a == b and narrow.kept == wide.kept > 2
+    assert narrow.kept <= narrow._Y.shape[1] < 30 == wide._Y.shape[1]  # grown to what it holds, not further
+    again = pickle.loads(pickle.dumps(narrow))
+    args, opts = pieces(s)
+    x, y, z = (k(**args, **opts, tol=1e-10) for k in (narrow, wide, again))
+    assert np.array_equal(x.U, y.U) and np.array_equal(x.U, z.U) and x.iterations == y.iterations == z.iterations
+
+
 def test_krylov_with_a_full_store_pickles_and_continues_identically():
     """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
     s = scene([straight(n=12)])

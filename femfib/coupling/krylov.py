@@ -333,22 +333,40 @@ class Krylov:
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
             self._Y = None
-            self._store(Y.shape[0])
+            self._store(Y.shape[0], filled)
             self._Y[:, :filled], self._L[:, :filled], self._G[:filled, :filled] = Y, L, G
             self._filled, self._next = filled, nxt
 
     # -- the recycled Galerkin inverse ------------------------------------------------------------
-    def _store(self, n_dofs):
+    def _capacity(self, n_dofs) -> int:
+        """Most columns kept: ``rank``, and at most ``memory`` bytes for the two stores."""
+        return int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
+
+    #: the stores start this many columns wide and double as they fill (up to the capacity): the
+    #: kept columns at the nodes, P Y, cost as many columns as the store is wide
+    FIRST_WIDTH = 32
+
+    def _store(self, n_dofs, columns: int = 0):
+        """The store of kept velocities for n_dofs network unknowns (a fresh one for another
+        n_dofs), at least `columns` wide: it grows by doubling, up to the capacity."""
+        cap = self._capacity(n_dofs)
         if self._Y is None or self._Y.shape[0] != n_dofs:
             if self._Y is not None and getattr(self, "recycled", None) is not None:
                 self.recycled.levels = ()  # their P Y were of the store this one replaces
-            cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
-            self._Y = np.zeros((n_dofs, cap))
-            self._L = np.zeros((n_dofs, cap))
+            width = min(cap, max(self.FIRST_WIDTH, columns))
+            self._Y = np.zeros((n_dofs, width))
+            self._L = np.zeros((n_dofs, width))
             self._G = np.zeros((cap, cap))
             # pending columns as rows (a harvest writes contiguous memory)
             self._buf_Y, self._buf_L = np.zeros((self.FLUSH, n_dofs)), np.zeros((self.FLUSH, n_dofs))
             self._filled, self._next, self._pending = 0, 0, []
+        elif self._Y.shape[1] < min(cap, columns):
+            width = min(cap, max(columns, 2 * self._Y.shape[1]))
+            for name in ("_Y", "_L"):
+                old = getattr(self, name)
+                new = np.zeros((n_dofs, width))
+                new[:, : old.shape[1]] = old
+                setattr(self, name, new)
         return self._Y
 
     def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
@@ -357,9 +375,11 @@ class Krylov:
         if not new_F:
             return
         F, MF = np.column_stack(new_F), np.column_stack(new_MF)
-        Y = self._store(len(new_Y[0]))
-        cap, k = Y.shape[1], self._filled
+        n_dofs = len(new_Y[0])
+        self._store(n_dofs)
+        cap, k = self._capacity(n_dofs), self._filled
         m = min(F.shape[1], cap)
+        self._store(n_dofs, min(cap, k + m))  # wide enough for the slots written now
         F, MF, new_L, new_Y = F[:, -m:], MF[:, -m:], new_L[-m:], new_Y[-m:]
         slots = (self._next + np.arange(m)) % cap
         if k:
@@ -410,7 +430,7 @@ class Krylov:
     def _kept_at_level(self, level: dict) -> np.ndarray:
         """P Y for a level's interpolation (``level["P"]``), kept in ``level`` and brought up to
         date with the columns harvested since: a level's P does not change, only the store does."""
-        k, cap = self._filled, self._Y.shape[1]
+        k, cap = self._filled, self._capacity(self._Y.shape[0])
         new = self._harvested - level.get("harvested", -cap)
         Q = level.get("Q")
         if Q is not None and new == 0 and Q.shape[1] == k:
