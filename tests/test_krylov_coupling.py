@@ -291,6 +291,21 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
 
 
+def test_krylov_store_grows_as_it_fills_with_the_same_answers():
+    """The store starts narrow and doubles as columns are harvested (P Y then costs only the width in
+    use): bit for bit the run of a store preallocated at its capacity, through a pickle too."""
+    s = scene([straight(n=12)])
+    narrow, wide = Krylov(rank=30), Krylov(rank=30)
+    narrow.FIRST_WIDTH, wide.FIRST_WIDTH = 2, 30
+    a, b = _run(s, narrow, steps=12), _run(s, wide, steps=12)
+    assert a == b and narrow.kept == wide.kept > 2
+    assert narrow.kept <= narrow._Y.shape[1] < 30 == wide._Y.shape[1]  # grown to what it holds, not further
+    again = pickle.loads(pickle.dumps(narrow))
+    args, opts = pieces(s)
+    x, y, z = (k(**args, **opts, tol=1e-10) for k in (narrow, wide, again))
+    assert np.array_equal(x.U, y.U) and np.array_equal(x.U, z.U) and x.iterations == y.iterations == z.iterations
+
+
 def test_krylov_with_a_full_store_pickles_and_continues_identically():
     """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
     s = scene([straight(n=12)])
@@ -456,3 +471,20 @@ def test_auto_skips_the_direct_trial_where_krylov_mostly_takes_one_solve():
     many.krylov_repeats = 20
     many._decide()
     assert many.method_used == "direct" and not many.decided  # 180 × (4 − 2) = 360 > 60: worth a trial
+
+
+def test_auto_counts_the_direct_set_up_again_for_each_refresh_the_nodes_force():
+    # the trial of the issue-26 ring: 4.5 solves a step against at best 2, 80 steps left, 376 columns
+    # (188 solves' worth): tried while the nodes stand still, not where they would move the 4 spacings
+    # after which the direct solver's mobility is stale in 40 steps (two more set-ups)
+    def decided(step):
+        auto = AutoImplicit(trial=20)
+        auto.solve_flops, auto.n_unknowns, auto.expected_calls, auto._calls = 1e30, 376, 101, 21
+        auto.cost, auto.krylov_repeats = {"krylov": [90.0, 20, 90], "direct": [0.0, 0, 0]}, 20
+        X0 = np.zeros(376)
+        auto.trial_drift = (X0, X0 + 19 * step, 0.01)
+        auto._decide()
+        return auto.method_used
+
+    assert decided(0.0) == "direct"
+    assert decided(1e-3) == "krylov"
