@@ -363,6 +363,25 @@ def test_fibers_in_a_free_outline_and_a_model_run_twice():
     assert np.abs(a.series["total_myosin"] - a.series["total_myosin"][0]).max() < 1e-12
 
 
+def test_krylov_coupling_through_a_remesh():
+    """A remesh changes the network's size: the Krylov coupling's kept velocities (of the old mesh) are
+    dropped, not applied to the new one (they raised a dimension mismatch); it agrees with the direct
+    solver through the remeshes."""
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
+        time=dict(dt=0.01, end=0.06),
+        solver=dict(coupling="implicit", implicit_solver="krylov", remesh_quality=0.9),
+    )
+    d["fiber"] = [dict(name="f", points=[[-0.5, 0.3], [0.5, 0.3]], n_points=20, Fs=0.5, xi=0.05, KE=2.0)]
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    a = femfib.simulate(sc, model=model, progress=False)
+    assert model.motion.remeshes >= 1
+    d["solver"]["implicit_solver"] = "direct"
+    b = femfib.simulate(d, progress=False)
+    assert np.allclose(a.series["length:f"], b.series["length:f"], rtol=1e-4)
+
+
 def test_contracting_disk_study_coarse():
     """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
     radial reference (same no-flux condition for b on the moving outline)."""

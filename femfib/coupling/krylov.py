@@ -207,6 +207,11 @@ class Krylov:
             self._filled, self._next = filled, nxt
 
     # -- the recycled Galerkin inverse ------------------------------------------------------------
+    def _forget(self):
+        """Drop the kept velocities and the preconditioner built from them."""
+        self._Y = self._L = self._G = None
+        self._cache, self._pending, self._filled, self._next = None, [], 0, 0
+
     def _store(self, n_dofs):
         if self._Y is None or self._Y.shape[0] != n_dofs:
             cap = int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
@@ -334,6 +339,8 @@ class Krylov:
         tol = self.tol if tol is None else tol
         C = sp.csr_matrix(C)
         P = sp.csr_matrix(P)
+        if self._Y is not None and self._Y.shape[0] != P.shape[1]:
+            self._forget()  # a network of another size (a free outline's remesh): its velocities do not apply
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
         U = self.history.start(U_prev, tol, dt)
