@@ -238,6 +238,7 @@ class FreeOutline:
             ale_free_step,
             facet_velocities,
             moved_mesh,
+            outline_crossing,
             radius_ratios,
             turned_over,
         )
@@ -251,6 +252,13 @@ class FreeOutline:
             k = int(np.argmax(over))
             x, y = mesh.p[:, mesh.t[:, k]].mean(axis=1)
             raise MeshMotionError(self._turned_over(k, x, y, dt))
+        at = outline_crossing(new.p[:, self.loop].T)
+        if at is not None:
+            raise MeshMotionError(
+                f"the outline crosses itself near ({at[0]:.4g}, {at[1]:.4g}): the network draws it into a cusp whose "
+                "sides pass through each other (no membrane tension smooths it); stop the run earlier, or spread "
+                "the contraction there"
+            )
         q = radius_ratios(new.p, new.t)
         sub = 0
         if tr is not None:

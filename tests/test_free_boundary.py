@@ -382,6 +382,27 @@ def test_krylov_coupling_through_a_remesh():
     assert np.allclose(a.series["length:f"], b.series["length:f"], rtol=1e-4)
 
 
+def test_outline_crossing():
+    th = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    assert ale.outline_crossing(np.column_stack([np.cos(th), np.sin(th)])) is None
+    assert np.allclose(ale.outline_crossing(np.array([[0, 0], [1, 1], [1, 0], [0, 1.0]])), [0.5, 0.5])
+
+
+def test_an_outline_drawn_through_itself_stops_the_run_with_its_place():
+    """A myosin spot at the rear of a protruding disk draws the rear into a cusp whose sides pass
+    through each other while every triangle keeps its orientation; the run used to go on with the
+    mesh overlapping itself until a remesh failed in gmsh (or hung). It now stops, naming the place."""
+    spot = [{"gaussian": {"center": [-0.15, 0.0], "width": 0.1, "amplitude": 1.0}}, {"uniform": {"amplitude": 0.2}}]
+    d = free_disk(
+        domain=dict(radius=0.3, protrusion={"speed": 0.15, "center": [0.3, 0.0], "width": 0.4}),
+        myosin=dict(alpha=0.5623, beta=0.5623, d0=0.01, bound=spot, free=spot),
+        time=dict(dt=0.01, end=2.0),
+        solver=dict(mesh_size=0.05),
+    )
+    with pytest.raises(femfib.SimulationError, match=r"the outline crosses itself near \(-0\.0"):
+        femfib.simulate(d, progress=False)
+
+
 def test_contracting_disk_study_coarse():
     """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
     radial reference (same no-flux condition for b on the moving outline)."""

@@ -77,6 +77,7 @@ __all__ = [
     "radius_ratios",
     "signed_areas",
     "turned_over",
+    "outline_crossing",
     "moved_mesh",
     "ale_bound_step",
     "ale_free_step",
@@ -231,6 +232,32 @@ def signed_areas(p: np.ndarray, t: np.ndarray) -> np.ndarray:
 def turned_over(p_old: np.ndarray, p_new: np.ndarray, t: np.ndarray) -> np.ndarray:
     """The triangles whose orientation differs (or which are degenerate) at p_new from p_old."""
     return signed_areas(p_old, t) * signed_areas(p_new, t) <= 0
+
+
+def outline_crossing(xy: np.ndarray) -> np.ndarray | None:
+    """Where the closed polygon xy (k, 2) crosses itself: the crossing point of the first two
+    non-adjacent edges that cross, or None for a simple polygon. (A mesh whose outline's two sides
+    pass through each other at a cusp can keep every triangle's orientation.)"""
+    a = np.asarray(xy, float)
+    d = np.roll(a, -1, axis=0) - a
+    k = len(a)
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    r = a[None, :, :] - a[:, None, :]  # r[i, j] = a_j − a_i
+    den = cross(d[:, None, :], d[None, :, :])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = cross(r, d[None, :, :]) / den  # along edge i
+        u = cross(r, d[:, None, :]) / den  # along edge j
+    i, j = np.triu_indices(k, 2)
+    keep = ~((i == 0) & (j == k - 1))  # the last edge and the first share a vertex
+    i, j = i[keep], j[keep]
+    hit = (den[i, j] != 0) & (s[i, j] > 0) & (s[i, j] < 1) & (u[i, j] > 0) & (u[i, j] < 1)
+    if not hit.any():
+        return None
+    n = int(np.argmax(hit))
+    return a[i[n]] + s[i[n], j[n]] * d[i[n]]
 
 
 def radius_ratios(p: np.ndarray, t: np.ndarray) -> np.ndarray:
