@@ -29,7 +29,8 @@ is 2–3; nothing here — no membrane tension, no protrusion graded by the netw
 or makes lateral wings), a steady myosin band (it collapses into a point, the contractile
 instability at d0 = 0.00178, and the rear's notch is the outline drawn into that point). Longer runs
 pinch the notch into a cusp: with a uniform myosin background added (0.2, d0 = 0.01, v_p = 0.15,
-w = 0.4) its sides pass through each other by t = 1.3 and the run stops there. ∫(m + b) drifts by 5e-15 through 2 remeshes.
+w = 0.4) its sides pass through each other by t = 1.3 and the run stops there. ∫(m + b) drifts by
+5e-15 through 2 remeshes.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.motile_cell --preset paper   # or coarse
 
