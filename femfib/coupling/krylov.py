@@ -338,6 +338,14 @@ class Krylov:
             self._filled, self._next = filled, nxt
 
     # -- the recycled Galerkin inverse ------------------------------------------------------------
+    def _forget(self):
+        """Drop the kept velocities, the preconditioner built from them and the recycled start's
+        levels (their P Y were of these velocities)."""
+        self._Y = self._L = self._G = None
+        self._cache, self._pending, self._filled, self._next = None, [], 0, 0
+        if getattr(self, "recycled", None) is not None:
+            self.recycled.levels = ()
+
     def _capacity(self, n_dofs) -> int:
         """Most columns kept: ``rank``, and at most ``memory`` bytes for the two stores."""
         return int(max(1, min(self.rank, self.memory // (16 * n_dofs))))
@@ -508,6 +516,8 @@ class Krylov:
         tol = self.tol if tol is None else tol
         C = sp.csr_matrix(C)
         P = sp.csr_matrix(P)
+        if self._Y is not None and self._Y.shape[0] != P.shape[1]:
+            self._forget()  # a network of another size (a free outline's remesh): its velocities do not apply
         n2 = len(F_pos)
         X = np.zeros(n2) if X is None else np.asarray(X, dtype=float).ravel()
         U = self.history.start(U_prev, tol, dt)
