@@ -54,6 +54,19 @@ def fd_study_main(study_file, doc: str, presets, run, write, summary, argv=None)
     args = cli(doc.splitlines()[0], presets=tuple(presets)).parse_args(argv)
     if args.method != "fd":
         raise SystemExit("only the finite-difference solver is wired into this study so far (--method fd)")
+    return _run_write_summarise(study_file, args, run, write, summary)
+
+
+def preset_study_main(study_file, doc: str, presets, run, write, summary, argv=None):
+    """The command line of a study with presets only (--preset, --out): run, write, summarise."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    presets = tuple(presets)
+    ap.add_argument("--preset", choices=presets, default=presets[0])
+    ap.add_argument("--out", default=None, help="output folder (default: studies/<name>/output/<preset>)")
+    return _run_write_summarise(study_file, ap.parse_args(argv), run, write, summary)
+
+
+def _run_write_summarise(study_file, args, run, write, summary):
     results = run(args.preset)
     out = output_dir(study_file, args.out, args.preset)
     write(results, out)

@@ -30,14 +30,13 @@ Results (``contracting_disk.csv``, ``contracting_disk.png``) go to studies/free_
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
 import femfib
 from femfib.reference.free_disk import contracting_spot_case, free_disk
-from studies.common import output_dir, write_csv
+from studies.common import preset_study_main, write_csv
 
 PRESETS = {
     "coarse": dict(mesh_sizes=(0.1, 0.05), dt=0.02, t_end=0.2, save_every=0.1, time_h=0.1, time_dts=()),
@@ -189,16 +188,7 @@ def write(results: dict, out) -> None:
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
-    ap.add_argument("--out", default=None, help="output folder (default: studies/free_boundary/output/<preset>)")
-    args = ap.parse_args(argv)
-    results = run(args.preset)
-    out = output_dir(__file__, args.out, args.preset)
-    write(results, out)
-    print(summary(results))
-    print(f"wrote {out}")
-    return results
+    return preset_study_main(__file__, __doc__, PRESETS, run, write, summary, argv)
 
 
 if __name__ == "__main__":

@@ -40,13 +40,12 @@ studies/free_boundary/output/<preset>.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
 import femfib
-from studies.common import output_dir, write_csv
+from studies.common import preset_study_main, write_csv
 
 PRESETS = {
     "coarse": dict(mesh_size=0.06, dt=0.01, t_end=1.5, save_every=0.1, speed=0.2, width=0.5),
@@ -213,16 +212,7 @@ def figure(res: dict, path) -> None:
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
-    ap.add_argument("--out", default=None, help="output folder (default: studies/free_boundary/output/<preset>)")
-    args = ap.parse_args(argv)
-    res = run(args.preset)
-    out = output_dir(__file__, args.out, args.preset)
-    write(res, out)
-    print(summary(res))
-    print(f"wrote {out}")
-    return res
+    return preset_study_main(__file__, __doc__, PRESETS, run, write, summary, argv)
 
 
 if __name__ == "__main__":

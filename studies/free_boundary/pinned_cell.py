@@ -55,7 +55,6 @@ studies/free_boundary/output/<preset>.
 
 from __future__ import annotations
 
-import argparse
 import time
 import tomllib
 
@@ -63,7 +62,7 @@ import numpy as np
 
 import femfib
 from femfib.io.fields import frame_fields
-from studies.common import output_dir, write_csv
+from studies.common import preset_study_main, write_csv
 
 PINS = [[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]]
 EDGES = ("bottom", "right", "top", "left")  # edge i runs from pin i to pin i + 1 (counter-clockwise)
@@ -417,16 +416,7 @@ def figure(res: dict, path) -> None:
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
-    ap.add_argument("--out", default=None, help="output folder (default: studies/free_boundary/output/<preset>)")
-    args = ap.parse_args(argv)
-    res = run(args.preset)
-    out = output_dir(__file__, args.out, args.preset)
-    write(res, out)
-    print(summary(res))
-    print(f"wrote {out}")
-    return res
+    return preset_study_main(__file__, __doc__, PRESETS, run, write, summary, argv)
 
 
 if __name__ == "__main__":
