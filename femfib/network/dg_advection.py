@@ -129,6 +129,14 @@ class DG1Advection:
             return np.asarray(m, dtype=float)
         return self.vertex_limiter.limit(m, slopes=self.limiter == "vertex" if slopes is None else slopes)
 
+    def bound_positive(self, m) -> np.ndarray:
+        """Limited P1-DG: m after the positivity scaling (each cell's mean kept); otherwise m. The
+        exchange brings the free myosin's vertex values into m, and the continuous P1 free myosin of
+        the CN step can dip below 0 where its spot is steep; P0 takes cell means of it, which stay ≥ 0."""
+        if self.dg_order == 1 and self.limiter != "none":
+            return self.limit(m, slopes=False)
+        return m
+
     def dg1_rate(self, m, u) -> np.ndarray:
         """M⁻¹ G(u) m: the unlimited semi-discrete rate of change."""
         return self.apply_mass_inverse(self.advection_operator(u) @ np.asarray(m, dtype=float))

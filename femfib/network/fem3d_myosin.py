@@ -305,15 +305,7 @@ class FEMMyosin3D(DG1Advection):
         kappa = be / (1 + a)
         defect = self.total(m, b) - self.total(m1, b1)
         delta = defect / ((1 + kappa) * self.wb.sum())
-        return self._bound_positive(m1 + kappa * delta), b1 + delta
-
-    def _bound_positive(self, m):
-        """Limited P1-DG: m after the positivity scaling (each cell's mean kept). The exchange brings
-        the free myosin's vertex values into m, and the continuous P1 free myosin of the CN step can
-        dip below 0 where its spot is steep; P0 takes cell means of it, which stay ≥ 0."""
-        if self.dg_order == 1 and self.limiter != "none":
-            return self.limit(m, slopes=False)
-        return m
+        return self.bound_positive(m1 + kappa * delta), b1 + delta
 
     # -- the interface -----------------------------------------------------------------------
 
