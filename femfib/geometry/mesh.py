@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.geometry.curves import inside_polygon, topological_boundary
-from femfib.geometry.occ import GmshSession, occ_geometry, positive_size
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, sizes_from_max
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
@@ -252,15 +252,8 @@ def build_mesh(
             gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, curves), name)
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
 
-        opt = gmsh.option.setNumber
-        opt("Mesh.MeshSizeExtendFromBoundary", 0)
-        opt("Mesh.MeshSizeFromPoints", 0)
-        opt("Mesh.MeshSizeFromCurvature", 0)
-        opt("Mesh.MeshSizeMin", 0.0)
-        opt("Mesh.MeshSizeMax", h)
-        opt("Mesh.Algorithm", 6)  # Frontal-Delaunay
-        opt("Mesh.ElementOrder", 1)
-        opt("Mesh.RecombineAll", 0)
+        sizes_from_max(gmsh, h)
+        gmsh.option.setNumber("Mesh.RecombineAll", 0)
         fld = gmsh.model.mesh.field
         if lines:
             samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines])
@@ -313,15 +306,8 @@ def mesh_polygon(points, mesh_size: float) -> CellMesh:
             gmsh.model.mesh.setTransfiniteCurve(line, max(2, int(math.ceil(length / h)) + 1))
         gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, lines), "boundary")
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
-        opt = gmsh.option.setNumber
-        opt("Mesh.MeshSizeExtendFromBoundary", 0)
-        opt("Mesh.MeshSizeFromPoints", 0)
-        opt("Mesh.MeshSizeFromCurvature", 0)
-        opt("Mesh.MeshSizeMin", 0.0)
-        opt("Mesh.MeshSizeMax", h)
-        opt("Mesh.Algorithm", 6)
-        opt("Mesh.ElementOrder", 1)
-        opt("Mesh.RecombineAll", 0)
+        sizes_from_max(gmsh, h)
+        gmsh.option.setNumber("Mesh.RecombineAll", 0)
         fld = gmsh.model.mesh.field
         fc = fld.add("MathEval")
         fld.setString(fc, "F", repr(h))

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femfib.geometry.occ import GmshSession, occ_geometry, positive_size
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, sizes_from_max
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
@@ -196,14 +196,8 @@ def _lines(refine_near, refine_size, h, refine_distance):
 
 def _size_field(gmsh, h, lines, hr, dist, grading):
     """Mesh.MeshSizeMax = h, and the Distance + Threshold field toward the polylines."""
+    sizes_from_max(gmsh, h)
     opt = gmsh.option.setNumber
-    opt("Mesh.MeshSizeExtendFromBoundary", 0)
-    opt("Mesh.MeshSizeFromPoints", 0)
-    opt("Mesh.MeshSizeFromCurvature", 0)
-    opt("Mesh.MeshSizeMin", 0.0)
-    opt("Mesh.MeshSizeMax", h)
-    opt("Mesh.ElementOrder", 1)
-    opt("Mesh.Algorithm", 6)
     opt("Mesh.Algorithm3D", 1)  # Delaunay
     opt("Mesh.MaxNumThreads3D", 1)
     opt("Mesh.Optimize", 1)

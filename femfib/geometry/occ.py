@@ -126,6 +126,19 @@ def check_spline(gmsh, curve: int, n_points: int, key: str) -> None:
         )
 
 
+def sizes_from_max(gmsh, h: float):
+    """Element sizes set by ``Mesh.MeshSizeMax = h`` (and any size field) alone, not by the points,
+    the curvature or the boundary; Frontal-Delaunay surface meshing, linear elements."""
+    opt = gmsh.option.setNumber
+    opt("Mesh.MeshSizeExtendFromBoundary", 0)
+    opt("Mesh.MeshSizeFromPoints", 0)
+    opt("Mesh.MeshSizeFromCurvature", 0)
+    opt("Mesh.MeshSizeMin", 0.0)
+    opt("Mesh.MeshSizeMax", h)
+    opt("Mesh.Algorithm", 6)  # Frontal-Delaunay
+    opt("Mesh.ElementOrder", 1)
+
+
 def positive_size(key, v):
     try:
         v = float(v)
