@@ -36,6 +36,30 @@ def free_disk(**over) -> dict:
 # ----------------------------------------------------------------------------- scene keys
 
 
+def interrupted_at_step(d, step, out):
+    """Run scene dict `d` into `out`, interrupted (SIGINT) as the outline's `step`-th move starts;
+    returns the model it ran on."""
+    import os
+    import signal
+
+    from femfib.io.run import Interrupted
+
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    advance, calls = model.motion.advance, []
+
+    def interrupting(*a, **k):
+        calls.append(1)
+        if len(calls) == step:
+            os.kill(os.getpid(), signal.SIGINT)
+        return advance(*a, **k)
+
+    model.motion.advance = interrupting
+    with pytest.raises(Interrupted):
+        femfib.simulate(sc, out=out, progress=False, model=model)
+    return model
+
+
 def test_free_boundary_keys_load_and_write_back():
     from femfib.scene.toml import scene_to_dict
 
@@ -210,10 +234,8 @@ def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
     """series.csv gains area, centroid_x, centroid_y, perimeter (free runs only); outline.npz holds each
     saved frame's outline; run.outline(frame) and run.area; the VTU frames are on the moved mesh (the
     pictures draw its outline); a run interrupted and restarted ends as an uninterrupted one."""
-    import os
-    import signal
 
-    from femfib.io.run import Interrupted, restart
+    from femfib.io.run import restart
     from femfib.tools.plots import read_frame, read_series
 
     d = free_disk(
@@ -246,19 +268,7 @@ def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
         fixed.outline(0)
 
     # interrupted after the 5th step, then restarted: the same series and outline
-    sc = femfib.load_scene(d)
-    model = build_model(sc)
-    advance, calls = model.motion.advance, []
-
-    def interrupting(*a, **k):
-        calls.append(1)
-        if len(calls) == 5:
-            os.kill(os.getpid(), signal.SIGINT)
-        return advance(*a, **k)
-
-    model.motion.advance = interrupting
-    with pytest.raises(Interrupted):
-        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    interrupted_at_step(d, 5, tmp_path / "cut")
     again = restart(tmp_path / "cut", progress=False)
     for c in ("total_myosin", "area", "perimeter", "max_bound_myosin"):
         assert np.allclose(again.series[c], ref.series[c], rtol=1e-12, atol=1e-14), c
@@ -440,10 +450,8 @@ def test_restart_after_a_remesh_and_a_pin_that_pinches(tmp_path):
     """A checkpoint taken after remeshes restarts on the remeshed mesh with its remeshing record: the
     restarted run ends as the uninterrupted one. An outline pinched to a spike at a pin stops the run
     with a line naming the pin."""
-    import os
-    import signal
 
-    from femfib.io.run import Interrupted, restart
+    from femfib.io.run import restart
     from femfib.stepping.stepper import SimulationError
 
     d = free_disk(
@@ -452,19 +460,7 @@ def test_restart_after_a_remesh_and_a_pin_that_pinches(tmp_path):
         solver=dict(mesh_size=0.12, remesh_quality=0.9),
     )
     ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
-    sc = femfib.load_scene(d)
-    model = build_model(sc)
-    advance, calls = model.motion.advance, []
-
-    def interrupting(*a, **k):
-        calls.append(1)
-        if len(calls) == 6:
-            os.kill(os.getpid(), signal.SIGINT)
-        return advance(*a, **k)
-
-    model.motion.advance = interrupting
-    with pytest.raises(Interrupted):
-        femfib.simulate(sc, out=tmp_path / "cut", progress=False, model=model)
+    model = interrupted_at_step(d, 6, tmp_path / "cut")
     assert model.motion.remeshes >= 1
     again = restart(tmp_path / "cut", progress=False)
     for c in ("total_myosin", "area", "max_bound_myosin", "max_free_myosin"):
