@@ -277,13 +277,13 @@ def test_krylov_keeps_its_store_when_the_number_of_nodes_changes():
 
 
 def test_krylov_store_stays_consistent_when_it_wraps_around():
-    """A small store (rank 10) over many steps at a tight tolerance: the slots are overwritten
+    """A small store (rank 5) over many steps at a tight tolerance: the slots are overwritten
     oldest first, and the kept Gram matrix stays the energy Gram Yᵀ A Y of the kept velocities,
     with the loads L = A Y."""
     s = scene([straight(n=12)])
-    k = Krylov(rank=10)
+    k = Krylov(rank=5)
     _run(s, k, steps=40)
-    assert k.kept == 10 and k.solves > 40 + 10
+    assert k.kept == 5 and k._harvested > 5  # the store is full and has wrapped around
     k._flush()  # the newest columns may still wait to be written into the store
     A = femfib.build_model(s).network.operator
     Y, L, G = k._Y, k._L, k._G
@@ -309,9 +309,9 @@ def test_krylov_store_grows_as_it_fills_with_the_same_answers():
 def test_krylov_with_a_full_store_pickles_and_continues_identically():
     """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
     s = scene([straight(n=12)])
-    k = Krylov(rank=10)
+    k = Krylov(rank=5)
     _run(s, k, steps=60)  # the recycled start leaves most steps without a GMRES step
-    assert k.kept == 10
+    assert k.kept == 5
     again = pickle.loads(pickle.dumps(k))
     assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
     args, opts = pieces(s)

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.coupling.base import Coupled, VelocityHistory, explicit, fiber_velocity, mobility_with, no_dashpot
+from femfib.coupling.base import (
+    EXTRAPOLATE_TOL,
+    Coupled,
+    VelocityHistory,
+    explicit,
+    fiber_velocity,
+    mobility_with,
+    no_dashpot,
+)
 
 __all__ = ["Implicit"]
 
@@ -67,7 +75,7 @@ class Implicit:
             G = fiber_velocity(P, u, F, slip)
             res = U - G
             if dt * np.linalg.norm(res) <= tol * max(np.linalg.norm(X + dt * G), 1e-300):
-                self.history.remember(G, dt)
+                self.history.remember(self._newton_estimate(U, G, res, tol), dt)
                 if k > 2:
                     self.newton_lu = None  # slow convergence: refactor the Newton matrix next step
                 return Coupled(u, G, k)
@@ -85,6 +93,19 @@ class Implicit:
         out = self._direct(network, base, P, F_pos, C, X, slip, dt)
         out.iterations += self.max_newton
         return out
+
+    def _newton_estimate(self, U, G, res, tol):
+        """The velocity the next starts are extrapolated from: at a tight tolerance (where they
+        are extrapolated, base.EXTRAPOLATE_TOL) one more Newton step from the accepted iterate
+        with the factored Jacobian, where there is one, U − (I + M̃ C)⁻¹ (U − G), no network solve;
+        else G = G(U), which the coupling returns. G(U) is off the solution by the dashpot's
+        amplification of U's error, (M + S) C (U* − U), which extrapolation would carry forward
+        (see :meth:`femfib.coupling.Krylov._newton_estimate`)."""
+        if tol > EXTRAPOLATE_TOL or self.newton_lu is None:
+            return G
+        import scipy.linalg as sla
+
+        return U - sla.lu_solve(self.newton_lu, res)
 
     def _direct(self, network, base, P, F_pos, C, X, slip=None, dt=None):
         """Fresh mobility and the direct (Woodbury) solution, exact to round-off: one solve of

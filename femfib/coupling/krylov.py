@@ -573,12 +573,39 @@ class Krylov:
             c = self._cache
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
             c["extra"] += gmres_steps - c["gmres"]
-        self.history.remember(G, dt)
-        if tight:  # the level's P Y as it was at the start of this call: brought up to date when next used
+        if tight:
+            # the levels the next starts are made from: one preconditioned Newton step past the
+            # accepted iterate (see _newton_estimate), with the force it gives
+            U_best = self._newton_estimate(U, r, n2, precond)
+            U_level, F_level = (G, F) if U_best is None else (U_best, F_pos - C @ U_best)
+            self.history.remember(U_level, dt)
+            # the level's P Y as it was at the start of this call: brought up to date when next used
             level = {"P": P} if kept_at_nodes is None else {"P": P, "Q": kept_at_nodes, "harvested": harvested}
-            self.recycled.remember(level, F, G, slip, dt, tol * X_next / dt)
+            self.recycled.remember(level, F_level, U_level, slip, dt, tol * X_next / dt)
+        else:
+            self.history.remember(G, dt)
         self.solves += solves
         return Coupled(u, G, solves)
+
+    def _newton_estimate(self, U, r, n2, precond):
+        """U + J̃⁻¹ r, J̃ = I + (M̃ + S) C the preconditioner (this call's, or the last one built
+        for as many nodes); None where there is none yet (the level kept is then G(U) with the
+        force F(U) it answers, an exact pair).
+
+        The accepted iterate's Picard image G(U) = U + r, which the coupling returns (with its
+        network velocity, consistent), is off the exact solution by (M + S) C (U* − U): the
+        dashpot amplifies the start's error, and the next starts, extrapolated from the levels
+        kept, would carry it forward (on Fig 5, where ρ(M C) ≫ 1, the start's miss grew by a
+        sixth a step until a GMRES step reset it). One Newton step with the preconditioner's
+        Jacobian leaves ‖(M − M̃) C‖ of that error, at no network solve: Fig 5 at tol 1e-9 in
+        1.175 solves a step, against 1.22 from G(U) (1e-8: 1.15 against 1.20; 1e-7: 1.14
+        against 1.18; 1e-6: 1.165 against 1.19)."""
+        if precond is None:
+            c = self._cache
+            if c is None or c["n2"] != n2:
+                return None
+            precond = c["apply"]
+        return U + precond(r)
 
     def _gmres(self, network, P, C, slip, precond, r0, target, m, new_F, new_L, new_Y, new_MF):
         """Right-preconditioned GMRES on (I + (M + S) C) δ = r0 until ‖r0 − J δ‖ ≤ target.
