@@ -118,6 +118,19 @@ def _shape_block(E, F, C, slip):
     return solve_full
 
 
+def _rows_at(P: sp.csr_matrix, rows: np.ndarray) -> np.ndarray:
+    """P @ rows.T for the (m, n) rows of a C-ordered buffer, gathering only the entries P reads
+    (P @ rows.T would first copy the whole transposed buffer); summed entry by entry in P's order,
+    as P's own product does, so that the answer is the same to the last bit."""
+    counts = np.diff(P.indptr)
+    out = np.zeros((P.shape[0], rows.shape[0]))
+    for j in range(int(counts.max(initial=0))):
+        has = counts > j
+        k = P.indptr[:-1][has] + j
+        out[has] += (rows[:, P.indices[k]] * P.data[k]).T
+    return out
+
+
 class _Preconditioner:
     """x ↦ (I + (M̃ + S) C)⁻¹ x, M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ the Galerkin mobility on the load
     shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
@@ -140,7 +153,7 @@ class _Preconditioner:
         x0, w0 = self._block(x)
         if not self.Q.shape[1]:
             return x0
-        return x0 - self._Xx @ sla.lu_solve(self._S_lu, self._CtQ.T @ x0 - self.H.T @ w0)
+        return x0 - self._Xx @ sla.lu_solve(self._S_lu, self._CtQ.T @ x0 - self.H.T @ w0, check_finite=False)
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
@@ -247,13 +260,13 @@ class RecycledStart:
         if not G.shape[0]:
             return None
         try:
-            chol = sla.cho_factor(G, check_finite=False)
+            np.linalg.cholesky(G)
         except np.linalg.LinAlgError:  # the kept columns' Gram not definite to round-off: no model this call
             return None
         # the model's velocities (M̃ + S) f at the three levels and for F_pos now: one Cholesky solve
         Qs = [at_nodes(Pk) for Pk, *_ in self.levels] + [Q]
         fs = [lev[1] for lev in self.levels] + [F_pos]
-        w = sla.cho_solve(chol, np.column_stack([Qk.T @ f for Qk, f in zip(Qs, fs)]), check_finite=False)
+        w = np.linalg.solve(G, np.column_stack([Qk.T @ f for Qk, f in zip(Qs, fs)]))
         slips = [lev[3] for lev in self.levels] + [slip]
         v = [Qk @ w[:, i] + (0.0 if s is None else s * f) for i, (Qk, f, s) in enumerate(zip(Qs, fs, slips))]
         d = [lev[2] - vi for lev, vi in zip(self.levels, v)]
@@ -263,12 +276,12 @@ class RecycledStart:
 def _model_solve(Q, G, C, slip, rhs):
     """U with (I + (Q G⁻¹ Qᵀ + S) C) U = rhs, by Woodbury on the rank of Q (k × k dense solves): with B = I + S C
     (the identity without slip), U = B⁻¹ rhs − B⁻¹ Q (G + Qᵀ C B⁻¹ Q)⁻¹ Qᵀ C B⁻¹ rhs."""
-    CQ = np.asarray(C.T @ Q)  # Cᵀ Q = C Q, C symmetric
+    CQ = np.asarray(C @ Q)  # = Cᵀ Q, C symmetric
     if slip is None:  # G + Qᵀ C Q: not definite where implicit stiff forces make C indefinite
-        return rhs - Q @ sla.solve(G + Q.T @ CQ, CQ.T @ rhs, check_finite=False)
+        return rhs - Q @ np.linalg.solve(G + Q.T @ CQ, CQ.T @ rhs)
     B = spla.splu((sp.identity(C.shape[0], format="csr") + sp.diags(np.broadcast_to(slip, C.shape[0])) @ C).tocsc())
     x, BQ = B.solve(np.asarray(rhs, dtype=float)), B.solve(np.asarray(Q, dtype=float))
-    return x - BQ @ sla.solve(G + CQ.T @ BQ, CQ.T @ x, check_finite=False)
+    return x - BQ @ np.linalg.solve(G + CQ.T @ BQ, CQ.T @ x)
 
 
 class Krylov:
@@ -432,7 +445,7 @@ class Krylov:
         out = np.asarray(P @ store)[:, : self._filled]
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
-            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
+            out[:, list(last)] = _rows_at(P, buf[list(last.values())])
         return out
 
     def _kept_at_level(self, level: dict) -> np.ndarray:
@@ -514,8 +527,8 @@ class Krylov:
             return explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         self.calls += 1
         tol = self.tol if tol is None else tol
-        C = sp.csr_matrix(C)
-        P = sp.csr_matrix(P)
+        C = C if C.format == "csr" else C.tocsr()
+        P = P if P.format == "csr" else P.tocsr()
         if self._Y is not None and self._Y.shape[0] != P.shape[1]:
             self._forget()  # a network of another size (a free outline's remesh): its velocities do not apply
         n2 = len(F_pos)

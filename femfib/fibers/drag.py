@@ -56,7 +56,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import k0e, k1e
 
 __all__ = ["screening_lengths", "disk_drag", "disk_drag_small", "radius_from_mobility"]
@@ -104,6 +103,8 @@ def radius_from_mobility(m: float, mu: float, lam: float, zeta: float) -> float:
     m = float(m)
     if not (m > 0 and math.isfinite(m)):
         raise ValueError(f"mobility must be positive and finite, got {m}")
+    from scipy.optimize import brentq  # here: scipy.optimize takes 0.2 s to import, and a run needs it only here
+
     f = lambda lr: 1.0 / disk_drag(math.exp(lr), mu, lam, zeta) - m  # decreasing in r
     lo, hi = math.log(1e-12), math.log(1e3)
     return math.exp(brentq(f, lo, hi, xtol=1e-12))
