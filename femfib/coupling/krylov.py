@@ -468,6 +468,15 @@ class Krylov:
         level["Q"], level["harvested"] = Q, self._harvested
         return Q
 
+    def _independent_columns(self) -> np.ndarray:
+        """The kept columns the Galerkin models use (:func:`_independent` of their Gram), found
+        again only once columns have been harvested since."""
+        key = (self._harvested, self._filled)
+        cached = getattr(self, "_sel", None)
+        if cached is None or cached[0] != key:
+            self._sel = (key, _independent(self._G[: self._filled, : self._filled]))
+        return self._sel[1]
+
     def _preconditioner(self, network, P, C, slip, Q=None):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
         there; None when none are kept) for the harvest."""
@@ -481,7 +490,7 @@ class Krylov:
             return _Preconditioner(E, F, C, slip, none, none, np.zeros((0, 0))), None
         Q = self._at_nodes(P, self._Y, self._buf_Y) if Q is None else Q
         H = self._at_nodes(P, self._L, self._buf_L)  # the shapes against the kept velocities: P A Y
-        sel = _independent(self._G[:k, :k])
+        sel = self._independent_columns()
         return _Preconditioner(E, F, C, slip, Q[:, sel], H[:, sel], self._G[np.ix_(sel, sel)]), Q
 
     def _reused_preconditioner(self, network, P, C, slip, n2, dt, Q=None):
@@ -539,7 +548,7 @@ class Krylov:
         if tight and self._filled and self.recycled.wanted(n2, dt):
             self.model_starts += 1
             kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y)
-            sel = _independent(self._G[: self._filled, : self._filled])
+            sel = self._independent_columns()
             U = self.recycled.start(
                 lambda level: self._kept_at_level(level)[:, sel],
                 self._G[np.ix_(sel, sel)],
