@@ -10,5 +10,6 @@ May import: nothing of femfib (a reference must not share code with what it chec
 """
 
 from femfib.reference.free_disk import FreeDiskSolution, free_disk, uniform_myosin_edge_speed
+from femfib.reference.ring import line_mobility, ring_contraction
 
-__all__ = ["free_disk", "FreeDiskSolution", "uniform_myosin_edge_speed"]
+__all__ = ["free_disk", "FreeDiskSolution", "uniform_myosin_edge_speed", "line_mobility", "ring_contraction"]
