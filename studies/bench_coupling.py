@@ -21,7 +21,7 @@ change of the effective fiber radius with resolution; see studies/hydrodynamic_r
 Part 5 — the implicit coupling's cost against the number of fiber nodes N (64 to 1024; many open
 fibers of 64 nodes, the flagship's parameters, and one closed Kelvin–Voigt ring), tol 1e-5 and 1e-9,
 FD and FEM, for FPI, the direct (Newton on a dense mobility) and the Krylov solver: network solves
-and wall time per step, and the t = 0 set-up separately.
+and wall time per step over 100 steps of dt = 1e-3 (``--quick``: 10), and the t = 0 set-up separately.
 
 Part 6 — the closed Kelvin–Voigt ring of issue 13: 188 nodes, ξ = 0.5, K_E = 1, rest radius 0.2,
 radius 0.3, in a disk of radius 0.5 (FEM P2, mesh 0.02, implicit, tol 1e-9, dt = 1e-3, 100 steps):
@@ -396,7 +396,7 @@ def ring_scene(n=188, solver="krylov", tol=1e-9, end=0.1, mesh=0.02, dt=1e-3):
 def part5(quick=False):
     rows = []
     sizes = (64, 256, 1024)
-    end = 0.01 if quick else 0.03
+    end = 0.01 if quick else 0.1  # 100 steps: 30 (the earlier setting) weighed the first steps' transient by a third
     for method in ("fd", "fem"):
         for geometry in ("open fibers", "ring"):
             for N in sizes:
