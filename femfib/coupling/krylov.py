@@ -118,19 +118,6 @@ def _shape_block(E, F, C, slip):
     return solve_full
 
 
-def _rows_at(P: sp.csr_matrix, rows: np.ndarray) -> np.ndarray:
-    """P @ rows.T for the (m, n) rows of a C-ordered buffer, gathering only the entries P reads
-    (P @ rows.T would first copy the whole transposed buffer); summed entry by entry in P's order,
-    as P's own product does, so that the answer is the same to the last bit."""
-    counts = np.diff(P.indptr)
-    out = np.zeros((P.shape[0], rows.shape[0]))
-    for j in range(int(counts.max(initial=0))):
-        has = counts > j
-        k = P.indptr[:-1][has] + j
-        out[has] += (rows[:, P.indices[k]] * P.data[k]).T
-    return out
-
-
 class _Preconditioner:
     """x ↦ (I + (M̃ + S) C)⁻¹ x, M̃ = [E, Q] Gz⁻¹ [E, Q]ᵀ the Galerkin mobility on the load
     shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
@@ -445,7 +432,7 @@ class Krylov:
         out = np.asarray(P @ store)[:, : self._filled]
         if self._pending:
             last = {s: c for s, c in self._pending}  # a slot reused while pending: the newest
-            out[:, list(last)] = _rows_at(P, buf[list(last.values())])
+            out[:, list(last)] = np.column_stack([P @ buf[c] for c in last.values()])
         return out
 
     def _kept_at_level(self, level: dict) -> np.ndarray:
