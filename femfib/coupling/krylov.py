@@ -40,7 +40,9 @@ tol ≤ 1e-6, where it has been closer, from the velocity of the recycled Galerk
 kept velocities Y give M̃ = P Y (Yᵀ A Y)⁻¹ Yᵀ Pᵀ at the nodes' present positions, and the model's
 defect, extrapolated from the last three levels, the rest (:class:`RecycledStart`; Fig 5 at tol
 1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.22 solves a step; at 1e-6, where nothing
-was extrapolated, 2.00 → 1.19). It
+was extrapolated, 2.00 → 1.19). The levels those starts are made from are one preconditioned
+Newton step past each accepted iterate (:meth:`Krylov._newton_estimate`; Fig 5 at 1e-9: 169 of
+200 steps at one solve, 1.175 a step). It
 stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
 scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
 (1 for the initial residual plus one per GMRES step).
