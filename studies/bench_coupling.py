@@ -27,7 +27,9 @@ Part 6 — the closed Kelvin–Voigt ring of issue 13: 188 nodes, ξ = 0.5, K_E 
 radius 0.3, in a disk of radius 0.5 (FEM P2, mesh 0.02, implicit, tol 1e-9, dt = 1e-3, 100 steps):
 solves and wall time per step, set-up, and the mean radius at the end for each solver; the step
 also against solves timed between chunks of 20 steps (``paired_step_over_solve``,
-studies.common.paired_step_cost), which the machine's drifting speed does not move.
+studies.common.paired_step_cost), which the machine's drifting speed does not move; and the
+contraction R(0) − R(0.1) against the 1D reference of femfib.reference.ring from the same R(0)
+(``contraction_vs_reference``; studies/ring_contraction for its convergence).
 
     python studies/bench_coupling.py [--part 1|2|3|4|5|6] [--quick]
 
@@ -43,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 import femfib
+from femfib.reference import ring_contraction
 from femfib.stepping.stepper import SimulationError
 from studies.common import one_solve_time, paired_step_cost
 
@@ -340,10 +343,13 @@ def timed_setup(d):
     s = femfib.load_scene(d)
     model = femfib.build_model(s)
     solves, n, t_setup, setup_solves = 0, 0, np.nan, 0
+    R_start = np.nan
     with scene_solver_keys(s) as keys:
         t = time.perf_counter()
         try:
             for st in femfib.steps(s, model):
+                if st.step == 0 and st.fibers:
+                    R_start = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
                 if st.step:
                     solves += st.iterations
                     n += 1
@@ -359,6 +365,7 @@ def timed_setup(d):
         "ms_per_step": 1e3 * (time.perf_counter() - t) / max(n, 1),
         "used": getattr(keys.used, "method_used", "") or "",
         "state": st,
+        "R_start": R_start,  # the first fiber's mean radius about (0.5, 0.5) at t = 0
     }
 
 
@@ -441,9 +448,13 @@ def part6(quick=False):
     end = 0.03 if quick else 0.1
     for solver in ("direct", "krylov", "auto"):
         r = timed_setup(ring_scene(solver=solver, end=end))
-        st = r.pop("state")
+        st, R_start = r.pop("state"), r.pop("R_start")  # R(0) 0.29999383: a 400-gon resampled
         t_solve = solve_time(ring_scene())
         R = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
+        # the contraction against the 1D reference from the same start (femfib.reference.ring; the
+        # ring of ring_fiber(): K_E = 1, ξ = 0.5, rest radius 0.2, N = 188, in the disk of radius 0.5)
+        ref = ring_contraction(R_start, end, R0=0.2, KE=1.0, xi=0.5, mu=0.6, lam=0.4, n_nodes=188)
+        dR_ref = R_start - float(ref(end))
         # the same run again, its steps timed against solves measured between chunks of them
         pr = paired_step_cost(femfib.load_scene(ring_scene(solver=solver, end=end)), chunk=10 if quick else 20)
         rows.append(
@@ -460,6 +471,7 @@ def part6(quick=False):
                 "paired_quartiles": f"{pr['q1']:.2f}–{pr['q3']:.2f}",
                 "steps": int(round(end / 1e-3)),
                 "mean_radius_end": R,
+                "contraction_vs_reference": (R_start - R) / dR_ref - 1,
             }
         )
     for r in rows:
