@@ -4,7 +4,9 @@ against the authors' own code.
 
 The authors' MATLAB code (mariyasavinov/ContractileStressFibers), configured for this run and run
 under Octave 7.3 on this machine in December 2026, gave L(0.2) = 0.62489695671732 in 526 s of CPU
-time (two runs, 525.7 and 527.0 s; see the closing note of issue 8). This script runs femfib's
+time (two runs, 525.7 and 527.0 s; see the closing note of issue 8). A machine's speed moves from
+day to day (one network solve here took 2.6 ms on the day of those runs and 5.2 ms on another):
+``--authors-cpu S`` compares with the authors' run timed the same day instead. This script runs femfib's
 implicit coupling at several tolerances and implicit solvers and prints, for each, the CPU time of
 the run (model built outside the timer; the best of ``--reps``), the network solves a step, a step's
 CPU time in units of one network solve timed (CPU) right after the run (which the machine's load
@@ -199,9 +201,17 @@ def convergence(reps: int) -> None:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument(
+        "--authors-cpu",
+        type=float,
+        default=AUTHORS_CPU_S,
+        help=f"the authors' run's CPU seconds to compare with, measured the same day (default {AUTHORS_CPU_S:g})",
+    )
     ap.add_argument("--convergence", action="store_true", help="the time error of L(0.2) and the equal-accuracy runs")
     ap.add_argument("--breakdown", action="store_true", help="where a step's network solves go (counts)")
     args = ap.parse_args(argv)
+    global AUTHORS_CPU_S
+    AUTHORS_CPU_S = args.authors_cpu
     if args.convergence:
         convergence(args.reps)
         return
