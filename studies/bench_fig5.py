@@ -199,6 +199,7 @@ def convergence(reps: int) -> None:
 
 
 def main(argv=None):
+    global AUTHORS_CPU_S
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument(
@@ -210,7 +211,6 @@ def main(argv=None):
     ap.add_argument("--convergence", action="store_true", help="the time error of L(0.2) and the equal-accuracy runs")
     ap.add_argument("--breakdown", action="store_true", help="where a step's network solves go (counts)")
     args = ap.parse_args(argv)
-    global AUTHORS_CPU_S
     AUTHORS_CPU_S = args.authors_cpu
     if args.convergence:
         convergence(args.reps)
