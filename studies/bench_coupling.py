@@ -31,7 +31,7 @@ studies.common.paired_step_cost), which the machine's drifting speed does not mo
 contraction R(0) − R(0.1) against the 1D reference of femfib.reference.ring from the same R(0)
 (``contraction_vs_reference``; studies/ring_contraction for its convergence).
 
-    python studies/bench_coupling.py [--part 1|2|3|4|5|6] [--quick]
+    python -m studies.bench_coupling [--part 1|2|3|4|5|6] [--quick]
 
 (``--quick``: parts 5 and 6 with fewer steps and sizes, a few minutes on a loaded 2-core machine.)
 """
