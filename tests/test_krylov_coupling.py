@@ -488,3 +488,20 @@ def test_auto_counts_the_direct_set_up_again_for_each_refresh_the_nodes_force():
 
     assert decided(0.0) == "direct"
     assert decided(1e-3) == "krylov"
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_krylov_keeps_a_newton_step_past_the_accepted_iterate_at_a_tight_tol(case):
+    """The next starts are extrapolated from the kept levels: at a tight tol (≤ 1e-6) the level kept
+    is one preconditioned Newton step past the accepted iterate, closer to the exact solution than the
+    returned Picard image G(U) (measured: 3–16× closer on these cases at tol 1e-7); at a loose tol it
+    is G(U) itself, as before."""
+    args, opts = pieces(CASES[case])
+    ref = exact(args, opts)
+    tight = Krylov()
+    out = tight(**args, **opts, tol=1e-7)
+    kept = tight.history.levels[0]
+    assert np.linalg.norm(kept - ref.U) < 0.5 * np.linalg.norm(out.U - ref.U)
+    loose = Krylov()
+    out = loose(**args, **opts, tol=1e-5)
+    assert np.array_equal(loose.history.levels[0], out.U)
