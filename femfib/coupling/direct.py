@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as sla
 
 from femfib.coupling.base import (
     EXTRAPOLATE_TOL,
@@ -66,8 +67,6 @@ class Implicit:
             return explicit(network, base, P, F_pos, C, U_prev, slip=slip)
         tol = self.tol if tol is None else tol
         h = getattr(network, "spacing", 1.0)
-        import scipy.linalg as sla
-
         U = self.history.start(U_prev, tol, dt)  # the last velocity, or its extrapolation at a tight tol
         for k in range(1, self.max_newton + 1):
             F = F_pos - C @ U
@@ -103,8 +102,6 @@ class Implicit:
         (see :meth:`femfib.coupling.Krylov._newton_estimate`)."""
         if tol > EXTRAPOLATE_TOL or self.newton_lu is None:
             return G
-        import scipy.linalg as sla
-
         return U - sla.lu_solve(self.newton_lu, res)
 
     def _direct(self, network, base, P, F_pos, C, X, slip=None, dt=None):

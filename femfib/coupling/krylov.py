@@ -609,8 +609,8 @@ class Krylov:
         kept, would carry it forward (on Fig 5, where ρ(M C) ≫ 1, the start's miss grew by a
         sixth a step until a GMRES step reset it). One Newton step with the preconditioner's
         Jacobian leaves ‖(M − M̃) C‖ of that error, at no network solve: Fig 5 at tol 1e-9 in
-        1.175 solves a step, against 1.22 from G(U) (1e-8: 1.15 against 1.20; 1e-7: 1.14
-        against 1.18; 1e-6: 1.165 against 1.19)."""
+        1.175 solves a step, against 1.22 from G(U) (1e-8: 1.15 against 1.20; 1e-7: 1.13
+        against 1.18; 1e-6: 1.16 against 1.19)."""
         if precond is None:
             c = self._cache
             if c is None or c["n2"] != n2:
