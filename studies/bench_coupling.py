@@ -343,13 +343,12 @@ def timed_setup(d):
     s = femfib.load_scene(d)
     model = femfib.build_model(s)
     solves, n, t_setup, setup_solves = 0, 0, np.nan, 0
-    R_start = np.nan
+    first = None
     with scene_solver_keys(s) as keys:
         t = time.perf_counter()
         try:
             for st in femfib.steps(s, model):
-                if st.step == 0 and st.fibers:
-                    R_start = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
+                first = first or st
                 if st.step:
                     solves += st.iterations
                     n += 1
@@ -365,7 +364,7 @@ def timed_setup(d):
         "ms_per_step": 1e3 * (time.perf_counter() - t) / max(n, 1),
         "used": getattr(keys.used, "method_used", "") or "",
         "state": st,
-        "R_start": R_start,  # the first fiber's mean radius about (0.5, 0.5) at t = 0
+        "first_state": first,  # t = 0
     }
 
 
@@ -448,9 +447,10 @@ def part6(quick=False):
     end = 0.03 if quick else 0.1
     for solver in ("direct", "krylov", "auto"):
         r = timed_setup(ring_scene(solver=solver, end=end))
-        st, R_start = r.pop("state"), r.pop("R_start")  # R(0) 0.29999383: a 400-gon resampled
+        st, first = r.pop("state"), r.pop("first_state")
         t_solve = solve_time(ring_scene())
-        R = float(np.linalg.norm(st.fibers[0].X - 0.5, axis=1).mean())
+        mean_radius = lambda state: float(np.linalg.norm(state.fibers[0].X - 0.5, axis=1).mean())
+        R_start, R = mean_radius(first), mean_radius(st)  # R(0) 0.29999383: a 400-gon resampled
         # the contraction against the 1D reference from the same start (femfib.reference.ring; the
         # ring of ring_fiber(): K_E = 1, ξ = 0.5, rest radius 0.2, N = 188, in the disk of radius 0.5)
         ref = ring_contraction(R_start, end, R0=0.2, KE=1.0, xi=0.5, mu=0.6, lam=0.4, n_nodes=188)

@@ -58,7 +58,9 @@ SCENE = {
 }
 
 
-def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "explicit") -> dict:
+def one(
+    tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "explicit", authors_cpu: float = AUTHORS_CPU_S
+) -> dict:
     import femfib
 
     d = {
@@ -86,7 +88,7 @@ def one(tol: float, solver: str, reps: int, dt: float = 1e-3, stiff: str = "expl
         "solves_per_step": float(np.mean(run.series["iterations"][1:])),
         "L": L,
         "vs_authors": L / AUTHORS_L - 1,
-        "speedup": AUTHORS_CPU_S / best,
+        "speedup": authors_cpu / best,
         "solve_ms": 1e3 * solve,
         "step_over_solve": best / (round(0.2 / dt) * solve),
     }
@@ -154,7 +156,7 @@ def breakdown(tol: float, solver: str) -> dict:
     }
 
 
-def convergence(reps: int) -> None:
+def convergence(reps: int, authors_cpu: float = AUTHORS_CPU_S) -> None:
     """The time error of L(0.2): femfib's own dt → 0 limit, and each run's (the authors' too) distance
     from it; then the trapezoidal rule at the authors' accuracy."""
     explicit = [one(1e-9, "krylov", 1, dt) for dt in (1e-3, 5e-4, 2.5e-4, 1.25e-4)]
@@ -187,19 +189,18 @@ def convergence(reps: int) -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
-        r = one(tol, "krylov", reps, dt, "trapezoidal")
+        r = one(tol, "krylov", reps, dt, "trapezoidal", authors_cpu)
         err = r["L"] / limit - 1
         mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
         print(
             f"| trapezoidal | {dt:g} | {tol:g} | {r['cpu_s']:.3f} | {r['solves_per_step']:.2f} | "
             f"{r['step_over_solve']:.2f} (solve {r['solve_ms']:.2f} ms) | {err:+.2e}{mark} | "
             f"{r['vs_authors']:+.2e} | {r['speedup']:.0f}× | {r['cpu_with_build_s']:.3f} s, "
-            f"{AUTHORS_CPU_S / r['cpu_with_build_s']:.0f}× |"
+            f"{authors_cpu / r['cpu_with_build_s']:.0f}× |"
         )
 
 
 def main(argv=None):
-    global AUTHORS_CPU_S
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument(
@@ -211,9 +212,8 @@ def main(argv=None):
     ap.add_argument("--convergence", action="store_true", help="the time error of L(0.2) and the equal-accuracy runs")
     ap.add_argument("--breakdown", action="store_true", help="where a step's network solves go (counts)")
     args = ap.parse_args(argv)
-    AUTHORS_CPU_S = args.authors_cpu
     if args.convergence:
-        convergence(args.reps)
+        convergence(args.reps, args.authors_cpu)
         return
     if args.breakdown:
         print(
@@ -230,7 +230,9 @@ def main(argv=None):
                 )
         return
     rows = [
-        one(tol, solver, args.reps) for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5) for solver in ("auto", "krylov", "direct")
+        one(tol, solver, args.reps, authors_cpu=args.authors_cpu)
+        for tol in (1e-9, 1e-8, 1e-7, 1e-6, 1e-5)
+        for solver in ("auto", "krylov", "direct")
     ]
     tight = rows[0]["L"]
     print(
