@@ -123,36 +123,6 @@ def test_stiff_forces_implicit_allow_a_large_step_for_a_bent_fiber():
         femfib.simulate(d)  # the same step with explicit forces blows up
 
 
-def test_fd_network_speed_by_the_fastest_unknowns_equals_the_masked_maximum():
-    """On FD, network_speed tests only the fastest unknowns' distance (the grid's ``near``); that
-    answers as ``near_mask`` does for every unknown, so the series value is the masked maximum
-    exactly (a non-square grid, points outside it, distances of a fraction to many spacings)."""
-    from femfib.stepping.diagnostics import fastest_where
-
-    s = femfib.load_scene(
-        {
-            "network": {"mu": 0.6, "lam": 0.4},
-            "domain": {"shape": "rectangle", "size": [1.3, 0.9]},
-            "fiber": [{"points": [[0.2, 0.5], [0.8, 0.5]], "n_points": 30}],
-            "solver": {"method": "fd", "grid": 37},
-        }
-    )
-    net = femfib.build_model(s).network
-    xy, _ = net.node_speeds(np.zeros(net.n_dofs))
-    rng = np.random.default_rng(5)
-    for _ in range(10):
-        pts = rng.uniform([-0.1, -0.1], [1.4, 1.0], size=(int(rng.integers(1, 40)), 2))
-        d = float(rng.uniform(0.3, 5.0)) * net.spacing
-        mask = net.near_mask(pts, d)
-        idx = rng.permutation(len(xy))[:500]
-        assert (net.near(pts, d, idx) == mask[idx]).all()
-        speed = rng.random(len(xy))
-        speed[mask] += 1.0  # the fastest unknowns near the points
-        ref = float(speed[~mask].max()) if (~mask).any() else np.nan
-        got = fastest_where(speed, lambda top: ~net.near(pts, d, top))
-        assert (np.isnan(ref) and np.isnan(got)) or got == ref
-
-
 def test_fastest_away_is_the_maximum_outside_the_near_mask():
     """network_speed's search (fastest unknowns first, nearest fiber point by a k-d tree) against
     the mask of every unknown within d of a point, by all distances, on scattered unknowns and

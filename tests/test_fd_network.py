@@ -146,9 +146,9 @@ def test_velocity_at_nodes_is_the_bilinear_sample_at_the_nodes():
     assert np.abs(net.velocity_at_nodes(w) - ref).max() < 1e-12 * np.abs(ref).max()
 
 
-def test_near_mask_is_the_set_within_d_of_the_points():
-    """The network-speed series' exclusion zone by index arithmetic equals the brute-force set of
-    velocity unknowns within d of the points (a non-square grid, points outside it included)."""
+def _rectangle_grid_and_point_sets(seed):
+    """An FD network on a non-square grid, its velocity unknowns' positions, and ten random sets of
+    points (some outside the grid) each with a distance d of a fraction to many spacings."""
     s = femfib.load_scene(
         {
             "network": {"mu": 0.6, "lam": 0.4},
@@ -159,10 +159,37 @@ def test_near_mask_is_the_set_within_d_of_the_points():
     )
     net = femfib.build_model(s).network
     xy, _ = net.node_speeds(np.zeros(net.n_dofs))
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
+    sets = []
     for _ in range(10):
         pts = rng.uniform([-0.1, -0.1], [1.4, 1.0], size=(int(rng.integers(1, 40)), 2))
-        d = float(rng.uniform(0.3, 5.0)) * net.spacing
+        sets.append((pts, float(rng.uniform(0.3, 5.0)) * net.spacing))
+    return net, xy, rng, sets
+
+
+def test_near_mask_is_the_set_within_d_of_the_points():
+    """The network-speed series' exclusion zone by index arithmetic equals the brute-force set of
+    velocity unknowns within d of the points (a non-square grid, points outside it included)."""
+    net, xy, _, sets = _rectangle_grid_and_point_sets(3)
+    for pts, d in sets:
         brute = (((xy[:, None, :] - pts[None, :, :]) ** 2).sum(-1) <= d * d).any(axis=1)
         mask = net.near_mask(pts, d)
         assert brute.any() and (mask == brute).all()
+
+
+def test_fd_network_speed_by_the_fastest_unknowns_equals_the_masked_maximum():
+    """On FD, network_speed tests only the fastest unknowns' distance (the grid's ``near``); that
+    answers as ``near_mask`` does for every unknown, so the series value is the masked maximum
+    exactly (a non-square grid, points outside it, distances of a fraction to many spacings)."""
+    from femfib.stepping.diagnostics import fastest_where
+
+    net, xy, rng, sets = _rectangle_grid_and_point_sets(5)
+    for pts, d in sets:
+        mask = net.near_mask(pts, d)
+        idx = rng.permutation(len(xy))[:500]
+        assert (net.near(pts, d, idx) == mask[idx]).all()
+        speed = rng.random(len(xy))
+        speed[mask] += 1.0  # the fastest unknowns near the points
+        ref = float(speed[~mask].max()) if (~mask).any() else np.nan
+        got = fastest_where(speed, lambda top: ~net.near(pts, d, top))
+        assert (np.isnan(ref) and np.isnan(got)) or got == ref
