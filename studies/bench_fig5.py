@@ -188,7 +188,7 @@ def convergence(reps: int, authors_cpu: float = AUTHORS_CPU_S) -> None:
         "with the model build |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (8e-3, 1e-9), (8e-3, 1e-7)):
+    for dt, tol in ((4e-3, 1e-9), (4e-3, 1e-7), (4e-3, 1e-6), (8e-3, 1e-9), (8e-3, 1e-7), (8e-3, 1e-6)):
         r = one(tol, "krylov", reps, dt, "trapezoidal", authors_cpu)
         err = r["L"] / limit - 1
         mark = "" if abs(err) <= abs(authors_err) else " (less accurate than the authors')"
