@@ -437,6 +437,35 @@ def test_recycled_start_leaves_most_tight_steps_at_one_solve():
     assert recycled < 1.3 < extrapolated, (recycled, extrapolated)
 
 
+def test_recycled_start_takes_whichever_start_has_been_closest():
+    """Of the extrapolated velocity and the model's with its defect extrapolated quadratically or
+    linearly, the start is the one whose misses over the last levels sum to the least; a level
+    kept before the linear model was compared (two misses) counts as a miss of the linear one."""
+    from femfib.coupling.krylov import RecycledStart
+
+    n2 = 4
+    ext, quad, lin = np.full(n2, 1.0), np.full(n2, 2.0), np.full(n2, 3.0)
+    r = RecycledStart()
+    r._model_start = lambda *a: np.column_stack([quad, lin])
+
+    def take(misses):
+        r.misses = misses
+        return r.start(None, None, None, None, None, None, ext)
+
+    assert np.array_equal(take(()), quad)  # nothing compared yet: the quadratic model
+    assert np.array_equal(take(((1.0, 2.0, 3.0), (1.0, 2.0, 3.0))), ext)
+    assert np.array_equal(take(((3.0, 1.0, 2.0), (3.0, 1.0, 2.0))), quad)
+    assert np.array_equal(take(((3.0, 2.0, 1.0), (3.0, 1.0, 1.5))), lin)
+    assert np.array_equal(take(((3.0, 1.0, 1.0),)), quad)  # a tie: the quadratic one
+    assert np.array_equal(take(((3.0, 1.0), (3.0, 1.0, 0.1))), quad)  # a two-miss level: no linear one then
+    assert np.array_equal(take(((1.0, 3.0), (1.0, 3.0))), ext)
+    # and the misses of the next level are measured for all three starts
+    r.misses = ()
+    r.start(None, None, None, None, None, None, ext)
+    r.remember(None, np.zeros(n2), lin, None, 1.0, radius=1.0)
+    assert r.misses == ((4.0, 2.0, 0.0),)
+
+
 def test_recycled_start_solves_the_model_with_slip_as_a_dense_solve_does():
     from femfib.coupling.krylov import _model_solve
 

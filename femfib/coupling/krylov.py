@@ -174,10 +174,15 @@ class RecycledStart:
     stays consistent. Measured there: 81–100 % of the steps need no GMRES step from this start,
     against 35–93 % from the quadratic extrapolation of the same exact velocities.
 
-    The model's start is taken only where it has been the closer of the two to the velocities
-    solved over the last ``WINDOW`` levels (as VelocityHistory chooses its extrapolation): a
-    myosin load, which the model does not follow, or a store whose columns do not reach the
-    present loads, fall back to the extrapolation by themselves. A closer start saves solves only
+    The defect is extrapolated two ways, quadratically and linearly (one Woodbury solve for both),
+    and of the three starts (the extrapolated velocity and the two models') the one taken is the
+    closest to the velocities solved over the last ``WINDOW`` levels (as VelocityHistory chooses
+    its extrapolation): a myosin load, which the model does not follow, or a store whose columns
+    do not reach the present loads, fall back to the extrapolation by themselves, and where nodes
+    of many fibers cross grid lines at different steps the defect's jumps favour the linear
+    extrapolation (measured at tol 1e-9 over 100 steps, ``bench_coupling.py --part 5`` scenes:
+    16 open fibers on FD 1.49 → 1.35 solves a step, Fig 5 at tol 1e-7 1.13 → 1.03, the 188-node
+    ring 3.04 → 2.89; Fig 5 at 1e-9 unchanged, 1.175). A closer start saves solves only
     near the tolerance: where the model's start has been more than ``NEAR`` tolerances from the
     solution at each of the last ``WINDOW`` levels, it is computed (its cost: Qᵀ C Q and two
     k × k factors) only after ``WINDOW`` calls, then after twice as many, up to 16 ``WINDOW``
@@ -186,7 +191,7 @@ class RecycledStart:
     extrapolation and saved nothing, at 0.18 solves' worth a step; on Fig 5 0.1–0.6 times, at
     about a tolerance). Plain arrays: it pickles."""
 
-    #: the levels over which the two starts are compared
+    #: the levels over which the starts are compared
     WINDOW = 4
 
     #: the model is computed only while its start came within this many tolerances (in velocity,
@@ -198,9 +203,9 @@ class RecycledStart:
 
     def __init__(self):
         self.levels: tuple = ()  # (P as at_nodes takes it, f, U, slip, dt) of the levels solved, newest first
-        self.misses: tuple = ()  # (extrapolation, model) distance from each of the last levels solved
+        self.misses: tuple = ()  # (extrapolation, model, linear model) distance from each of the last levels solved
         self.radii: tuple = ()  # the tolerance in velocity at each of them
-        self._starts = None  # (extrapolated, model) starts of the call under way
+        self._starts = None  # (extrapolated, model, linear model) starts of the call under way
         self.skipped = 0  # calls since the model was last computed, while its start was far
         self.probe = self.WINDOW  # calls to skip before it is computed again (doubled by each far probe)
 
@@ -213,7 +218,7 @@ class RecycledStart:
             return False
         if any(lev[2].shape != (n2,) or lev[4] is None or abs(lev[4] - dt) > 1e-12 * abs(dt) for lev in self.levels):
             return False
-        near = any(m <= self.NEAR * r for (_, m), r in zip(self.misses, self.radii))
+        near = any(min(miss[1:]) <= self.NEAR * r for miss, r in zip(self.misses, self.radii))
         if near or len(self.misses) < self.WINDOW:
             self.skipped, self.probe = 0, self.WINDOW
             return True
@@ -224,21 +229,30 @@ class RecycledStart:
         return True
 
     def start(self, at_nodes, G, Q, F_pos, C, slip, U_ext) -> np.ndarray:
-        """The first iterate (where :meth:`wanted`): the model's velocity where it has been the
-        closer start, or before the two have been compared, else ``U_ext`` (the extrapolated one).
-        ``at_nodes(P)`` gives P Y for the kept columns whose energy Gram is ``G`` (P as a level
-        keeps it); Q = P Y at the present nodes."""
-        model = self._model_start(at_nodes, G, Q, F_pos, C, slip)
-        self._starts = (U_ext, model) if model is not None else None
-        trusted = not self.misses or sum(m for _, m in self.misses) < sum(e for e, _ in self.misses)
-        return model if model is not None and trusted else U_ext
+        """The first iterate (where :meth:`wanted`): of ``U_ext`` (the extrapolated velocity) and
+        the model's velocity with its defect extrapolated quadratically or linearly, the one that
+        has been the closest over the last levels (summed); before they have been compared, the
+        quadratic model's. ``at_nodes(P)`` gives P Y for the kept columns whose energy Gram is
+        ``G`` (P as a level keeps it); Q = P Y at the present nodes."""
+        models = self._model_start(at_nodes, G, Q, F_pos, C, slip)
+        if models is None:
+            self._starts = None
+            return U_ext
+        self._starts = (U_ext, models[:, 0], models[:, 1])
+        if not self.misses:
+            return models[:, 0]
+        # summed misses of (extrapolation, quadratic, linear); a level kept before the linear
+        # model was compared has none for it
+        ext, quad, lin = (sum(m[i] if i < len(m) else np.inf for m in self.misses) for i in range(3))
+        if quad < ext and quad <= lin:
+            return models[:, 0]
+        return models[:, 1] if lin < ext else U_ext
 
     def remember(self, P, f, U, slip, dt, radius: float = np.inf) -> None:
         """Keep the level just solved (velocity U from force f, interpolation P in the form ``at_nodes``
         takes) and how far each start was from it; ``radius``: the tolerance in velocity there."""
         if self._starts is not None and self._starts[0].shape == U.shape:
-            ext, model = self._starts
-            miss = (float(np.linalg.norm(ext - U)), float(np.linalg.norm(model - U)))
+            miss = tuple(float(np.linalg.norm(start - U)) for start in self._starts)
             self.misses = (miss,) + self.misses[: self.WINDOW - 1]
             self.radii = (float(radius),) + self.radii[: self.WINDOW - 1]
         self._starts = None
@@ -259,7 +273,9 @@ class RecycledStart:
         slips = [lev[3] for lev in self.levels] + [slip]
         v = [Qk @ w[:, i] + (0.0 if s is None else s * f) for i, (Qk, f, s) in enumerate(zip(Qs, fs, slips))]
         d = [lev[2] - vi for lev, vi in zip(self.levels, v)]
-        return _model_solve(Q, G, C, slip, v[3] + 3.0 * d[0] - 3.0 * d[1] + d[2])
+        # the defect extrapolated quadratically and linearly: one Woodbury solve for both
+        rhs = np.column_stack([v[3] + 3.0 * d[0] - 3.0 * d[1] + d[2], v[3] + 2.0 * d[0] - d[1]])
+        return _model_solve(Q, G, C, slip, rhs)
 
 
 def _model_solve(Q, G, C, slip, rhs):
