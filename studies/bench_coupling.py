@@ -47,7 +47,7 @@ import numpy as np
 import femfib
 from femfib.reference import ring_contraction
 from femfib.stepping.stepper import SimulationError
-from studies.common import one_solve_time, paired_step_cost
+from studies.common import RING, one_solve_time, paired_step_cost, ring_fiber
 
 OUT = Path(__file__).resolve().parent / "bench_coupling" / "output"
 
@@ -375,19 +375,6 @@ def open_fibers(n_fibers, n=64):
     return [{**base, "name": f"f{i}", "points": [[0.125, float(y)], [0.875, float(y)]]} for i, y in enumerate(ys)]
 
 
-def ring_fiber(n=188, center=(0.5, 0.5)):
-    th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    return {
-        "name": "ring",
-        "points": [[center[0] + 0.3 * np.cos(t), center[1] + 0.3 * np.sin(t)] for t in th],
-        "closed": True,
-        "n_points": n,
-        "KE": 1.0,
-        "xi": 0.5,
-        "rest_length": 2 * np.pi * 0.2,
-    }
-
-
 def ring_scene(n=188, solver="krylov", tol=1e-9, end=0.1, mesh=0.02, dt=1e-3):
     return {
         "name": "ring",
@@ -452,8 +439,8 @@ def part6(quick=False):
         mean_radius = lambda state: float(np.linalg.norm(state.fibers[0].X - 0.5, axis=1).mean())
         R_start, R = mean_radius(first), mean_radius(st)  # R(0) 0.29999383: a 400-gon resampled
         # the contraction against the 1D reference from the same start (femfib.reference.ring; the
-        # ring of ring_fiber(): K_E = 1, ξ = 0.5, rest radius 0.2, N = 188, in the disk of radius 0.5)
-        ref = ring_contraction(R_start, end, R0=0.2, KE=1.0, xi=0.5, mu=0.6, lam=0.4, n_nodes=188)
+        # ring of ring_fiber(), N = 188, in the disk of radius 0.5)
+        ref = ring_contraction(R_start, end, **RING, mu=0.6, lam=0.4, n_nodes=188)
         dR_ref = R_start - float(ref(end))
         # the same run again, its steps timed against solves measured between chunks of them
         pr = paired_step_cost(femfib.load_scene(ring_scene(solver=solver, end=end)), chunk=10 if quick else 20)

@@ -116,6 +116,27 @@ def one_solve_time(solve, n_dofs: int, blas_threads: int = 1, repeats: int = 20)
         return (time.perf_counter() - t) / repeats
 
 
+#: the closed Kelvin–Voigt ring of issue 13 (bench_coupling parts 5–6, studies/ring_contraction):
+#: rest radius R0, stiffness K_E and dashpot ξ, drawn as a 400-gon of radius RING_RADIUS about
+#: RING_CENTER and resampled to the ring's nodes
+RING = dict(R0=0.2, KE=1.0, xi=0.5)
+RING_CENTER, RING_RADIUS = (0.5, 0.5), 0.3
+
+
+def ring_fiber(n: int = 188, center=RING_CENTER) -> dict:
+    """The scene's [[fiber]] table of :data:`RING` with n nodes."""
+    th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    return {
+        "name": "ring",
+        "points": [[center[0] + RING_RADIUS * np.cos(t), center[1] + RING_RADIUS * np.sin(t)] for t in th],
+        "closed": True,
+        "n_points": n,
+        "KE": RING["KE"],
+        "xi": RING["xi"],
+        "rest_length": 2 * np.pi * RING["R0"],
+    }
+
+
 def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> dict:
     """A run's wall time per step in units of one network solve, measured so that a machine whose
     speed drifts (this one's solve varies 3–9 ms with its neighbours' load) cancels out.

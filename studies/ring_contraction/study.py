@@ -63,14 +63,13 @@ import numpy as np
 
 import femfib
 from femfib.reference.ring import ring_contraction, ring_contraction_euler
-from studies.common import write_csv
+from studies.common import RING, RING_CENTER, RING_RADIUS, ring_fiber, write_csv
 
 HERE = Path(__file__).resolve().parent
-CENTER = (0.5, 0.5)
+CENTER, R_START = RING_CENTER, RING_RADIUS
 DISK_RADIUS = 0.5
-R_START = 0.3
 #: the ring and network of bench_coupling.ring_scene (the reference's parameters)
-PHYSICS = dict(R0=0.2, KE=1.0, xi=0.5, mu=0.6, lam=0.4, zeta=1.0)
+PHYSICS = dict(**RING, mu=0.6, lam=0.4, zeta=1.0)
 SQUARE_DISKS = (0.5, float(np.sqrt(0.5)))  # inscribed and circumscribed disks of the unit square
 
 PRESETS = {
@@ -118,21 +117,11 @@ def scene(
     """The ring scene: FEM on the disk (``resolution`` = mesh size) or FD on the unit square
     (``resolution`` = cells along a side). FEM at (0.02, 188, 1e-3, 0.1, 1e-9) is bench_coupling's
     ``ring_scene()`` (save_every aside)."""
-    th = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    fiber = {
-        "name": "ring",
-        "points": [[CENTER[0] + R_START * np.cos(t), CENTER[1] + R_START * np.sin(t)] for t in th],
-        "closed": True,
-        "n_points": n,
-        "KE": PHYSICS["KE"],
-        "xi": PHYSICS["xi"],
-        "rest_length": 2 * np.pi * PHYSICS["R0"],
-    }
     d = {
         "name": "ring",
         "domain": {"shape": "disk", "center": list(CENTER), "radius": DISK_RADIUS},
         "network": {"mu": PHYSICS["mu"], "lam": PHYSICS["lam"]},
-        "fiber": [fiber],
+        "fiber": [ring_fiber(n)],
         "time": {"dt": dt, "end": t_end, "save_every": save_every},
         "solver": {
             "method": "fem",
