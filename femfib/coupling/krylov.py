@@ -626,7 +626,8 @@ class Krylov:
         sixth a step until a GMRES step reset it). One Newton step with the preconditioner's
         Jacobian leaves ‖(M − M̃) C‖ of that error, at no network solve: Fig 5 at tol 1e-9 in
         1.175 solves a step, against 1.22 from G(U) (1e-8: 1.15 against 1.20; 1e-7: 1.13
-        against 1.18; 1e-6: 1.16 against 1.19)."""
+        against 1.18; 1e-6: 1.16 against 1.19; measured before the recycled start's linear
+        defect, which took 1e-8 and 1e-7 to 1.06 and 1.03)."""
         if precond is None:
             c = self._cache
             if c is None or c["n2"] != n2:
