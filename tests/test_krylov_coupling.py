@@ -126,9 +126,12 @@ def test_krylov_agrees_with_the_direct_solve_to_the_tolerance(case, tol):
     assert out.iterations < 2 * len(opts["X"]) + 1  # fewer solves than one mobility
 
 
-def _run(s, method, steps=6):
-    """Set-up and per-step solves of a coupler over a few steps of a fiber moving with its velocity."""
+def _run(s, method, steps=6, base=None):
+    """Set-up and per-step solves of a coupler over a few steps of a fiber moving with its velocity
+    (``base``: the network's myosin load, zero by default)."""
     args, opts = pieces(s)
+    if base is not None:
+        args["base"] = base
     states = [fib.initial_state(f) for f in s.fibers]
     U = np.zeros(2 * sum(st.n for st in states))
     counts = []
@@ -289,6 +292,47 @@ def test_krylov_store_stays_consistent_when_it_wraps_around():
     Y, L, G = k._Y, k._L, k._G
     assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
     assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
+
+
+@pytest.mark.parametrize("myosin", [False, True])
+def test_krylov_keeps_the_first_solve_as_a_pair_where_no_myosin_loads_the_network(myosin):
+    """At a tight tolerance the initial residual's solve u = A⁻¹ Pᵀ F is itself a pair (Pᵀ F, u) for
+    the store where the network carries no myosin load: every solve is then kept, and the store is
+    still exact (L = A Y, G = Yᵀ L). With a myosin load b_m it is A⁻¹ (b_m + Pᵀ F), not a pair of the
+    store's kind: only the GMRES solves are kept, and the store is exact as before."""
+    s = scene([straight(n=12)])
+    net = pieces(s)[0]["network"]
+    base = 0.05 * np.random.default_rng(1).normal(size=net.n_dofs) if myosin else None
+    k = Krylov()
+    _run(s, k, steps=12, base=base)
+    gmres = k.solves - k.calls  # one initial residual a call
+    assert k._harvested == (gmres if myosin else k.solves) and k.kept > 0
+    k._flush()
+    A, n = net.operator, k.kept
+    Y, L, G = k._Y[:, :n], k._L[:, :n], k._G[:n, :n]
+    assert np.abs(A @ Y - L).max() < 1e-10 * np.abs(L).max()
+    assert np.abs(G - Y.T @ L).max() < 1e-9 * np.abs(G).max()
+
+
+def test_the_recycled_model_uses_the_most_recent_columns_its_work_allows():
+    """The model of the recycled start takes the m most recent kept columns with 2N m² ≤ MODEL_WORK
+    (all of them where that allows), also once the store has wrapped around, and still starts the
+    solver close: the answer is the direct solve's to the tolerance."""
+    s = scene([straight(n=12)])
+    k = Krylov(rank=8)
+    n2 = 24
+    k.MODEL_WORK = 3.5**2 * n2  # m = 3
+    _run(s, k, steps=30)
+    assert k.kept == 8 and k._harvested > 8  # wrapped around
+    cap = k._Y.shape[1]
+    recent = {(k._next - 1 - i) % cap for i in range(3)}
+    assert set(k._model_columns(n2).tolist()) <= recent
+    k.MODEL_WORK = 1e12
+    assert np.array_equal(k._model_columns(n2), k._independent_columns())
+    k.MODEL_WORK = 3.5**2 * n2
+    args, opts = pieces(s)
+    ref, out = exact(args, opts), k(**args, **opts, tol=1e-10)
+    assert opts["dt"] * np.linalg.norm(out.U - ref.U) / np.linalg.norm(opts["X"] + opts["dt"] * ref.U) < 1e-9
 
 
 def test_krylov_store_grows_as_it_fills_with_the_same_answers():

@@ -42,9 +42,12 @@ defect, extrapolated from the last three levels, the rest (:class:`RecycledStart
 1e-9: 160 of 200 steps without a GMRES step, 1.75 → 1.22 solves a step; at 1e-6, where nothing
 was extrapolated, 2.00 → 1.19). The levels those starts are made from are one preconditioned
 Newton step past each accepted iterate (:meth:`Krylov._newton_estimate`; Fig 5 at 1e-9: 169 of
-200 steps at one solve, 1.175 a step). It
-stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same measure of the change of Xⁿ⁺¹ as FPI and the direct
-scheme use, so that one tol means the same accuracy in each. ``iterations`` counts network solves
+200 steps at one solve, 1.175 a step). At those tolerances the initial residual's solve is kept in
+the store too, where no myosin loads the network (:meth:`Krylov._first_solve_is_a_pair`; Fig 5 at
+1e-9: 186 of 200 steps at one solve, 1.085 a step), and the model takes the most recent kept
+columns its cost allows (``Krylov.MODEL_WORK``). It stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same
+measure of the change of Xⁿ⁺¹ as FPI and the direct scheme use, so that one tol means the same
+accuracy in each. ``iterations`` counts network solves
 (1 for the initial residual plus one per GMRES step).
 """
 
@@ -482,6 +485,27 @@ class Krylov:
             self._sel = (key, _independent(self._G[: self._filled, : self._filled]))
         return self._sel[1]
 
+    #: the recycled start's model uses the m most recent kept columns with 2N m² ≤ MODEL_WORK (its
+    #: Gram Qᵀ C Q at the present nodes, 2N m² multiply-adds a call): all 200 for Fig 5's fiber,
+    #: about 100 for the 188-node ring, 44 for 1024 nodes (measured there: 32 recent columns
+    #: start as well as all of them, at a tenth of the cost)
+    MODEL_WORK = 4e6
+
+    def _model_columns(self, n2: int) -> np.ndarray:
+        """The kept columns the recycled start's model uses: a well-conditioned subset
+        (:func:`_independent`) of the most recent m, 2N m² ≤ ``MODEL_WORK`` (n2 = 2N)."""
+        k = self._filled
+        m = int(min(k, max(1.0, np.sqrt(self.MODEL_WORK / max(n2, 1)))))
+        if m == k:
+            return self._independent_columns()
+        key = (self._harvested, k, m)
+        cached = getattr(self, "_model_sel", None)
+        if cached is None or cached[0] != key:
+            cap = self._capacity(self._Y.shape[0])
+            recent = np.sort((self._next - m + np.arange(m)) % cap) if k == cap else np.arange(k - m, k)
+            self._model_sel = (key, recent[_independent(self._G[np.ix_(recent, recent)])])
+        return self._model_sel[1]
+
     def _preconditioner(self, network, P, C, slip, Q=None):
         """A fresh :class:`_Preconditioner` at the present nodes, and Q = P Y (all kept columns
         there; None when none are kept) for the harvest."""
@@ -553,7 +577,7 @@ class Krylov:
         if tight and self._filled and self.recycled.wanted(n2, dt):
             self.model_starts += 1
             kept_at_nodes = self._at_nodes(P, self._Y, self._buf_Y)
-            sel = self._independent_columns()
+            sel = self._model_columns(n2)
             U = self.recycled.start(
                 lambda level: self._kept_at_level(level)[:, sel],
                 self._G[np.ix_(sel, sel)],
@@ -566,12 +590,18 @@ class Krylov:
 
         # initial residual: one solve
         F = F_pos - C @ U
-        u = network.solve(base + P.T @ F)
+        load = P.T @ F
+        u = network.solve(base + load)
         solves = 1
         G = fiber_velocity(P, u, F, slip)
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
         new_F, new_L, new_Y, new_MF = [], [], [], []
+        if tight and self._first_solve_is_a_pair(base, F):
+            new_F.append(F)
+            new_L.append(load)
+            new_Y.append(u)
+            new_MF.append(P @ u)
         precond, Q = None, kept_at_nodes
         gmres_steps = 0
         while not _relative_change_ok(dt, np.linalg.norm(r), X_next, tol):
@@ -595,6 +625,8 @@ class Krylov:
             G = fiber_velocity(P, u, F, slip)
             r = G - U
             X_next = np.linalg.norm(X + dt * G)
+        if new_F and Q is None and self._filled:
+            Q = self._at_nodes(P, self._Y, self._buf_Y)  # the harvest's Gram entries need P Y
         self._harvest(Q, new_F, new_L, new_Y, new_MF)
         if precond is not None:
             c = self._cache
@@ -613,6 +645,22 @@ class Krylov:
             self.history.remember(G, dt)
         self.solves += solves
         return Coupled(u, G, solves)
+
+    @staticmethod
+    def _first_solve_is_a_pair(base, F) -> bool:
+        """Whether the initial residual's solve u = A⁻¹ (b_m + Pᵀ F) is a pair (ℓ = Pᵀ F, y = u) for the
+        store: where the network carries no myosin load (b_m = 0) and the force is not zero.
+
+        At a tight tolerance most steps take no GMRES step once the recycled start is near, and
+        then harvested nothing: the store, and with it the model of the start, learnt only from
+        the steps that missed. The initial residual's solve is the velocity of the step's own
+        load, the column the model most needs (counts, 100 steps at tol 1e-9, ``bench_coupling.py
+        --part 5`` scenes, N = 64 / 256 / 1024: FEM rings 2.81 / 3.01 / 3.24 → 2.68 / 2.85 / 2.75
+        solves a step, FEM open fibers 1.37 / 1.48 / 1.54 → 1.08 / 1.14 / 1.18, FD open fibers
+        1.07 / 1.12 / 1.35 → 1.05 / 1.05 / 1.21; Fig 5 at tol 1e-9 1.175 → 1.085). With a myosin
+        load the pair's Gram entries against the kept velocities would need yᵢᵀ b_m, a pass over
+        the whole store, and it is not kept."""
+        return (base is None or not np.any(base)) and bool(np.any(F))
 
     def _newton_estimate(self, U, r, n2, precond):
         """U + J̃⁻¹ r, J̃ = I + (M̃ + S) C the preconditioner (this call's, or the last one built
