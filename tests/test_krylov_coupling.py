@@ -336,18 +336,23 @@ def test_the_recycled_model_uses_the_most_recent_columns_its_work_allows():
 
 
 def test_krylov_store_grows_as_it_fills_with_the_same_answers():
-    """The store starts narrow and doubles as columns are harvested (P Y then costs only the width in
-    use): bit for bit the run of a store preallocated at its capacity, through a pickle too."""
+    """The store starts narrow and doubles as GMRES columns are harvested (P Y then costs only the
+    width in use): bit for bit the run of a store preallocated at its capacity, through a pickle
+    too. Where the first solves are kept as well (no myosin load), a column comes every call, and
+    the store is made whole at once."""
     s = scene([straight(n=12)])
+    net = pieces(s)[0]["network"]
+    myosin = 1e-6 * np.random.default_rng(1).normal(size=net.n_dofs)  # a myosin load: only GMRES columns kept
     narrow, wide = Krylov(rank=30), Krylov(rank=30)
     narrow.FIRST_WIDTH, wide.FIRST_WIDTH = 2, 30
-    a, b = _run(s, narrow, steps=12), _run(s, wide, steps=12)
+    a, b = _run(s, narrow, steps=12, base=myosin), _run(s, wide, steps=12, base=myosin)
     assert a == b and narrow.kept == wide.kept > 2
     assert narrow.kept <= narrow._Y.shape[1] < 30 == wide._Y.shape[1]  # grown to what it holds, not further
     again = pickle.loads(pickle.dumps(narrow))
     args, opts = pieces(s)
     x, y, z = (k(**args, **opts, tol=1e-10) for k in (narrow, wide, again))
     assert np.array_equal(x.U, y.U) and np.array_equal(x.U, z.U) and x.iterations == y.iterations == z.iterations
+    assert narrow._Y.shape[1] == 30  # the first solve kept: the store made whole
 
 
 def test_krylov_with_a_full_store_pickles_and_continues_identically():

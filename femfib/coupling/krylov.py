@@ -398,9 +398,11 @@ class Krylov:
                 setattr(self, name, new)
         return self._Y
 
-    def _harvest(self, Q, new_F, new_L, new_Y, new_MF):
+    def _harvest(self, Q, new_F, new_L, new_Y, new_MF, whole: bool = False):
         """Store the new pairs (load ℓ = Pᵀ f, velocity y = A⁻¹ ℓ): their Gram entries against the
-        kept columns are fⱼ · (P yᵢ), with P yᵢ = Q (the kept columns at the present nodes)."""
+        kept columns are fⱼ · (P yᵢ), with P yᵢ = Q (the kept columns at the present nodes).
+        ``whole``: the store is made as wide as its capacity at once (where a column comes every
+        call, growing by doubling would copy it three times over on its way to the capacity)."""
         if not new_F:
             return
         F, MF = np.column_stack(new_F), np.column_stack(new_MF)
@@ -408,7 +410,7 @@ class Krylov:
         self._store(n_dofs)
         cap, k = self._capacity(n_dofs), self._filled
         m = min(F.shape[1], cap)
-        self._store(n_dofs, min(cap, k + m))  # wide enough for the slots written now
+        self._store(n_dofs, cap if whole else min(cap, k + m))  # wide enough for the slots written now
         F, MF, new_L, new_Y = F[:, -m:], MF[:, -m:], new_L[-m:], new_Y[-m:]
         slots = (self._next + np.arange(m)) % cap
         if k:
@@ -597,7 +599,8 @@ class Krylov:
         r = G - U
         X_next = np.linalg.norm(X + dt * G)
         new_F, new_L, new_Y, new_MF = [], [], [], []
-        if tight and self._first_solve_is_a_pair(base, F):
+        first_pair = tight and self._first_solve_is_a_pair(base, F)
+        if first_pair:
             new_F.append(F)
             new_L.append(load)
             new_Y.append(u)
@@ -627,7 +630,7 @@ class Krylov:
             X_next = np.linalg.norm(X + dt * G)
         if new_F and Q is None and self._filled:
             Q = self._at_nodes(P, self._Y, self._buf_Y)  # the harvest's Gram entries need P Y
-        self._harvest(Q, new_F, new_L, new_Y, new_MF)
+        self._harvest(Q, new_F, new_L, new_Y, new_MF, whole=first_pair)
         if precond is not None:
             c = self._cache
             c["gmres"] = gmres_steps if c["gmres"] is None else min(c["gmres"], gmres_steps)
