@@ -488,9 +488,9 @@ class Krylov:
         return self._sel[1]
 
     #: the recycled start's model uses the m most recent kept columns with 2N m² ≤ MODEL_WORK (its
-    #: Gram Qᵀ C Q at the present nodes, 2N m² multiply-adds a call): all 200 for Fig 5's fiber,
-    #: about 100 for the 188-node ring, 44 for 1024 nodes (measured there: 32 recent columns
-    #: start as well as all of them, at a tenth of the cost)
+    #: Gram Qᵀ C Q at the present nodes, 2N m² multiply-adds a call): 182 of 200 for Fig 5's
+    #: fiber, 103 for the 188-node ring, 44 for 1024 nodes (measured on the 188-node ring and on
+    #: part 5's scenes of 1024 nodes: the 32 most recent columns start as well as all of them)
     MODEL_WORK = 4e6
 
     def _model_columns(self, n2: int) -> np.ndarray:
@@ -658,11 +658,14 @@ class Krylov:
         then harvested nothing: the store, and with it the model of the start, learnt only from
         the steps that missed. The initial residual's solve is the velocity of the step's own
         load, the column the model most needs (counts, 100 steps at tol 1e-9, ``bench_coupling.py
-        --part 5`` scenes, N = 64 / 256 / 1024: FEM rings 2.81 / 3.01 / 3.24 → 2.68 / 2.85 / 2.75
+        --part 5`` scenes, N = 64 / 256 / 1024: FEM rings 2.81 / 3.01 / 3.24 → 2.68 / 2.83 / 2.73
         solves a step, FEM open fibers 1.37 / 1.48 / 1.54 → 1.08 / 1.14 / 1.18, FD open fibers
-        1.07 / 1.12 / 1.35 → 1.05 / 1.05 / 1.21; Fig 5 at tol 1e-9 1.175 → 1.085). With a myosin
-        load the pair's Gram entries against the kept velocities would need yᵢᵀ b_m, a pass over
-        the whole store, and it is not kept."""
+        1.07 / 1.12 / 1.35 → 1.05 / 1.05 / 1.21, FD rings 1.62 / 1.57 / 1.39 → 1.52 / 1.44 / 1.26;
+        Fig 5 at tol 1e-9 1.175 → 1.085, at dt = 8e-3 and tol 1e-6 1.80 → 1.40). Its cost is the
+        store's bookkeeping, about 0.8 ms a step on Fig 5 (its wall time within 3 % of before) and
+        1.5–2 ms on the 188-node ring (2.89 solves a step either way: 0.2–0.3 solves' worth more).
+        With a myosin load the pair's Gram entries against the kept velocities would need yᵢᵀ b_m,
+        a pass over the whole store, and it is not kept."""
         return (base is None or not np.any(base)) and bool(np.any(F))
 
     def _newton_estimate(self, U, r, n2, precond):
