@@ -47,8 +47,8 @@ the store too, where no myosin loads the network (:meth:`Krylov._first_solve_is_
 1e-9: 186 of 200 steps at one solve, 1.085 a step), and the model takes the most recent kept
 columns its cost allows (``Krylov.MODEL_WORK``). It stops when dt ‖r‖ / ‖Xⁿ⁺¹‖ < tol, the same
 measure of the change of Xⁿ⁺¹ as FPI and the direct scheme use, so that one tol means the same
-accuracy in each. ``iterations`` counts network solves
-(1 for the initial residual plus one per GMRES step).
+accuracy in each. ``iterations`` counts network solves (1 for the initial residual plus one per
+GMRES step).
 """
 
 from __future__ import annotations
