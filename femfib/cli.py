@@ -375,9 +375,12 @@ _EPILOG = {
     "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n\n"
     "Prints the traced regions and holes and the [domain] table to paste into a scene; the\n"
     "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.",
-    "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
-    "Errors and warnings, one line each (file, key, reason), every error of the scene at once;\n"
-    "exit status 2 when there is an error.",
+    "validate": "example:\n  femfib validate my_scene.toml    # one line per error, warning or note; exit 2 on an error\n\n"
+    "Prints one line per finding (file, level, key, reason): every error of the scene at once,\n"
+    "its warnings, and, where fibers with a viscous or myosin force sit in a network under\n"
+    "coupling = auto or fpi, a note with the coupling estimate at t = 0 (what auto will choose,\n"
+    "or whether FPI converges). A scene with no finding prints nothing. Exit status 2 when there\n"
+    "is an error, 0 otherwise (warnings and notes included).",
     "schema": "example:\n  femfib schema > femfib-scene.schema.json   # for an editor's TOML/JSON schema support\n\n"
     "The JSON Schema (draft 2020-12) of a scene file: every key by its TOML name, with its type,\n"
     "bounds, default and a one-line description.",
@@ -539,7 +542,7 @@ def main(argv=None) -> int:
     raw = argparse.RawDescriptionHelpFormatter
     v = sub.add_parser(
         "validate",
-        help="check a scene: errors and warnings, one line each (exit 2 on error)",
+        help="check a scene: errors, warnings and the coupling note, one line each (exit 2 on error)",
         epilog=_EPILOG["validate"],
         formatter_class=raw,
     )
