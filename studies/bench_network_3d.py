@@ -65,8 +65,8 @@ def _case(h: float, method: str, repeats: int) -> dict:
         warm.append(time.perf_counter() - t0)
     res = np.linalg.norm(net.operator @ u - b) / np.linalg.norm(b)
     if method == "direct":
-        mem = 12 * (net._lu.L.nnz + net._lu.U.nnz)
-        fill = int(net._lu.L.nnz + net._lu.U.nnz)
+        mem = 12 * (net.lu.L.nnz + net.lu.U.nnz)
+        fill = int(net.lu.L.nnz + net.lu.U.nnz)
     else:
         mem = 12 * sum(lv.A.nnz + (lv.P.nnz + lv.R.nnz if hasattr(lv, "P") else 0) for lv in net._amg.levels)
         fill = int(sum(lv.A.nnz for lv in net._amg.levels))
