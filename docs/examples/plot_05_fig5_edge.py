@@ -6,7 +6,7 @@ The built-in ``fig5-edge`` scene: the same fiber as ``fig5-centre`` but at y = 0
 free (no-stress) boundary. The paper finds the edge fiber bent by the flow perpendicular to it
 for small K_E. femfib's study (FD 100², FPI) finds the centre fiber 1.26–1.42× *slower* than the
 edge one, where the paper says "slightly faster"; the authors' own code agrees with femfib
-(``shared/reference/paper-results.md`` and the :doc:`/validation` page).
+(the :doc:`/validation` page, "Checked against the authors' code").
 
 This example runs both positions at a coarse grid and compares their lengths.
 """
