@@ -30,6 +30,7 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "scene_keys",
+    "builtin_scenes",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

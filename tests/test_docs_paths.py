@@ -223,3 +223,16 @@ def test_paths_outside_the_repository_are_not_candidates():
 @pytest.mark.parametrize("page", ["README.md", "studies/README.md"])
 def test_readmes_are_scanned(page):
     assert ROOT / page in doc_files()
+
+
+def test_the_gallery_runs_every_builtin_scene():
+    """Every scene `femfib scenes` lists is read by a gallery example that runs a simulation."""
+    import femfib
+
+    examples = [p.read_text() for p in sorted((ROOT / "docs" / "examples").glob("plot_*.py"))]
+    missing = [
+        name
+        for name in femfib.builtin_scenes()
+        if not any(f'builtin_scenes()["{name}"]' in text and "femfib.simulate(" in text for text in examples)
+    ]
+    assert missing == []

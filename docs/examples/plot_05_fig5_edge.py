@@ -18,9 +18,13 @@ import numpy as np
 
 import femfib
 
+scenes = {
+    "fig5-edge": femfib.builtin_scenes()["fig5-edge"],
+    "fig5-centre": femfib.builtin_scenes()["fig5-centre"],
+}
 runs = {}
-for name in ("fig5-edge", "fig5-centre"):
-    d = tomllib.loads(femfib.builtin_scenes()[name].read_text())
+for name, path in scenes.items():
+    d = tomllib.loads(path.read_text())
     d["solver"]["grid"] = 40
     d["time"].update(dt=2e-3, end=0.6, save_every=0.02)
     runs[name] = femfib.simulate(femfib.load_scene(d), out=None, progress=False)

@@ -2,7 +2,7 @@
 Finite differences: a square with one fiber
 ===========================================
 
-The built-in ``square-fiber-fd`` scene (femfib's first default): a square network contracting
+The built-in ``square-fiber-fd`` scene: a square network contracting
 around a myosin spot, with one contractile fiber near the bottom edge, on the paper's staggered
 finite-difference grid with the paper's fixed-point coupling. Any rectangular scene can pick this
 solver with ``solver.method = "fd"``; FEM is the default face of femfib, FD the reference.
