@@ -375,7 +375,7 @@ _EPILOG = {
     "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n\n"
     "Prints the traced regions and holes and the [domain] table to paste into a scene; the\n"
     "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.",
-    "validate": "example:\n  femfib validate my_scene.toml    # one line per error, warning or note; exit 2 on an error\n\n"
+    "validate": "example:\n  femfib validate my_scene.toml    # a line per error, warning or note; exit 2 on error\n\n"
     "Prints one line per finding (file, level, key, reason): every error of the scene at once,\n"
     "its warnings, and, where fibers with a viscous or myosin force sit in a network under\n"
     "coupling = auto or fpi, a note with the coupling estimate at t = 0 (what auto will choose,\n"

@@ -8,22 +8,26 @@ velocity solves
 
     A u = b_m + Pᵀ (F_pos − C U),      U = P u,
 
-where b_m is the myosin load. The schemes differ in how they treat U::
+where b_m is the myosin load. The schemes differ in how they treat U:
 
-    explicit   U lagged from the previous step: one network solve (the traditional IBM when C = 0).
-    fpi        the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when
-               the relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the
-               spectral radius of P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
-    implicit   the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with
-               the mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ.
-               Two solvers (``solver.implicit_solver``): "direct", Newton on a stored dense mobility
-               (:class:`Implicit`); "krylov", matrix-free GMRES in fiber space, one network solve per
-               product (:class:`femfib.coupling.krylov.Krylov`); "auto" (default) tries both on the first
-               steps where the direct set-up can pay, and keeps the cheaper by counted work (solves,
-               dense flops; :class:`AutoImplicit`).
-    auto       (the default) FPI while the estimated ρ(M̃ C) < 0.5, the implicit coupling elsewhere,
-               re-estimated after every ablation; a run in which FPI stalls or diverges goes on with
-               the implicit coupling (:class:`~femfib.coupling.choice.AutoCoupling`).
+explicit
+    U lagged from the previous step: one network solve (the traditional IBM when C = 0).
+fpi
+    the paper's fixed-point iteration U⁽ᵏ⁺¹⁾ = P A⁻¹ (b_m + Pᵀ(F_pos − C U⁽ᵏ⁾)), stopped when the
+    relative change of Xⁿ⁺¹ = Xⁿ + dt U is below tol. It converges only when the spectral radius of
+    P A⁻¹ Pᵀ C (mobility × dashpot) is below one.
+implicit
+    the linear system solved to a tight tolerance: (I + M C) U = P A⁻¹ b_m + M F_pos with the
+    mobility M = P A⁻¹ Pᵀ, then u = A⁻¹(b_m + Pᵀ(F_pos − C U)). No condition on ξ/μ. Two solvers
+    (``solver.implicit_solver``): "direct", Newton on a stored dense mobility (:class:`Implicit`);
+    "krylov", matrix-free GMRES in fiber space, one network solve per product
+    (:class:`femfib.coupling.krylov.Krylov`); "auto" (default) tries both on the first steps where
+    the direct set-up can pay, and keeps the cheaper by counted work (solves, dense flops;
+    :class:`AutoImplicit`).
+auto
+    (the default) FPI while the estimated ρ(M̃ C) < 0.5, the implicit coupling elsewhere,
+    re-estimated after every ablation; a run in which FPI stalls or diverges goes on with the
+    implicit coupling (:class:`~femfib.coupling.choice.AutoCoupling`).
 
 Isolated fibers (no network) have a linear drag ν per node instead: (ν I + C) U = F_pos,
 solved directly.

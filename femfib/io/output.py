@@ -161,26 +161,30 @@ class Run:
 
     @property
     def area(self) -> np.ndarray:
-        """The area enclosed by the outline per saved frame (a free outline: the series column)."""
+        """The area enclosed by the free outline per saved frame (the series column ``area``)."""
         if not self.scene.domain.free:
             raise ValueError('the outline of this scene is fixed (domain.boundary = "fixed"): its area is constant')
         return self.series["area"]
 
     @property
     def series(self) -> dict[str, np.ndarray]:
+        """The columns of ``series.csv`` as arrays, one entry per saved frame (row 0: t = 0)."""
         cols = series_columns(self.scene)
         return {c: np.array([r[c] for r in self._rows], dtype=float) for c in cols}
 
     @property
     def fibers(self) -> dict[str, np.ndarray]:
+        """Fiber name → node positions over the frames in which the fiber exists (frames × nodes × 2)."""
         return {k: np.array(v) for k, v in self._fiber_frames.items()}
 
     @property
     def fiber_times(self) -> dict[str, np.ndarray]:
+        """Fiber name → the times of the frames in :attr:`fibers` (a cut's pieces start at the cut)."""
         return {k: np.array(v) for k, v in self._fiber_times.items()}
 
     @property
     def times(self) -> np.ndarray:
+        """The times of the saved frames."""
         return np.array([s.t for s in self._frames])
 
     @property
@@ -189,6 +193,7 @@ class Run:
 
     @property
     def final(self) -> State:
+        """The last saved :class:`~femfib.State`."""
         return self._frames[-1]
 
     def velocity(self, points, frame: int = -1) -> np.ndarray:
@@ -199,6 +204,7 @@ class Run:
         return self.model.at(state.mesh).network.sample(state.u, np.atleast_2d(points))
 
     def myosin(self, frame: int = -1):
+        """(bound, free) myosin of a saved frame, in the discretisation's own arrays (None without myosin)."""
         s = self._frames[frame]
         return s.m, s.b
 

@@ -23,6 +23,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 def default_scene() -> Scene:
+    """The built-in ``default`` scene, loaded (what ``femfib run`` runs without an argument)."""
     return load_scene(builtin_scenes()["default"])
 
 
@@ -219,9 +220,9 @@ def simulate(
 ) -> Run:
     """Run a scene (path, dict or Scene); write its output folder when `out` is given.
 
-    Returns the :class:`femfib.output.Run`. The scene is checked first (:mod:`femfib.validate`:
+    Returns the :class:`femfib.Run`. The scene is checked first (:mod:`femfib.validate`:
     a SceneError before any work). A folder holding this scene's earlier run is replaced; one
-    holding another scene's run is refused unless `overwrite` (:class:`femfib.output.OutputError`).
+    holding another scene's run is refused unless `overwrite` (:class:`femfib.io.output.OutputError`).
     `log(line)` receives one-line notes (warnings, a replaced folder). The folder gets a checkpoint
     at the first saved frame, then at least every `checkpoint_seconds` of wall time, at the end and
     on SIGINT/SIGTERM (status ``interrupted``, then :class:`Interrupted` is raised; continue with
@@ -257,7 +258,7 @@ def restart(
 
     The series and frames saved after the checkpoint are recomputed, so the folder ends as an
     uninterrupted run's would (to round-off). Raises :class:`NothingToDo` for a finished run and
-    :class:`femfib.output.OutputError` (one line) for a folder that is not a run or a corrupt checkpoint.
+    :class:`femfib.io.output.OutputError` (one line) for a folder that is not a run or a corrupt checkpoint.
     """
     folder = Path(folder)
     if not (folder / "scene.toml").exists():

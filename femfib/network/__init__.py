@@ -5,31 +5,45 @@ Every network discretisation solves, on the domain Ω with the natural no-stress
     div σ + f = ζ u,   σ = [m + (λ − 2μ/3) div u] I + μ (∇u + ∇uᵀ),   σ·n = 0 on ∂Ω,
 
 through the same small interface, so that the time loop, the couplings and the studies are
-written once::
+written once.
 
-    ``NetworkSolver``
-        ``n_dofs``                     number of velocity unknowns
-        ``operator``                   the SPD matrix A (drag + viscosity), assembled once
-        ``solve(load)``                u = A⁻¹ load, with A factored once at construction
-        ``myosin_load(m)``             the load vector of −∫ m div v, m in the transport's representation
-        ``interpolation(X)``           sparse P of shape (2N, n_dofs): ``(P @ u).reshape(N, 2)`` is the
-                                       velocity at the N points X (shape (N, 2)); ``P.T @ F.ravel()``
-                                       spreads point forces F (shape (N, 2)) into a load vector.
-                                       Raises ``OutsideDomainError`` naming the first point outside Ω.
-        ``max_speed(u)``               largest |u| over the velocity unknowns
-        ``node_speeds(u)``             (positions, |u|) at the velocity unknowns (for speeds away from fibers)
-        ``sample(u, points)``          velocity (shape (n, 2)) at arbitrary points in Ω
-        ``spacing``                    a length h: the grid or mesh size near the fibers
+``NetworkSolver``
+    ``n_dofs``
+        number of velocity unknowns
+    ``operator``
+        the SPD matrix A (drag + viscosity), assembled once
+    ``solve(load)``
+        u = A⁻¹ load, with A factored once at construction
+    ``myosin_load(m)``
+        the load vector of −∫ m div v, m in the transport's representation
+    ``interpolation(X)``
+        sparse P of shape (2N, n_dofs): ``(P @ u).reshape(N, 2)`` is the velocity at the N points
+        X (shape (N, 2)); ``P.T @ F.ravel()`` spreads point forces F (shape (N, 2)) into a load
+        vector. Raises ``OutsideDomainError`` naming the first point outside Ω.
+    ``max_speed(u)``
+        the largest speed over the velocity unknowns
+    ``node_speeds(u)``
+        (positions, speeds) at the velocity unknowns (for speeds away from fibers)
+    ``sample(u, points)``
+        velocity (shape (n, 2)) at arbitrary points in Ω
+    ``spacing``
+        a length h: the grid or mesh size near the fibers
 
-    ``MyosinTransport`` (one per discretisation, built on the same grid or mesh)
-        ``initial(myosin)``            (m, b) arrays from a scene's Myosin (spots or a saved file)
-        ``step(m, b, u, dt)``          (m, b) one step later, with the velocity u held fixed; the
-                                       explicit bound-myosin advection takes n = ⌈dt / stable_dt(u)⌉
-                                       equal substeps, the exchange–diffusion one step of dt
-        ``last_substeps``              n of the last ``step`` (int; 1 before any step)
-        ``stable_dt(u)``               largest dt one explicit bound-myosin substep takes for velocity u
-        ``total(m, b)``                ∫ (m + b)
-        ``maxima(m, b)``               (max m, max b)
+``MyosinTransport`` (one per discretisation, built on the same grid or mesh)
+    ``initial(myosin)``
+        (m, b) arrays from a scene's Myosin (spots or a saved file)
+    ``step(m, b, u, dt)``
+        (m, b) one step later, with the velocity u held fixed; the explicit bound-myosin
+        advection takes n = ⌈dt / stable_dt(u)⌉ equal substeps, the exchange–diffusion one step
+        of dt
+    ``last_substeps``
+        n of the last ``step`` (int; 1 before any step)
+    ``stable_dt(u)``
+        largest dt one explicit bound-myosin substep takes for velocity u
+    ``total(m, b)``
+        ∫ (m + b)
+    ``maxima(m, b)``
+        (max m, max b)
 
 Holds: the interface and shared helpers (here), the FD reference (:mod:`~femfib.network.fd`,
 :mod:`~femfib.network.fd_myosin`), FEM in 2D (:mod:`~femfib.network.fem`,

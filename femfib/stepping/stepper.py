@@ -3,7 +3,7 @@
 Per step n (DESIGN.md): fiber forces → spread → network solve → interpolate → move fibers →
 advance myosin with uⁿ. A :class:`Stepper` iterates over the states at every time level, the
 initial one included (its velocity solved from the initial myosin and fibers); saving,
-checkpoints, progress and plots wrap it from outside (:mod:`femfib.output`,
+checkpoints, progress and plots wrap it from outside (:mod:`femfib.io`,
 :func:`femfib.simulate`). The loop knows nothing of files. ``steps(scene)`` is the same
 iteration as a plain generator.
 
@@ -69,6 +69,11 @@ class SimulationError(RuntimeError):
 
 @dataclass
 class State:
+    """One time level of a run: the time and step, the network velocity ``u``, the bound and free
+    myosin ``m`` and ``b`` (None where the scene has none), the live fibers and their node
+    velocities ``U``, and what the step that led here cost (``iterations``, ``dt``, ``substeps``,
+    ``rejected``)."""
+
     t: float
     step: int
     u: np.ndarray | None  # network velocity dofs
@@ -774,4 +779,6 @@ def _warn_unresolved_cut(network, fiber, after_node: int, t: float, remove: int 
 
 
 class UnresolvedCutWarning(UserWarning):
-    """A cut narrower than the network's resolution (see :func:`_warn_unresolved_cut`)."""
+    """A cut narrower than the network's resolution near it: where the FD kernel (4 h) or the P2
+    element is wider than ``CUT_KERNEL_OVER_GAP`` of the cut's gaps, the new ends' pulls cancel and
+    the pieces hardly move. Refine near the cut, or cut wider (``ablate.remove``)."""

@@ -12,7 +12,7 @@ node positions ``x:<fiber>:<node>``, ``y:<fiber>:<node>`` of tracked cut ends, w
 the model series interpolated linearly at the data times, solved by
 :func:`scipy.optimize.least_squares` (trust-region reflective, bounds) with the Jacobian by forward
 differences, its p + 1 forward runs (θ and θ + h_k e_k) evaluated in parallel on the sweep engine
-(:func:`femfib.sweep.run_points`). Covariance s² (JᵀJ)⁻¹ on the determined directions.
+(:func:`femfib.tools.sweep.run_points`). Covariance s² (JᵀJ)⁻¹ on the determined directions.
 
 What the data determine: the singular values σ_k of the scaled Jacobian J_s = J diag(θ) (the
 sensitivity to log θ) and its right singular vectors v_k. A combination Π θ_i^{v_ki} is
@@ -791,7 +791,7 @@ def fit(
     `scene`: path, dict or Scene holding everything known and the starting values; `data`: a DATA.csv
     path, a dict of columns or :class:`Data`; `params`: names ("KE,xi,Fs" or a list). `start`
     overrides starting values (warm starts), `bounds` {name: (lo, hi)} or "KE=0.01:10". Forward runs go
-    through :func:`femfib.sweep.run_points` on `client`, a scheduler address, or a LocalCluster of
+    through :func:`femfib.tools.sweep.run_points` on `client`, a scheduler address, or a LocalCluster of
     `workers`. Raises :class:`FitError` (one line) for unusable input.
     """
     from scipy.optimize import least_squares
