@@ -28,6 +28,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax served from the built site (_static/mathjax): math renders offline
     "sphinx.ext.viewcode",
     "scene_keys",
     "builtin_scenes",

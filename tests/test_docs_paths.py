@@ -213,7 +213,7 @@ def test_the_check_flags_a_planted_bad_path_and_name(tmp_path):
 
 
 def test_paths_outside_the_repository_are_not_candidates():
-    for token in ("scene.toml", "DIR/series.csv", "femfib-output/default/", "https://docs.scipy.org/x", "/shared/fig3a"):
+    for token in ("scene.toml", "DIR/series.csv", "femfib-output/default/", "https://example.org/x", "/shared/x"):
         assert repo_path(token) is None, token
     assert repo_path("femfib/io/output.py:12") == "femfib/io/output.py"
     assert repo_path("README.md") == "README.md"

@@ -39,9 +39,8 @@ print(sorted(p.name for p in out.iterdir() if not p.name.endswith(".vtu")))
 
 # %%
 # The tracing warns about what it ignores: debris (regions other than the largest) and a hole
-# (an unsegmented nucleus). The output folder holds ``series.csv``, ``fibers.npz``, ``fields.pvd``
-# with one VTU per saved frame (for ParaView), the resolved ``scene.toml``, ``status.txt`` and the
-# checkpoint.
+# (an unsegmented nucleus). The output folder's files are listed above; :doc:`/howto/restart`
+# ("Files a run leaves") says what each holds.
 #
 # ``plots.myosin_map`` (``femfib plot DIR --kind myosin``) draws one saved frame from the
 # folder alone: the bound myosin, the flow arrows, the fiber and the domain.
