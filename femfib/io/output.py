@@ -168,7 +168,7 @@ class Run:
 
     @property
     def series(self) -> dict[str, np.ndarray]:
-        """The columns of ``series.csv`` as arrays, one entry per saved frame (row 0: t = 0)."""
+        """The columns of ``series.csv`` as arrays, one entry per saved frame (row 0 is t = 0)."""
         cols = series_columns(self.scene)
         return {c: np.array([r[c] for r in self._rows], dtype=float) for c in cols}
 
