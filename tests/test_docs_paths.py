@@ -236,3 +236,11 @@ def test_the_gallery_runs_every_builtin_scene():
         if not any(f'builtin_scenes()["{name}"]' in text and "femfib.simulate(" in text for text in examples)
     ]
     assert missing == []
+
+
+def test_every_study_the_validation_tables_name_exists():
+    """The first column of the validation page's tables names studies by folder (`fig2_spot_flow`)."""
+    text = (ROOT / "docs" / "validation.md").read_text()
+    names = re.findall(r"^\| `([A-Za-z0-9_]+)` \|", text, re.M)
+    assert len(names) > 10
+    assert [n for n in names if not (ROOT / "studies" / n).is_dir()] == []
