@@ -6,7 +6,7 @@ The built-in ``fig5-edge`` scene: the same fiber as ``fig5-centre`` but at y = 0
 free (no-stress) boundary. The paper finds the edge fiber bent by the flow perpendicular to it
 for small K_E. femfib's study (FD 100², FPI) finds the centre fiber 1.26–1.42× *slower* than the
 edge one, where the paper says "slightly faster"; the authors' own code agrees with femfib
-(``shared/reference/paper-results.md`` and the :doc:`/validation` page).
+(the :doc:`/validation` page, "Checked against the authors' code").
 
 This example runs both positions at a coarse grid and compares their lengths.
 """
@@ -18,9 +18,13 @@ import numpy as np
 
 import femfib
 
+scenes = {
+    "fig5-edge": femfib.builtin_scenes()["fig5-edge"],
+    "fig5-centre": femfib.builtin_scenes()["fig5-centre"],
+}
 runs = {}
-for name in ("fig5-edge", "fig5-centre"):
-    d = tomllib.loads(femfib.builtin_scenes()[name].read_text())
+for name, path in scenes.items():
+    d = tomllib.loads(path.read_text())
     d["solver"]["grid"] = 40
     d["time"].update(dt=2e-3, end=0.6, save_every=0.02)
     runs[name] = femfib.simulate(femfib.load_scene(d), out=None, progress=False)
