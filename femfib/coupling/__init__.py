@@ -44,13 +44,23 @@ their matrices); it never imports the scene, the time loop or files.
 from __future__ import annotations
 
 from femfib.coupling.auto import AutoImplicit
-from femfib.coupling.base import Coupled, explicit
+from femfib.coupling.base import Coupled, DataState, explicit
 from femfib.coupling.choice import AutoCoupling
 from femfib.coupling.direct import Implicit
 from femfib.coupling.fpi import FPI, fpi
 from femfib.coupling.krylov import Krylov
 
-__all__ = ["coupler", "solve_coupled", "AutoCoupling", "COUPLING_SCHEMES", "IMPLICIT_SOLVERS"]
+__all__ = [
+    "coupler",
+    "solve_coupled",
+    "AutoCoupling",
+    "COUPLING_SCHEMES",
+    "IMPLICIT_SOLVERS",
+    "COUPLER_KINDS",
+    "coupler_kind",
+    "coupler_state",
+    "load_coupler_state",
+]
 
 
 IMPLICIT_SOLVERS = {"auto": AutoImplicit, "direct": Implicit, "krylov": Krylov}
@@ -90,6 +100,33 @@ def coupler(scheme, implicit_solver: str | None = None, tol_measure: str | None 
     if scheme == "fpi" and tol_measure not in (None, "position"):
         return FPI(tol_measure)
     return COUPLING_SCHEMES[scheme]()
+
+
+#: every coupler a run can hold, by the name a restart file gives its kind: the schemes without
+#: state (plain functions) and the classes whose state is data (:class:`~femfib.coupling.base.DataState`)
+COUPLER_KINDS = {c.__name__: c for c in (explicit, fpi, FPI, Implicit, Krylov, AutoImplicit, AutoCoupling)}
+
+
+def coupler_kind(scheme) -> str | None:
+    """The name of `scheme` in :data:`COUPLER_KINDS` (None: not a coupler)."""
+    for name, kind in COUPLER_KINDS.items():
+        if scheme is kind or type(scheme) is kind:
+            return name
+    return None
+
+
+def coupler_state(scheme) -> dict | None:
+    """A coupler's state as data (:meth:`~femfib.coupling.base.DataState.state_arrays`); None for a
+    scheme without state."""
+    return scheme.state_arrays() if isinstance(scheme, DataState) else None
+
+
+def load_coupler_state(scheme, state: dict | None) -> None:
+    """Give a coupler built from the scene the state :func:`coupler_state` took from another."""
+    if state is not None:
+        if not isinstance(scheme, DataState):
+            raise ValueError(f"the coupler {coupler_kind(scheme)} has no state to load")
+        scheme.load_state(state)
 
 
 def solve_coupled(scheme, network, base, P, F_pos, C, U_prev, **options) -> Coupled:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.coupling.base import MULTI_RHS_COLUMN
+from femfib.coupling.base import MULTI_RHS_COLUMN, DataState
 from femfib.coupling.direct import Implicit
 from femfib.coupling.krylov import Krylov
 
@@ -26,7 +26,7 @@ def solve_flops(network) -> float:
     return 40.0 * float(op.nnz) if op is not None else 1e6
 
 
-class AutoImplicit:
+class AutoImplicit(DataState):
     """The implicit coupling by whichever of the Krylov and the direct solver costs less here.
 
     The Krylov solver takes the set-up at t = 0 (a few solves, against one of 2N right-hand
@@ -50,6 +50,8 @@ class AutoImplicit:
     restarted from a checkpoint continues exactly as it would have.
     """
 
+    NESTED = ("krylov", "direct")
+
     def __init__(self, tol: float = 1e-5, trial: int = 20, horizon: float = 5.0):
         self.krylov, self.direct = Krylov(tol), Implicit(tol)
         self.direct.history = self.krylov.history  # one run's velocities: whichever solver takes over extrapolates them
@@ -63,6 +65,10 @@ class AutoImplicit:
         self.krylov_repeats = 0  # Krylov trial calls whose first solve missed the tolerance
         self.expected_calls = None  # calls the run will make, when known (a fixed-step run sets it)
         self.trial_drift = None  # (positions at the first counted Krylov call, the latest, the network's spacing)
+
+    def load_state(self, state: dict) -> None:
+        super().load_state(state)
+        self.direct.history = self.krylov.history  # one history, as __init__ shares it
 
     def _dense_work(self, method, n: int, before, out, nnz_P: int) -> float:
         """Dense flops of the call just made (n = 2N fiber unknowns), from what changed in `method`."""

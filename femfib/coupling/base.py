@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["CouplingError", "Coupled", "solve_isolated", "TOL_MEASURES", "VelocityHistory"]
+__all__ = ["CouplingError", "Coupled", "solve_isolated", "TOL_MEASURES", "VelocityHistory", "DataState"]
 
 
 class CouplingError(RuntimeError):
@@ -53,6 +53,35 @@ def fiber_velocity(P, u, F, slip):
 TOL_MEASURES = ("position", "velocity")
 
 
+class DataState:
+    """A coupler's state (or a part's) as data, for restart files that hold no code.
+
+    :meth:`state_arrays` gives the instance's attributes as they are: arrays, sparse matrices,
+    numbers, strings, None, and tuples, lists and dicts of those; an attribute named in ``NESTED``
+    holds a part with its own ``state_arrays()``, given as that part's dict. :meth:`load_state` puts
+    such a dict back on an instance built from the same scene (its parts already built), so that
+    the run continues bit for bit. A name that is a method or a property of the class, or a dunder,
+    is refused: the data sets attributes, never behaviour."""
+
+    NESTED: tuple[str, ...] = ()
+
+    def state_arrays(self) -> dict:
+        return {k: (v.state_arrays() if k in self.NESTED and v is not None else v) for k, v in self.__dict__.items()}
+
+    def load_state(self, state: dict) -> None:
+        for k, v in state.items():
+            member = getattr(type(self), k, None)
+            if k.startswith("__") or callable(member) or isinstance(member, property):
+                raise ValueError(f"{type(self).__name__} has no state attribute '{k}'")
+            part = getattr(self, k, None) if k in self.NESTED else None
+            if part is not None and v is not None:
+                part.load_state(v)
+            elif k in self.NESTED and v is not None:
+                raise ValueError(f"{type(self).__name__}.{k}: state given for a part this coupler does not have")
+            else:
+                setattr(self, k, v)
+
+
 def mobility(network, P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
     """Z = A⁻¹ Pᵀ (n × 2N) and the mobility M = P Z (2N × 2N): one solve of 2N right-hand sides with the factored A."""
     Z = network.solve(P.T.toarray())
@@ -83,7 +112,7 @@ def mobility_with(network, P: sp.spmatrix, load: np.ndarray | None) -> tuple[np.
 EXTRAPOLATE_TOL = 1e-7
 
 
-class VelocityHistory:
+class VelocityHistory(DataState):
     """The fiber velocities of the last three solved levels, newest first, and the start they give
     the next solve: the last velocity at a loose tolerance; at a tight one (tol ≤ EXTRAPOLATE_TOL)
     its linear extrapolation 2U⁰ − U¹ (as before this class), or the quadratic 3U⁰ − 3U¹ + U²
@@ -95,7 +124,7 @@ class VelocityHistory:
     Fig 5 run (FD 101², dt = 1e-3): from the exact velocities, the quadratic start's residual is a
     median 1.3 tolerances of 1e-9 against 21 for the linear one; with the quadratic start always,
     1.75 solves a step at tol 1e-9 (2.04 linear) and 1.63 at 1e-8 (1.78), but 1.62 at 1e-7 (1.41).
-    Plain arrays and floats: it pickles with the coupler."""
+    Plain arrays and floats: it is saved with the coupler (:meth:`DataState.state_arrays`)."""
 
     #: the levels over which the two extrapolations are compared
     WINDOW = 4

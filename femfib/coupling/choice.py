@@ -13,7 +13,7 @@ and why, and the run's log and status say so.
 
 from __future__ import annotations
 
-from femfib.coupling.base import CouplingError, no_dashpot
+from femfib.coupling.base import CouplingError, DataState, no_dashpot
 from femfib.coupling.fpi import FPI
 from femfib.coupling.spectral import mobility_times, spectral_radius
 
@@ -38,13 +38,15 @@ class SolveCounter:
         return getattr(self.network, name)
 
 
-class AutoCoupling:
+class AutoCoupling(DataState):
     """FPI or the implicit coupling, chosen from ρ(M̃ C) (see the module docstring).
 
     ``choice`` is "fpi" or "implicit"; ``estimate`` the last ρ(M̃ C) estimated; ``estimates``
     every (estimate, choice) made, with the network solves each took; ``switched`` a one-line
     account of a switch from FPI to the implicit coupling in mid-run (None if there was none).
     """
+
+    NESTED = ("fpi", "implicit")
 
     def __init__(self, implicit, tol_measure: str = "position", rho_fpi: float | None = None):
         self.fpi = FPI(tol_measure)

@@ -8,6 +8,7 @@ import scipy.linalg as sla
 from femfib.coupling.base import (
     EXTRAPOLATE_TOL,
     Coupled,
+    DataState,
     VelocityHistory,
     explicit,
     fiber_velocity,
@@ -18,7 +19,7 @@ from femfib.coupling.base import (
 __all__ = ["Implicit"]
 
 
-class Implicit:
+class Implicit(DataState):
     """Solution of (A + Pᵀ C P) u = b_m + Pᵀ F_pos without refactoring A, whatever ξ/μ.
 
     In fiber space the system is (I + M C) U = P A⁻¹(b_m + Pᵀ F_pos) with the mobility
@@ -36,6 +37,7 @@ class Implicit:
     """
 
     method_used = "direct"
+    NESTED = ("history",)
 
     def __init__(self, tol: float = 1e-5, refresh: float = 4.0, max_newton: int = 4):
         self.tol, self.refresh, self.max_newton = tol, refresh, max_newton

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femfib.coupling.base import TOL_MEASURES, Coupled, CouplingError, explicit, fiber_velocity, no_dashpot
+from femfib.coupling.base import TOL_MEASURES, Coupled, CouplingError, DataState, explicit, fiber_velocity, no_dashpot
 
 __all__ = ["FPI"]
 
@@ -58,7 +58,7 @@ def fpi(
     )
 
 
-class FPI:
+class FPI(DataState):
     """The paper's fixed-point iteration with a chosen stopping measure (see ``fpi``)."""
 
     method_used = "fpi"

@@ -59,7 +59,7 @@ import scipy.linalg.lapack as lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femfib.coupling.base import VelocityHistory, explicit, fiber_velocity, no_dashpot
+from femfib.coupling.base import DataState, VelocityHistory, explicit, fiber_velocity, no_dashpot
 
 __all__ = ["Krylov", "RecycledStart"]
 
@@ -128,7 +128,8 @@ class _Preconditioner:
     shapes Pᵀ and the kept velocities Y at the nodes' positions when it was built (E = P Pᵀ,
     Q = P Y, H = P A Y, Gz = [[F, H], [Hᵀ, G]] the energy Gram, F = P A Pᵀ): the sparse
     load-shape block (:func:`_shape_block`) and a Schur complement for the kept columns.
-    It pickles as its ingredients and is factored again, identically, when unpickled."""
+    It is saved as its ingredients (:meth:`state_arrays`) and factored again, identically, when
+    loaded (:meth:`from_state`, or unpickled)."""
 
     def __init__(self, E, F, C, slip, Q, H, G):
         self.E, self.F, self.C, self.slip, self.Q, self.H, self.G = E, F, C, slip, Q, H, G
@@ -147,6 +148,15 @@ class _Preconditioner:
             return x0
         return x0 - self._Xx @ sla.lu_solve(self._S_lu, self._CtQ.T @ x0 - self.H.T @ w0, check_finite=False)
 
+    INGREDIENTS = ("E", "F", "C", "slip", "Q", "H", "G")
+
+    def state_arrays(self) -> dict:
+        return {k: getattr(self, k) for k in self.INGREDIENTS}
+
+    @classmethod
+    def from_state(cls, state: dict) -> _Preconditioner:
+        return cls(**{k: state[k] for k in cls.INGREDIENTS})
+
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
 
@@ -161,7 +171,7 @@ class _Preconditioner:
 RECYCLED_TOL = 1e-6
 
 
-class RecycledStart:
+class RecycledStart(DataState):
     """The start a tight solve takes from the recycled Galerkin mobility: the velocity of the
     model U = (M̃ + S)(F_pos − C U) + d, with M̃ = Q G⁻¹ Qᵀ the Galerkin mobility of the kept
     network velocities Y at the nodes' *present* positions (Q = P Y, G = Yᵀ A Y) and d the
@@ -192,7 +202,7 @@ class RecycledStart:
     while it stays far (measured: on the 188-node ring,
     whose steps take three GMRES steps from either start, it came 0.6–1 times as far as the
     extrapolation and saved nothing, at 0.18 solves' worth a step; on Fig 5 0.1–0.6 times, at
-    about a tolerance). Plain arrays: it pickles."""
+    about a tolerance). Plain arrays: it is saved with the coupler (:meth:`state_arrays`)."""
 
     #: the levels over which the starts are compared
     WINDOW = 4
@@ -292,16 +302,17 @@ def _model_solve(Q, G, C, slip, rhs):
     return x - BQ @ np.linalg.solve(G + CQ.T @ BQ, CQ.T @ x)
 
 
-class Krylov:
+class Krylov(DataState):
     """The implicit coupling by GMRES in fiber space, preconditioned by a recycled Galerkin
     approximation of the network's inverse.
 
     ``rank``: most network velocities kept (the preconditioner's rank), further limited so the
     store takes at most ``memory`` bytes; ``restart``: most GMRES steps before a restart. The
-    stored state is plain arrays (the coupler is pickled in checkpoints).
+    stored state is plain arrays (:meth:`state_arrays`, which restart files hold).
     """
 
     method_used = "krylov"
+    NESTED = ("history", "recycled")
 
     def __init__(
         self,
@@ -351,6 +362,28 @@ class Krylov:
         self.history = VelocityHistory.of_state(state)
         self.__dict__.setdefault("recycled", None)  # pickled before the recycled start: none
         self.__dict__.setdefault("model_starts", 0)
+        self._restore_store()
+
+    def state_arrays(self) -> dict:
+        """As pickled (the store's filled slots), with the parts as data: the velocity history, the
+        recycled start, the preconditioner in use as its ingredients."""
+        state = self.__getstate__()
+        for name in self.NESTED:
+            if state[name] is not None:
+                state[name] = state[name].state_arrays()
+        if self._cache is not None:
+            state["_cache"] = {**self._cache, "apply": self._cache["apply"].state_arrays()}
+        return state
+
+    def load_state(self, state: dict) -> None:
+        state = dict(state)
+        cache = state.pop("_cache", None)
+        super().load_state(state)
+        self._cache = None if cache is None else {**cache, "apply": _Preconditioner.from_state(cache["apply"])}
+        self._restore_store()
+
+    def _restore_store(self) -> None:
+        """The store preallocated again around the filled slots it was saved with."""
         if self._Y is not None:
             Y, L, G, filled, nxt = self._Y, self._L, self._G, self._filled, self._next
             self._Y = None
