@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import pickle
-
 import numpy as np
 import pytest
 
 import femfib
+from femfib.io.checkpoint import read_restart, restart_bytes
+from femfib.io.output import resolved_toml
 from femfib.scene.checks import SceneError
 from femfib.stepping.stepper import Stepper
 from femfib.tools.analysis import exponential_fit
@@ -159,7 +159,9 @@ def test_stepper_resumed_from_a_snapshot_continues_exactly(adaptive):
     it = iter(first)
     for _ in range(len(whole) // 2):
         next(it)
-    snap = pickle.loads(pickle.dumps(first.snapshot()))  # as a checkpoint on disk would
+    # through restart.npz's bytes, as femfib restart reads them
+    raw = restart_bytes({"snapshot": first.snapshot()}, scene, resolved_toml(scene))
+    snap = read_restart(raw)[1]["snapshot"]
     rest = [
         (s.t, np.concatenate([f.X.ravel() for f in s.fibers]), s.m.copy()) for s in Stepper(scene, model, resume=snap)
     ]

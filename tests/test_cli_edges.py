@@ -149,18 +149,19 @@ def test_completed_runs_drop_the_checkpoint_and_restart_writes_every_file(tmp_pa
     out = tmp_path / "out"
     r = femfib("run", p, "--out", out, "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert not (out / "checkpoint.pkl").exists() and (out / "checkpoint.npz").exists()
+    assert not (out / "restart.npz").exists() and (out / "checkpoint.npz").exists()
+    assert not (out / "checkpoint.pkl").exists()  # no longer written
     r = femfib("restart", out, cwd=tmp_path)
     assert r.returncode == 0 and "already completed: nothing to continue" in r.stdout
     # kept on request; a run killed right after its last state continues to the same files
     r = femfib("run", p, "--out", out, "--quiet", "--keep-checkpoint", cwd=tmp_path)
-    assert r.returncode == 0 and (out / "checkpoint.pkl").exists(), r.stderr
+    assert r.returncode == 0 and (out / "restart.npz").exists(), r.stderr
     (out / "status.txt").write_text("running\n")
     (out / "overview.png").unlink()
     r = femfib("restart", out, "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (out / "overview.png").stat().st_size > 20_000 and "picture of the final state" in r.stdout
-    assert (out / "status.txt").read_text() == "completed\n" and not (out / "checkpoint.pkl").exists()
+    assert (out / "status.txt").read_text() == "completed\n" and not (out / "restart.npz").exists()
 
 
 def test_run_announces_adaptive_steps_in_time_and_plot_checks_the_frame(tmp_path):
@@ -240,7 +241,7 @@ def test_compare_says_what_its_differences_are_relative_to(tmp_path):
     assert not {"dt", "myosin_substeps", "iterations"} & set(names), names
     assert all(row["relative_to"] for row in rows)
     assert "max |fd|" in r.stdout
-    assert not (tmp_path / "cmp" / "fem" / "checkpoint.pkl").exists()
+    assert not (tmp_path / "cmp" / "fem" / "restart.npz").exists()
 
 
 def test_no_traceback_for_an_internal_error(tmp_path):

@@ -15,6 +15,7 @@ from femfib.coupling.direct import Implicit
 from femfib.coupling.fpi import FPI
 from femfib.coupling.krylov import Krylov
 from femfib.fibers.slip import node_slip
+from femfib.io.checkpoint import data_bytes, read_data
 from femfib.scene.checks import SceneError
 from femfib.stepping.stepper import STIFF_THETA
 
@@ -126,6 +127,19 @@ def test_krylov_agrees_with_the_direct_solve_to_the_tolerance(case, tol):
     assert out.iterations < 2 * len(opts["X"]) + 1  # fewer solves than one mobility
 
 
+def copies(obj):
+    """`obj` through a pickle (as copy.deepcopy takes it) and through restart.npz's data: its
+    state_arrays() written and read back as data, loaded into a fresh object of its kind."""
+    fresh = type(obj).from_state if hasattr(type(obj), "from_state") else None
+    data = read_data(data_bytes(obj.state_arrays()))
+    if fresh is None:
+        fresh = type(obj)()
+        fresh.load_state(data)
+    else:
+        fresh = fresh(data)
+    return [pickle.loads(pickle.dumps(obj)), fresh]
+
+
 def _run(s, method, steps=6, base=None):
     """Set-up and per-step solves of a coupler over a few steps of a fiber moving with its velocity
     (``base``: the network's myosin load, zero by default)."""
@@ -210,16 +224,17 @@ def test_auto_choice_is_the_same_in_two_runs_and_does_not_time_anything():
     assert a.method_used == b.method_used and a.cost == b.cost
 
 
-def test_auto_runs_both_trials_and_keeps_its_state_through_pickle():
+def test_auto_runs_both_trials_and_keeps_its_state_through_pickle_and_restart_data():
     s = scene([straight()])
     auto = AutoImplicit(trial=2, horizon=1e9)  # always try the direct solver too
     _run(s, auto, steps=5)
     assert auto.decided and auto.method_used in ("krylov", "direct")
     assert auto.cost["krylov"][1] == 2 and auto.cost["direct"][1] == 2
-    again = pickle.loads(pickle.dumps(auto))
-    assert again.method_used == auto.method_used and again.krylov.kept == auto.krylov.kept > 0
-    k = auto.krylov.kept
-    assert np.array_equal(again.krylov._Y[:, :k], auto.krylov._Y[:, :k])
+    for again in copies(auto):
+        assert again.method_used == auto.method_used and again.krylov.kept == auto.krylov.kept > 0
+        assert again.cost == auto.cost and again.direct.history is again.krylov.history
+        k = auto.krylov.kept
+        assert np.array_equal(again.krylov._Y[:, :k], auto.krylov._Y[:, :k])
 
 
 def test_coupler_reads_the_scene_solver_keys():
@@ -338,7 +353,7 @@ def test_the_recycled_model_uses_the_most_recent_columns_its_work_allows():
 def test_krylov_store_grows_as_it_fills_with_the_same_answers():
     """The store starts narrow and doubles as GMRES columns are harvested (P Y then costs only the
     width in use): bit for bit the run of a store preallocated at its capacity, through a pickle
-    too. Where the first solves are kept as well (no myosin load), a column comes every call, and
+    and restart data too. Where the first solves are kept as well (no myosin load), a column comes every call, and
     the store is made whole at once."""
     s = scene([straight(n=12)])
     net = pieces(s)[0]["network"]
@@ -348,24 +363,25 @@ def test_krylov_store_grows_as_it_fills_with_the_same_answers():
     a, b = _run(s, narrow, steps=12, base=myosin), _run(s, wide, steps=12, base=myosin)
     assert a == b and narrow.kept == wide.kept > 2
     assert narrow.kept <= narrow._Y.shape[1] < 30 == wide._Y.shape[1]  # grown to what it holds, not further
-    again = pickle.loads(pickle.dumps(narrow))
     args, opts = pieces(s)
-    x, y, z = (k(**args, **opts, tol=1e-10) for k in (narrow, wide, again))
-    assert np.array_equal(x.U, y.U) and np.array_equal(x.U, z.U) and x.iterations == y.iterations == z.iterations
+    x, y, *z = (k(**args, **opts, tol=1e-10) for k in (narrow, wide, *copies(narrow)))
+    assert np.array_equal(x.U, y.U) and x.iterations == y.iterations
+    assert all(np.array_equal(x.U, c.U) and x.iterations == c.iterations for c in z)
     assert narrow._Y.shape[1] == 30  # the first solve kept: the store made whole
 
 
 def test_krylov_with_a_full_store_pickles_and_continues_identically():
-    """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit."""
+    """A checkpoint of a full store (every slot in use, written without a copy) resumes bit for bit,
+    through a pickle and through restart data."""
     s = scene([straight(n=12)])
     k = Krylov(rank=5)
     _run(s, k, steps=60)  # the recycled start leaves most steps without a GMRES step
     assert k.kept == 5
-    again = pickle.loads(pickle.dumps(k))
-    assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
     args, opts = pieces(s)
-    a, b = k(**args, **opts, tol=1e-10), again(**args, **opts, tol=1e-10)
-    assert np.array_equal(a.U, b.U) and a.iterations == b.iterations
+    for again in copies(k):
+        assert again._Y is not k._Y and np.array_equal(again._Y, k._Y) and np.array_equal(again._G, k._G)
+    a, *others = (c(**args, **opts, tol=1e-10) for c in (k, *copies(k)))
+    assert all(np.array_equal(a.U, b.U) and a.iterations == b.iterations for b in others)
 
 
 def test_krylov_preconditioner_pickles_and_refactors_identically():
@@ -374,8 +390,8 @@ def test_krylov_preconditioner_pickles_and_refactors_identically():
     _run(s, k, steps=6)
     pre = k._cache["apply"]
     x = np.random.default_rng(0).normal(size=pre.C.shape[0])
-    again = pickle.loads(pickle.dumps(pre))
-    assert np.array_equal(again(x), pre(x))
+    for again in copies(pre):
+        assert np.array_equal(again(x), pre(x))
 
 
 def test_passive_fibers_take_one_network_solve_in_every_scheme():
@@ -442,9 +458,9 @@ def test_velocity_history_extrapolates_quadratically_where_that_has_been_closer(
     assert np.array_equal(history.start(np.zeros(4), 1e-9, 1.0), np.zeros(4))  # a new node count (an ablation)
     history.remember(np.ones(4), 1.0)
     assert np.array_equal(history.start(np.ones(4), 1e-9, 1.0), np.ones(4))  # older levels of another shape unused
-    again = pickle.loads(pickle.dumps(history))
-    assert [U.tolist() for U in again.levels] == [U.tolist() for U in history.levels]
-    assert again.misses == history.misses
+    for again in copies(history):
+        assert [U.tolist() for U in again.levels] == [U.tolist() for U in history.levels]
+        assert again.misses == history.misses and again.steps == history.steps
 
 
 def test_velocity_history_keeps_the_linear_start_where_the_quadratic_one_missed_more():

@@ -1,8 +1,11 @@
-"""Restart: an interrupted (SIGINT, SIGTERM) or killed (SIGKILL) run continued from its checkpoint ends
-with the same series, frames and final state as an uninterrupted run, to round-off; implicit coupling's
-stored mobility and the adaptive controller included. A corrupt checkpoint gets one clear line."""
+"""Restart: an interrupted (SIGINT, SIGTERM) or killed (SIGKILL) run continued from its checkpoint
+(restart.npz) ends with the same series, frames and final state as an uninterrupted run, bit for bit;
+implicit coupling's stored mobility and the adaptive controller included. A corrupt checkpoint gets one
+clear line; an old checkpoint.pkl, hostile or not, is never opened."""
 
+import io
 import os
+import pickle
 import random
 import signal
 import subprocess
@@ -162,12 +165,18 @@ def test_corrupt_checkpoint_and_not_a_run_get_one_line(tmp_path, reference):
     wait_rows(out / "series.csv", 3, proc)
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
-    data = (out / "checkpoint.pkl").read_bytes()
-    (out / "checkpoint.pkl").write_bytes(data[: len(data) // 2])
+    data = (out / "restart.npz").read_bytes()
+    (out / "restart.npz").write_bytes(data[: len(data) // 2])  # truncated
     r = femfib("restart", out, cwd=tmp_path)
-    assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and "is corrupt" in r.stderr and "checkpoint.pkl" in r.stderr
-    (out / "checkpoint.pkl").unlink()
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "is corrupt" in r.stderr and "restart.npz" in r.stderr
+    with np.load(io.BytesIO(data), allow_pickle=False) as z:  # the same file, as a later format
+        members = {k: z[k] for k in z.files}
+    meta = members["meta"].tobytes().replace(b'"format":1', b'"format":7')
+    np.savez(out / "restart.npz", **{**members, "meta": np.frombuffer(meta, np.uint8)})
+    r = femfib("restart", out, cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "format 7" in r.stderr, r.stderr
+    (out / "restart.npz").unlink()
     r = femfib("restart", out, cwd=tmp_path)
     assert r.returncode == 2 and "has no checkpoint" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = femfib("restart", tmp_path, cwd=tmp_path)
@@ -193,3 +202,124 @@ def test_checkpoint_carries_the_implicit_couplers_mobility_and_a_finished_snapsh
     run = restart(part)
     assert run.status == "completed" and len(run.series["time"]) == len(full.series["time"])
     assert np.allclose(run.series["max_speed"], full.series["max_speed"], rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- restart.npz is data
+
+
+def interrupted_run(d: dict, out: Path, monkeypatch, after: int) -> None:
+    """Run scene dict `d` into `out` in this process, interrupted by SIGINT after `after` states."""
+    import femfib
+    from femfib.io import output
+    from femfib.io.run import Interrupted
+
+    tick, seen = output.Recorder.tick, []
+
+    def interrupting(self, state):
+        seen.append(state.t)
+        if len(seen) == after:
+            os.kill(os.getpid(), signal.SIGINT)  # the loop stops after this state, as Ctrl-C does
+        return tick(self, state)
+
+    monkeypatch.setattr(output.Recorder, "tick", interrupting)
+    with pytest.raises(Interrupted):
+        femfib.simulate(d, out=out, progress=False)
+    monkeypatch.setattr(output.Recorder, "tick", tick)
+
+
+def short_scene(**solver) -> dict:
+    d = __import__("tomllib").loads(SCENE.format(name="s", end=0.1, adaptive=""))
+    d["solver"].update(solver)
+    return d
+
+
+def test_restarted_folder_is_the_uninterrupted_one_bit_for_bit(tmp_path, monkeypatch):
+    """Krylov coupling at a tight tolerance (its store and recycled start carry the history), interrupted
+    after 60 steps: series.csv is the same text, every checkpoint.npz and fibers.npz array the same bits."""
+    import femfib
+    from femfib.io.run import restart
+
+    d = short_scene(implicit_solver="krylov", tol=1e-9)
+    femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    interrupted_run(d, tmp_path / "cut", monkeypatch, after=60)
+    assert (tmp_path / "cut" / "restart.npz").exists() and not (tmp_path / "cut" / "checkpoint.pkl").exists()
+    restart(tmp_path / "cut", progress=False)
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert (cut / "series.csv").read_text() == (ref / "series.csv").read_text()
+    for name in ("checkpoint.npz", "fibers.npz"):
+        with np.load(ref / name) as a, np.load(cut / name) as b:
+            assert set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a), name
+
+
+class Hostile:
+    """Unpickled, it runs a shell command (pickle calls os.system with it)."""
+
+    def __init__(self, command: str):
+        self.command = command
+
+    def __reduce__(self):
+        return (os.system, (self.command,))
+
+
+def test_a_hostile_checkpoint_pkl_runs_no_code_and_is_refused_in_one_line(tmp_path, monkeypatch):
+    """An interrupted run's folder whose checkpoint is a pickle that would run a shell command (as an
+    older femfib's checkpoint.pkl sits there): restart refuses it in one line, exit 2, and the command
+    never runs. Beside a genuine restart.npz it is ignored."""
+    out = tmp_path / "out"
+    interrupted_run(short_scene(), out, monkeypatch, after=30)
+    genuine = (out / "restart.npz").read_bytes()
+    (out / "restart.npz").unlink()
+    marker, probe = tmp_path / "PWNED", tmp_path / "PROBE"
+    # the payload is live: unpickled, it runs its command
+    loads = "import pickle, sys; pickle.loads(open(sys.argv[1], 'rb').read())"
+    (tmp_path / "probe.pkl").write_bytes(pickle.dumps(Hostile(f"touch {probe}")))
+    subprocess.run([sys.executable, "-c", loads, str(tmp_path / "probe.pkl")], check=True)
+    assert probe.exists()
+    (out / "checkpoint.pkl").write_bytes(pickle.dumps(Hostile(f"touch {marker}")))
+    r = femfib("restart", out, cwd=tmp_path)
+    assert r.returncode == 2 and not marker.exists(), r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "checkpoint.pkl of an older femfib" in lines[0] and "run the scene again" in lines[0]
+    assert "with the femfib version that wrote it" in lines[0]
+    (out / "restart.npz").write_bytes(genuine)
+    r = femfib("restart", out, "--quiet", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0 and not marker.exists(), r.stderr
+    assert (out / "status.txt").read_text() == "completed\n"
+
+
+def test_damaged_or_hostile_restart_data_gets_one_line_and_runs_nothing(tmp_path, monkeypatch):
+    """Valid zips with a damaged tree, an object array (a pickle inside an .npy member), a tag the
+    format does not know: each one OutputError line; the object array is never unpickled."""
+    from femfib.io.output import OutputError, read_checkpoint
+
+    out = tmp_path / "out"
+    interrupted_run(short_scene(), out, monkeypatch, after=20)
+    with np.load(out / "restart.npz", allow_pickle=False) as z:
+        members = {k: z[k] for k in z.files}
+    meta = members["meta"].tobytes().decode()
+    marker = tmp_path / "PWNED"
+    evil = np.empty(1, dtype=object)
+    evil[0] = Hostile(f"touch {marker}")
+    text = lambda s: np.frombuffer(s.encode(), np.uint8)
+    cases = {
+        "not JSON": {**members, "meta": text(meta[:-5])},
+        "an unknown tag": {**members, "meta": text(meta.replace('{"$tuple"', '{"$eval"', 1))},
+        "a missing member": {k: v for k, v in members.items() if k != "resume.snapshot.state.u"},
+        "an object array": {**members, "resume.snapshot.state.u": evil},
+        "a bad scene": {**members, "scene": text("name = 3\n")},
+        "not a zip": b"PK\x03\x04 but nothing more",
+    }
+    for why, content in cases.items():
+        if isinstance(content, bytes):
+            (out / "restart.npz").write_bytes(content)
+        else:
+            np.savez(out / "restart.npz", **content)
+        with pytest.raises(OutputError) as e:
+            read_checkpoint(out)
+        message = str(e.value)
+        assert len(message.splitlines()) == 1 and str(out) in message, why
+        assert ("is corrupt" if why != "a bad scene" else "holds a scene this femfib refuses") in message, why
+        assert not marker.exists(), why
+    np.savez(out / "restart.npz", **members)
+    assert read_checkpoint(out)["snapshot"].state.step == 19

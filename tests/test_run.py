@@ -319,7 +319,7 @@ def test_checkpoints_are_written_on_the_frame_thread_and_are_on_disk_when_the_ru
     orig = output.atomic_write
 
     def write(path, data, durable=True):
-        if path.name == "checkpoint.pkl":
+        if path.name == "restart.npz":
             writers.append(threading.current_thread().name)
         orig(path, data, durable)
 

@@ -3,8 +3,9 @@
 The folder (DESIGN.md, "Scene files"): ``series.csv`` (one row per saved time, appended and
 flushed as the run goes), ``fibers.npz``, ``fields.pvd`` indexing one VTU per saved frame
 (network velocity, m, b; fibers as polylines in a second part), ``scene.toml`` as resolved,
-``checkpoint.npz`` (the latest saved state) and ``status.txt`` (``completed``, ``steady`` or the
-error that stopped the run). Every file but the CSV is written to a temporary name and renamed,
+``checkpoint.npz`` (the latest saved state as plain arrays), ``restart.npz`` (what ``femfib restart``
+continues from: data only, :mod:`femfib.io.checkpoint`) and ``status.txt`` (``completed``, ``steady``
+or the error that stopped the run). Every file but the CSV is written to a temporary name and renamed,
 so a crash never leaves a half-written file, and whatever was saved before a crash stays.
 """
 
@@ -17,7 +18,6 @@ import csv
 import io
 import math
 import os
-import pickle
 import time as _time
 import types
 from pathlib import Path
@@ -25,10 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from femfib import fibers as fib
+from femfib.io.checkpoint import RESTART_FORMAT, FormatError, read_restart, restart_bytes
 from femfib.io.fields import frame_fields_p2, xyz
 from femfib.io.files import atomic_savez, atomic_write, npz_bytes, package_versions
 from femfib.model import Model, load_scene
 from femfib.network.ale import outline_measures
+from femfib.scene.checks import SceneError
 from femfib.scene.data import Scene
 from femfib.scene.toml import scene_to_dict, to_toml
 from femfib.stepping.diagnostics import fiber_speed, max_speed, network_speed
@@ -209,33 +211,68 @@ class Run:
         )
 
 
+def _stacked(frames: list[np.ndarray]):
+    """A fiber's node positions over its frames as one array (a list where the shapes differ)."""
+    try:
+        return np.stack(frames)
+    except ValueError:
+        return list(frames)
+
+
 class OutputError(RuntimeError):
     """An output folder that cannot be used (unwritable, holding another scene's run, a corrupt checkpoint)."""
 
 
-CHECKPOINT_FORMAT = 1
+def _outline_frames(packed) -> list[np.ndarray]:
+    """A free outline's vertices per frame from the restart data's ``{"points", "offsets"}``
+    (outline.npz's layout; none for a fixed outline)."""
+    if not packed:
+        return []
+    points, offsets = packed["points"], packed["offsets"]
+    return [points[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(f"{type(e).__name__}: {e}".split())
 
 
 def read_checkpoint(folder: str | Path) -> dict:
-    """The data `restart` continues from (checkpoint.pkl); OutputError with one line when missing or corrupt."""
-    p = Path(folder) / "checkpoint.pkl"
+    """The data `restart` continues from (restart.npz, read as data: :mod:`femfib.io.checkpoint`),
+    with the scene under ``"scene"``; OutputError with one line when it is missing, corrupt, of
+    another format, or only an old checkpoint.pkl (never opened: a pickle can run code)."""
+    folder = Path(folder)
+    p = folder / "restart.npz"
+    rerun = f"femfib run {folder / 'scene.toml'} --out {folder}"
     if not p.exists():
+        if (folder / "checkpoint.pkl").exists():
+            raise OutputError(
+                f"'{folder}' holds only a checkpoint.pkl of an older femfib, which this one does not open "
+                f"(a pickle can run code when it is read); run the scene again ({rerun}), or restart it "
+                "with the femfib version that wrote it"
+            )
         raise OutputError(
-            f"'{folder}' has no checkpoint (checkpoint.pkl): the run stopped before its first saved "
-            "frame; run the scene again"
+            f"'{folder}' has no checkpoint (restart.npz): the run stopped before its first saved "
+            f"frame; run the scene again ({rerun})"
         )
     try:
-        data = pickle.loads(p.read_bytes())
-        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"not a femfib checkpoint of format {CHECKPOINT_FORMAT}")
-        for k in ("scene", "snapshot", "rows", "frame", "pvd"):
+        scene, data = read_restart(p)
+        for k in ("snapshot", "rows", "fiber_frames", "fiber_times", "frame", "pvd"):
             if k not in data:
                 raise ValueError(f"'{k}' missing")
-    except Exception as e:  # unpickling raises nearly anything on a damaged file
+    except SceneError as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise OutputError(f"the checkpoint in '{folder}' holds a scene this femfib refuses: {first}") from None
+    except FormatError as e:
         raise OutputError(
-            f"the checkpoint '{p}' is corrupt ({type(e).__name__}: {e}); run the scene again "
-            "(femfib run SCENE --out DIR)"
+            f"the restart data '{p}' is of another format ({e}; this femfib reads format "
+            f"{RESTART_FORMAT}): restart it with that femfib version, or run the scene again ({rerun})"
         ) from None
+    except Exception as e:  # noqa: BLE001 — a damaged zip or tree raises nearly anything; it is only data
+        raise OutputError(
+            f"the restart data '{p}' is corrupt ({_one_line(e)}); run the scene again ({rerun})"
+        ) from None
+    data["scene"] = scene
+    data["outlines"] = _outline_frames(data.get("outlines"))
     return data
 
 
@@ -246,7 +283,8 @@ _OWN_FILES = (
     "fields.pvd",
     "scene.toml",
     "checkpoint.npz",
-    "checkpoint.pkl",
+    "restart.npz",
+    "checkpoint.pkl",  # written by femfib before restart.npz
     "outline.npz",
     "status.txt",
     "overview.png",
@@ -436,7 +474,7 @@ class OutputFolder:
         keep_checkpoint: bool = True,
     ):
         self.dir = Path(out)
-        # a completed run has nothing to continue: without keep_checkpoint its checkpoint.pkl (the
+        # a completed run has nothing to continue: without keep_checkpoint its restart.npz (the
         # resume data, most of a folder's size with the Krylov store) goes once the status is written;
         # checkpoint.npz (the last state as plain arrays) stays
         self.keep_checkpoint = keep_checkpoint
@@ -458,7 +496,8 @@ class OutputFolder:
         self._pvd: list[tuple[float, str, int]] = []
         self._frame = 0
         atomic_write(self.dir / "scene.toml", resolved_toml(scene).encode())
-        self.snapshot = None  # set by the caller: () -> picklable object to resume from
+        self._scene_toml = resolved_toml(scene)  # restart.npz's copy of the scene
+        self.snapshot = None  # set by the caller: () -> the Snapshot to resume from
         self._csv = open(self.dir / "series.csv", "w", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._writer.writeheader()
@@ -514,29 +553,31 @@ class OutputFolder:
         atomic_write(self.dir / "fields.pvd", xml.encode(), durable=False)
 
     def checkpoint(self, state: State, run: Run):
-        """Serialise the checkpoint here (checkpoint.pkl, checkpoint.npz, fibers.npz) and write it on
+        """Serialise the checkpoint here (restart.npz, checkpoint.npz, fibers.npz) and write it on
         the frame thread while the steps go on: after the frames and .pvd queued before it (first in,
         first out), so that what it counts is on disk first, and each file whole or not at all. Its
         cost, which CHECKPOINT_BUDGET weighs, is the time spent here plus the last write's (a
-        checkpoint holding the Krylov coupler's store is 0.1 GB at FD 128², 0.4 GB at 256²: pickling
-        it takes a quarter of the time, writing it the rest)."""
+        checkpoint holding the Krylov coupler's store is 0.1 GB at FD 128², 0.4 GB at 256²: serialising
+        it takes a part of the time, writing it the rest)."""
         start = _time.monotonic()  # its own cost, not the frames' (which overlap the steps anyway)
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
             arrays["velocity"] = state.u
         if state.m is not None:
             arrays["bound_myosin"], arrays["free_myosin"] = state.m, state.b
-        if state.mesh is not None:  # a free outline: the moved mesh (checkpoint.pkl holds it for restart)
+        if state.mesh is not None:  # a free outline: the moved mesh (restart.npz holds it for restart)
             arrays["mesh_points"], arrays["mesh_triangles"] = state.mesh.p.T, state.mesh.t.T
         for f, U in zip(state.fibers, state.U):
             arrays[f"fiber:{f.name}:X"] = np.array(f.X)
             arrays[f"fiber:{f.name}:U"] = np.array(U)
             arrays[f"fiber:{f.name}:rest_spacings"] = np.array(f.dq)
-        # written first: checkpoint.pkl is what `femfib restart` reads; checkpoint.npz (the same
+        # written first: restart.npz is what `femfib restart` reads; checkpoint.npz (the same
         # state as plain arrays) is for people and other tools
-        pkl = pickle.dumps(self._resume_data(run), protocol=5) if self.snapshot is not None else None
+        restart = (
+            restart_bytes(self._resume_data(run), self.scene, self._scene_toml) if self.snapshot is not None else None
+        )
         files = [
-            ("checkpoint.pkl", pkl),
+            ("restart.npz", restart),
             ("checkpoint.npz", npz_bytes(**arrays)),
             ("fibers.npz", npz_bytes(**self._fiber_arrays(run))),
         ]
@@ -554,15 +595,18 @@ class OutputFolder:
         self._checkpoint_write_cost = _time.perf_counter() - t
 
     def _resume_data(self, run: Run) -> dict:
-        """What `restart` needs: the loop's snapshot, the scene, and the recorder's rows and frames."""
+        """What `restart` needs besides the scene: the loop's snapshot, and the recorder's rows and
+        frames (a fiber's frames as one array, a free outline's as outline.npz packs them)."""
+        outlines = None
+        if run._outlines:
+            packed = self._outline_arrays(run)
+            outlines = {"points": packed["points"], "offsets": packed["offsets"]}
         return {
-            "format": CHECKPOINT_FORMAT,
-            "scene": scene_to_dict(self.scene),
             "snapshot": self.snapshot(),
             "rows": run._rows,
-            "fiber_frames": run._fiber_frames,
+            "fiber_frames": {k: _stacked(v) for k, v in run._fiber_frames.items()},
             "fiber_times": run._fiber_times,
-            "outlines": run._outlines,
+            "outlines": outlines,
             "frame": self._frame,
             "pvd": self._pvd,
             "wall_time": run.wall_time + run._clock(),
@@ -625,7 +669,7 @@ class OutputFolder:
             self._csv.close()
             self._status(status)
         if status in ("completed", "steady") and not self.keep_checkpoint:
-            (self.dir / "checkpoint.pkl").unlink(missing_ok=True)  # after the status: restart says "nothing to do"
+            (self.dir / "restart.npz").unlink(missing_ok=True)  # after the status: restart says "nothing to do"
 
 
 class Recorder:

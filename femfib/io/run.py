@@ -150,7 +150,7 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> 
     """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder.
     What the automatic choices decide is logged and recorded (:meth:`Recorder.note`) as it happens."""
     if rec.folder is not None:
-        rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # pickled at once
+        rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # serialised at once
     rec.run.timings = stepper.timings  # wall time per phase of the loop
     rows = rec.run._rows
     if (
@@ -225,7 +225,7 @@ def simulate(
     `log(line)` receives one-line notes (warnings, a replaced folder). The folder gets a checkpoint
     at the first saved frame, then at least every `checkpoint_seconds` of wall time, at the end and
     on SIGINT/SIGTERM (status ``interrupted``, then :class:`Interrupted` is raised; continue with
-    :func:`restart`). A completed run keeps its checkpoint.pkl only with `keep_checkpoint` (the
+    :func:`restart`). A completed run keeps its restart.npz only with `keep_checkpoint` (the
     command line's ``--keep-checkpoint``; the default here keeps it). If the run stops early, the
     SimulationError raised carries the partial run as ``error.run``; everything saved up to the last
     good state stays in `out`.
@@ -256,8 +256,10 @@ def restart(
     (series from the start; states in memory only from the restart on).
 
     The series and frames saved after the checkpoint are recomputed, so the folder ends as an
-    uninterrupted run's would (to round-off). Raises :class:`NothingToDo` for a finished run and
-    :class:`femfib.output.OutputError` (one line) for a folder that is not a run or a corrupt checkpoint.
+    uninterrupted run's would. The checkpoint is ``restart.npz``, read as data (nothing in it can run
+    code; :mod:`femfib.io.checkpoint`). Raises :class:`NothingToDo` for a finished run and
+    :class:`femfib.output.OutputError` (one line) for a folder that is not a run, a corrupt checkpoint,
+    or one that holds only an older femfib's checkpoint.pkl (which is never opened).
     """
     folder = Path(folder)
     if not (folder / "scene.toml").exists():
@@ -272,10 +274,7 @@ def restart(
             f"the run in '{folder}' {status}; continuing would fail again: change the scene and run it anew"
         )
     data = read_checkpoint(folder)
-    try:
-        scene = load_scene(data["scene"])
-    except SceneError as e:
-        raise OutputError(f"the checkpoint in '{folder}' holds a scene this femfib refuses: {e}") from None
+    scene = data["scene"]
     if log is not None:
         snap = data["snapshot"]
         log(

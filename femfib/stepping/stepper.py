@@ -53,7 +53,7 @@ from femfib.network import CFLError, OutsideDomainError
 from femfib.scene.data import Scene
 from femfib.stepping.threads import blas_threads
 
-__all__ = ["State", "SimulationError", "Stepper", "Snapshot", "steps", "fiber_names", "STIFF_THETA"]
+__all__ = ["State", "SimulationError", "Stepper", "Snapshot", "steps", "fiber_names", "scene_coupler", "STIFF_THETA"]
 
 
 class SimulationError(RuntimeError):
@@ -156,9 +156,21 @@ class PhaseTimes(dict):
         return PhaseTimes._Timer(self, name)
 
 
+def scene_coupler(scene: Scene):
+    """The coupler a run of `scene` starts with (a restart builds it so, then loads its state)."""
+    # 3D: the implicit coupling is matrix-free (Krylov) unless the scene asks for "direct": the
+    # dense mobility of 3N fiber unknowns costs 3N + 1 network solves to set up
+    auto3d = scene.dimension == 3 and scene.solver.implicit_solver == "auto"
+    scheme = coupler(scene.solver, implicit_solver="krylov" if auto3d else None)
+    if hasattr(scheme, "expected_calls") and scene.time.adaptive is None:
+        scheme.expected_calls = scene.time.n_steps + 1  # the set-up at t = 0 and one per step
+    return scheme
+
+
 @dataclass
 class Snapshot:
-    """Everything a :class:`Stepper` needs to continue exactly after ``state`` (picklable)."""
+    """Everything a :class:`Stepper` needs to continue exactly after ``state`` (data only: a restart
+    file holds it, :mod:`femfib.io.checkpoint`)."""
 
     state: State
     scheme: object  # the coupler, with its stored mobility
@@ -215,12 +227,7 @@ class Stepper:
         self._length = self._domain_size()
         if resume is None:
             self.state: State | None = None
-            # 3D: the implicit coupling is matrix-free (Krylov) unless the scene asks for "direct": the
-            # dense mobility of 3N fiber unknowns costs 3N + 1 network solves to set up
-            auto3d = scene.dimension == 3 and scene.solver.implicit_solver == "auto"
-            self.scheme = coupler(scene.solver, implicit_solver="krylov" if auto3d else None)
-            if hasattr(self.scheme, "expected_calls") and self.adaptive is None:
-                self.scheme.expected_calls = scene.time.n_steps + 1  # the set-up at t = 0 and one per step
+            self.scheme = scene_coupler(scene)
             self.applied: set[int] = set()
             self.h = scene.time.dt
             self.m_ref, self.t_ref = None, 0.0
@@ -242,7 +249,7 @@ class Stepper:
 
     def snapshot(self, copy_state: bool = True) -> Snapshot:
         """A deep copy of the loop's state after the last state yielded. ``copy_state=False``: the
-        live objects, for a caller that pickles them at once (a checkpoint), which copies anyway."""
+        live objects, for a caller that serialises them at once (a checkpoint), which copies anyway."""
         if self.state is None:
             raise RuntimeError("no state yet: iterate the stepper first")
         snap = Snapshot(
