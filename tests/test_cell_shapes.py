@@ -60,3 +60,15 @@ def test_tables_and_figures_written(coarse, tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 0
     assert "| square (FD) |" in cell_shapes.summary(coarse)
+
+
+def test_results_are_kept_as_data_and_redraw_from_it(coarse, tmp_path):
+    """--redraw reads results.npz (data: nothing in it runs code) back to the same tables."""
+    from femfib.io.checkpoint import load_data, save_data
+
+    save_data(tmp_path / "results.npz", coarse)
+    back = load_data(tmp_path / "results.npz")
+    assert cell_shapes.summary(back) == cell_shapes.summary(coarse)
+    frames = [r["frame"] for r in back["femfib-fem"]["flow"] if "frame" in r]
+    originals = [r["frame"] for r in coarse["femfib-fem"]["flow"] if "frame" in r]
+    assert frames and all(np.array_equal(a["points"], b["points"]) for a, b in zip(frames, originals))

@@ -145,18 +145,39 @@ class MyosinTransport(Protocol):
 
 def read_saved_myosin(path, shape_m, shape_b) -> tuple[np.ndarray, np.ndarray]:
     """(m, b) from an .npz femfib wrote (checkpoint.npz: arrays bound_myosin, free_myosin; m, b also read),
-    checked against the shapes this discretisation needs."""
-    data = np.load(path)
-    keys = ("bound_myosin", "free_myosin") if "bound_myosin" in data else ("m", "b")
-    if not all(k in data for k in keys):
-        raise ValueError(
-            f"myosin.from_file '{path}': needs arrays bound_myosin and free_myosin "
-            f"(a femfib checkpoint.npz); found {', '.join(data.files)}"
+    checked against the shapes this discretisation needs. Read as data (``allow_pickle=False``): a file
+    holding Python objects is refused, never unpickled. Errors are scene errors naming myosin.from_file."""
+    import zipfile
+
+    from femfib.scene.checks import SceneError, fail
+
+    key = "myosin.from_file"
+    try:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            fail(key, f"'{path}' is a single array, not an .npz with bound_myosin and free_myosin")
+        with data:
+            keys = ("bound_myosin", "free_myosin") if "bound_myosin" in data else ("m", "b")
+            if not all(k in data for k in keys):
+                fail(
+                    key,
+                    f"'{path}' needs arrays bound_myosin and free_myosin (a femfib checkpoint.npz); "
+                    f"found {', '.join(data.files)}",
+                )
+            m, b = (np.asarray(data[k], dtype=float) for k in keys)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
+        if isinstance(e, SceneError):
+            raise
+        why = (
+            "holds pickled Python objects, or is not an .npz: femfib reads plain arrays only, it never unpickles"
+            if "pickle" in str(e).lower()
+            else " ".join(str(e).split())
         )
-    m, b = (np.asarray(data[k], dtype=float) for k in keys)
+        fail(key, f"'{path}' is not an .npz of plain arrays ({why})")
     if m.shape != tuple(shape_m) or b.shape != tuple(shape_b):
-        raise ValueError(
-            f"myosin.from_file '{path}': saved myosin has shapes {m.shape} and {b.shape}, "
-            f"this grid or mesh needs {tuple(shape_m)} and {tuple(shape_b)} (same method and resolution)"
+        fail(
+            key,
+            f"'{path}': saved myosin has shapes {m.shape} and {b.shape}, this grid or mesh needs "
+            f"{tuple(shape_m)} and {tuple(shape_b)} (same method and resolution)",
         )
     return m.copy(), b.copy()

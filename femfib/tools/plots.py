@@ -302,7 +302,7 @@ class _RunView:
         st = folder / "status.txt"
         view = cls(_scene_of(folder), read_series(folder), st.read_text() if st.exists() else "running")
         if (folder / "outline.npz").exists():
-            with np.load(folder / "outline.npz") as o:
+            with np.load(folder / "outline.npz", allow_pickle=False) as o:
                 if len(o["offsets"]) > 1:
                     view.initial_outline = o["points"][o["offsets"][0] : o["offsets"][1]]
         return view
@@ -340,7 +340,7 @@ def _fiber_names_at(folder: Path, t: float, polylines) -> list[str | None]:
     names: list[str | None] = [None] * len(polylines)
     if not path.exists():
         return names
-    with np.load(path) as z:
+    with np.load(path, allow_pickle=False) as z:
         cand = []
         for k in z.files:
             if k.endswith(":time"):
@@ -664,7 +664,7 @@ def overview_from_folder(folder: Path, frame: int = -1, path: Path | None = None
     else:  # an isolated-fiber run without fields: the last positions from fibers.npz
         fr = {"t": float(view.series["time"][-1]), "points": None, "fibers": [], "names": []}
         if (folder / "fibers.npz").exists():
-            with np.load(folder / "fibers.npz") as z:
+            with np.load(folder / "fibers.npz", allow_pickle=False) as z:
                 for k in z.files:
                     if not k.endswith(":time") and abs(float(z[f"{k}:time"][-1]) - fr["t"]) < 1e-9:
                         fr["fibers"].append(np.asarray(z[k][-1]))
@@ -809,7 +809,7 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
     a.set_ylabel("length L")
     a.set_title("fiber length")
     if (folder / "fibers.npz").exists():
-        with np.load(folder / "fibers.npz") as z:
+        with np.load(folder / "fibers.npz", allow_pickle=False) as z:
             for n, c in zip(names, colours):
                 if n in z and f"{n}:time" in z:
                     X, t = z[n], z[f"{n}:time"]

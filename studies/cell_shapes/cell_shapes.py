@@ -29,7 +29,6 @@ t = 15).
 
 from __future__ import annotations
 
-import pickle
 import sys
 import time as _time
 import tomllib
@@ -39,6 +38,7 @@ import numpy as np
 
 import femfib
 from femfib.geometry.mesh import read_mesh
+from femfib.io.checkpoint import load_data, save_data
 from femfib.io.fields import frame_fields
 from femfib.stepping.stepper import SimulationError
 from femfib.tools.analysis import power_law_exponent
@@ -504,17 +504,15 @@ def summary(results: dict) -> str:
 
 def main(argv=None):
     ap = cli(__doc__.splitlines()[0], presets=tuple(PRESETS))
-    ap.add_argument("--redraw", action="store_true", help="redraw tables and figures from output/<preset>/results.pkl")
+    ap.add_argument("--redraw", action="store_true", help="redraw tables and figures from output/<preset>/results.npz")
     args = ap.parse_args(argv)
     out = output_dir(__file__, args.out, args.preset)
-    cache = out / "results.pkl"
+    cache = out / "results.npz"  # data only (femfib.io.checkpoint): --redraw runs no code from the file
     if args.redraw:
-        with open(cache, "rb") as fh:
-            results = pickle.load(fh)
+        results = load_data(cache)
     else:
         results = run(args.preset)
-        with open(cache, "wb") as fh:
-            pickle.dump(results, fh)
+        save_data(cache, results)
     write(results, out)
     print(summary(results))
     print(f"wrote {out}")
