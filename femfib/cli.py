@@ -349,9 +349,10 @@ def _cmd_restart(args) -> int:
 
 _EPILOG = {
     "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
-    "  femfib restart long                 # ... continues from long/checkpoint.pkl\n\n"
+    "  femfib restart long                 # ... continues from long/restart.npz\n\n"
     "The series and frames saved after the checkpoint are recomputed: the folder ends as an\n"
-    "uninterrupted run's would.",
+    "uninterrupted run's would. restart.npz is data (nothing in it runs code); a folder holding\n"
+    "only an older femfib's checkpoint.pkl is refused without opening it.",
     "run": "examples:\n  femfib run                                  # the built-in default scene\n"
     "  femfib run my_scene.toml --out results      # writes results/series.csv, fields.pvd, ...\n\n"
     "The scene is validated first. Rerunning into the same folder replaces that run; a folder\n"
@@ -481,7 +482,7 @@ def main(argv=None) -> int:
     r.add_argument(
         "--keep-checkpoint",
         action="store_true",
-        help="keep checkpoint.pkl when the run completes (by default it is removed: nothing is left to continue)",
+        help="keep restart.npz when the run completes (by default it is removed: nothing is left to continue)",
     )
     r.add_argument(
         "--checkpoint-every",
@@ -587,7 +588,7 @@ def main(argv=None) -> int:
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
     rs.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
-    rs.add_argument("--keep-checkpoint", action="store_true", help="keep checkpoint.pkl when the run completes")
+    rs.add_argument("--keep-checkpoint", action="store_true", help="keep restart.npz when the run completes")
     rs.add_argument(
         "--checkpoint-every",
         type=float,

@@ -44,14 +44,9 @@ def scene_dict(**solver) -> dict:
                 "KB": 0.001,
                 "adhesion": {"k": 50.0, "nodes": "ends"},
             },
-            {
-                "name": "ring",
-                "points": [[0.5, 0.6], [0.65, 0.75], [0.5, 0.9], [0.35, 0.75]],
-                "closed": True,
-                "n_points": 12,
-                "Fs": 0.5,
-                "xi": 0.05,
-            },
+            # a ring, cut open by the event: its piece's constants replace the name and closed
+            dict(name="ring", points=[[0.5, 0.6], [0.65, 0.75], [0.5, 0.9], [0.35, 0.75]], closed=True, n_points=12)
+            | {"Fs": 0.5, "xi": 0.05},
         ],
         "event": [{"time": 0.01, "ablate": {"fiber": "ring", "after_node": 3, "remove": 2}}],
         "time": {"dt": 1e-3, "end": 0.04, "save_every": 0.01},

@@ -316,14 +316,14 @@ def test_checkpoints_are_written_on_the_frame_thread_and_are_on_disk_when_the_ru
     from femfib.io.output import read_checkpoint
 
     writers = []
-    orig = output.atomic_write
+    orig = output.atomic_savez
 
-    def write(path, data, durable=True):
+    def write(path, **members):
         if path.name == "restart.npz":
             writers.append(threading.current_thread().name)
-        orig(path, data, durable)
+        orig(path, **members)
 
-    monkeypatch.setattr(output, "atomic_write", write)
+    monkeypatch.setattr(output, "atomic_savez", write)
     run = femfib.simulate(spot_scene(end=0.02), out=tmp_path / "o", progress=False)
     assert len(writers) >= 2 and all(w.startswith("femfib-frames") for w in writers), writers
     data = read_checkpoint(tmp_path / "o")

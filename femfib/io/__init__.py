@@ -1,7 +1,8 @@
 """Runs and their files: results in memory, output folders, checkpoints, ``simulate`` and ``restart``.
 
 Holds: files written atomically (:mod:`~femfib.io.files`), a frame's fields for VTU files and
-pictures (:mod:`~femfib.io.fields`), :class:`~femfib.io.output.Run` and the output folder
+pictures (:mod:`~femfib.io.fields`), the restart data as data (``restart.npz``,
+:mod:`~femfib.io.checkpoint`), :class:`~femfib.io.output.Run` and the output folder
 (:mod:`~femfib.io.output`), and the loop wrapped with checks, saving, signals and progress
 (:mod:`~femfib.io.run`).
 

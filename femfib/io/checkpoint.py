@@ -56,6 +56,7 @@ __all__ = [
     "RESTART_FORMAT",
     "RestartDataError",
     "FormatError",
+    "restart_members",
     "restart_bytes",
     "read_restart",
     "data_bytes",
@@ -324,10 +325,15 @@ def _text(s: str) -> np.ndarray:
 TEXT_MEMBERS = ("meta", "scene")
 
 
-def _pack(tree, arrays: dict, **texts: str) -> bytes:
+def _members(tree, arrays: dict, **texts: str) -> dict[str, np.ndarray]:
+    """The .npz members: meta (the tree as JSON), the texts, the arrays."""
     meta = {"format": RESTART_FORMAT, "femfib": package_versions().get("femfib"), "data": tree}
     text = json.dumps(meta, allow_nan=True, separators=(",", ":"))
-    return npz_bytes(meta=_text(text), **{k: _text(v) for k, v in texts.items()}, **arrays)
+    return {"meta": _text(text), **{k: _text(v) for k, v in texts.items()}, **arrays}
+
+
+def _pack(tree, arrays: dict, **texts: str) -> bytes:
+    return npz_bytes(**_members(tree, arrays, **texts))
 
 
 class FormatError(ValueError):
@@ -350,11 +356,17 @@ def _unpack(source) -> tuple[dict, dict]:
     return meta, arrays
 
 
-def restart_bytes(resume: dict, scene: Scene, scene_toml: str) -> bytes:
-    """The bytes of ``restart.npz`` for `resume` (the output folder's resume data) of a run of `scene`,
-    whose resolved TOML text is `scene_toml`."""
+def restart_members(resume: dict, scene: Scene, scene_toml: str) -> dict[str, np.ndarray]:
+    """The members of ``restart.npz`` for `resume` (the output folder's resume data) of a run of
+    `scene`, whose resolved TOML text is `scene_toml`: every array an own copy, so that the run may go
+    on (and change the coupler's store in place) while another thread writes them."""
     tree, arrays = to_data(resume, scene, "resume")
-    return _pack(tree, arrays, scene=scene_toml)
+    return _members(tree, {k: np.array(a, copy=True) for k, a in arrays.items()}, scene=scene_toml)
+
+
+def restart_bytes(resume: dict, scene: Scene, scene_toml: str) -> bytes:
+    """The bytes of ``restart.npz`` (:func:`restart_members` as one .npz)."""
+    return npz_bytes(**restart_members(resume, scene, scene_toml))
 
 
 def read_restart(source) -> tuple[Scene, dict]:

@@ -13,13 +13,16 @@ import numpy as np
 # ----------------------------------------------------------------------------- files
 
 
-def atomic_write(path: Path, data: bytes, durable: bool = True):
+def atomic_write(path: Path, data, durable: bool = True):
     """Write `path` whole or not at all (a temporary file renamed over it); ``durable``: on disk
     (fsync) before the rename — not needed for files rewritten at every frame from state the
-    checkpoint keeps (the .pvd index)."""
+    checkpoint keeps (the .pvd index). `data`: bytes, or a function that writes into the open file."""
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "wb") as fh:
-        fh.write(data)
+        if callable(data):
+            data(fh)
+        else:
+            fh.write(data)
         if durable:
             fh.flush()
             os.fsync(fh.fileno())
@@ -35,8 +38,8 @@ def npz_bytes(**arrays) -> bytes:
 
 
 def atomic_savez(path: Path, **arrays):
-    """An .npz written atomically (:func:`npz_bytes`)."""
-    atomic_write(path, npz_bytes(**arrays))
+    """An uncompressed .npz written atomically, streamed into the file (no copy of it in memory)."""
+    atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
 
 def package_versions() -> dict[str, str]:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib import fibers as fib
-from femfib.io.checkpoint import RESTART_FORMAT, FormatError, read_restart, restart_bytes
+from femfib.io.checkpoint import RESTART_FORMAT, FormatError, read_restart, restart_members
 from femfib.io.fields import frame_fields_p2, xyz
 from femfib.io.files import atomic_savez, atomic_write, npz_bytes, package_versions
 from femfib.model import Model, load_scene
@@ -557,8 +557,9 @@ class OutputFolder:
         the frame thread while the steps go on: after the frames and .pvd queued before it (first in,
         first out), so that what it counts is on disk first, and each file whole or not at all. Its
         cost, which CHECKPOINT_BUDGET weighs, is the time spent here plus the last write's (a
-        checkpoint holding the Krylov coupler's store is 0.1 GB at FD 128², 0.4 GB at 256²: serialising
-        it takes a part of the time, writing it the rest)."""
+        checkpoint holding the Krylov coupler's full store is 0.1 GB at FD 128², 0.4 GB at 256²:
+        copying its arrays here takes a sixth of the time, writing the .npz on the frame thread the
+        rest; studies/bench_checkpoint.py)."""
         start = _time.monotonic()  # its own cost, not the frames' (which overlap the steps anyway)
         arrays = {"time": np.array(state.t), "step": np.array(state.step)}
         if state.u is not None:
@@ -574,7 +575,7 @@ class OutputFolder:
         # written first: restart.npz is what `femfib restart` reads; checkpoint.npz (the same
         # state as plain arrays) is for people and other tools
         restart = (
-            restart_bytes(self._resume_data(run), self.scene, self._scene_toml) if self.snapshot is not None else None
+            restart_members(self._resume_data(run), self.scene, self._scene_toml) if self.snapshot is not None else None
         )
         files = [
             ("restart.npz", restart),
@@ -588,10 +589,14 @@ class OutputFolder:
         self._checkpoint_cost = self._last_checkpoint - start + self._checkpoint_write_cost
 
     def _write_checkpoint(self, files):
-        """On the frame thread: the checkpoint's files, in order, each atomically and on disk."""
+        """On the frame thread: the checkpoint's files, in order, each atomically and on disk (an
+        .npz given as its members is streamed into its file)."""
         t = _time.perf_counter()
         for name, data in files:
-            atomic_write(self.dir / name, data)
+            if isinstance(data, dict):
+                atomic_savez(self.dir / name, **data)
+            else:
+                atomic_write(self.dir / name, data)
         self._checkpoint_write_cost = _time.perf_counter() - t
 
     def _resume_data(self, run: Run) -> dict:
