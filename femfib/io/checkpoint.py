@@ -341,9 +341,15 @@ class FormatError(ValueError):
 
 
 def _unpack(source) -> tuple[dict, dict]:
-    """(meta, the other members) of an .npz :func:`_pack` wrote, read as data; its format checked."""
+    """(meta, the other members) of an .npz :func:`_pack` wrote (a path or its bytes), read as data;
+    its format checked."""
     if isinstance(source, bytes):
-        source = io.BytesIO(source)
+        head, source = source[:4], io.BytesIO(source)
+    else:
+        with open(source, "rb") as fh:
+            head = fh.read(4)
+    if head != b"PK\x03\x04":  # (np.load would take anything else for a pickle, and refuse it)
+        raise ValueError("not an .npz (zip) file")
     with np.load(source, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
     if "meta" not in arrays:
@@ -370,7 +376,7 @@ def restart_bytes(resume: dict, scene: Scene, scene_toml: str) -> bytes:
 
 
 def read_restart(source) -> tuple[Scene, dict]:
-    """(the scene, the resume data) of a ``restart.npz`` (a path, a file or its bytes).
+    """(the scene, the resume data) of a ``restart.npz`` (a path or its bytes).
 
     Raises :class:`FormatError` for another format, :class:`~femfib.scene.SceneError` for a scene
     this femfib refuses, and ValueError (or whatever a damaged zip raises) for a damaged file."""
@@ -391,7 +397,7 @@ def data_bytes(value) -> bytes:
 
 
 def read_data(source):
-    """The tree of an .npz :func:`data_bytes` made (a path, a file or the bytes), read as data."""
+    """The tree of an .npz :func:`data_bytes` made (a path or the bytes), read as data."""
     meta, arrays = _unpack(source)
     return from_data(meta["data"], arrays)
 
