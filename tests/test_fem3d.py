@@ -5,6 +5,8 @@ interpolation/spreading adjointness, basal friction, solvers, a ball with a cent
 Coarse levels run by default; finer ones are marked slow (their numbers are in notes/3d.md).
 """
 
+import warnings
+
 import manufactured3d as M3
 import numpy as np
 import pytest
@@ -34,7 +36,9 @@ def test_elasticity_matrix_equals_the_weak_forms(elem):
     mesh = cube(2)
     sb = skfem.Basis(mesh, elem, intorder=4)
     vb = skfem.Basis(mesh, skfem.ElementVector(elem), intorder=4)
-    A = elasticity_matrix(sb, vb, MU, LAM, 1.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)  # no deprecated scikit-fem access (u.value)
+        A = elasticity_matrix(sb, vb, MU, LAM, 1.3)
     B = sum(skfem.asm(f, vb) for f in (viscous_form(MU), bulk_form(MU, LAM), drag_form(1.3)))
     assert abs(A - B).max() < 1e-13 * abs(B).max()
 

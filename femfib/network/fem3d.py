@@ -134,7 +134,7 @@ def elasticity_matrix(
     """
     nloc = len(scalar_basis.basis)
     G = np.array([scalar_basis.basis[i][0].grad for i in range(nloc)])  # (nloc, 3, nt, nq)
-    V = np.array([scalar_basis.basis[i][0].value for i in range(nloc)])  # (nloc, nt, nq)
+    V = np.array([np.asarray(scalar_basis.basis[i][0]) for i in range(nloc)])  # (nloc, nt, nq)
     dx = scalar_basis.dx  # (nt, nq)
     vd = vector_basis.element_dofs  # (3 nloc, nt), rows 3i + c
     c_bulk = lam - 2.0 * mu / 3.0
