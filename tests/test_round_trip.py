@@ -97,3 +97,45 @@ def test_a_folder_written_by_an_older_femfib_is_still_the_same_scene(tmp_path):
     path.write_text(path.read_text() + '\n[physics]\nnetwork = true\n\n[versions]\nfemfib = "0.1.0"\n')
     run = femfib.simulate(s, out=tmp_path / "o", progress=False)
     assert run.status == "completed"
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+@pytest.mark.parametrize("name", sorted(femfib.builtin_scenes()))
+def test_written_scene_files_read_like_hand_written_ones(name):
+    """Pairs and short arrays inline, long lists of points wrapped several to a line within the
+    width, small tables inline, [[fiber]] tables: and tomllib reads back exactly the data."""
+    import re
+
+    from femfib.scene.toml import WIDTH, scene_to_dict, to_toml
+
+    data = scene_to_dict(femfib.load_scene(femfib.builtin_scenes()[name]))
+    text = to_toml(data)
+    assert tomllib.loads(text) == tomllib.loads(to_toml(tomllib.loads(text)))
+    assert femfib.load_scene(tomllib.loads(text)) == femfib.load_scene(data)
+    assert max(len(line) for line in text.splitlines()) <= WIDTH
+    assert not re.search(r"^\s+-?[\d.e+-]+,$", text, re.M)  # no number alone on a line
+    assert ("[[fiber]]" in text) == bool(data.get("fiber")) and "\n[network]\n" in text
+    if "points" in text:
+        wrapped = [ln for ln in text.splitlines() if ln.startswith("    [")]
+        assert not wrapped or max(ln.count("], [") for ln in wrapped) >= 1  # several pairs a line
+    assert text.count("\n") < 200
+
+
+def test_the_writer_keeps_every_value_exactly():
+    from femfib.scene.toml import to_toml
+
+    data = {
+        "name": 'a "quoted"\tname\nwith a newline, ünïcode and \x7f',
+        "origin": [0.0, -0.0],
+        "numbers": [1e-300, 1.5e300, float("inf"), -float("inf"), 0.1, 3, -7, True, False],
+        "words": ["x" * 60, "y" * 60],
+        "table": {"empty": {}, "key with space": 1, "list": [], "nested": {"deep": [[1, 2], [3, 4]]}},
+        "long_table": {f"k{i}": float(i) for i in range(30)},
+        "spots": [{"gaussian": {"center": [0.1 * i, 0.2], "width": 0.1}} for i in range(4)],
+        "fiber": [{"name": "a", "points": [[0.1 * i, 0.5] for i in range(40)]}, {"name": "b"}],
+    }
+    text = to_toml(data)
+    back = tomllib.loads(text)
+    assert back == data
+    nan = tomllib.loads(to_toml({"x": float("nan")}))["x"]
+    assert nan != nan

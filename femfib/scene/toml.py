@@ -122,8 +122,107 @@ def _plain(v):
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def to_toml(data: dict) -> str:
-    """Scene data as TOML text (tomli-w): scalars, tables and arrays of tables."""
-    import tomli_w
+#: the width a written scene keeps to: a short array or table fits on its key's line; a longer
+#: array of numbers or pairs wraps, as many items a line as fit
+WIDTH = 100
+_INDENT = "    "
 
-    return tomli_w.dumps(_plain(data))
+
+def to_toml(data: dict) -> str:
+    """Scene data as TOML text laid out as a hand-written scene file: scalars, numbers and pairs
+    inline (``origin = [0.0, 0.0]``); a list of points wrapped at :data:`WIDTH` columns, several
+    pairs a line; a small table inline (``adhesion = { k = 100.0, nodes = "ends" }``); ``[[fiber]]``
+    and ``[[event]]`` as arrays of tables. tomllib reads back exactly the data given."""
+    return "".join(_table_lines(_plain(data), "", top=True))
+
+
+def _key(k: str) -> str:
+    return k if k and all(c.isalnum() and c.isascii() or c in "-_" for c in k) else _string(k)
+
+
+def _string(s: str) -> str:
+    import json
+
+    # a JSON string is a TOML basic string (the same escapes), but for DEL, which TOML escapes too
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _inline(v) -> str:
+    """A value on one line: scalars, arrays and tables inline."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)  # shortest round-trip form; inf, nan and 1e-05 are TOML as they are
+    if isinstance(v, str):
+        return _string(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_inline(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_inline(x)}" for k, x in v.items()) + " }" if v else "{}"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _array(head: str, v: list) -> str:
+    """`head` (``key = ``) and an array: on one line when it fits, else wrapped, as many items a
+    line (after an indent) as fit in WIDTH columns, one a line where an item alone is longer."""
+    one = head + _inline(v)
+    if len(one) <= WIDTH or not v:
+        return one
+    items = [_inline(x) + "," for x in v]
+    lines, line = [], ""
+    for it in items:
+        if line and len(_INDENT) + len(line) + 1 + len(it) > WIDTH:
+            lines.append(line)
+            line = it
+        else:
+            line = f"{line} {it}" if line else it
+    lines.append(line)
+    return head + "[\n" + "".join(f"{_INDENT}{ln}\n" for ln in lines) + "]"
+
+
+def _is_tables(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
+def _fits_inline(key: str, v) -> bool:
+    """A table, or an array of tables, short enough for one line under its key (none holding an
+    array of tables of its own)."""
+
+    def flat(x):
+        if isinstance(x, dict):
+            return all(flat(y) for y in x.values())
+        if isinstance(x, list):
+            return all(flat(y) for y in x)
+        return True
+
+    items = v if isinstance(v, list) else [v]
+    return flat(v) and all(len(f"{_INDENT}{_key(key)} = {_inline(x)},") <= WIDTH for x in items)
+
+
+def _table_lines(table: dict, name: str, top: bool = False, aot: bool = False):
+    literals, tables = [], []
+    for k, v in table.items():
+        if isinstance(v, dict) and (top or (v and not _fits_inline(k, v))):  # [network], [domain.footprint]
+            tables.append((k, v, False))
+        elif _is_tables(v) and (top or not _fits_inline(k, v)):
+            tables.extend((k, t, True) for t in v)  # [[fiber]], [[event]]: tables as users write them
+        else:
+            literals.append((k, v))
+    written = False
+    if aot or (name and (literals or not tables)):
+        yield f"[[{name}]]\n" if aot else f"[{name}]\n"
+        written = True
+    for k, v in literals:
+        head = f"{_key(k)} = "
+        if _is_tables(v) and len(head + _inline(v)) > WIDTH:  # several short tables: one a line
+            yield head + "[\n" + "".join(f"{_INDENT}{_inline(t)},\n" for t in v) + "]\n"
+        elif isinstance(v, list):
+            yield _array(head, v) + "\n"
+        else:
+            yield head + _inline(v) + "\n"
+        written = True
+    for k, v, in_aot in tables:
+        if written:
+            yield "\n"
+        written = True
+        yield from _table_lines(v, f"{name}.{_key(k)}" if name else _key(k), aot=in_aot)
