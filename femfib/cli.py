@@ -86,16 +86,24 @@ def _cmd_run(args) -> int:
     except KeyboardInterrupt as e:
         print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {out}", file=sys.stderr)
         return 130
-    s = run.series
-    last = {k: float(v[-1]) for k, v in s.items()}
     print(
-        f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
-        + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:"))
+        f"femfib: {run.status} at t = {run.series['time'][-1]:g} in {run.wall_time:.1f} s; {_final_values(run.series)}"
     )
     if not args.no_plot:
         _picture(out, "picture of the final state")
     print(f"femfib: output written to {out.resolve()}")
     return 0
+
+
+def _final_values(series: dict) -> str:
+    """The last row's max speed and the lengths of the fibers that exist at the end (a cut fiber's
+    pieces, not the fiber itself, whose column is empty from the cut on)."""
+    import math
+
+    last = {k: float(v[-1]) for k, v in series.items() if len(v)}
+    parts = [f"max speed {last['max_speed']:.4g}"] if math.isfinite(last.get("max_speed", math.nan)) else []
+    parts += [f"{k} {v:.4g}" for k, v in last.items() if k.startswith("length:") and math.isfinite(v)]
+    return "; ".join(parts)
 
 
 def _picture(folder: Path, what: str) -> None:

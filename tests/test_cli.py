@@ -166,6 +166,15 @@ def test_run_plot_movie_and_the_folder_rules(tmp_path):
         locked.chmod(0o700)
 
 
+def test_the_completion_line_names_the_pieces_of_a_cut_fiber_and_no_nan(tmp_path):
+    p = scene_file(tmp_path, end=0.02)
+    p.write_text(p.read_text() + '[[event]]\ntime = 0.01\nablate = { fiber = "f", after_node = 7 }\n')
+    r = femfib("run", p, "--out", tmp_path / "out", "--quiet", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("femfib: completed"))
+    assert "length:f.0" in line and "length:f.1" in line and "length:f " not in line and "nan" not in line
+
+
 def test_fem_frames_hold_the_full_p2_field(tmp_path):
     import meshio
 
@@ -197,6 +206,7 @@ def test_compare_writes_a_figure_and_a_table(tmp_path):
     assert 0 < float(q["total_myosin"]["rel_diff"]) < 1e-3  # both conserve ∫ m + b
     assert 0 < float(q["final velocity on a 21x21 lattice"]["rel_diff"]) < 0.3
     assert "max_speed" in r.stdout and "|fem - fd|" in r.stdout
+    assert "final position of fiber 'f'" in r.stdout and "nan" not in r.stdout  # a distance only: blanks
     r = femfib("compare", tmp_path / "nope.toml", cwd=tmp_path)
     assert r.returncode == 2 and "does not exist" in r.stderr
 

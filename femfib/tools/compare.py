@@ -142,12 +142,15 @@ def differences(fem, fd) -> list[dict]:
 
 
 def table_text(rows: list[dict]) -> str:
-    """The table as text; the relative column is |fem − fd| over the FD value's largest magnitude."""
+    """The table as text; the relative column is |fem − fd| over the FD value's largest magnitude. A
+    row without FEM and FD values of its own (a fiber's position: only its distance) leaves them blank."""
     w = max(len(r["quantity"]) for r in rows)
     lines = [f"{'quantity':{w}s}  {'fem':>11s}  {'fd':>11s}  {'|fem - fd|':>11s}  {'relative*':>9s}"]
+    num = lambda v, spec: format(v, spec) if np.isfinite(v) else " " * int(spec.split(".")[0])  # no value: blank
     for r in rows:
         lines.append(
-            f"{r['quantity']:{w}s}  {r['fem']:11.5g}  {r['fd']:11.5g}  {r['abs_diff']:11.3g}  {r['rel_diff']:9.2e}"
+            f"{r['quantity']:{w}s}  {num(r['fem'], '11.5g')}  {num(r['fd'], '11.5g')}  "
+            f"{num(r['abs_diff'], '11.3g')}  {num(r['rel_diff'], '9.2e')}".rstrip()
         )
     lines.append(
         "* |fem - fd| / max |fd|: over the saved times for a series, over the domain for a field, the FD "
