@@ -188,8 +188,8 @@ def _cmd_mask(args) -> int:
         warnings.simplefilter("always")
         t = trace_mask(dom)
         pts = outline_points(dom, args.mesh_size, warn=False)
-    for w in caught:
-        print(f"femfib: warning: {w.message}", file=sys.stderr)
+    for text in dict.fromkeys(str(w.message) for w in caught):  # tracing and resampling warn alike: once
+        print(f"femfib: warning: {text}", file=sys.stderr)
     img = read_mask_image(dom.file)
     H, W = img.shape
     s, (x0, y0) = dom.pixel_size, dom.origin
@@ -211,10 +211,17 @@ def _cmd_mask(args) -> int:
         f"{'touches' if t.touches_border else 'clear of'} the border; outline area {area:.6g}, "
         f"{len(pts)} points at spacing {spacing:g}"
     )
+    import json
+
+    # a scene file reads `file` relative to itself: the image's path as seen from the folder the
+    # scene goes in (--scene-dir), absolute without one
+    image = Path(args.image).resolve()
+    file = os.path.relpath(image, Path(args.scene_dir).resolve()) if args.scene_dir else str(image)
+    where = f"a scene file in {args.scene_dir}" if args.scene_dir else "a scene file anywhere"
     print(
-        "femfib: as a scene's domain:\n"
-        f'[domain]\nshape = "mask"\nfile = "{args.image}"\npixel_size = {s!r}\norigin = [{x0!r}, {y0!r}]\n'
-        f"threshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}"
+        f"femfib: as the domain of {where}:\n"
+        f'[domain]\nshape = "mask"\nfile = {json.dumps(file, ensure_ascii=False)}\npixel_size = {s!r}\n'
+        f"origin = [{x0!r}, {y0!r}]\nthreshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}"
     )
     print(f"femfib: wrote {out.resolve()}")
     return 0
@@ -380,9 +387,12 @@ _EPILOG = {
     "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
     "solver.mesh_size and solver.order, the FD run solver.grid.",
     "mask": "examples:\n  femfib mask cell.png --pixel-size 0.004          # cell.outline.png beside the image\n"
-    "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n\n"
+    "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n"
+    '  femfib mask data/cell.png --pixel-size 0.004 --scene-dir scenes   # file = "../data/cell.png"\n\n'
     "Prints the traced regions and holes and the [domain] table to paste into a scene; the\n"
-    "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.",
+    "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.\n"
+    "A scene file reads `file` relative to its own folder: the table's `file` is the image's\n"
+    "absolute path, or its path relative to --scene-dir, so that it works where the table goes.",
     "validate": "example:\n  femfib validate my_scene.toml    # prints nothing and exits 0 when the scene is fine\n\n"
     "Errors and warnings, one line each (file, key, reason), every error of the scene at once;\n"
     "exit status 2 when there is an error.",
@@ -543,6 +553,12 @@ def main(argv=None) -> int:
         "--mesh-size", type=float, default=None, help="spacing of the meshed outline's points (default: 4 pixels)"
     )
     mk.add_argument("--out", help="preview PNG (default: IMAGE.outline.png)")
+    mk.add_argument(
+        "--scene-dir",
+        metavar="DIR",
+        help="the folder of the scene file the printed [domain] table goes in: its `file` is then the "
+        "image's path relative to DIR (a scene file reads paths relative to itself); default: absolute",
+    )
     mk.set_defaults(func=_cmd_mask)
     raw = argparse.RawDescriptionHelpFormatter
     v = sub.add_parser(
