@@ -18,6 +18,7 @@ import numpy as np
 
 from femfib.geometry import resolve_scene
 from femfib.scene import Scene, parse_scene
+from femfib.scene.checks import SceneError
 
 __all__ = ["Model", "FreeOutline", "MeshMotionError", "build_model", "load_scene"]
 
@@ -101,6 +102,7 @@ class FreeOutline:
     """
 
     def __init__(self, scene: Scene, model: Model):
+        from femfib.geometry.outline import pin_problems
         from femfib.network.ale import MovingOperator, WarmFactor, boundary_loop, nearest_loop_vertices
 
         self.scene, self.model = scene, model
@@ -116,6 +118,9 @@ class FreeOutline:
         # the pins: the boundary vertices nearest the scene's points, kept by position (a remesh keeps
         # the pinned vertices, so each is found again where it stays)
         pins = scene.domain.pins
+        far = pin_problems(pins, xy, scene.solver.mesh_size)  # validate refuses them first; build_model too
+        if far:
+            raise SceneError.of(far)
         self.pin_points = xy[nearest_loop_vertices(xy, pins)] if pins else np.zeros((0, 2))
         self._bind(mesh)
         self.initial = (mesh, model.mesh)  # where every run of the model starts (reset)

@@ -301,7 +301,43 @@ def check_scene(scene: Scene) -> list[Finding]:
     _time_checks(scene, dofs, out)
     _event_checks(scene, out)
     _adhesion_stability_checks(scene, box, out)
+    _ignored_keys(scene, out)
+    _pin_checks(scene, out)
     return out
+
+
+def _ignored_keys(scene: Scene, out: list[Finding]):
+    """Finite-element keys set away from their defaults in a finite-difference scene: ignored by the
+    FD solver, said so (a warning, not an error: a sweep or `femfib compare` switches one scene's
+    method with one word, and the same file must run both ways)."""
+    s = scene.solver
+    if s.method != "fd":
+        return
+    what = {
+        "myosin_order": (0, "its bound myosin is one value per grid cell, upwinded"),
+        "order": (2, "its velocities live on the staggered grid's faces"),
+    }
+    for key, (default, fd_way) in what.items():
+        value = getattr(s, key)
+        if value != default:
+            out.append(
+                Finding(
+                    "warning",
+                    f"solver.{key}",
+                    f'{value} is a finite-element setting: method = "fd" ignores it ({fd_way})',
+                )
+            )
+
+
+def _pin_checks(scene: Scene, out: list[Finding]):
+    """Pins of a free outline farther than a mesh cell from it (femfib.geometry.outline.pin_problems)."""
+    d = scene.domain
+    if not d.free or not d.pins:
+        return
+    from femfib.geometry.outline import boundary_curve, pin_problems
+
+    for key, reason in pin_problems(d.pins, boundary_curve(d, scene.solver.mesh_size), scene.solver.mesh_size):
+        out.append(Finding("error", key, reason))
 
 
 def _event_checks(scene: Scene, out: list[Finding]):

@@ -201,6 +201,25 @@ def test_validate_predicts_events_after_the_end_and_unstable_explicit_adhesion(t
     assert r.returncode == 0 and r.stdout == "", r.stdout
 
 
+def test_finite_element_orders_in_a_finite_difference_scene_are_said_to_be_ignored(tmp_path):
+    import tomllib
+
+    import femfib
+    from femfib.validate import validate
+
+    d = tomllib.loads(SPOT.format(name="fd", dt=2e-3, end=0.004, save=0.002))
+    assert not [f for f in validate(d)[1] if f.key.startswith("solver.")]
+    d["solver"].update(myosin_order=1, order=1)
+    found = {f.key: f for f in validate(d)[1]}
+    for key in ("solver.myosin_order", "solver.order"):
+        assert found[key].level == "warning" and 'method = "fd" ignores it' in found[key].message
+    lines = []
+    femfib.simulate(d, progress=False, log=lines.append)  # the run says so too, and runs
+    assert sum("solver.myosin_order" in ln and ln.startswith("femfib: warning:") for ln in lines) == 1
+    d["solver"]["method"] = "fem"  # where they mean something: nothing to say
+    assert not [f for f in validate(d)[1] if f.key in found]
+
+
 def test_gif_delay_is_one_over_fps_and_run_and_plot_draw_the_same_overview(tmp_path):
     from PIL import Image
 

@@ -95,6 +95,25 @@ def test_free_boundary_refusals_name_the_key(over, key, words):
     assert f"'{key}'" in str(e.value) and words in str(e.value)
 
 
+def test_a_pin_off_the_outline_is_refused_by_name():
+    """A pin farther than a mesh cell (0.15) from the unit circle: validate, simulate and build_model
+    refuse it naming domain.pins[i]; one on the outline, or within a cell of it, is taken."""
+    from femfib.validate import validate
+
+    d = free_disk(domain=dict(pins=[[1.0, 0.0], [2.0, 2.0], [0.5, 0.0], [0.0, -1.1]]))
+    _, findings = validate(d)
+    errors = {f.key: f.message for f in findings if f.level == "error"}
+    assert set(errors) == {"domain.pins[1]", "domain.pins[2]"}, errors
+    assert "0.5 from the outline" in errors["domain.pins[2]"] and "solver.mesh_size = 0.15" in errors["domain.pins[2]"]
+    with pytest.raises(SceneError, match=r"domain\.pins\[1\]"):
+        femfib.simulate(d, progress=False)
+    with pytest.raises(SceneError, match=r"domain\.pins\[1\]"):
+        femfib.build_model(femfib.load_scene(d))
+    good = free_disk(domain=dict(pins=[[1.0, 0.0], [0.0, -1.1]]))
+    assert not [f for f in validate(good)[1] if f.level == "error"]
+    assert len(femfib.build_model(femfib.load_scene(good)).motion.pin_points) == 2
+
+
 def test_mesh_file_refused_with_a_free_outline(tmp_path):
     f = tmp_path / "m.msh"
     f.write_text("")

@@ -36,6 +36,7 @@ __all__ = [
     "resample_closed",
     "signed_area",
     "project",
+    "pin_problems",
     "DENSE_POINTS",
 ]
 
@@ -175,6 +176,25 @@ def _distance_to_polyline(Q: np.ndarray, P: np.ndarray, k: int = 8) -> np.ndarra
     q = np.asarray(Q, float)[:, None, :]
     t = np.clip(np.sum((q - A) * D, axis=2) / np.sum(D * D, axis=2), 0.0, 1.0)
     return np.min(np.linalg.norm(A + t[..., None] * D - q, axis=2), axis=1)
+
+
+def pin_problems(pins, P, limit: float) -> list[tuple[str, str]]:
+    """(key, reason) for each pin of a free outline farther than `limit` (a mesh cell) from the closed
+    polyline P: a pin holds the outline's nearest vertex in place, so one set off the outline would
+    drag that vertex to it (a notch, or a spike across the cell) instead of pinning it."""
+    if not len(pins):
+        return []
+    Q = np.asarray(pins, float).reshape(-1, 2)
+    dist = _distance_to_polyline(Q, np.asarray(P, float))
+    return [
+        (
+            f"domain.pins[{i}]",
+            f"({q[0]:g}, {q[1]:g}) is {d:.3g} from the outline, farther than a mesh cell (solver.mesh_size = "
+            f"{limit:g}): a pin holds the outline where it touches it; put it on the outline",
+        )
+        for i, (q, d) in enumerate(zip(Q, dist))
+        if d > limit
+    ]
 
 
 def _insert(P: np.ndarray, k: int, t: float) -> tuple[np.ndarray, int]:
