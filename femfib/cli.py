@@ -76,6 +76,7 @@ def _cmd_run(args) -> int:
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
             keep_checkpoint=args.keep_checkpoint,
+            verbose=args.verbose,
         )
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
@@ -320,6 +321,7 @@ def _cmd_compare(args) -> int:
             progress=None if not args.quiet else False,
             overwrite=args.overwrite,
             log=lambda line: print(line, file=sys.stderr),
+            verbose=args.verbose,
         )
     except SimulationError as e:
         print(f"femfib: a run of the comparison stopped: {e}", file=sys.stderr)
@@ -340,6 +342,7 @@ def _cmd_restart(args) -> int:
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
             keep_checkpoint=args.keep_checkpoint,
+            verbose=args.verbose,
         )
     except NothingToDo as e:
         print(f"femfib: {e}")
@@ -361,6 +364,11 @@ def _cmd_restart(args) -> int:
     )
     return 0
 
+
+VERBOSE_HELP = (
+    "what the automatic choices (coupling, stiff forces) chose with the estimates behind them, "
+    "as the run's scene.toml records them (default: in words, each decision once)"
+)
 
 _EPILOG = {
     "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
@@ -494,6 +502,7 @@ def main(argv=None) -> int:
     r.add_argument("scene", nargs="?", help="scene TOML file or built-in scene name (see `femfib scenes`)")
     r.add_argument("--out", help="output folder (default: femfib-output/<scene>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
     r.add_argument(
@@ -606,10 +615,12 @@ def main(argv=None) -> int:
     cp.add_argument("--out", help="output folder (default: femfib-output/<scene>-compare)")
     cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     cp.set_defaults(func=_cmd_compare)
     rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     rs.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     rs.add_argument("--keep-checkpoint", action="store_true", help="keep checkpoint.pkl when the run completes")
     rs.add_argument(

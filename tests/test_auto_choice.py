@@ -130,7 +130,7 @@ def test_the_choice_is_made_again_after_an_ablation():
     st = Stepper(femfib.load_scene(d))
     list(st)
     assert len(st.scheme.estimates) == 2
-    assert "after change 1 of the fibers" in st.choices()[1]
+    assert "after fiber change 1 (a cut)" in st.choices()[1]
 
 
 def test_validate_reports_the_estimate_and_warns_where_fpi_will_diverge(capsys):

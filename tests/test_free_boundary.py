@@ -350,6 +350,27 @@ def test_free_run_through_remeshes_conserves_myosin(order):
     assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
 
 
+def test_a_remesh_is_not_called_a_change_of_the_fibers_and_the_console_says_the_choice_once():
+    """A ring in a free disk that remeshes: coupling = "auto" estimates again after each remesh (the
+    network's unknowns change), run.choices says "after remesh k", and the log says the coupling once."""
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
+        solver=dict(remesh_quality=0.9),
+        time=dict(dt=0.02, end=0.1),
+    )
+    d["fiber"] = [{"name": "ring", "boundary": {"offset": 0.2}, "n_points": 24, "xi": 0.1, "Fs": 0.1}]
+    lines = []
+    run = femfib.simulate(d, progress=False, log=lines.append)
+    later = run.choices[1:]
+    assert later and all("after remesh" in c for c in later if c.startswith("at t")), run.choices
+    assert not any("fiber change" in c for c in run.choices), run.choices
+    coupling = [ln for ln in lines if "coupling" in ln]
+    assert len(coupling) == 1 and "ρ" not in coupling[0] and coupling[0].startswith("femfib: fiber–network coupling")
+    verbose = []
+    femfib.simulate(d, progress=False, log=verbose.append, verbose=True)
+    assert [ln for ln in verbose if "coupling" in ln] == [f"femfib: {c}" for c in run.choices if "coupling" in c]
+
+
 # ----------------------------------------------------------------------------- the moved network's cost
 
 

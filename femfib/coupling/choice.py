@@ -1,14 +1,14 @@
 """``coupling = "auto"`` (the default): the paper's FPI where it converges quickly, the implicit
 coupling elsewhere, and never a run stopped by FPI.
 
-At the first step, and whenever the fibers change (an ablation changes the dashpot's pattern), the
-spectral radius ρ(M̃ C) of mobility × dashpot is estimated by power iteration (a few network
-solves, :func:`femfib.coupling.spectral.spectral_radius`). FPI, whose error shrinks by about ρ per
-iteration, is used while ρ < RHO_FPI; above it the implicit coupling (its solver by
-``solver.implicit_solver``) takes over, whatever ξ/μ. If FPI nevertheless stalls or diverges in
-the middle of a run (ρ grows as fibers move, or with the slip law), the step is solved again by
-the implicit coupling, which keeps the rest of the run: :attr:`AutoCoupling.switched` says when
-and why, and the run's log and status say so.
+At the first step, whenever the fibers change (an ablation changes the dashpot's pattern) and after
+a free outline's remesh, the spectral radius ρ(M̃ C) of mobility × dashpot is estimated by power
+iteration (a few network solves, :func:`femfib.coupling.spectral.spectral_radius`). FPI, whose error
+shrinks by about ρ per iteration, is used while ρ < RHO_FPI; above it the implicit coupling (its
+solver by ``solver.implicit_solver``) takes over, whatever ξ/μ. If FPI nevertheless stalls or
+diverges in the middle of a run (ρ grows as fibers move, or with the slip law), the step is solved
+again by the implicit coupling, which keeps the rest of the run: :attr:`AutoCoupling.switched` says
+when and why, and the run's log and status say so.
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ class AutoCoupling:
     """FPI or the implicit coupling, chosen from ρ(M̃ C) (see the module docstring).
 
     ``choice`` is "fpi" or "implicit"; ``estimate`` the last ρ(M̃ C) estimated; ``estimates``
-    every (estimate, choice) made, with the network solves each took; ``switched`` a one-line
+    every (estimate, choice) made, with the network solves each took and why it was made
+    (``reason``: "start", "fibers" after the fibers changed, "mesh" after a remesh); ``switched`` a one-line
     account of a switch from FPI to the implicit coupling in mid-run (None if there was none).
     """
 
@@ -74,7 +75,7 @@ class AutoCoupling:
             return "fpi"
         return getattr(self.implicit, "method_used", "implicit")
 
-    def _choose(self, network, P, C, slip) -> None:
+    def _choose(self, network, P, C, slip, reason: str = "start") -> None:
         rho, solves = spectral_radius(
             mobility_times(network, P, slip), C, stop_above=self.rho_fpi, stop_below=0.5 * self.rho_fpi
         )
@@ -82,7 +83,7 @@ class AutoCoupling:
         self.estimate = rho
         if self.switched is None:  # after a switch the implicit coupling keeps the run
             self.choice = "fpi" if rho < self.rho_fpi else "implicit"
-        self.estimates.append({"rho": rho, "choice": self.choice, "solves": solves})
+        self.estimates.append({"rho": rho, "choice": self.choice, "solves": solves, "reason": reason})
 
     def __call__(self, network, base, P, F_pos, C, U_prev, **options):
         if no_dashpot(C):  # nothing to iterate on: one network solve, whichever scheme
@@ -90,8 +91,16 @@ class AutoCoupling:
         pattern = (P.shape, C.shape, C.nnz)
         extra = 0
         if pattern != self._pattern:
+            # why the estimate is made again: the fibers changed (a cut: other nodes, another dashpot),
+            # or only the network's unknowns (a free outline remeshed)
+            if self._pattern is None:
+                reason = "start"
+            elif (pattern[0][0], *pattern[1:]) != (self._pattern[0][0], *self._pattern[1:]):
+                reason = "fibers"
+            else:
+                reason = "mesh"
             before = self.estimate_solves
-            self._choose(network, P, C, options.get("slip"))
+            self._choose(network, P, C, options.get("slip"), reason)
             extra = self.estimate_solves - before
             self._pattern = pattern
         if self.choice == "fpi":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import signal
 import sys
 import threading
@@ -146,9 +147,22 @@ def _build(scene: Scene) -> Model:
         ) from e
 
 
-def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> Run:
+def _unsaid(lines: list[str], said: list[str]) -> list[str]:
+    """The lines not among those said (each said line stands for one occurrence)."""
+    left = collections.Counter(said)
+    out = []
+    for line in lines:
+        if left[line]:
+            left[line] -= 1
+        else:
+            out.append(line)
+    return out
+
+
+def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None, verbose: bool = False) -> Run:
     """Iterate the stepper, saving frames, checkpointing, answering signals; close the folder.
-    What the automatic choices decide is logged and recorded (:meth:`Recorder.note`) as it happens."""
+    What the automatic choices decide is recorded (:meth:`Recorder.note`: the estimates behind each
+    choice) and logged as it happens: in words, each decision once; with `verbose`, as recorded."""
     if rec.folder is not None:
         rec.folder.snapshot = lambda: stepper.snapshot(copy_state=False)  # pickled at once
     rec.run.timings = stepper.timings  # wall time per phase of the loop
@@ -159,8 +173,10 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> 
         and abs(rows[-1]["time"] - stepper.state.t) <= 1e-12 * max(1.0, abs(stepper.state.t))
     ):
         rec._last_saved = stepper.state  # resumed at a saved frame: do not save it twice
-    if stepper.state is not None:  # resumed: what was chosen before is recorded already
+    said = []  # the plain lines logged so far
+    if stepper.state is not None:  # resumed: what was chosen before is recorded (and was said) already
         rec.run.choices = stepper.choices()
+        said = stepper.choices(plain=True)
     bar = _Progress(scene, progress, start=stepper.state)
     last = stepper.state
     try:
@@ -169,14 +185,14 @@ def _loop(scene: Scene, stepper: Stepper, rec: Recorder, progress, log=None) -> 
                 for state in stepper:
                     notes = stepper.choices()
                     if len(notes) > len(rec.run.choices):  # a choice made, or a switch, in this step
+                        when = "" if state.step == 0 else f"at t = {state.t:.6g}: "
                         seen = {c.split(": ", 1)[-1] if c.startswith("at t = ") else c for c in rec.run.choices}
-                        new = [
-                            line if state.step == 0 else f"at t = {state.t:.6g}: {line}"
-                            for line in notes
-                            if line not in seen
-                        ]
-                        for line in new:
-                            if log is not None:
+                        new = [when + line for line in notes if line not in seen]
+                        plain = stepper.choices(plain=True)
+                        fresh = [when + line for line in _unsaid(plain, said)]
+                        said = plain
+                        if log is not None:
+                            for line in new if verbose else fresh:
                                 log(f"femfib: {line}")
                         rec.note(rec.run.choices + new)
                     if state.save or state.events:
@@ -216,13 +232,16 @@ def simulate(
     log=None,
     checkpoint_seconds: float = 30.0,
     keep_checkpoint: bool = True,
+    verbose: bool = False,
 ) -> Run:
     """Run a scene (path, dict or Scene); write its output folder when `out` is given.
 
     Returns the :class:`femfib.output.Run`. The scene is checked first (:mod:`femfib.validate`:
     a SceneError before any work). A folder holding this scene's earlier run is replaced; one
     holding another scene's run is refused unless `overwrite` (:class:`femfib.output.OutputError`).
-    `log(line)` receives one-line notes (warnings, a replaced folder). The folder gets a checkpoint
+    `log(line)` receives one-line notes (warnings, a replaced folder, what the automatic choices
+    chose: in words, each decision once, or with `verbose` with the estimates behind them, as
+    ``run.choices`` and scene.toml's comments record them). The folder gets a checkpoint
     at the first saved frame, then at least every `checkpoint_seconds` of wall time, at the end and
     on SIGINT/SIGTERM (status ``interrupted``, then :class:`Interrupted` is raised; continue with
     :func:`restart`). A completed run keeps its checkpoint.pkl only with `keep_checkpoint` (the
@@ -238,7 +257,7 @@ def simulate(
             log(f"femfib: {note}")
     model = model or _build(scene)
     rec = Recorder(scene, model, out, checkpoint_seconds=checkpoint_seconds, keep_checkpoint=keep_checkpoint)
-    return _loop(scene, Stepper(scene, model), rec, progress, log)
+    return _loop(scene, Stepper(scene, model), rec, progress, log, verbose)
 
 
 class NothingToDo(Exception):
@@ -251,6 +270,7 @@ def restart(
     log=None,
     checkpoint_seconds: float = 30.0,
     keep_checkpoint: bool = True,
+    verbose: bool = False,
 ) -> Run:
     """Continue an interrupted or killed run from its folder's checkpoint; returns the whole run's Run
     (series from the start; states in memory only from the restart on).
@@ -287,4 +307,4 @@ def restart(
         scene, model, folder, checkpoint_seconds=checkpoint_seconds, resume=data, keep_checkpoint=keep_checkpoint
     )
     rec.folder._status("running")
-    return _loop(scene, Stepper(scene, model, resume=data["snapshot"]), rec, progress)
+    return _loop(scene, Stepper(scene, model, resume=data["snapshot"]), rec, progress, log, verbose)

@@ -196,6 +196,44 @@ def _check_finite(state: State):
             )
 
 
+#: what the console says of coupling = "auto"'s choice (Stepper.choices(plain=True))
+_PLAIN_COUPLING = {
+    "fpi": "fiber–network coupling: the paper's fixed-point iteration (it converges quickly for these fibers)",
+    "implicit": "fiber–network coupling: implicit (the paper's fixed-point iteration would converge slowly "
+    "or not at all for these fibers)",
+}
+
+
+def _plain_choices(estimates, switched, stiff) -> list[str]:
+    """Stepper.choices(plain=True): each decision once, in words, in the order made (the start's
+    coupling and stiff forces, a later change of the coupling, a switch)."""
+    coupling, last = [], None
+    for e in estimates:
+        if e["choice"] != last:
+            coupling.append(_PLAIN_COUPLING.get(e["choice"], f"fiber–network coupling: {e['choice']}"))
+            last = e["choice"]
+    if switched:
+        coupling.append(
+            "fiber–network coupling: FPI did not converge at this step; the implicit coupling takes the rest"
+        )
+    stiff_line = []
+    if stiff is not None:
+        basis = stiff.get("basis")  # (a checkpoint written before it was recorded: from the reason)
+        if basis is None:
+            r = stiff["reason"]
+            forced = r.startswith(("no fibers", "coupling = fpi"))
+            basis = "forced" if forced else "adaptive" if "adaptive" in r else "estimate"
+        if basis != "forced":  # a choice made, not one the scene's coupling left
+            why = {
+                "adaptive": "the adaptive steps grow past what they allow explicitly",
+                "estimate": "this time step is too long for them explicitly"
+                if stiff["choice"] == "implicit"
+                else "this time step keeps them stable explicitly",
+            }[basis]
+            stiff_line = [f"elastic, bending and adhesion forces: {stiff['choice']} ({why})"]
+    return coupling[:1] + stiff_line + coupling[1:]
+
+
 class Stepper:
     """Iterate over the states of a scene's run; resumable from :meth:`snapshot`.
 
@@ -294,13 +332,29 @@ class Stepper:
             )
         return tol
 
-    def choices(self) -> list[str]:
+    def choices(self, plain: bool = False) -> list[str]:
         """What ``coupling = "auto"`` and ``stiff_forces = "auto"`` chose so far, one line each (a
-        switch from FPI to the implicit coupling in mid-run included)."""
-        out = []
+        switch from FPI to the implicit coupling in mid-run included), with the estimates behind
+        them: ``run.choices`` and the comments of a run's scene.toml.
+
+        ``plain``: the same in words for the console, each decision once: the coupling at the start
+        and whenever it changes, the stiff forces where they were chosen (not where the scene's
+        coupling left no choice), a mid-run switch."""
         sc = self.scheme
-        for k, e in enumerate(getattr(sc, "estimates", ())):
-            when = "at the first step" if k == 0 else f"after change {k} of the fibers"
+        estimates = list(getattr(sc, "estimates", ()))
+        stiff = self.stiff_choice
+        if plain:
+            return _plain_choices(estimates, getattr(sc, "switched", None), stiff)
+        out, counts = [], {"fibers": 0, "mesh": 0}
+        for k, e in enumerate(estimates):
+            reason = e.get("reason", "start" if k == 0 else "fibers")  # (estimates pickled before reasons)
+            if reason in counts:
+                counts[reason] += 1
+            when = {
+                "start": "at the first step",
+                "fibers": f"after fiber change {counts['fibers']} (a cut)",
+                "mesh": f"after remesh {counts['mesh']}",
+            }[reason]
             bound = "≥" if e["rho"] >= sc.rho_fpi else "≈"  # the estimate stops once past the threshold
             out.append(
                 f"coupling = auto chose {e['choice']} {when}: ρ(M C) {bound} {e['rho']:.3g} "
@@ -308,8 +362,8 @@ class Stepper:
             )
         if getattr(sc, "switched", None):
             out.append(f"coupling = auto: {sc.switched}")
-        if self.stiff_choice is not None:
-            out.append(f"stiff_forces = auto chose {self.stiff_choice['choice']}: {self.stiff_choice['reason']}")
+        if stiff is not None:
+            out.append(f"stiff_forces = auto chose {stiff['choice']}: {stiff['reason']}")
         return out
 
     def _slip(self, fibers) -> np.ndarray | None:
@@ -330,11 +384,12 @@ class Stepper:
         """θ for stiff_forces = "auto", recorded in :attr:`stiff_choice` (see STIFF_EXPLICIT_LIMIT)."""
         dt, solves = self.scene.time.dt, 0
         if not fibers or self.scene.solver.coupling == "fpi":
-            name, rate = "explicit", 0.0
+            name, rate, basis = "explicit", 0.0, "forced"  # nothing to choose
             why = "no fibers" if not fibers else "coupling = fpi, which diverges on implicit stiff forces"
         elif self.adaptive is not None:
-            name, rate, why = "implicit", math.nan, "adaptive steps grow past any explicit limit"
+            name, rate, basis, why = "implicit", math.nan, "adaptive", "adaptive steps grow past any explicit limit"
         else:
+            basis = "estimate"
             limit = STIFF_EXPLICIT_LIMIT / dt
             rate, solves = self._stiffness_rate(fibers, stop_above=limit, stop_below=0.5 * limit)
             name = "implicit" if dt * rate > STIFF_EXPLICIT_LIMIT else "explicit"
@@ -343,7 +398,7 @@ class Stepper:
                 f"dt λ_max(M K) {bound} {dt * rate:.3g} (explicit up to {STIFF_EXPLICIT_LIMIT:g}; "
                 f"{solves} network solve{'s' * (solves != 1)} to estimate)"
             )
-        self.stiff_choice = {"choice": name, "rate": rate, "reason": why, "solves": solves}
+        self.stiff_choice = {"choice": name, "rate": rate, "reason": why, "solves": solves, "basis": basis}
         return STIFF_THETA[name]
 
     def _stiffness_rate(self, fibers, stop_above: float = math.inf, stop_below: float = 0.0) -> tuple[float, int]:

@@ -159,15 +159,17 @@ def table_text(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool = False):
+def compare(scene, out, progress: bool | None = False, log=None, overwrite: bool = False, verbose: bool = False):
     """Run `scene` with method = "fem" and "fd" into OUT/fem and OUT/fd; write OUT/differences.csv and
-    OUT/compare.png; returns (rows, png path)."""
+    OUT/compare.png; returns (rows, png path). `log` and `verbose` as :func:`femfib.simulate`'s."""
     from femfib.io.run import simulate
 
     scene = load_scene(scene)
     out = Path(out)
     runs = {
-        m: simulate(s, out=out / m, progress=progress, log=log, overwrite=overwrite, keep_checkpoint=False)
+        m: simulate(
+            s, out=out / m, progress=progress, log=log, overwrite=overwrite, keep_checkpoint=False, verbose=verbose
+        )
         for m, s in method_variants(scene, log).items()
     }
     rows = differences(runs["fem"], runs["fd"])
