@@ -421,3 +421,73 @@ def test_intervals_cover_the_truth_with_one_percent_noise(client):
     rows = coverage(20, 0.01, client, log=None)
     for name in ("KE", "Fs"):
         assert sum(r[name][3] for r in rows) >= 18, name
+
+
+def test_the_naive_fit_says_when_it_does_not_fit(tmp_path):
+    """A recoil with no decay in the data (a straight line): the exponential's τ runs off to
+    thousands and its L∞ below zero. The report says the naive fit does not fit instead of printing
+    the F_s and ξ those would imply; a decaying recoil is read as before."""
+    from types import SimpleNamespace
+
+    from femfib.tools.fit import Data
+    from femfib.tools.fit_report import summary_text
+    from femfib.tools.plots import fit_figure
+
+    t = np.linspace(0.05, 1.0, 20)
+    line = 0.3 - 0.01 * t * (1 + 1e-3 * np.random.default_rng(0).standard_normal(len(t)))
+    nv = naive_fit(t, line, 0.35, 15.0, {"KE": 1.0})
+    assert nv["tau"] > 100 and nv["L_inf"] < 0
+    assert "no decay" in nv["problem"] and "not a length" in nv["problem"]
+    good = naive_fit(t, 0.22 + 0.05 * np.exp(-t / 0.3), 0.3, 15.0, {"KE": 1.0})
+    assert "problem" not in good and good["tau"] == pytest.approx(0.3, rel=1e-6)
+    result = SimpleNamespace(
+        parameters=[SimpleNamespace(name="KE", start=1.5)],
+        value=np.array([1.0]),
+        stderr=np.array([0.01]),
+        ci95=np.array([[0.98, 1.02]]),
+        determined=np.array([True]),
+        profile={},
+        singular_values=np.array([0.2]),
+        combinations=[],
+        naive={"length:f.0": nv},
+        residual_norm=1e-3,
+        forward_runs=5,
+        wall_time=1.0,
+        data=Data(time=t, columns={"length:f.0": line}, sigma={}),
+        best={"length:f.0": line},
+        t_offset=0.5,
+    )
+    text = summary_text(result)
+    naive_line = next(ln for ln in text.splitlines() if ln.startswith("naive"))
+    assert "does not fit" in naive_line and "F_s =" not in naive_line and "ξ =" not in naive_line
+    assert fit_figure(result, tmp_path / "fit.png").stat().st_size > 10000
+
+
+def test_repeated_warnings_of_a_fit_are_shown_once_whatever_their_numbers():
+    from femfib.tools.fit import warning_kind
+
+    a = "ablation of fiber 'fiber' at t = 0.5: the cut leaves a gap of 0.0544, narrower (4.6 gaps)"
+    b = "ablation of fiber 'fiber' at t = 0.5: the cut leaves a gap of 0.0541, narrower (4.6 gaps)"
+    assert warning_kind(a) == warning_kind(b) != warning_kind("ablation of fiber 'other' at t = 0.5")
+
+
+def test_a_local_workers_own_warning_is_a_femfib_line(client):
+    """A warning raised in a worker outside a run (no run records it) would reach the terminal the
+    workers share as Python prints it (file:line, source); it is a femfib line there."""
+
+    def warn_in_the_worker():
+        import io
+        import sys
+        import warnings
+
+        buf, err = io.StringIO(), sys.stderr
+        sys.stderr = buf
+        try:
+            warnings.warn("careful, a worker speaks", stacklevel=1)
+        finally:
+            sys.stderr = err
+        return buf.getvalue()
+
+    printed = client.run(warn_in_the_worker)
+    assert len(printed) == 2
+    assert all(text == "femfib: warning: careful, a worker speaks\n" for text in printed.values()), printed

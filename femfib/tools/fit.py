@@ -75,6 +75,7 @@ __all__ = [
     "resolve_parameters",
     "model_series",
     "naive_fit",
+    "naive_fit_problem",
     "RCOND",
     "LOADING",
     "forward_tolerance",
@@ -479,6 +480,9 @@ def naive_fit(t, L, rest: float | None, v0: float | None = None, anchor: dict | 
     except Exception as e:
         return {"error": f"no exponential fits the data ({type(e).__name__})"}
     out.update(tau=tau, L_inf=L_inf, L0=L0, t0=float(t[0]))
+    problem = naive_fit_problem(t, L, out)
+    if problem:
+        out["problem"] = problem  # its τ and L∞ (and what they imply) are then not readings of the data
     if rest:
         r = 1.0 - L_inf / rest
         out.update(rest_length=rest, Fs_over_KE=r, xi_eff_over_KE=tau)
@@ -498,6 +502,33 @@ def naive_fit(t, L, rest: float | None, v0: float | None = None, anchor: dict | 
 def naive_model(t, naive: dict) -> np.ndarray:
     t = np.asarray(t, float)
     return naive["L_inf"] + (naive["L0"] - naive["L_inf"]) * np.exp(-(t - naive["t0"]) / naive["tau"])
+
+
+#: the naive fit reads the data only if they cover at least this many of its τ (1 − e^(−½): 39 % of
+#: the decay seen; below, τ and L∞ are an extrapolation of a nearly straight line), and if its rms
+#: residual is at most this fraction of the data's change
+NAIVE_MIN_SPAN_OVER_TAU = 0.5
+NAIVE_MAX_RESIDUAL = 0.1
+
+
+def naive_fit_problem(t, L, naive: dict) -> str | None:
+    """Why the exponential L∞ + (L0 − L∞) e^(−t/τ) does not describe the data, or None when it does:
+    no decay within the data's span, an L∞ below zero, or a residual large beside the change."""
+    t, L = np.asarray(t, float), np.asarray(L, float)
+    ok = np.isfinite(t) & np.isfinite(L)
+    t, L = t[ok], L[ok]
+    span, change = float(t.max() - t.min()), float(np.ptp(L))
+    out = []
+    tau = naive["tau"]
+    if not (np.isfinite(tau) and tau > 0) or span < NAIVE_MIN_SPAN_OVER_TAU * tau:
+        ratio = tau / max(span, 1e-300)
+        out.append(f"the data show no decay to a length (τ = {tau:.2g}, {ratio:.2g} times their span)")
+    if naive["L_inf"] < 0:
+        out.append(f"L∞ = {naive['L_inf']:.3g} is not a length")
+    rms = float(np.sqrt(np.mean((naive_model(t, naive) - L) ** 2)))
+    if rms > NAIVE_MAX_RESIDUAL * change:
+        out.append(f"its rms residual {rms:.2g} is {rms / max(change, 1e-300):.0%} of the data's change")
+    return "; ".join(out) or None
 
 
 # ----------------------------------------------------------------------------- the fit
@@ -575,6 +606,15 @@ class FitResult:
         return out
 
 
+def warning_kind(text: str) -> str:
+    """A warning's text with its numbers masked: the forward runs of a fit differ only in their
+    parameters, so a warning that recurs with other numbers (a cut's gap of 0.0541, of 0.0544) is
+    shown once, as first raised."""
+    import re
+
+    return re.sub(r"[-+]?\d+(\.\d*)?([eE][-+]?\d+)?", "#", text)
+
+
 class _Forward:
     """Forward runs through the sweep engine, cached by parameter vector, with a bar of runs."""
 
@@ -590,6 +630,7 @@ class _Forward:
         # dask keys are the point names and scenes: two fits on one client must never share a key
         # (the same scene with other data times would return the other fit's series)
         self.tag = uuid.uuid4().hex[:10]
+        self.warned: set[str] = set()  # the forward runs' warnings shown so far, by kind (warning_kind)
         self.bar = None
         self.task = functools.partial(forward_task, columns=self.columns, times=self.times)
         if progress is not False:
@@ -627,7 +668,16 @@ class _Forward:
                     self.bar.update(1)
                     self.bar.set_postfix_str(row["status"])
 
-            rows = run_points(pts, None, client=self.client, progress=False, task=self.task, on_result=done)
+            rows = run_points(
+                pts,
+                None,
+                client=self.client,
+                progress=False,
+                task=self.task,
+                on_result=done,
+                warned=self.warned,
+                warning_kind=warning_kind,
+            )
             self.runs += len(pts)
             for x, row in zip(todo, rows):
                 self.cache[self._key(x)] = row

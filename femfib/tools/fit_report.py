@@ -90,6 +90,12 @@ def summary_text(result: FitResult) -> str:
         if "tau" not in nv:
             lines.append(f"naive fit of {c}: {nv.get('error', 'none')}")
             continue
+        if nv.get("problem"):
+            lines.append(
+                f"naive isolated-fiber fit of {c}: the exponential does not fit ({nv['problem']}); "
+                "its τ and L∞, and the F_s and ξ they would imply, say nothing of these data"
+            )
+            continue
         txt = f"naive isolated-fiber fit of {c}: τ = {nv['tau']:.4g}, L∞ = {nv['L_inf']:.4g}"
         if "Fs_over_KE" in nv:
             txt += f", apparent F_s/K_E = {nv['Fs_over_KE']:.4g}, (ξ + F_s/v0)/K_E = τ"

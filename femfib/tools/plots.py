@@ -1080,15 +1080,13 @@ def fit_figure(result, path, title: str | None = None, truth: dict | None = None
         nv = result.naive.get(c, {})
         if "tau" in nv:
             yn = naive_model(t, nv)
-            ax.plot(
-                t,
-                yn,
-                "--",
-                color="C3",
-                lw=1.5,
-                label=f"naive isolated fit: τ = {nv['tau']:.3g}"
-                + (f", apparent F_s/K_E = {nv['Fs_over_KE']:.3g}" if "Fs_over_KE" in nv else ""),
+            label = (
+                "naive isolated fit: does not fit (" + nv["problem"].split(" (")[0].split(";")[0] + ")"
+                if nv.get("problem")
+                else f"naive isolated fit: τ = {nv['tau']:.3g}"
+                + (f", apparent F_s/K_E = {nv['Fs_over_KE']:.3g}" if "Fs_over_KE" in nv else "")
             )
+            ax.plot(t, yn, ":" if nv.get("problem") else "--", color="C3", lw=1.5, label=label)
             axr.plot(t, yn - y, "x", ms=3, color="C3", label="naive fit")
         ax.set_ylabel(c)
         ax.legend(fontsize=7)

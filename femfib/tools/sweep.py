@@ -374,13 +374,15 @@ def captured_warnings(caught) -> list[str]:
     return list(dict.fromkeys(" ".join(str(w.message).split()) for w in caught))
 
 
-def show_worker_warnings(row: dict, seen: set) -> None:
-    """Re-issue, in this process, the warnings a worker returned in `row` that were not shown yet."""
+def show_worker_warnings(row: dict, seen: set, kind=None) -> None:
+    """Re-issue, in this process, the warnings a worker returned in `row` that were not shown yet
+    (`kind(text)`: what counts as the same warning; default the text itself)."""
     import warnings
 
     for text in row.get("warnings") or ():
-        if text not in seen:
-            seen.add(text)
+        k = kind(text) if kind is not None else text
+        if k not in seen:
+            seen.add(k)
             warnings.warn(text, UserWarning, stacklevel=2)
 
 
@@ -499,7 +501,11 @@ def dask_client(workers: int | None, scheduler: str | None):
         dashboard_address=":0",
         env={"OMP_NUM_THREADS": "1"},
     )
-    return Client(cluster), cluster
+    from femfib.tools.worker_warnings import WarningLines
+
+    client = Client(cluster)
+    client.register_plugin(WarningLines())  # the workers share this terminal: femfib lines there too
+    return client, cluster
 
 
 def run_points(
@@ -514,6 +520,8 @@ def run_points(
     desc: str = "sweep",
     task=None,
     on_result=None,
+    warned: set | None = None,
+    warning_kind=None,
 ) -> list[dict]:
     """Run points on dask (an existing `client`, a scheduler address, or a LocalCluster of `workers`);
     one result dict per point, in point order. With `out`, each point runs in ``out/<point.name>``
@@ -521,7 +529,9 @@ def run_points(
 
     `task(scene_dict, out, mesh, digest)` replaces :func:`run_point` as what a worker runs (it must
     return a dict with ``status``, never raise, and be picklable: a module-level function or a
-    functools.partial of one); `on_result(point, row)` is called in this process as each point ends."""
+    functools.partial of one); `on_result(point, row)` is called in this process as each point ends.
+    The workers' warnings are shown once each (`warned`: the set of those shown, to share it across
+    calls; `warning_kind`: as :func:`show_worker_warnings`' `kind`)."""
     out = Path(out) if out is not None else None
     results: dict[int, dict] = {}
     todo = []
@@ -544,7 +554,7 @@ def run_points(
     meshes = _meshes(todo)
     own = client is None and todo
     cluster = None
-    shown: set[str] = set()
+    shown: set[str] = warned if warned is not None else set()
     try:
         if todo:
             if own:
@@ -584,7 +594,7 @@ def run_points(
                         "digest": p.digest,
                     }
                 results[p.index] = row
-                show_worker_warnings(row, shown)
+                show_worker_warnings(row, shown, warning_kind)
                 bar.update(p.name, row["status"])
                 if on_result is not None:
                     on_result(p, row)
