@@ -191,12 +191,20 @@ class Run:
     def final(self) -> State:
         return self._frames[-1]
 
-    def velocity(self, points, frame: int = -1) -> np.ndarray:
-        """Network velocity (n, 2) at the given points in a saved frame."""
+    def velocity(self, points, frame: int = -1, outside: float | None = None) -> np.ndarray:
+        """Network velocity (n, 2), or (n, 3) in 3D, at the given points in a saved frame (a free
+        outline: on that frame's moved mesh).
+
+        A point outside the domain raises ``ValueError`` naming it (finite differences extrapolate
+        from the grid instead); with `outside` a number, such points get that value: ``outside=np.nan``
+        samples a lattice over the cell's bounding box, NaN where it leaves the cell."""
         if self.model.network is None:
             raise ValueError("this scene has no network: there is no velocity field to sample")
         state = self._frames[frame]
-        return self.model.at(state.mesh).network.sample(state.u, np.atleast_2d(points))
+        network = self.model.at(state.mesh).network
+        if outside is None:
+            return network.sample(state.u, np.atleast_2d(points))
+        return network.sample(state.u, np.atleast_2d(points), outside=outside)
 
     def myosin(self, frame: int = -1):
         s = self._frames[frame]

@@ -18,7 +18,8 @@ written once::
                                        Raises ``OutsideDomainError`` naming the first point outside Ω.
         ``max_speed(u)``               largest |u| over the velocity unknowns
         ``node_speeds(u)``             (positions, |u|) at the velocity unknowns (for speeds away from fibers)
-        ``sample(u, points)``          velocity (shape (n, 2)) at arbitrary points in Ω
+        ``sample(u, points)``          velocity (shape (n, 2)) at arbitrary points in Ω;
+                                       ``sample(u, points, outside=np.nan)``: NaN at points outside Ω
         ``spacing``                    a length h: the grid or mesh size near the fibers
 
     ``MyosinTransport`` (one per discretisation, built on the same grid or mesh)
@@ -126,7 +127,7 @@ class NetworkSolver(Protocol):
 
     def max_speed(self, u: np.ndarray) -> float: ...
 
-    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray: ...
+    def sample(self, u: np.ndarray, points: np.ndarray, outside: float | None = None) -> np.ndarray: ...
 
 
 class MyosinTransport(Protocol):

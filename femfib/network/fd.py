@@ -289,15 +289,23 @@ class FDNetwork:
             first += n
         return out
 
-    def sample(self, w: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """Velocity at arbitrary points in Ω by bilinear interpolation of each component."""
+    def sample(self, w: np.ndarray, points: np.ndarray, outside: float | None = None) -> np.ndarray:
+        """Velocity at arbitrary points in Ω by bilinear interpolation of each component (extrapolated
+        to points outside the rectangle; with `outside` (a number, e.g. NaN) those get that value)."""
         from scipy.interpolate import RegularGridInterpolator
 
-        points = np.atleast_2d(points)
+        points = np.atleast_2d(np.asarray(points, dtype=float))
         u, v = self.grid.split(w)
         fu = RegularGridInterpolator(self.grid.u_faces(), u, bounds_error=False, fill_value=None)
         fv = RegularGridInterpolator(self.grid.v_faces(), v, bounds_error=False, fill_value=None)
-        return np.column_stack([fu(points), fv(points)])
+        if outside is None:
+            return np.column_stack([fu(points), fv(points)])
+        out = np.full((len(points), 2), float(outside))
+        inside = np.all(np.isfinite(points), axis=1)
+        inside[inside] = self.grid.contains(points[inside])
+        if inside.any():
+            out[inside] = np.column_stack([fu(points[inside]), fv(points[inside])])
+        return out
 
     # beyond the interface ------------------------------------------------------------
     def velocity_at_cells(self, w: np.ndarray) -> np.ndarray:

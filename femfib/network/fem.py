@@ -44,6 +44,7 @@ __all__ = [
     "traction_form",
     "body_force_form",
     "PointLocator",
+    "locate_or_mark",
 ]
 
 
@@ -130,13 +131,14 @@ class PointLocator:
         self.tree = cKDTree(p[:, t].mean(axis=1).T)
         self.k = min(k, t.shape[1])
         self.tol = tol
+        self.reach = reach_of(p, t)  # (locate_or_mark)
 
     def _ref(self, X, cells):
         d = X - self.b[cells]
         return np.einsum("nij,nj->ni", self.Ainv[cells], d)
 
     @staticmethod
-    def _minbary(xi):
+    def min_barycentric(xi):
         return np.minimum(np.minimum(xi[..., 0], xi[..., 1]), 1.0 - xi[..., 0] - xi[..., 1])
 
     def __call__(self, X: np.ndarray, hint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -154,7 +156,7 @@ class PointLocator:
         if hint is not None and len(hint) == n:
             hint = np.asarray(hint, dtype=np.int64)
             xi = self._ref(X, hint)
-            ok = self._minbary(xi) >= -self.tol
+            ok = self.min_barycentric(xi) >= -self.tol
             if ok.all():
                 return hint, xi
             rest = np.flatnonzero(~ok)
@@ -169,7 +171,7 @@ class PointLocator:
         cand = np.asarray(cand).reshape(n, -1)
         d = X[:, None, :] - self.b[cand]
         xi = np.einsum("nkij,nkj->nki", self.Ainv[cand], d)
-        mb = self._minbary(xi)
+        mb = self.min_barycentric(xi)
         best = np.argmax(mb, axis=1)
         cells = cand[np.arange(n), best]
         bestval = mb[np.arange(n), best]
@@ -177,12 +179,56 @@ class PointLocator:
         for i in bad:  # rare: full search
             d = X[i] - self.b
             xi_all = np.einsum("nij,nj->ni", self.Ainv, d)
-            mb_all = self._minbary(xi_all)
+            mb_all = self.min_barycentric(xi_all)
             j = int(np.argmax(mb_all))
             if mb_all[j] < -self.tol:
                 raise OutsideDomainError(int(i), X[i])
             cells[i] = j
         return cells, self._ref(X, cells)
+
+
+def locate_or_mark(locator, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cells, reference coordinates, inside) of points X (n, d) with a :class:`PointLocator` or
+    :class:`~femfib.network.fem3d.PointLocator3D`: as the locator itself, but a point no cell holds
+    (or a point that is not finite) is marked outside (cell −1) instead of raising. A cell holding
+    X has its centroid within the cell's own reach (largest centroid–vertex distance) of X, so a
+    point that none of its k nearest centroids' cells holds is checked against the cells whose
+    centroids lie within the mesh's largest reach: exact, and cheap for points far outside."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    n, d = X.shape
+    cells = np.full(n, -1, dtype=np.int64)
+    xi = np.zeros((n, d))
+    finite = np.all(np.isfinite(X), axis=1)
+    idx = np.flatnonzero(finite)
+    if not len(idx):
+        return cells, xi, cells >= 0
+    _, cand = locator.tree.query(X[idx], locator.k)
+    cand = np.asarray(cand).reshape(len(idx), -1)
+    ref = np.einsum("nkij,nkj->nki", locator.Ainv[cand], X[idx, None, :] - locator.b[cand])
+    mb = locator.min_barycentric(ref)
+    best = np.argmax(mb, axis=1)
+    ok = mb[np.arange(len(idx)), best] >= -locator.tol
+    cells[idx[ok]] = cand[ok, best[ok]]
+    reach = locator.reach
+    for i in idx[~ok]:
+        near = np.asarray(locator.tree.query_ball_point(X[i], reach), dtype=np.int64)
+        if not len(near):
+            continue  # farther than any cell's reach from every centroid: outside
+        r = np.einsum("nij,nj->ni", locator.Ainv[near], X[i] - locator.b[near])
+        m = locator.min_barycentric(r)
+        j = int(np.argmax(m))
+        if m[j] >= -locator.tol:
+            cells[i] = near[j]
+    inside = cells >= 0
+    c = cells[inside]
+    xi[inside] = np.einsum("nij,nj->ni", locator.Ainv[c], X[inside] - locator.b[c])
+    return cells, xi, inside
+
+
+def reach_of(p: np.ndarray, t: np.ndarray) -> float:
+    """The largest distance from a cell's centroid to its vertices (p (d, n_points), t (k, n_cells))."""
+    P = p[:, t]  # (d, k, n_cells)
+    return float(np.sqrt(((P - P.mean(axis=1, keepdims=True)) ** 2).sum(axis=0)).max()) * (1 + 1e-9)
 
 
 # ----------------------------------------------------------------------------- network
@@ -244,8 +290,17 @@ class LagrangePoints:
         """(positions (n, dim), |u| (n,)) at the Lagrange nodes, as max_speed measures them."""
         return self.nodes, np.linalg.norm(self.nodal_values(u), axis=1)
 
-    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray:
-        return (self.interpolation(points) @ u).reshape(-1, self.dim)
+    def sample(self, u: np.ndarray, points: np.ndarray, outside: float | None = None) -> np.ndarray:
+        """The velocity (n, dim) at points (n, dim). A point outside the mesh raises
+        :class:`OutsideDomainError`, or with `outside` (a number, e.g. NaN) gets that value."""
+        if outside is None:
+            return (self.interpolation(points) @ u).reshape(-1, self.dim)
+        X = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, self.dim)
+        cells, xi, inside = locate_or_mark(self.locator, X)
+        out = np.full((len(X), self.dim), float(outside))
+        if inside.any():
+            out[inside] = (self._point_matrix(cells[inside], xi[inside]) @ u).reshape(-1, self.dim)
+        return out
 
 
 class FEMNetwork(LagrangePoints):

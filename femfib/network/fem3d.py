@@ -34,7 +34,7 @@ from skfem import Basis, ElementTetP1, ElementTetP2, ElementVector, FacetBasis, 
 
 from femfib.network import OutsideDomainError
 from femfib.network.dg import dg_element_3d
-from femfib.network.fem import LagrangePoints, bulk_form, drag_form, myosin_form, viscous_form
+from femfib.network.fem import LagrangePoints, bulk_form, drag_form, myosin_form, reach_of, viscous_form
 
 __all__ = ["FEMNetwork3D", "PointLocator3D", "DIRECT_MAX_DOFS", "SOLVERS", "rigid_body_modes"]
 
@@ -90,9 +90,10 @@ class PointLocator3D:
         self.tree = cKDTree(p[:, t].mean(axis=1).T)
         self.k = min(k, t.shape[1])
         self.tol = tol
+        self.reach = reach_of(p, t)  # (locate_or_mark)
 
     @staticmethod
-    def _minbary(xi):
+    def min_barycentric(xi):
         return np.minimum(xi.min(axis=-1), 1.0 - xi.sum(axis=-1))
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,12 +107,12 @@ class PointLocator3D:
         _, cand = self.tree.query(X, self.k)
         cand = np.asarray(cand).reshape(n, -1)
         xi = np.einsum("nkij,nkj->nki", self.Ainv[cand], X[:, None, :] - self.b[cand])
-        mb = self._minbary(xi)
+        mb = self.min_barycentric(xi)
         best = np.argmax(mb, axis=1)
         cells = cand[np.arange(n), best]
         for i in np.flatnonzero(mb[np.arange(n), best] < -self.tol):
             xi_all = np.einsum("nij,nj->ni", self.Ainv, X[i] - self.b)
-            mb_all = self._minbary(xi_all)
+            mb_all = self.min_barycentric(xi_all)
             j = int(np.argmax(mb_all))
             if mb_all[j] < -self.tol:
                 p = X[i]
