@@ -153,6 +153,9 @@ def _cmd_plot(args) -> int:
             f"'{folder}' has no frame {args.frame}: it saved {n} frames (0 to {n - 1}; -1 is the last)"
         )
     kinds = ["overview", "myosin", "lengths", "line"] if args.kind == "all" else [args.kind]
+    line = args.line
+    if line is not None and len(line) not in (4, 6):
+        raise FileNotFoundError(f"--line takes X0 Y0 X1 Y1 (a 3D run's: X0 Y0 Z0 X1 Y1 Z1), got {len(line)} numbers")
     for kind in kinds:
         try:
             if kind == "overview":
@@ -162,11 +165,12 @@ def _cmd_plot(args) -> int:
             elif kind == "lengths":
                 png = plots.lengths_and_curvature(folder)
             else:
-                line = args.line or _midline(folder)
-                png = plots.velocity_along_line(folder, line[:2], line[2:], frame=args.frame)
-        except (ValueError, IndexError) as e:
+                ends = (line[: len(line) // 2], line[len(line) // 2 :]) if line else (None, None)
+                png = plots.velocity_along_line(folder, *ends, frame=args.frame)
+        except (ValueError, IndexError, FileNotFoundError) as e:
             if args.kind != "all":
                 raise FileNotFoundError(f"cannot draw '{kind}' for {folder}: {e}") from None
+            print(f"femfib: no '{kind}' picture for {folder}: {e}", file=sys.stderr)
             continue
         print(f"femfib: wrote {png.resolve()}")
     return 0
@@ -226,17 +230,6 @@ def _cmd_mask(args) -> int:
     )
     print(f"femfib: wrote {out.resolve()}")
     return 0
-
-
-def _midline(folder: Path) -> list[float]:
-    """The horizontal line through the middle of the domain's bounding box of the last frame."""
-    from femfib.tools.plots import read_frame
-
-    _, pts, *_ = read_frame(folder, -1)
-    if pts is None:
-        raise ValueError("no network in this run")
-    y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
-    return [float(pts[:, 0].min()), y, float(pts[:, 0].max()), y]
 
 
 # ----------------------------------------------------------------------------- validate, sweep
@@ -386,6 +379,7 @@ _EPILOG = {
     "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
     "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
     "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
+    "  femfib plot femfib-output/spread-cell --kind line --line 0.1 0.5 0.01 0.9 0.5 0.01   # in 3D\n"
     "  femfib plot femfib-output/default --kind all",
     "movie": "examples:\n  femfib movie femfib-output/default          # movie.mp4 (imageio-ffmpeg)\n"
     "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
@@ -540,9 +534,10 @@ def main(argv=None) -> int:
     p.add_argument(
         "--line",
         type=float,
-        nargs=4,
-        metavar=("X0", "Y0", "X1", "Y1"),
-        help="the segment for --kind line (default: the horizontal mid-line)",
+        nargs="+",
+        metavar="X",
+        help="the segment for --kind line: X0 Y0 X1 Y1, a 3D run's X0 Y0 Z0 X1 Y1 Z1 (default: the "
+        "horizontal mid-line, in 3D at the fibers' height)",
     )
     p.set_defaults(func=_cmd_plot)
     mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")

@@ -248,6 +248,7 @@ def test_mask_help_has_an_example(tmp_path):
     assert r.returncode == 0 and "example" in r.stdout and "femfib mask " in r.stdout
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")  # the sample mask's second region and hole: said on purpose
 def test_mask_prints_a_domain_table_whose_file_works_where_it_goes(tmp_path):
     import shutil
 

@@ -275,10 +275,11 @@ def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
     _, pts, cells, _, _, _ = read_frame(tmp_path / "ref", -1)
     assert np.abs(pts[:, :2].max(axis=0)[0] - ref.outline(-1)[:, 0].max()) < 1e-12
     from femfib.tools import plots
+    from femfib.tools.plots.view import RunView
 
-    view = plots._RunView.of_folder(tmp_path / "ref")
+    view = RunView.of_folder(tmp_path / "ref")
     assert np.array_equal(view.initial_outline, ref.outline(0))  # drawn dashed under every frame
-    assert plots._panel_kinds(ref.series)[-1] == "outline"
+    assert plots.panel_kinds(ref.series)[-1] == "outline"
     assert plots.overview(ref, tmp_path / "ov.png").exists()
     assert plots.overview_from_folder(tmp_path / "ref").exists()
     fixed = femfib.simulate(free_disk(domain=dict(boundary="fixed"), time=dict(end=0.04)), progress=False)
