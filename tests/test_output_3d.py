@@ -77,7 +77,7 @@ def test_a_plane_section_of_tetrahedra_is_exact_for_linear_fields():
     assert np.allclose(section(fr, 1, 0.5)["fibers"][0], [[0.2, 0.3], [0.8, 0.6]])
 
 
-def test_a_3d_run_draws_its_overview_plot_and_movie(tmp_path):
+def test_a_3d_run_draws_its_overview_plot_and_movie(tmp_path, capsys):
     import subprocess
     import sys
 
@@ -94,8 +94,16 @@ def test_a_3d_run_draws_its_overview_plot_and_movie(tmp_path):
     first = (tmp_path / "out" / "overview.png").read_bytes()
     assert len(first) > 50_000
     r = run("plot", "out", "--kind", "all")
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 0 and r.stderr == "", r.stderr  # every kind drawn, none left out
     assert (tmp_path / "out" / "overview.png").read_bytes() == first  # the run's and plot's pictures agree
-    assert (tmp_path / "out" / "plot_myosin.png").stat().st_size > 20_000
+    for kind in ("myosin", "lengths", "velocity_line"):
+        assert (tmp_path / "out" / f"plot_{kind}.png").stat().st_size > 20_000, kind
+    from femfib.cli import main
+
+    out = str(tmp_path / "out")
+    assert main(["plot", out, "--kind", "line", "--line", "0.2", "0.5", "0.01", "0.8", "0.5", "0.01"]) == 0
+    assert main(["plot", out, "--kind", "line", "--line", "0.2", "0.5", "0.8", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "3D run's line needs 3 coordinates" in err and len(err.splitlines()) == 1
     r = run("movie", "out", "--gif")
     assert r.returncode == 0 and (tmp_path / "out" / "movie.gif").stat().st_size > 20_000, r.stderr

@@ -58,6 +58,13 @@ def _groups(curves, span: float) -> list[list[int]]:
     return groups
 
 
+def _equal(a, b) -> bool:
+    """Equal to round-off where both have values."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    both = np.isfinite(a) & np.isfinite(b)
+    return bool(np.allclose(a[both], b[both], rtol=1e-9, atol=0))
+
+
 def draw_lines(ax, t, curves, markers: bool | None = None, lw: float = 1.8, legend: bool = True) -> None:
     """Curves (dicts: label, y, colour, style "-" or "--") on `ax`, with a legend; those one line
     to the eye (SAME_LINE) as interleaved dashes, one in each colour, labelled "a = b" (≈ where
@@ -85,9 +92,7 @@ def draw_lines(ax, t, curves, markers: bool | None = None, lw: float = 1.8, lege
             labels.append(c["label"])
         else:
             ref = np.asarray(curves[g[0]]["y"], float)
-            same = all(
-                np.allclose(np.asarray(curves[i]["y"], float), ref, rtol=1e-9, atol=0, equal_nan=True) for i in g
-            )
+            same = all(_equal(curves[i]["y"], ref) for i in g)
             # the first one solid underneath (it shows where another has no value: a fiber after its
             # cut), the others' dashes over it, one slot each
             ax.plot(t, curves[g[0]]["y"], "-", color=curves[g[0]]["colour"], lw=w)
