@@ -111,5 +111,6 @@ def test_ones_own_plots_get_the_fibers_colours():
         fibers={"bottom": None, "left": None, "left.0": None, "left.1": None},
     )
     c = fiber_colours(run)
-    assert c == {"bottom": FIBER_COLOURS[0], "left": FIBER_COLOURS[1], "left.0": FIBER_COLOURS[1], "left.1": FIBER_COLOURS[1]}
+    left = FIBER_COLOURS[1]
+    assert c == {"bottom": FIBER_COLOURS[0], "left": left, "left.0": left, "left.1": left}
     assert fiber_colours(["a", "b", "b.0"]) == {"a": FIBER_COLOURS[0], "b": FIBER_COLOURS[1], "b.0": FIBER_COLOURS[1]}
