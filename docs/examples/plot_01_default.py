@@ -36,18 +36,22 @@ from pathlib import Path
 with tempfile.TemporaryDirectory() as tmp:
     png = plots.overview(run, Path(tmp) / "overview.png")
     img = plt.imread(png)
-fig, ax = plt.subplots(figsize=(12, 5), dpi=100)
+fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
+ax = fig.add_axes((0, 0, 1, 1))
 ax.imshow(img)
 ax.set_axis_off()
 
 # %%
 # The same run as data: each fiber's nodes over the saved frames (frames × nodes × 2), and the
-# series columns as arrays. The fibers' ends are adhered, so they bow inward as they contract.
+# series columns as arrays, each fiber in the colour of femfib's pictures (``plots.fiber_colours``).
+# The fibers' ends are adhered, so they bow inward as they contract. The cell is symmetric, so the
+# four lengths are one curve: drawn widest first, each stays visible.
+colours = plots.fiber_colours(run)
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.5))
-for name, X in run.fibers.items():
+for i, (name, X) in enumerate(run.fibers.items()):
     ax1.plot(X[0, :, 0], X[0, :, 1], ":", color="0.6")
-    ax1.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2, label=name)
-    ax2.plot(run.series["time"], run.series[f"length:{name}"], label=name)
+    ax1.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2, color=colours[name], label=name)
+    ax2.plot(run.series["time"], run.series[f"length:{name}"], color=colours[name], lw=7 - 1.6 * i, label=name)
 ax1.set_aspect("equal")
 ax1.set_title("fibers at t = 0 (dotted) and at the end")
 ax1.legend(fontsize=8)

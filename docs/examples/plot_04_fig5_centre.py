@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 import femfib
+from femfib.tools.plots import fiber_colours
 
 scene = tomllib.loads(femfib.builtin_scenes()["fig5-centre"].read_text())
 scene["solver"]["grid"] = 40
@@ -39,8 +40,9 @@ isolated = (0.018 + 0.5 / 15.0) / 2.0  # (ξ + F_s/v0)/K_E
 # %%
 # Length over time with the exponential fit.
 fig, ax = plt.subplots(figsize=(6, 4))
-ax.plot(t, L, "o", ms=3, label="femfib (FD 40²)")
-ax.plot(t, recoil(t, L_inf, tau), "-", label=f"fit: τ_L = {tau:.3f}")
+colour = fiber_colours(run)["fiber"]  # the fiber's colour in femfib's pictures
+ax.plot(t, L, "o", ms=3, color=colour, label="femfib (FD 40²)")
+ax.plot(t, recoil(t, L_inf, tau), "-", color="k", label=f"fit: τ_L = {tau:.3f}")
 ax.set_xlabel("time")
 ax.set_ylabel("fiber length")
 ax.set_title(f"isolated fiber would have τ_L = {isolated:.4f}")
@@ -53,7 +55,7 @@ fig.tight_layout()
 X = run.fibers["fiber"]
 V = (X[1] - X[0]) / (t[1] - t[0])
 fig, ax = plt.subplots(figsize=(6, 3.5))
-ax.plot(X[0, :, 0], V[:, 0], ".-")
+ax.plot(X[0, :, 0], V[:, 0], ".-", color=colour)
 ax.axhline(0, color="k", lw=0.5)
 ax.set_xlabel("node x")
 ax.set_ylabel("node velocity dx/dt (first frame)")

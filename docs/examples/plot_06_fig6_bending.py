@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import femfib
+from femfib.tools.plots import fiber_colours
 
 scene = tomllib.loads(femfib.builtin_scenes()["fig6-bending"].read_text())
 scene["solver"]["grid"] = 48
@@ -33,8 +34,9 @@ P = np.array([(x, y) for y in g for x in g])
 U = run.velocity(P, frame=1)
 fig, ax = plt.subplots(figsize=(6, 5.5))
 ax.quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:cyan")
-for k in np.linspace(0, len(X) - 1, 5).astype(int):
-    ax.plot(X[k, :, 0], X[k, :, 1], "-", lw=2, label=f"t = {t[k]:.2f}")
+colour = fiber_colours(run)["fiber"]  # its colour in femfib's pictures; later snapshots darker
+for j, k in enumerate(np.linspace(0, len(X) - 1, 5).astype(int)):
+    ax.plot(X[k, :, 0], X[k, :, 1], "-", lw=2, color=colour, alpha=0.3 + 0.175 * j, label=f"t = {t[k]:.2f}")
 ax.set_aspect("equal")
 ax.legend(fontsize=8)
 ax.set_title("fiber snapshots; flow at the first saved step")
@@ -44,7 +46,7 @@ ax.set_title("fiber snapshots; flow at the first saved step")
 mid = X.shape[1] // 2
 sag = 0.5 * (X[:, 0, 1] + X[:, -1, 1]) - X[:, mid, 1]
 fig, ax = plt.subplots(figsize=(6, 3.5))
-ax.semilogy(t, sag, "o-", ms=3)
+ax.semilogy(t, sag, "o-", ms=3, color=colour)
 ax.set_xlabel("time")
 ax.set_ylabel("sag of the midpoint")
 fig.tight_layout()

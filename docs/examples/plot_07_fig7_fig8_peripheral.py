@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import femfib
+from femfib.tools.plots import fiber_colours
 
 scene = tomllib.loads(femfib.builtin_scenes()["fig7-fig8-peripheral"].read_text())
 scene["solver"].update(grid=96, coupling="implicit", stiff_forces="implicit")
@@ -43,12 +44,13 @@ for w in caught:
 # %%
 # The fibers before the cut and at the end; the left fiber's two pieces are named
 # ``left.0`` and ``left.1``.
+colours = fiber_colours(run)  # as femfib's pictures draw them (the pieces in their fiber's colour)
 fig, ax = plt.subplots(figsize=(5.5, 5.5))
 times = run.fiber_times
 for name, X in run.fibers.items():
     k = np.searchsorted(times[name], 1.0) if name in ("bottom", "top", "right", "left") else -1
     ax.plot(X[min(k, len(X) - 1), :, 0], X[min(k, len(X) - 1), :, 1], ":", color="0.5")
-    ax.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2, label=name)
+    ax.plot(X[-1, :, 0], X[-1, :, 1], "--" if name.endswith(".1") else "-", lw=2, color=colours[name], label=name)
 ax.set_xlim(0, 1)
 ax.set_ylim(0, 1)
 ax.set_aspect("equal")
@@ -61,7 +63,9 @@ ax.set_title("at the cut (dotted) and at t = 3")
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
 for col, v in run.series.items():
     if col.startswith("length:"):
-        ax[1 if "." in col else 0].plot(run.series["time"], v, label=col)
+        name = col.split(":", 1)[1]
+        style = "--" if name.endswith(".1") else "-"
+        ax[1 if "." in name else 0].plot(run.series["time"], v, style, color=colours[name], label=col)
 for a, title in zip(ax, ("intact fibers", "pieces of the cut fiber")):
     a.axvline(1.0, color="k", ls=":", lw=0.8)
     a.set_xlabel("time")

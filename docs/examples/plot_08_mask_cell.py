@@ -46,14 +46,16 @@ print(sorted(p.name for p in out.iterdir() if not p.name.endswith(".vtu")))
 # ``plots.myosin_map`` (``femfib plot DIR --kind myosin``) draws one saved frame from the
 # folder alone: the bound myosin, the flow arrows, the fiber and the domain.
 png = plots.myosin_map(out, Path(tmp) / "myosin.png")
-fig, ax = plt.subplots(figsize=(6.5, 5.5))
-ax.imshow(plt.imread(png))
+img = plt.imread(png)
+fig = plt.figure(figsize=(6.5, 6.5 * img.shape[0] / img.shape[1]))
+ax = fig.add_axes((0, 0, 1, 1))
+ax.imshow(img)
 ax.set_axis_off()
 
 # %%
 # The ring's length, from the series.
 fig, ax = plt.subplots(figsize=(6, 3.5))
-ax.plot(run.series["time"], run.series["length:ring"], "o-")
+ax.plot(run.series["time"], run.series["length:ring"], "o-", color=plots.fiber_colours(run)["ring"])
 ax.set_xlabel("time")
 ax.set_ylabel("ring length")
 fig.tight_layout()

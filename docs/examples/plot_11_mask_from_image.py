@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import femfib
+from femfib.tools.plots import fiber_colours
 
 image = femfib.builtin_scenes()["mask-cell"].parent / "sample-cell-mask.png"
 pixels = plt.imread(image)
@@ -81,18 +82,13 @@ for w in caught:
 # %%
 # The fibers over the image, and the flow at the end.
 g = np.linspace(-0.05, 1.05, 24)
-pts, vel = [], []
-for p in np.array([(x, y) for y in g for x in g]):
-    try:
-        vel.append(run.velocity(p)[0])
-        pts.append(p)
-    except ValueError:  # outside the traced cell
-        pass
-P, U = np.array(pts), np.array(vel)
+P = np.array([(x, y) for y in g for x in g])
+U = run.velocity(P, outside=np.nan)  # NaN outside the traced cell: no arrow there
+colours = fiber_colours(run)
 fig, ax = plt.subplots(figsize=(5.5, 5.5))
 ax.imshow(pixels, cmap="gray", alpha=0.35, extent=[x0, x0 + s * W, y0, y0 + s * H])
-ax.quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:blue")
+ax.quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:cyan")
 for name, X in run.fibers.items():
-    ax.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2.5, label=name)
+    ax.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2.5, color=colours[name], label=name)
 ax.legend(fontsize=8)
 ax.set_title(f"t = {run.series['time'][-1]:g}")

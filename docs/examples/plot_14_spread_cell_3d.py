@@ -52,33 +52,40 @@ run = femfib.simulate(femfib.load_scene(scene), out=None, progress=False)
 print(run)
 
 # %%
-# The flow in a horizontal slice near the substrate (z = 0.03) and in the vertical section
-# y = 0.5. Sampling a point outside the mesh raises ``ValueError``; those points are skipped.
+# The picture ``femfib run`` writes as ``overview.png`` for a 3D cell: the basal plane at the
+# fibers' height above the vertical section through them (one colour scale, the true maximum on
+# the bar), beside the series.
+import tempfile
+from pathlib import Path
 
+from femfib.tools import plots
 
-def sample(points):
-    pts, vel = [], []
-    for p in points:
-        try:
-            vel.append(run.velocity(p)[0])
-            pts.append(p)
-        except ValueError:
-            pass
-    return np.array(pts), np.array(vel)
+with tempfile.TemporaryDirectory() as tmp:
+    img = plt.imread(plots.overview(run, Path(tmp) / "overview.png"))
+fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
+ax = fig.add_axes((0, 0, 1, 1))
+ax.imshow(img)
+ax.set_axis_off()
 
-
+# %%
+# The flow sampled by hand in a horizontal slice near the substrate (z = 0.03) and in the vertical
+# section y = 0.5: ``run.velocity`` takes 3D points, and with ``outside=np.nan`` a grid over the
+# cell's bounding box in one call (NaN where it leaves the cell: ``quiver`` skips those).
 g = np.linspace(0.05, 0.95, 17)
-P, U = sample([(x, y, 0.03) for y in g for x in g])
-S, V = sample([(x, 0.5, z) for z in np.linspace(0.005, 0.15, 8) for x in np.linspace(0.05, 0.95, 25)])
+P = np.array([(x, y, 0.03) for y in g for x in g])
+U = run.velocity(P, outside=np.nan)
+S = np.array([(x, 0.5, z) for z in np.linspace(0.005, 0.15, 8) for x in np.linspace(0.05, 0.95, 25)])
+V = run.velocity(S, outside=np.nan)
 X = run.fibers["basal"]
+colour = plots.fiber_colours(run)["basal"]  # the fiber's colour in femfib's pictures
 
 fig, ax = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [1, 1.4]})
-ax[0].quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:blue")
-ax[0].plot(X[-1, :, 0], X[-1, :, 1], "-", color="tab:orange", lw=2.5, label="basal fiber")
+ax[0].quiver(P[:, 0], P[:, 1], U[:, 0], U[:, 1], color="tab:cyan")
+ax[0].plot(X[-1, :, 0], X[-1, :, 1], "-", color=colour, lw=2.5, label="basal fiber")
 ax[0].set_aspect("equal")
 ax[0].legend(fontsize=8)
 ax[0].set_title("slice z = 0.03")
-ax[1].quiver(S[:, 0], S[:, 2], V[:, 0], V[:, 2], color="tab:blue", angles="xy")
+ax[1].quiver(S[:, 0], S[:, 2], V[:, 0], V[:, 2], color="tab:cyan", angles="xy")
 ax[1].set_aspect(3.0)  # z stretched threefold
 ax[1].set_xlabel("x")
 ax[1].set_ylabel("z")
@@ -88,7 +95,7 @@ fig.tight_layout()
 # %%
 # The series work as in 2D.
 fig, ax = plt.subplots(figsize=(6, 3.2))
-ax.plot(run.series["time"], run.series["length:basal"], "o-")
+ax.plot(run.series["time"], run.series["length:basal"], "o-", color=colour)
 ax.set_xlabel("time")
 ax.set_ylabel("length:basal")
 fig.tight_layout()

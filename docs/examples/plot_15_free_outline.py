@@ -19,8 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import femfib
-from femfib.io.fields import frame_fields
-from femfib.tools.plots import draw_frame
+from femfib.tools import plots
 
 scene = tomllib.loads(femfib.builtin_scenes()["motile-cell"].read_text())
 arc = scene.pop("fiber")[0]  # the transverse arc; the axis fiber is dropped
@@ -45,21 +44,42 @@ for k in range(n):
     xy = run.outline(k)
     ax.plot(*np.vstack([xy, xy[:1]]).T, "-", lw=1, color=plt.cm.viridis(k / (n - 1)))
 ax.plot(run.series["centroid_x"], run.series["centroid_y"], "k+-", ms=5, label="centroid")
+colours = plots.fiber_colours(run)  # each fiber in the colour of femfib's pictures
 for name, X in run.fibers.items():
-    ax.plot(X[0, :, 0], X[0, :, 1], ":", color="tab:red")
-    ax.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2, color="tab:red", label=f"fiber {name}")
+    ax.plot(X[0, :, 0], X[0, :, 1], ":", color=colours[name])
+    ax.plot(X[-1, :, 0], X[-1, :, 1], "-", lw=2, color=colours[name], label=f"fiber {name}")
 fig.colorbar(plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0, run.times[-1])), ax=ax, label="t")
 ax.set_aspect("equal")
 ax.legend(fontsize=8)
 ax.set_title("the outline over time")
 
 # %%
-# The last frame on its own (moved, remeshed) mesh: bound myosin, the flow and the fiber.
-state = run.final
-points, cells, point_data, cell_data = frame_fields(run.model, state)
-fig, ax = plt.subplots(figsize=(6.5, 5.5))
-draw_frame(ax, points, cells, point_data, cell_data, [f.X for f in state.fibers], title=f"t = {state.t:g}")
-ax.set_aspect("equal")
+# The last frame on its own (moved, remeshed) mesh, as ``femfib run`` draws it (``overview.png``):
+# bound myosin, the flow and the fiber, the outline at t = 0 dashed, beside the series.
+import tempfile
+from pathlib import Path
+
+with tempfile.TemporaryDirectory() as tmp:
+    img = plt.imread(plots.overview(run, Path(tmp) / "overview.png"))
+fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
+ax = fig.add_axes((0, 0, 1, 1))
+ax.imshow(img)
+ax.set_axis_off()
+
+# %%
+# The flow can be sampled on any frame's own mesh: ``run.velocity(points, frame, outside=np.nan)``
+# gives NaN where a point lies outside that frame's outline. Here the front's normal speed, on
+# a ring of points just inside the moving outline.
+xy = run.outline(-1)
+inward = 0.02 * (xy.mean(axis=0) - xy) / np.linalg.norm(xy.mean(axis=0) - xy, axis=1)[:, None]
+u = run.velocity(xy + inward, -1, outside=np.nan)
+tangent = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
+normal = np.column_stack([tangent[:, 1], -tangent[:, 0]]) / np.linalg.norm(tangent, axis=1)[:, None]
+fig, ax = plt.subplots(figsize=(6.5, 3.2))
+ax.plot(np.arange(len(xy)), np.sum(u * normal, axis=1), ".-", color="k")
+ax.axhline(0, color="0.6", lw=0.5)
+ax.set(xlabel="outline vertex (counter-clockwise)", ylabel="network u·n just inside")
+fig.tight_layout()
 
 # %%
 # The series of a free run has the area, the centroid and the perimeter of the outline:
