@@ -63,6 +63,8 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
         for k, (ax, (part, where, ylabel)) in enumerate(zip(axes, parts)):
             part_names = [n if n is not None else f"fiber {i}" for i, n in enumerate(part["names"])]
             head = ", ".join(x for x in (title if k == 0 else "", where) if x)
+            if view.initial_outline is not None and not is_3d(fr):
+                head += " (dashed: the outline at t = 0)"
             out = draw_frame(
                 ax,
                 part["points"],
@@ -87,15 +89,6 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
                 ax.plot(xy[:, 0], xy[:, 1], "--", color="0.55", lw=0.9)
         if mappable is not None:  # one bar, beside the first map (a 3D frame's section shares its scale)
             colour_bar(fig, mappable, axes[0], limits, "bound myosin m" + (f" {note}" if note else ""))
-        if view.initial_outline is not None and not is_3d(fr):
-            axes[0].annotate(
-                "dashed: the outline at t = 0",
-                (0.0, -0.01),
-                xycoords="axes fraction",
-                va="top",
-                fontsize=9,
-                color="0.4",
-            )
     if legend and fr["fibers"]:
         handles = fiber_handles(names, view.order)
         fig.legend(handles=handles, loc="outside lower center", ncol=min(6, len(handles)), frameon=False)

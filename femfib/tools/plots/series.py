@@ -190,21 +190,23 @@ def series_panels(axes, view: RunView, t_now: float | None = None) -> None:
         )
 
 
-def mark_events(ax, view: RunView, t, label: bool = True) -> None:
-    """The scene's events as dotted red lines (named on the first axis)."""
+def mark_events(ax, view: RunView, t, label: bool = True, titled: bool = False) -> None:
+    """The scene's events as dotted red lines, named on the first axis: above it, or inside at its
+    foot when the axis has a title of its own (`titled`)."""
     for te, lab in view.events:
         if len(t) and te <= t[-1] + 1e-12:
             ax.axvline(te, color="tab:red", lw=0.8, ls=":")
-            if label:  # inside the axis, at its top, right of the line: clear of any title
+            if label:
+                y, dy, va = (0.0, 3, "bottom") if titled else (1.0, 1, "bottom")
                 ax.annotate(
                     lab,
-                    (te, 1.0),
+                    (te, y),
                     xycoords=("data", "axes fraction"),
-                    xytext=(3, -3),
+                    xytext=(3, dy),
                     textcoords="offset points",
                     fontsize=9,
                     color="tab:red",
-                    va="top",
+                    va=va,
                 )
 
 
@@ -272,7 +274,7 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
     b.set_ylabel("max |κ| (1 / length)")
     b.set_title("largest curvature")
     for ax in (a, b):
-        mark_events(ax, view, s["time"], label=ax is a)
+        mark_events(ax, view, s["time"], label=ax is a, titled=True)
         ax.grid(alpha=0.3)
     fig.suptitle(
         view.name + ("" if not view.failed else f": {view.status_line()}"), color="tab:red" if view.failed else "k"
