@@ -36,12 +36,14 @@ def test_one_elements_peak_does_not_set_the_scale_and_the_bar_says_the_maximum()
     fig.canvas.draw()
     (bar,) = ax.child_axes  # the colour bar: an inset beside the map
     labels = [t.get_text() for t in bar.get_yticklabels()]
-    assert labels[-1] == f"≥ {lim.hi:.2g}\nmax 12"
+    assert labels[-1] == f"≥ {lim.hi:.3g}\nmax 12"
     plt.close(fig)
     # a peak several cells resolve keeps its top; a field without a peak is not clipped
     m[[17, 18, 19, 20]] = 12.0
     assert colour_limits(m).hi == 12.0 and not colour_limits(m).clipped
     assert not colour_limits(np.linspace(0, 1, 100)).clipped
+    near = np.r_[np.linspace(0, 1, 1000), 1.05]  # a peak 5 % above the range: drawn to it, not clipped
+    assert colour_limits(near).hi == 1.05 and not colour_limits(near).clipped
     # area-weighted: the same values in large cells are not a detail to set aside
     w = np.ones(len(m))
     w[[17, 18, 19, 20]] = 100.0

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.tools.plots.frame import draw_frame, frame_limits
-from femfib.tools.plots.series import panel_kinds
+from femfib.tools.plots.series import draw_lines, panel_kinds
 from femfib.tools.plots.style import LINE_COLOURS, colour_bar, colour_list, pooled_limits, pyplot, save_figure, styled
 from femfib.tools.plots.view import RunView, frame_of_folder
 
@@ -95,27 +95,37 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
     kinds = [k for k in ("lengths", "speeds", "myosin") if k in panel_kinds(views["FD"].series)]
     sub = gs[1, :2].subgridspec(1, len(kinds))
     axes = [fig.add_subplot(sub[0, i]) for i in range(len(kinds))]
+    if "lengths" in kinds:  # fibers in their colours; lines that coincide interleaved and labelled
+        a = axes[kinds.index("lengths")]
+        curves = []
+        for label in ("FEM", "FD"):
+            v = views[label]
+            s = v.series
+            cols = [k for k in s if k.startswith("length:") and np.isfinite(s[k]).any()]
+            names = [k.split(":", 1)[1] for k in cols]
+            for k, nm, c in zip(cols, names, colour_list(names, len(names), v.order)):
+                curves.append({"label": f"{label} {nm}", "y": s[k], "colour": c, "style": STYLE[label]})
+        n = min(len(views["FEM"].series["time"]), len(views["FD"].series["time"]))
+        draw_lines(a, views["FD"].series["time"][:n], [{**c, "y": np.asarray(c["y"])[:n]} for c in curves])
+        a.set_ylabel("fiber length L")
     for label in ("FEM", "FD"):
         v = views[label]
         s = v.series
         t = s["time"]
         for kind, a in zip(kinds, axes):
             if kind == "lengths":
-                cols = [k for k in s if k.startswith("length:") and np.isfinite(s[k]).any()]
-                names = [k.split(":", 1)[1] for k in cols]
-                for k, nm, c in zip(cols, names, colour_list(names, len(names), v.order)):
-                    a.plot(t, s[k], STYLE[label], color=c, label=f"{label} {nm}")
-                a.set_ylabel("fiber length L")
+                continue
             elif kind == "speeds":
                 a.plot(t, s["max_speed"], STYLE[label], color=LINE_COLOURS["max_speed"], label=f"{label} max |u|")
                 a.set_ylabel("max speed")
             else:
                 a.plot(t, s["max_bound_myosin"], STYLE[label], color="k", label=f"{label} max m")
                 a.set_ylabel("max bound myosin m")
-    for a in axes:
+    for kind, a in zip(kinds, axes):
         a.set_xlabel("time t")
         a.grid(alpha=0.3)
-        a.legend()
+        if kind != "lengths":
+            a.legend()
     ax = fig.add_subplot(gs[1, 2])
     for label in ("FEM", "FD"):
         x, ux, y = mids[label]

@@ -82,10 +82,17 @@ def draw_lines(ax, t, curves, markers: bool | None = None, lw: float = 1.8, lege
     marks = len(t) <= FEW_ROWS if markers is None else markers
     handles, labels = [], []
     groups = _groups(curves, span)
+    ys = [np.asarray(c["y"], float) for c in curves]
+
+    def touch(a, b):  # two lines that coincide somewhere (a stretch the eye cannot split)
+        both = np.isfinite(ys[a]) & np.isfinite(ys[b])
+        return bool(np.any(np.abs(ys[a][both] - ys[b][both]) <= SAME_LINE * span))
+
     for n, g in enumerate(groups):
         k = len(g)
-        # the lines drawn first are the widest: where two coincide for a while, both stay visible
-        w = lw + 0.8 * min(len(groups) - 1 - n, 3)
+        # a line drawn before others it meets is wider, so that where they coincide each stays visible
+        later = sum(touch(g[0], h[0]) for h in groups[n + 1 :])
+        w = lw + 0.8 * min(later, 3)
         if k == 1:
             c = curves[g[0]]
             handles += ax.plot(t, c["y"], c.get("style", "-"), color=c["colour"], lw=w)
@@ -143,7 +150,7 @@ def series_panels(axes, view: RunView, t_now: float | None = None) -> None:
         curves = [
             {"label": lab, "y": s[k], "colour": LINE_COLOURS[k]}
             for k, lab in (
-                ("max_speed", "max |u| (network)"),
+                ("max_speed", "max |u| (network)" if view.network else "max node speed"),
                 ("fiber_speed", "fiber speed"),
                 ("network_speed", "network speed away from fibers"),
             )

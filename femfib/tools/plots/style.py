@@ -70,6 +70,8 @@ DPI = 144  # a 13.33 × 7.5 in overview is 1920 × 1080 px
 #: 2.02, square-fiber-fd's smooth spot 2.66 → 2.16 (with the 99th percentile alone: 0.77)
 COLOUR_PERCENTILE = 99.5
 COLOUR_MIN_CELLS = 4
+#: a field at most this factor above the range's top is drawn to its maximum, unclipped
+CLIP_RATIO = 1.1
 
 
 def pyplot():
@@ -175,6 +177,15 @@ def colour_limits(
     k = int(np.searchsorted(cum, percentile / 100.0 * cum[-1]))
     hi = float(v[order][min(k, len(v) - 1)])
     hi = max(hi, float(v[order][max(len(v) - min_cells, 0)]))  # what min_cells cells reach
+    return settled(lo, hi, top)
+
+
+def settled(lo: float, hi: float, top: float) -> ColourLimits:
+    """The range lo–hi of a field whose maximum is `top`: to the maximum when that is at most
+    CLIP_RATIO above hi (a peak barely above is not worth a clipped bar), the whole range for a
+    flat field."""
+    if top <= CLIP_RATIO * hi:
+        hi = top
     if not hi > lo:  # a flat field, or one whose mass sits at its minimum: the whole range
         hi = top if top > lo else lo + 1.0
     return ColourLimits(lo, hi, max(top, hi))
@@ -186,7 +197,7 @@ def pooled_limits(limits) -> ColourLimits | None:
     limits = [x for x in limits if x is not None]
     if not limits:
         return None
-    return ColourLimits(min(x.lo for x in limits), max(x.hi for x in limits), max(x.max for x in limits))
+    return settled(min(x.lo for x in limits), max(x.hi for x in limits), max(x.max for x in limits))
 
 
 def colour_bar(fig, mappable, ax, limits: ColourLimits, label: str, **kw):
@@ -199,7 +210,7 @@ def colour_bar(fig, mappable, ax, limits: ColourLimits, label: str, **kw):
         span = limits.hi - limits.lo
         ticks = [t for t in cb.get_ticks() if limits.lo - 1e-12 * span <= t <= limits.hi - 0.12 * span]
         cb.set_ticks([*ticks, limits.hi])
-        cb.set_ticklabels([f"{t:g}" for t in ticks] + [f"≥ {limits.hi:.2g}\nmax {limits.max:.3g}"])
+        cb.set_ticklabels([f"{t:g}" for t in ticks] + [f"≥ {limits.hi:.3g}\nmax {limits.max:.3g}"])
     return cb
 
 

@@ -31,6 +31,7 @@ class RunView:
             if f.get("closed") or (isinstance(f.get("boundary"), dict) and "from" not in f["boundary"])
         }
         self.tol = float(scene.get("solver", {}).get("tol", 1e-5))
+        self.network = "network" in scene  # isolated fibers: max_speed is the fibers' nodes' speed
         # the arrows' scale: the run's typical largest speed (the median over the saved frames; the
         # maximum would be a transient such as the first solve's, and shrink every later arrow)
         self.speed_ref = finite_median(series.get("max_speed"))
