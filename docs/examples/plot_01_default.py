@@ -29,17 +29,9 @@ print(run)
 
 # %%
 # The picture ``femfib run`` writes as ``overview.png``: the last frame (bound myosin, flow
-# arrows, the outline and the fibers) beside the time series.
-import tempfile
-from pathlib import Path
-
-with tempfile.TemporaryDirectory() as tmp:
-    png = plots.overview(run, Path(tmp) / "overview.png")
-    img = plt.imread(png)
-fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
-ax = fig.add_axes((0, 0, 1, 1))
-ax.imshow(img)
-ax.set_axis_off()
+# arrows, the outline and the fibers) beside the time series. ``plots.overview(run, path)`` writes
+# it; without a path it returns the matplotlib figure.
+fig = plots.overview(run)
 
 # %%
 # The same run as data: each fiber's nodes over the saved frames (frames × nodes × 2), and the

@@ -54,18 +54,10 @@ print(run)
 # %%
 # The picture ``femfib run`` writes as ``overview.png`` for a 3D cell: the basal plane at the
 # fibers' height above the vertical section through them (one colour scale, the true maximum on
-# the bar), beside the series.
-import tempfile
-from pathlib import Path
-
+# the bar), beside the series; a fiber lying in the section is drawn as its projection.
 from femfib.tools import plots
 
-with tempfile.TemporaryDirectory() as tmp:
-    img = plt.imread(plots.overview(run, Path(tmp) / "overview.png"))
-fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
-ax = fig.add_axes((0, 0, 1, 1))
-ax.imshow(img)
-ax.set_axis_off()
+fig = plots.overview(run)
 
 # %%
 # The flow sampled by hand in a horizontal slice near the substrate (z = 0.03) and in the vertical

@@ -56,15 +56,7 @@ ax.set_title("the outline over time")
 # %%
 # The last frame on its own (moved, remeshed) mesh, as ``femfib run`` draws it (``overview.png``):
 # bound myosin, the flow and the fiber, the outline at t = 0 dashed, beside the series.
-import tempfile
-from pathlib import Path
-
-with tempfile.TemporaryDirectory() as tmp:
-    img = plt.imread(plots.overview(run, Path(tmp) / "overview.png"))
-fig = plt.figure(figsize=(12, 6.75), dpi=100)  # the overview is 16:9
-ax = fig.add_axes((0, 0, 1, 1))
-ax.imshow(img)
-ax.set_axis_off()
+fig = plots.overview(run)
 
 # %%
 # The flow can be sampled on any frame's own mesh: ``run.velocity(points, frame, outside=np.nan)``

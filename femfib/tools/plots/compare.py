@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.tools.plots.frame import draw_frame, frame_limits
+from femfib.tools.plots.frame import frame_limits
+from femfib.tools.plots.overview import draw_view_frame
 from femfib.tools.plots.series import draw_lines, panel_kinds
 from femfib.tools.plots.style import LINE_COLOURS, colour_bar, colour_list, pooled_limits, pyplot, save_figure, styled
 from femfib.tools.plots.view import RunView, frame_of_folder
@@ -36,25 +37,7 @@ def compare_figure(fem_folder: Path, fd_folder: Path, path: Path) -> Path:
     for j, label in enumerate(("FEM", "FD")):
         ax = fig.add_subplot(gs[0, j])
         f = fr[label]
-        v = views[label]
-        names = [n if n is not None else f"fiber {i}" for i, n in enumerate(f["names"])]
-        out = draw_frame(
-            ax,
-            f["points"],
-            f["cells"],
-            f["point_data"],
-            f["cell_data"],
-            f["fibers"],
-            title=f"{label}, t = {f['t']:g}",
-            fiber_names=names,
-            limits=limits,
-            speed_scale=speed if speed > 0 else None,
-            speed_floor=v.tol * speed,
-            closed=v.closed(names),
-            fiber_order=v.order,
-            colorbar=False,
-            legend=False,
-        )
+        out = draw_view_frame(ax, f, views[label], f"{label}, t = {f['t']:g}", limits, speed)
         maps.append((ax, out["mappable"]))
         kind, conn = f["cells"][0]
         tris = np.vstack([conn[:, [0, 1, 2]], conn[:, [0, 2, 3]]]) if kind == "quad" else conn

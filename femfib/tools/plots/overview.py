@@ -29,7 +29,16 @@ from femfib.tools.plots.series import panel_kinds, series_panels
 from femfib.tools.plots.style import colour_bar, pyplot, save_figure, styled
 from femfib.tools.plots.view import RunView, frame_of_folder, frame_of_run, last_fibers_of_folder
 
-__all__ = ["overview", "overview_from_folder", "myosin_map", "draw_maps", "map_figure", "mark_failed", "OVERVIEW_SIZE"]
+__all__ = [
+    "overview",
+    "overview_from_folder",
+    "myosin_map",
+    "draw_maps",
+    "draw_view_frame",
+    "map_figure",
+    "mark_failed",
+    "OVERVIEW_SIZE",
+]
 
 #: inches: at 144 dpi, 1920 × 1080 px (a slide's 16:9); the gallery shows it scaled to its page
 OVERVIEW_SIZE = (13.33, 7.5)
@@ -61,27 +70,10 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
             axes = [fig.subplots()]
         mappable = None
         for k, (ax, (part, where, ylabel)) in enumerate(zip(axes, parts)):
-            part_names = [n if n is not None else f"fiber {i}" for i, n in enumerate(part["names"])]
             head = ", ".join(x for x in (title if k == 0 else "", where) if x)
             if view.initial_outline is not None and not is_3d(fr):
                 head += " (dashed: the outline at t = 0)"
-            out = draw_frame(
-                ax,
-                part["points"],
-                part["cells"],
-                part["point_data"],
-                part["cell_data"],
-                part["fibers"],
-                title=head,
-                fiber_names=part_names,
-                limits=limits,
-                speed_scale=speed if speed > 0 else None,
-                speed_floor=view.tol * speed,
-                closed=view.closed(part_names),
-                fiber_order=view.order,
-                colorbar=False,
-                legend=False,
-            )
+            out = draw_view_frame(ax, part, view, head, limits, speed)
             mappable = mappable or out["mappable"]
             ax.set_ylabel(ylabel)
             if view.initial_outline is not None and not is_3d(fr):  # a free outline: where it started
@@ -93,6 +85,29 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
         handles = fiber_handles(names, view.order)
         fig.legend(handles=handles, loc="outside lower center", ncol=min(6, len(handles)), frameon=False)
     return axes
+
+
+def draw_view_frame(ax, fr: dict, view: RunView, title: str, limits, speed: float) -> dict:
+    """One 2D frame of a run on `ax` in the house style (:func:`draw_frame` with the run's arrow
+    scale, noise floor, fiber colours and loops; no colour bar or legend of its own)."""
+    names = [n if n is not None else f"fiber {i}" for i, n in enumerate(fr["names"])]
+    return draw_frame(
+        ax,
+        fr["points"],
+        fr["cells"],
+        fr["point_data"],
+        fr["cell_data"],
+        fr["fibers"],
+        title=title,
+        fiber_names=names,
+        limits=limits,
+        speed_scale=speed if speed > 0 else None,
+        speed_floor=view.tol * speed,
+        closed=view.closed(names),
+        fiber_order=view.order,
+        colorbar=False,
+        legend=False,
+    )
 
 
 def mark_failed(axes, view: RunView):
@@ -113,7 +128,8 @@ def suptitle(fig, view: RunView, t: float):
 
 
 @styled
-def overview_figure(fr: dict, view: RunView, path) -> Path:
+def overview_figure(fr: dict, view: RunView, path):
+    """The overview of frame `fr`: a PNG at `path`, or the open matplotlib figure when `path` is None."""
     plt = pyplot()
     kinds = panel_kinds(view.series)
     fig = plt.figure(figsize=OVERVIEW_SIZE, layout="constrained")
@@ -124,13 +140,16 @@ def overview_figure(fr: dict, view: RunView, path) -> Path:
     series_panels(axes, view, t_now=fr["t"])
     suptitle(fig, view, fr["t"])
     mark_failed(map_axes, view)
+    if path is None:
+        return fig
     out = save_figure(fig, path)
     plt.close(fig)
     return out
 
 
-def overview(run, path) -> Path:
-    """The final frame (myosin map, arrows, fibers) beside the time series of a run; PNG at `path`.
+def overview(run, path=None):
+    """The final frame (myosin map, arrows, fibers) beside the time series of a run; PNG at `path`
+    (its path returned), or without one the matplotlib figure (to show, or save as one likes).
     The same picture :func:`overview_from_folder` draws from the run's folder."""
     return overview_figure(frame_of_run(run, -1), RunView.of_run(run), path)
 
