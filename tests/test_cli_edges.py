@@ -249,20 +249,23 @@ def test_mask_help_has_an_example(tmp_path):
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")  # the sample mask's second region and hole: said on purpose
-def test_mask_prints_a_domain_table_whose_file_works_where_it_goes(tmp_path):
+def test_mask_prints_a_domain_table_whose_file_works_where_it_goes(tmp_path, capsys, monkeypatch):
     import shutil
 
     from femfib import builtin_scenes, load_scene
+    from femfib.cli import main
+
+    monkeypatch.chdir(tmp_path)  # paths on the command line are the user's, from where they stand
 
     (tmp_path / "data").mkdir()
     (tmp_path / "scenes").mkdir()
     shutil.copy(builtin_scenes()["mask-cell"].parent / "sample-cell-mask.png", tmp_path / "data" / "c.png")
     rest = '[network]\nmu = 0.6\n[myosin]\nbound = [{ uniform = { amplitude = 1.0 } }]\n[solver]\nmethod = "fem"\n'
     for extra, folder in (([], tmp_path / "elsewhere"), (["--scene-dir", "scenes"], tmp_path / "scenes")):
-        r = femfib("mask", "data/c.png", "--pixel-size", "0.004", "--out", tmp_path / "p.png", *extra, cwd=tmp_path)
-        assert r.returncode == 0, r.stderr
-        assert len(r.stderr.strip().splitlines()) == 2  # two warnings, each once
-        table = r.stdout[r.stdout.index("[domain]") :].split("femfib: wrote")[0]
+        assert main(["mask", "data/c.png", "--pixel-size", "0.004", "--out", str(tmp_path / "p.png"), *extra]) == 0
+        r = capsys.readouterr()
+        assert len(r.err.strip().splitlines()) == 2  # two warnings, each once
+        table = r.out[r.out.index("[domain]") :].split("femfib: wrote")[0]
         folder.mkdir(exist_ok=True)
         (folder / "cell.toml").write_text(table + rest)
         assert load_scene(folder / "cell.toml").domain.shape == "mask"
