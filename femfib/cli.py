@@ -76,6 +76,7 @@ def _cmd_run(args) -> int:
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
             keep_checkpoint=args.keep_checkpoint,
+            verbose=args.verbose,
         )
     except SimulationError as e:
         print(f"femfib: run stopped: {e}", file=sys.stderr)
@@ -86,16 +87,24 @@ def _cmd_run(args) -> int:
     except KeyboardInterrupt as e:
         print(f"femfib: run interrupted ({e or 'SIGINT'}); continue it with: femfib restart {out}", file=sys.stderr)
         return 130
-    s = run.series
-    last = {k: float(v[-1]) for k, v in s.items()}
     print(
-        f"femfib: {run.status} at t = {last['time']:g} in {run.wall_time:.1f} s; max speed {last['max_speed']:.4g}"
-        + "".join(f"; {k} {v:.4g}" for k, v in last.items() if k.startswith("length:"))
+        f"femfib: {run.status} at t = {run.series['time'][-1]:g} in {run.wall_time:.1f} s; {_final_values(run.series)}"
     )
     if not args.no_plot:
         _picture(out, "picture of the final state")
     print(f"femfib: output written to {out.resolve()}")
     return 0
+
+
+def _final_values(series: dict) -> str:
+    """The last row's max speed and the lengths of the fibers that exist at the end (a cut fiber's
+    pieces, not the fiber itself, whose column is empty from the cut on)."""
+    import math
+
+    last = {k: float(v[-1]) for k, v in series.items() if len(v)}
+    parts = [f"max speed {last['max_speed']:.4g}"] if math.isfinite(last.get("max_speed", math.nan)) else []
+    parts += [f"{k} {v:.4g}" for k, v in last.items() if k.startswith("length:") and math.isfinite(v)]
+    return "; ".join(parts)
 
 
 def _picture(folder: Path, what: str) -> None:
@@ -144,6 +153,9 @@ def _cmd_plot(args) -> int:
             f"'{folder}' has no frame {args.frame}: it saved {n} frames (0 to {n - 1}; -1 is the last)"
         )
     kinds = ["overview", "myosin", "lengths", "line"] if args.kind == "all" else [args.kind]
+    line = args.line
+    if line is not None and len(line) not in (4, 6):
+        raise FileNotFoundError(f"--line takes X0 Y0 X1 Y1 (a 3D run's: X0 Y0 Z0 X1 Y1 Z1), got {len(line)} numbers")
     for kind in kinds:
         try:
             if kind == "overview":
@@ -153,11 +165,12 @@ def _cmd_plot(args) -> int:
             elif kind == "lengths":
                 png = plots.lengths_and_curvature(folder)
             else:
-                line = args.line or _midline(folder)
-                png = plots.velocity_along_line(folder, line[:2], line[2:], frame=args.frame)
-        except (ValueError, IndexError) as e:
+                ends = (line[: len(line) // 2], line[len(line) // 2 :]) if line else (None, None)
+                png = plots.velocity_along_line(folder, *ends, frame=args.frame)
+        except (ValueError, IndexError, FileNotFoundError) as e:
             if args.kind != "all":
                 raise FileNotFoundError(f"cannot draw '{kind}' for {folder}: {e}") from None
+            print(f"femfib: no '{kind}' picture for {folder}: {e}", file=sys.stderr)
             continue
         print(f"femfib: wrote {png.resolve()}")
     return 0
@@ -180,8 +193,8 @@ def _cmd_mask(args) -> int:
         warnings.simplefilter("always")
         t = trace_mask(dom)
         pts = outline_points(dom, args.mesh_size, warn=False)
-    for w in caught:
-        print(f"femfib: warning: {w.message}", file=sys.stderr)
+    for text in dict.fromkeys(str(w.message) for w in caught):  # tracing and resampling warn alike: once
+        print(f"femfib: warning: {text}", file=sys.stderr)
     img = read_mask_image(dom.file)
     H, W = img.shape
     s, (x0, y0) = dom.pixel_size, dom.origin
@@ -203,24 +216,20 @@ def _cmd_mask(args) -> int:
         f"{'touches' if t.touches_border else 'clear of'} the border; outline area {area:.6g}, "
         f"{len(pts)} points at spacing {spacing:g}"
     )
+    import json
+
+    # a scene file reads `file` relative to itself: the image's path as seen from the folder the
+    # scene goes in (--scene-dir), absolute without one
+    image = Path(args.image).resolve()
+    file = os.path.relpath(image, Path(args.scene_dir).resolve()) if args.scene_dir else str(image)
+    where = f"a scene file in {args.scene_dir}" if args.scene_dir else "a scene file anywhere"
     print(
-        "femfib: as a scene's domain:\n"
-        f'[domain]\nshape = "mask"\nfile = "{args.image}"\npixel_size = {s!r}\norigin = [{x0!r}, {y0!r}]\n'
-        f"threshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}"
+        f"femfib: as the domain of {where}:\n"
+        f'[domain]\nshape = "mask"\nfile = {json.dumps(file, ensure_ascii=False)}\npixel_size = {s!r}\n'
+        f"origin = [{x0!r}, {y0!r}]\nthreshold = {dom.threshold!r}\ninvert = {'true' if dom.invert else 'false'}"
     )
     print(f"femfib: wrote {out.resolve()}")
     return 0
-
-
-def _midline(folder: Path) -> list[float]:
-    """The horizontal line through the middle of the domain's bounding box of the last frame."""
-    from femfib.tools.plots import read_frame
-
-    _, pts, *_ = read_frame(folder, -1)
-    if pts is None:
-        raise ValueError("no network in this run")
-    y = 0.5 * (pts[:, 1].min() + pts[:, 1].max())
-    return [float(pts[:, 0].min()), y, float(pts[:, 0].max()), y]
 
 
 # ----------------------------------------------------------------------------- validate, sweep
@@ -305,6 +314,7 @@ def _cmd_compare(args) -> int:
             progress=None if not args.quiet else False,
             overwrite=args.overwrite,
             log=lambda line: print(line, file=sys.stderr),
+            verbose=args.verbose,
         )
     except SimulationError as e:
         print(f"femfib: a run of the comparison stopped: {e}", file=sys.stderr)
@@ -325,6 +335,7 @@ def _cmd_restart(args) -> int:
             log=lambda line: print(line, file=sys.stderr, flush=True),
             checkpoint_seconds=args.checkpoint_every,
             keep_checkpoint=args.keep_checkpoint,
+            verbose=args.verbose,
         )
     except NothingToDo as e:
         print(f"femfib: {e}")
@@ -347,6 +358,11 @@ def _cmd_restart(args) -> int:
     return 0
 
 
+VERBOSE_HELP = (
+    "what the automatic choices (coupling, stiff forces) chose with the estimates behind them, "
+    "as the run's scene.toml records them (default: in words, each decision once)"
+)
+
 _EPILOG = {
     "restart": "example:\n  femfib run long.toml --out long     # Ctrl-C, SIGTERM, or even SIGKILL ...\n"
     "  femfib restart long                 # ... continues from long/restart.npz\n\n"
@@ -364,6 +380,7 @@ _EPILOG = {
     "  femfib plot femfib-output/default --kind myosin   # myosin map, flow arrows, fibers, outline\n"
     "  femfib plot femfib-output/default --kind lengths  # L(t) and largest curvature of each fiber\n"
     "  femfib plot femfib-output/default --kind line --line 0 0.5 1 0.5   # velocity along a line\n"
+    "  femfib plot femfib-output/spread-cell --kind line --line 0.1 0.5 0.01 0.9 0.5 0.01   # in 3D\n"
     "  femfib plot femfib-output/default --kind all",
     "movie": "examples:\n  femfib movie femfib-output/default          # movie.mp4 (imageio-ffmpeg)\n"
     "  femfib movie femfib-output/default --gif    # movie.gif\n\n"
@@ -373,9 +390,12 @@ _EPILOG = {
     "The scene must be a rectangle (the finite-difference solver's domain); the FEM run uses\n"
     "solver.mesh_size and solver.order, the FD run solver.grid.",
     "mask": "examples:\n  femfib mask cell.png --pixel-size 0.004          # cell.outline.png beside the image\n"
-    "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n\n"
+    "  femfib mask cell.tif --pixel-size 0.1 --invert --out preview.png   # dark cell on a light field\n"
+    '  femfib mask data/cell.png --pixel-size 0.004 --scene-dir scenes   # file = "../data/cell.png"\n\n'
     "Prints the traced regions and holes and the [domain] table to paste into a scene; the\n"
-    "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.",
+    "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.\n"
+    "A scene file reads `file` relative to its own folder: the table's `file` is the image's\n"
+    "absolute path, or its path relative to --scene-dir, so that it works where the table goes.",
     "validate": "example:\n  femfib validate my_scene.toml    # a line per error, warning or note; exit 2 on error\n\n"
     "Prints one line per finding (file, level, key, reason): every error of the scene at once,\n"
     "its warnings, and, where fibers with a viscous or myosin force sit in a network under\n"
@@ -480,6 +500,7 @@ def main(argv=None) -> int:
     r.add_argument("scene", nargs="?", help="scene TOML file or built-in scene name (see `femfib scenes`)")
     r.add_argument("--out", help="output folder (default: femfib-output/<scene>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     r.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     r.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's run")
     r.add_argument(
@@ -517,9 +538,10 @@ def main(argv=None) -> int:
     p.add_argument(
         "--line",
         type=float,
-        nargs=4,
-        metavar=("X0", "Y0", "X1", "Y1"),
-        help="the segment for --kind line (default: the horizontal mid-line)",
+        nargs="+",
+        metavar="X",
+        help="the segment for --kind line: X0 Y0 X1 Y1, a 3D run's X0 Y0 Z0 X1 Y1 Z1 (default: the "
+        "horizontal mid-line, in 3D at the fibers' height)",
     )
     p.set_defaults(func=_cmd_plot)
     mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")
@@ -539,6 +561,12 @@ def main(argv=None) -> int:
         "--mesh-size", type=float, default=None, help="spacing of the meshed outline's points (default: 4 pixels)"
     )
     mk.add_argument("--out", help="preview PNG (default: IMAGE.outline.png)")
+    mk.add_argument(
+        "--scene-dir",
+        metavar="DIR",
+        help="the folder of the scene file the printed [domain] table goes in: its `file` is then the "
+        "image's path relative to DIR (a scene file reads paths relative to itself); default: absolute",
+    )
     mk.set_defaults(func=_cmd_mask)
     raw = argparse.RawDescriptionHelpFormatter
     v = sub.add_parser(
@@ -586,10 +614,12 @@ def main(argv=None) -> int:
     cp.add_argument("--out", help="output folder (default: femfib-output/<scene>-compare)")
     cp.add_argument("--overwrite", action="store_true", help="replace a folder holding another scene's runs")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     cp.set_defaults(func=_cmd_compare)
     rs = sub.add_parser("restart", help="continue an interrupted or killed run from its checkpoint")
     rs.add_argument("folder", help="the run's output folder")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
     rs.add_argument("--no-plot", action="store_true", help="do not draw overview.png")
     rs.add_argument("--keep-checkpoint", action="store_true", help="keep restart.npz when the run completes")
     rs.add_argument(

@@ -202,6 +202,25 @@ def test_validate_predicts_events_after_the_end_and_unstable_explicit_adhesion(t
     assert r.returncode == 0 and r.stdout == "", r.stdout
 
 
+def test_finite_element_orders_in_a_finite_difference_scene_are_said_to_be_ignored(tmp_path):
+    import tomllib
+
+    import femfib
+    from femfib.validate import validate
+
+    d = tomllib.loads(SPOT.format(name="fd", dt=2e-3, end=0.004, save=0.002))
+    assert not [f for f in validate(d)[1] if f.key.startswith("solver.")]
+    d["solver"].update(myosin_order=1, order=1)
+    found = {f.key: f for f in validate(d)[1]}
+    for key in ("solver.myosin_order", "solver.order"):
+        assert found[key].level == "warning" and 'method = "fd" ignores it' in found[key].message
+    lines = []
+    femfib.simulate(d, progress=False, log=lines.append)  # the run says so too, and runs
+    assert sum("solver.myosin_order" in ln and ln.startswith("femfib: warning:") for ln in lines) == 1
+    d["solver"]["method"] = "fem"  # where they mean something: nothing to say
+    assert not [f for f in validate(d)[1] if f.key in found]
+
+
 def test_gif_delay_is_one_over_fps_and_run_and_plot_draw_the_same_overview(tmp_path):
     from PIL import Image
 
@@ -228,6 +247,30 @@ def test_gif_delay_is_one_over_fps_and_run_and_plot_draw_the_same_overview(tmp_p
 def test_mask_help_has_an_example(tmp_path):
     r = femfib("mask", "--help", cwd=tmp_path)
     assert r.returncode == 0 and "example" in r.stdout and "femfib mask " in r.stdout
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # the sample mask's second region and hole: said on purpose
+def test_mask_prints_a_domain_table_whose_file_works_where_it_goes(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    from femfib import builtin_scenes, load_scene
+    from femfib.cli import main
+
+    monkeypatch.chdir(tmp_path)  # paths on the command line are the user's, from where they stand
+
+    (tmp_path / "data").mkdir()
+    (tmp_path / "scenes").mkdir()
+    shutil.copy(builtin_scenes()["mask-cell"].parent / "sample-cell-mask.png", tmp_path / "data" / "c.png")
+    rest = '[network]\nmu = 0.6\n[myosin]\nbound = [{ uniform = { amplitude = 1.0 } }]\n[solver]\nmethod = "fem"\n'
+    for extra, folder in (([], tmp_path / "elsewhere"), (["--scene-dir", "scenes"], tmp_path / "scenes")):
+        assert main(["mask", "data/c.png", "--pixel-size", "0.004", "--out", str(tmp_path / "p.png"), *extra]) == 0
+        r = capsys.readouterr()
+        assert len(r.err.strip().splitlines()) == 2  # two warnings, each once
+        table = r.out[r.out.index("[domain]") :].split("femfib: wrote")[0]
+        folder.mkdir(exist_ok=True)
+        (folder / "cell.toml").write_text(table + rest)
+        assert load_scene(folder / "cell.toml").domain.shape == "mask"
+    assert 'file = "../data/c.png"' in table
 
 
 def test_compare_says_what_its_differences_are_relative_to(tmp_path):

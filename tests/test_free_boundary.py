@@ -95,6 +95,25 @@ def test_free_boundary_refusals_name_the_key(over, key, words):
     assert f"'{key}'" in str(e.value) and words in str(e.value)
 
 
+def test_a_pin_off_the_outline_is_refused_by_name():
+    """A pin farther than a mesh cell (0.15) from the unit circle: validate, simulate and build_model
+    refuse it naming domain.pins[i]; one on the outline, or within a cell of it, is taken."""
+    from femfib.validate import validate
+
+    d = free_disk(domain=dict(pins=[[1.0, 0.0], [2.0, 2.0], [0.5, 0.0], [0.0, -1.1]]))
+    _, findings = validate(d)
+    errors = {f.key: f.message for f in findings if f.level == "error"}
+    assert set(errors) == {"domain.pins[1]", "domain.pins[2]"}, errors
+    assert "0.5 from the outline" in errors["domain.pins[2]"] and "solver.mesh_size = 0.15" in errors["domain.pins[2]"]
+    with pytest.raises(SceneError, match=r"domain\.pins\[1\]"):
+        femfib.simulate(d, progress=False)
+    with pytest.raises(SceneError, match=r"domain\.pins\[1\]"):
+        femfib.build_model(femfib.load_scene(d))
+    good = free_disk(domain=dict(pins=[[1.0, 0.0], [0.0, -1.1]]))
+    assert not [f for f in validate(good)[1] if f.level == "error"]
+    assert len(femfib.build_model(femfib.load_scene(good)).motion.pin_points) == 2
+
+
 def test_mesh_file_refused_with_a_free_outline(tmp_path):
     f = tmp_path / "m.msh"
     f.write_text("")
@@ -256,10 +275,11 @@ def test_free_run_outputs_the_outline_and_restarts_on_the_moved_mesh(tmp_path):
     _, pts, cells, _, _, _ = read_frame(tmp_path / "ref", -1)
     assert np.abs(pts[:, :2].max(axis=0)[0] - ref.outline(-1)[:, 0].max()) < 1e-12
     from femfib.tools import plots
+    from femfib.tools.plots.view import RunView
 
-    view = plots._RunView.of_folder(tmp_path / "ref")
+    view = RunView.of_folder(tmp_path / "ref")
     assert np.array_equal(view.initial_outline, ref.outline(0))  # drawn dashed under every frame
-    assert plots._panel_kinds(ref.series)[-1] == "outline"
+    assert plots.panel_kinds(ref.series)[-1] == "outline"
     assert plots.overview(ref, tmp_path / "ov.png").exists()
     assert plots.overview_from_folder(tmp_path / "ref").exists()
     fixed = femfib.simulate(free_disk(domain=dict(boundary="fixed"), time=dict(end=0.04)), progress=False)
@@ -329,6 +349,27 @@ def test_free_run_through_remeshes_conserves_myosin(order):
     assert len({s.m.shape for s in states}) > 1  # the meshes changed
     totals = np.array([model.at(s.mesh).transport.total(s.m, s.b) for s in states])
     assert np.abs(totals - totals[0]).max() < 1e-12 * totals[0]
+
+
+def test_a_remesh_is_not_called_a_change_of_the_fibers_and_the_console_says_the_choice_once():
+    """A ring in a free disk that remeshes: coupling = "auto" estimates again after each remesh (the
+    network's unknowns change), run.choices says "after remesh k", and the log says the coupling once."""
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.3, "center": [1.0, 0.0], "width": 0.5}),
+        solver=dict(remesh_quality=0.9),
+        time=dict(dt=0.02, end=0.1),
+    )
+    d["fiber"] = [{"name": "ring", "boundary": {"offset": 0.2}, "n_points": 24, "xi": 0.1, "Fs": 0.1}]
+    lines = []
+    run = femfib.simulate(d, progress=False, log=lines.append)
+    later = run.choices[1:]
+    assert later and all("after remesh" in c for c in later if c.startswith("at t")), run.choices
+    assert not any("fiber change" in c for c in run.choices), run.choices
+    coupling = [ln for ln in lines if "coupling" in ln]
+    assert len(coupling) == 1 and "ρ" not in coupling[0] and coupling[0].startswith("femfib: fiber–network coupling")
+    verbose = []
+    femfib.simulate(d, progress=False, log=verbose.append, verbose=True)
+    assert [ln for ln in verbose if "coupling" in ln] == [f"femfib: {c}" for c in run.choices if "coupling" in c]
 
 
 # ----------------------------------------------------------------------------- the moved network's cost

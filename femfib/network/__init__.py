@@ -25,7 +25,8 @@ written once.
     ``node_speeds(u)``
         (positions, speeds) at the velocity unknowns (for speeds away from fibers)
     ``sample(u, points)``
-        velocity (shape (n, 2)) at arbitrary points in Ω
+        velocity (shape (n, 2)) at arbitrary points in Ω; ``sample(u, points, outside=np.nan)``:
+        NaN at points outside Ω instead of an error
     ``spacing``
         a length h: the grid or mesh size near the fibers
 
@@ -140,7 +141,7 @@ class NetworkSolver(Protocol):
 
     def max_speed(self, u: np.ndarray) -> float: ...
 
-    def sample(self, u: np.ndarray, points: np.ndarray) -> np.ndarray: ...
+    def sample(self, u: np.ndarray, points: np.ndarray, outside: float | None = None) -> np.ndarray: ...
 
 
 class MyosinTransport(Protocol):
