@@ -1,5 +1,5 @@
 """Conservative transfer of the myosin from one triangle mesh to another of the same domain (a free
-outline's remesh, :class:`femfib.model.FreeOutline`).
+outline's remesh, :class:`femfib.network.free_outline.FreeOutline`).
 
 Bound myosin (P0)
     Cell by cell by exact overlap: W[j, i] = |K_new_j ∩ K_old_i|, the intersection of two triangles

@@ -48,8 +48,9 @@ from femfib.coupling import coupler, solve_coupled
 from femfib.coupling.base import CouplingError, solve_isolated
 from femfib.coupling.spectral import drag_mobility, mobility_times, spectral_radius
 from femfib.fibers import FiberSet
-from femfib.model import MeshMotionError, Model, build_model
+from femfib.model import Model, build_model
 from femfib.network import CFLError, OutsideDomainError
+from femfib.network.free_outline import MeshMotionError
 from femfib.scene.data import Scene
 from femfib.stepping.threads import blas_threads
 

@@ -332,7 +332,7 @@ def headline(run) -> dict[str, float]:
 
 def model_for(scene, mesh):
     """build_model, with a FEM mesh made elsewhere (the calling process) instead of meshing here."""
-    from femfib.model import FreeOutline, Model, build_model
+    from femfib.model import Model, build_model, free_outline
 
     if mesh is None or scene.network is None or scene.solver.method != "fem":
         return build_model(scene)
@@ -341,7 +341,7 @@ def model_for(scene, mesh):
     network, transport = build_fem(mesh, scene)
     model = Model(kind="fem", network=network, transport=transport, grid=network.mesh, mesh=mesh)
     if scene.domain.free:  # the point's own moving mesh, started from the shared one
-        model.motion = FreeOutline(scene, model)
+        model.motion = free_outline(scene, model)
     return model
 
 
