@@ -1,4 +1,4 @@
-"""A free outline (issue 25): scene keys, ALE mesh motion, conservative myosin on the moving mesh,
+"""A free outline: scene keys, ALE mesh motion, conservative myosin on the moving mesh,
 outputs and remeshing. Every test here is fast (a coarse disk)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 
 import femfib
 from femfib.model import build_model
-from femfib.network import ale
+from femfib.network import ale, moving_mesh
 from femfib.scene.checks import SceneError
 from femfib.stepping.stepper import Stepper
 
@@ -78,7 +78,7 @@ def test_free_boundary_keys_load_and_write_back():
     "over, key, words",
     [
         (dict(solver=dict(method="fd")), "solver.method", "the FD grid is fixed"),
-        (dict(time=dict(adaptive={"tol": 1e-3})), "time.adaptive", "fixed steps"),
+        (dict(domain=dict(boundary="fixed", tension=0.1)), "domain.tension", "free outline only"),
         (dict(domain=dict(boundary="fixed", pins=[[0.0, 1.0]])), "domain.pins", "free outline only"),
         (dict(domain=dict(protrusion={"speed": 1.0, "center": [1.0, 0.0]})), "domain.protrusion.width", "both"),
         (
@@ -341,7 +341,7 @@ def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
 
     model = build_model(femfib.load_scene(free_disk()))
     net = model.network
-    op = ale.MovingOperator(net)
+    op = moving_mesh.MovingOperator(net)
     p = net.mesh.p
     w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
     moved = ale.moved_mesh(net.mesh, w, 0.2)
@@ -349,10 +349,60 @@ def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
     fresh = FEMNetwork(moved, net.network, order=2)
     A = op(moved.p)
     assert abs(A - fresh.operator).max() < 1e-13 * abs(fresh.operator).max()
-    solver = ale.WarmFactor(net.operator, lu=net.lu).with_operator(A)
+    solver = moving_mesh.WarmFactor(net.operator, lu=net.lu).with_operator(A)
     rhs = np.random.default_rng(1).normal(size=net.n_dofs)
     x, x0 = solver.solve(rhs), fresh.solve(rhs)
     assert np.linalg.norm(x - x0) < 1e-10 * np.linalg.norm(x0) and solver.refactors == 0 and solver.iterations > 0
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_a_network_and_transport_moved_in_closed_form_are_the_fresh_ones(order):
+    """On moved vertices: the myosin's coupling B (P0, P1-DG), the P1 mass, stiffness, coupling and
+    Schur parts, the mesh-advection matrix of the free-myosin step, the network's nodes and
+    interpolation, and the transport's steps are scikit-fem's fresh assembly to round-off."""
+    from femfib.network.fem import FEMNetwork
+    from femfib.network.fem_myosin import FEMMyosin
+    from femfib.network.moving_mesh import ElementGeometry, MovingP1
+
+    sc = femfib.load_scene(free_disk(solver=dict(myosin_order=order)))
+    model = build_model(sc)
+    net, tr = model.network, model.transport
+    p = net.mesh.p
+    w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
+    moved = ale.moved_mesh(net.mesh, w, 0.2)
+    fresh = FEMNetwork(moved, net.network, order=2)
+    ftr = FEMMyosin(moved, sc.myosin, fresh, dg_order=order)
+    op = moving_mesh.MovingOperator(net)
+    B = op.myosin_coupling(moved.p, order)
+    assert abs(B - fresh.coupling_matrix(order)).max() < 1e-13 * abs(B).max()
+    g = ElementGeometry(moved.p, moved.t)
+    P1 = MovingP1(moved.t, moved.p.shape[1])
+    for data, ref in ((P1.mass(g), ftr.Mb), (P1.stiffness(g), ftr.Kb)):
+        assert abs(P1.matrix(data) - ref).max() < 1e-13 * abs(ref).max()
+    mb = FEMNetwork.on_moved_mesh(net, moved, op(moved.p), fresh.lu, {order: B})
+    assert np.abs(mb.nodes - fresh.nodes).max() < 1e-15
+    X = np.array([[0.1, 0.2], [-0.5, 0.3], [0.0, -0.7]])
+    assert abs(mb.interpolation(X) - fresh.interpolation(X)).max() < 1e-13
+    m, b = ftr.initial()
+    assert np.abs(mb.myosin_load(m) - fresh.myosin_load(m)).max() < 1e-13
+    wmid = np.column_stack([0.3 - 0.1 * p[1], 0.2 * p[0]])  # a mesh velocity on the moved mesh
+    skfem_step = ale.ale_free_step(moved, b, wmid, 0.05, ftr.Mb, ftr.Mb)
+    closed_step = ale.ale_free_step(moved, b, wmid, 0.05, ftr.Mb, ftr.Mb, p1=P1)
+    assert np.abs(closed_step - skfem_step).max() < 1e-12
+    if order == 0:
+        Q = ftr._schur_parts()
+        mt = tr.on_moved_mesh(
+            moved,
+            ftr.Mb,
+            ftr.Kb,
+            P1.p0_coupling(g),
+            (P1.pattern, P1.mass(g), P1.stiffness(g), P1.p0_schur(g), P1.diagonal),
+        )
+        assert abs(P1.p0_coupling(g) - ftr.Cmb).max() < 1e-14
+        assert np.abs(np.sort(P1.p0_schur(g)) - np.sort(Q[3])).max() < 1e-13
+        u = np.random.default_rng(2).normal(size=net.n_dofs) * 0.1
+        for a_, b_ in zip(mt.step(m, b, u, 0.01), ftr.step(m, b, u, 0.01)):
+            assert np.abs(a_ - b_).max() < 1e-10
 
 
 def test_fibers_in_a_free_outline_and_a_model_run_twice():

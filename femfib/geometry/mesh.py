@@ -254,24 +254,7 @@ def build_mesh(
 
         sizes_from_max(gmsh, h)
         gmsh.option.setNumber("Mesh.RecombineAll", 0)
-        fld = gmsh.model.mesh.field
-        if lines:
-            samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines])
-            ptags = [gmsh.model.occ.addPoint(x, y, 0.0) for x, y in samples]
-            gmsh.model.occ.synchronize()
-            fd = fld.add("Distance")
-            fld.setNumbers(fd, "PointsList", ptags)
-            ft = fld.add("Threshold")
-            fld.setNumber(ft, "InField", fd)
-            fld.setNumber(ft, "SizeMin", hr)
-            fld.setNumber(ft, "SizeMax", h)
-            fld.setNumber(ft, "DistMin", dist)
-            fld.setNumber(ft, "DistMax", dist + (h - hr) / grading)
-            fld.setAsBackgroundMesh(ft)
-        else:
-            fc = fld.add("MathEval")
-            fld.setString(fc, "F", repr(h))
-            fld.setAsBackgroundMesh(fc)
+        _size_field(gmsh, gmsh.model.occ, h, lines, hr if lines else None, dist if lines else None, grading)
         gmsh.model.mesh.generate(2)
         mesh = _extract(gmsh)
 
@@ -287,31 +270,65 @@ def build_mesh(
     return mesh
 
 
-def mesh_polygon(points, mesh_size: float) -> CellMesh:
+def _size_field(gmsh, kernel, h: float, lines, hr: float | None, dist: float | None, grading: float) -> None:
+    """The background size: `h` everywhere, or `hr` within `dist` of the polylines `lines` growing
+    linearly with slope `grading` to `h` (gmsh's Distance and Threshold fields; `kernel` is the geometry
+    kernel the points are added to, occ or geo)."""
+    fld = gmsh.model.mesh.field
+    if lines:
+        samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines])
+        ptags = [kernel.addPoint(x, y, 0.0) for x, y in samples]
+        kernel.synchronize()
+        fd = fld.add("Distance")
+        fld.setNumbers(fd, "PointsList", ptags)
+        ft = fld.add("Threshold")
+        fld.setNumber(ft, "InField", fd)
+        fld.setNumber(ft, "SizeMin", hr)
+        fld.setNumber(ft, "SizeMax", h)
+        fld.setNumber(ft, "DistMin", dist)
+        fld.setNumber(ft, "DistMax", dist + (h - hr) / grading)
+        fld.setAsBackgroundMesh(ft)
+    else:
+        fc = fld.add("MathEval")
+        fld.setString(fc, "F", repr(h))
+        fld.setAsBackgroundMesh(fc)
+
+
+def mesh_polygon(
+    points, mesh_size: float, refine_near=None, refine_size: float | None = None, *, grading: float = 0.3
+) -> CellMesh:
     """Mesh the closed polygon through `points` (k, 2), keeping every one of them as a mesh vertex (a
-    free outline's remesh: the domain is exactly the polygon). Edges longer than `mesh_size` are split
-    on the straight segment (the new vertices lie on it), so the polygon's area is kept to round-off;
-    inside, triangles of size `mesh_size` (gmsh's built-in kernel, Frontal-Delaunay)."""
+    free outline's remesh: the domain is exactly the polygon). Edges longer than the local size are
+    split on the straight segment (the new vertices lie on it), so the polygon's area is kept to
+    round-off; inside, triangles of size `mesh_size` (gmsh's built-in kernel, Frontal-Delaunay), graded
+    to `refine_size` within 4 refine_size of the polylines `refine_near` as :func:`build_mesh` grades."""
     P = np.asarray(points, float).reshape(-1, 2)
     h = positive_size("solver.mesh_size", mesh_size)
+    lines = [np.asarray(l, float).reshape(-1, 2) for l in (refine_near or [])]
+    lines = [l for l in lines if len(l)]
+    hr = positive_size("solver.fiber_mesh_size", refine_size) if lines else None
+    if lines and hr >= h:
+        lines = []
     with GmshSession() as gmsh:
         geo = gmsh.model.geo
         pt = [geo.addPoint(x, y, 0.0) for x, y in P]
         n = len(pt)
-        lines = [geo.addLine(pt[k], pt[(k + 1) % n]) for k in range(n)]
-        surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
+        lines_ = [geo.addLine(pt[k], pt[(k + 1) % n]) for k in range(n)]
+        surf = geo.addPlaneSurface([geo.addCurveLoop(lines_)])
         geo.synchronize()
-        for k, line in enumerate(lines):
+        for k, line in enumerate(lines_):
             length = float(np.linalg.norm(P[(k + 1) % n] - P[k]))
-            gmsh.model.mesh.setTransfiniteCurve(line, max(2, int(math.ceil(length / h)) + 1))
-        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, lines), "boundary")
+            size = h
+            if lines:  # the local size at the edge's midpoint
+                mid = 0.5 * (P[k] + P[(k + 1) % n])
+                d = min(float(np.min(np.linalg.norm(_sample_polyline(l, hr / 2) - mid, axis=1))) for l in lines)
+                size = float(np.clip(hr + (d - 4.0 * hr) * grading, hr, h))
+            gmsh.model.mesh.setTransfiniteCurve(line, max(2, int(math.ceil(length / size)) + 1))
+        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, lines_), "boundary")
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
         sizes_from_max(gmsh, h)
         gmsh.option.setNumber("Mesh.RecombineAll", 0)
-        fld = gmsh.model.mesh.field
-        fc = fld.add("MathEval")
-        fld.setString(fc, "F", repr(h))
-        fld.setAsBackgroundMesh(fc)
+        _size_field(gmsh, geo, h, lines, hr, 4.0 * hr if lines else None, grading)
         gmsh.model.mesh.generate(2)
         return _extract(gmsh)
 

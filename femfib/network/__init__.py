@@ -45,6 +45,7 @@ May import: :mod:`femfib.scene` (parameters and initial myosin).
 from __future__ import annotations
 
 import math
+import time as _time
 from typing import Protocol
 
 import numpy as np
@@ -112,6 +113,26 @@ def substep_count(dt: float, stable_dt: float, where: str = "") -> int:
             dt, stable_dt, where, substeps=math.ceil(n) if np.isfinite(n) else None, max_substeps=MAX_SUBSTEPS
         )
     return max(1, math.ceil(n))
+
+
+class PhaseTimes(dict):
+    """Wall time per phase of the loop (seconds), accumulated: ``with times("myosin"): ...``."""
+
+    class _Timer:
+        __slots__ = ("owner", "name", "t0")
+
+        def __init__(self, owner, name):
+            self.owner, self.name = owner, name
+
+        def __enter__(self):
+            self.t0 = _time.perf_counter()
+
+        def __exit__(self, *exc):
+            self.owner[self.name] = self.owner.get(self.name, 0.0) + _time.perf_counter() - self.t0
+            return False
+
+    def __call__(self, name: str):
+        return PhaseTimes._Timer(self, name)
 
 
 class NetworkSolver(Protocol):

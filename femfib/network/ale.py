@@ -86,9 +86,9 @@ __all__ = [
     "discrete_upwinding",
     "facet_velocities",
     "relative_fluxes",
+    "facet_flips",
     "ALE_POSITIVITY_FRACTION",
-    "MovingOperator",
-    "WarmFactor",
+    "m_matrix_solve",
 ]
 
 #: the ALE P0 substeps are this fraction of the positivity bound at the step's start (the cells'
@@ -236,28 +236,38 @@ def turned_over(p_old: np.ndarray, p_new: np.ndarray, t: np.ndarray) -> np.ndarr
 
 def outline_crossing(xy: np.ndarray) -> np.ndarray | None:
     """Where the closed polygon xy (k, 2) crosses itself: the crossing point of the first two
-    non-adjacent edges that cross, or None for a simple polygon. (A mesh whose outline's two sides
-    pass through each other at a cusp can keep every triangle's orientation.)"""
+    non-adjacent edges that cross (in the order of their indices), or None for a simple polygon. (A mesh
+    whose outline's two sides pass through each other at a cusp can keep every triangle's orientation.)
+    Only edges whose midpoints are closer than the longest edge can cross: those pairs are found with a
+    k-d tree and tested."""
+    from scipy.spatial import cKDTree
+
     a = np.asarray(xy, float)
     d = np.roll(a, -1, axis=0) - a
     k = len(a)
+    mid = a + 0.5 * d
+    pairs = cKDTree(mid).query_pairs(float(np.linalg.norm(d, axis=1).max()) * (1 + 1e-12), output_type="ndarray")
+    if not len(pairs):
+        return None
+    i, j = np.sort(pairs, axis=1).T
+    keep = (j - i >= 2) & ~((i == 0) & (j == k - 1))  # adjacent edges share a vertex
+    i, j = i[keep], j[keep]
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
 
     def cross(u, v):
         return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
-    r = a[None, :, :] - a[:, None, :]  # r[i, j] = a_j − a_i
-    den = cross(d[:, None, :], d[None, :, :])
+    r = a[j] - a[i]
+    den = cross(d[i], d[j])
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = cross(r, d[None, :, :]) / den  # along edge i
-        u = cross(r, d[:, None, :]) / den  # along edge j
-    i, j = np.triu_indices(k, 2)
-    keep = ~((i == 0) & (j == k - 1))  # the last edge and the first share a vertex
-    i, j = i[keep], j[keep]
-    hit = (den[i, j] != 0) & (s[i, j] > 0) & (s[i, j] < 1) & (u[i, j] > 0) & (u[i, j] < 1)
+        s = cross(r, d[j]) / den  # along edge i
+        u = cross(r, d[i]) / den  # along edge j
+    hit = (den != 0) & (s > 0) & (s < 1) & (u > 0) & (u < 1)
     if not hit.any():
         return None
     n = int(np.argmax(hit))
-    return a[i[n]] + s[i[n], j[n]] * d[i[n]]
+    return a[i[n]] + s[n] * d[i[n]]
 
 
 def radius_ratios(p: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -281,125 +291,6 @@ def moved_mesh(mesh, w: np.ndarray, dt: float):
     return new
 
 
-# ----------------------------------------------------------------------------- the moved network
-
-
-class MovingOperator:
-    """The network operator A (viscous + bulk + drag, :class:`femfib.network.fem.FEMNetwork`) reassembled
-    on moved vertex positions of one mesh (same triangles) in closed form: every local matrix is a
-    combination of the reference element's integrals R[c, i, d, j] = ∫ ∂_c φ̂_i ∂_d φ̂_j and M̂ = ∫ φ̂_i φ̂_j
-    with the element's inverse Jacobian, scattered onto the pattern found once. For the local pair
-    (test φ_i e_b, trial φ_j e_a), with D[x, i, y, j] = ∫_K ∂_x φ_i ∂_y φ_j and c = λ − 2μ/3:
-
-        μ (δ_ab Σ_x D[x, i, x, j] + D[a, i, b, j]) + c D[b, i, a, j] + ζ δ_ab ∫_K φ_i φ_j.
-
-    The same matrix as scikit-fem's assembly to round-off (tests), in a tenth of its time."""
-
-    def __init__(self, network):
-        from skfem import ElementTriP1, ElementTriP2, MeshTri
-
-        self.mesh, self.order = network.mesh, network.order
-        nw = network.network
-        self.mu, self.c, self.zeta = nw.mu, nw.lam - 2.0 * nw.mu / 3.0, nw.zeta
-        ref = MeshTri(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), np.array([[0], [1], [2]]))
-        elem = ElementTriP2() if self.order == 2 else ElementTriP1()
-        rb = Basis(ref, elem, intorder=2 * self.order)
-        local = rb.element_dofs[:, 0]
-        phi = np.array([np.asarray(rb.basis[k][0])[0] for k in range(len(local))])  # (nloc, nq)
-        dphi = np.array([np.asarray(rb.basis[k][0].grad)[:, 0] for k in range(len(local))])  # (nloc, 2, nq)
-        wq = np.asarray(rb.dx)[0]  # quadrature weights × |det J| of the reference (1)
-        nloc = len(local)
-        R = np.einsum("icq,jdq,q->cdij", dphi, dphi, wq)  # (2, 2, nloc, nloc): ∫ ∂_c φ̂_i ∂_d φ̂_j
-        self.R = R.reshape(4, nloc * nloc)
-        self.Mhat = np.einsum("iq,jq,q->ij", phi, phi, wq)
-        vd = network.basis.element_dofs  # (2 nloc, ne), rows 2k + component
-        ne = vd.shape[1]
-        rows = np.broadcast_to(vd[:, None, :], (2 * nloc, 2 * nloc, ne))
-        cols = np.broadcast_to(vd[None, :, :], (2 * nloc, 2 * nloc, ne))
-        n = network.n_dofs
-        keys = (rows.astype(np.int64) * n + cols).transpose(2, 0, 1).ravel()
-        uniq, self._inverse = np.unique(keys, return_inverse=True)
-        r, cc = np.divmod(uniq, n)
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
-        self._indices = cc
-        self._shape = (n, n)
-        self.nloc = nloc
-
-    def __call__(self, p: np.ndarray):
-        """A (CSR) on the vertex positions p (2, nv) of the same triangles."""
-        t = self.mesh.t
-        J = np.stack([p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]], axis=-1)  # (2, ne, 2): J[x, e, c]
-        J = np.moveaxis(J, 1, 0)  # (ne, 2, 2)
-        det = np.abs(J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0])
-        Jinv = np.linalg.inv(J)  # (ne, 2 ref, 2 physical): ∂_x = Σ_c Jinv[c, x] ∂̂_c
-        nl = self.nloc
-        # B[e, (x, y), (c, d)] = |det J| Jinv[c, x] Jinv[d, y]; D[e, x, y, i, j] = B R
-        B = det[:, None, None, None, None] * Jinv[:, :, :, None, None] * Jinv[:, None, None, :, :]  # e c x d y
-        B = B.transpose(0, 2, 4, 1, 3).reshape(-1, 4, 4)
-        D = (B @ self.R).reshape(-1, 2, 2, nl, nl)  # D[e, x, y, i, j] = ∫ ∂_x φ_i ∂_y φ_j
-        K = np.empty((len(det), nl, 2, nl, 2))  # local (test i, b; trial j, a)
-        G = D[:, 0, 0] + D[:, 1, 1]
-        Mk = det[:, None, None] * self.Mhat[None]
-        for b in range(2):
-            for a in range(2):
-                blk = self.mu * D[:, a, b] + self.c * D[:, b, a]
-                if a == b:
-                    blk = blk + self.mu * G + self.zeta * Mk
-                K[:, :, b, :, a] = blk
-        data = np.bincount(self._inverse, K.reshape(-1, 2 * nl, 2 * nl).ravel(), minlength=len(self._indices))
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=self._shape)
-
-
-class WarmFactor:
-    """Solves with an operator A through conjugate gradients preconditioned by the factorisation of an
-    earlier one (the same mesh a few steps of motion ago): a few iterations while the mesh has moved
-    little; refactored (``refactors`` counts) once CG needs more than ``max_iterations``. ``rtol``:
-    CG's relative residual, near the direct solve's own round-off."""
-
-    def __init__(self, A, lu=None, rtol: float = 1e-12, max_iterations: int = 12):
-        self.A = A.tocsr()
-        self.rtol, self.max_iterations = rtol, max_iterations
-        self.refactors = 0
-        self.iterations = 0
-        self.lu = lu if lu is not None else self._factor()
-
-    def _factor(self):
-        self.refactors += 1
-        return spla.splu(self.A.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True))
-
-    def with_operator(self, A) -> WarmFactor:
-        """The solver of a new operator A, preconditioned by this one's factorisation."""
-        out = WarmFactor(A, lu=self.lu, rtol=self.rtol, max_iterations=self.max_iterations)
-        out.refactors = self.refactors
-        return out
-
-    def solve(self, b):
-        b = np.asarray(b, dtype=float)
-        if b.ndim == 2:
-            return np.column_stack([self.solve(b[:, k]) for k in range(b.shape[1])])
-        x = self.lu.solve(b)
-        r = b - self.A @ x
-        target = self.rtol * np.linalg.norm(b)
-        if np.linalg.norm(r) <= target:
-            return x
-        z = self.lu.solve(r)
-        d = z.copy()
-        rz = r @ z
-        for _ in range(self.max_iterations):
-            q = self.A @ d
-            step = rz / (d @ q)
-            x += step * d
-            r -= step * q
-            self.iterations += 1
-            if np.linalg.norm(r) <= target:
-                return x
-            z = self.lu.solve(r)
-            rz, rz_old = r @ z, rz
-            d = z + (rz / rz_old) * d
-        self.lu = self._factor()  # the mesh has moved too far from the factored one
-        return self.lu.solve(b)
-
-
 # ----------------------------------------------------------------------------- bound myosin
 
 
@@ -407,24 +298,33 @@ def _areas(p, t):
     return np.abs(signed_areas(p, t))
 
 
-def _facet_normals(p, mesh):
-    """Outward normal × length (2, nf) of each facet at the positions p, out of its first cell f2t[0]."""
-    f, t = mesh.facets, mesh.t
+def _facet_normals(p, mesh, flip=None):
+    """Outward normal × length (2, nf) of each facet at the positions p, out of its first cell f2t[0].
+    `flip`: which facets' rotated edge points into that cell (:func:`facet_flips`; the same at every
+    position that turns no triangle over)."""
+    f = mesh.facets
     edge = p[:, f[1]] - p[:, f[0]]
     n = np.array([edge[1], -edge[0]])
-    cen = p[:, t].mean(axis=1)
-    mid = 0.5 * (p[:, f[0]] + p[:, f[1]])
-    flip = ((mid - cen[:, mesh.f2t[0]]) * n).sum(axis=0) < 0
-    n[:, flip] *= -1
+    n[:, facet_flips(p, mesh) if flip is None else flip] *= -1
     return n
 
 
-def relative_fluxes(mesh, p, u_ends, u_mid, w):
+def facet_flips(p, mesh) -> np.ndarray:
+    """Which facets' edge f[0] → f[1], turned clockwise, points into their first cell f2t[0] (at the
+    positions p): a property of the triangles, the same at every position that turns none over."""
+    f, t = mesh.facets, mesh.t
+    edge = p[:, f[1]] - p[:, f[0]]
+    cen = p[:, t].mean(axis=1)
+    mid = 0.5 * (p[:, f[0]] + p[:, f[1]])
+    return ((mid - cen[:, mesh.f2t[0]]) * np.array([edge[1], -edge[0]])).sum(axis=0) < 0
+
+
+def relative_fluxes(mesh, p, u_ends, u_mid, w, flip=None):
     """∫_f (u − w)·n per facet at positions p (n out of f2t[0]): u by Simpson's rule on its values at
     the facet's ends (2, nf, 2) and midpoint (nf, 2), w (nv, 2) linear along the facet. Zero on the
     outline, where the membrane moves with the network (the protrusion's inflow carries m = 0)."""
     f = mesh.facets
-    n = _facet_normals(p, mesh)
+    n = _facet_normals(p, mesh, flip)
     u_f = (u_ends[0] + 4.0 * u_mid + u_ends[1]) / 6.0
     w_f = 0.5 * (w[f[0]] + w[f[1]])
     phi = ((u_f - w_f) * n.T).sum(axis=1)
@@ -432,16 +332,18 @@ def relative_fluxes(mesh, p, u_ends, u_mid, w):
     return phi
 
 
-def ale_bound_step(mesh, m, u_ends, u_mid, w, dt):
+def ale_bound_step(mesh, m, u_ends, u_mid, w, dt, flip=None):
     """(m on the moved mesh, substeps): P0 bound myosin carried from `mesh` to its vertices moved by
     dt w, conservatively (module docstring). u_ends (2, nf, 2), u_mid (nf, 2): the network velocity at
-    each facet's ends and midpoint (its dofs held fixed over the step)."""
+    each facet's ends and midpoint (its dofs held fixed over the step); `flip`: the mesh's
+    :func:`facet_flips`, if known."""
     t = mesh.t
     interior = mesh.f2t[1] >= 0
     p0 = mesh.p
     m = np.asarray(m, float)
     # the number of substeps from the start's geometry (the positivity bound |K| / Σ outflow)
-    phi0 = relative_fluxes(mesh, p0, u_ends, u_mid, w)
+    flip = facet_flips(p0, mesh) if flip is None else flip
+    phi0 = relative_fluxes(mesh, p0, u_ends, u_mid, w, flip)
     out = np.bincount(mesh.f2t[0], np.maximum(phi0, 0.0), minlength=t.shape[1])
     out += np.bincount(mesh.f2t[1][interior], np.maximum(-phi0[interior], 0.0), minlength=t.shape[1])
     with np.errstate(divide="ignore"):
@@ -453,7 +355,7 @@ def ale_bound_step(mesh, m, u_ends, u_mid, w, dt):
         pa = p0 + (k * tau) * w.T
         pb = p0 + ((k + 1) * tau) * w.T
         pm = p0 + ((k + 0.5) * tau) * w.T
-        phi = relative_fluxes(mesh, pm, u_ends, u_mid, w)
+        phi = relative_fluxes(mesh, pm, u_ends, u_mid, w, flip)
         A = m * _areas(pa, t) + tau * upwind_p0_rate(m, phi, mesh.f2t, interior, ones)
         m = A / _areas(pb, t)
     return m, n
@@ -545,26 +447,64 @@ def discrete_upwinding(A: sp.csr_matrix) -> sp.csr_matrix:
     return (D - sp.diags(np.asarray(D.sum(axis=1)).ravel())).tocsr()
 
 
-def ale_free_step(mesh, b, w, dt, mass_old, mass_new):
+def m_matrix_solve(A: sp.csr_matrix, rhs: np.ndarray, x0: np.ndarray, rtol: float = 1e-13, max_iterations: int = 60):
+    """x with A x = rhs for a column diagonally dominant M-matrix A (positive diagonal, off-diagonal
+    entries ≤ 0): Jacobi's iteration from x0, which keeps x ≥ 0 wherever rhs ≥ 0 and x0 ≥ 0 (each
+    iterate is D⁻¹(rhs − O x) with −O ≥ 0) and converges at the rate max_j Σ_i |O_ij| / A_jj < 1 (the
+    dominance); SuperLU where that rate is too slow for `max_iterations`."""
+    A = A.tocsr()
+    d = A.diagonal()
+    O = A.copy()
+    O.setdiag(0.0)
+    return _jacobi(O, d, A, rhs, x0, rtol, max_iterations)
+
+
+def _jacobi(O, d, A, rhs, x0, rtol, max_iterations):
+    x = np.asarray(x0, dtype=float).copy()
+    for _ in range(max_iterations):
+        x_new = (rhs - O @ x) / d
+        change = np.abs(x_new - x).max()
+        x = x_new
+        if change <= rtol * np.abs(x).max():
+            return x
+    return spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(rhs)
+
+
+def ale_free_step(mesh, b, w, dt, mass_old, mass_new, p1=None):
     """b* on the moved mesh: M_L⁺ b* + dt (A_w − D) b* = M_L b (module docstring), A_w at the midpoint
     configuration, lumped masses M_L and the discrete upwinding D of A_w, which make the step's matrix
     an M-matrix: b* ≥ 0 wherever b ≥ 0, however steep the layer a fast-moving membrane makes in a
     slowly diffusing b (mesh Péclet |w| h / d0 well above 1, where the Galerkin form undershoots; the
     price is a diffusion of order |w| h on the mesh motion's part only). P1 b (vertex values). ∫ b*
     over the new mesh equals ∫ b over the old to round-off; a uniform b stays uniform when the outline
-    does not move (the lumped masses keep the GCL)."""
+    does not move (the lumped masses keep the GCL). ``p1``: the mesh's
+    :class:`femfib.network.moving_mesh.MovingP1`, to assemble A_w in closed form (else scikit-fem); the
+    M-matrix (column diagonally dominant: its columns of A_w − D sum to zero) is then solved by Jacobi's
+    iteration (:func:`m_matrix_solve`)."""
     b = np.asarray(b, float)
     if not np.any(w):
         return b.copy()
-    mid = moved_mesh(mesh, w, 0.5 * dt)
-    basis = Basis(mid, ElementTriP1(), intorder=2)
-    Aw = asm(_MESH_ADVECTION, basis, wx=basis.interpolate(w[:, 0]), wy=basis.interpolate(w[:, 1])).tocsr()
     lumped_old = np.asarray(mass_old.sum(axis=1)).ravel()
     lumped_new = np.asarray(mass_new.sum(axis=1)).ravel()
-    lhs = (sp.diags(lumped_new) + dt * (Aw - discrete_upwinding(Aw))).tocsc()
-    # a diagonal plus a small transport part: diagonally dominant, so the symmetric ordering and the
-    # diagonal pivots of SuperLU's symmetric mode serve (a third of the default's time)
-    x = spla.splu(lhs, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(lumped_old * b)
+    if p1 is not None:
+        from femfib.network.moving_mesh import ElementGeometry
+
+        g = ElementGeometry(mesh.p + (0.5 * dt) * w.T, mesh.t)
+        data = p1.mesh_advection(g, w)
+        data = dt * (data - p1.discrete_upwinding(data))
+        data[p1.diagonal] += lumped_new
+        d = data[p1.diagonal]
+        off = data.copy()
+        off[p1.diagonal] = 0.0
+        x = _jacobi(p1.matrix(off), d, p1.matrix(data), lumped_old * b, b, 1e-13, 60)
+    else:
+        mid = moved_mesh(mesh, w, 0.5 * dt)
+        basis = Basis(mid, ElementTriP1(), intorder=2)
+        Aw = asm(_MESH_ADVECTION, basis, wx=basis.interpolate(w[:, 0]), wy=basis.interpolate(w[:, 1])).tocsr()
+        lhs = (sp.diags(lumped_new) + dt * (Aw - discrete_upwinding(Aw))).tocsc()
+        # a diagonal plus a small transport part: diagonally dominant, so the symmetric ordering and the
+        # diagonal pivots of SuperLU's symmetric mode serve (a third of the default's time)
+        x = spla.splu(lhs, permc_spec="MMD_AT_PLUS_A", options=dict(SymmetricMode=True)).solve(lumped_old * b)
     # the columns of A_w − D sum to zero: the solve keeps ∫ b up to its own round-off, restored here
     defect = float(lumped_old @ b - lumped_new @ x)
     return x + defect / lumped_new.sum()

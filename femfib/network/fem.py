@@ -20,6 +20,7 @@ interpolation are adjoint by construction.
 
 from __future__ import annotations
 
+import functools
 import time as _time
 
 import numpy as np
@@ -120,16 +121,23 @@ class PointLocator:
     ≥ −tol, tol relative to the triangle) raises :class:`OutsideDomainError` naming the first.
     """
 
-    def __init__(self, mesh, tol: float = 1e-10, k: int = 8):
+    def __init__(self, mesh, tol: float = 1e-10, k: int = 8, inverse_jacobians: np.ndarray | None = None):
         self.mesh = mesh
         p, t = mesh.p, mesh.t
         self.b = p[:, t[0]].T  # (nt, 2)
-        A = np.stack([p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]], axis=-1)  # (2, nt, 2): A[i, e, j]
-        A = np.moveaxis(A, 1, 0)  # (nt, 2, 2), columns: edge vectors
-        self.Ainv = np.linalg.inv(A)
-        self.tree = cKDTree(p[:, t].mean(axis=1).T)
+        if inverse_jacobians is None:
+            A = np.stack([p[:, t[1]] - p[:, t[0]], p[:, t[2]] - p[:, t[0]]], axis=-1)  # (2, nt, 2): A[i, e, j]
+            A = np.moveaxis(A, 1, 0)  # (nt, 2, 2), columns: edge vectors
+            inverse_jacobians = np.linalg.inv(A)
+        self.Ainv = inverse_jacobians  # (nt, 2, 2): reference coordinates per unit of x − b
         self.k = min(k, t.shape[1])
         self.tol = tol
+
+    @functools.cached_property
+    def tree(self):
+        """A k-d tree of the triangles' centroids (made at the first search outside the hinted cells)."""
+        p, t = self.mesh.p, self.mesh.t
+        return cKDTree(p[:, t].mean(axis=1).T)
 
     def _ref(self, X, cells):
         d = X - self.b[cells]
@@ -207,8 +215,9 @@ def reference_basis(element, xi: np.ndarray, nloc: int) -> np.ndarray:
 class LagrangePoints:
     """What a vector Lagrange network (2D or 3D, ``dim`` components) does with points: the
     interpolation matrix from located cells, spreading point forces, values and speeds at the
-    Lagrange nodes, sampling. Needs ``basis``, ``scalar_basis``, ``scalar_element``, ``n_dofs``,
-    ``component_dofs`` and ``nodes``."""
+    Lagrange nodes, sampling. Needs ``element_dofs`` (the vector basis's, (dim n_local, n_elements)),
+    ``n_local`` (scalar dofs per element), ``scalar_element``, ``n_dofs``, ``component_dofs`` and
+    ``nodes``."""
 
     dim = 2
 
@@ -216,9 +225,9 @@ class LagrangePoints:
         """P (dim N × n_dofs) for points at reference coordinates xi in `cells`: row dim·i + c
         holds the nloc basis functions of point i's cell (a fixed pattern, filled directly)."""
         d, n = self.dim, len(cells)
-        nloc = self.scalar_basis.element_dofs.shape[0]
+        nloc = self.n_local
         phi = reference_basis(self.scalar_element, xi, nloc)  # (nloc, n)
-        vd = self.basis.element_dofs  # (d nloc, n_elements), rows d k + c
+        vd = self.element_dofs  # (d nloc, n_elements), rows d k + c
         cols = vd[:, cells].reshape(nloc, d, n).transpose(2, 1, 0)  # (n, d, nloc)
         data = np.broadcast_to(phi.T[:, None, :], (n, d, nloc))
         itype = index_dtype(self.n_dofs, d * n * nloc)
@@ -279,8 +288,7 @@ class FEMNetwork(LagrangePoints):
         self.intorder = 2 * order  # exact for every term with P1/P2 velocity and P0/P1 myosin
         selem = ElementTriP2() if order == 2 else ElementTriP1()
         self.scalar_element = selem
-        self.basis = Basis(mesh, ElementVector(selem), intorder=self.intorder)
-        self.scalar_basis = Basis(mesh, selem, intorder=self.intorder)
+        self.element = ElementVector(selem)
         self.n_dofs = int(self.basis.N)
         mu, lam, zeta = network.mu, network.lam, network.zeta
         self.forms = {"viscous": viscous_form(mu), "bulk": bulk_form(mu, lam), "drag": drag_form(zeta)}
@@ -306,15 +314,56 @@ class FEMNetwork(LagrangePoints):
             for c in range(2):
                 comp[sd[k], c] = vd[2 * k + c]
         self.component_dofs = comp
-        self.nodes = self.scalar_basis.doflocs.T.copy()
+        self.element_dofs, self.n_local = vd, nloc
+        self.facet_dofs = self.basis.facet_dofs  # (2, n_facets) for P2, (0, n_facets) for P1
         self.vertex_dofs = comp[self.scalar_basis.nodal_dofs[0]]  # (n_vertices, 2)
+        # each Lagrange node is a vertex (P1, P2) or a facet's midpoint (P2): the mean of these two vertices
+        ends = np.empty((self.scalar_basis.N, 2), dtype=np.int64)
+        ends[self.scalar_basis.nodal_dofs[0]] = np.arange(mesh.p.shape[1])[:, None]
+        if order == 2:
+            ends[self.scalar_basis.facet_dofs[0]] = mesh.facets.T
+        self._node_ends = ends
+        self._locate(mesh, self.scalar_basis.doflocs.T.copy())
+        self._coupling: dict[int, sp.csr_matrix] = {}
 
+    def _locate(self, mesh, nodes=None, inverse_jacobians=None) -> None:
+        """The geometry of the present vertex positions: the Lagrange nodes (given, or each the mean of
+        its two ends), the edges, the point locator."""
+        if nodes is None:
+            nodes = 0.5 * (mesh.p[:, self._node_ends[:, 0]] + mesh.p[:, self._node_ends[:, 1]]).T
+        self.nodes = nodes
         edges = mesh.p[:, mesh.facets[1]] - mesh.p[:, mesh.facets[0]]
         self.edge_lengths = np.linalg.norm(edges, axis=0)
         self.spacing = float(self.edge_lengths.mean())
-        self.locator = PointLocator(mesh)
+        self.locator = PointLocator(mesh, inverse_jacobians=inverse_jacobians)
         self._last_cells = None  # triangles of the last interpolated points: the next search starts there
-        self._coupling: dict[int, sp.csr_matrix] = {}
+
+    @functools.cached_property
+    def basis(self):
+        """The vector Lagrange CellBasis (made when first asked for on a moved mesh)."""
+        return Basis(self.mesh, self.element, intorder=self.intorder)
+
+    @functools.cached_property
+    def scalar_basis(self):
+        return Basis(self.mesh, self.scalar_element, intorder=self.intorder)
+
+    def on_moved_mesh(
+        self, mesh, operator: sp.csr_matrix, solver, coupling: dict | None = None, inverse_jacobians=None
+    ) -> FEMNetwork:
+        """This network on `mesh`, the same triangles with their vertices moved: the dof tables shared,
+        the geometry (nodes, edges, point locator) recomputed, the operator (and the myosin's coupling
+        matrices, ``{dg_order: B}``) assembled elsewhere, ``solver`` anything with ``solve(load)``;
+        ``inverse_jacobians`` (nt, 2, 2) the triangles' J⁻¹ if known. The bases are made only if
+        something asks for them."""
+        new = object.__new__(FEMNetwork)
+        keep = ("network", "order", "intorder", "scalar_element", "element", "n_dofs", "forms", "component_dofs")
+        keep += ("element_dofs", "n_local", "facet_dofs", "vertex_dofs", "_node_ends")
+        new.__dict__.update({k: self.__dict__[k] for k in keep})
+        new.mesh, new.operator, new.lu, new.factor_time = mesh, operator, solver, 0.0
+        new._locate(mesh, inverse_jacobians=inverse_jacobians)
+        new._last_cells = self._last_cells  # the fibers have moved little: start the search where they were
+        new._coupling = dict(coupling or {})
+        return new
 
     # -- the interface -------------------------------------------------------------------
 

@@ -252,6 +252,7 @@ class FEMNetwork3D(LagrangePoints):
                 comp[sd[kk], c] = vd[3 * kk + c]
         self.component_dofs = comp
         self.nodes = self.scalar_basis.doflocs.T.copy()
+        self.element_dofs, self.n_local = vd, sd.shape[0]
 
         edges = mesh.p[:, mesh.edges[1]] - mesh.p[:, mesh.edges[0]]
         self.edge_lengths = np.linalg.norm(edges, axis=0)

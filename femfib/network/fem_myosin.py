@@ -43,6 +43,8 @@ One step (Lie splitting, first order in dt for the coupling):
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -200,8 +202,7 @@ class FEMMyosin(DG1Advection):
         vb = getattr(velocity_basis, "basis", velocity_basis)
         self.mesh, self.myosin, self.dg_order = mesh, myosin, dg_order
         self.alpha, self.beta, self.d0 = myosin.alpha, myosin.beta, myosin.d0
-        p, t, f = mesh.p, mesh.t, mesh.facets
-        nt = t.shape[1]
+        nt = mesh.t.shape[1]
         self.n_cells = nt
 
         # velocity dofs at vertices and facet midpoints
@@ -215,25 +216,12 @@ class FEMMyosin(DG1Advection):
 
         # geometry: facet normals pointing out of f2t[0], lengths, areas
         self.f2t = mesh.f2t
-        edge = p[:, f[1]] - p[:, f[0]]
-        self.flen = np.linalg.norm(edge, axis=0)
-        n = np.array([edge[1], -edge[0]]) / self.flen
-        cen = p[:, t].mean(axis=1)
-        mid = 0.5 * (p[:, f[0]] + p[:, f[1]])
-        flip = ((mid - cen[:, self.f2t[0]]) * n).sum(axis=0) < 0
-        n[:, flip] *= -1
-        self.normals = n
         self.interior = self.f2t[1] >= 0
-        A = 0.5 * np.abs(
-            (p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
-            - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]])
-        )
-        self.areas = A
+        self._facet_geometry(mesh)
+        A = self.areas
 
         # spaces and matrices
-        self.m_basis = Basis(mesh, dg_element(dg_order), intorder=4)
-        self.b_basis = Basis(mesh, ElementTriP1() if free_order == 1 else ElementTriP2(), intorder=4)
-        self._vq = Basis(mesh, vb.elem, intorder=4)  # velocity at the DG quadrature points
+        self.free_order, self.velocity_element = free_order, vb.elem
         self.Mm = asm(mass, self.m_basis).tocsr()
         self.Mb = asm(mass, self.b_basis).tocsr()
         self.Kb = asm(laplace, self.b_basis).tocsr()
@@ -247,6 +235,62 @@ class FEMMyosin(DG1Advection):
         self.limiter = limiter
         if dg_order == 1:  # vertex k of triangle e <-> DG dof 3e + k (checked there)
             self.setup_dg1(mesh, A, EDGE_GAUSS_RULE[0], self._vq, self.m_basis, limiter)
+
+    @functools.cached_property
+    def m_basis(self):
+        return Basis(self.mesh, dg_element(self.dg_order), intorder=4)
+
+    @functools.cached_property
+    def b_basis(self):
+        return Basis(self.mesh, ElementTriP1() if self.free_order == 1 else ElementTriP2(), intorder=4)
+
+    @functools.cached_property
+    def _vq(self):
+        """The velocity basis at the DG quadrature points."""
+        return Basis(self.mesh, self.velocity_element, intorder=4)
+
+    def on_moved_mesh(self, mesh, Mb, Kb, Cmb, schur) -> FEMMyosin:
+        """This P0 transport (free myosin P1) on `mesh`, the same triangles with their vertices moved: the
+        topology shared, the facet geometry and the areas recomputed, the free myosin's mass Mb and
+        stiffness Kb, the coupling Cmb and the Schur complement's parts ``schur`` (pattern, data of Mb,
+        Kb, Q, diagonal positions) assembled elsewhere (:class:`femfib.network.moving_mesh.MovingP1`)."""
+        if self.dg_order != 0 or self.free_order != 1:
+            raise ValueError("a transport is moved in closed form for P0 bound and P1 free myosin only")
+        new = object.__new__(FEMMyosin)
+        keep = ("free_solver", "free_tol", "dg_order", "free_order", "velocity_element", "myosin", "alpha")
+        keep += ("beta", "d0", "n_cells", "vertex_vdofs", "_n_udofs", "facet_vdofs", "f2t", "interior", "limiter")
+        keep += ("n_m", "n_b", "_flip")
+        new.__dict__.update({k: self.__dict__[k] for k in keep})
+        new.mesh = mesh
+        new.last_substeps, new.last_outflow, new.last_cg_iterations = 1, 0.0, 0
+        new._schur_ops, new._cn = {}, {}
+        new._flux_op = new._gauss_ops = None
+        new._facet_geometry(mesh)
+        new.Mm = sp.diags(new.areas).tocsr()
+        new.Mb, new.Kb, new.Cmb = Mb, Kb, Cmb
+        new._CmbT = Cmb.T.tocsr()
+        new.wm = new.areas.copy()
+        new.wb = np.asarray(Mb.sum(axis=0)).ravel()
+        new._schur = schur
+        return new
+
+    def _facet_geometry(self, mesh) -> None:
+        """The facets' lengths and unit normals (out of f2t[0]) and the triangles' areas at the mesh's
+        vertex positions."""
+        p, t, f = mesh.p, mesh.t, mesh.facets
+        edge = p[:, f[1]] - p[:, f[0]]
+        self.flen = np.linalg.norm(edge, axis=0)
+        n = np.array([edge[1], -edge[0]]) / self.flen
+        if getattr(self, "_flip", None) is None:  # which normals to turn: the triangles' property
+            cen = p[:, t].mean(axis=1)
+            mid = 0.5 * (p[:, f[0]] + p[:, f[1]])
+            self._flip = ((mid - cen[:, self.f2t[0]]) * n).sum(axis=0) < 0
+        n[:, self._flip] *= -1
+        self.normals = n
+        self.areas = 0.5 * np.abs(
+            (p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
+            - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]])
+        )
 
     # -- velocity on facets ------------------------------------------------------------------
 

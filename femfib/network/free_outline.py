@@ -1,17 +1,46 @@
 """A free outline's motion (``domain.boundary = "free"``, 2D FEM): the mesh that moves with the outline,
-what is rebuilt on it every step, and the remesh when its triangles degrade.
+what is rebuilt on it every step, the line tension it carries, and the remesh when its triangles
+degrade.
 
 :class:`FreeOutline` holds the evolving mesh of a run beside its motion (:mod:`femfib.network.ale`: the
-outline's velocity, its harmonic extension into the mesh, the myosin carried on the moving mesh) and
-its conservative transfer to a new mesh (:mod:`femfib.network.remap`). The meshing itself (gmsh) is
-passed in by the caller (``mesher``), so that this package does not depend on the geometry layer.
+outline's velocity, its extension into the mesh, the myosin carried on the moving mesh), the closed-form
+reassembly on moved vertices (:mod:`femfib.network.moving_mesh`) and the conservative transfer to a new
+mesh (:mod:`femfib.network.remap`). The meshing itself (gmsh) is passed in by the caller (``mesher``),
+so that this package does not depend on the geometry layer.
+
+The outline's motion in time
+    Each outline vertex moves with V = (u·n + v_p) n (:mod:`femfib.network.ale`). Over a step h from
+    level n the vertices move by the second-order Adams–Bashforth rule of variable step,
+
+        X⁺ = X + h [Vⁿ + (h / 2hₙ₋₁)(Vⁿ − Vⁿ⁻¹)],
+
+    Vⁿ⁻¹ the velocity the step into level n started with (kept in the level's record, ``record``) and
+    hₙ₋₁ that step; the first step and the first after a remesh are forward Euler's. Local error
+    O(h³): second order, with no velocity solve beyond the one each level needs anyway. Its local error
+    is estimated against the trapezoidal rule once Vⁿ⁺¹ is known (:meth:`FreeOutline.outline_error`).
+    Explicit, it is stable for h |λ| < 1 on the real axis (forward Euler: 2), λ the rate of the
+    stiffest outline mode; a line tension sets that rate (``domain.tension``, below).
+
+Line tension (``domain.tension = γ``)
+    The traction σ n = −γ κ n on the outline (κ > 0 where it is convex). Its weak form's boundary term
+    −γ ∫ κ n·v ds = γ ∫ ∂_s²X·v ds = −γ ∫ ∂_s X·∂_s v ds on the polygonal outline, whose edges are
+    straight, is exactly a point force at each outline vertex,
+
+        F_i = γ (t_i − t_{i−1}) = −γ ∂P/∂X_i,
+
+    t_i the unit tangent of edge i (vertex i → i + 1) and P the perimeter: the outline's energy is γ P.
+    The force enters the network's load on the vertex's velocity dofs (whatever the velocity order: the
+    edge's midpoint dof has ∫ ∂_s φ ds = 0 on a straight edge). A pinned vertex carries none: the pin
+    holds the membrane there. On a disk of radius R the forces are the pressure γ/R of Laplace's law.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FreeOutline", "MeshMotionError", "COARSEN_EDGE"]
+from femfib.network import PhaseTimes
+
+__all__ = ["FreeOutline", "MeshMotionError", "COARSEN_EDGE", "tension_forces"]
 
 
 class MeshMotionError(ValueError):
@@ -23,60 +52,133 @@ class MeshMotionError(ValueError):
 COARSEN_EDGE = 0.3
 
 
+def tension_forces(xy: np.ndarray, gamma: float) -> np.ndarray:
+    """F (k, 2) = γ (t_i − t_{i−1}) at the vertices of the closed counter-clockwise polygon xy (k, 2): the
+    line tension's force on each vertex, −γ ∂(perimeter)/∂X_i (module docstring)."""
+    d = np.roll(xy, -1, axis=0) - xy  # edge i: vertex i -> i + 1
+    t = d / np.linalg.norm(d, axis=1)[:, None]
+    return gamma * (t - np.roll(t, 1, axis=0))
+
+
+class _Topology:
+    """What one set of triangles keeps while its vertices move: the closed-form assemblers, the
+    harmonic extension (factored on the positions the triangles had when made) and the network and
+    transport whose dof tables the moved ones share."""
+
+    def __init__(self, network, transport, loop):
+        from femfib.network.moving_mesh import MovingOperator, MovingP1
+
+        mesh = network.mesh
+        self.t = mesh.t
+        self.network, self.transport = network, transport
+        self.operator = MovingOperator(network)
+        self.p1 = MovingP1(mesh.t, mesh.p.shape[1])
+        self.loop = loop
+        self.set_reference(mesh.p)
+        self.closed_form_transport = transport is not None and transport.dg_order == 0 and transport.free_order == 1
+        from femfib.network.ale import facet_flips
+
+        self.flips = facet_flips(mesh.p, mesh)
+
+    def set_reference(self, p) -> None:
+        """The harmonic extension on the Laplacian of the triangles at the positions p (2, nv)."""
+        from femfib.network.moving_mesh import HarmonicExtension
+
+        self.reference = p
+        self.extension = HarmonicExtension(p, self.t, self.loop)
+
+    def holds(self, mesh) -> bool:
+        return mesh.t is self.t or np.array_equal(mesh.t, self.t)
+
+
 class FreeOutline:
     """A free outline's motion (``domain.boundary = "free"``, 2D FEM): moves the mesh of a
-    :class:`femfib.model.Model` each step and rebuilds what depends on the geometry (the network's operator and
-    its factorisation, its point locator, the myosin transport's matrices), carrying the myosin over
-    conservatively (:mod:`femfib.network.ale`: the outline's vertices move with the normal network
-    velocity plus the protrusion, pins do not move, the interior follows by harmonic extension), and
-    remeshes the current outline when a triangle's radius ratio falls below solver.remesh_quality.
+    :class:`femfib.model.Model` each step and rebuilds what depends on the geometry (the network's
+    operator and its solver, its point locator, the myosin transport's matrices), carrying the myosin
+    over conservatively (:mod:`femfib.network.ale`: the outline's vertices move with the normal network
+    velocity plus the protrusion, second order in time (module docstring), pins do not move, the
+    interior follows by harmonic extension); remeshes the current outline when a triangle's radius
+    ratio falls below solver.remesh_quality (:meth:`remesh_due`, :meth:`remesh`).
 
     ``mesh`` is the present skfem mesh; ``remeshes`` counts remeshes; ``last_quality`` is the worst
-    radius ratio after the last step; ``timings`` the wall time of moving (mesh velocity, myosin
-    transfer) and rebuilding (assembly, factorisation).
+    radius ratio after the last step; ``timings`` the wall time of each phase of a moved step (the mesh
+    velocity, the mesh checks, the myosin carried on the moving mesh, the rebuild of the operator, the
+    network and the transport on the moved mesh, remeshes); :meth:`counts` the solves' work.
+
+    ``mesher(points, mesh_size, refine_near=None, refine_size=None)`` meshes the closed polygon through
+    `points` keeping them as vertices (graded to refine_size near the polylines refine_near) and returns
+    a CellMesh (:func:`femfib.geometry.mesh.mesh_polygon`).
     """
 
     def __init__(self, scene, model, mesher):
-        from femfib.network.ale import MovingOperator, WarmFactor, boundary_loop, nearest_loop_vertices
+        from femfib.network.ale import boundary_loop, nearest_loop_vertices
+        from femfib.network.moving_mesh import WarmFactor
 
         self.scene, self.model = scene, model
-        self.mesher = mesher  # (outline points (k, 2), mesh size) -> a CellMesh of that polygon
+        self.mesher = mesher
+        self.tension = float(getattr(scene.domain, "tension", 0.0) or 0.0)
         self.remeshes = 0
-        self.timings: dict[str, float] = {}
+        self.timings = PhaseTimes()
         self._previous = None
         self._after_remesh = None  # the worst radius ratio right after the last remesh
+        self._velocity, self._dt = None, 0.0  # the outline velocity the last step started with, and its step
         mesh = model.grid
-        self._assembler = MovingOperator(model.network)  # the operator on this mesh's moved vertices
-        self._solver = WarmFactor(model.network.operator, lu=model.network.lu)
         loop = boundary_loop(mesh.t, mesh.p)
+        self._stats = {"CG iterations": 0, "refactors": 0}  # of the moved meshes' solves, over the run
+        self._topology = _Topology(model.network, model.transport, loop)
+        self._solver = WarmFactor(model.network.operator, lu=model.network.lu, stats=self._stats)
         xy = mesh.p[:, loop].T
         # the pins: the boundary vertices nearest the scene's points, kept by position (a remesh keeps
         # the pinned vertices, so each is found again where it stays)
         pins = scene.domain.pins
         self.pin_points = xy[nearest_loop_vertices(xy, pins)] if pins else np.zeros((0, 2))
         self._bind(mesh)
-        self.initial = (mesh, model.mesh)  # where every run of the model starts (reset)
+        # where every run of the model starts (reset): the mesh, and what was built on it
+        self.initial = (mesh, model.mesh, model.network, model.transport, self._topology)
         self.last_quality = float(self.quality().min())
 
+    def counts(self) -> dict:
+        """The remeshes so far, and the CG iterations and refactors of the moved meshes' solves."""
+        return {"remeshes": self.remeshes, **self._stats}
+
     def record(self) -> dict:
-        """What a restart needs besides the mesh: the remeshes so far and the quality after the last."""
-        return {"remeshes": self.remeshes, "after_remesh": self._after_remesh}
+        """What the level just reached keeps besides its mesh (a restart's, and the next step's): the
+        remeshes so far, the quality after the last, the outline velocity (k, 2) the step into it
+        started with and that step (None and 0 at the start and after a remesh), and the vertex positions
+        (2, nv) whose Laplacian extends the outline's velocity into the mesh (the mesh's when it was made)."""
+        return {
+            "remeshes": self.remeshes,
+            "after_remesh": self._after_remesh,
+            "velocity": self._velocity,
+            "dt": self._dt,
+            "reference": self._topology.reference,
+        }
 
     def restore(self, record: dict | None) -> None:
+        """Continue from a level's :meth:`record` (a restart: the model already on the level's mesh)."""
         if record:
             self.remeshes, self._after_remesh = record["remeshes"], record["after_remesh"]
+            self._velocity, self._dt = record.get("velocity"), record.get("dt", 0.0)
+            ref = record.get("reference")
+            topo = self._topology
+            if ref is not None and topo.holds(self.mesh) and np.shape(ref) == np.shape(topo.reference):
+                if not np.array_equal(ref, topo.reference):
+                    topo.set_reference(np.asarray(ref, float))
         self.last_quality = float(self.quality().min())
 
     def reset(self) -> None:
         """Back on the initial mesh (a new run of a model that has run before)."""
-        mesh, cell_mesh = self.initial
+        from femfib.network.moving_mesh import WarmFactor
+
+        mesh, cell_mesh, net, tr, topology = self.initial
         if self.mesh is not mesh:
-            self._assembler = self._solver = None
-            net, tr = self._discretise(mesh)
+            self._topology = topology
+            self._solver = WarmFactor(net.operator, lu=net.lu, stats=self._stats)
             self._install(mesh, net, tr)
             self.model.mesh = cell_mesh
         self.remeshes = 0
         self._after_remesh = None
+        self._velocity, self._dt = None, 0.0
         self.last_quality = float(self.quality().min())
 
     # -- the present mesh ------------------------------------------------------------------------
@@ -84,7 +186,9 @@ class FreeOutline:
     def _bind(self, mesh) -> None:
         from femfib.network.ale import boundary_loop, nearest_loop_vertices
 
-        same = getattr(self, "mesh", None) is not None and np.array_equal(mesh.t, self.mesh.t)
+        same = getattr(self, "mesh", None) is not None and (
+            mesh.t is self.mesh.t or np.array_equal(mesh.t, self.mesh.t)
+        )
         self.mesh = mesh
         if not same:  # a moved mesh keeps its outline's vertices (and their order: no triangle turns over)
             self.loop = boundary_loop(mesh.t, mesh.p)
@@ -105,24 +209,48 @@ class FreeOutline:
         return radius_ratios(self.mesh.p, self.mesh.t)
 
     def _discretise(self, mesh, factor: bool = True):
-        """(network, transport) on `mesh`. A moved mesh (the triangles of the present one) has its
-        operator reassembled in closed form and solved by CG preconditioned with an earlier
-        factorisation, refactored when CG slows (:class:`femfib.network.ale.WarmFactor`); a new mesh
-        (a remesh, a saved frame's) is assembled and factored afresh."""
-        from femfib.network.ale import MovingOperator, WarmFactor
+        """(network, transport) on `mesh`. A moved mesh (the triangles of the present topology) has its
+        operator, the myosin's coupling and (P0 bound, P1 free myosin) the transport's matrices
+        reassembled in closed form (:mod:`femfib.network.moving_mesh`), the network solved by CG
+        preconditioned with an earlier factorisation, refactored when CG slows
+        (:class:`femfib.network.moving_mesh.WarmFactor`); a new mesh (a remesh, a saved frame's) is
+        assembled and factored afresh and becomes the topology the next moves keep."""
         from femfib.network.fem import FEMNetwork
         from femfib.network.fem_myosin import FEMMyosin
+        from femfib.network.moving_mesh import ElementGeometry, WarmFactor
 
-        sc = self.scene
-        same = self._assembler is not None and np.array_equal(mesh.t, self._assembler.mesh.t)
-        if factor and same:
-            A = self._assembler(mesh.p)
-            net = FEMNetwork(mesh, sc.network, order=sc.solver.order, operator=A, solver=self._solver.with_operator(A))
-        else:
+        sc, times, topo = self.scene, self.timings, self._topology
+        if factor and topo.holds(mesh):
+            with times("operator"):
+                g = ElementGeometry(mesh.p, mesh.t)
+                A = topo.operator(mesh.p, g)
+                coupling = {}
+                if sc.myosin is not None:
+                    dg = sc.solver.myosin_order
+                    coupling[dg] = topo.operator.myosin_coupling(mesh.p, dg, g)
+            with times("network"):
+                net = topo.network.on_moved_mesh(
+                    mesh, A, self._solver.with_operator(A), coupling, inverse_jacobians=g.Jinv
+                )
+            with times("transport"):
+                tr = None
+                if topo.closed_form_transport:
+                    p1 = topo.p1
+                    dM, dK, dQ = p1.mass(g), p1.stiffness(g), p1.p0_schur(g)
+                    tr = topo.transport.on_moved_mesh(
+                        mesh, p1.matrix(dM), p1.matrix(dK), p1.p0_coupling(g), (p1.pattern, dM, dK, dQ, p1.diagonal)
+                    )
+                elif sc.myosin is not None:
+                    tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order)
+            return net, tr
+        with times("new mesh"):
             net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
+            tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order) if sc.myosin is not None else None
             if factor:
-                self._assembler, self._solver = MovingOperator(net), WarmFactor(net.operator, lu=net.lu)
-        tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order) if sc.myosin is not None else None
+                from femfib.network.ale import boundary_loop
+
+                self._topology = _Topology(net, tr, boundary_loop(mesh.t, mesh.p))
+                self._solver = WarmFactor(net.operator, lu=net.lu, stats=self._stats)
         return net, tr
 
     def _install(self, mesh, net, tr) -> None:
@@ -131,8 +259,8 @@ class FreeOutline:
         self._bind(mesh)
 
     def use(self, mesh) -> None:
-        """Put the model on `mesh` (a level's mesh: the previous one after a failed step, or a
-        checkpoint's on restart)."""
+        """Put the model on `mesh` (a level's mesh: the previous one after a failed or rejected step, or
+        a checkpoint's on restart)."""
         if mesh is None or mesh is self.mesh:
             return
         if self._previous is not None and self._previous[0] is mesh:
@@ -146,7 +274,7 @@ class FreeOutline:
         interpolates (no factorisation)."""
         return self._discretise(mesh, factor=False)
 
-    # -- one step --------------------------------------------------------------------------------
+    # -- the outline's velocity and its tension --------------------------------------------------
 
     def boundary_velocity(self, u) -> np.ndarray:
         """V (k, 2) at the outline's vertices: (u·n + v_p) n, zero at the pins."""
@@ -159,17 +287,62 @@ class FreeOutline:
         V[self.pinned] = 0.0
         return V
 
-    def mesh_velocity(self, u) -> np.ndarray:
-        """w (nv, 2): the harmonic extension of the outline's velocity."""
+    def step_velocity(self, u, dt: float, record: dict | None = None) -> np.ndarray:
+        """The outline's velocity (k, 2) over a step dt from the level with network velocity u and
+        record `record` (its :meth:`record`): Adams–Bashforth's Vⁿ + (dt / 2hₙ₋₁)(Vⁿ − Vⁿ⁻¹), or Vⁿ
+        where the level has no earlier velocity on this outline (module docstring)."""
+        V = self.boundary_velocity(u)
+        prev, h = (record or {}).get("velocity"), (record or {}).get("dt", 0.0)
+        if prev is None or h <= 0 or np.shape(prev) != V.shape:
+            return V
+        return V + (0.5 * dt / h) * (V - np.asarray(prev))
+
+    def mesh_velocity(self, u, dt: float | None = None, record: dict | None = None) -> np.ndarray:
+        """w (nv, 2): the harmonic extension of the outline's velocity (:meth:`step_velocity`, or Vⁿ when
+        dt is not given)."""
+        V = self.boundary_velocity(u) if dt is None else self.step_velocity(u, dt, record)
+        if self._topology.holds(self.mesh):
+            return self._topology.extension(V)
         from femfib.network.ale import harmonic_extension
 
-        return harmonic_extension(self.mesh, self.loop, self.boundary_velocity(u))
+        return harmonic_extension(self.mesh, self.loop, V)
 
-    def advance(self, m, b, u, dt: float, w: np.ndarray | None = None):
-        """(m, b, advection substeps) at the next level, the model moved onto its mesh. `w`: a
-        prescribed mesh velocity (nv, 2) instead of the outline's (tests)."""
-        import time as _time
+    def outline_load(self) -> np.ndarray | None:
+        """The line tension's load on the network's velocity dofs at the present outline (None without
+        ``domain.tension``): F_i = γ (t_i − t_{i−1}) on each outline vertex but the pins."""
+        if not self.tension:
+            return None
+        net = self.model.network
+        F = tension_forces(self.mesh.p[:, self.loop].T, self.tension)
+        F[self.pinned] = 0.0
+        load = np.zeros(net.n_dofs)
+        np.add.at(load, net.vertex_dofs[self.loop], F)
+        return load
 
+    def outline_error(self, record: dict | None, u_new, dt: float) -> float:
+        """The local error (a length, max over the outline's vertices) of the step of size dt just taken
+        from the level with record `record`, u_new the network velocity at the new level: the distance
+        between the Adams–Bashforth step and the trapezoidal rule's, (dt/2)|Vⁿ⁺¹ − Vⁿ − r(Vⁿ − Vⁿ⁻¹)| with
+        r = dt/hₙ₋₁ (forward Euler's step: (dt/2)|Vⁿ⁺¹ − Vⁿ|)."""
+        V0 = self._velocity
+        if V0 is None:
+            return 0.0
+        V1 = self.boundary_velocity(u_new)
+        if V1.shape != V0.shape:  # pragma: no cover - the loop is kept through a step
+            return 0.0
+        d = V1 - V0
+        prev, h = (record or {}).get("velocity"), (record or {}).get("dt", 0.0)
+        if prev is not None and h > 0 and np.shape(prev) == V0.shape:
+            d = d - (dt / h) * (V0 - np.asarray(prev))
+        return 0.5 * dt * float(np.abs(d).max())
+
+    # -- one step --------------------------------------------------------------------------------
+
+    def advance(self, m, b, u, dt: float, record: dict | None = None, w: np.ndarray | None = None):
+        """(m, b, advection substeps) at the next level, the model moved onto its mesh (no remesh: see
+        :meth:`remesh_due`). `record`: the present level's :meth:`record` (the outline's previous
+        velocity, for the second-order step); `w`: a prescribed mesh velocity (nv, 2) instead of the
+        outline's (tests)."""
         from femfib.network.ale import (
             ale_bound_step,
             ale_dg1_step,
@@ -181,51 +354,59 @@ class FreeOutline:
             turned_over,
         )
 
-        t0 = _time.perf_counter()
+        times = self.timings
         mesh, net, tr = self.mesh, self.model.network, self.model.transport
-        w = self.mesh_velocity(u) if w is None else np.asarray(w, float)
-        new = moved_mesh(mesh, w, dt)
-        over = turned_over(mesh.p, new.p, mesh.t)
-        if over.any():
-            k = int(np.argmax(over))
-            x, y = mesh.p[:, mesh.t[:, k]].mean(axis=1)
-            raise MeshMotionError(self._turned_over(k, x, y, dt))
-        at = outline_crossing(new.p[:, self.loop].T)
-        if at is not None:
-            raise MeshMotionError(
-                f"the outline crosses itself near ({at[0]:.4g}, {at[1]:.4g}): the network draws it into a cusp whose "
-                "sides pass through each other (no membrane tension smooths it); stop the run earlier, or spread "
-                "the contraction there"
-            )
-        q = radius_ratios(new.p, new.t)
+        topo = self._topology if self._topology.holds(mesh) else None
+        with times("mesh velocity"):
+            velocity = self.boundary_velocity(u) if w is None else None
+            if w is None:
+                V = self.step_velocity(u, dt, record)
+                w = topo.extension(V) if topo is not None else self.mesh_velocity(u, dt, record)
+            w = np.asarray(w, float)
+        with times("mesh checks"):
+            new = moved_mesh(mesh, w, dt)
+            over = turned_over(mesh.p, new.p, mesh.t)
+            if over.any():
+                k = int(np.argmax(over))
+                x, y = mesh.p[:, mesh.t[:, k]].mean(axis=1)
+                raise MeshMotionError(self._turned_over(k, x, y, dt))
+            at = outline_crossing(new.p[:, self.loop].T)
+            if at is not None:
+                raise MeshMotionError(
+                    f"the outline crosses itself near ({at[0]:.4g}, {at[1]:.4g}): the network draws it into a cusp "
+                    "whose sides pass through each other; stop the run earlier, spread the contraction there, or "
+                    "give the outline a line tension (domain.tension)"
+                )
+            q = radius_ratios(new.p, new.t)
         sub = 0
         if tr is not None:
-            if tr.dg_order == 0:
-                ends, mid = facet_velocities(net, u)
-                m, sub = ale_bound_step(mesh, m, ends, mid, w, dt)
-            else:
-                m, sub = ale_dg1_step(mesh, m, u, w, dt, net.basis.elem, self.scene.myosin, tr.limit)
-        t1 = _time.perf_counter()
+            with times("bound myosin"):
+                if tr.dg_order == 0:
+                    ends, mid = facet_velocities(net, u)
+                    m, sub = ale_bound_step(mesh, m, ends, mid, w, dt, flip=topo.flips if topo is not None else None)
+                else:
+                    m, sub = ale_dg1_step(mesh, m, u, w, dt, net.element, self.scene.myosin, tr.limit)
         net1, tr1 = self._discretise(new)
-        t2 = _time.perf_counter()
         if tr is not None:
-            b = ale_free_step(mesh, b, w, dt, tr.Mb, tr1.Mb)
-            m, b = tr1.react_diffuse(m, b, dt)
+            with times("free myosin"):
+                p1 = topo.p1 if topo is not None and tr.free_order == 1 else None
+                b = ale_free_step(mesh, b, w, dt, tr.Mb, tr1.Mb, p1=p1)
+            with times("exchange"):
+                m, b = tr1.react_diffuse(m, b, dt)
         self._install(new, net1, tr1)
         self._solver = net1.lu
         self.last_quality = float(q.min())
-        t3 = _time.perf_counter()
-        self.timings["move"] = self.timings.get("move", 0.0) + (t1 - t0) + (t3 - t2)
-        self.timings["rebuild"] = self.timings.get("rebuild", 0.0) + (t2 - t1)
-        # remesh below the threshold, but not again while the last remesh's own quality (set by the
-        # outline, whose vertices a remesh keeps: a spike at a pin) has not fallen by a further 30 %
-        floor = self._after_remesh
-        if 0 < self.last_quality < self.scene.solver.remesh_quality and (
-            floor is None or self.last_quality < 0.7 * floor
-        ):
-            m, b = self.remesh(m, b)
-            self._after_remesh = self.last_quality
+        self._velocity, self._dt = velocity, dt
         return m, b, sub
+
+    def remesh_due(self) -> bool:
+        """True when a triangle's radius ratio is below solver.remesh_quality, but not while the last
+        remesh's own quality (set by the outline, whose vertices a remesh keeps: a spike at a pin) has not
+        fallen by a further 30 %."""
+        floor = self._after_remesh
+        return 0 < self.last_quality < self.scene.solver.remesh_quality and (
+            floor is None or self.last_quality < 0.7 * floor
+        )
 
     def _turned_over(self, k: int, x: float, y: float, dt: float) -> str:
         """The error of a step that would turn triangle k (centre (x, y)) over."""
@@ -237,42 +418,52 @@ class FreeOutline:
             j = int(np.argmin(d))
             if d[j] < 4 * edge:
                 px, py = self.pin_points[j]
+                remedy = "raise domain.tension" if self.tension else "give the outline a line tension (domain.tension)"
                 return (
                     f"the outline has pinched to a spike at the pin domain.pins[{j}] ({px:.4g}, {py:.4g}) and folds "
-                    f"over {at}: the network retracts around the pin, which does not move (no membrane tension "
-                    "smooths it); move or drop the pin, or stop the run earlier"
+                    f"over {at}: the network retracts around the pin, which does not move; {remedy}, move or drop "
+                    "the pin, or stop the run earlier"
                 )
         return (
             f"the moving mesh turns over a triangle {at} in one step of dt = {dt:g}: lower time.dt, or raise "
             f"solver.remesh_quality (now {self.scene.solver.remesh_quality:g}) to remesh sooner"
         )
 
-    def remesh(self, m, b, mesh_size: float | None = None):
+    def remesh(self, m, b, mesh_size: float | None = None, fibers=()):
         """(m, b) on a new mesh of the present outline, carried over conservatively
-        (:mod:`femfib.network.remap`: m by exact overlap, b interpolated with a constant fix-up; ∫ m and
-        ∫ b kept to round-off; limited P1-DG by its cell means, a constant in each new cell). gmsh
-        keeps every outline vertex but those closer than COARSEN_EDGE mesh sizes to a neighbour (pins
-        are kept): an outline whose vertices are spaced well is the same polygon. The new mesh is
-        uniform at `mesh_size` (default solver.mesh_size; a grading toward the fibers is not kept).
-        The velocity is solved afresh on it by the time loop; the fibers do not change."""
+        (:mod:`femfib.network.remap`: P0 m by exact overlap, limited P1-DG by the exact L2 projection of
+        its linear pieces on the overlaps (second order, then limited), b interpolated with a constant
+        fix-up; ∫ m and ∫ b kept to round-off). gmsh keeps every outline vertex but those closer than
+        COARSEN_EDGE mesh sizes to a neighbour (pins are kept): an outline whose vertices are spaced well
+        is the same polygon. The new mesh has size `mesh_size` (default solver.mesh_size), graded to
+        solver.fiber_mesh_size near the present `fibers` (FiberStates) as the first mesh was near their
+        initial polylines. The velocity is solved afresh on it by the time loop; the fibers do not
+        change."""
         from femfib.network.ale import coarsened_outline
-        from femfib.network.remap import interpolate_free, overlap_matrix, remap_bound
+        from femfib.network.remap import interpolate_free, overlap_matrix, remap_bound, remap_dg1
 
         old, net, tr = self.mesh, self.model.network, self.model.transport
-        h = mesh_size or self.scene.solver.mesh_size
+        sc = self.scene
+        h = mesh_size or sc.solver.mesh_size
         xy = coarsened_outline(self.outline(), COARSEN_EDGE * h, self.pinned)
-        cell_mesh = self.mesher(xy, h)
+        hr = sc.solver.fiber_mesh_size
+        lines = []
+        if fibers and hr is not None and hr < h:
+            lines = [np.vstack([f.X, f.X[:1]]) if f.closed else np.asarray(f.X) for f in fibers]
+        cell_mesh = self.mesher(xy, h, refine_near=lines or None, refine_size=hr if lines else None)
         new = cell_mesh.to_skfem()
         net1, tr1 = self._discretise(new)
         if tr is not None:
             W = overlap_matrix(old.p, old.t, new.p, new.t)
-            # P1-DG: its cell means, each new cell taking its mean as a constant (first order)
-            m = remap_bound(tr.cell_values(m), W, tr.areas, tr1.areas)
-            if tr1.dg_order == 1:
-                m = np.repeat(m, 3)
+            if tr.dg_order == 0:
+                m = remap_bound(m, W, tr.areas, tr1.areas)
+            else:
+                m = tr1.limit(remap_dg1(m, old.p, old.t, new.p, new.t, tr.areas, tr1.areas), slopes=False)
             b = interpolate_free(b, net.locator, old.t, new.p.T, tr.wb, tr1.wb)
         self._install(new, net1, tr1)
         self.model.mesh = cell_mesh
         self.remeshes += 1
+        self._velocity, self._dt = None, 0.0  # the next step starts with forward Euler
         self.last_quality = float(self.quality().min())
+        self._after_remesh = self.last_quality
         return m, b

@@ -8,6 +8,9 @@ Bound myosin (P0)
     m_new = W m_old / |K_new|. Each old cell's overlaps are scaled to sum to its area (they do to
     round-off when the meshes cover the same polygon), so ∫ m is kept to round-off; the transfer is
     first order (exact for a constant, and for any field the new mesh's cells refine).
+Bound myosin (limited P1-DG)
+    The exact L2 projection of the old linear pieces onto the new cells, integrated over the same
+    overlaps (:func:`remap_dg1`): second order, ∫ m kept; the time loop's positivity scaling follows.
 Free myosin (P1)
     Linear interpolation at the new vertices (their old triangle, barycentric weights: second order,
     exact for a linear field), then a constant added so that ∫ b is kept to round-off.
@@ -19,7 +22,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-__all__ = ["overlap_matrix", "remap_bound", "interpolate_free", "triangle_intersection_areas"]
+__all__ = [
+    "overlap_matrix",
+    "remap_bound",
+    "remap_dg1",
+    "interpolate_free",
+    "triangle_intersection_areas",
+    "clip_triangles",
+]
 
 
 def _cross(a, b, p):
@@ -35,8 +45,9 @@ def _ccw(T):
     return T
 
 
-def triangle_intersection_areas(S: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """|S_k ∩ C_k| for pairs of triangles S, C (n, 3, 2): S clipped by C's three half-planes."""
+def clip_triangles(S: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The polygons S_k ∩ C_k for pairs of triangles S, C (n, 3, 2) (S clipped by C's three half-planes,
+    Sutherland–Hodgman): their vertices (n, 9, 2), counter-clockwise, and their counts (n,) (< 3: empty)."""
     n = len(S)
     S, C = _ccw(S), _ccw(C)
     MAXV = 9  # a triangle clipped by three half-planes has at most 6 vertices
@@ -65,6 +76,13 @@ def triangle_intersection_areas(S: np.ndarray, C: np.ndarray) -> np.ndarray:
         keep = pos[r, c] < MAXV
         out[rows[r[keep]], pos[r[keep], c[keep]]] = pts[r[keep], c[keep]]
         P, cnt = out, np.minimum(emit.sum(axis=1), MAXV)
+    return P, cnt
+
+
+def triangle_intersection_areas(S: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """|S_k ∩ C_k| for pairs of triangles S, C (n, 3, 2)."""
+    P, cnt = clip_triangles(S, C)
+    MAXV = P.shape[1]
     idx = np.arange(MAXV)[None, :]
     nxt_i = (idx + 1) % np.maximum(cnt, 1)[:, None]
     nxt = np.take_along_axis(P, nxt_i[..., None].repeat(2, axis=2), axis=1)
@@ -73,10 +91,10 @@ def triangle_intersection_areas(S: np.ndarray, C: np.ndarray) -> np.ndarray:
     return np.where(cnt >= 3, np.abs(area), 0.0)
 
 
-def overlap_matrix(p_old, t_old, p_new, t_new) -> sp.csr_matrix:
-    """W (n_new × n_old): W[j, i] = |K_new_j ∩ K_old_i| (p: (2, nv), t: (3, nt), scikit-fem's layout)."""
-    To = np.moveaxis(p_old[:, t_old], 0, -1)  # (3, nt, 2) -> (nt, 3, 2) below
-    To = np.transpose(To, (1, 0, 2))
+def _overlapping_pairs(p_old, t_old, p_new, t_new):
+    """(j, i, new triangles (m, 3, 2), old triangles (m, 3, 2)) of the pairs (new j, old i) whose bounding
+    boxes overlap (candidates from a k-d tree of the old centroids)."""
+    To = np.transpose(np.moveaxis(p_old[:, t_old], 0, -1), (1, 0, 2))  # (nt, 3, 2)
     Tn = np.transpose(np.moveaxis(p_new[:, t_new], 0, -1), (1, 0, 2))
     co, cn = To.mean(axis=1), Tn.mean(axis=1)
     ro = np.linalg.norm(To - co[:, None], axis=2).max(axis=1)
@@ -88,9 +106,66 @@ def overlap_matrix(p_old, t_old, p_new, t_new) -> sp.csr_matrix:
     lo_o, hi_o, lo_n, hi_n = To.min(axis=1), To.max(axis=1), Tn.min(axis=1), Tn.max(axis=1)
     boxes = np.all((lo_n[j] <= hi_o[i]) & (lo_o[i] <= hi_n[j]), axis=1)
     j, i = j[boxes], i[boxes]
+    return j, i, Tn, To
+
+
+def overlap_matrix(p_old, t_old, p_new, t_new) -> sp.csr_matrix:
+    """W (n_new × n_old): W[j, i] = |K_new_j ∩ K_old_i| (p: (2, nv), t: (3, nt), scikit-fem's layout)."""
+    j, i, Tn, To = _overlapping_pairs(p_old, t_old, p_new, t_new)
     a = triangle_intersection_areas(Tn[j], To[i])
     keep = a > 0
     return sp.csr_matrix((a[keep], (j[keep], i[keep])), shape=(len(Tn), len(To)))
+
+
+def _barycentric(T: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The barycentric coordinates (..., 3) of points x (..., 2) in the triangles T (n, 3, 2) (broadcast
+    over x's middle axes)."""
+    e1, e2 = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    shape = (len(T),) + (1,) * (x.ndim - 2)
+    d = x - T[:, 0].reshape(shape + (2,))
+    xi = (d[..., 0] * e2[:, 1].reshape(shape) - d[..., 1] * e2[:, 0].reshape(shape)) / det.reshape(shape)
+    eta = (e1[:, 0].reshape(shape) * d[..., 1] - e1[:, 1].reshape(shape) * d[..., 0]) / det.reshape(shape)
+    return np.stack([1.0 - xi - eta, xi, eta], axis=-1)
+
+
+def remap_dg1(m_old, p_old, t_old, p_new, t_new, areas_old, areas_new) -> np.ndarray:
+    """P1-DG bound myosin (3 values per triangle, at its vertices in the order of t) on the new mesh: the
+    exact L2 projection of the old piecewise-linear field, cell by cell,
+
+        M_j m_j = ∫_{K_j} λ^j_k m_old = Σ_i ∫_{K_j ∩ K_i} λ^j_k m_i,     M_j = |K_j| (1 + δ_kl)/12,
+
+    each overlap polygon split into a fan of triangles and integrated by the edge-midpoint rule (exact
+    for the quadratic integrand). Second order (exact for a linear field), conservative: the constants
+    are in the space, so ∫ m is kept (where the new outline leaves out a sliver of the old domain, by a
+    factor on the whole field, as :func:`remap_bound`)."""
+    m_old = np.asarray(m_old, float).reshape(-1, 3)
+    j, i, Tn, To = _overlapping_pairs(p_old, t_old, p_new, t_new)
+    P, cnt = clip_triangles(Tn[j], To[i])
+    MAXV = P.shape[1]
+    # the fan (P_0, P_k, P_k+1), k = 1 … cnt − 2
+    k = np.arange(1, MAXV - 1)
+    valid = k[None, :] <= (cnt[:, None] - 2)
+    a = np.broadcast_to(P[:, :1], (len(P), MAXV - 2, 2))
+    b, c = P[:, 1:-1], P[:, 2:]
+    area = 0.5 * np.abs(
+        (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+    )
+    area = np.where(valid, area, 0.0)
+    mids = np.stack([0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)], axis=2)  # (pairs, fan, 3, 2)
+    lam_new = _barycentric(Tn[j], mids)  # (pairs, fan, 3 points, 3)
+    lam_old = _barycentric(To[i], mids)
+    m_at = (lam_old * m_old[i][:, None, None, :]).sum(axis=-1)  # the old field at the points
+    r_pair = ((area / 3.0)[..., None, None] * lam_new * m_at[..., None]).sum(axis=(1, 2))  # (pairs, 3)
+    r = np.zeros((len(Tn), 3))
+    np.add.at(r, j, r_pair)
+    # M_j⁻¹ = (12/|K_j|)(I − J/4): the P1 mass's inverse on a triangle
+    m_new = (12.0 / np.asarray(areas_new, float))[:, None] * (r - r.sum(axis=1, keepdims=True) / 4.0)
+    total_old = float(np.asarray(areas_old, float) @ m_old.mean(axis=1))
+    total_new = float(np.asarray(areas_new, float) @ m_new.mean(axis=1))
+    if total_new > 0:
+        m_new *= total_old / total_new
+    return m_new.ravel()
 
 
 def remap_bound(m_old, W: sp.csr_matrix, areas_old, areas_new) -> np.ndarray:

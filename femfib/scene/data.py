@@ -418,7 +418,7 @@ class Scene:
                 )
 
     def _free_boundary_problems(self) -> Iterator[tuple[str, str]]:
-        """What a free outline (issue 25) does not run with yet, each refused naming its key."""
+        """What a free outline does not run with, each refused naming its key."""
         if not self.domain.free or self.domain.dimension == 3:  # 3D: refused by the domain table
             return
         if self.network is None:
@@ -430,8 +430,6 @@ class Scene:
                 "solver.mesh_file",
                 "a free outline is meshed (and remeshed) from its domain: give the shape, not a mesh file",
             )
-        if self.time.adaptive is not None:
-            yield "time.adaptive", "a free outline moves with fixed steps only: remove time.adaptive"
 
     @property
     def dimension(self) -> int:

@@ -373,8 +373,8 @@ class ProtrusionTable(Table):
             )
 
 
-#: the keys of a free outline (issue 25), which every 2D shape takes besides its own
-FREE_BOUNDARY_KEYS = ("boundary", "protrusion", "pins")
+#: the keys of a free outline, which every 2D shape takes besides its own
+FREE_BOUNDARY_KEYS = ("boundary", "protrusion", "pins", "tension")
 
 
 class DomainTable(Table):
@@ -422,6 +422,11 @@ class DomainTable(Table):
         None, description="free outline: an outward normal speed added to the network's, uniform or localised"
     )
     pins: Pairs = Field((), description="free outline: points [x, y] at which it does not move (nearest vertices)")
+    tension: NonNegative = Field(
+        0.0,
+        description="free outline: its line tension γ, the traction σ n = −γ κ n (κ the curvature, > 0 where "
+        "convex): a cortex or membrane pulling the outline straight",
+    )
 
     @classmethod
     def known_keys(cls, data: Mapping) -> tuple[str, ...]:
@@ -434,7 +439,7 @@ class DomainTable(Table):
     def rules(self, context):
         s = self.shape
         if self.boundary == "fixed":
-            for k in ("protrusion", "pins"):
+            for k in ("protrusion", "pins", "tension"):
                 if getattr(self, k):
                     yield k, 'acts on a free outline only: set domain.boundary = "free"'
         elif s in DOMAIN_SHAPES_3D:

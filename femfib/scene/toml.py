@@ -41,6 +41,8 @@ def _domain_dict(dom: Domain) -> dict:
                 out["protrusion"].update(center=list(pr.center), width=pr.width)
         if dom.pins:
             out["pins"] = [list(p) for p in dom.pins]
+        if dom.tension:
+            out["tension"] = dom.tension
     return out
 
 

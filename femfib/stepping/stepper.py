@@ -35,8 +35,8 @@ Time steps
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
-import time as _time
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -49,7 +49,7 @@ from femfib.coupling.base import CouplingError, solve_isolated
 from femfib.coupling.spectral import drag_mobility, mobility_times, spectral_radius
 from femfib.fibers import FiberSet
 from femfib.model import Model, build_model
-from femfib.network import CFLError, OutsideDomainError
+from femfib.network import CFLError, OutsideDomainError, PhaseTimes
 from femfib.network.free_outline import MeshMotionError
 from femfib.scene.data import Scene
 from femfib.stepping.threads import blas_threads
@@ -135,26 +135,6 @@ STIFF_EXPLICIT_LIMIT = 1.8
 #: an adaptive step reuses the velocity solved for a step up to this many times longer (θ-method
 #: stiff forces; see Stepper._adaptive)
 REUSE_VELOCITY_RATIO = 2.0
-
-
-class PhaseTimes(dict):
-    """Wall time per phase of the loop (seconds), accumulated: ``with times("myosin"): ...``."""
-
-    class _Timer:
-        __slots__ = ("owner", "name", "t0")
-
-        def __init__(self, owner, name):
-            self.owner, self.name = owner, name
-
-        def __enter__(self):
-            self.t0 = _time.perf_counter()
-
-        def __exit__(self, *exc):
-            self.owner[self.name] = self.owner.get(self.name, 0.0) + _time.perf_counter() - self.t0
-            return False
-
-    def __call__(self, name: str):
-        return PhaseTimes._Timer(self, name)
 
 
 @dataclass
@@ -368,6 +348,10 @@ class Stepper:
         base = None
         if network is not None:
             base = network.myosin_load(m) if m is not None else np.zeros(network.n_dofs)
+            motion = self.model.motion
+            extra = None if motion is None else motion.outline_load()  # a free outline's line tension
+            if extra is not None:
+                base = base + extra
         if not fibers:
             with times("coupling"):
                 u = network.solve(base)
@@ -441,7 +425,7 @@ class Stepper:
         outflow = state.outflow
         if motion is not None:  # a free outline: the mesh moves, the myosin with it (nothing leaves)
             with self.timings("mesh motion"):
-                m, b, sub = motion.advance(state.m, state.b, state.u, h)
+                m, b, sub = motion.advance(state.m, state.b, state.u, h, record=state.outline)
         elif transport is not None:
             with self.timings("myosin"):
                 m, b = transport.step(state.m, state.b, state.u, h)
@@ -522,7 +506,12 @@ class Stepper:
         scene = self.scene
         dt, n_steps, stride = scene.time.dt, scene.time.n_steps, scene.time.save_stride
         window = max(1, int(round(scene.time.steady_window / dt)))
-        static_load = self.model.network is not None and self.model.transport is None and not scene.fibers
+        static_load = (
+            self.model.network is not None
+            and self.model.transport is None
+            and not scene.fibers
+            and self.model.motion is None
+        )
         last = self.state
         for n in range(last.step + 1, n_steps + 1):
             t = n * dt
@@ -551,6 +540,7 @@ class Stepper:
                     outline=self._outline_record(),
                 )
                 _check_finite(state)
+                state = self._remeshed(state, dt)
             except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
                 self._back_to(last)
                 raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
@@ -566,6 +556,22 @@ class Stepper:
                 return
             self.state = last = state
             yield state
+
+    def _remeshed(self, state: State, dt: float) -> State:
+        """`state` on a new mesh of its outline when the moved mesh has degraded (a free outline's
+        :meth:`~femfib.network.free_outline.FreeOutline.remesh_due`): the myosin carried over, the
+        velocity solved afresh on the new mesh (with the stiff forces' step dt); else `state` itself."""
+        motion = self.model.motion
+        if motion is None or not motion.remesh_due():
+            return state
+        with self.timings("remesh"):
+            m, b = motion.remesh(state.m, state.b, fibers=state.fibers)
+        u, U, it = self._velocity(m, state.fibers, state.U, dt)
+        out = dataclasses.replace(
+            state, m=m, b=b, u=u, U=U, iterations=state.iterations + it, mesh=motion.mesh, outline=motion.record()
+        )
+        _check_finite(out)
+        return out
 
     def _back_to(self, state: State) -> None:
         """A free outline's model back on the mesh of `state` (the last good level) after a failed step."""
@@ -600,16 +606,42 @@ class Stepper:
             return 0.0
         return 0.5 * h * float(np.abs(tr.advect(m, u_new, delta) - tr.advect(m, u_old, delta)).max()) / delta
 
+    def _moving_rate_change(self, m, u_old, u_new, h) -> float:
+        """e_m on a free outline: the P0 upwind rates of the cells' means with the fluxes through the
+        outline left out (no bound myosin crosses a free outline)."""
+        from femfib.network.fem_myosin import upwind_p0_rate
+
+        tr = self.model.transport
+        mc = tr.cell_values(m)
+
+        def rate(u):
+            phi = tr.facet_fluxes(u)
+            phi[~tr.interior] = 0.0
+            return upwind_p0_rate(mc, phi, tr.f2t, tr.interior, tr.areas)
+
+        return 0.5 * h * float(np.abs(rate(u_new) - rate(u_old)).max())
+
     def _error(self, old: State, new_fibers, U_new, m_new, u_new, h) -> float:
+        """The step's local error estimate in units of the tolerance (module docstring); a free outline
+        adds its vertices' (:meth:`~femfib.network.free_outline.FreeOutline.outline_error`, against
+        tol ℓ)."""
         tol = self.adaptive.tol
         err = 0.0
         if old.U and len(old.U) == len(U_new):
             dU = max(float(np.abs(a - b).max()) if a.size else 0.0 for a, b in zip(U_new, old.U))
             err = 0.5 * h * dU / (tol * self._length)
+        motion = self.model.motion
+        if motion is not None:
+            err = max(err, motion.outline_error(old.outline, u_new, h) / (tol * self._length))
         if m_new is not None and self.model.network is not None:
             cells = getattr(self.model.transport, "cell_values", None)
             scale = max(float(np.abs(m_new if cells is None else cells(m_new)).max()), 1e-300)
-            err = max(err, self._advection_rate_change(m_new, old.u, u_new, h) / (tol * scale))
+            change = (
+                self._moving_rate_change(m_new, old.u, u_new, h)
+                if motion is not None
+                else self._advection_rate_change(m_new, old.u, u_new, h)
+            )
+            err = max(err, change / (tol * scale))
         return err
 
     def _adaptive(self) -> Iterator[State]:
@@ -673,11 +705,15 @@ class Stepper:
                     dt_solved=h_vel,
                     outflow=outflow,
                     save=tm.save_every is None or (lands and round(target, 12) in save_times),
+                    mesh=self._mesh(),
+                    outline=self._outline_record(),
                 )
                 _check_finite(state)
-            except (OutsideDomainError, CouplingError, CFLError) as e:
+            except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
+                self._back_to(last)
                 raise SimulationError(f"at t = {t_new:.6g} (step {n}): {e}", self.state) from e
             except SimulationError as e:
+                self._back_to(last)
                 e.state = e.state or self.state
                 raise
             with self.timings("control"):
@@ -688,6 +724,7 @@ class Stepper:
                     raise RuntimeError("an event step was rejected")
                 self.rejected += 1
                 wasted += solves
+                self._back_to(last)  # a free outline: the mesh the attempt moved goes back
                 if h <= dt_min * (1 + 1e-9):
                     raise SimulationError(
                         f"at t = {last.t:.6g}: the adaptive step cannot meet time.adaptive.tol = {self.adaptive.tol:g} "
@@ -700,6 +737,11 @@ class Stepper:
                 # rejection, relax it again on acceptance
                 self.coupling_boost = max(COUPLING_BOOST_MIN, COUPLING_BOOST_STEP * self.coupling_boost)
                 continue
+            try:
+                state = self._remeshed(state, h_vel)
+            except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
+                self._back_to(last)
+                raise SimulationError(f"at t = {t_new:.6g} (step {n}): {e}", self.state) from e
             self.accepted += 1
             self.coupling_boost = min(1.0, 2.0 * self.coupling_boost)
             state.rejected, wasted = self.rejected, 0
