@@ -82,10 +82,26 @@ def build_model(scene: Scene) -> Model:
 
 def free_outline(scene: Scene, model: Model) -> FreeOutline:
     """The motion of a free outline (``domain.boundary = "free"``) for a 2D FEM model, remeshing with gmsh
-    (:func:`femfib.geometry.mesh.mesh_polygon`)."""
+    (:func:`femfib.geometry.mesh.mesh_polygon`). Raises SceneError when the mesh has more than one
+    boundary (holes: a mesh file's, or a mask's region whose holes are kept)."""
     from femfib.geometry.mesh import mesh_polygon
+    from femfib.scene.checks import SceneError
 
-    return FreeOutline(scene, model, mesher=mesh_polygon)
+    try:
+        return FreeOutline(scene, model, mesher=mesh_polygon)
+    except ValueError as e:
+        if "one closed boundary" not in str(e):
+            raise
+        key = "solver.mesh_file" if scene.solver.mesh_file else "domain.boundary"
+        raise SceneError.of(
+            [
+                (
+                    key,
+                    "a free outline moves one closed outline, and this mesh has holes: mesh the cell without them, "
+                    "or keep the outline fixed",
+                )
+            ]
+        ) from None
 
 
 def mesh_for_scene_3d(scene: Scene):

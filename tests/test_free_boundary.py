@@ -95,11 +95,37 @@ def test_free_boundary_refusals_name_the_key(over, key, words):
     assert f"'{key}'" in str(e.value) and words in str(e.value)
 
 
-def test_mesh_file_refused_with_a_free_outline(tmp_path):
-    f = tmp_path / "m.msh"
-    f.write_text("")
-    with pytest.raises(SceneError, match="'solver.mesh_file'"):
-        femfib.load_scene(free_disk(solver=dict(mesh_file=str(f))))
+def test_a_free_outline_on_a_mesh_file_and_on_a_mask(tmp_path):
+    """A mesh file's cell moves as a shape's does, and remeshes at its own size (its median edge); a
+    mesh with a hole is refused naming solver.mesh_file; a mask domain (traced, meshed as an outline)
+    moves too."""
+    from femfib.geometry.mesh import CellMesh, mesh_for_scene, write_mesh
+
+    disk = mesh_for_scene(femfib.load_scene(free_disk(solver=dict(mesh_size=0.2))))
+    path = write_mesh(disk, tmp_path / "disk.msh")
+    d = free_disk(solver=dict(mesh_file=str(path), remesh_quality=0.9), time=dict(dt=0.02, end=0.06))
+    d["domain"]["protrusion"] = {"speed": 0.5, "center": [1.0, 0.0], "width": 0.5}
+    model = build_model(femfib.load_scene(d))
+    assert abs(model.motion.remesh_size - 0.2) < 0.05  # the file's size, not solver.mesh_size's default
+    states = list(Stepper(femfib.load_scene(d), model))
+    assert model.motion.remeshes >= 1 and states[-1].m.shape != states[0].m.shape
+    # a square with a square hole
+    x = np.array([0.0, 1.0, 1.0, 0.0, 0.3, 0.7, 0.7, 0.3])
+    y = np.array([0.0, 0.0, 1.0, 1.0, 0.3, 0.3, 0.7, 0.7])
+    tri = [[0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]]
+    holed = write_mesh(CellMesh(np.column_stack([x, y]), np.array(tri)), tmp_path / "holed.msh")
+    with pytest.raises(SceneError, match="'solver.mesh_file': a free outline moves one closed outline"):
+        build_model(femfib.load_scene(free_disk(solver=dict(mesh_file=str(holed)))))
+    scene = femfib.builtin_scenes()["mask-cell"]
+    import tomllib
+
+    m = tomllib.loads(scene.read_text())
+    m["domain"].update(file=str(scene.parent / m["domain"]["file"]), boundary="free")
+    m["time"] = {"dt": 0.01, "end": 0.02}
+    m["solver"]["mesh_size"] = 0.08
+    with pytest.warns(UserWarning, match="mask"):
+        run = femfib.simulate(m, progress=False)
+    assert run.status == "completed" and run.series["area"][-1] < run.series["area"][0]
 
 
 # ----------------------------------------------------------------------------- mesh motion
@@ -312,6 +338,55 @@ def test_remesh_of_an_unchanged_outline_keeps_myosin_and_converges():
     assert np.polyfit(hs, np.log(e[:, 1]), 1)[0] > 1.6 and e[-1, 1] < 0.002
 
 
+def test_remesh_carries_limited_p1dg_at_second_order():
+    """Limited P1-DG through a remesh of the initial outline: the exact L2 projection of its linear
+    pieces, ∫ m kept to round-off, the error against the new mesh's own projection second order
+    (measured 5.2e-3, 1.4e-3, 3.5e-4: order 1.96), and the jump of max m at the remesh shrinking faster
+    than the error (measured +5 %, +1.3 %, +0.06 %)."""
+    errors, jumps = [], []
+    for h in (0.2, 0.1, 0.05):
+        free = [{"gaussian": {"center": [0.2, 0.0], "width": 0.4, "amplitude": 1.0}}]
+        sc = femfib.load_scene(free_disk(solver=dict(mesh_size=h, myosin_order=1), myosin=dict(free=free)))
+        model = build_model(sc)
+        tr = model.transport
+        m, b = tr.initial()
+        m1, _ = model.motion.remesh(m, b, mesh_size=0.77 * h)
+        tr1 = model.transport
+        assert abs(tr1.wm @ m1 - tr.wm @ m) < 1e-14 * (tr.wm @ m) and m1.min() >= 0.0
+        d = m1 - tr1.initial()[0]
+        errors.append(np.sqrt(d @ (tr1.Mm @ d)))
+        jumps.append(m1.max() / m.max() - 1.0)
+    assert np.polyfit(np.log([0.2, 0.1, 0.05]), np.log(errors), 1)[0] > 1.8 and errors[-1] < 5e-4
+    assert abs(jumps[-1]) < 2e-3 and abs(jumps[-1]) < abs(jumps[0]) / 10
+
+
+def test_a_remesh_keeps_the_grading_toward_the_fibers():
+    """A free outline with a fiber and solver.fiber_mesh_size: the remeshed mesh is graded toward the
+    fiber where it is at the time (the edges near it as short as the first mesh's), not uniform."""
+    d = free_disk(
+        solver=dict(mesh_size=0.2, fiber_mesh_size=0.05, coupling="implicit"),
+        time=dict(dt=0.01, end=0.02),
+    )
+    d["fiber"] = [dict(name="f", points=[[-0.5, 0.3], [0.5, 0.3]], n_points=20, Fs=0.5, KE=2.0)]
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+
+    def near(mesh, X):
+        from scipy.spatial import cKDTree
+
+        mid = 0.5 * (mesh.p[:, mesh.facets[0]] + mesh.p[:, mesh.facets[1]]).T
+        L = np.linalg.norm(mesh.p[:, mesh.facets[1]] - mesh.p[:, mesh.facets[0]], axis=0)
+        dist, _ = cKDTree(X).query(mid)
+        return L[dist < 0.05].mean(), L[dist > 0.4].mean()
+
+    before = near(model.grid, states[-1].fibers[0].X)
+    model.motion.remesh(states[-1].m, states[-1].b, fibers=states[-1].fibers)
+    after = near(model.grid, states[-1].fibers[0].X)
+    assert after[0] < 0.1 and abs(after[0] / before[0] - 1) < 0.3  # graded near the fiber, as before
+    assert after[1] > 2 * after[0]  # and coarse far from it
+
+
 @pytest.mark.parametrize("order", [0, 1])
 def test_free_run_through_remeshes_conserves_myosin(order):
     """remesh_quality above the mesh's own: remeshes, ∫(m + b) kept to round-off (P1-DG: through its
@@ -465,7 +540,9 @@ def test_an_outline_drawn_through_itself_stops_the_run_with_its_place():
 
 def test_contracting_disk_study_coarse():
     """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
-    radial reference (same no-flux condition for b on the moving outline)."""
+    radial reference (same no-flux condition for b on the moving outline); with adaptive steps it
+    agrees with the same disk at a short fixed step to a small part of their common error against the
+    reference, in fewer steps."""
     from studies.free_boundary.contracting_disk import run
 
     res = run("coarse")
@@ -473,6 +550,91 @@ def test_contracting_disk_study_coarse():
     assert all(r["drift"] < 1e-12 for r in rows)
     assert rows[-1]["max_rel_error_R"] < 1e-3 and rows[-1]["error_Rv_end"] < 1e-5
     assert rows[-1]["error_m_peak_end"] < rows[0]["error_m_peak_end"] / 3  # max m converges
+    a, f = res["adaptive"]
+    assert a["steps"] < f["steps"] / 3 and a["drift"] < 1e-12
+    assert abs(a["rel_error_contraction_end"] - f["rel_error_contraction_end"]) < 2e-4
+    assert abs(a["rel_error_m_end"] - f["rel_error_m_end"]) < 0.01
+
+
+# ----------------------------------------------------------------------------- line tension
+
+
+def test_tension_load_is_laplace_s_pressure_on_a_regular_polygon():
+    """On a regular N-gon inscribed in a circle of radius R the recovered curvature is exactly 1/R, the
+    tension's load sums to zero, and it is the load of a uniform myosin m = γ/R (−∫ m div v: the traction
+    −m n on the outline) to O(h²): at the vertices times 1/cos(π/N), at the edges' midpoints times
+    cos(π/N) (the vertex curvature's directions against the edges' normals)."""
+    from femfib.network.free_outline import curvature_vectors, tension_load
+
+    R, gamma, N = 0.7, 0.3, 24
+    th = 2 * np.pi * np.arange(N) / N
+    xy = R * np.column_stack([np.cos(th), np.sin(th)])
+    H = curvature_vectors(xy)
+    assert np.allclose(np.linalg.norm(H, axis=1), 1 / R, rtol=1e-13) and np.allclose((H * xy).sum(axis=1), -1.0)
+    vertex, mid = tension_load(xy, gamma)
+    assert np.abs(vertex.sum(axis=0) + mid.sum(axis=0)).max() < 1e-14
+    L = 2 * R * np.sin(np.pi / N)
+    n_edge = np.column_stack([np.cos(th + np.pi / N), np.sin(th + np.pi / N)])  # edge i's outward normal
+    m = gamma / R
+    myo_vertex = -m * L / 6 * (n_edge + np.roll(n_edge, 1, axis=0))
+    myo_mid = -m * 2 * L / 3 * n_edge
+    c = np.cos(np.pi / N)
+    assert np.abs(vertex - myo_vertex / c).max() < 1e-15 and np.abs(mid - c * myo_mid).max() < 1e-15
+
+
+def test_tension_disk_study_coarse():
+    """studies/free_boundary/tension_disk.py, coarse preset: a passive disk under its line tension alone
+    against the closed form (the contraction within 1 % at t = 0.5 and 1: measured 0.40 % at h = 0.1,
+    0.11 % at 0.05), second order in h and in dt, and the explicit step stable below its limit 1/λ_max
+    and not above it."""
+    from studies.free_boundary.tension_disk import run
+
+    res = run("coarse")
+    for r in res["space"] + res["in_time"]:
+        assert abs(r["rel_error_0.5"]) < 0.01 and abs(r["rel_error_1"]) < 0.01, r
+    o = res["orders"]
+    assert o["h_0.5"] > 1.7 and o["h_1"] > 1.7
+    assert min(o["dt_1"]) > 1.8
+    st = res["stability"][0]
+    assert st["growth_0.8"] < 1.5 and st["growth_1.5"] > 10
+
+
+def test_tension_keys_write_back_and_a_tension_alone_is_something_to_simulate():
+    from femfib.scene.toml import scene_to_dict
+
+    d = free_disk(domain=dict(tension=0.2))
+    del d["myosin"]
+    s = femfib.load_scene(d)
+    assert s.domain.tension == 0.2 and scene_to_dict(s)["domain"]["tension"] == 0.2
+    assert femfib.load_scene(scene_to_dict(s)) == s
+    assert "tension" not in scene_to_dict(femfib.load_scene(free_disk()))["domain"]  # absent: unchanged files
+    with pytest.raises(SceneError, match="'domain.tension'"):
+        femfib.load_scene(free_disk(domain=dict(tension=-1.0)))
+
+
+# ----------------------------------------------------------------------------- adaptive steps
+
+
+def test_an_adaptive_free_run_with_remeshes_restarts_as_it_runs(tmp_path):
+    """time.adaptive on a free outline (the error control includes the outline's motion): rejected steps
+    leave the mesh where it was (each saved outline encloses the series' area), remeshes happen between
+    accepted steps, and a run interrupted and restarted ends as an uninterrupted one."""
+    from femfib.io.run import restart
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.6, "center": [1.0, 0.0], "width": 0.5}, tension=0.05),
+        time=dict(dt=0.05, end=0.2, save_every=0.05, adaptive={"tol": 3e-4}),
+        solver=dict(mesh_size=0.15, remesh_quality=0.9),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    assert ref.final.rejected >= 1  # the first step, dt = 0.05, is too long
+    model = interrupted_at_step(d, 5, tmp_path / "cut")
+    assert model.motion.remeshes >= 1
+    for k in range(len(ref.times)):
+        assert abs(ale.outline_measures(ref.outline(k))["area"] - ref.series["area"][k]) < 1e-13
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("time", "total_myosin", "area", "max_bound_myosin", "dt"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-9, atol=1e-12), c
 
 
 def test_free_myosin_stays_positive_at_a_fast_protrusion():

@@ -11,6 +11,7 @@ import pytest
 from femfib.reference.free_disk import (
     contracting_spot_case,
     free_disk,
+    tension_disk_radius,
     uniform_myosin_edge_speed,
     uniform_myosin_flow,
 )
@@ -52,6 +53,20 @@ def test_uniform_myosin_contracts_at_the_bessel_rate(m0):
     assert uniform_myosin_edge_speed(m0, 0.5, MU, LAM) < 0  # myosin contracts the disk
     assert errors[1] < 2e-7
     assert np.log2(errors[0] / errors[1]) > 1.9
+
+
+def test_tension_disk_radius_is_its_ode_s_quadrature():
+    """The tension disk's R(t) (ODE dR/dt = u(R)) against its quadrature t(R) = ∫_R^R0 dR'/|u(R')|, and
+    its short-time limit R0 + u(R0) t with u(R0) the uniform myosin γ/R0's edge speed."""
+    from scipy.integrate import quad
+
+    R0, gamma = 0.5, 0.1
+    R = tension_disk_radius([0.5, 1.0], R0, gamma, MU, LAM)
+    speed = lambda r: -uniform_myosin_edge_speed(gamma / r, r, MU, LAM)
+    for t, r in zip((0.5, 1.0), R):
+        assert quad(lambda x: 1.0 / speed(x), r, R0, epsabs=1e-14, epsrel=1e-13)[0] == pytest.approx(t, rel=1e-10)
+    short = tension_disk_radius([1e-4], R0, gamma, MU, LAM)[0]
+    assert (short - R0) / 1e-4 == pytest.approx(-speed(R0), rel=1e-3)
 
 
 def test_uniform_myosin_edge_speed_over_a_short_time():

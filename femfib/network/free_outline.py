@@ -22,16 +22,21 @@ The outline's motion in time
     stiffest outline mode; a line tension sets that rate (``domain.tension``, below).
 
 Line tension (``domain.tension = γ``)
-    The traction σ n = −γ κ n on the outline (κ > 0 where it is convex). Its weak form's boundary term
-    −γ ∫ κ n·v ds = γ ∫ ∂_s²X·v ds = −γ ∫ ∂_s X·∂_s v ds on the polygonal outline, whose edges are
-    straight, is exactly a point force at each outline vertex,
+    The traction σ n = −γ κ n on the outline (κ > 0 where it is convex), the boundary term
+    ∫ (σ n)·v ds = −γ ∫ κ n·v ds of the weak form. The outline is a polygon, whose curvature sits at its
+    vertices: the exact variation of γ × its perimeter is a point force γ (t_i − t_{i−1}) at each vertex
+    (t_i the unit tangent of edge i, vertex i → i + 1). Point loads make the discrete velocity at the
+    vertex that carries one, and with it the outline's motion, depend on the mesh (the discrete Green's
+    function at its own load point: first order in h, measured 12 %, 6 %, 3 % of a disk's contraction
+    at h = 0.1, 0.05, 0.025). The load is therefore the traction of the recovered curvature vector,
 
-        F_i = γ (t_i − t_{i−1}) = −γ ∂P/∂X_i,
+        −κ n ≈ H_i = (t_i − t_{i−1}) / ½(L_{i−1} + L_i)     at vertex i (L_i the length of edge i),
 
-    t_i the unit tangent of edge i (vertex i → i + 1) and P the perimeter: the outline's energy is γ P.
-    The force enters the network's load on the vertex's velocity dofs (whatever the velocity order: the
-    edge's midpoint dof has ∫ ∂_s φ ds = 0 on a straight edge). A pinned vertex carries none: the pin
-    holds the membrane there. On a disk of radius R the forces are the pressure γ/R of Laplace's law.
+    linear along each straight edge and integrated exactly against the velocity's basis (P2: L/6 of
+    its vertex value to each end's dof, L/3 of the two ends' sum to the midpoint's; P1: L(g_a/3 + g_b/6)),
+    which is second order and sums to zero over the closed outline (no net force). A pinned vertex has
+    H = 0: the pin holds the membrane there and takes the kink's pull. On a disk of radius R the load is
+    the pressure γ/R of Laplace's law.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ import numpy as np
 
 from femfib.network import PhaseTimes
 
-__all__ = ["FreeOutline", "MeshMotionError", "COARSEN_EDGE", "tension_forces"]
+__all__ = ["FreeOutline", "MeshMotionError", "COARSEN_EDGE", "curvature_vectors", "tension_load"]
 
 
 class MeshMotionError(ValueError):
@@ -52,12 +57,31 @@ class MeshMotionError(ValueError):
 COARSEN_EDGE = 0.3
 
 
-def tension_forces(xy: np.ndarray, gamma: float) -> np.ndarray:
-    """F (k, 2) = γ (t_i − t_{i−1}) at the vertices of the closed counter-clockwise polygon xy (k, 2): the
-    line tension's force on each vertex, −γ ∂(perimeter)/∂X_i (module docstring)."""
+def curvature_vectors(xy: np.ndarray) -> np.ndarray:
+    """H (k, 2) = (t_i − t_{i−1}) / ½(L_{i−1} + L_i) at the vertices of the closed counter-clockwise
+    polygon xy (k, 2): the recovered −κ n (module docstring); on a regular polygon inscribed in a circle
+    of radius R, |H| → 1/R at second order."""
     d = np.roll(xy, -1, axis=0) - xy  # edge i: vertex i -> i + 1
-    t = d / np.linalg.norm(d, axis=1)[:, None]
-    return gamma * (t - np.roll(t, 1, axis=0))
+    L = np.linalg.norm(d, axis=1)
+    t = d / L[:, None]
+    return (t - np.roll(t, 1, axis=0)) / (0.5 * (L + np.roll(L, 1)))[:, None]
+
+
+def tension_load(xy: np.ndarray, gamma: float, held=(), order: int = 2):
+    """(vertex loads (k, 2), edge-midpoint loads (k, 2) or None for P1) of the line tension γ on the
+    closed counter-clockwise polygon xy (k, 2), edge i joining vertices i and i + 1: the traction γ H
+    (:func:`curvature_vectors`, zero at the vertices `held`) linear along each edge, integrated exactly
+    against the P2 (or P1) basis (module docstring)."""
+    g = gamma * curvature_vectors(xy)
+    g[np.asarray(held, dtype=np.int64)] = 0.0
+    L = np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)[:, None]
+    g_next = np.roll(g, -1, axis=0)
+    if order == 2:
+        vertex = (L + np.roll(L, 1, axis=0)) / 6.0 * g
+        return vertex, L / 3.0 * (g + g_next)
+    vertex = L * (g / 3.0 + g_next / 6.0)  # from edge i (vertex i is its start)
+    vertex += np.roll(L, 1, axis=0) * (g / 3.0 + np.roll(g, 1, axis=0) / 6.0)  # from edge i − 1 (its end)
+    return vertex, None
 
 
 class _Topology:
@@ -79,6 +103,12 @@ class _Topology:
         from femfib.network.ale import facet_flips
 
         self.flips = facet_flips(mesh.p, mesh)
+        # the facet of each outline edge (loop[i], loop[i + 1])
+        f = mesh.facets
+        bf = mesh.boundary_facets()
+        index = {(min(a, b), max(a, b)): int(k) for k, (a, b) in zip(bf, f.T[bf].tolist())}
+        nxt = np.roll(loop, -1)
+        self.edge_facets = np.array([index[(min(a, b), max(a, b))] for a, b in zip(loop.tolist(), nxt.tolist())])
 
     def set_reference(self, p) -> None:
         """The harmonic extension on the Laplacian of the triangles at the positions p (2, nv)."""
@@ -116,13 +146,18 @@ class FreeOutline:
 
         self.scene, self.model = scene, model
         self.mesher = mesher
+        mesh = model.grid
+        # the size a remesh makes: solver.mesh_size, or a mesh file's own (its median edge)
+        self.remesh_size = float(scene.solver.mesh_size)
+        if getattr(scene.solver, "mesh_file", None):
+            f = mesh.facets
+            self.remesh_size = float(np.median(np.linalg.norm(mesh.p[:, f[1]] - mesh.p[:, f[0]], axis=0)))
         self.tension = float(getattr(scene.domain, "tension", 0.0) or 0.0)
         self.remeshes = 0
         self.timings = PhaseTimes()
         self._previous = None
         self._after_remesh = None  # the worst radius ratio right after the last remesh
         self._velocity, self._dt = None, 0.0  # the outline velocity the last step started with, and its step
-        mesh = model.grid
         loop = boundary_loop(mesh.t, mesh.p)
         self._stats = {"CG iterations": 0, "refactors": 0}  # of the moved meshes' solves, over the run
         self._topology = _Topology(model.network, model.transport, loop)
@@ -309,14 +344,22 @@ class FreeOutline:
 
     def outline_load(self) -> np.ndarray | None:
         """The line tension's load on the network's velocity dofs at the present outline (None without
-        ``domain.tension``): F_i = γ (t_i − t_{i−1}) on each outline vertex but the pins."""
+        ``domain.tension``): the traction γ H of the recovered curvature, zero at the pins (module
+        docstring)."""
         if not self.tension:
             return None
         net = self.model.network
-        F = tension_forces(self.mesh.p[:, self.loop].T, self.tension)
-        F[self.pinned] = 0.0
+        xy = self.mesh.p[:, self.loop].T
+        vertex, midpoint = tension_load(xy, self.tension, self.pinned, order=net.order)
         load = np.zeros(net.n_dofs)
-        np.add.at(load, net.vertex_dofs[self.loop], F)
+        np.add.at(load, net.vertex_dofs[self.loop], vertex)
+        if midpoint is not None:
+            topo = self._topology
+            if topo.holds(self.mesh):
+                facets = topo.edge_facets
+            else:  # pragma: no cover - the model is always on its topology's mesh when it moves
+                facets = _Topology(net, None, self.loop).edge_facets
+            np.add.at(load, net.facet_dofs[:, facets].T, midpoint)
         return load
 
     def outline_error(self, record: dict | None, u_new, dt: float) -> float:
@@ -435,7 +478,8 @@ class FreeOutline:
         its linear pieces on the overlaps (second order, then limited), b interpolated with a constant
         fix-up; ∫ m and ∫ b kept to round-off). gmsh keeps every outline vertex but those closer than
         COARSEN_EDGE mesh sizes to a neighbour (pins are kept): an outline whose vertices are spaced well
-        is the same polygon. The new mesh has size `mesh_size` (default solver.mesh_size), graded to
+        is the same polygon. The new mesh has size `mesh_size` (default solver.mesh_size, or the median edge
+        of a solver.mesh_file's mesh), graded to
         solver.fiber_mesh_size near the present `fibers` (FiberStates) as the first mesh was near their
         initial polylines. The velocity is solved afresh on it by the time loop; the fibers do not
         change."""
@@ -444,7 +488,7 @@ class FreeOutline:
 
         old, net, tr = self.mesh, self.model.network, self.model.transport
         sc = self.scene
-        h = mesh_size or sc.solver.mesh_size
+        h = mesh_size or self.remesh_size
         xy = coarsened_outline(self.outline(), COARSEN_EDGE * h, self.pinned)
         hr = sc.solver.fiber_mesh_size
         lines = []

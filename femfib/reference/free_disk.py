@@ -66,6 +66,12 @@ outer cell's mean, and b obeys ∂b/∂r = 0 at R0. The t = 0 velocity is the fi
 Uniform myosin m ≡ m0 (``uniform_myosin_flow``): m' = 0, so u = A I₁(kr), k = √(ζ/K), and the no-stress
 condition gives A = −m0 / [K k I₁'(kR) + (λ − 2μ/3) I₁(kR)/R] with I₁' (x) = I₀(x) − I₁(x)/x; the
 outline moves at dR/dt = A I₁(kR) < 0 (contraction) for m0 > 0.
+
+Line tension alone (``tension_disk_radius``): a passive disk (no myosin) whose outline carries a line
+tension γ has the traction σ_rr(R) = −γ κ = −γ/R on its outline, the same condition as a uniform myosin
+m0 = γ/R on a stress-free one: u = C I₁(kr) with C = −(γ/R) / [K k I₁'(kR) + (λ − 2μ/3) I₁(kR)/R], and
+the radius obeys the ODE dR/dt = C(R) I₁(kR), integrated here to round-off (an adaptive Runge–Kutta at
+rtol 1e-12). The flow stays radial and uniform in time along its radius: nothing else has a time scale.
 """
 
 from __future__ import annotations
@@ -82,6 +88,7 @@ __all__ = [
     "contracting_spot_case",
     "uniform_myosin_flow",
     "uniform_myosin_edge_speed",
+    "tension_disk_radius",
     "FREE_WALLS",
 ]
 
@@ -132,6 +139,17 @@ def uniform_myosin_flow(m0: float, R: float, mu: float, lam: float, zeta: float 
 def uniform_myosin_edge_speed(m0: float, R: float, mu: float, lam: float, zeta: float = 1.0) -> float:
     """dR/dt = u(R) of a free disk of radius R with uniform bound myosin m0 (negative: it contracts)."""
     return float(uniform_myosin_flow(m0, R, mu, lam, zeta)(R))
+
+
+def tension_disk_radius(times, R0: float, gamma: float, mu: float, lam: float, zeta: float = 1.0) -> np.ndarray:
+    """R(t) at `times` of a passive free disk of initial radius R0 under the line tension γ alone (module
+    docstring): dR/dt = u(R), u the radial flow of the traction −γ/R."""
+    from scipy.integrate import solve_ivp
+
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    rate = lambda t, R: [uniform_myosin_edge_speed(gamma / R[0], R[0], mu, lam, zeta)]
+    sol = solve_ivp(rate, (0.0, float(times.max())), [R0], method="DOP853", rtol=1e-12, atol=1e-15, dense_output=True)
+    return sol.sol(times)[0]
 
 
 # ----------------------------------------------------------------------------- grid geometry

@@ -364,7 +364,8 @@ class Scene:
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(key, reason) for each check across tables that fails."""
-        if self.myosin is None and not self.fibers:
+        driven = self.domain.free and (self.domain.tension > 0 or self.domain.protrusion is not None)
+        if self.myosin is None and not self.fibers and not driven:
             yield "myosin", "scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]"
         if self.myosin is not None and self.network is None:
             yield "myosin", "bound myosin is carried by the network: a scene with [myosin] needs a [network]"
@@ -425,11 +426,6 @@ class Scene:
             yield "domain.boundary", "a free outline moves with the network: the scene needs a [network]"
         if self.solver.method == "fd":
             yield "solver.method", 'the FD grid is fixed: use method = "fem" for a free outline (domain.boundary)'
-        if self.solver.mesh_file:
-            yield (
-                "solver.mesh_file",
-                "a free outline is meshed (and remeshed) from its domain: give the shape, not a mesh file",
-            )
 
     @property
     def dimension(self) -> int:

@@ -39,20 +39,31 @@ from femfib.reference.free_disk import contracting_spot_case, free_disk
 from studies.common import preset_study_main, write_csv
 
 PRESETS = {
-    "coarse": dict(mesh_sizes=(0.1, 0.05), dt=0.02, t_end=0.2, save_every=0.1, time_h=0.1, time_dts=()),
+    "coarse": dict(
+        mesh_sizes=(0.1, 0.05), dt=0.02, t_end=0.2, save_every=0.1, time_h=0.1, time_dts=(), adaptive=(0.1, 1e-3, 0.01)
+    ),
     "paper": dict(
-        mesh_sizes=(0.04, 0.02, 0.01), dt=0.005, t_end=1.0, save_every=0.05, time_h=0.02, time_dts=(0.02, 0.01)
+        mesh_sizes=(0.04, 0.02, 0.01),
+        dt=0.005,
+        t_end=1.0,
+        save_every=0.05,
+        time_h=0.02,
+        time_dts=(0.02, 0.01),
+        adaptive=(0.02, 1e-3, 1e-3),
     ),
     # the same with the limited P1-DG bound myosin (solver.myosin_order = 1)
     "paper-p1dg": dict(
         mesh_sizes=(0.04, 0.02, 0.01), dt=0.005, t_end=1.0, save_every=0.05, time_h=0.02, time_dts=(), myosin_order=1
     ),
 }
+#: adaptive = (h, time.adaptive.tol, the fixed dt it is timed against): the same disk with adaptive steps
 REFERENCE = dict(n_cells=800, dt=0.0025)
 
 
-def scene(h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0) -> dict:
-    """The contracting disk as a femfib scene (a free outline)."""
+def scene(
+    h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0, tol: float | None = None
+) -> dict:
+    """The contracting disk as a femfib scene (a free outline); `tol`: adaptive steps to this tolerance."""
     case = contracting_spot_case()
     spots = [{"gaussian": {"center": [0.0, 0.0], "width": 0.1, "amplitude": 0.5}}, {"uniform": {"amplitude": 0.02}}]
     return {
@@ -60,15 +71,15 @@ def scene(h: float, dt: float, t_end: float, save_every: float, myosin_order: in
         "domain": {"shape": "disk", "center": [0.0, 0.0], "radius": case["R0"], "boundary": "free"},
         "network": {"mu": case["mu"], "lam": case["lam"], "zeta": case["zeta"]},
         "myosin": {"alpha": case["alpha"], "beta": case["beta"], "d0": case["d0"], "bound": spots, "free": spots},
-        "time": {"dt": dt, "end": t_end, "save_every": save_every},
+        "time": {"dt": dt, "end": t_end, "save_every": save_every, **({"adaptive": {"tol": tol}} if tol else {})},
         "solver": {"method": "fem", "mesh_size": h, "myosin_order": myosin_order},
     }
 
 
-def fem_run(h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0) -> dict:
+def fem_run(h: float, dt: float, t_end: float, save_every: float, myosin_order: int = 0, tol=None) -> dict:
     """One FEM free-disk run: R(t), R_v(t), max m(t), the drift of ∫(m + b), remeshes and wall time."""
     t0 = time.perf_counter()
-    sc = femfib.load_scene(scene(h, dt, t_end, save_every, myosin_order))
+    sc = femfib.load_scene(scene(h, dt, t_end, save_every, myosin_order, tol))
     model = femfib.model.build_model(sc)
     run = femfib.simulate(sc, model=model, progress=False)
     wall = time.perf_counter() - t0
@@ -82,6 +93,8 @@ def fem_run(h: float, dt: float, t_end: float, save_every: float, myosin_order: 
     return {
         "h": h,
         "dt": dt,
+        "tol": tol or 0.0,
+        "steps": int(run.final.step),
         "myosin_order": myosin_order,
         "triangles": int(model.grid.t.shape[1]),
         "remeshes": int(model.motion.remeshes),
@@ -131,7 +144,32 @@ def run(preset: str = "coarse") -> dict:
             q = [r[f"{key}_end"] for r in in_time]
             orders[f"{key}_dt"] = float(np.log2(abs(q[0] - q[1]) / abs(q[1] - q[2])))
     ref["R_end"], ref["m_peak_end"] = float(ref["_R"][-1]), float(ref["_m_peak"][-1])
-    return {"reference": ref, "femfib-fem": rows, "in_time": in_time, "orders": orders, "preset": preset}
+    adaptive = []
+    if "adaptive" in p:  # adaptive steps against the reference, and timed against a short fixed step
+        h, tol, dt_fixed = p["adaptive"]
+        for dt, tl in ((p["dt"], tol), (dt_fixed, None)):
+            r = fem_run(h, dt, p["t_end"], p["save_every"], order, tol=tl)
+            R0 = contracting_spot_case()["R0"]
+            ref_R = np.interp(r["_t"], ref["_t"], ref["_R"])
+            ref_m = np.interp(r["_t"], ref["_t"], ref["_m_peak"])
+            late = r["_t"] >= 0.5 * p["t_end"] - 1e-9  # R0 − R is small early: its relative error there says little
+            rel_R = ((r["_R"][0] - r["_R"]) - (R0 - ref_R))[late] / (R0 - ref_R)[late]
+            rel_m = (r["_m_peak"] - ref_m) / ref_m
+            r.update(
+                rel_error_contraction_end=float(rel_R[-1]),
+                max_rel_error_contraction=float(np.abs(rel_R).max()),
+                rel_error_m_end=float(rel_m[-1]),
+                max_rel_error_m=float(np.abs(rel_m).max()),
+            )
+            adaptive.append(r)
+    return {
+        "reference": ref,
+        "femfib-fem": rows,
+        "in_time": in_time,
+        "orders": orders,
+        "preset": preset,
+        "adaptive": adaptive,
+    }
 
 
 def summary(results: dict) -> str:
@@ -157,11 +195,28 @@ def summary(results: dict) -> str:
                 f"orders in dt at t_end (h = {results['in_time'][0]['h']:g}, successive differences): "
                 f"R {o['R_dt']:.2f}, max m {o['m_peak_dt']:.2f}"
             )
+    if results.get("adaptive"):
+        lines.append(
+            "adaptive steps (time.adaptive.tol) against a fixed short step, the same mesh; errors against the reference "
+            "(R0 − R: the outline's own R(0) − R(t), relative, max over the second half; max m relative, max over the run):"
+        )
+        lines.append(
+            f"{'h':>6} {'tol':>7} {'dt':>7} {'steps':>6} {'err R0-R':>9} {'max':>9} {'err m':>9} {'max':>9} {'wall s':>7}"
+        )
+        for r in results["adaptive"]:
+            lines.append(
+                f"{r['h']:>6g} {r['tol'] or '-':>7} {('-' if r['tol'] else format(r['dt'], 'g')):>7} {r['steps']:>6d} "
+                f"{r['rel_error_contraction_end']:>9.2e} {r['max_rel_error_contraction']:>9.2e} "
+                f"{r['rel_error_m_end']:>9.2e} {r['max_rel_error_m']:>9.2e} {r['wall']:>7.1f}"
+            )
+        a, f = results["adaptive"]
+        lines.append(f"adaptive over fixed dt = {f['dt']:g}: {a['wall'] / f['wall']:.3f} of its wall time")
     return "\n".join(lines)
 
 
 def write(results: dict, out) -> None:
     runs = results["femfib-fem"] + [r for r in results["in_time"] if r not in results["femfib-fem"]]
+    runs += results.get("adaptive", [])
     rows = [{k: v for k, v in r.items() if not k.startswith("_")} for r in runs]
     write_csv(out / "contracting_disk.csv", rows)
     (out / "contracting_disk.txt").write_text(summary(results) + "\n")
