@@ -599,6 +599,37 @@ def test_tension_disk_study_coarse():
     assert st["growth_0.8"] < 1.5 and st["growth_1.5"] > 10
 
 
+def test_the_tension_s_stiffest_rate_is_measured_and_sets_the_treatment(tmp_path):
+    """FreeOutline.tension_rate (Arnoldi) is the Jacobian's largest eigenvalue (the tension disk
+    study's finite differences) to 1e-3; auto takes the tension explicitly below 0.8/λ_max and implicitly
+    above (the choice in run.choices); at 1.5/λ_max the outline's zigzag grows from round-off a
+    hundredfold in 7 explicit steps (measured 213) and stays at round-off implicitly (×1.4), and an
+    implicit run interrupted and restarted ends as an uninterrupted one."""
+    from femfib.io.run import restart
+    from studies.free_boundary.tension_disk import scene, stiffest_rate, zigzag_growth
+
+    lam, _ = stiffest_rate(0.1)
+    model = build_model(femfib.load_scene(scene(0.1, 0.01)))
+    assert model.motion.tension_rate() == pytest.approx(lam, rel=1e-3)
+    run = femfib.simulate(scene(0.1, 0.5 / lam, t_end=2 / lam), progress=False)
+    assert "line tension explicit" in run.choices[-1]
+    run = femfib.simulate(scene(0.1, 1.5 / lam, t_end=6 / lam), progress=False)
+    assert "line tension linearised implicit" in run.choices[-1]
+    grows = zigzag_growth(0.1, 1.5 / lam)
+    d = scene(0.1, 1.5 / lam, t_end=8 * 1.5 / lam, save_every=1.5 / lam, scheme="implicit")
+    d["domain"]["radius"] = 1.0
+    calm = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    zig = []
+    for k in (1, -1):
+        xy = calm.outline(k)
+        r = np.linalg.norm(xy - xy.mean(axis=0), axis=1)
+        zig.append(np.sqrt(np.mean((np.roll(r, -1) - 2 * r + np.roll(r, 1)) ** 2)))
+    assert grows > 30 and zig[1] / zig[0] < 3  # tenfold and more against round-off's drift
+    interrupted_at_step(d, 4, tmp_path / "cut")
+    again = restart(tmp_path / "cut", progress=False)
+    assert np.allclose(again.series["area"], calm.series["area"], rtol=1e-10)
+
+
 def test_tension_keys_write_back_and_a_tension_alone_is_something_to_simulate():
     from femfib.scene.toml import scene_to_dict
 

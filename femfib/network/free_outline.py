@@ -37,11 +37,39 @@ Line tension (``domain.tension = γ``)
     which is second order and sums to zero over the closed outline (no net force). A pinned vertex has
     H = 0: the pin holds the membrane there and takes the kink's pull. On a disk of radius R the load is
     the pressure γ/R of Laplace's law.
+
+The tension's time step
+    Explicit, the tension's stiffest mode is a zigzag of the outline's vertices, whose rate λ_max is
+    the network's response to a normal traction of wavelength ~2L (L the edge length). On a smooth
+    outline that is a half-space's, λ_max ≈ C (γ / L) (c + 2μ) / (2μ (c + μ)) with c = λ − 2μ/3 and
+    C = 1.08 ± 0.07 (measured over μ = 0.3–1.2, λ = 0–2, studies/free_boundary/tension_disk; the drag ζ
+    plays no part at that wavelength); near a sharp corner the cell is a thin wedge, far more mobile
+    (the default cell's 50° corners, pinned: λ_max 28 times the smooth estimate). So λ_max is
+    measured, by Arnoldi iteration on the outline's linearised normal motion under its tension (a network
+    solve a product, :meth:`FreeOutline.tension_rate`), at the start and after each remesh, and
+    followed in between by the smooth estimate's ratio (which tracks the shortest edge).
+
+    Adams–Bashforth is stable for dt λ_max < 1 (forward Euler: 2). ``solver.tension_scheme = "auto"`` takes the
+    tension explicitly (the outline second order) at fixed steps while dt λ_max stays below TENSION_EXPLICIT
+    (0.8), and implicitly from the step it passes it (``"explicit"`` and ``"implicit"`` hold one treatment
+    throughout; an explicit step above the limit grows a zigzag, the remesh that crowded vertices call for
+    lowering λ_max). Implicit, the tension is linearised: the load at the step's end, F(X + dt V) ≈ F(X) − dt K
+    V with K the perimeter's Hessian on the vertices' normal motion, K = γ Σ_edges (1/L_e) r_e r_eᵀ, r_e·V =
+    n_e·(V_b − V_a) restricted to the normal parts (n_e the edge's normal), which adds dt K to the network's
+    operator (symmetric positive semidefinite: the operator stays SPD), and the outline moves by forward Euler
+    with the velocity so solved: first order, and unconditionally stable for the linear problem (the
+    amplification factor's stiff limit is 1 − G/K, G the load's true stiffness, between 0 and 1 where K ≥ G/2:
+    the perimeter's Hessian is 1 to 3 times the recovered curvature's on every mode). Explicit Adams–Bashforth
+    and an implicit part do not mix at the stiff limit (with the trapezoidal rule the amplification reaches 2.4,
+    with backward Euler 1): the outline is second order only where the tension is explicit. Adaptive steps keep
+    the tension explicit and stay below 0.8/λ_max (``"implicit"`` is refused with them: its operator is made for
+    one step size).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from femfib.network import PhaseTimes
 
@@ -55,6 +83,13 @@ class MeshMotionError(ValueError):
 #: a remesh drops outline vertices closer than this many mesh sizes to a neighbour (where the outline
 #: contracts, normal motion crowds its vertices towards a corner)
 COARSEN_EDGE = 0.3
+#: the constant C of the line tension's stiffest rate on a smooth outline (module docstring): measured
+#: 1.01–1.15
+TENSION_RATE = 1.2
+#: fixed steps with dt λ_max below this take the line tension explicitly (module docstring)
+TENSION_EXPLICIT = 0.8
+#: Arnoldi restarts of the tension's stiffest rate at most, and its relative tolerance
+RATE_ITERATIONS, RATE_TOL = 20, 1e-4
 
 
 def curvature_vectors(xy: np.ndarray) -> np.ndarray:
@@ -82,6 +117,28 @@ def tension_load(xy: np.ndarray, gamma: float, held=(), order: int = 2):
     vertex = L * (g / 3.0 + g_next / 6.0)  # from edge i (vertex i is its start)
     vertex += np.roll(L, 1, axis=0) * (g / 3.0 + np.roll(g, 1, axis=0) / 6.0)  # from edge i − 1 (its end)
     return vertex, None
+
+
+def normal_stiffness(xy: np.ndarray, normals: np.ndarray, gamma: float, held=()):
+    """(rows, cols, values) in the outline's vertex coordinates (2k: vertex i's x, y at 2i, 2i + 1) of
+    K = γ Σ_edges (1/L_e) r_e r_eᵀ, r_e·V = n_e·((n_b·V_b) n_b − (n_a·V_a) n_a): the perimeter's Hessian
+    on the vertices' normal motion (module docstring), the vertices `held` (pins) left out."""
+    k = len(xy)
+    d = np.roll(xy, -1, axis=0) - xy
+    L = np.linalg.norm(d, axis=1)
+    ne = np.column_stack([d[:, 1], -d[:, 0]]) / L[:, None]  # edge i's outward normal
+    a, b = np.arange(k), (np.arange(k) + 1) % k
+    free = np.ones(k)
+    free[np.asarray(held, dtype=np.int64)] = 0.0
+    # r_e over the 4 coordinates (a_x, a_y, b_x, b_y)
+    ca = -(ne * normals[a]).sum(axis=1) * free[a]
+    cb = (ne * normals[b]).sum(axis=1) * free[b]
+    r = np.column_stack([ca[:, None] * normals[a], cb[:, None] * normals[b]])  # (k, 4)
+    idx = np.column_stack([2 * a, 2 * a + 1, 2 * b, 2 * b + 1])
+    vals = (gamma / L)[:, None, None] * r[:, :, None] * r[:, None, :]
+    rows = np.broadcast_to(idx[:, :, None], (k, 4, 4))
+    cols = np.broadcast_to(idx[:, None, :], (k, 4, 4))
+    return rows.ravel(), cols.ravel(), vals.ravel()
 
 
 class _Topology:
@@ -157,7 +214,10 @@ class FreeOutline:
         self.timings = PhaseTimes()
         self._previous = None
         self._after_remesh = None  # the worst radius ratio right after the last remesh
+        self._edge_after_remesh = None  # and the shortest outline edge
         self._velocity, self._dt = None, 0.0  # the outline velocity the last step started with, and its step
+        # the tension's stiffest rate as measured, and the smooth estimate's then; the implicit step (or 0)
+        self._rate, self._rate_estimate, self.implicit_dt = None, None, 0.0
         loop = boundary_loop(mesh.t, mesh.p)
         self._stats = {"CG iterations": 0, "refactors": 0}  # of the moved meshes' solves, over the run
         self._topology = _Topology(model.network, model.transport, loop)
@@ -187,6 +247,10 @@ class FreeOutline:
             "velocity": self._velocity,
             "dt": self._dt,
             "reference": self._topology.reference,
+            "edge_after_remesh": self._edge_after_remesh,
+            "tension_rate": self._rate,
+            "tension_estimate": self._rate_estimate,
+            "implicit_dt": self.implicit_dt,
         }
 
     def restore(self, record: dict | None) -> None:
@@ -194,6 +258,11 @@ class FreeOutline:
         if record:
             self.remeshes, self._after_remesh = record["remeshes"], record["after_remesh"]
             self._velocity, self._dt = record.get("velocity"), record.get("dt", 0.0)
+            self._edge_after_remesh = record.get("edge_after_remesh")
+            self._rate, self._rate_estimate = record.get("tension_rate"), record.get("tension_estimate")
+            if record.get("implicit_dt", 0.0) != self.implicit_dt:  # the operator with the tension's part
+                self.implicit_dt = record.get("implicit_dt", 0.0)
+                self.use_rebuilt()
             ref = record.get("reference")
             topo = self._topology
             if ref is not None and topo.holds(self.mesh) and np.shape(ref) == np.shape(topo.reference):
@@ -212,8 +281,10 @@ class FreeOutline:
             self._install(mesh, net, tr)
             self.model.mesh = cell_mesh
         self.remeshes = 0
-        self._after_remesh = None
+        self._after_remesh = self._edge_after_remesh = None
         self._velocity, self._dt = None, 0.0
+        self._rate = self._rate_estimate = None
+        self.implicit_dt = 0.0
         self.last_quality = float(self.quality().min())
 
     # -- the present mesh ------------------------------------------------------------------------
@@ -259,6 +330,8 @@ class FreeOutline:
             with times("operator"):
                 g = ElementGeometry(mesh.p, mesh.t)
                 A = topo.operator(mesh.p, g)
+                if self.implicit_dt:
+                    A = A + self._implicit_part(topo.network, mesh, topo.loop)
                 coupling = {}
                 if sc.myosin is not None:
                     dg = sc.solver.myosin_order
@@ -279,14 +352,37 @@ class FreeOutline:
                     tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order)
             return net, tr
         with times("new mesh"):
-            net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor)
+            from femfib.network.ale import boundary_loop
+
+            implicit = factor and self.implicit_dt
+            net = FEMNetwork(mesh, sc.network, order=sc.solver.order, factor=factor and not implicit)
+            if implicit:  # the operator with the tension's implicit part, factored
+                loop = boundary_loop(mesh.t, mesh.p)
+                A = (net.operator + self._implicit_part(net, mesh, loop)).tocsr()
+                net = FEMNetwork(mesh, sc.network, order=sc.solver.order, operator=A)
             tr = FEMMyosin(mesh, sc.myosin, net, dg_order=sc.solver.myosin_order) if sc.myosin is not None else None
             if factor:
-                from femfib.network.ale import boundary_loop
-
                 self._topology = _Topology(net, tr, boundary_loop(mesh.t, mesh.p))
                 self._solver = WarmFactor(net.operator, lu=net.lu, stats=self._stats)
         return net, tr
+
+    def _implicit_part(self, net, mesh, loop) -> sp.csr_matrix:
+        """dt K on the network's velocity dofs (the tension's linearised implicit part, module docstring):
+        K the perimeter's Hessian on the outline vertices' normal motion at `mesh`, the pins held."""
+        from femfib.network.ale import nearest_loop_vertices, vertex_normals
+
+        xy = mesh.p[:, loop].T
+        held = nearest_loop_vertices(xy, self.pin_points) if len(self.pin_points) else ()
+        rows, cols, vals = normal_stiffness(xy, vertex_normals(xy), self.tension, held)
+        dofs = net.vertex_dofs[loop].ravel()  # coordinate 2i + c of loop vertex i
+        n = net.n_dofs
+        return sp.csr_matrix((self.implicit_dt * vals, (dofs[rows], dofs[cols])), shape=(n, n))
+
+    def use_rebuilt(self) -> None:
+        """The model's network rebuilt on the present mesh (after the tension's treatment changed)."""
+        net, tr = self._discretise(self.mesh)
+        self._previous = None
+        self.model.network, self.model.transport = net, tr
 
     def _install(self, mesh, net, tr) -> None:
         self._previous = (self.mesh, self.model.network, self.model.transport)
@@ -348,8 +444,12 @@ class FreeOutline:
         docstring)."""
         if not self.tension:
             return None
+        return self._load_at(self.mesh.p[:, self.loop].T)
+
+    def _load_at(self, xy: np.ndarray) -> np.ndarray:
+        """The tension's load (n_dofs,) with the outline's vertices at xy (k, 2) (the present network's
+        dofs: a small displacement of the present outline)."""
         net = self.model.network
-        xy = self.mesh.p[:, self.loop].T
         vertex, midpoint = tension_load(xy, self.tension, self.pinned, order=net.order)
         load = np.zeros(net.n_dofs)
         np.add.at(load, net.vertex_dofs[self.loop], vertex)
@@ -361,6 +461,99 @@ class FreeOutline:
                 facets = _Topology(net, None, self.loop).edge_facets
             np.add.at(load, net.facet_dofs[:, facets].T, midpoint)
         return load
+
+    def _smooth_rate(self) -> float:
+        """The tension's stiffest rate on a smooth outline at the present shortest edge (module docstring)."""
+        nw = self.scene.network
+        c = nw.lam - 2.0 * nw.mu / 3.0
+        mobility = (c + 2.0 * nw.mu) / (2.0 * nw.mu * (c + nw.mu))
+        return TENSION_RATE * self.tension * mobility / self._shortest_edge()
+
+    def tension_rate(self) -> float:
+        """λ_max of the outline's linearised normal motion under its tension at the present outline: the
+        largest |eigenvalue| of J: δ ↦ n·u(δ) at the vertices, u the network's response to the load's
+        change under normal displacements δ n (zero at the pins), by Arnoldi iteration (ARPACK, a network
+        solve a product, finite differences of the load; seeded: the same at every run)."""
+        import scipy.sparse.linalg as spla
+
+        from femfib.network.ale import vertex_normals
+
+        net = self.model.network
+        xy = self.mesh.p[:, self.loop].T
+        n = vertex_normals(xy)
+        free = np.ones(len(xy))
+        free[self.pinned] = 0.0
+        base = self._load_at(xy)
+        eps = 1e-6 * self._shortest_edge()
+
+        def apply(v):
+            v = np.asarray(v, dtype=float).ravel() * free
+            du = net.solve((self._load_at(xy + eps * v[:, None] * n) - base) / eps)
+            return (net.velocity_at_vertices(du)[self.loop] * n).sum(axis=1) * free
+
+        k = len(xy)
+        J = spla.LinearOperator((k, k), matvec=apply, dtype=float)
+        v0 = np.random.default_rng(0).standard_normal(k) * free
+        try:
+            vals = spla.eigs(J, k=1, which="LM", v0=v0, tol=RATE_TOL, ncv=min(k - 1, 24), maxiter=RATE_ITERATIONS)[0]
+            return float(np.abs(vals).max())
+        except spla.ArpackNoConvergence as e:  # pragma: no cover - the estimates so far, with a margin
+            return 1.2 * float(np.abs(e.eigenvalues).max()) if len(e.eigenvalues) else self._smooth_rate()
+
+    def _measure_rate(self) -> None:
+        self._rate, self._rate_estimate = self.tension_rate(), self._smooth_rate()
+
+    def prepare(self, dt: float, adaptive: bool) -> str | None:
+        """At the start of a run of time step dt: the tension's stiffest rate measured, and its treatment
+        chosen by solver.tension_scheme (module docstring; auto: explicit where dt λ_max < TENSION_EXPLICIT
+        or the steps are adaptive, linearised implicit otherwise). Returns what was chosen, one line (None
+        without a tension)."""
+        if not self.tension:
+            return None
+        self._measure_rate()
+        x, scheme = dt * self._rate, self.scene.solver.tension_scheme
+        if scheme == "explicit" or (scheme == "auto" and (adaptive or x < TENSION_EXPLICIT)):
+            why = (
+                "asked for"
+                if scheme == "explicit"
+                else "adaptive steps stay below it"
+                if adaptive
+                else f"explicit up to {TENSION_EXPLICIT:g}"
+            )
+            return f"line tension explicit (second-order outline): dt λ_max = {x:.3g} ({why})"
+        self._go_implicit(dt)
+        return f"line tension linearised implicit (first-order outline): dt λ_max = {x:.3g}" + (
+            f", above the explicit {TENSION_EXPLICIT:g} (λ_max {self._rate:.3g}, the outline's stiffest mode)"
+            if scheme == "auto"
+            else " (asked for)"
+        )
+
+    def _go_implicit(self, dt: float) -> None:
+        self.implicit_dt = float(dt)
+        self.use_rebuilt()
+
+    def stiffened(self, dt: float) -> str | None:
+        """With solver.tension_scheme = "auto" at fixed steps dt: the tension taken implicitly from now on
+        where the outline has stiffened past the explicit limit (dt λ_max ≥ TENSION_EXPLICIT); the line
+        saying so, or None."""
+        if not self.tension or self.implicit_dt or self.scene.solver.tension_scheme != "auto":
+            return None
+        x = dt / self.stable_dt()
+        if x < TENSION_EXPLICIT:
+            return None
+        self._go_implicit(dt)
+        return f"line tension linearised implicit from here (first-order outline): dt λ_max reached {x:.3g}"
+
+    def stable_dt(self) -> float:
+        """The largest explicit step the line tension allows at the present outline, 1/λ_max (module
+        docstring: measured at the start and after each remesh, followed by the smooth estimate in
+        between); inf without a tension or with its implicit treatment."""
+        if not self.tension or self.implicit_dt:
+            return np.inf
+        rate = self._smooth_rate()
+        if self._rate is not None and self._rate_estimate:
+            rate *= self._rate / self._rate_estimate
+        return 1.0 / rate
 
     def outline_error(self, record: dict | None, u_new, dt: float) -> float:
         """The local error (a length, max over the outline's vertices) of the step of size dt just taken
@@ -398,12 +591,17 @@ class FreeOutline:
         )
 
         times = self.timings
+        if self.implicit_dt and abs(dt - self.implicit_dt) > 1e-12 * dt:
+            raise MeshMotionError(
+                f"the line tension's implicit part was made for steps of {self.implicit_dt:g}, not {dt:g}"
+            )
         mesh, net, tr = self.mesh, self.model.network, self.model.transport
         topo = self._topology if self._topology.holds(mesh) else None
         with times("mesh velocity"):
             velocity = self.boundary_velocity(u) if w is None else None
             if w is None:
-                V = self.step_velocity(u, dt, record)
+                # Adams–Bashforth, or forward Euler with the velocity of the implicit tension
+                V = velocity if self.implicit_dt else self.step_velocity(u, dt, record)
                 w = topo.extension(V) if topo is not None else self.mesh_velocity(u, dt, record)
             w = np.asarray(w, float)
         with times("mesh checks"):
@@ -442,14 +640,25 @@ class FreeOutline:
         self._velocity, self._dt = velocity, dt
         return m, b, sub
 
-    def remesh_due(self) -> bool:
-        """True when a triangle's radius ratio is below solver.remesh_quality, but not while the last
-        remesh's own quality (set by the outline, whose vertices a remesh keeps: a spike at a pin) has not
-        fallen by a further 30 %."""
+    def remesh_due(self, dt: float | None = None) -> bool:
+        """True when a triangle's radius ratio is below solver.remesh_quality, or when the next step dt
+        would be above the line tension's explicit limit (:meth:`stable_dt`, which the shortest outline
+        edge sets) while outline vertices crowd closer than COARSEN_EDGE mesh sizes (a remesh drops them);
+        but not again while what the last remesh left (set by the outline, whose vertices a remesh keeps:
+        a spike at a pin) has not fallen by a further 30 %."""
         floor = self._after_remesh
-        return 0 < self.last_quality < self.scene.solver.remesh_quality and (
+        if 0 < self.last_quality < self.scene.solver.remesh_quality and (
             floor is None or self.last_quality < 0.7 * floor
-        )
+        ):
+            return True
+        if not self.tension or dt is None or dt <= self.stable_dt():
+            return False
+        edge, last = self._shortest_edge(), self._edge_after_remesh
+        return edge < COARSEN_EDGE * self.remesh_size and (last is None or edge < 0.7 * last)
+
+    def _shortest_edge(self) -> float:
+        xy = self.mesh.p[:, self.loop].T
+        return float(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1).min())
 
     def _turned_over(self, k: int, x: float, y: float, dt: float) -> str:
         """The error of a step that would turn triangle k (centre (x, y)) over."""
@@ -510,4 +719,7 @@ class FreeOutline:
         self._velocity, self._dt = None, 0.0  # the next step starts with forward Euler
         self.last_quality = float(self.quality().min())
         self._after_remesh = self.last_quality
+        self._edge_after_remesh = self._shortest_edge()
+        if self.tension and not self.implicit_dt:
+            self._measure_rate()
         return m, b

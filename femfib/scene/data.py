@@ -426,6 +426,11 @@ class Scene:
             yield "domain.boundary", "a free outline moves with the network: the scene needs a [network]"
         if self.solver.method == "fd":
             yield "solver.method", 'the FD grid is fixed: use method = "fem" for a free outline (domain.boundary)'
+        if self.solver.tension_scheme == "implicit" and self.time.adaptive is not None:
+            yield (
+                "solver.tension_scheme",
+                'the implicit line tension is made for one step size: use "explicit" or "auto" with time.adaptive',
+            )
 
     @property
     def dimension(self) -> int:

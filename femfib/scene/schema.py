@@ -833,6 +833,13 @@ class SolverTable(Table):
         description="free outline: remesh (gmsh, the current outline) once a triangle's radius ratio "
         "2 r_in / r_circ falls below this (0: never)",
     )
+    tension_scheme: Literal["auto", "explicit", "implicit"] = Field(
+        "auto",
+        description="free outline with domain.tension: explicit (Adams–Bashforth, second order; stable for "
+        "dt lambda_max < 1, lambda_max the outline's stiffest rate, measured), implicit (linearised, first "
+        "order, any dt; fixed steps only) or auto (explicit while dt lambda_max < 0.8 and for adaptive steps, "
+        "else implicit, from the step it is reached)",
+    )
 
     def rules(self, context):
         if context is not None and self.mesh_file is not None and not Path(self.mesh_file).exists():

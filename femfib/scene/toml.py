@@ -104,6 +104,8 @@ def scene_to_dict(scene: Scene) -> dict:
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
     if not scene.domain.free:  # a fixed outline's solver table stays as it was
         del d["solver"]["remesh_quality"]
+    if not (scene.domain.free and scene.domain.tension):  # and so does a free outline's without a tension
+        del d["solver"]["tension_scheme"]
     return d
 
 

@@ -135,6 +135,9 @@ STIFF_EXPLICIT_LIMIT = 1.8
 #: an adaptive step reuses the velocity solved for a step up to this many times longer (θ-method
 #: stiff forces; see Stepper._adaptive)
 REUSE_VELOCITY_RATIO = 2.0
+#: adaptive steps on a free outline with a line tension stay below this fraction of its explicit limit
+#: (femfib.network.free_outline.FreeOutline.stable_dt)
+TENSION_STEP_FRACTION = 0.8
 
 
 @dataclass
@@ -191,6 +194,7 @@ class Stepper:
         # stiff_forces = "auto": θ is chosen at t = 0 (:meth:`_choose_stiff_forces`)
         self.theta = STIFF_THETA.get(scene.solver.stiff_forces)
         self.stiff_choice: dict | None = None
+        self.tension_choices: list[str] = []  # a free outline's line tension: explicit or implicit, and why
         self.adaptive = scene.time.adaptive
         self._fiberset: FiberSet | None = None
         self._length = self._domain_size()
@@ -291,7 +295,7 @@ class Stepper:
             out.append(f"coupling = auto: {sc.switched}")
         if self.stiff_choice is not None:
             out.append(f"stiff_forces = auto chose {self.stiff_choice['choice']}: {self.stiff_choice['reason']}")
-        return out
+        return out + self.tension_choices
 
     def _slip(self, fibers) -> np.ndarray | None:
         """1/γ per fiber dof (the slip law's mobility), or None when every fiber moves with the network."""
@@ -436,6 +440,8 @@ class Stepper:
     def _start(self) -> State:
         if self.model.motion is not None:  # a free outline starts on its initial mesh, whatever ran before
             self.model.motion.reset()
+            note = self.model.motion.prepare(self.scene.time.dt, adaptive=self.adaptive is not None)
+            self.tension_choices = [note] if note else []
         scene, transport = self.scene, self.model.transport
         m = b = None
         if transport is not None:
@@ -541,6 +547,10 @@ class Stepper:
                 )
                 _check_finite(state)
                 state = self._remeshed(state, dt)
+                if self.model.motion is not None:  # a line tension past its explicit limit: implicit now
+                    note = self.model.motion.stiffened(dt)
+                    if note:
+                        self.tension_choices.append(f"at t = {t:.6g}: {note}")
             except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
                 self._back_to(last)
                 raise SimulationError(f"at t = {t:.6g} (step {n}): {e}", last) from e
@@ -557,12 +567,13 @@ class Stepper:
             self.state = last = state
             yield state
 
-    def _remeshed(self, state: State, dt: float) -> State:
-        """`state` on a new mesh of its outline when the moved mesh has degraded (a free outline's
+    def _remeshed(self, state: State, dt: float, next_dt: float | None = None) -> State:
+        """`state` on a new mesh of its outline when the moved mesh has degraded for a next step of
+        next_dt (default dt; a free outline's
         :meth:`~femfib.network.free_outline.FreeOutline.remesh_due`): the myosin carried over, the
         velocity solved afresh on the new mesh (with the stiff forces' step dt); else `state` itself."""
         motion = self.model.motion
-        if motion is None or not motion.remesh_due():
+        if motion is None or not motion.remesh_due(dt if next_dt is None else next_dt):
             return state
         with self.timings("remesh"):
             m, b = motion.remesh(state.m, state.b, fibers=state.fibers)
@@ -660,6 +671,8 @@ class Stepper:
             h = min(max(self.h, dt_min), dt_max)
             if not subcycles and last.u is not None:
                 h = min(h, 0.999 * transport.stable_dt(last.u))
+            if self.model.motion is not None:  # a line tension's explicit limit
+                h = min(h, TENSION_STEP_FRACTION * self.model.motion.stable_dt())
             h_free = h  # the step before it is shortened to land on a time
             nxt = landings[landings > last.t + eps * max(abs(last.t), 1.0)]
             target = float(nxt[0]) if len(nxt) else tm.end
@@ -738,7 +751,7 @@ class Stepper:
                 self.coupling_boost = max(COUPLING_BOOST_MIN, COUPLING_BOOST_STEP * self.coupling_boost)
                 continue
             try:
-                state = self._remeshed(state, h_vel)
+                state = self._remeshed(state, h_vel, next_dt=tm.dt if done else self._next_step(h, err, lands))
             except (OutsideDomainError, CouplingError, CFLError, MeshMotionError) as e:
                 self._back_to(last)
                 raise SimulationError(f"at t = {t_new:.6g} (step {n}): {e}", self.state) from e

@@ -1,36 +1,27 @@
-"""A motile cell: a free disk that protrudes at its front while the contractile network pulls in its
-rear. Its shape, its centroid's speed and the position of the myosin relative to the cell over time,
-against the qualitative picture of keratocyte models (a steadily moving, crescent-like cell with
-myosin at the rear).
+"""A motile cell under a line tension: a free disk that protrudes at its front while its outline's
+tension and the contractile network pull its rear in. Does a steady moving shape appear (speed, shape,
+myosin band), and how does it compare with the keratocyte picture (a steadily moving, crescent-like
+cell, wider than long, with myosin in a band at the rear)?
 
-The cell is a disk of radius 0.3 about the origin with ``domain.boundary = "free"`` and a
-protrusion at its front, ``domain.protrusion = { speed = v_p, center = [0.3, 0], width = w }`` (an
-outward normal speed v_p exp(−s²/w²) in the arc length s from the front point). The network is the
-paper's (μ = 0.6, λ = 0.4, ζ = 1, α = β = 0.5623, d0 = 0.00178) with a myosin spot toward the rear
-(Gaussian, width 0.1, amplitude 1, at (−0.15, 0), bound and free alike), no fibers, no pins.
+The cell is a disk of radius 0.3 about the origin with ``domain.boundary = "free"``, a line tension
+``domain.tension = γ`` and a protrusion at its front, ``domain.protrusion = { speed = v_p, center =
+[10, 0], width = w }``: an outward normal speed v_p exp(−s²/w²) in the arc length s from the outline's
+point nearest (10, 0), which is its front along x however far it has moved. The network is the paper's
+(μ = 0.6, λ = 0.4, ζ = 1) with a uniform myosin m0 = 0.1 (bound and free) and faster exchange than the
+paper's (α = β = 3, d0 = 0.01): at the paper's α = β = 0.5623 a rear spot collapses (DESIGN.md), and
+with m0 = 0.3 or α = 1 the myosin gathered at the rear does too (the rear's compression −div u passes
+α); no fibers, no pins.
 
 Measured per saved frame: the area; the centroid (series) and its speed (centred differences); the
-front (the outline's largest x) and the rear (where the outline crosses the line y = y_centroid
-behind the centroid) and their speeds; the bound-myosin centroid relative to the cell's centroid
-(x: along the motion; < 0: behind); the cell's length (extent in x) and width (extent in y); the
-solidity (area / area of the convex hull: 1 for a convex cell, < 1 for a crescent) and the rear
-indentation (the rear point's x minus the outline's smallest x: > 0 when the rear is concave, as a
-crescent's); ∫(m + b) and the remeshes.
+front (the outline's largest x) and the rear (where the outline crosses y = y_centroid behind the
+centroid) and their speeds; the bound-myosin centroid relative to the cell's centroid (x: along the
+motion; < 0: behind); the cell's length (extent in x) and width (extent in y); the solidity (area /
+area of the convex hull: 1 for a convex cell, < 1 for a crescent) and the rear indentation (the rear
+point's x minus the outline's smallest x: > 0 when the rear is concave); the largest m and the
+compression −div u in the cell that holds it; ∫(m + b) and the remeshes.
 
-Measured (paper preset: mesh 0.035, dt 0.005, v_p = 0.2, w = 0.5, to t = 1.5;
-output/paper/motile_cell.txt): the cell moves toward its front at a nearly steady speed (centroid
-0.121 → 0.127; front 0.191 → 0.197, the protrusion less the network's inward flow) with its myosin
-behind (the bound-myosin centroid 0.146 → 0.274 behind the cell's: the myosin stays where it was
-while the cell moves on, at the rear edge, gathering into a peak, max m 0.98 → 5.7), and its rear
-turns concave from t ≈ 0.6 (indentation 0.065 at t = 1.5, solidity 0.992). What the keratocyte
-picture has and this does not: a steady shape (the rear speeds up, 0.070 → 0.163, but has not caught
-the front: the area grows 0.282 → 0.472), the wide crescent (width/length 1.00 → 0.95, a keratocyte's
-is 2–3; nothing here — no membrane tension, no protrusion graded by the network — widens the front
-or makes lateral wings), a steady myosin band (it collapses into a point, the contractile
-instability at d0 = 0.00178, and the rear's notch is the outline drawn into that point). Longer runs
-pinch the notch into a cusp: with a uniform myosin background added (0.2, d0 = 0.01, v_p = 0.15,
-w = 0.4) its sides pass through each other by t = 1.3 and the run stops there. ∫(m + b) drifts by
-5e-15 through 2 remeshes.
+Runs: the main run (γ = 0.08) to t_end, the same at half the mesh size and step (the refinement table),
+and a sweep over γ.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.motile_cell --preset paper   # or coarse
 
@@ -45,30 +36,42 @@ import time
 import numpy as np
 
 import femfib
+from femfib.stepping.stepper import SimulationError
 from studies.common import preset_study_main, write_csv
 
+MYOSIN = dict(alpha=3.0, beta=3.0, d0=0.01, m0=0.1)
+MAIN_GAMMA = 0.08
 PRESETS = {
-    "coarse": dict(mesh_size=0.06, dt=0.01, t_end=1.5, save_every=0.1, speed=0.2, width=0.5),
-    "paper": dict(mesh_size=0.035, dt=0.005, t_end=1.5, save_every=0.05, speed=0.2, width=0.5),
+    "coarse": dict(mesh_size=0.06, dt=0.01, t_end=1.0, save_every=0.25, speed=0.2, width=0.5, gammas=(), refine=False),
+    "paper": dict(
+        mesh_size=0.05, dt=0.01, t_end=8.0, save_every=0.25, speed=0.2, width=0.5, gammas=(0.0, 0.05, 0.1), refine=True
+    ),
 }
-SPOT = {"gaussian": {"center": [-0.15, 0.0], "width": 0.1, "amplitude": 1.0}}
 
 
-def scene(p: dict) -> dict:
-    """The motile cell as a femfib scene."""
+def scene(p: dict, gamma: float = MAIN_GAMMA, refine: int = 1) -> dict:
+    """The motile cell as a femfib scene; `refine`: the mesh size and the step divided by it."""
+    uniform = [{"uniform": {"amplitude": MYOSIN["m0"]}}]
     return {
-        "name": "motile-disk",
+        "name": f"motile-disk-g{gamma:g}",
         "domain": {
             "shape": "disk",
             "center": [0.0, 0.0],
             "radius": 0.3,
             "boundary": "free",
-            "protrusion": {"speed": p["speed"], "center": [0.3, 0.0], "width": p["width"]},
+            "tension": gamma,
+            "protrusion": {"speed": p["speed"], "center": [10.0, 0.0], "width": p["width"]},
         },
         "network": {"mu": 0.6, "lam": 0.4, "zeta": 1.0},
-        "myosin": {"alpha": 0.5623, "beta": 0.5623, "d0": 0.00178, "bound": [SPOT], "free": [SPOT]},
-        "time": {"dt": p["dt"], "end": p["t_end"], "save_every": p["save_every"]},
-        "solver": {"method": "fem", "mesh_size": p["mesh_size"]},
+        "myosin": {
+            "alpha": MYOSIN["alpha"],
+            "beta": MYOSIN["beta"],
+            "d0": MYOSIN["d0"],
+            "bound": uniform,
+            "free": uniform,
+        },
+        "time": {"dt": p["dt"] / refine, "end": p["t_end"], "save_every": p["save_every"]},
+        "solver": {"method": "fem", "mesh_size": p["mesh_size"] / refine},
     }
 
 
@@ -87,6 +90,12 @@ def _hull_area(xy: np.ndarray) -> float:
     from scipy.spatial import ConvexHull
 
     return float(ConvexHull(xy).volume)
+
+
+def _compression_at_peak(model, state, cell_m) -> float:
+    """−div u (the mean over its quadrature points) in the cell with the most bound myosin."""
+    g = model.network.basis.interpolate(state.u).grad
+    return float(-(g[0, 0] + g[1, 1]).mean(axis=1)[int(np.argmax(cell_m))])
 
 
 def measure(run) -> list[dict]:
@@ -117,6 +126,7 @@ def measure(run) -> list[dict]:
                 "solidity": float(s["area"][k] / _hull_area(xy)),
                 "rear_indentation": float(rear - xy[:, 0].min()),
                 "max_m": float(s["max_bound_myosin"][k]),
+                "compression": _compression_at_peak(model, st, mc),
                 "total_myosin": float(s["total_myosin"][k]),
             }
         )
@@ -128,50 +138,125 @@ def measure(run) -> list[dict]:
     return rows
 
 
-def run(preset: str = "coarse") -> dict:
-    p = PRESETS[preset]
+def one(p: dict, gamma: float, refine: int = 1) -> dict:
+    """One run (to t_end, or to where it stopped: its status and error say so), measured."""
     t0 = time.perf_counter()
-    sc = femfib.load_scene(scene(p))
+    sc = femfib.load_scene(scene(p, gamma, refine))
     model = femfib.build_model(sc)
-    r = femfib.simulate(sc, model=model, progress=False)
+    try:
+        r = femfib.simulate(sc, model=model, progress=False)
+    except SimulationError as e:
+        r = e.run
     rows = measure(r)
     total = np.array([w["total_myosin"] for w in rows])
     return {
-        "preset": preset,
-        "p": p,
+        "gamma": gamma,
+        "refine": refine,
         "rows": rows,
         "run": r,
         "status": r.status,
+        "error": r.error,
         "remeshes": int(model.motion.remeshes),
         "drift": float(np.abs(total - total[0]).max() / total[0]),
         "wall": time.perf_counter() - t0,
     }
 
 
+def late(res: dict, start: float) -> dict:
+    """Means (and spreads) from t = start on of one run: speed, area and its rate, shape, myosin."""
+    rows = [w for w in res["rows"] if w["t"] >= start - 1e-9]
+    if len(rows) < 2:
+        return {}
+    t = np.array([w["t"] for w in rows])
+    get = lambda k: np.array([w[k] for w in rows])
+    area = get("area")
+    return {
+        "gamma": res["gamma"],
+        "refine": res["refine"],
+        "from": float(t[0]),
+        "to": float(t[-1]),
+        "speed": float(get("speed").mean()),
+        "speed_spread": float(get("speed").std()),
+        "area": float(area[-1]),
+        "area_rate": float(np.polyfit(t, area, 1)[0]),
+        "width_over_length": float((get("width") / get("length")).mean()),
+        "solidity": float(get("solidity").mean()),
+        "indentation": float(get("rear_indentation").mean()),
+        "myosin_dx": float(get("myosin_dx").mean()),
+        "max_m": float(get("max_m").max()),
+        "compression": float(get("compression").max()),
+    }
+
+
+def run(preset: str = "coarse") -> dict:
+    p = PRESETS[preset]
+    main = one(p, MAIN_GAMMA)
+    refined = [one(p, MAIN_GAMMA, refine=2)] if p["refine"] else []
+    sweep = [one(p, g) for g in p["gammas"]]
+    start = 2.0 * p["t_end"] / 3.0
+    return {
+        "preset": preset,
+        "p": p,
+        "main": main,
+        "refined": refined,
+        "sweep": sweep,
+        "late": [late(r, start) for r in [main] + refined + sweep],
+        "start": start,
+    }
+
+
 def summary(res: dict) -> str:
-    p, rows = res["p"], res["rows"]
+    p, main = res["p"], res["main"]
+    rows = main["rows"]
     lines = [
-        f"motile cell ({res['preset']}): disk R = 0.3, mesh {p['mesh_size']:g}, dt {p['dt']:g}, protrusion "
-        f"{p['speed']:g} (width {p['width']:g}) at the front, myosin spot at (−0.15, 0)",
-        f"{res['status']}, {res['remeshes']} remeshes, ∫(m + b) drift {res['drift']:.1e}, wall {res['wall']:.1f} s",
+        f"motile cell ({res['preset']}): disk R = 0.3, mesh {p['mesh_size']:g}, dt {p['dt']:g}, protrusion {p['speed']:g} "
+        f"(width {p['width']:g}) at the front, uniform m0 {MYOSIN['m0']:g}, α = β = {MYOSIN['alpha']:g}, "
+        f"d0 {MYOSIN['d0']:g}; main γ = {MAIN_GAMMA:g}",
+        f"main: {main['status']}{' (' + main['error'] + ')' if main['error'] else ''}, {main['remeshes']} remeshes, "
+        f"∫(m + b) drift {main['drift']:.1e}, wall {main['wall']:.1f} s",
         "",
         "(x: along the motion; speeds by centred differences; m_dx: the bound-myosin centroid minus the cell's;",
-        " solidity: area / convex hull; indent: rear point minus the outline's smallest x, > 0: concave rear)",
+        " solidity: area / convex hull; indent: rear point minus the outline's smallest x, > 0: concave rear;",
+        " −div u: the compression in the cell with the most myosin, which a collapse drives past α)",
         f"{'t':>5} {'area':>6} {'c_x':>7} {'speed':>6} {'front v':>7} {'rear v':>7} {'m_dx':>7} {'length':>6} "
-        f"{'width':>6} {'w/l':>5} {'solid':>6} {'indent':>7} {'max m':>6}",
+        f"{'width':>6} {'w/l':>5} {'solid':>6} {'indent':>7} {'max m':>6} {'−div u':>7}",
     ]
-    step = max(1, round(0.1 / (rows[1]["t"] - rows[0]["t"]))) if len(rows) > 1 else 1
+    step = max(1, round(0.5 / (rows[1]["t"] - rows[0]["t"]))) if len(rows) > 1 else 1
     for r in rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else []):
         lines.append(
             f"{r['t']:>5.2f} {r['area']:>6.4f} {r['centroid_x']:>7.4f} {r['speed']:>6.3f} {r['front_speed']:>7.3f} "
             f"{r['rear_speed']:>7.3f} {r['myosin_dx']:>7.4f} {r['length']:>6.3f} {r['width']:>6.3f} "
-            f"{r['width'] / r['length']:>5.2f} {r['solidity']:>6.4f} {r['rear_indentation']:>7.4f} {r['max_m']:>6.3f}"
+            f"{r['width'] / r['length']:>5.2f} {r['solidity']:>6.4f} {r['rear_indentation']:>7.4f} {r['max_m']:>6.3f} "
+            f"{r['compression']:>7.3f}"
+        )
+    lines += [
+        "",
+        f"from t = {res['start']:.3g} on (means; speed ± its spread; the area's rate by a line fit; max m and −div u: largest):",
+        f"{'γ':>5} {'refine':>6} {'speed':>7} {'±':>6} {'area':>7} {'d area/dt':>9} {'w/l':>5} {'solid':>6} "
+        f"{'indent':>7} {'m_dx':>7} {'max m':>6} {'−div u':>7}",
+    ]
+    for q in res["late"]:
+        if q:
+            lines.append(
+                f"{q['gamma']:>5g} {q['refine']:>6d} {q['speed']:>7.4f} {q['speed_spread']:>6.4f} {q['area']:>7.4f} "
+                f"{q['area_rate']:>9.2e} {q['width_over_length']:>5.2f} {q['solidity']:>6.4f} {q['indentation']:>7.4f} "
+                f"{q['myosin_dx']:>7.4f} {q['max_m']:>6.3f} {q['compression']:>7.3f}"
+            )
+    for r in res["refined"] + res["sweep"]:
+        lines.append(
+            f"(γ {r['gamma']:g}, refine {r['refine']}: {r['status']}{' — ' + r['error'] if r['error'] else ''}, "
+            f"{r['remeshes']} remeshes, drift {r['drift']:.1e}, wall {r['wall']:.1f} s)"
         )
     return "\n".join(lines)
 
 
 def write(res: dict, out) -> None:
-    write_csv(out / "motile_cell.csv", res["rows"])
+    rows = [
+        {"gamma": r["gamma"], "refine": r["refine"], **w}
+        for r in [res["main"]] + res["refined"] + res["sweep"]
+        for w in r["rows"]
+    ]
+    write_csv(out / "motile_cell.csv", rows)
     (out / "motile_cell.txt").write_text(summary(res) + "\n")
     figure(res, out / "motile_cell.png")
 
@@ -181,8 +266,8 @@ def figure(res: dict, path) -> None:
     from femfib.tools.plots import draw_frame, pyplot
 
     plt = pyplot()
-    run_, rows = res["run"], res["rows"]
-    fig, ax = plt.subplots(1, 3, figsize=(16, 4.8), layout="constrained")
+    run_, rows = res["main"]["run"], res["main"]["rows"]
+    fig, ax = plt.subplots(1, 4, figsize=(21, 4.8), layout="constrained")
     n = len(run_.times)
     cmap = plt.get_cmap("viridis")
     for k in range(0, n, max(1, n // 10)):
@@ -207,6 +292,17 @@ def figure(res: dict, path) -> None:
     ax[2].axhline(0, color="k", lw=0.5)
     ax[2].set(xlabel="t", title="speeds and the myosin's position")
     ax[2].legend(fontsize=8)
+    for r, style in zip(
+        [res["main"]] + res["refined"] + res["sweep"], ["-", "--", ":", "-.", (0, (1, 3)), (0, (5, 2))]
+    ):
+        label = f"γ {r['gamma']:g}" + (", refined" if r["refine"] > 1 else "")
+        tt = [w["t"] for w in r["rows"]]
+        (line,) = ax[3].plot(tt, [w["area"] for w in r["rows"]], linestyle=style, label=f"area, {label}")
+        ax[3].plot(
+            tt, [0.1 * w["width"] / w["length"] for w in r["rows"]], linestyle=style, color=line.get_color(), lw=0.8
+        )
+    ax[3].set(xlabel="t", title="area (thick) and width/length ÷ 10 (thin)")
+    ax[3].legend(fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -1,51 +1,41 @@
-"""The flagship's cell with a free outline, pinned at its four adhesion corners: how the edges curve
-inward between the pins, their arcs' radii against the peripheral fibers' tension (the
-tension–elasticity picture, R ≈ T/σ), and what the ablation of one fiber does to its edge.
+"""The flagship's cell with a free outline pinned at its four adhesion corners, under a line tension:
+the edges between the pins as circular arcs, their radii R against the peripheral fibers' tension T
+and the outline's tension γ (the settled Laplace law R = (T + γ)/σ), and the ablation of one fiber.
 
 The cell is the default scene's (femfib/scene/builtin/default.toml: inward arcs of sagitta 0.08
-between the corners (0.05, 0.05), (0.95, 0.05), (0.95, 0.95), (0.05, 0.95), initial arc radius
-1.31) with ``domain.boundary = "free"`` and ``domain.pins`` at those four corners. A peripheral fiber
-runs along each edge, ``offset`` inside the outline, from 0.06 past one corner to 0.06 before the
-next (its ends adhered, k = 100, rest length = initial length; K_E = 2, ξ = 0.018, v0 = 15, F_s
-as given). The network (μ = 0.6, λ = 0.4, ζ = 1, α = β = 0.5623, d0 = 0.00178) contracts around
-the default myosin spot (Gaussian, width 0.1, amplitude 1, at the centre) on a uniform background
-m0 (bound and free alike): the background's isotropic stress m0 is what pulls every edge inward
-(a spot alone pulls the edges too little: the fibers then straighten them).
+between the corners (0.05, 0.05), (0.95, 0.05), (0.95, 0.95), (0.05, 0.95), initial arc radius 1.31)
+with ``domain.boundary = "free"``, ``domain.pins`` at those four corners and ``domain.tension = γ``. A
+peripheral fiber runs along each edge ``offset`` inside the outline, from 0.06 past one corner to
+0.06 before the next (its ends adhered, k = 100, rest length = initial length; K_E = 2, ξ = 0.018,
+v0 = 15, F_s as given). The network (μ = 0.6, λ = 0.4, ζ = 1) carries a uniform myosin m0 = 0.3 (bound
+and free alike) whose isotropic stress pulls every edge inward, with faster exchange than the paper's
+(α = β = 1, d0 = 0.01): at the paper's α = β = 0.5623 and a spot, the bound myosin collapses (DESIGN.md;
+the peak's compression −div u outruns α), and a collapsing spot is not a settled state to measure.
+Each run reports the largest m and the compression −div u at the m peak (after the first saved frame:
+the fibers' first pull is a transient), to show it stays out of that regime.
 
 Measured per saved frame and edge (between two consecutive pins, counter-clockwise: bottom, right,
 top, left): a least-squares circle (algebraic fit refined by Gauss–Newton on the geometric
 distances) through the outline's vertices whose projection on the pins' chord lies in its central
-80 % (the last 10 % at either pin, where the outline pinches toward the pin, left out): its radius R
-and the sagitta s (the largest distance of those vertices from the chord, positive toward the cell's
-centroid: inward); the same circle through the fiber's nodes (R_fiber); the fiber's tension,
-segment-averaged, from its length L in the series:
+80 % (the last 10 % at either pin, where the outline bends toward the pin, left out): its radius R,
+the sagitta s (the largest distance of those vertices from the chord, > 0 inward), the fit's rms; the
+fiber's tension, segment-averaged, from its length L in the series,
 
-    T = K_E (L/L0 − 1) + F_s (1 + L̇/(v0 L0)) + ξ L̇/L0
+    T = K_E (L/L0 − 1) + F_s (1 + L̇/(v0 L0)) + ξ L̇/L0,
 
-(L0 the rest length = the length at t = 0; L̇ by centred differences of the saved lengths; the
-mean over the segments of the per-segment Kelvin–Voigt + myosin tension, exact for a uniform rest
-spacing), and the network's pull σ, the mean bound myosin m (its isotropic stress) on the mesh
-vertices within 0.08 of the edge's central outline vertices. The Laplace law predicts R = T/σ.
+(L0 the rest length = the length at t = 0, L̇ by centred differences of the saved lengths), and the
+network's pull σ, the mean bound myosin m (its isotropic stress) on the mesh vertices within 0.08 of
+the edge's central outline vertices. An edge carrying the outline's tension γ and the fiber's T in a
+band pulled in by σ settles where R = (T + γ)/σ (Laplace's law for the band); after the fiber is cut,
+its edge carries γ alone: R = γ/σ.
 
-Runs: (i) the main run, the left fiber cut at t_cut in its middle (``ablate``, the cut segment
-and ``remove`` nodes beyond taken out); (ii) a sweep over F_s without a cut, R at t_cut against T.
+Runs: (i) the main run (γ, F_s) = (0.1, 0.5), the left fiber cut at t_cut in its middle (``ablate``,
+the cut segment and ``remove`` nodes beyond it taken out), to t_end; (ii) sweeps over γ (F_s = 0.5)
+and over F_s (γ = 0.1) without a cut, to t_cut; (iii) the main point at half the mesh size and step,
+to t_cut (the refinement table).
 
-Measured (paper preset: mesh 0.05, fibers' 0.025, dt 0.005; output/paper/pinned_cell.txt): there is
-no static balance — a viscous network on a drag keeps flowing — but the edges settle. At F_s = 0.5
-the four edges curve inward together (sagitta 0.080 → 0.089, R 1.305 → 1.252 by t = 0.8, then
-1.252 at t = 0.9) while T/σ falls 1.65 → 1.39 (T ≈ 0.478, σ rising 0.30 → 0.34 as the contraction
-gathers myosin): R σ/T = 0.90 at t = 0.9, an effective pull σ_eff = T/R = 0.38, 12 % above the
-local m. Against the tension (F_s 0.25, 0.5, 0.75, 1: T 0.265, 0.478, 0.702, 0.933): R at t = 0.9
-is 0.911, 1.252, 1.704, 2.274, growing with T about linearly (R = 2.04 T + 0.32; log–log slope
-0.72), not R ∝ T with the local σ (R σ/T 1.27, 0.90, 0.79, 0.76). Those radii are a transient's:
-except at F_s = 0.5 they still move away from the common start 1.31 (F_s = 1: 2.21, 2.31, 2.39 at
-t = 0.8, 0.9, 1.0), which biases the slope below 1. Cut (left fiber, t = 1): its edge bows in
-further (sagitta 0.0889 → 0.0937 at t = 1.4) and stops being an arc (fit rms 3.7e-4 → 6.2e-3, the
-fitted R 1.25 → 1.58 is no longer meaningful): the pieces retract toward their adhered ends and the
-middle, with no tension, moves in; the two neighbouring edges straighten a little (sagitta
-0.0890 → 0.0875, 0.0885 → 0.0867), the opposite one curves in (0.0888 → 0.0922). ∫(m + b) drifts
-by 2e-15 through 5 remeshes. A longer run (t ≈ 1.5 at this mesh) stops where the outline pinches
-into a spike at a pin.
+Measured (paper preset: mesh 0.06/0.03, dt 0.01; output/paper/pinned_cell.txt): see the file; the
+docs' how-to (docs/howto/free-outline.md) quotes its tables.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.pinned_cell --preset paper   # or coarse
 
@@ -62,6 +52,7 @@ import numpy as np
 
 import femfib
 from femfib.io.fields import frame_fields
+from femfib.stepping.stepper import SimulationError
 from studies.common import preset_study_main, write_csv
 
 PINS = [[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]]
@@ -77,63 +68,65 @@ FIBER_ENDS = {
 FIBER = dict(KE=2.0, KB=0.0, xi=0.018, v0=15.0)
 TRIM = 0.1  # the share of the chord left out at either pin
 SIGMA_BAND = 0.08  # σ: the mean m within this distance of the edge's central outline vertices
+MAIN = dict(gamma=0.1, Fs=0.5)
 
 PRESETS = {
     "coarse": dict(
-        mesh_size=0.08,
-        fiber_mesh_size=0.04,
-        n_points=24,
+        mesh_size=0.1,
+        fiber_mesh_size=0.05,
+        n_points=20,
         dt=0.01,
-        t_cut=0.8,
-        t_end=1.4,
+        t_cut=0.4,
+        t_end=0.6,
         save_every=0.1,
         offset=0.03,
-        m0=0.3,
-        Fs=0.5,
-        sweep=(0.25, 1.0),
+        gammas=(0.2,),
+        forces=(),
+        refine=False,
         remove=1,
     ),
     "paper": dict(
-        mesh_size=0.05,
-        fiber_mesh_size=0.025,
-        n_points=40,
-        dt=0.005,
-        t_cut=1.0,
-        t_end=1.4,
-        save_every=0.1,
+        mesh_size=0.06,
+        fiber_mesh_size=0.03,
+        n_points=32,
+        dt=0.01,
+        t_cut=4.0,
+        t_end=6.0,
+        save_every=0.25,
         offset=0.03,
-        m0=0.3,
-        Fs=0.5,
-        sweep=(0.25, 0.75, 1.0),
+        gammas=(0.0, 0.05, 0.2),
+        forces=(0.25, 1.0),
+        refine=True,
         remove=1,
     ),
 }
 
 
-def scene(p: dict, Fs: float, cut: bool) -> dict:
-    """The pinned cell as a femfib scene."""
-    sc = tomllib.loads(femfib.builtin_scenes()["default"].read_text())
-    sc["name"] = f"pinned-cell-Fs{Fs:g}" + ("-cut" if cut else "")
-    sc["domain"].update(boundary="free", pins=PINS)
-    spots = [
-        {"gaussian": {"center": [0.5, 0.5], "width": 0.1, "amplitude": 1.0}},
-        {"uniform": {"amplitude": p["m0"]}},
-    ]
-    sc["myosin"].update(bound=spots, free=spots)
+def scene(p: dict, gamma: float, Fs: float, cut: bool, refine: int = 1) -> dict:
+    """The pinned cell as a femfib scene: the built-in ``pinned-cell`` (whose myosin, network, fibers and
+    pins are this study's) at line tension γ and stall force F_s; `refine`: the mesh sizes and the step
+    divided by it."""
+    sc = tomllib.loads(femfib.builtin_scenes()["pinned-cell"].read_text())
+    sc["name"] = f"pinned-cell-g{gamma:g}-Fs{Fs:g}" + ("-cut" if cut else "")
+    sc["domain"]["tension"] = gamma
+    n = (p["n_points"] - 1) * refine + 1
     for f in sc["fiber"]:
         a, b = FIBER_ENDS[f["name"]]
-        f.update(FIBER, Fs=Fs, n_points=p["n_points"], boundary={"from": a, "to": b, "offset": p["offset"]})
+        f.update(FIBER, Fs=Fs, n_points=n, boundary={"from": a, "to": b, "offset": p["offset"]})
     sc["event"] = []
     if cut:
         sc["event"] = [
-            {
-                "time": p["t_cut"],
-                "ablate": {"fiber": "left", "after_node": p["n_points"] // 2 - 1, "remove": p["remove"]},
-            }
+            {"time": p["t_cut"], "ablate": {"fiber": "left", "after_node": n // 2 - 1, "remove": p["remove"]}}
         ]
-    sc["time"] = {"dt": p["dt"], "end": p["t_end"] if cut else p["t_cut"], "save_every": p["save_every"]}
-    sc["solver"].update(mesh_size=p["mesh_size"], fiber_mesh_size=p["fiber_mesh_size"])
+    sc["time"] = {"dt": p["dt"] / refine, "end": p["t_end"] if cut else p["t_cut"], "save_every": p["save_every"]}
+    sc["solver"].update(mesh_size=p["mesh_size"] / refine, fiber_mesh_size=p["fiber_mesh_size"] / refine)
     return sc
+
+
+def myosin() -> dict:
+    """The built-in scene's myosin: α, β, d0 and the uniform m0."""
+    m = tomllib.loads(femfib.builtin_scenes()["pinned-cell"].read_text())["myosin"]
+    return dict(alpha=m["alpha"], beta=m["beta"], d0=m["d0"], m0=m["bound"][0]["uniform"]["amplitude"])
 
 
 # -- geometry -------------------------------------------------------------------------------------
@@ -209,7 +202,15 @@ def tension(L: np.ndarray, t: np.ndarray, Fs: float) -> np.ndarray:
     return FIBER["KE"] * (L / L0 - 1) + Fs * (1 + Ld / (FIBER["v0"] * L0)) + FIBER["xi"] * Ld / L0
 
 
-def measure(run, Fs: float, t_cut: float | None) -> list[dict]:
+def compression(model, state) -> float:
+    """The compression −div u (the mean over its quadrature points) in the cell with the most bound
+    myosin: the Riccati law's rate there, Dm/Dt = m(−div u − α) + βb, which a collapse drives past α."""
+    at = model.at(state.mesh)
+    g = at.network.basis.interpolate(state.u).grad
+    return float(-(g[0, 0] + g[1, 1]).mean(axis=1)[int(np.argmax(at.transport.cell_values(state.m)))])
+
+
+def measure(run, gamma: float, Fs: float, t_cut: float | None) -> list[dict]:
     """One row per saved frame and edge."""
     s, t = run.series, run.times
     T = {e: tension(s[f"length:{e}"], s["time"], Fs) for e in EDGES}
@@ -220,16 +221,18 @@ def measure(run, Fs: float, t_cut: float | None) -> list[dict]:
         pts, _, pdata, _ = frame_fields(run.model, st)
         pv, mv = pts[:, :2], pdata["bound_myosin"]
         fib = {f.name: f.X for f in st.fibers}
+        squeeze = compression(run.model, st)
         for i, (e, exy) in enumerate(zip(EDGES, outline_edges(xy))):
             a, b = PINS[i], PINS[(i + 1) % 4]
             arc = edge_arc(exy, a, b, centroid)
             mid = _central(exy, np.asarray(a, float), np.asarray(b, float))
             near = np.min(np.linalg.norm(pv[:, None, :] - mid[None, :, :], axis=2), axis=1) < SIGMA_BAND
             sigma = float(mv[near].mean())
-            Te = float(T[e][k]) if e in fib else np.nan  # a cut fiber carries no tension across its edge
+            Te = float(T[e][k]) if e in fib else 0.0  # a cut fiber carries no tension across its edge
             R_fiber = edge_arc(fib[e], a, b, centroid)["R"] if e in fib else np.nan
             rows.append(
                 {
+                    "gamma": gamma,
                     "Fs": Fs,
                     "t": float(t[k]),
                     "edge": e,
@@ -242,124 +245,183 @@ def measure(run, Fs: float, t_cut: float | None) -> list[dict]:
                     "L": float(s[f"length:{e}"][k]) if e in fib else np.nan,
                     "T": Te,
                     "sigma": sigma,
-                    "T_over_sigma": Te / sigma,
+                    "laplace_R": (Te + gamma) / sigma,
                     "area": float(s["area"][k]),
                     "total_myosin": float(s["total_myosin"][k]),
+                    "max_m": float(s["max_bound_myosin"][k]),
+                    "max_compression": squeeze,
                 }
             )
     return rows
 
 
-def one(p: dict, Fs: float, cut: bool) -> dict:
+def one(p: dict, gamma: float, Fs: float, cut: bool, refine: int = 1) -> dict:
     t0 = time.perf_counter()
-    sc = femfib.load_scene(scene(p, Fs, cut))
+    sc = femfib.load_scene(scene(p, gamma, Fs, cut, refine))
     model = femfib.build_model(sc)
-    run = femfib.simulate(sc, model=model, progress=False)
+    try:
+        run = femfib.simulate(sc, model=model, progress=False)
+    except SimulationError as e:  # measured up to where it stopped: its status and error say why
+        run = e.run
     total = run.series["total_myosin"]
+    rows = measure(run, gamma, Fs, p["t_cut"] if cut else None)
     return {
+        "gamma": gamma,
         "Fs": Fs,
-        "rows": measure(run, Fs, p["t_cut"] if cut else None),
+        "refine": refine,
+        "rows": rows,
         "run": run,
         "remeshes": int(model.motion.remeshes),
         "drift": float(np.abs(total - total[0]).max() / total[0]),
         "wall": time.perf_counter() - t0,
         "status": run.status,
+        "error": run.error,
+        "max_m": float(max(r["max_m"] for r in rows)),
+        # after the first saved frame (the fibers' first pull is a transient of the whole cell)
+        "max_compression": float(max(r["max_compression"] for r in rows if r["t"] > 0)),
     }
 
 
-def run(preset: str = "coarse", sweep: bool = True) -> dict:
-    """{"main": the run with the cut, "sweep": one run per F_s to t_cut (the main run's F_s included)}."""
+def settled(r: dict, t_at: float) -> dict:
+    """The four edges' means at the frame nearest t_at (before any cut), and R's rate of change there."""
+    times = sorted({w["t"] for w in r["rows"]})
+    t1 = max(t for t in times if t <= t_at + 1e-9)
+    t0 = max(t for t in times if t < t1 - 1e-9)
+    at = [w for w in r["rows"] if w["t"] == t1]
+    before = [w for w in r["rows"] if w["t"] == t0]
+    mean = lambda rows, k: float(np.mean([w[k] for w in rows]))
+    return {
+        "gamma": r["gamma"],
+        "Fs": r["Fs"],
+        "refine": r["refine"],
+        "t": t1,
+        "T": mean(at, "T"),
+        "sigma": mean(at, "sigma"),
+        "R": mean(at, "R"),
+        "R_spread": float(np.std([w["R"] for w in at])),
+        "R_rate": (mean(at, "R") - mean(before, "R")) / (t1 - t0),
+        "laplace_R": mean(at, "laplace_R"),
+        "sagitta": mean(at, "sagitta"),
+        "fit_rms": mean(at, "fit_rms"),
+        "max_m": r["max_m"],
+        "max_compression": r["max_compression"],
+        "status": r["status"],
+    }
+
+
+def run(preset: str = "coarse") -> dict:
+    """{"main": the run with the cut, "sweep": the runs without one, "refined": the main point at half
+    the mesh size and step (paper), "points": each run's settled state before t_cut}."""
     p = PRESETS[preset]
-    main = one(p, p["Fs"], cut=True)
-    runs = [one(p, Fs, cut=False) for Fs in (p["sweep"] if sweep else ())]
-    # each run's last frame before t_cut (the main run's before its cut)
-    points = []
-    for r in runs + [main]:
-        t_pre = max(w["t"] for w in r["rows"] if w["t"] < p["t_cut"] - 1e-9)
-        points += [w for w in r["rows"] if w["t"] == t_pre]
-    return {"preset": preset, "p": p, "main": main, "sweep": runs, "points": points}
-
-
-def _fit_through_origin(x, y) -> float:
-    x, y = np.asarray(x), np.asarray(y)
-    return float((x @ y) / (x @ x))
+    main = one(p, MAIN["gamma"], MAIN["Fs"], cut=True)
+    sweep = [one(p, g, MAIN["Fs"], cut=False) for g in p["gammas"]]
+    sweep += [one(p, MAIN["gamma"], Fs, cut=False) for Fs in p["forces"]]
+    refined = [one(p, MAIN["gamma"], MAIN["Fs"], cut=False, refine=2)] if p["refine"] else []
+    t_pre = p["t_cut"] - 0.5 * p["save_every"]  # the last frame before the cut, in every run
+    points = [settled(r, t_pre) for r in [main] + sweep]
+    resolution = [settled(r, t_pre) for r in [main] + refined]
+    return {
+        "preset": preset,
+        "p": p,
+        "main": main,
+        "sweep": sweep,
+        "refined": refined,
+        "points": points,
+        "resolution": resolution,
+    }
 
 
 def summary(res: dict) -> str:
     p, main = res["p"], res["main"]
+    myo = myosin()
     rows = main["rows"]
     lines = [
-        f"pinned cell ({res['preset']}): mesh {p['mesh_size']:g}/{p['fiber_mesh_size']:g}, dt {p['dt']:g}, "
-        f"m0 {p['m0']:g}, fibers {p['offset']:g} inside, F_s {p['Fs']:g}, left fiber cut at t = {p['t_cut']:g}",
-        f"main run: {main['status']}, {main['remeshes']} remeshes, ∫(m + b) drift {main['drift']:.1e}, "
-        f"wall {main['wall']:.1f} s",
+        f"pinned cell ({res['preset']}): mesh {p['mesh_size']:g}/{p['fiber_mesh_size']:g}, dt {p['dt']:g}, uniform m0 "
+        f"{myo['m0']:g}, α = β = {myo['alpha']:g}, d0 {myo['d0']:g}, fibers {p['offset']:g} inside; main run "
+        f"γ = {MAIN['gamma']:g}, F_s = {MAIN['Fs']:g}, left fiber cut at t = {p['t_cut']:g}",
+        f"main run: {main['status']}, {main['remeshes']} remeshes, ∫(m + b) drift {main['drift']:.1e}, wall {main['wall']:.1f} s; "
+        f"largest m {main['max_m']:.3f}, largest −div u at the m peak {main['max_compression']:.3f} (below α = {myo['alpha']:g}: "
+        f"{'yes' if main['max_compression'] < myo['alpha'] else 'NO'})",
         "",
-        "per edge over time (R: circle through the outline between the pins, central 80 %; s: sagitta, > 0 inward;",
-        "rms: the fit's rms distance; R_f: circle through the fiber; T: fiber tension; σ: mean m near the edge; Laplace: R = T/σ)",
-        f"{'t':>5} {'edge':>6} {'R':>7} {'rms':>7} {'s':>7} {'R_f':>7} {'T':>7} {'σ':>6} {'T/σ':>7} {'R/(T/σ)':>8}",
+        "per edge over time (R: circle through the outline between the pins, central 80 %; s: sagitta, > 0 inward; rms: the",
+        "fit's rms distance; R_f: circle through the fiber; T: fiber tension; σ: mean m near the edge; Laplace: (T + γ)/σ)",
+        f"{'t':>5} {'edge':>6} {'R':>7} {'rms':>7} {'s':>7} {'R_f':>7} {'T':>7} {'σ':>6} {'(T+γ)/σ':>8} {'R/Lapl.':>8}",
     ]
     times = sorted({w["t"] for w in rows})
-    pick = times[:: max(1, len(times) // 7)] + (
-        [times[-1]] if times[-1] not in times[:: max(1, len(times) // 7)] else []
-    )
+    pick = times[:: max(1, len(times) // 8)]
+    pick += [t for t in (max(t for t in times if t < p["t_cut"] - 1e-9), times[-1]) if t not in pick]
     for w in rows:
         if w["t"] in pick:
             lines.append(
                 f"{w['t']:>5.2f} {w['edge']:>6} {w['R']:>7.3f} {w['fit_rms']:>7.1e} {w['sagitta']:>7.4f} {w['R_fiber']:>7.3f} "
-                f"{w['T']:>7.4f} {w['sigma']:>6.3f} {w['T_over_sigma']:>7.3f} {w['R'] / w['T_over_sigma']:>8.3f}"
+                f"{w['T']:>7.4f} {w['sigma']:>6.3f} {w['laplace_R']:>8.3f} {w['R'] / w['laplace_R']:>8.3f}"
             )
-    lines += ["", "R before t_cut against the tension (no cut; the four edges' mean and spread):"]
-    lines.append(f"{'F_s':>5} {'T':>7} {'σ':>6} {'R':>7} {'±':>6} {'R_f':>7} {'T/σ':>7} {'R σ/T':>7} {'s':>7}")
-    by_fs = {}
-    for w in res["points"]:
-        by_fs.setdefault(w["Fs"], []).append(w)
-    table = []
-    for Fs in sorted(by_fs):
-        ws = by_fs[Fs]
-        T = np.mean([w["T"] for w in ws])
-        sig = np.mean([w["sigma"] for w in ws])
-        R = np.array([w["R"] for w in ws])
-        Rf = np.mean([w["R_fiber"] for w in ws])
-        sag = np.mean([w["sagitta"] for w in ws])
-        table.append((Fs, T, sig, R.mean()))
-        lines.append(
-            f"{Fs:>5g} {T:>7.4f} {sig:>6.3f} {R.mean():>7.3f} {R.std():>6.3f} {Rf:>7.3f} {T / sig:>7.3f} "
-            f"{R.mean() * sig / T:>7.3f} {sag:>7.4f}"
+    head = f"{'γ':>5} {'F_s':>5} {'T':>7} {'σ':>6} {'R':>7} {'±':>6} {'dR/dt':>7} {'(T+γ)/σ':>8} {'R/Lapl.':>8} {'s':>7} {'max m':>6} {'−div u':>7}"
+
+    def point_line(q):
+        return (
+            f"{q['gamma']:>5g} {q['Fs']:>5g} {q['T']:>7.4f} {q['sigma']:>6.3f} {q['R']:>7.3f} {q['R_spread']:>6.3f} "
+            f"{q['R_rate']:>7.3f} {q['laplace_R']:>8.3f} {q['R'] / q['laplace_R']:>8.3f} {q['sagitta']:>7.4f} "
+            f"{q['max_m']:>6.3f} {q['max_compression']:>7.3f}"
+            + ("" if q["status"] == "completed" else f"  ({q['status']} at t = {q['t']:g})")
         )
-    if len(table) > 1:
-        T = np.array([r[1] for r in table])
-        R = np.array([r[3] for r in table])
-        slope, icpt = np.polyfit(T, R, 1)
-        expo = np.polyfit(np.log(T), np.log(R), 1)[0]
+
+    lines += [
+        "",
+        f"settled at t = {res['points'][0]['t']:g} (no cut; the four edges' mean and spread; dR/dt: R's rate then):",
+        head,
+    ]
+    lines += [point_line(q) for q in res["points"]]
+    q = [w for w in res["points"] if w["status"] == "completed"]
+    x = np.array([w["laplace_R"] for w in q])
+    y = np.array([w["R"] for w in q])
+    slope = float((x @ y) / (x @ x))
+    lines.append(
+        f"R against (T + γ)/σ over the {len(q)} completed runs: R = {slope:.3f} (T + γ)/σ (least squares through the "
+        f"origin), largest deviation {np.abs(y / (slope * x) - 1).max():.1%}"
+    )
+    if len(res["resolution"]) > 1:
+        a, b = res["resolution"]
+        lines += ["", "refinement (the main point, mesh and dt halved):", head]
+        lines += [point_line(w) + f"   (refine {w['refine']})" for w in res["resolution"]]
         lines.append(
-            f"R against T: R = {slope:.3f} T + {icpt:.3f} (least squares); log–log slope {expo:.3f} (R ∝ T: 1); "
-            f"through the origin R = {_fit_through_origin(T, R):.3f} T"
+            "relative change: "
+            + ", ".join(
+                f"{k} {abs(b[k] - a[k]) / abs(b[k]):.1e}" for k in ("R", "T", "sigma", "laplace_R", "sagitta", "max_m")
+            )
         )
-    # the ablation
-    cut_t = min(w["t"] for w in rows if w["cut"]) if any(w["cut"] for w in rows) else None
-    if cut_t is not None:
+    cut = [w for w in rows if w["cut"]]
+    if cut:
         pre = max(w["t"] for w in rows if not w["cut"])
         end = max(w["t"] for w in rows)
-        lines += ["", f"ablation of the left fiber at t = {p['t_cut']:g} (R, s of each edge before and after):"]
-        lines.append(
-            f"{'edge':>6} {'R t=' + format(pre, '.2f'):>10} {'s':>7} {'R t=' + format(end, '.2f'):>10} {'s':>7}"
-        )
+        lines += [
+            "",
+            f"ablation of the left fiber at t = {p['t_cut']:g} (each edge before and at the end; after the cut the",
+            "left edge carries γ alone, Laplace's R = γ/σ):",
+        ]
+        lines.append(f"{'edge':>6} {'R before':>9} {'s':>7} {'R end':>8} {'s':>7} {'rms':>7} {'(T+γ)/σ end':>12}")
         for e in EDGES:
             a = next(w for w in rows if w["t"] == pre and w["edge"] == e)
             b = next(w for w in rows if w["t"] == end and w["edge"] == e)
-            lines.append(f"{e:>6} {a['R']:>10.3f} {a['sagitta']:>7.4f} {b['R']:>10.3f} {b['sagitta']:>7.4f}")
-    for r in res["sweep"]:
+            lines.append(
+                f"{e:>6} {a['R']:>9.3f} {a['sagitta']:>7.4f} {b['R']:>8.3f} {b['sagitta']:>7.4f} {b['fit_rms']:>7.1e} {b['laplace_R']:>12.3f}"
+            )
+    for r in res["sweep"] + res["refined"]:
         lines.append(
-            f"(sweep F_s {r['Fs']:g}: {r['status']}, {r['remeshes']} remeshes, drift {r['drift']:.1e}, wall {r['wall']:.1f} s)"
+            f"(γ {r['gamma']:g}, F_s {r['Fs']:g}, refine {r['refine']}: {r['status']}"
+            f"{' — ' + r['error'] if r['error'] else ''}, {r['remeshes']} remeshes, drift "
+            f"{r['drift']:.1e}, wall {r['wall']:.1f} s)"
         )
     return "\n".join(lines)
 
 
 def write(res: dict, out) -> None:
-    rows = [{k: v for k, v in w.items() if not k.startswith("_")} for w in res["main"]["rows"]]
+    rows = [{"run": "main", **w} for w in res["main"]["rows"]]
     for r in res["sweep"]:
-        rows += [{**w, "run": "sweep"} for w in r["rows"]]
-    write_csv(out / "pinned_cell.csv", [{"run": w.get("run", "main"), **w} for w in rows])
+        rows += [{"run": "sweep", **w} for w in r["rows"]]
+    for r in res["refined"]:
+        rows += [{"run": "refined", **w} for w in r["rows"]]
+    write_csv(out / "pinned_cell.csv", rows)
     (out / "pinned_cell.txt").write_text(summary(res) + "\n")
     figure(res, out / "pinned_cell.png")
 
@@ -384,32 +446,25 @@ def figure(res: dict, path) -> None:
     ax[0].plot(*np.array(PINS).T, "ks", ms=5)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, run_.times[-1]))
     fig.colorbar(sm, ax=ax[0], label="t (outline)")
-    ax[0].set(aspect="equal", title="outlines; fibers before the cut (dotted) and at the end (red)")
+    ax[0].set(
+        aspect="equal", xlabel="x", ylabel="y", title="outlines; fibers before the cut (dotted), at the end (red)"
+    )
     rows = res["main"]["rows"]
     for e in EDGES:
         w = [r for r in rows if r["edge"] == e]
-        (line,) = ax[1].plot([r["t"] for r in w], [r["R"] for r in w], "-o", ms=3, label=f"{e} (outline)")
-        ax[1].plot([r["t"] for r in w], [r["T_over_sigma"] for r in w], ":", color=line.get_color())
-    for r in res["sweep"]:  # the F_s sweep: the bottom edge (no cut)
-        w = [q for q in r["rows"] if q["edge"] == "bottom"]
-        ax[1].plot([q["t"] for q in w], [q["R"] for q in w], "-", color="0.6", lw=0.8)
-        ax[1].annotate(f"F_s {r['Fs']:g}", (w[-1]["t"], w[-1]["R"]), fontsize=7, color="0.4")
+        (line,) = ax[1].plot([r["t"] for r in w], [r["R"] for r in w], "-o", ms=3, label=f"{e}")
+        ax[1].plot([r["t"] for r in w], [r["laplace_R"] for r in w], ":", color=line.get_color())
     ax[1].axvline(p["t_cut"], color="k", lw=0.8, ls="--")
-    ax[1].set(
-        xlabel="t",
-        ylabel="arc radius R",
-        title="R(t) per edge (dotted: T/σ; grey: the F_s sweep's bottom edge); cut: dashed",
-    )
+    ax[1].set(xlabel="t", ylabel="arc radius R", title="R per edge (dotted: (T + γ)/σ); the cut dashed")
     ax[1].legend(fontsize=8)
-    pts = res["points"]
-    T = np.array([w["T"] for w in pts])
-    R = np.array([w["R"] for w in pts])
-    sig = np.array([w["sigma"] for w in pts])
-    ax[2].plot(T, R, "o", label="R (outline), each edge, before t_cut")
-    ax[2].plot(T, [w["R_fiber"] for w in pts], "x", label="R (fiber)")
-    tt = np.linspace(0, T.max() * 1.1, 20)
-    ax[2].plot(tt, tt / sig.mean(), "k--", label=f"Laplace R = T/σ (σ = {sig.mean():.3f})")
-    ax[2].set(xlabel="fiber tension T", ylabel="R", title="R against T (F_s sweep, the frame before t_cut)")
+    q = [w for w in res["points"] if w["status"] == "completed"]
+    x = np.array([w["laplace_R"] for w in q])
+    ax[2].plot(x, [w["R"] for w in q], "o", label="the runs' edges, settled")
+    for w in q:
+        ax[2].annotate(f"γ {w['gamma']:g}, F_s {w['Fs']:g}", (w["laplace_R"], w["R"]), fontsize=7, color="0.4")
+    xx = np.linspace(0, x.max() * 1.1, 20)
+    ax[2].plot(xx, xx, "k--", label="Laplace: R = (T + γ)/σ")
+    ax[2].set(xlabel="(T + γ)/σ", ylabel="R", title="the settled Laplace law")
     ax[2].legend(fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)

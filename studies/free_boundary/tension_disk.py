@@ -7,8 +7,9 @@ uniform myosin m0 = γ/R's, so the flow is u = C I₁(kr) e_r and dR/dt = C(R) I
 (:func:`femfib.reference.free_disk.tension_disk_radius`: R(0.5) = 0.460229, R(1) = 0.420170). Measured:
 the contraction R(0) − R(t) of the outline polygon (R = √(area/π)) against R0 − R(t) of the closed form,
 at t = 0.5 and 1, over the mesh sizes at a short step (its error in space), and over the steps at one
-mesh (its order in time, from successive differences: the outline moves by second-order
-Adams–Bashforth, :mod:`femfib.network.free_outline`).
+mesh with the tension explicit (``solver.tension_scheme = "explicit"``: its order in time, from
+successive differences; the outline moves by second-order Adams–Bashforth,
+:mod:`femfib.network.free_outline`).
 
 Stability: the linearised rate of the outline's normal displacements (the Jacobian of the vertices'
 normal velocity with respect to their normal positions, by finite differences: one network solve a
@@ -53,26 +54,27 @@ PRESETS = {
 }
 
 
-def scene(h: float, dt: float, t_end: float = CASE["t_end"], save_every: float = 0.5) -> dict:
+def scene(h: float, dt: float, t_end: float = CASE["t_end"], save_every: float = 0.5, scheme: str = "auto") -> dict:
+    """The tension disk as a femfib scene; `scheme`: solver.tension_scheme."""
     c = CASE
     return {
         "name": f"tension-disk-h{h:g}-dt{dt:g}",
         "domain": {"shape": "disk", "center": [0.0, 0.0], "radius": c["R0"], "boundary": "free", "tension": c["gamma"]},
         "network": {"mu": c["mu"], "lam": c["lam"], "zeta": c["zeta"]},
         "time": {"dt": dt, "end": t_end, "save_every": save_every},
-        "solver": {"method": "fem", "mesh_size": h},
+        "solver": {"method": "fem", "mesh_size": h, "tension_scheme": scheme},
     }
 
 
-def fem_run(h: float, dt: float) -> dict:
+def fem_run(h: float, dt: float, scheme: str = "auto") -> dict:
     """One run: the contraction at TIMES against the closed form."""
     t0 = time.perf_counter()
-    run = femfib.simulate(scene(h, dt), progress=False)
+    run = femfib.simulate(scene(h, dt, scheme=scheme), progress=False)
     wall = time.perf_counter() - t0
     s = run.series
     R = np.sqrt(s["area"] / np.pi)
     c = CASE
-    row = {"h": h, "dt": dt, "vertices": len(run.outline(0)), "wall": wall}
+    row = {"h": h, "dt": dt, "scheme": scheme, "vertices": len(run.outline(0)), "wall": wall}
     for t in TIMES:
         k = int(np.argmin(np.abs(s["time"] - t)))
         exact = float(c["R0"] - tension_disk_radius([t], c["R0"], c["gamma"], c["mu"], c["lam"], c["zeta"])[0])
@@ -114,7 +116,7 @@ def zigzag_growth(h: float, dt: float, steps: int = 8) -> float:
     """The growth over `steps` steps of dt of the outline's zigzag, the rms second difference of its
     vertices' distances from the centroid (the stiffest mode alternates vertex by vertex), over its value
     after the first step, on a disk of radius 2 R0 (so that it contracts little meanwhile)."""
-    sc = scene(h, dt, t_end=steps * dt, save_every=dt)
+    sc = scene(h, dt, t_end=steps * dt, save_every=dt, scheme="explicit")
     sc["domain"]["radius"] = 2 * CASE["R0"]
     run = femfib.simulate(sc, progress=False)
     zig = []
@@ -128,7 +130,7 @@ def zigzag_growth(h: float, dt: float, steps: int = 8) -> float:
 def run(preset: str = "coarse") -> dict:
     p = PRESETS[preset]
     space = [fem_run(h, p["dt"]) for h in p["mesh_sizes"]]
-    in_time = [fem_run(p["time_h"], dt) for dt in p["time_dts"]]
+    in_time = [fem_run(p["time_h"], dt, scheme="explicit") for dt in p["time_dts"]]  # the explicit step's order
     orders = {}
     for t in TIMES:
         e = np.abs([r[f"rel_error_{t:g}"] for r in space])
