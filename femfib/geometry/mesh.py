@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.geometry.curves import inside_polygon, topological_boundary
-from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, sizes_from_max
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, size_field, sizes_from_max
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
@@ -254,7 +254,8 @@ def build_mesh(
 
         sizes_from_max(gmsh, h)
         gmsh.option.setNumber("Mesh.RecombineAll", 0)
-        _size_field(gmsh, gmsh.model.occ, h, lines, hr if lines else None, dist if lines else None, grading)
+        samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines]) if lines else None
+        size_field(gmsh, gmsh.model.occ, h, samples, hr if lines else None, dist if lines else 0.0, grading)
         gmsh.model.mesh.generate(2)
         mesh = _extract(gmsh)
 
@@ -268,30 +269,6 @@ def build_mesh(
                 stacklevel=2,
             )
     return mesh
-
-
-def _size_field(gmsh, kernel, h: float, lines, hr: float | None, dist: float | None, grading: float) -> None:
-    """The background size: `h` everywhere, or `hr` within `dist` of the polylines `lines` growing
-    linearly with slope `grading` to `h` (gmsh's Distance and Threshold fields; `kernel` is the geometry
-    kernel the points are added to, occ or geo)."""
-    fld = gmsh.model.mesh.field
-    if lines:
-        samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines])
-        ptags = [kernel.addPoint(x, y, 0.0) for x, y in samples]
-        kernel.synchronize()
-        fd = fld.add("Distance")
-        fld.setNumbers(fd, "PointsList", ptags)
-        ft = fld.add("Threshold")
-        fld.setNumber(ft, "InField", fd)
-        fld.setNumber(ft, "SizeMin", hr)
-        fld.setNumber(ft, "SizeMax", h)
-        fld.setNumber(ft, "DistMin", dist)
-        fld.setNumber(ft, "DistMax", dist + (h - hr) / grading)
-        fld.setAsBackgroundMesh(ft)
-    else:
-        fc = fld.add("MathEval")
-        fld.setString(fc, "F", repr(h))
-        fld.setAsBackgroundMesh(fc)
 
 
 def mesh_polygon(
@@ -328,7 +305,8 @@ def mesh_polygon(
         gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [surf]), "cell")
         sizes_from_max(gmsh, h)
         gmsh.option.setNumber("Mesh.RecombineAll", 0)
-        _size_field(gmsh, geo, h, lines, hr, 4.0 * hr if lines else None, grading)
+        samples = np.concatenate([_sample_polyline(l, hr / 2) for l in lines]) if lines else None
+        size_field(gmsh, geo, h, samples, hr, 4.0 * hr if lines else 0.0, grading)
         gmsh.model.mesh.generate(2)
         return _extract(gmsh)
 

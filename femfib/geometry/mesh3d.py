@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, sizes_from_max
+from femfib.geometry.occ import GmshSession, occ_geometry, positive_size, size_field, sizes_from_max
 from femfib.scene.checks import fail
 from femfib.scene.data import Domain
 
@@ -201,26 +201,12 @@ def _size_field(gmsh, h, lines, hr, dist, grading):
     opt("Mesh.Algorithm3D", 1)  # Delaunay
     opt("Mesh.MaxNumThreads3D", 1)
     opt("Mesh.Optimize", 1)
-    fld = gmsh.model.mesh.field
+    samples = None
     if lines:
         if not (0 < grading and math.isfinite(grading)):
             raise ValueError(f"grading must be > 0, got {grading}")
         samples = np.concatenate([_sample_polyline3(l, hr / 2) for l in lines])
-        ptags = [gmsh.model.occ.addPoint(*map(float, x)) for x in samples]
-        gmsh.model.occ.synchronize()
-        fd = fld.add("Distance")
-        fld.setNumbers(fd, "PointsList", ptags)
-        ft = fld.add("Threshold")
-        fld.setNumber(ft, "InField", fd)
-        fld.setNumber(ft, "SizeMin", hr)
-        fld.setNumber(ft, "SizeMax", h)
-        fld.setNumber(ft, "DistMin", dist)
-        fld.setNumber(ft, "DistMax", dist + (h - hr) / grading)
-        fld.setAsBackgroundMesh(ft)
-    else:
-        fc = fld.add("MathEval")
-        fld.setString(fc, "F", repr(h))
-        fld.setAsBackgroundMesh(fc)
+    size_field(gmsh, gmsh.model.occ, h, samples, hr, dist or 0.0, grading)
 
 
 def _classify_faces(gmsh, vol: int, z0: float, z1: float) -> dict[str, list[int]]:

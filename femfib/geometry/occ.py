@@ -126,6 +126,29 @@ def check_spline(gmsh, curve: int, n_points: int, key: str) -> None:
         )
 
 
+def size_field(gmsh, kernel, h: float, samples=None, hr: float | None = None, dist: float = 0.0, grading: float = 0.3):
+    """The background mesh size: `h` everywhere, or `hr` within `dist` of the points `samples` ((n, 2)
+    or (n, 3)), growing linearly with slope `grading` to `h` beyond (gmsh's Distance and Threshold
+    fields; the points are added to the geometry `kernel`, gmsh.model.occ or gmsh.model.geo)."""
+    fld = gmsh.model.mesh.field
+    if samples is not None and len(samples):
+        ptags = [kernel.addPoint(*(list(map(float, x)) + [0.0] * (3 - len(x)))) for x in samples]
+        kernel.synchronize()
+        fd = fld.add("Distance")
+        fld.setNumbers(fd, "PointsList", ptags)
+        ft = fld.add("Threshold")
+        fld.setNumber(ft, "InField", fd)
+        fld.setNumber(ft, "SizeMin", hr)
+        fld.setNumber(ft, "SizeMax", h)
+        fld.setNumber(ft, "DistMin", dist)
+        fld.setNumber(ft, "DistMax", dist + (h - hr) / grading)
+        fld.setAsBackgroundMesh(ft)
+    else:
+        fc = fld.add("MathEval")
+        fld.setString(fc, "F", repr(h))
+        fld.setAsBackgroundMesh(fc)
+
+
 def sizes_from_max(gmsh, h: float):
     """Element sizes set by ``Mesh.MeshSizeMax = h`` (and any size field) alone, not by the points,
     the curvature or the boundary; Frontal-Delaunay surface meshing, linear elements."""

@@ -30,6 +30,18 @@ Time steps
     exactly on saved frames, events and the end; the step after an event (an ablation changes the
     forces at once) restarts from ``time.dt``. Under adaptive stepping the coupling is solved to a
     fiftieth of the step tolerance (per node), so its own error does not pollute the estimate.
+
+Free outlines (``domain.boundary = "free"``)
+    The outline moves by second-order Adams–Bashforth (:mod:`femfib.network.free_outline`), the
+    myosin with it on the moving mesh; a remesh happens after a step is accepted (the velocity solved
+    again on the new mesh), never inside an attempt. Under adaptive steps the error adds the outline's,
+
+        e_Γ = h/2 ‖Vⁿ⁺¹ − Vⁿ − r (Vⁿ − Vⁿ⁻¹)‖_∞     (r = h/hₙ₋₁; Adams–Bashforth against the trapezoid)
+
+    against tol ℓ, and e_m is taken on the cells' means with no flux through the outline; a rejected
+    attempt puts the model back on the level's mesh, and steps stay below 0.8 of the line tension's
+    explicit limit. At fixed steps a tension that stiffens past that limit is taken implicitly from
+    then on (``solver.tension_scheme = "auto"``).
 """
 
 from __future__ import annotations

@@ -14,14 +14,17 @@ the drift of ∫(m + b), the remeshes and the wall time. Reference: n_cells = 80
 errors, radial_reference.txt: below 1e-10 in R, 1e-4 in max m). Orders are least-squares slopes of
 log |error at t_end| against log h.
 
-Measured (paper preset, dt = 0.005; output/paper/contracting_disk.txt): R(t) within 5.4e-4, 1.3e-4,
-3.3e-5 (relative, over the whole run) at h = 0.04, 0.02, 0.01 — order 2.06 at t_end, far inside the
-issue's 0.5 % —; R_v within 5e-6 everywhere (its error is the time step's, ~1e-6 at dt = 0.005, partly
-cancelling the mesh's: no clean order in h); max m off by 0.049, 0.022, 0.0043 (order 1.76; most of it
-the P0 cell mean of the peak, already 0.51 against 0.52 at t = 0); first order in dt (successive
-differences at h = 0.02: R 1.00, max m 0.98); ∫(m + b) drifts by 9e-15 at most; no remesh needed (the
-disk shrinks by 3 %). Preset paper-p1dg (limited P1-DG bound myosin, output/paper-p1dg): R the same to
-1e-6; max m off by 0.030, 0.014, 0.0022 (order 1.89), at 1.5× the wall time of P0.
+Measured (paper preset, dt = 0.005; output/paper/contracting_disk.txt): R(t) within 5.4e-4, 1.4e-4,
+3.4e-5 (relative, over the whole run) at h = 0.04, 0.02, 0.01 — order 1.99 at t_end, far inside the
+issue's 0.5 % —; R_v within 7e-6 everywhere; max m off by 0.049, 0.022, 0.0043 (order 1.75; most of it
+the P0 cell mean of the peak, already 0.51 against 0.52 at t = 0); in dt (successive differences at
+h = 0.02) R at order 2.29 (the outline moves by Adams–Bashforth), max m at 0.98 (the myosin is first
+order); ∫(m + b) drifts by 5e-15 at most; no remesh needed (the disk shrinks by 3 %). Adaptive steps
+(tol 1e-3, h = 0.02): R0 − R (the polygon's own R(0) − R(t)) within 0.003 % of the reference's and max m
+within 4.4 % (the same mesh at dt = 1e-3: 0.003 %, 3.5 %), in 22 steps and 0.026 of the wall time of the
+1000 steps at dt = 1e-3 (3.9 s against 152 s). Preset paper-p1dg (limited P1-DG bound myosin,
+output/paper-p1dg, as measured before the outline moved at second order): R the same to 1e-6; max m
+off by 0.030, 0.014, 0.0022 (order 1.89), at 1.5× the wall time of P0.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.contracting_disk --preset paper   # or coarse
 

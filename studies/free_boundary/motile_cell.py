@@ -23,6 +23,17 @@ compression −div u in the cell that holds it; ∫(m + b) and the remeshes.
 Runs: the main run (γ = 0.08) to t_end, the same at half the mesh size and step (the refinement table),
 and a sweep over γ.
 
+Measured (paper preset: mesh 0.05, dt 0.01, to t = 8; output/paper/motile_cell.txt): from t = 5.3 on
+the cell moves steadily, at 0.130 ± 0.0003 (a protrusion of 0.2), its area 0.301 growing by 0.9 % a time
+unit, width/length 1.04, solidity 0.997 (a slightly indented rear), the bound myosin's centroid 0.22
+behind the cell's, in a thin layer along the rear edge; halving the mesh and the step: speed 0.131,
+area 0.305, width/length 1.04. Not converged: the rear layer's peak, max m 2.95 then 6.38, where the
+compression (3.4, then 6.3) passes α = 3 and grows with the resolution. γ = 0: the cell grows without
+bound (area ×3.9 by t = 8, width/length 0.56); γ = 0.05: it grows too (area ×1.9); γ = 0.1: it shrinks
+(−2 % of its area a time unit). Reproduced of the keratocyte picture: a steadily moving cell with its
+myosin at the rear; not: the crescent (2–3 times wider than long), lateral wings, a myosin band of
+finite width. ∫(m + b) drifts by 6e-15 at most.
+
     OMP_NUM_THREADS=1 python -m studies.free_boundary.motile_cell --preset paper   # or coarse
 
 Results (``motile_cell.txt``, ``motile_cell.csv``, ``motile_cell.png``) go to

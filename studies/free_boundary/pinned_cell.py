@@ -34,8 +34,17 @@ the cut segment and ``remove`` nodes beyond it taken out), to t_end; (ii) sweeps
 and over F_s (γ = 0.1) without a cut, to t_cut; (iii) the main point at half the mesh size and step,
 to t_cut (the refinement table).
 
-Measured (paper preset: mesh 0.06/0.03, dt 0.01; output/paper/pinned_cell.txt): see the file; the
-docs' how-to (docs/howto/free-outline.md) quotes its tables.
+Measured (paper preset: mesh 0.06/0.03, dt 0.01, the tension implicit; output/paper/pinned_cell.txt):
+the edges straighten from R = 1.31 and settle by t ≈ 3 as arcs (fit rms 5e-4); at γ = 0.1, F_s = 0.5,
+t = 3.75: R = 1.795 against (T + γ)/σ = 1.676 (R/Laplace 1.07, R falling 1.5 % a time unit); over the
+five completed runs (γ 0.05–0.2, F_s 0.25–1) R = 0.96 (T + γ)/σ on average, within 30 % edge by edge
+(R/Laplace 1.24 at F_s = 0.25, 0.89 at F_s = 1, still relaxing at dR/dt = −0.14). Halving the mesh and
+the step: R 0.6 %, T 0.04 %, σ 0.4 %, the sagitta 0.09 % (the run's largest m, a transient near the
+fibers' adhered ends, 0.67 against 0.43: not converged, and not σ's). The compression at the m peak
+stays below α (0.59 < 1). At γ = 0 the myosin collapses at a pin (m 1.65, −div u 2.6 > α) and the
+outline pinches into a spike at t = 1.66. The cut (t = 4) edge bows in from R = 1.79 (sagitta 0.078)
+to 0.82 (0.15) by t = 6, toward γ/σ = 0.23; the other three straighten a little (to 1.88–1.91).
+∫(m + b) drifts by 8e-15 at most.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.pinned_cell --preset paper   # or coarse
 

@@ -14,14 +14,16 @@ successive differences; the outline moves by second-order Adams–Bashforth,
 Stability: the linearised rate of the outline's normal displacements (the Jacobian of the vertices'
 normal velocity with respect to their normal positions, by finite differences: one network solve a
 vertex) has real eigenvalues, the stiffest −λ_max; explicit Adams–Bashforth is stable for dt λ_max < 1
-(forward Euler: 2). The study runs the disk at 0.9 and 1.2 times that limit and reports the growth of
-the outline's deviation from a circle (the spread of its vertices' distances from the centroid).
+(forward Euler: 2). The study runs a disk of radius 2 R0 at 0.8 and 1.5 times that limit with the
+tension explicit and reports the growth of the outline's zigzag (the rms second difference of its
+vertices' distances from the centroid) over 8 steps.
 
 Measured (paper preset, output/paper/tension_disk.txt): the contraction's relative error at t = 0.5
-and 1 is 4.0e-3, 1.1e-3, 2.8e-4 at h = 0.1, 0.05, 0.025 (order 1.9), inside the issue's 1 % from
-h = 0.1 on; in dt (h = 0.05) the successive differences of R(1) fall with order 2.0; λ_max ≈ 0.93 γ/(μ h)
-(1.8, 3.6, 7.2 at h = 0.1, 0.05, 0.025): the explicit step is stable for dt < μ h/γ, measured stable at
-0.9 of the limit and unstable (the deviation grows by orders of magnitude) at 1.2.
+and 1 is 4.0e-3, 1.1e-3, 2.8e-4 at h = 0.1, 0.05, 0.025 (order 1.92), inside the issue's 1 % from
+h = 0.1 on; in dt (h = 0.05, explicit) the successive differences of R fall with order 2.01;
+λ_max = 1.79, 3.60, 7.23 at h = 0.1, 0.05, 0.025, i.e. 1.08 γ/(μ h) (the half-space estimate of
+:mod:`femfib.network.free_outline`): at 0.8/λ_max the zigzag stays within 0.85–1.17 of its start, at
+1.5/λ_max it grows 26–213 times in 8 steps.
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.tension_disk --preset paper   # or coarse
 
