@@ -727,3 +727,6 @@ def test_a_sweep_point_of_a_free_scene_moves_its_own_mesh():
     first, second = run_point(d, None, mesh=mesh), run_point(d, None, mesh=mesh)
     assert first["status"] == "completed" and first["final_area"] < np.pi * 0.999
     assert first["final_area"] == second["final_area"]  # the shared mesh did not move
+    adaptive = free_disk(time=dict(dt=0.02, end=0.06, adaptive={"tol": 1e-3}))  # and with adaptive steps
+    point = run_point(adaptive, None, mesh=mesh)
+    assert point["status"] == "completed" and abs(point["final_area"] / first["final_area"] - 1) < 1e-3

@@ -65,3 +65,21 @@ def test_motile_cell_moves_at_a_steady_speed_with_its_myosin_behind():
     assert all(r["myosin_dx"] < 0 for r in rows[1:])  # the myosin behind the centroid
     late = res["late"][0]
     assert late["speed_spread"] < 0.02 * late["speed"] and 0.9 < late["width_over_length"] < 1.1
+
+
+def test_the_how_to_s_motile_cell_is_the_study_s():
+    """docs/howto/free-outline.md's motile-cell scene is the one the study ran (its quoted numbers are
+    that scene's), and it loads."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    import femfib
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "howto" / "free-outline.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    motile = tomllib.loads(next(b for b in blocks if 'name = "motile-disk"' in b))
+    femfib.load_scene(motile)
+    study = motile_cell.scene(motile_cell.PRESETS["paper"])
+    for table in ("domain", "network", "myosin", "time", "solver"):
+        assert motile[table] == study[table], table
