@@ -582,6 +582,29 @@ def test_tension_load_is_laplace_s_pressure_on_a_regular_polygon():
     assert np.abs(vertex - myo_vertex / c).max() < 1e-15 and np.abs(mid - c * myo_mid).max() < 1e-15
 
 
+def test_the_implicit_tension_s_stiffness_bounds_the_load_s_from_above():
+    """The implicit part's K (the perimeter's Hessian on normal motion) against the recovered-curvature
+    load's own stiffness G, mode by mode on a regular polygon: 1 ≤ K/G ≤ 3 (1 for long waves, 3 for the
+    zigzag), so the linearised implicit step's stiff amplification 1 − G/K lies in [0, 2/3]."""
+    from femfib.network.ale import vertex_normals
+    from femfib.network.free_outline import normal_stiffness, tension_load
+
+    N = 48
+    th = 2 * np.pi * np.arange(N) / N
+    xy = np.column_stack([np.cos(th), np.sin(th)])
+    n = vertex_normals(xy)
+    rows, cols, vals = normal_stiffness(xy, n, 1.0)
+    K = np.zeros((2 * N, 2 * N))
+    np.add.at(K, (rows, cols), vals)
+    base, eps, ratios = tension_load(xy, 1.0), 1e-7, []
+    for k in range(1, N // 2 + 1):
+        d = np.cos(2 * np.pi * k * np.arange(N) / N)[:, None] * n
+        v, mid = tension_load(xy + eps * d, 1.0)
+        G = -((v - base[0]) * d).sum() / eps - ((mid - base[1]) * 0.5 * (d + np.roll(d, -1, axis=0))).sum() / eps
+        ratios.append(d.ravel() @ K @ d.ravel() / G)
+    assert 1.0 <= min(ratios) and max(ratios) <= 3.0 + 1e-6 and ratios[-1] > 2.9
+
+
 def test_tension_disk_study_coarse():
     """studies/free_boundary/tension_disk.py, coarse preset: a passive disk under its line tension alone
     against the closed form (the contraction within 1 % at t = 0.5 and 1: measured 0.40 % at h = 0.1,
