@@ -35,9 +35,10 @@ Holds: the interface and shared helpers (here), the FD reference (:mod:`~femfib.
 :mod:`~femfib.network.fd_myosin`), FEM in 2D (:mod:`~femfib.network.fem`,
 :mod:`~femfib.network.fem_myosin`) and 3D (:mod:`~femfib.network.fem3d`,
 :mod:`~femfib.network.fem3d_myosin`), the bound-myosin DG space (:mod:`~femfib.network.dg`) and a free
-outline: its moving mesh and what is rebuilt on it (:mod:`~femfib.network.free_outline`), the ALE mesh
-motion with the myosin on the moving mesh (:mod:`~femfib.network.ale`) and the conservative transfer
-of the myosin to a new mesh (:mod:`~femfib.network.remap`).
+outline: its moving mesh, its line tension and what is rebuilt on it (:mod:`~femfib.network.free_outline`),
+the closed-form reassembly on moved vertices (:mod:`~femfib.network.moving_mesh`), the ALE mesh motion
+with the myosin on the moving mesh (:mod:`~femfib.network.ale`) and the conservative transfer of the
+myosin to a new mesh (:mod:`~femfib.network.remap`).
 
 May import: :mod:`femfib.scene` (parameters and initial myosin).
 """
