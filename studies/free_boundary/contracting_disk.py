@@ -23,8 +23,8 @@ order); ∫(m + b) drifts by 5e-15 at most; no remesh needed (the disk shrinks b
 (tol 1e-3, h = 0.02): R0 − R (the polygon's own R(0) − R(t)) within 0.003 % of the reference's and max m
 within 4.4 % (the same mesh at dt = 1e-3: 0.003 %, 3.5 %), in 22 steps and 0.026 of the wall time of the
 1000 steps at dt = 1e-3 (3.9 s against 152 s). Preset paper-p1dg (limited P1-DG bound myosin,
-output/paper-p1dg, as measured before the outline moved at second order): R the same to 1e-6; max m
-off by 0.030, 0.014, 0.0022 (order 1.89), at 1.5× the wall time of P0.
+output/paper-p1dg): R the same to 1e-7; max m off by 0.030, 0.014, 0.0022 (order 1.89), at 2.5× the
+wall time of P0 (its moved transport is rebuilt by scikit-fem, P0's in closed form).
 
     OMP_NUM_THREADS=1 python -m studies.free_boundary.contracting_disk --preset paper   # or coarse
 
