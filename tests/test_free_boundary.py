@@ -1,4 +1,4 @@
-"""A free outline (issue 25): scene keys, ALE mesh motion, conservative myosin on the moving mesh,
+"""A free outline: scene keys, ALE mesh motion, conservative myosin on the moving mesh,
 outputs and remeshing. Every test here is fast (a coarse disk)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 
 import femfib
 from femfib.model import build_model
-from femfib.network import ale
+from femfib.network import ale, moving_mesh
 from femfib.scene.checks import SceneError
 from femfib.stepping.stepper import Stepper
 
@@ -78,7 +78,7 @@ def test_free_boundary_keys_load_and_write_back():
     "over, key, words",
     [
         (dict(solver=dict(method="fd")), "solver.method", "the FD grid is fixed"),
-        (dict(time=dict(adaptive={"tol": 1e-3})), "time.adaptive", "fixed steps"),
+        (dict(domain=dict(boundary="fixed", tension=0.1)), "domain.tension", "free outline only"),
         (dict(domain=dict(boundary="fixed", pins=[[0.0, 1.0]])), "domain.pins", "free outline only"),
         (dict(domain=dict(protrusion={"speed": 1.0, "center": [1.0, 0.0]})), "domain.protrusion.width", "both"),
         (
@@ -114,11 +114,37 @@ def test_a_pin_off_the_outline_is_refused_by_name():
     assert len(femfib.build_model(femfib.load_scene(good)).motion.pin_points) == 2
 
 
-def test_mesh_file_refused_with_a_free_outline(tmp_path):
-    f = tmp_path / "m.msh"
-    f.write_text("")
-    with pytest.raises(SceneError, match="'solver.mesh_file'"):
-        femfib.load_scene(free_disk(solver=dict(mesh_file=str(f))))
+def test_a_free_outline_on_a_mesh_file_and_on_a_mask(tmp_path):
+    """A mesh file's cell moves as a shape's does, and remeshes at its own size (its median edge); a
+    mesh with a hole is refused naming solver.mesh_file; a mask domain (traced, meshed as an outline)
+    moves too."""
+    from femfib.geometry.mesh import CellMesh, mesh_for_scene, write_mesh
+
+    disk = mesh_for_scene(femfib.load_scene(free_disk(solver=dict(mesh_size=0.2))))
+    path = write_mesh(disk, tmp_path / "disk.msh")
+    d = free_disk(solver=dict(mesh_file=str(path), remesh_quality=0.9), time=dict(dt=0.02, end=0.06))
+    d["domain"]["protrusion"] = {"speed": 0.5, "center": [1.0, 0.0], "width": 0.5}
+    model = build_model(femfib.load_scene(d))
+    assert abs(model.motion.remesh_size - 0.2) < 0.05  # the file's size, not solver.mesh_size's default
+    states = list(Stepper(femfib.load_scene(d), model))
+    assert model.motion.remeshes >= 1 and states[-1].m.shape != states[0].m.shape
+    # a square with a square hole
+    x = np.array([0.0, 1.0, 1.0, 0.0, 0.3, 0.7, 0.7, 0.3])
+    y = np.array([0.0, 0.0, 1.0, 1.0, 0.3, 0.3, 0.7, 0.7])
+    tri = [[0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]]
+    holed = write_mesh(CellMesh(np.column_stack([x, y]), np.array(tri)), tmp_path / "holed.msh")
+    with pytest.raises(SceneError, match="'solver.mesh_file': a free outline moves one closed outline"):
+        build_model(femfib.load_scene(free_disk(solver=dict(mesh_file=str(holed)))))
+    scene = femfib.builtin_scenes()["mask-cell"]
+    import tomllib
+
+    m = tomllib.loads(scene.read_text())
+    m["domain"].update(file=str(scene.parent / m["domain"]["file"]), boundary="free")
+    m["time"] = {"dt": 0.01, "end": 0.02}
+    m["solver"]["mesh_size"] = 0.08
+    with pytest.warns(UserWarning, match="mask"):
+        run = femfib.simulate(m, progress=False)
+    assert run.status == "completed" and run.series["area"][-1] < run.series["area"][0]
 
 
 # ----------------------------------------------------------------------------- mesh motion
@@ -332,6 +358,55 @@ def test_remesh_of_an_unchanged_outline_keeps_myosin_and_converges():
     assert np.polyfit(hs, np.log(e[:, 1]), 1)[0] > 1.6 and e[-1, 1] < 0.002
 
 
+def test_remesh_carries_limited_p1dg_at_second_order():
+    """Limited P1-DG through a remesh of the initial outline: the exact L2 projection of its linear
+    pieces, ∫ m kept to round-off, the error against the new mesh's own projection second order
+    (measured 5.2e-3, 1.4e-3, 3.5e-4: order 1.96), and the jump of max m at the remesh shrinking faster
+    than the error (measured +5 %, +1.3 %, +0.06 %)."""
+    errors, jumps = [], []
+    for h in (0.2, 0.1, 0.05):
+        free = [{"gaussian": {"center": [0.2, 0.0], "width": 0.4, "amplitude": 1.0}}]
+        sc = femfib.load_scene(free_disk(solver=dict(mesh_size=h, myosin_order=1), myosin=dict(free=free)))
+        model = build_model(sc)
+        tr = model.transport
+        m, b = tr.initial()
+        m1, _ = model.motion.remesh(m, b, mesh_size=0.77 * h)
+        tr1 = model.transport
+        assert abs(tr1.wm @ m1 - tr.wm @ m) < 1e-14 * (tr.wm @ m) and m1.min() >= 0.0
+        d = m1 - tr1.initial()[0]
+        errors.append(np.sqrt(d @ (tr1.Mm @ d)))
+        jumps.append(m1.max() / m.max() - 1.0)
+    assert np.polyfit(np.log([0.2, 0.1, 0.05]), np.log(errors), 1)[0] > 1.8 and errors[-1] < 5e-4
+    assert abs(jumps[-1]) < 2e-3 and abs(jumps[-1]) < abs(jumps[0]) / 10
+
+
+def test_a_remesh_keeps_the_grading_toward_the_fibers():
+    """A free outline with a fiber and solver.fiber_mesh_size: the remeshed mesh is graded toward the
+    fiber where it is at the time (the edges near it as short as the first mesh's), not uniform."""
+    d = free_disk(
+        solver=dict(mesh_size=0.2, fiber_mesh_size=0.05, coupling="implicit"),
+        time=dict(dt=0.01, end=0.02),
+    )
+    d["fiber"] = [dict(name="f", points=[[-0.5, 0.3], [0.5, 0.3]], n_points=20, Fs=0.5, KE=2.0)]
+    sc = femfib.load_scene(d)
+    model = build_model(sc)
+    states = list(Stepper(sc, model))
+
+    def near(mesh, X):
+        from scipy.spatial import cKDTree
+
+        mid = 0.5 * (mesh.p[:, mesh.facets[0]] + mesh.p[:, mesh.facets[1]]).T
+        L = np.linalg.norm(mesh.p[:, mesh.facets[1]] - mesh.p[:, mesh.facets[0]], axis=0)
+        dist, _ = cKDTree(X).query(mid)
+        return L[dist < 0.05].mean(), L[dist > 0.4].mean()
+
+    before = near(model.grid, states[-1].fibers[0].X)
+    model.motion.remesh(states[-1].m, states[-1].b, fibers=states[-1].fibers)
+    after = near(model.grid, states[-1].fibers[0].X)
+    assert after[0] < 0.1 and abs(after[0] / before[0] - 1) < 0.3  # graded near the fiber, as before
+    assert after[1] > 2 * after[0]  # and coarse far from it
+
+
 @pytest.mark.parametrize("order", [0, 1])
 def test_free_run_through_remeshes_conserves_myosin(order):
     """remesh_quality above the mesh's own: remeshes, ∫(m + b) kept to round-off (P1-DG: through its
@@ -382,7 +457,7 @@ def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
 
     model = build_model(femfib.load_scene(free_disk()))
     net = model.network
-    op = ale.MovingOperator(net)
+    op = moving_mesh.MovingOperator(net)
     p = net.mesh.p
     w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
     moved = ale.moved_mesh(net.mesh, w, 0.2)
@@ -390,10 +465,60 @@ def test_moving_operator_and_warm_factor_match_a_fresh_assembly_and_solve():
     fresh = FEMNetwork(moved, net.network, order=2)
     A = op(moved.p)
     assert abs(A - fresh.operator).max() < 1e-13 * abs(fresh.operator).max()
-    solver = ale.WarmFactor(net.operator, lu=net.lu).with_operator(A)
+    solver = moving_mesh.WarmFactor(net.operator, lu=net.lu).with_operator(A)
     rhs = np.random.default_rng(1).normal(size=net.n_dofs)
     x, x0 = solver.solve(rhs), fresh.solve(rhs)
     assert np.linalg.norm(x - x0) < 1e-10 * np.linalg.norm(x0) and solver.refactors == 0 and solver.iterations > 0
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_a_network_and_transport_moved_in_closed_form_are_the_fresh_ones(order):
+    """On moved vertices: the myosin's coupling B (P0, P1-DG), the P1 mass, stiffness, coupling and
+    Schur parts, the mesh-advection matrix of the free-myosin step, the network's nodes and
+    interpolation, and the transport's steps are scikit-fem's fresh assembly to round-off."""
+    from femfib.network.fem import FEMNetwork
+    from femfib.network.fem_myosin import FEMMyosin
+    from femfib.network.moving_mesh import ElementGeometry, MovingP1
+
+    sc = femfib.load_scene(free_disk(solver=dict(myosin_order=order)))
+    model = build_model(sc)
+    net, tr = model.network, model.transport
+    p = net.mesh.p
+    w = np.column_stack([0.2 * p[0] * p[1], 0.1 - 0.15 * p[0] ** 2])
+    moved = ale.moved_mesh(net.mesh, w, 0.2)
+    fresh = FEMNetwork(moved, net.network, order=2)
+    ftr = FEMMyosin(moved, sc.myosin, fresh, dg_order=order)
+    op = moving_mesh.MovingOperator(net)
+    B = op.myosin_coupling(moved.p, order)
+    assert abs(B - fresh.coupling_matrix(order)).max() < 1e-13 * abs(B).max()
+    g = ElementGeometry(moved.p, moved.t)
+    P1 = MovingP1(moved.t, moved.p.shape[1])
+    for data, ref in ((P1.mass(g), ftr.Mb), (P1.stiffness(g), ftr.Kb)):
+        assert abs(P1.matrix(data) - ref).max() < 1e-13 * abs(ref).max()
+    mb = FEMNetwork.on_moved_mesh(net, moved, op(moved.p), fresh.lu, {order: B})
+    assert np.abs(mb.nodes - fresh.nodes).max() < 1e-15
+    X = np.array([[0.1, 0.2], [-0.5, 0.3], [0.0, -0.7]])
+    assert abs(mb.interpolation(X) - fresh.interpolation(X)).max() < 1e-13
+    m, b = ftr.initial()
+    assert np.abs(mb.myosin_load(m) - fresh.myosin_load(m)).max() < 1e-13
+    wmid = np.column_stack([0.3 - 0.1 * p[1], 0.2 * p[0]])  # a mesh velocity on the moved mesh
+    skfem_step = ale.ale_free_step(moved, b, wmid, 0.05, ftr.Mb, ftr.Mb)
+    closed_step = ale.ale_free_step(moved, b, wmid, 0.05, ftr.Mb, ftr.Mb, p1=P1)
+    assert np.abs(closed_step - skfem_step).max() < 1e-12
+    if order == 0:
+        Q = ftr._schur_parts()
+        mt = tr.on_moved_mesh(
+            moved,
+            ftr.Mb,
+            ftr.Kb,
+            P1.p0_coupling(g),
+            (P1.pattern, P1.mass(g), P1.stiffness(g), P1.p0_schur(g), P1.diagonal),
+        )
+        assert abs(P1.p0_coupling(g) - ftr.Cmb).max() < 1e-14
+        assert np.abs(np.sort(P1.p0_schur(g)) - np.sort(Q[3])).max() < 1e-13
+        u = np.random.default_rng(2).normal(size=net.n_dofs) * 0.1
+        for a_, b_ in zip(mt.step(m, b, u, 0.01), ftr.step(m, b, u, 0.01)):
+            assert np.abs(a_ - b_).max() < 1e-10
 
 
 def test_fibers_in_a_free_outline_and_a_model_run_twice():
@@ -456,7 +581,9 @@ def test_an_outline_drawn_through_itself_stops_the_run_with_its_place():
 
 def test_contracting_disk_study_coarse():
     """studies/free_boundary/contracting_disk.py, coarse preset: the FEM free disk against the 1D
-    radial reference (same no-flux condition for b on the moving outline)."""
+    radial reference (same no-flux condition for b on the moving outline); with adaptive steps it
+    agrees with the same disk at a short fixed step to a small part of their common error against the
+    reference, in fewer steps."""
     from studies.free_boundary.contracting_disk import run
 
     res = run("coarse")
@@ -464,6 +591,145 @@ def test_contracting_disk_study_coarse():
     assert all(r["drift"] < 1e-12 for r in rows)
     assert rows[-1]["max_rel_error_R"] < 1e-3 and rows[-1]["error_Rv_end"] < 1e-5
     assert rows[-1]["error_m_peak_end"] < rows[0]["error_m_peak_end"] / 3  # max m converges
+    a, f = res["adaptive"]
+    assert a["steps"] < f["steps"] / 3 and a["drift"] < 1e-12
+    assert abs(a["rel_error_contraction_end"] - f["rel_error_contraction_end"]) < 2e-4
+    assert abs(a["rel_error_m_end"] - f["rel_error_m_end"]) < 0.01
+
+
+# ----------------------------------------------------------------------------- line tension
+
+
+def test_tension_load_is_laplace_s_pressure_on_a_regular_polygon():
+    """On a regular N-gon inscribed in a circle of radius R the recovered curvature is exactly 1/R, the
+    tension's load sums to zero, and it is the load of a uniform myosin m = γ/R (−∫ m div v: the traction
+    −m n on the outline) to O(h²): at the vertices times 1/cos(π/N), at the edges' midpoints times
+    cos(π/N) (the vertex curvature's directions against the edges' normals)."""
+    from femfib.network.free_outline import curvature_vectors, tension_load
+
+    R, gamma, N = 0.7, 0.3, 24
+    th = 2 * np.pi * np.arange(N) / N
+    xy = R * np.column_stack([np.cos(th), np.sin(th)])
+    H = curvature_vectors(xy)
+    assert np.allclose(np.linalg.norm(H, axis=1), 1 / R, rtol=1e-13) and np.allclose((H * xy).sum(axis=1), -1.0)
+    vertex, mid = tension_load(xy, gamma)
+    assert np.abs(vertex.sum(axis=0) + mid.sum(axis=0)).max() < 1e-14
+    L = 2 * R * np.sin(np.pi / N)
+    n_edge = np.column_stack([np.cos(th + np.pi / N), np.sin(th + np.pi / N)])  # edge i's outward normal
+    m = gamma / R
+    myo_vertex = -m * L / 6 * (n_edge + np.roll(n_edge, 1, axis=0))
+    myo_mid = -m * 2 * L / 3 * n_edge
+    c = np.cos(np.pi / N)
+    assert np.abs(vertex - myo_vertex / c).max() < 1e-15 and np.abs(mid - c * myo_mid).max() < 1e-15
+
+
+def test_the_implicit_tension_s_stiffness_bounds_the_load_s_from_above():
+    """The implicit part's K (the perimeter's Hessian on normal motion) against the recovered-curvature
+    load's own stiffness G, mode by mode on a regular polygon: 1 ≤ K/G ≤ 3 (1 for long waves, 3 for the
+    zigzag), so the linearised implicit step's stiff amplification 1 − G/K lies in [0, 2/3]."""
+    from femfib.network.ale import vertex_normals
+    from femfib.network.free_outline import normal_stiffness, tension_load
+
+    N = 48
+    th = 2 * np.pi * np.arange(N) / N
+    xy = np.column_stack([np.cos(th), np.sin(th)])
+    n = vertex_normals(xy)
+    rows, cols, vals = normal_stiffness(xy, n, 1.0)
+    K = np.zeros((2 * N, 2 * N))
+    np.add.at(K, (rows, cols), vals)
+    base, eps, ratios = tension_load(xy, 1.0), 1e-7, []
+    for k in range(1, N // 2 + 1):
+        d = np.cos(2 * np.pi * k * np.arange(N) / N)[:, None] * n
+        v, mid = tension_load(xy + eps * d, 1.0)
+        G = -((v - base[0]) * d).sum() / eps - ((mid - base[1]) * 0.5 * (d + np.roll(d, -1, axis=0))).sum() / eps
+        ratios.append(d.ravel() @ K @ d.ravel() / G)
+    assert 1.0 <= min(ratios) and max(ratios) <= 3.0 + 1e-6 and ratios[-1] > 2.9
+
+
+def test_tension_disk_study_coarse():
+    """studies/free_boundary/tension_disk.py, coarse preset: a passive disk under its line tension alone
+    against the closed form (the contraction within 1 % at t = 0.5 and 1: measured 0.40 % at h = 0.1,
+    0.11 % at 0.05), second order in h and in dt, and the explicit step stable below its limit 1/λ_max
+    and not above it."""
+    from studies.free_boundary.tension_disk import run
+
+    res = run("coarse")
+    for r in res["space"] + res["in_time"]:
+        assert abs(r["rel_error_0.5"]) < 0.01 and abs(r["rel_error_1"]) < 0.01, r
+    o = res["orders"]
+    assert o["h_0.5"] > 1.7 and o["h_1"] > 1.7
+    assert min(o["dt_1"]) > 1.8
+    st = res["stability"][0]
+    assert st["growth_0.8"] < 1.5 and st["growth_1.5"] > 10
+
+
+def test_the_tension_s_stiffest_rate_is_measured_and_sets_the_treatment(tmp_path):
+    """FreeOutline.tension_rate (Arnoldi) is the Jacobian's largest eigenvalue (the tension disk
+    study's finite differences) to 1e-3; auto takes the tension explicitly below 0.8/λ_max and implicitly
+    above (the choice in run.choices); at 1.5/λ_max the outline's zigzag grows from round-off a
+    hundredfold in 7 explicit steps (measured 213) and stays at round-off implicitly (×1.4), and an
+    implicit run interrupted and restarted ends as an uninterrupted one."""
+    from femfib.io.run import restart
+    from studies.free_boundary.tension_disk import scene, stiffest_rate, zigzag_growth
+
+    lam, _ = stiffest_rate(0.1)
+    model = build_model(femfib.load_scene(scene(0.1, 0.01)))
+    assert model.motion.tension_rate() == pytest.approx(lam, rel=1e-3)
+    run = femfib.simulate(scene(0.1, 0.5 / lam, t_end=2 / lam), progress=False)
+    assert "line tension explicit" in run.choices[-1]
+    run = femfib.simulate(scene(0.1, 1.5 / lam, t_end=6 / lam), progress=False)
+    assert "line tension linearised implicit" in run.choices[-1]
+    grows = zigzag_growth(0.1, 1.5 / lam)
+    d = scene(0.1, 1.5 / lam, t_end=8 * 1.5 / lam, save_every=1.5 / lam, scheme="implicit")
+    d["domain"]["radius"] = 1.0
+    calm = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    zig = []
+    for k in (1, -1):
+        xy = calm.outline(k)
+        r = np.linalg.norm(xy - xy.mean(axis=0), axis=1)
+        zig.append(np.sqrt(np.mean((np.roll(r, -1) - 2 * r + np.roll(r, 1)) ** 2)))
+    assert grows > 30 and zig[1] / zig[0] < 3  # tenfold and more against round-off's drift
+    interrupted_at_step(d, 4, tmp_path / "cut")
+    again = restart(tmp_path / "cut", progress=False)
+    assert np.allclose(again.series["area"], calm.series["area"], rtol=1e-10)
+
+
+def test_tension_keys_write_back_and_a_tension_alone_is_something_to_simulate():
+    from femfib.scene.toml import scene_to_dict
+
+    d = free_disk(domain=dict(tension=0.2))
+    del d["myosin"]
+    s = femfib.load_scene(d)
+    assert s.domain.tension == 0.2 and scene_to_dict(s)["domain"]["tension"] == 0.2
+    assert femfib.load_scene(scene_to_dict(s)) == s
+    assert "tension" not in scene_to_dict(femfib.load_scene(free_disk()))["domain"]  # absent: unchanged files
+    with pytest.raises(SceneError, match="'domain.tension'"):
+        femfib.load_scene(free_disk(domain=dict(tension=-1.0)))
+
+
+# ----------------------------------------------------------------------------- adaptive steps
+
+
+def test_an_adaptive_free_run_with_remeshes_restarts_as_it_runs(tmp_path):
+    """time.adaptive on a free outline (the error control includes the outline's motion): rejected steps
+    leave the mesh where it was (each saved outline encloses the series' area), remeshes happen between
+    accepted steps, and a run interrupted and restarted ends as an uninterrupted one."""
+    from femfib.io.run import restart
+
+    d = free_disk(
+        domain=dict(protrusion={"speed": 0.6, "center": [1.0, 0.0], "width": 0.5}, tension=0.05),
+        time=dict(dt=0.05, end=0.2, save_every=0.05, adaptive={"tol": 3e-4}),
+        solver=dict(mesh_size=0.15, remesh_quality=0.9),
+    )
+    ref = femfib.simulate(d, out=tmp_path / "ref", progress=False)
+    assert ref.final.rejected >= 1  # the first step, dt = 0.05, is too long
+    model = interrupted_at_step(d, 5, tmp_path / "cut")
+    assert model.motion.remeshes >= 1
+    for k in range(len(ref.times)):
+        assert abs(ale.outline_measures(ref.outline(k))["area"] - ref.series["area"][k]) < 1e-13
+    again = restart(tmp_path / "cut", progress=False)
+    for c in ("time", "total_myosin", "area", "max_bound_myosin", "dt"):
+        assert np.allclose(again.series[c], ref.series[c], rtol=1e-9, atol=1e-12), c
 
 
 def test_free_myosin_stays_positive_at_a_fast_protrusion():
@@ -525,3 +791,6 @@ def test_a_sweep_point_of_a_free_scene_moves_its_own_mesh():
     first, second = run_point(d, None, mesh=mesh), run_point(d, None, mesh=mesh)
     assert first["status"] == "completed" and first["final_area"] < np.pi * 0.999
     assert first["final_area"] == second["final_area"]  # the shared mesh did not move
+    adaptive = free_disk(time=dict(dt=0.02, end=0.06, adaptive={"tol": 1e-3}))  # and with adaptive steps
+    point = run_point(adaptive, None, mesh=mesh)
+    assert point["status"] == "completed" and abs(point["final_area"] / first["final_area"] - 1) < 1e-3

@@ -50,8 +50,10 @@ Holds: the interface and shared helpers (here), the FD reference (:mod:`~femfib.
 :mod:`~femfib.network.fd_myosin`), FEM in 2D (:mod:`~femfib.network.fem`,
 :mod:`~femfib.network.fem_myosin`) and 3D (:mod:`~femfib.network.fem3d`,
 :mod:`~femfib.network.fem3d_myosin`), the bound-myosin DG space (:mod:`~femfib.network.dg`) and a free
-outline's ALE mesh motion with the myosin on the moving mesh (:mod:`~femfib.network.ale`) and the
-conservative transfer of the myosin to a new mesh (:mod:`~femfib.network.remap`).
+outline: its moving mesh, its line tension and what is rebuilt on it (:mod:`~femfib.network.free_outline`),
+the closed-form reassembly on moved vertices (:mod:`~femfib.network.moving_mesh`), the ALE mesh motion
+with the myosin on the moving mesh (:mod:`~femfib.network.ale`) and the conservative transfer of the
+myosin to a new mesh (:mod:`~femfib.network.remap`).
 
 May import: :mod:`femfib.scene` (parameters and initial myosin).
 """
@@ -59,6 +61,7 @@ May import: :mod:`femfib.scene` (parameters and initial myosin).
 from __future__ import annotations
 
 import math
+import time as _time
 from typing import Protocol
 
 import numpy as np
@@ -126,6 +129,26 @@ def substep_count(dt: float, stable_dt: float, where: str = "") -> int:
             dt, stable_dt, where, substeps=math.ceil(n) if np.isfinite(n) else None, max_substeps=MAX_SUBSTEPS
         )
     return max(1, math.ceil(n))
+
+
+class PhaseTimes(dict):
+    """Wall time per phase of the loop (seconds), accumulated: ``with times("myosin"): ...``."""
+
+    class _Timer:
+        __slots__ = ("owner", "name", "t0")
+
+        def __init__(self, owner, name):
+            self.owner, self.name = owner, name
+
+        def __enter__(self):
+            self.t0 = _time.perf_counter()
+
+        def __exit__(self, *exc):
+            self.owner[self.name] = self.owner.get(self.name, 0.0) + _time.perf_counter() - self.t0
+            return False
+
+    def __call__(self, name: str):
+        return PhaseTimes._Timer(self, name)
 
 
 class NetworkSolver(Protocol):

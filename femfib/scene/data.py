@@ -364,7 +364,8 @@ class Scene:
 
     def problems(self) -> Iterator[tuple[str, str]]:
         """(key, reason) for each check across tables that fails."""
-        if self.myosin is None and not self.fibers:
+        driven = self.domain.free and (self.domain.tension > 0 or self.domain.protrusion is not None)
+        if self.myosin is None and not self.fibers and not driven:
             yield "myosin", "scene has nothing to simulate: give it a [myosin] table or at least one [[fiber]]"
         if self.myosin is not None and self.network is None:
             yield "myosin", "bound myosin is carried by the network: a scene with [myosin] needs a [network]"
@@ -418,20 +419,18 @@ class Scene:
                 )
 
     def _free_boundary_problems(self) -> Iterator[tuple[str, str]]:
-        """What a free outline (issue 25) does not run with yet, each refused naming its key."""
+        """What a free outline does not run with, each refused naming its key."""
         if not self.domain.free or self.domain.dimension == 3:  # 3D: refused by the domain table
             return
         if self.network is None:
             yield "domain.boundary", "a free outline moves with the network: the scene needs a [network]"
         if self.solver.method == "fd":
             yield "solver.method", 'the FD grid is fixed: use method = "fem" for a free outline (domain.boundary)'
-        if self.solver.mesh_file:
+        if self.solver.tension_scheme == "implicit" and self.time.adaptive is not None:
             yield (
-                "solver.mesh_file",
-                "a free outline is meshed (and remeshed) from its domain: give the shape, not a mesh file",
+                "solver.tension_scheme",
+                'the implicit line tension is made for one step size: use "explicit" or "auto" with time.adaptive',
             )
-        if self.time.adaptive is not None:
-            yield "time.adaptive", "a free outline moves with fixed steps only: remove time.adaptive"
 
     @property
     def dimension(self) -> int:

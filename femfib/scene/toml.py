@@ -41,6 +41,8 @@ def _domain_dict(dom: Domain) -> dict:
                 out["protrusion"].update(center=list(pr.center), width=pr.width)
         if dom.pins:
             out["pins"] = [list(p) for p in dom.pins]
+        if dom.tension:
+            out["tension"] = dom.tension
     return out
 
 
@@ -102,6 +104,8 @@ def scene_to_dict(scene: Scene) -> dict:
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
     if not scene.domain.free:  # a fixed outline's solver table stays as it was
         del d["solver"]["remesh_quality"]
+    if not (scene.domain.free and scene.domain.tension):  # and so does a free outline's without a tension
+        del d["solver"]["tension_scheme"]
     return d
 
 
