@@ -69,12 +69,35 @@ def test_bending_matches_paper_formula_at_interior():
     np.testing.assert_allclose(ff.bending_force(X, dq, KB), expected, rtol=1e-10, atol=1e-8)
 
 
-def test_bending_rejects_nonuniform_spacing():
-    X, dq = _fiber(6)
-    dq = dq.copy()
-    dq[0] *= 1.01
-    with pytest.raises(ValueError, match="equal rest spacings"):
-        ff.bending_force(X, dq, 1.0)
+@pytest.mark.parametrize("closed", [False, True])
+def test_bending_with_unequal_spacings_or_per_segment_KB_is_minus_energy_gradient(closed):
+    """Unequal rest spacings (turnover) and K_B per segment: still F^b = −∂E_b/∂X; equal values
+    per segment give the number's own matrix, bit for bit."""
+    X, dq = _fiber(9, closed, seed=3, noise=0.05)
+    rng = np.random.default_rng(8)
+    dq = dq * rng.uniform(0.7, 1.3, dq.shape)
+    KB = rng.uniform(0.1, 0.5, dq.shape)
+    F = ff.bending_force(X, dq, KB, closed)
+    g = _grad(lambda Y: ff.bending_energy(Y, dq, KB, closed), X)
+    np.testing.assert_allclose(F, -g, atol=1e-6, rtol=1e-6)
+    _, dq0 = _fiber(9, closed)
+    same = ff.bending_stiffness(9, dq0, np.full(dq0.shape, 0.3), closed)
+    assert (same != ff.bending_stiffness(9, dq0, 0.3, closed)).nnz == 0
+
+
+def test_bending_energy_of_an_unevenly_spaced_arc_is_the_curvature_integral():
+    """Nodes on a circle of radius R at uneven angles, at rest (Δq = the chords): the discrete
+    curvature |C_k| → 1/R, so E_b → Σ_k K_B,k h_k / (2R²), second order in the spacing; K_B per
+    segment weighs node k by the mean of its two segments'."""
+    R, n = 0.4, 80
+    theta = np.linspace(0.0, 1.5, n) + 0.004 * np.sin(np.arange(n) * 1.7)
+    X = R * np.column_stack([np.cos(theta), np.sin(theta)])
+    dq = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    KB = np.where(np.arange(n - 1) % 2 == 0, 1.0, 3.0)
+    h = 0.5 * (dq[:-1] + dq[1:])
+    exact = np.sum(0.5 * (KB[:-1] + KB[1:]) * h) / (2 * R**2)
+    assert ff.bending_energy(X, dq, KB) == pytest.approx(exact, rel=2e-4)
+    assert ff.bending_energy(X, dq, 2.0) == pytest.approx(2.0 * h.sum() / (2 * R**2), rel=2e-4)
 
 
 @pytest.mark.parametrize("closed", [False, True])

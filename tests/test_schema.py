@@ -102,6 +102,7 @@ def test_dataclass_defaults_are_the_declared_ones_key_by_key():
     # keys a scene file must give, which Python code may leave out (the dataclass's own default)
     required_in_files = {(data.BoundaryPath, "offset"), (data.Ablation, "fiber"), (data.Ablation, "after_node")}
     required_in_files |= {(data.Event, "time"), (data.Protrusion, "speed")}
+    required_in_files |= {(data.Reinforcement, "threshold"), (data.Reinforcement, "growth")}
     pairs = [(cls, table) for table, cls in data.DATACLASSES.items() if table is not schema.FootprintTable]
     pairs += [(data.Scene, schema.SceneFile)]
     assert {cls for cls, _ in pairs} >= {
@@ -143,7 +144,8 @@ def test_every_error_at_once():
     assert lines == [
         "scene key 'network.mu': must be > 0, got -1.0",
         "scene key 'fiber[0].KEE': unknown key (did you mean 'KE'?); known keys here: name, points, n_points, "
-        "rest_length, KE, KB, xi, Fs, v0, adhesion, drag, closed, motion, radius, boundary",
+        "rest_length, KE, KB, xi, Fs, v0, adhesion, drag, closed, motion, radius, boundary, rheology, turnover, "
+        "KM, reinforcement",
     ]
     assert [k for k, _ in e.value.problems] == ["network.mu", "fiber[0].KEE"]
     scene, findings = validate(TWO_ERRORS)

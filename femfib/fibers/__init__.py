@@ -3,8 +3,9 @@
 Pure functions on arrays; the time loop and the network couplings are built on top of them.
 Holds: :mod:`~femfib.fibers.state`, :mod:`~femfib.fibers.forces` (one function per force law),
 :mod:`~femfib.fibers.assembly` (all live fibers at once on sparsity patterns built once), the slip
-law and hydrodynamic radius (:mod:`~femfib.fibers.slip`) and the analytic drag of an immersed disk
-(:mod:`~femfib.fibers.drag`).
+law and hydrodynamic radius (:mod:`~femfib.fibers.slip`), the analytic drag of an immersed disk
+(:mod:`~femfib.fibers.drag`), and remodelling (:mod:`~femfib.fibers.remodel`, one step of
+:mod:`~femfib.fibers.rheology`, :mod:`~femfib.fibers.reinforcement` and :mod:`~femfib.fibers.bonds`).
 
 May import: :mod:`femfib.scene` and the small shared helpers of :mod:`femfib.network`'s package
 module (the index dtype of sparse patterns).
@@ -13,6 +14,7 @@ module (the index dtype of sparse patterns).
 from femfib.fibers import forces as _forces
 from femfib.fibers import state as _state
 from femfib.fibers.assembly import FiberSet
+from femfib.fibers.bonds import bond_forces
 from femfib.fibers.forces import (
     adhesion_energy,
     adhesion_force,
@@ -38,6 +40,9 @@ from femfib.fibers.forces import (
     velocity_forces,
     viscous_force,
 )
+from femfib.fibers.reinforcement import load_per_factor, segment_tension
+from femfib.fibers.remodel import evolve
+from femfib.fibers.rheology import RHEOLOGIES
 from femfib.fibers.state import (
     FiberState,
     ablate,
@@ -50,7 +55,9 @@ from femfib.fibers.state import (
     split_nodes,
     stack_positions,
     velocity_slices,
+    with_arrays,
     with_positions,
 )
 
-__all__ = list(_state.__all__) + list(_forces.__all__) + ["FiberSet"]
+__all__ = list(_state.__all__) + list(_forces.__all__)
+__all__ += ["FiberSet", "evolve", "RHEOLOGIES", "bond_forces", "load_per_factor", "segment_tension"]

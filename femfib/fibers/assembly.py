@@ -4,10 +4,11 @@ The per-fiber functions of :mod:`femfib.fibers.forces` state the paper's discret
 one; the time loop needs the same quantities for every fiber at every step, and building them
 through SciPy's sparse constructors fiber by fiber costs more than a network solve. A
 :class:`FiberSet` is made once for a tuple of fibers (again only when an ablation changes the
-set) and holds their concatenated segments, the constant bending stiffness and the adhered
+set, or remodelling changes their rest spacings, constants or bonds: the pattern is then taken
+from a cache) and holds their concatenated segments, the bending stiffness and the adhered
 nodes. Each step it evaluates, vectorised over all fibers,
 
-    F_pos(X)               elastic + bending + myosin stall + adhesion forces, (2N,)
+    F_pos(X)               elastic + Maxwell arm + bending + myosin stall + adhesion forces, (2N,)
     C(X)                   the dashpot matrix (Kelvin–Voigt + force–velocity), F_vel = −C U
     C(X) − θ dt J(X)       the dashpot of the linearised θ-method for the stiff forces
 
@@ -18,31 +19,41 @@ bending stencil and adhesion diagonal). The results equal the per-fiber function
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
-from femfib.fibers.forces import adhesion_dq, adhesion_scale, bending_stiffness, dashpot_coefficient
-from femfib.fibers.state import FiberState, dimension, velocity_slices
+from femfib.fibers.forces import (
+    adhesion_dq,
+    adhesion_scale,
+    adhesion_stiffness,
+    bending_stiffness,
+    dashpot_coefficient,
+    segment_constants,
+)
+from femfib.fibers.state import SEGMENT_ARRAYS, FiberState, dimension, velocity_slices
 from femfib.network import index_dtype
 
 __all__ = ["FiberSet"]
 
 
 def _set_key(fibers: Sequence[FiberState]):
-    """What the patterns depend on: names, node counts, rest spacings, constants, adhesions."""
+    """What the set's values depend on: names, node counts, per-segment arrays (rest spacings,
+    constants, reinforcement), constants, adhesions and their bonds."""
     return tuple(
         (
             f.name,
             f.n,
             f.closed,
             f.params,
-            f.dq.tobytes(),
+            *(getattr(f, k).tobytes() for k in SEGMENT_ARRAYS),
             f.adhesion_nodes,
             f.Z.tobytes(),
             f.adhesion_k,
             f.adhesion_along_length,
+            f.bonds.tobytes(),
         )
         for f in fibers
     )
@@ -57,19 +68,22 @@ class FiberSet:
         self.slices = velocity_slices(self.fibers)
         self.n = sum(f.n for f in self.fibers)
         self.d = d = dimension(self.fibers)  # 2, or 3 for space curves: blocks d × d, dofs (x, y, z)
-        ii, jj, dq, KE, Fs, cvel = [], [], [], [], [], []
+        ii, jj, dq, KE, Fs, cvel, KM, dq_arm = [], [], [], [], [], [], [], []
         bend, adh_nodes, adh_Z, adh_k = [], [], [], []
         for f, sl in zip(self.fibers, self.slices):
-            p, m = f.params, f.n
+            m = f.n
             i = np.arange(m if f.closed else max(m - 1, 0))
             ii.append(sl.start + i)
             jj.append(sl.start + (i + 1) % m)
             dq.append(f.dq)
-            KE.append(np.full(len(i), float(p.KE)))
-            Fs.append(np.full(len(i), float(p.Fs)))
-            cvel.append(np.full(len(i), dashpot_coefficient(p.xi, p.Fs, p.v0)) / f.dq)
-            if p.KB > 0:
-                bend.append(bending_stiffness(m, f.dq, p.KB, f.closed))
+            KE_f, KM_f, xi_f, Fs_f, v0_f = segment_constants(f)
+            KE.append(np.asarray(KE_f, dtype=float))
+            Fs.append(np.asarray(Fs_f, dtype=float))
+            KM.append(np.asarray(KM_f, dtype=float))
+            dq_arm.append(f.dq_arm)
+            cvel.append(dashpot_coefficient(xi_f, Fs_f, v0_f) / f.dq)
+            if np.any(f.KB > 0):
+                bend.append(bending_stiffness(m, f.dq, f.KB, f.closed))
             else:
                 bend.append(sp.csr_matrix((m, m)))
             if f.has_adhesion:
@@ -77,10 +91,13 @@ class FiberSet:
                 s = adhesion_scale(m, nodes, adhesion_dq(f), f.closed)
                 adh_nodes.append(sl.start + nodes)
                 adh_Z.append(f.Z)
-                adh_k.append(f.adhesion_k * s)
+                adh_k.append(adhesion_stiffness(f) * s)
         cat = lambda a, dtype=float: np.concatenate(a).astype(dtype) if a else np.zeros(0, dtype)
         self.i, self.j = cat(ii, np.int64), cat(jj, np.int64)
         self.dq, self.KE, self.Fs, self.c = cat(dq), cat(KE), cat(Fs), cat(cvel)
+        # the Maxwell arms of standard-linear-solid fibers (None where no fiber has one)
+        self.KM = cat(KM) if any(np.any(k > 0) for k in KM) else None
+        self.dq_arm = cat(dq_arm) if self.KM is not None else None
         self.velocity_dependent = bool(np.any(self.c > 0))
         self.bending = sp.block_diag(bend, format="csr") if bend and any(b.nnz for b in bend) else None
         self.adh_nodes = cat(adh_nodes, np.int64)
@@ -91,36 +108,16 @@ class FiberSet:
     # -- the sparsity pattern ----------------------------------------------------------------
 
     def _build_pattern(self):
-        """One CSR pattern for every matrix: segment blocks, bending stencil, adhesion diagonal."""
-        d = self.d
-        n2 = d * self.n
-        r = np.arange(d)
-        # segment blocks (i,i) (i,j) (j,i) (j,j), each d×d: (m, 4, d, d)
-        rb = np.stack([self.i, self.i, self.j, self.j], axis=1)
-        cb = np.stack([self.i, self.j, self.i, self.j], axis=1)
-        seg_rows = d * rb[:, :, None, None] + r[None, None, :, None]
-        seg_cols = d * cb[:, :, None, None] + r[None, None, None, :]
-        seg_rows, seg_cols = np.broadcast_arrays(seg_rows, seg_cols)
-        rows = [seg_rows.ravel()]
-        cols = [seg_cols.ravel()]
-        if self.bending is not None:
-            K = self.bending.tocoo()
-            self._bend_vals = np.repeat(K.data, d)
-            rows.append((d * K.row[:, None] + r[None, :]).ravel())
-            cols.append((d * K.col[:, None] + r[None, :]).ravel())
-        rows.append(d * np.repeat(self.adh_nodes, d) + np.tile(r, len(self.adh_nodes)))
-        cols.append(rows[-1])
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        key = rows * max(n2, 1) + cols
-        uniq, slot = np.unique(key, return_inverse=True)
-        self._slot = slot.ravel()
-        self._nnz = len(uniq)
-        urows, self._indices = np.divmod(uniq, max(n2, 1))
-        itype = index_dtype(n2, len(uniq))
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(itype)
-        self._indices = self._indices.astype(itype)
-        self._n_seg_entries = seg_rows.size
-        self._n_bend_entries = 0 if self.bending is None else d * self.bending.nnz
+        """One CSR pattern for every matrix: segment blocks, bending stencil, adhesion diagonal (the
+        same structure, met again as rest spacings or bonds evolve, is taken from a cache)."""
+        K = self.bending.tocoo() if self.bending is not None else None
+        bend = None
+        if K is not None:
+            self._bend_vals = np.repeat(K.data, self.d)
+            bend = (K.row.astype(np.int64).tobytes(), K.col.astype(np.int64).tobytes())
+        (self._slot, self._nnz, self._indices, self._indptr, self._n_seg_entries, self._n_bend_entries) = _pattern(
+            self.d, self.n, self.i.tobytes(), self.j.tobytes(), bend, self.adh_nodes.tobytes()
+        )
 
     def _matrix(self, seg_blocks=None, bend_scale=0.0, adh_scale=0.0) -> sp.csr_matrix:
         """The pattern filled with Σ pair(seg_blocks) + bend_scale (K ⊗ I₂) + adh_scale diag(k_adh)."""
@@ -157,7 +154,10 @@ class FiberSet:
         F = np.zeros_like(X)
         if len(self.i):
             L, tau = self._segments(X)
-            f = (self.KE * (L / self.dq - 1.0) + self.Fs)[:, None] * tau
+            T = self.KE * (L / self.dq - 1.0) + self.Fs
+            if self.KM is not None:  # Maxwell arms: K_M (|ΔX| − Δq_M)/Δq
+                T = T + self.KM * (L - self.dq_arm) / self.dq
+            f = T[:, None] * tau
             for c in range(self.d):
                 F[:, c] += np.bincount(self.i, f[:, c], minlength=self.n)
                 F[:, c] -= np.bincount(self.j, f[:, c], minlength=self.n)
@@ -176,23 +176,26 @@ class FiberSet:
         tt = tau[:, :, None] * tau[:, None, :]
         B = self.c[:, None, None] * tt
         if theta_dt:
-            eye = np.eye(self.d)[None]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
-            BJ = (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
-            B = B + theta_dt * BJ  # −θ dt J: J has −pair(BJ), −K ⊗ I₂, −diag(k_adh)
+            B = B + theta_dt * self._segment_jacobian(L, tt)  # −θ dt J: J has −pair(BJ), −K ⊗ I₂, −diag(k_adh)
         return self._matrix(B, bend_scale=theta_dt, adh_scale=theta_dt)
+
+    def _segment_jacobian(self, L, tt):
+        """The blocks BJ = ∂f/∂d of the segments' forces f = T τ (see forces.position_force_jacobian)."""
+        eye = np.eye(self.d)[None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
+        if self.KM is None:
+            return (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
+        a = (self.KE + self.KM) / self.dq
+        b = self.Fs - self.KE - self.KM * self.dq_arm / self.dq
+        return a[:, None, None] * eye + (b * invL)[:, None, None] * (eye - tt)
 
     def jacobian(self, X: np.ndarray) -> sp.csr_matrix:
         """J = ∂F_pos/∂X on the pattern (symmetric, the −Hessian of the position energy)."""
         X = np.asarray(X, dtype=float)
         L, tau = self._segments(X)
-        eye = np.eye(self.d)[None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
         tt = tau[:, :, None] * tau[:, None, :]
-        BJ = (self.KE / self.dq)[:, None, None] * eye + ((self.Fs - self.KE) * invL)[:, None, None] * (eye - tt)
-        return -self._matrix(BJ, bend_scale=1.0, adh_scale=1.0)
+        return -self._matrix(self._segment_jacobian(L, tt), bend_scale=1.0, adh_scale=1.0)
 
     def split(self, A) -> list[np.ndarray]:
         """A stacked (N, 2) or raveled (2N,) array as one (n_f, 2) array per fiber."""
@@ -200,5 +203,38 @@ class FiberSet:
         return [A[sl] for sl in self.slices]
 
     def matches(self, fibers: Sequence[FiberState]) -> bool:
-        """True when `fibers` have this set's structure (the patterns stay valid for them)."""
+        """True when `fibers` are this set's: the same structure and the same values (rest spacings,
+        constants, bonds), so that the set's arrays stay valid for them."""
         return _set_key(fibers) == self.key
+
+
+@functools.lru_cache(maxsize=16)
+def _pattern(d: int, n: int, i_bytes: bytes, j_bytes: bytes, bend: tuple[bytes, bytes] | None, adh_bytes: bytes):
+    """(slot, nnz, indices, indptr, segment entries, bending entries) of a FiberSet's CSR pattern:
+    segment blocks (i,i) (i,j) (j,i) (j,j) of d×d entries, the bending stencil's entries ⊗ I_d, the
+    adhesion diagonal; `slot` maps each entry to its place in the pattern's data."""
+    i, j, adh = (np.frombuffer(b, dtype=np.int64) for b in (i_bytes, j_bytes, adh_bytes))
+    n2 = d * n
+    r = np.arange(d)
+    rb = np.stack([i, i, j, j], axis=1)
+    cb = np.stack([i, j, i, j], axis=1)
+    seg_rows = d * rb[:, :, None, None] + r[None, None, :, None]
+    seg_cols = d * cb[:, :, None, None] + r[None, None, None, :]
+    seg_rows, seg_cols = np.broadcast_arrays(seg_rows, seg_cols)
+    rows = [seg_rows.ravel()]
+    cols = [seg_cols.ravel()]
+    n_bend = 0
+    if bend is not None:
+        brow, bcol = (np.frombuffer(b, dtype=np.int64) for b in bend)
+        rows.append((d * brow[:, None] + r[None, :]).ravel())
+        cols.append((d * bcol[:, None] + r[None, :]).ravel())
+        n_bend = d * len(brow)
+    rows.append(d * np.repeat(adh, d) + np.tile(r, len(adh)))
+    cols.append(rows[-1])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    key = rows * max(n2, 1) + cols
+    uniq, slot = np.unique(key, return_inverse=True)
+    urows, indices = np.divmod(uniq, max(n2, 1))
+    itype = index_dtype(n2, len(uniq))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(urows, minlength=n2))]).astype(itype)
+    return slot.ravel(), len(uniq), indices.astype(itype), indptr, seg_rows.size, n_bend

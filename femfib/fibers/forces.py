@@ -18,6 +18,12 @@ Velocity-independent forces (elastic, bending, myosin stall part, adhesion) are 
 F = −∂E/∂X for the energies given here, so their Jacobian is the symmetric −Hessian. The
 velocity-dependent forces (Kelvin–Voigt ξ and the force–velocity part of the myosin force) are
 linear in U: F_vel = −C U with C the symmetric positive semidefinite dashpot matrix.
+
+Constants along the fiber: K_E, ξ, F_s, v0 (and the Maxwell arm's K_M) may be one number or one
+per segment (an (M,) array) wherever a law takes them; K_B one number or one per segment, a node's
+curvature weighted by the mean of its two segments'. A whole fiber's laws (:func:`position_forces`
+...) take the state's per-segment arrays, scaled by its reinforcement factor
+(:func:`segment_constants`), and weigh each adhesion bond by its occupancy.
 """
 
 from __future__ import annotations
@@ -32,7 +38,10 @@ from femfib.fibers.state import FiberState, node_spacing
 
 __all__ = [
     "segments",
+    "segment_constants",
     "tension",
+    "arm_force",
+    "arm_energy",
     "elastic_force",
     "elastic_energy",
     "bending_force",
@@ -50,6 +59,9 @@ __all__ = [
     "position_energy",
     "position_force_jacobian",
     "velocity_dependent",
+    "segment_dashpot",
+    "segment_jacobian_blocks",
+    "adhesion_stiffness",
     "dashpot_coefficient",
     "dashpot",
     "velocity_forces",
@@ -117,17 +129,25 @@ def _pair_matrix(n: int, i, j, B) -> sp.csr_matrix:
     return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(d * n, d * n))
 
 
-def _uniform_dq(dq) -> float:
+def _uniform_dq(dq) -> float | None:
+    """The common rest spacing when the spacings agree to 1e-9 (relative), else None."""
     dq = np.asarray(dq, dtype=float)
     if dq.size == 0:
         return 1.0
     mean = float(dq.mean())
     if float(np.max(np.abs(dq - mean))) > 1e-9 * mean:
-        raise ValueError(
-            "bending forces need equal rest spacings Δq (the paper's discretisation); "
-            f"got spacings from {dq.min():.6g} to {dq.max():.6g}"
-        )
+        return None
     return mean
+
+
+def _uniform_value(v) -> float | None:
+    """A constant given as a number or as equal per-segment values: the number, else None."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        return float(a)
+    if a.size == 0:
+        return 0.0
+    return float(a[0]) if np.all(a == a[0]) else None
 
 
 # ----------------------------------------------------------------------------- elastic
@@ -161,12 +181,12 @@ def elastic_force(X, dq, KE, closed=None):
 
 
 def elastic_energy(X, dq, KE, closed=None) -> float:
-    """E_e = K_E/2 Σ_k (|X_{k+1} − X_k|/Δq_{k+1/2} − 1)² Δq_{k+1/2}."""
+    """E_e = Σ_k K_E/2 (|X_{k+1} − X_k|/Δq_{k+1/2} − 1)² Δq_{k+1/2} (K_E a number or one per segment)."""
     X = np.asarray(X, dtype=float)
     closed = _closed(X.shape[0], dq, closed)
     _, _, D = segments(X, closed)
     dq = np.asarray(dq, dtype=float)
-    return float(0.5 * KE * np.sum((np.linalg.norm(D, axis=1) / dq - 1.0) ** 2 * dq))
+    return float(0.5 * np.sum(KE * (np.linalg.norm(D, axis=1) / dq - 1.0) ** 2 * dq))
 
 
 # ----------------------------------------------------------------------------- bending
@@ -188,12 +208,57 @@ def _second_difference(n: int, h: float, closed: bool) -> sp.csr_matrix:
     return sp.csr_matrix((vals, (rows, cols)), shape=(m, n)) / h**2
 
 
+def _curvature(n: int, dq, closed: bool) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """(D, h, nodes) for any rest spacings: (D X)_k = C_k at the nodes where the curvature is defined,
+
+        C_k = [(X_{k+1} − X_k)/Δq_{k+1/2} − (X_k − X_{k−1})/Δq_{k−1/2}] / h_k,   h_k = (Δq_{k−1/2} + Δq_{k+1/2})/2,
+
+    the interior nodes of an open fiber, every node of a closed loop (segment k joins k and k + 1).
+    With equal spacings C_k = (X_{k+1} − 2X_k + X_{k−1})/Δq², the paper's."""
+    dq = np.asarray(dq, dtype=float)
+    k = np.arange(n) if closed else np.arange(1, max(n - 1, 1))
+    if not closed and n < 3:
+        k = np.zeros(0, dtype=int)
+    before, after = (k - 1) % max(n, 1), k  # the segments k − 1/2 and k + 1/2
+    h = 0.5 * (dq[before] + dq[after])
+    rows = np.repeat(np.arange(len(k)), 3)
+    cols = np.stack([(k - 1) % max(n, 1), k, (k + 1) % max(n, 1)], axis=1).ravel()
+    vals = np.stack([1.0 / dq[before], -1.0 / dq[before] - 1.0 / dq[after], 1.0 / dq[after]], axis=1) / h[:, None]
+    D = sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(len(k), n))
+    return D, h, k
+
+
+def _node_bending_modulus(KB, k, closed: bool, n: int) -> np.ndarray:
+    """K_B at the nodes k: the mean of the two adjacent segments' (a number: itself)."""
+    KB = np.asarray(KB, dtype=float)
+    if KB.ndim == 0:
+        return np.full(len(k), float(KB))
+    return 0.5 * (KB[(k - 1) % max(n, 1)] + KB[k])
+
+
 def bending_stiffness(n: int, dq, KB, closed=None) -> sp.csr_matrix:
-    """Constant (N, N) matrix K = K_B Δq DᵀD (D the discrete curvature operator), so that the
-    bending force is F^b = −K X (per component) and E_b = ½ Σ_c X[:, c]ᵀ K X[:, c].
-    Cached: it depends only on (N, Δq, K_B, closed), which a fiber keeps for its whole life."""
+    """Constant (N, N) matrix K = Dᵀ diag(K_B,k h_k) D (D the discrete curvature operator, see
+    :func:`_curvature`), so that the bending force is F^b = −K X (per component) and
+    E_b = ½ Σ_c X[:, c]ᵀ K X[:, c] = Σ_k K_B,k/2 |C_k|² h_k. With equal spacings and one K_B it is
+    the paper's K_B Δq DᵀD (D the second difference over Δq²). K_B a number or one per segment.
+    Cached: it depends only on (N, Δq, K_B, closed), which a fiber without turnover keeps."""
     closed = _closed(n, dq, closed)
-    return _bending_stiffness(int(n), _uniform_dq(dq), float(KB), bool(closed))
+    h, kb = _uniform_dq(dq), _uniform_value(KB)
+    if h is not None and kb is not None:
+        return _bending_stiffness(int(n), h, kb, bool(closed))
+    dq = np.asarray(dq, dtype=float)
+    KB = np.broadcast_to(np.asarray(KB, dtype=float), dq.shape)
+    return _bending_general(int(n), dq.tobytes(), np.ascontiguousarray(KB).tobytes(), bool(closed))
+
+
+@functools.lru_cache(maxsize=64)
+def _bending_general(n: int, dq_bytes: bytes, KB_bytes: bytes, closed: bool) -> sp.csr_matrix:
+    dq, KB = np.frombuffer(dq_bytes), np.frombuffer(KB_bytes)
+    D, h, k = _curvature(n, dq, closed)
+    w = _node_bending_modulus(KB, k, closed, n) * h
+    K = (D.T @ sp.diags(w) @ D).tocsr()
+    K.data.setflags(write=False)
+    return K
 
 
 @functools.lru_cache(maxsize=64)
@@ -205,24 +270,29 @@ def _bending_stiffness(n: int, h: float, KB: float, closed: bool) -> sp.csr_matr
 
 
 def bending_force(X, dq, KB, closed=None):
-    """Bending force on each node (paper eq. FiberForceBendingDiscrete), for equal Δq:
+    """Bending force on each node (paper eq. FiberForceBendingDiscrete), for equal Δq and one K_B:
 
         C_k = (X_{k+1} − 2X_k + X_{k−1})/Δq²   at interior nodes k = 1..N−2 (closed: every node),
         F^b_k = −K_B (C_{k−1} − 2C_k + C_{k+1}) / Δq,
 
-    with C taken as 0 where it is not defined (free ends), which makes F^b = −∂E_b/∂X exactly.
-    The spacings are averaged; ValueError if they differ by more than 1e-9 relative."""
+    with C taken as 0 where it is not defined (free ends), which makes F^b = −∂E_b/∂X exactly
+    (spacings equal to 1e-9 are averaged). Unequal spacings (turnover) or K_B per segment: the
+    same F^b = −∂E_b/∂X for E_b = Σ_k K_B,k/2 |C_k|² h_k, C_k the curvature of :func:`_curvature`."""
     X = np.asarray(X, dtype=float)
     return -(bending_stiffness(X.shape[0], dq, KB, closed) @ X)
 
 
 def bending_energy(X, dq, KB, closed=None) -> float:
-    """E_b = K_B/2 Σ_k |C_k|² Δq over the nodes where C_k is defined."""
+    """E_b = Σ_k K_B,k/2 |C_k|² h_k over the nodes where C_k is defined (equal spacings: h_k = Δq)."""
     X = np.asarray(X, dtype=float)
     closed = _closed(X.shape[0], dq, closed)
-    h = _uniform_dq(dq)
-    C = _second_difference(X.shape[0], h, closed) @ X
-    return float(0.5 * KB * h * np.sum(C**2))
+    h, kb = _uniform_dq(dq), _uniform_value(KB)
+    if h is not None and kb is not None:
+        C = _second_difference(X.shape[0], h, closed) @ X
+        return float(0.5 * kb * h * np.sum(C**2))
+    D, hk, k = _curvature(X.shape[0], dq, closed)
+    w = _node_bending_modulus(KB, k, closed, X.shape[0]) * hk
+    return float(0.5 * np.sum(w[:, None] * (D @ X) ** 2))
 
 
 # ----------------------------------------------------------------------------- myosin, viscous
@@ -237,17 +307,25 @@ def myosin_stall_force(X, Fs, closed: bool = False):
     X = np.asarray(X, dtype=float)
     i, j, D = segments(X, closed)
     _, tau = _unit(D)
-    return _scatter(X.shape[0], i, j, Fs * tau)
+    return _scatter(X.shape[0], i, j, np.asarray(Fs, dtype=float)[..., None] * tau)
 
 
 def myosin_stall_energy(X, Fs, closed: bool = False) -> float:
     """E = F_s Σ_k |X_{k+1} − X_k|: the potential of the stall part of the myosin force."""
     _, _, D = segments(X, closed)
-    return float(Fs * np.linalg.norm(D, axis=1).sum())
+    return float(np.sum(Fs * np.linalg.norm(D, axis=1)))
 
 
-def dashpot_coefficient(xi, Fs, v0) -> float:
-    """ξ + F_s/v0 (the numerator of the per-element dashpot constant); F_s/v0 = 0 when v0 = ∞."""
+def dashpot_coefficient(xi, Fs, v0):
+    """ξ + F_s/v0 (the numerator of the per-element dashpot constant); F_s/v0 = 0 when v0 = ∞.
+    Numbers give a number; one value per segment (arrays) an array of them."""
+    if np.ndim(xi) or np.ndim(Fs) or np.ndim(v0):
+        xi, Fs, v0 = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (xi, Fs, v0)))
+        bad = (Fs > 0) & ~(v0 > 0)
+        if np.any(bad):
+            raise ValueError(f"the myosin free velocity v0 must be > 0 where Fs > 0, got {v0[bad][0]}")
+        active = (Fs > 0) & np.isfinite(v0)
+        return xi + np.where(active, Fs / np.where(active, v0, 1.0), 0.0)
     if Fs > 0 and not (v0 > 0):
         raise ValueError(f"the myosin free velocity v0 must be > 0 when Fs > 0, got {v0}")
     return float(xi) + (float(Fs) / float(v0) if Fs > 0 and math.isfinite(v0) else 0.0)
@@ -305,6 +383,35 @@ def dashpot_matrix(X, dq, xi, Fs, v0, closed=None) -> sp.csr_matrix:
     return _pair_matrix(n, i, j, B)
 
 
+# ----------------------------------------------------------------------------- Maxwell arm
+
+
+def arm_force(X, dq, dq_arm, KM, closed=None):
+    """Force of a Maxwell arm in parallel with the elastic spring (rheology standard-linear-solid):
+    per segment the tension
+
+        T^M_{k+1/2} = K_M (|X_{k+1} − X_k| − Δq^M_{k+1/2}) / Δq_{k+1/2}
+
+    along τ_{k+1/2} (node k gets +T^M τ, node k+1 −T^M τ), Δq^M the arm's own rest length, which
+    relaxes (:mod:`femfib.fibers.rheology`); its strain is measured on the fiber's rest spacing Δq,
+    so that the arm is linear in the length, as a standard linear solid is. −∂/∂X of arm_energy."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    i, j, D = segments(X, closed)
+    L, tau = _unit(D)
+    T = np.asarray(KM, dtype=float) * (L - np.asarray(dq_arm, dtype=float)) / np.asarray(dq, dtype=float)
+    return _scatter(X.shape[0], i, j, T[:, None] * tau)
+
+
+def arm_energy(X, dq, dq_arm, KM, closed=None) -> float:
+    """E_M = Σ_k K_M/(2 Δq_{k+1/2}) (|X_{k+1} − X_k| − Δq^M_{k+1/2})²."""
+    X = np.asarray(X, dtype=float)
+    closed = _closed(X.shape[0], dq, closed)
+    _, _, D = segments(X, closed)
+    e = np.linalg.norm(D, axis=1) - np.asarray(dq_arm, dtype=float)
+    return float(np.sum(0.5 * np.asarray(KM, dtype=float) * e**2 / np.asarray(dq, dtype=float)))
+
+
 # ----------------------------------------------------------------------------- adhesion
 
 
@@ -317,7 +424,7 @@ def adhesion_scale(n, nodes, dq, closed):
 
 def adhesion_force(X, nodes, Z, k, dq=None, closed=None):
     """Adhesion force (paper eqs. FiberForceAdhesion, FiberForceAdhesionAlongLength): springs of
-    rest length zero from the adhered nodes j to their targets Z_j,
+    rest length zero from the adhered nodes j to their targets Z_j (k a number or one per node),
 
         F^a_j = −k_adh (X_j − Z_j)            (dq None: adhesions at given nodes, e.g. the ends)
         F^a_j = −k_adh (X_j − Z_j) / Δq_j     (dq given: adhesion along the whole length),
@@ -325,11 +432,12 @@ def adhesion_force(X, nodes, Z, k, dq=None, closed=None):
     Δq_j the mean of the rest spacings adjacent to node j. Shape (N, 2), zero at other nodes."""
     X = np.asarray(X, dtype=float)
     F = np.zeros_like(X)
-    if len(nodes) == 0 or k == 0:
+    if len(nodes) == 0 or not np.any(k):
         return F
     nodes = np.asarray(nodes, dtype=int)
     s = adhesion_scale(X.shape[0], nodes, dq, closed)
-    np.add.at(F, nodes, -k * s[:, None] * (X[nodes] - np.asarray(Z, dtype=float)))
+    k = np.broadcast_to(np.asarray(k, dtype=float), s.shape)  # a number, or one per adhered node
+    np.add.at(F, nodes, (-k * s)[:, None] * (X[nodes] - np.asarray(Z, dtype=float)))
     return F
 
 
@@ -340,86 +448,131 @@ def adhesion_energy(X, nodes, Z, k, dq=None, closed=None) -> float:
         return 0.0
     nodes = np.asarray(nodes, dtype=int)
     s = adhesion_scale(X.shape[0], nodes, dq, closed)
-    return float(0.5 * k * np.sum(s * np.sum((X[nodes] - np.asarray(Z, dtype=float)) ** 2, axis=1)))
+    return float(0.5 * np.sum(k * s * np.sum((X[nodes] - np.asarray(Z, dtype=float)) ** 2, axis=1)))
 
 
 # ----------------------------------------------------------------------------- a whole fiber
+
+
+def segment_constants(state: FiberState):
+    """(K_E, K_M, ξ, F_s, v0) of each segment, shape (M,) each, as the fiber now has them: the
+    state's per-segment constants times its reinforcement factor φ — K_E, K_M, ξ and F_s for a
+    reinforced cross-section, F_s alone for a reinforced stall force (v0, a velocity per length,
+    stays)."""
+    KE, KM, xi, Fs, v0 = state.KE, state.KM, state.xi, state.Fs, state.v0
+    r = state.params.reinforcement
+    if r is not None:
+        phi = state.factor
+        Fs = Fs * phi
+        if r.scales == "cross-section":
+            KE, KM, xi = KE * phi, KM * phi, xi * phi
+    return KE, KM, xi, Fs, v0
 
 
 def adhesion_dq(state: FiberState):
     return state.dq if state.adhesion_along_length else None
 
 
+def adhesion_stiffness(state: FiberState) -> np.ndarray:
+    """k_adh times each bond's occupancy (1 bound, 0 broken), one per adhered node."""
+    return state.adhesion_k * state.bonds
+
+
 def position_forces(state: FiberState) -> np.ndarray:
-    """Every force that does not depend on velocity, shape (N, 2): elastic + bending (if KB > 0) +
-    myosin stall part (if Fs > 0) + adhesion (if any)."""
-    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    """Every force that does not depend on velocity, shape (N, 2): elastic + Maxwell arm (if any) +
+    bending (if KB > 0) + myosin stall part (if Fs > 0) + adhesion (if any)."""
+    X, dq, closed = state.X, state.dq, state.closed
+    KE, KM, _, Fs, _ = segment_constants(state)
     F = np.zeros_like(X)
-    if p.KE > 0:
-        F += elastic_force(X, dq, p.KE, closed)
-    if p.KB > 0:
-        F += bending_force(X, dq, p.KB, closed)
-    if p.Fs > 0:
-        F += myosin_stall_force(X, p.Fs, closed)
+    if np.any(KE > 0):
+        F += elastic_force(X, dq, KE, closed)
+    if np.any(KM > 0):
+        F += arm_force(X, dq, state.dq_arm, KM, closed)
+    if np.any(state.KB > 0):
+        F += bending_force(X, dq, state.KB, closed)
+    if np.any(Fs > 0):
+        F += myosin_stall_force(X, Fs, closed)
     if state.has_adhesion:
-        F += adhesion_force(X, state.adhesion_nodes, state.Z, state.adhesion_k, adhesion_dq(state), closed)
+        F += adhesion_force(X, state.adhesion_nodes, state.Z, adhesion_stiffness(state), adhesion_dq(state), closed)
     return F
 
 
 def position_energy(state: FiberState) -> float:
-    """The potential of position_forces: elastic + bending + F_s × length + adhesion energies."""
-    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    """The potential of position_forces: elastic + arm + bending + F_s × length + adhesion energies."""
+    X, dq, closed = state.X, state.dq, state.closed
+    KE, KM, _, Fs, _ = segment_constants(state)
     E = 0.0
-    if p.KE > 0:
-        E += elastic_energy(X, dq, p.KE, closed)
-    if p.KB > 0:
-        E += bending_energy(X, dq, p.KB, closed)
-    if p.Fs > 0:
-        E += myosin_stall_energy(X, p.Fs, closed)
+    if np.any(KE > 0):
+        E += elastic_energy(X, dq, KE, closed)
+    if np.any(KM > 0):
+        E += arm_energy(X, dq, state.dq_arm, KM, closed)
+    if np.any(state.KB > 0):
+        E += bending_energy(X, dq, state.KB, closed)
+    if np.any(Fs > 0):
+        E += myosin_stall_energy(X, Fs, closed)
     if state.has_adhesion:
-        E += adhesion_energy(X, state.adhesion_nodes, state.Z, state.adhesion_k, adhesion_dq(state), closed)
+        k = adhesion_stiffness(state)
+        E += adhesion_energy(X, state.adhesion_nodes, state.Z, k, adhesion_dq(state), closed)
     return E
+
+
+def segment_jacobian_blocks(L, tau, a, b) -> np.ndarray:
+    """∂f/∂d of segment forces f = T τ with a tension affine in the length, T = a |d| + b:
+    a I + b P/|d| (P = I − ττᵀ), shape (M, d, d); 0 on zero-length segments' P part."""
+    d = tau.shape[1]
+    P = np.eye(d)[None] - tau[:, :, None] * tau[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
+    return np.asarray(a)[:, None, None] * np.eye(d)[None] + (np.asarray(b) * invL)[:, None, None] * P
 
 
 def position_force_jacobian(state: FiberState) -> sp.csr_matrix:
     """J = ∂(position_forces)/∂X, shape (2N, 2N) on raveled positions; symmetric (−Hessian).
 
-    Per segment with d = X_{k+1} − X_k, P = I − ττᵀ, the elastic + stall segment force
-    f = K_E(d/Δq − τ) + F_s τ has ∂f/∂d = (K_E/Δq) I + (F_s − K_E) P/|d|; node k gets +f, node
-    k+1 gets −f. Bending adds −K ⊗ I₂ (constant); adhesion adds −k_adh (/Δq_j) I₂ on the adhered
-    nodes."""
-    p, X, dq, closed = state.params, state.X, state.dq, state.closed
+    Per segment with d = X_{k+1} − X_k, P = I − ττᵀ, the elastic + arm + stall segment force
+    f = T τ has a tension affine in |d|, T = a|d| + b with a = (K_E + K_M)/Δq and
+    b = F_s − K_E − K_M Δq^M/Δq, so ∂f/∂d = a I + b P/|d| (no arm: (K_E/Δq) I + (F_s − K_E) P/|d|);
+    node k gets +f, node k+1 gets −f. Bending adds −K ⊗ I₂ (constant); adhesion adds −k_adh (/Δq_j) I₂
+    on the adhered nodes (times their bonds' occupancy)."""
+    X, dq, closed = state.X, state.dq, state.closed
+    KE, KM, _, Fs, _ = segment_constants(state)
     n, d = state.n, X.shape[1]
     J = sp.csr_matrix((d * n, d * n))
-    if p.KE > 0 or p.Fs > 0:
+    arm = np.any(KM > 0)
+    if np.any(KE > 0) or np.any(Fs > 0) or arm:
         i, j, D = segments(X, closed)
         L, tau = _unit(D)
-        P = np.eye(d)[None] - tau[:, :, None] * tau[:, None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            invL = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)
-        B = (p.KE / dq)[:, None, None] * np.eye(d)[None] + ((p.Fs - p.KE) * invL)[:, None, None] * P
+        if arm:
+            B = segment_jacobian_blocks(L, tau, (KE + KM) / dq, Fs - KE - KM * state.dq_arm / dq)
+        else:
+            B = segment_jacobian_blocks(L, tau, KE / dq, Fs - KE)
         J = J - _pair_matrix(n, i, j, B)
-    if p.KB > 0:
-        J = J - sp.kron(bending_stiffness(n, dq, p.KB, closed), sp.eye(d), format="csr")
+    if np.any(state.KB > 0):
+        J = J - sp.kron(bending_stiffness(n, dq, state.KB, closed), sp.eye(d), format="csr")
     if state.has_adhesion:
         nodes = np.asarray(state.adhesion_nodes, dtype=int)
         s = adhesion_scale(n, nodes, adhesion_dq(state), closed)
         diag = np.zeros((n, d))
-        np.add.at(diag, nodes, (state.adhesion_k * s)[:, None])
+        np.add.at(diag, nodes, (adhesion_stiffness(state) * s)[:, None])
         J = J - sp.diags(diag.ravel())
     return sp.csr_matrix(J)
 
 
+def segment_dashpot(state: FiberState) -> np.ndarray:
+    """ξ + F_s/v0 of each segment (the numerator of its dashpot constant), reinforcement included."""
+    _, _, xi, Fs, v0 = segment_constants(state)
+    return dashpot_coefficient(xi, Fs, v0)
+
+
 def velocity_dependent(state: FiberState) -> bool:
-    """True when the fiber's force depends on its velocity (ξ > 0 or F_s/v0 > 0)."""
-    p = state.params
-    return dashpot_coefficient(p.xi, p.Fs, p.v0) > 0
+    """True when the fiber's force depends on its velocity (ξ > 0 or F_s/v0 > 0 on some segment)."""
+    return bool(np.any(segment_dashpot(state) > 0))
 
 
 def dashpot(state: FiberState) -> sp.csr_matrix:
     """The dashpot matrix C of the fiber (see dashpot_matrix): F_vel = −C @ U.ravel()."""
-    p = state.params
-    return dashpot_matrix(state.X, state.dq, p.xi, p.Fs, p.v0, state.closed)
+    _, _, xi, Fs, v0 = segment_constants(state)
+    return dashpot_matrix(state.X, state.dq, xi, Fs, v0, state.closed)
 
 
 def velocity_forces(state: FiberState, U) -> np.ndarray:

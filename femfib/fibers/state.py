@@ -9,6 +9,13 @@ ablation changes them while the constants stay. ``state.params.n_points`` and
 
 Conventions: X has shape (N, 2), or (N, 3) in a 3D scene; an open fiber has N − 1 segments, a closed loop N (segment k
 joins nodes k and k + 1 mod N); ``dq[k]`` is the rest length of segment k ("Δq_{k+1/2}").
+
+The constants that may vary along the fiber (K_E, K_B, ξ, F_s, v0 and the Maxwell arm's K_M) are
+held per segment in the state too (``state.KE`` ...), filled from the scene's numbers or lists, so
+that each piece of a cut keeps its own segments' values. What evolves besides the nodes — the rest
+spacings (turnover), the Maxwell arm's rest lengths ``dq_arm``, the reinforcement factor ``factor``
+of each segment and the occupancy ``bonds`` of each adhesion — are arrays of the state as well
+(:mod:`femfib.fibers.remodel` advances them); every field is an array, a number, a bool or a tuple.
 """
 
 from __future__ import annotations
@@ -21,10 +28,14 @@ import numpy as np
 
 from femfib.scene.data import Fiber
 
+#: the per-segment constants of a fiber, as the scene names them
+SEGMENT_CONSTANTS = ("KE", "KB", "xi", "Fs", "v0", "KM")
+
 __all__ = [
     "FiberState",
     "initial_state",
     "with_positions",
+    "with_arrays",
     "length",
     "segment_lengths",
     "node_spacing",
@@ -35,6 +46,8 @@ __all__ = [
     "stack_positions",
     "split_nodes",
     "dimension",
+    "SEGMENT_CONSTANTS",
+    "SEGMENT_ARRAYS",
 ]
 
 
@@ -60,6 +73,11 @@ class FiberState:
     adhesion_along_length True when the adhesion runs along the whole fiber (scene nodes = "all"):
                           the force is then divided by the rest spacing at the node
     closed                True for a closed loop
+    KE, KB, xi, Fs, v0    (M,) the constants of each of the M segments (None: params' numbers or lists)
+    KM                    (M,) the Maxwell arm's modulus (standard-linear-solid; None: params.KM or 0)
+    dq_arm                (M,) the Maxwell arm's rest lengths (None: dq; used only where KM > 0)
+    factor                (M,) the reinforcement factor φ of each segment (None: 1)
+    bonds                 (k,) the occupancy of each adhesion bond, 1 bound and 0 broken (None: 1)
     """
 
     name: str
@@ -71,6 +89,15 @@ class FiberState:
     adhesion_k: float = 0.0
     adhesion_along_length: bool = False
     closed: bool = False
+    KE: np.ndarray | None = None
+    KB: np.ndarray | None = None
+    xi: np.ndarray | None = None
+    Fs: np.ndarray | None = None
+    v0: np.ndarray | None = None
+    KM: np.ndarray | None = None
+    dq_arm: np.ndarray | None = None
+    factor: np.ndarray | None = None
+    bonds: np.ndarray | None = None
 
     def __post_init__(self):
         X = _frozen(self.X, (2,))
@@ -94,6 +121,25 @@ class FiberState:
             raise ValueError(f"fiber '{self.name}': adhesion node outside 0..{n - 1}: {nodes}")
         if Z.shape != (len(nodes), X.shape[1]):
             raise ValueError(f"fiber '{self.name}': Z must have shape ({len(nodes)}, {X.shape[1]}), got {Z.shape}")
+        for key in SEGMENT_CONSTANTS:
+            given = getattr(self, key)
+            values = _frozen(self.params.per_segment(key) if given is None else given, ())
+            if values.shape != (n_seg,):
+                raise ValueError(
+                    f"fiber '{self.name}': {key} must have one value per segment ({n_seg}), got {values.shape}"
+                )
+            object.__setattr__(self, key, values)
+        for key, fill in (("dq_arm", dq), ("factor", np.ones(n_seg))):
+            values = _frozen(fill if getattr(self, key) is None else getattr(self, key), ())
+            if values.shape != (n_seg,):
+                raise ValueError(f"fiber '{self.name}': {key} must have shape ({n_seg},), got {values.shape}")
+            object.__setattr__(self, key, values)
+        bonds = _frozen(np.ones(len(nodes)) if self.bonds is None else self.bonds, ())
+        if bonds.shape != (len(nodes),):
+            raise ValueError(
+                f"fiber '{self.name}': bonds must have one entry per adhered node ({len(nodes)}), got {bonds.shape}"
+            )
+        object.__setattr__(self, "bonds", bonds)
         object.__setattr__(self, "X", X)
         object.__setattr__(self, "dq", dq)
         object.__setattr__(self, "Z", Z)
@@ -110,6 +156,16 @@ class FiberState:
     @property
     def has_adhesion(self) -> bool:
         return len(self.adhesion_nodes) > 0 and self.adhesion_k > 0
+
+    @property
+    def n_segments(self) -> int:
+        """M: N − 1 for an open fiber, N for a closed loop."""
+        return self.dq.size
+
+    @property
+    def bond_count(self) -> float:
+        """The number of adhesion bonds holding (fractional while broken bonds rebind)."""
+        return float(self.bonds.sum())
 
     @property
     def rest_length(self) -> float:
@@ -217,29 +273,55 @@ def with_positions(state: FiberState, X) -> FiberState:
     return new
 
 
+def with_arrays(state: FiberState, **arrays) -> FiberState:
+    """A copy of `state` with some of its arrays replaced (rest spacings, the arm's rest lengths, the
+    reinforcement factors, the bonds and their targets: what remodelling evolves), each of the
+    shape it had; everything else kept."""
+    new = object.__new__(type(state))
+    new.__dict__.update(state.__dict__)
+    for key, value in arrays.items():
+        value = np.asarray(value, dtype=float)
+        if value.shape != getattr(state, key).shape:
+            raise ValueError(
+                f"fiber '{state.name}': new {key} has shape {value.shape}, expected {getattr(state, key).shape}"
+            )
+        if key == "dq" and np.any(value <= 0):
+            raise ValueError(f"fiber '{state.name}': rest spacings must be > 0")
+        object.__setattr__(new, key, _frozen(value))
+    return new
+
+
 # ----------------------------------------------------------------------------- ablation
 
 
-def _piece(state: FiberState, name: str, node_map: np.ndarray, X, dq) -> FiberState:
-    """A piece keeping the adhesions whose old node index maps into it (node_map[old] = new or −1)."""
-    keep = [(int(node_map[j]), z) for j, z in zip(state.adhesion_nodes, state.Z) if node_map[j] >= 0]
-    nodes = tuple(j for j, _ in keep)
-    Z = np.array([z for _, z in keep]).reshape(-1, state.X.shape[1])
+#: the per-segment arrays of a state, which a piece of a cut takes for its own segments
+SEGMENT_ARRAYS = ("dq",) + SEGMENT_CONSTANTS + ("dq_arm", "factor")
+
+
+def _piece(state: FiberState, name: str, node_map: np.ndarray, X, segments) -> FiberState:
+    """A piece keeping the adhesions whose old node index maps into it (node_map[old] = new or −1)
+    and the per-segment arrays of its segments (`segments`: their indices in the old fiber)."""
+    keep = [(int(node_map[j]), z, b) for j, z, b in zip(state.adhesion_nodes, state.Z, state.bonds) if node_map[j] >= 0]
+    nodes = tuple(j for j, _, _ in keep)
+    Z = np.array([z for _, z, _ in keep]).reshape(-1, state.X.shape[1])
     params = state.params
-    try:
-        params = dataclasses.replace(params, name=name, closed=False)
-    except Exception:  # the scene's own checks refused the new name: keep the original constants
-        pass
+    for change in ({"name": name, "closed": False}, {"name": name}):
+        try:
+            params = dataclasses.replace(params, **change)
+            break
+        except Exception:  # the scene's own checks refused it (a closed fiber's lists): try less
+            pass
     return FiberState(
         name=name,
         X=X,
-        dq=dq,
         params=params,
         adhesion_nodes=nodes,
         Z=Z,
         adhesion_k=state.adhesion_k,
         adhesion_along_length=state.adhesion_along_length,
         closed=False,
+        bonds=np.array([b for _, _, b in keep], dtype=float),
+        **{key: getattr(state, key)[segments] for key in SEGMENT_ARRAYS},
     )
 
 
@@ -267,10 +349,10 @@ def ablate(state: FiberState, after_node: int, remove: int = 0) -> tuple[FiberSt
             raise ValueError(f"fiber '{state.name}': at most {n - 1} nodes can be removed, got {remove}")
         shift = (a + 1 + r) % n
         X = np.roll(state.X, -shift, axis=0)[: n - r]
-        dq = np.roll(state.dq, -shift)[: n - r - 1]  # the cut segments a -> a+1 -> ... -> a+1+r go
+        segments = (np.arange(n - r - 1) + shift) % n  # the cut segments a -> a+1 -> ... -> a+1+r go
         node_map = (np.arange(n) - shift) % n
         node_map = np.where(node_map < n - r, node_map, -1)
-        return (_piece(state, f"{state.name}.0", node_map, X, dq),)
+        return (_piece(state, f"{state.name}.0", node_map, X, segments),)
     if not 0 <= a <= n - 2 - r:
         raise ValueError(
             f"fiber '{state.name}': after_node must be in 0..{n - 2 - r}"
@@ -281,8 +363,8 @@ def ablate(state: FiberState, after_node: int, remove: int = 0) -> tuple[FiberSt
     b = a + 1 + r  # the first node of the second piece
     map0 = np.where(idx <= a, idx, -1)
     map1 = np.where(idx >= b, idx - b, -1)
-    p0 = _piece(state, f"{state.name}.0", map0, state.X[: a + 1], state.dq[:a])
-    p1 = _piece(state, f"{state.name}.1", map1, state.X[b:], state.dq[b:])
+    p0 = _piece(state, f"{state.name}.0", map0, state.X[: a + 1], np.arange(a))
+    p1 = _piece(state, f"{state.name}.1", map1, state.X[b:], np.arange(b, n - 1))
     return (p0, p1)
 
 

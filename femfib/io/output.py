@@ -42,6 +42,7 @@ __all__ = [
     "prepare_folder",
     "resolved_toml",
     "series_columns",
+    "breaking_bonds",
     "frame_outline",
     "OUTLINE_COLUMNS",
 ]
@@ -62,7 +63,15 @@ def series_columns(scene: Scene) -> list[str]:
         cols += ["myosin_outflow"]
     if scene.domain.free:  # a fixed outline's are constants: its series stays as it was
         cols += list(OUTLINE_COLUMNS)
+    if breaking_bonds(scene):  # fixed bonds are constants: their scene's series stays as it was
+        cols += [f"bonds:{n}" for n in fiber_names(scene)]
     return cols
+
+
+def breaking_bonds(scene: Scene) -> bool:
+    """True when some fiber's adhesion bonds can break (``adhesion.rupture_force``): the series then
+    counts each fiber's bonds (``bonds:<fiber>``, fractional while broken bonds rebind)."""
+    return any(f.adhesion is not None and f.adhesion.breaks for f in scene.fibers)
 
 
 #: the series columns of a free outline (domain.boundary = "free"), from its polygon of boundary vertices
@@ -108,6 +117,11 @@ def _row(scene: Scene, model: Model, state: State) -> dict[str, float]:
     outline = frame_outline(model, state)
     if outline is not None:
         row.update(outline_measures(outline))
+    if breaking_bonds(scene):
+        for name in fiber_names(scene):
+            row[f"bonds:{name}"] = np.nan
+        for f in state.fibers:
+            row[f"bonds:{f.name}"] = f.bond_count
     return row
 
 

@@ -46,6 +46,7 @@ from femfib.scene.schema import (
     MyosinTable,
     NetworkTable,
     ProtrusionTable,
+    ReinforcementTable,
     SceneFile,
     SolverTable,
     SpotTable,
@@ -53,6 +54,7 @@ from femfib.scene.schema import (
     TimeTable,
     default,
     problems,
+    rheology_in_force,
 )
 
 __all__ = [
@@ -62,6 +64,7 @@ __all__ = [
     "Spot",
     "Myosin",
     "Adhesion",
+    "Reinforcement",
     "BoundaryPath",
     "Fiber",
     "Ablation",
@@ -85,6 +88,7 @@ __all__ = [
     "BASAL_CONTACTS",
     "BASAL_CONTACT_DEFAULT",
     "FIBER_MOTIONS",
+    "REINFORCED_QUANTITIES",
     "SOLVER_METHODS",
     "COUPLINGS",
     "STIFF_FORCE_TREATMENTS",
@@ -98,6 +102,7 @@ BASAL_CONTACTS = NetworkTable.choices("basal_contact")
 #: not flow into its substrate; every other domain has the natural (friction, k = 0) condition
 BASAL_CONTACT_DEFAULT = {"spread-cell": "no-penetration", "extruded": "no-penetration"}
 FIBER_MOTIONS = FiberTable.choices("motion")
+REINFORCED_QUANTITIES = ReinforcementTable.choices("scales")
 SOLVER_METHODS = SolverTable.choices("method")
 COUPLINGS = SolverTable.choices("coupling")
 STIFF_FORCE_TREATMENTS = SolverTable.choices("stiff_forces")
@@ -252,12 +257,23 @@ class Adhesion:
     """Springs of rest length zero tying nodes to their initial positions Z_j: F_j = −k (X_j − Z_j),
     divided by Δq when the adhesion runs along the whole length (nodes = "all")."""
 
+    @property
+    def breaks(self) -> bool:
+        """True when a bond can break (``rupture_force``)."""
+        return self.rupture_force is not None
+
     def node_indices(self, n_points: int) -> tuple[int, ...]:
         if self.nodes == "ends":
             return (0, n_points - 1)
         if self.nodes == "all":
             return tuple(range(n_points))
         return tuple(self.nodes)
+
+
+@table_data(ReinforcementTable, threshold=1.0, growth=0.0)
+class Reinforcement:
+    """Reinforcement under tension: the factor φ of each segment, dφ/dt = φ · rate · (σ/threshold − 1)
+    with σ = T/φ and rate = growth above the threshold, decay below it (femfib.fibers.reinforcement)."""
 
 
 @table_data(BoundaryTable, offset=0.05)
@@ -284,7 +300,32 @@ class Fiber:
     @property
     def velocity_dependent(self) -> bool:
         """True when the fiber force depends on the fiber velocity (Kelvin–Voigt or force–velocity)."""
-        return self.xi > 0 or (self.Fs > 0 and math.isfinite(self.v0))
+        xi, Fs, v0 = (self.per_segment(k) for k in ("xi", "Fs", "v0"))
+        return any(x > 0 or (f > 0 and math.isfinite(v)) for x, f, v in zip(xi, Fs, v0))
+
+    @property
+    def segments(self) -> int:
+        """The number of segments: n_points − 1, or n_points for a closed fiber."""
+        return self.n_points if self.closed else self.n_points - 1
+
+    def per_segment(self, key: str) -> tuple[float, ...]:
+        """A per-segment key (KE, KB, xi, Fs, v0, KM) as one value per segment (KM absent: zeros)."""
+        v = getattr(self, key)
+        if v is None:
+            v = 0.0
+        return tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else (float(v),) * self.segments
+
+    @property
+    def law(self) -> str:
+        """The rheology in force: kelvin-voigt, maxwell or standard-linear-solid (``rheology``; absent:
+        maxwell where a turnover is given, else kelvin-voigt)."""
+        return rheology_in_force(self.rheology, self.turnover)
+
+    @property
+    def remodels(self) -> bool:
+        """True when something of the fiber evolves besides its nodes: turnover, reinforcement, bonds that break."""
+        a = self.adhesion
+        return self.law != "kelvin-voigt" or self.reinforcement is not None or (a is not None and a.breaks)
 
 
 @table_data(AblateTable, fiber="", after_node=0)
@@ -483,8 +524,10 @@ class Scene:
             "network": self.network is not None,
             "myosin_transport": self.myosin is not None,
             "fibers": bool(fibers),
-            "bending": any(f.KB > 0 for f in fibers),
+            "bending": any(max(f.per_segment("KB")) > 0 for f in fibers),
             "velocity_dependent_fiber_forces": any(f.velocity_dependent for f in fibers),
             "adhesion": any(f.adhesion is not None and f.adhesion.k > 0 for f in fibers),
             "ablation": any(e.ablate is not None for e in self.events),
+            "remodelling": any(f.remodels for f in fibers),
+            "breaking_bonds": any(f.adhesion is not None and f.adhesion.breaks for f in fibers),
         }

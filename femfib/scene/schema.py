@@ -50,6 +50,9 @@ __all__ = [
     "default",
     "ADAPTIVE_TOL",
     "ADHESION_NODE_CHOICES",
+    "RHEOLOGIES",
+    "SEGMENT_KEYS",
+    "rheology_in_force",
     "SPOT_KINDS",
     "SHAPE_KEYS",
     "FREE_BOUNDARY_KEYS",
@@ -134,6 +137,38 @@ Number = Annotated[float, Strict(), AllowInfNan(False)]  # an int is a number to
 Positive = Annotated[Number, Gt(0)]
 NonNegative = Annotated[Number, Ge(0)]
 Integer = Annotated[int, Strict()]
+
+
+def _per_segment(lower: float | None, what: str) -> BeforeValidator:
+    """A number, or a list with one number per segment (its length is the table's rule): every
+    entry checked here, with the scalar's own words (``must be >= 0, got -1.0``), so that neither
+    form reports the other's errors."""
+
+    def one(x, at: str = ""):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise problem(f"must be {what}, got {_what(x)}", at)
+        if x != x or x in (float("inf"), float("-inf")):
+            raise problem(f"must be finite, got {x!r}", at)
+        if lower is not None and x < lower:
+            raise problem(f"must be >= {lower:g}, got {float(x)}", at)
+
+    def check(v):
+        v = _plain(v)
+        if isinstance(v, (list, tuple)):
+            if not v:
+                raise problem(f"must be {what} or a list of them, one per segment, got []")
+            for i, x in enumerate(v):
+                one(x, f"[{i}]")
+            return list(v)
+        one(v)
+        return v
+
+    return BeforeValidator(check)
+
+
+#: a fiber property given as one number or one per segment (a list)
+SegmentNonNegative = Annotated[NonNegative | Annotated[list[NonNegative], Len(1)], _per_segment(0.0, "a number")]
+SegmentNumber = Annotated[Number | Annotated[list[Number], Len(1)], _per_segment(None, "a number")]
 Text = Annotated[str, Strict()]
 Flag = Annotated[bool, Strict()]
 Pair = Annotated[list[Number], _shaped(2, 2, "a pair [x, y]"), Len(2, 2)]
@@ -621,6 +656,60 @@ class AdhesionTable(Table):
     nodes: Annotated[AdhesionNodes | Annotated[list[Integer], Len(1)], BeforeValidator(_nodes)] = Field(
         "ends", description='"ends" | "all" | [node indices, 0-based]'
     )
+    rupture_force: Positive | None = Field(
+        None,
+        description="a bond breaks once the magnitude of its force exceeds this (absent: bonds never break)",
+    )
+    rebinding_rate: Positive | None = Field(
+        None,
+        description="a broken bond reforms at the node's present position at this rate, as the expected "
+        "fraction 1 − e^(−rate t) of it bound t after it broke (absent: a broken bond stays broken)",
+    )
+
+    def rules(self, context):
+        if self.rebinding_rate is not None and self.rupture_force is None:
+            yield "rebinding_rate", "only a broken bond rebinds: give rupture_force too"
+
+
+#: how a fiber's rest length behaves in time (femfib.fibers.rheology)
+Rheology = Literal["kelvin-voigt", "maxwell", "standard-linear-solid"]
+RHEOLOGIES: tuple[str, ...] = get_args(Rheology)
+
+
+def rheology_in_force(rheology: str | None, turnover: float | None) -> str:
+    """A fiber's rheology: the one given, else maxwell where a turnover is given and kelvin-voigt without."""
+    if rheology is not None:
+        return rheology
+    return "kelvin-voigt" if turnover is None else "maxwell"
+
+
+class ReinforcementTable(Table):
+    """Reinforcement under tension (``fiber.reinforcement``): each segment's factor φ (1 as the fiber is
+    made) grows while its tension per unit factor σ = T/φ exceeds ``threshold`` and decays below it,
+    dφ/dt = φ·growth·(σ/threshold − 1) above, φ·decay·(σ/threshold − 1) below; φ scales the stall force
+    F_s alone, or the cross-section (K_E, K_M, ξ and F_s together)."""
+
+    key: ClassVar[str] = "reinforcement"
+    threshold: Positive = Field(
+        description="the tension per unit factor σ* = T/φ above which the fiber grows (T = K_E(|ΔX|/Δq − 1) + F_s)"
+    )
+    growth: NonNegative = Field(description="the rate constant of growth, where σ > threshold")
+    decay: NonNegative = Field(0.0, description="the rate constant of decay, where σ < threshold")
+    scales: Literal["cross-section", "stall-force"] = Field(
+        "cross-section",
+        description="what φ multiplies: cross-section (K_E, K_M, ξ and F_s together: more filaments and "
+        "motors) or stall-force (F_s alone: more motors on the same filaments); K_B stays",
+    )
+    max_factor: Positive | None = Field(None, description="the largest φ (absent: no bound)")
+    min_factor: Positive | None = Field(
+        None, description="the smallest φ (absent: φ may decay towards 0, the fiber disassembling)"
+    )
+
+    def rules(self, context):
+        if self.max_factor is not None and self.max_factor < 1:
+            yield "max_factor", f"must be >= 1 (the factor starts at 1), got {self.max_factor}"
+        if self.min_factor is not None and self.min_factor > 1:
+            yield "min_factor", f"must be <= 1 (the factor starts at 1), got {self.min_factor}"
 
 
 class BoundaryTable(Table):
@@ -654,11 +743,24 @@ class FiberTable(Table):
     )
     n_points: Annotated[Integer, Ge(3)] = Field(60, description="number of nodes")
     rest_length: Positive | None = Field(None, description="rest length (default: the initial length)")
-    KE: NonNegative = Field(1.0, description="elastic modulus K_E: tension T = K_E (|ΔX|/Δq − 1)")
-    KB: NonNegative = Field(0.0, description="bending modulus K_B")
-    xi: NonNegative = Field(0.0, description="Kelvin–Voigt viscosity ξ")
-    Fs: NonNegative = Field(0.0, description="myosin stall force F_s")
-    v0: Number = Field(15.0, description="free velocity per unit length v0 of the force–velocity law (> 0 when Fs > 0)")
+    KE: SegmentNonNegative = Field(
+        1.0,
+        description="elastic modulus K_E: tension T = K_E (|ΔX|/Δq − 1); a number, or a list of one per "
+        "segment (n_points − 1 of them; n_points for a closed fiber)",
+    )
+    KB: SegmentNonNegative = Field(
+        0.0,
+        description="bending modulus K_B; a number, or a list of one per segment like K_E's (a segment is the "
+        "fiber's material element, so every property and every piece of a cut index alike; the curvature "
+        "at a node is weighted by the mean of its two segments' K_B)",
+    )
+    xi: SegmentNonNegative = Field(0.0, description="Kelvin–Voigt viscosity ξ; a number, or a list of one per segment")
+    Fs: SegmentNonNegative = Field(0.0, description="myosin stall force F_s; a number, or a list of one per segment")
+    v0: SegmentNumber = Field(
+        15.0,
+        description="free velocity per unit length v0 of the force–velocity law (> 0 where Fs > 0); a number, "
+        "or a list of one per segment",
+    )
     adhesion: AdhesionTable | None = Field(None, description="adhesion springs to the initial positions")
     drag: Positive | None = Field(None, description="linear drag per node, for isolated fibers (no [network])")
     closed: Flag = Field(False, description="a closed loop (the last node joined to the first)")
@@ -669,8 +771,35 @@ class FiberTable(Table):
     boundary: BoundaryTable | None = Field(
         None, description="a fiber along the outline instead of points: { from, to, offset }"
     )
+    rheology: Rheology | None = Field(
+        None,
+        description="kelvin-voigt (the paper's: rest lengths fixed) | maxwell (each segment's rest length Δq "
+        "relaxes towards its length, dΔq/dt = (|ΔX| − Δq)/turnover) | standard-linear-solid (K_E keeps its "
+        "rest length; a Maxwell arm of modulus KM in parallel relaxes with time turnover); absent: maxwell "
+        "where turnover is given, else kelvin-voigt",
+    )
+    turnover: Positive | None = Field(
+        None,
+        description="the relaxation time τ of the rest length (maxwell) or of the Maxwell arm "
+        "(standard-linear-solid); absent: no turnover",
+    )
+    KM: SegmentNonNegative | None = Field(
+        None,
+        description="standard-linear-solid: modulus K_M of the Maxwell arm, tension K_M (|ΔX| − Δq_M)/Δq with "
+        "dΔq_M/dt = (|ΔX| − Δq_M)/turnover; a number, or a list of one per segment",
+    )
+    reinforcement: ReinforcementTable | None = Field(
+        None, description="growth of the stall force or cross-section under tension: { threshold, growth, ... }"
+    )
+
+    @property
+    def segments(self) -> int:
+        """The number of segments: n_points − 1, or n_points for a closed fiber."""
+        closed = self.boundary.closed if self.boundary is not None else self.closed
+        return self.n_points if closed else self.n_points - 1
 
     def rules(self, context):
+        yield from self._segment_rules()
         n = self.name
         if not n or any(c in n for c in ",\n\"':"):
             yield "name", f"must be a non-empty name without ,:'\" or newlines, got {n!r}"
@@ -685,7 +814,11 @@ class FiberTable(Table):
                 )
         elif self.boundary is None and len(self.points) < 2:
             yield "points", f"needs at least 2 points, got {len(self.points)}"
-        if self.Fs > 0 and self.v0 <= 0:
+        Fs, v0 = _entries(self.Fs, self.segments), _entries(self.v0, self.segments)
+        bad = [i for i, (f, v) in enumerate(zip(Fs, v0)) if f > 0 and v <= 0]
+        if bad and isinstance(self.v0, list):
+            yield f"v0[{bad[0]}]", f"must be > 0 where Fs > 0, got {v0[bad[0]]}"
+        elif bad:
             yield "v0", f"must be > 0, got {self.v0}"
         if self.motion == "slip" and self.radius is None:
             yield "radius", "the slip motion law needs the fiber's physical radius"
@@ -693,6 +826,40 @@ class FiberTable(Table):
             bad = [i for i in self.adhesion.nodes if not 0 <= i < self.n_points]
             if bad:
                 yield "adhesion.nodes", f"node {bad[0]} is outside 0..{self.n_points - 1}"
+
+    def _segment_rules(self):
+        m = self.segments
+        closed = self.boundary.closed if self.boundary is not None else self.closed
+        expected = f"n_points = {self.n_points}" if closed else f"n_points − 1 = {m}"
+        for key in SEGMENT_KEYS:
+            v = getattr(self, key)
+            if isinstance(v, (list, tuple)) and len(v) != m:
+                yield (
+                    key,
+                    f"a list needs one value per segment: {m} ({expected}{', a closed fiber' if closed else ''}), "
+                    f"got {len(v)}",
+                )
+        law = rheology_in_force(self.rheology, self.turnover)
+        if law in ("maxwell", "standard-linear-solid") and self.turnover is None:
+            yield "turnover", f"rheology {law} needs the relaxation time turnover"
+        if law == "kelvin-voigt" and self.turnover is not None:
+            yield "turnover", 'a kelvin-voigt fiber has no turnover: remove turnover or choose rheology = "maxwell"'
+        if law == "standard-linear-solid" and self.KM is None:
+            yield "KM", "rheology standard-linear-solid needs the Maxwell arm's modulus KM"
+        if law != "standard-linear-solid" and self.KM is not None:
+            yield "KM", 'KM is the Maxwell arm of rheology = "standard-linear-solid"'
+
+
+#: the fiber keys that may be one number per segment
+SEGMENT_KEYS = ("KE", "KB", "xi", "Fs", "v0", "KM")
+
+
+def _entries(v, m: int) -> list:
+    """A per-segment key's m values (a number stands for all of them; a list of the wrong length is
+    the table's own error, so it is cut or padded here to keep the other checks going)."""
+    if isinstance(v, (list, tuple)):
+        return list(v[:m]) + [v[-1]] * max(0, m - len(v))
+    return [v] * m
 
 
 class AblateTable(Table):

@@ -76,6 +76,9 @@ def scene_to_dict(scene: Scene) -> dict:
         if f.adhesion is not None:
             nodes = f.adhesion.nodes
             fd["adhesion"] = {"k": f.adhesion.k, "nodes": nodes if isinstance(nodes, str) else list(nodes)}
+            for key in ("rupture_force", "rebinding_rate"):  # bonds that let go; absent: as before
+                if getattr(f.adhesion, key) is not None:
+                    fd["adhesion"][key] = getattr(f.adhesion, key)
         fibers.append(fd)
     if fibers:
         d["fiber"] = fibers

@@ -433,8 +433,9 @@ class Stepper:
 
     def _advance(self, state: State, h: float):
         """(fibers, m, b, advection substeps, bound myosin lost through the boundary since t = 0) at
-        t + h from the velocities of `state` (no velocity solve)."""
-        fibers = tuple(fib.with_positions(f, f.X + h * Uf) for f, Uf in zip(state.fibers, state.U))
+        t + h from the velocities of `state` (no velocity solve); the fibers' remodelling (rest
+        lengths, reinforcement, bonds) advanced at their new positions (femfib.fibers.remodel)."""
+        fibers = tuple(fib.evolve(fib.with_positions(f, f.X + h * Uf), h) for f, Uf in zip(state.fibers, state.U))
         m, b, sub = state.m, state.b, 0
         transport, motion = self.model.transport, self.model.motion
         outflow = state.outflow
