@@ -82,10 +82,7 @@ class FiberSet:
             KM.append(np.asarray(KM_f, dtype=float))
             dq_arm.append(f.dq_arm)
             cvel.append(dashpot_coefficient(xi_f, Fs_f, v0_f) / f.dq)
-            if np.any(f.KB > 0):
-                bend.append(bending_stiffness(m, f.dq, f.KB, f.closed))
-            else:
-                bend.append(sp.csr_matrix((m, m)))
+            bend.append(bending_stiffness(m, f.dq, f.KB, f.closed) if np.any(f.KB > 0) else m)
             if f.has_adhesion:
                 nodes = np.asarray(f.adhesion_nodes, dtype=int)
                 s = adhesion_scale(m, nodes, adhesion_dq(f), f.closed)
@@ -99,7 +96,11 @@ class FiberSet:
         self.KM = cat(KM) if any(np.any(k > 0) for k in KM) else None
         self.dq_arm = cat(dq_arm) if self.KM is not None else None
         self.velocity_dependent = bool(np.any(self.c > 0))
-        self.bending = sp.block_diag(bend, format="csr") if bend and any(b.nnz for b in bend) else None
+        if any(not isinstance(b, int) and b.nnz for b in bend):  # an int: the nodes of a fiber without bending
+            bend = [sp.csr_matrix((b, b)) if isinstance(b, int) else b for b in bend]
+            self.bending = sp.block_diag(bend, format="csr")
+        else:
+            self.bending = None
         self.adh_nodes = cat(adh_nodes, np.int64)
         self.adh_Z = np.concatenate(adh_Z).reshape(-1, d) if adh_Z else np.zeros((0, d))
         self.adh_k = cat(adh_k)

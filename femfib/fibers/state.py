@@ -123,7 +123,10 @@ class FiberState:
             raise ValueError(f"fiber '{self.name}': Z must have shape ({len(nodes)}, {X.shape[1]}), got {Z.shape}")
         for key in SEGMENT_CONSTANTS:
             given = getattr(self, key)
-            values = _frozen(self.params.per_segment(key) if given is None else given, ())
+            if given is None:  # the scene's number (for however many segments this state has) or list
+                given = getattr(self.params, key)
+                given = np.full(n_seg, 0.0 if given is None else float(given)) if np.ndim(given) == 0 else given
+            values = _frozen(given, ())
             if values.shape != (n_seg,):
                 raise ValueError(
                     f"fiber '{self.name}': {key} must have one value per segment ({n_seg}), got {values.shape}"
