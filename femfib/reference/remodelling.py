@@ -27,8 +27,8 @@ rheology's rest length.
 
 Reinforcement: see :func:`reinforced_between_springs` (the derivation in its docstring).
 
-Peeling: :func:`free_end_bond_force` (a semi-infinite adhered chain) and :func:`quasi_static_peel`
-(any straight chain, solved node by node).
+Peeling: :func:`free_end_bond_force` (a semi-infinite adhered chain), :func:`chain_equilibrium`
+(any straight chain at rest) and :func:`quasi_static_peel` (its bonds breaking one by one).
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ __all__ = [
     "reinforced_between_springs",
     "reinforcement_held_force",
     "free_end_bond_force",
+    "chain_equilibrium",
+    "along_length_springs",
     "quasi_static_peel",
 ]
 
@@ -158,17 +160,21 @@ def free_end_bond_force(T0: float, KE: float, k: float) -> tuple[float, float]:
     return T0 * k / (k + KE * (1.0 - r)), r
 
 
-def _chain_loads(KE, Fs, dq, kappa, bound, joined):
-    """Displacements u (along the line) of a straight chain at equilibrium and its bonds' loads κ|u|.
+def chain_equilibrium(KE, Fs, dq, kappa, joined=None) -> np.ndarray:
+    """Displacements u (along the line) of a straight chain of nodes at equilibrium, starting from
+    rest length with its bonds' anchors where the nodes were.
 
-    Segment s (nodes s, s+1) has tension Fs_s + KE_s (u_{s+1} − u_s)/Δq_s where `joined[s]`; node j
-    feels +T_s from the segment after it, −T_{s} from the one before, and −κ_j u_j from its bond."""
+    Segment s (nodes s, s+1, rest spacing Δq_s) has the tension T_s = F_s,s + K_E,s (u_{s+1} − u_s)/Δq_s
+    where ``joined[s]`` (a cut segment carries nothing); node j feels +T_s from the segment after
+    it, −T_s from the one before and −κ_j u_j from its bond (κ_j = 0: no bond). A node with neither
+    bond nor segment (one taken out with a cut) stays at 0; a piece with no bond at all is placed by
+    least squares (its shape is determined, not where it floats)."""
+    KE, Fs, dq, kappa = (np.asarray(a, dtype=float) for a in (KE, Fs, dq, kappa))
     n = len(kappa)
+    joined = np.ones(n - 1, dtype=bool) if joined is None else np.asarray(joined, dtype=bool)
     A = np.zeros((n, n))
     f = np.zeros(n)
-    for s in range(n - 1):
-        if not joined[s]:
-            continue
+    for s in np.flatnonzero(joined):
         g = KE[s] / dq[s]
         A[s, s] -= g
         A[s, s + 1] += g
@@ -176,45 +182,56 @@ def _chain_loads(KE, Fs, dq, kappa, bound, joined):
         A[s + 1, s] += g
         f[s] -= Fs[s]
         f[s + 1] += Fs[s]
-    A[np.arange(n), np.arange(n)] -= kappa * bound
-    # a node with no bond and no segment (a loose end) has no equation: pin it
+    A[np.arange(n), np.arange(n)] -= kappa
     loose = np.abs(A).sum(axis=1) == 0
     A[loose, loose] = 1.0
     f[loose] = 0.0
-    u = np.linalg.solve(A, f)
-    return u, kappa * bound * np.abs(u)
+    try:
+        return np.linalg.solve(A, f)
+    except np.linalg.LinAlgError:  # a piece without any bond floats: its position is not fixed, only its shape
+        return np.linalg.lstsq(A, f, rcond=None)[0]
 
 
-def quasi_static_peel(KE, Fs, dq, k: float, rupture_force: float, cut_after: int | None = None):
-    """Quasi-static rupture of a straight chain adhered at every node (bond κ_j = k/Δq_j, Δq_j the
-    mean of the node's adjacent rest spacings), per-segment K_E and F_s, at rest length at first.
-
-    The chain settles; bonds above `rupture_force` break, the most loaded first, each break followed
-    by a new equilibrium, until none is above it. Then the segment after node `cut_after` is cut
-    and the same is done again. Returns (bonds holding before the cut, bonds holding at the end,
-    the loads before the cut, the loads just after the cut), boolean and float arrays per node."""
-    KE, Fs, dq = (np.asarray(a, dtype=float) for a in (KE, Fs, dq))
-    n = len(dq) + 1
-    spacing = np.empty(n)
+def along_length_springs(dq, k: float) -> np.ndarray:
+    """κ_j = k/Δq_j of a chain adhered at every node (Δq_j the mean of the node's adjacent rest spacings)."""
+    dq = np.asarray(dq, dtype=float)
+    spacing = np.empty(len(dq) + 1)
     spacing[0], spacing[-1] = dq[0], dq[-1]
     spacing[1:-1] = 0.5 * (dq[:-1] + dq[1:])
-    kappa = k / spacing
-    bound = np.ones(n, dtype=bool)
-    joined = np.ones(n - 1, dtype=bool)
+    return k / spacing
+
+
+def quasi_static_peel(KE, Fs, dq, k: float, rupture_force: float, cut_after: int | None = None, remove: int = 0):
+    """Quasi-static rupture of a straight chain adhered at every node (bond κ_j = k/Δq_j), per-segment
+    K_E and F_s, at rest length at first.
+
+    The chain settles; bonds above `rupture_force` break, the most loaded first, each break followed
+    by a new equilibrium, until none is above it. Then the segments after node `cut_after` (and
+    `remove` more, whose nodes go) are cut and the same is done again. Returns (bonds holding before
+    the cut, bonds holding at the end, the loads before the cut, the loads just after the cut),
+    boolean and float arrays per node (a removed node's entries are those of a node without bond)."""
+    KE, Fs, dq = (np.asarray(a, dtype=float) for a in (KE, Fs, dq))
+    kappa = along_length_springs(dq, k)
+    bound = np.ones(len(kappa), dtype=bool)
+    joined = np.ones(len(dq), dtype=bool)
+
+    def loads():
+        return kappa * bound * np.abs(chain_equilibrium(KE, Fs, dq, kappa * bound, joined))
 
     def settle():
         while True:
-            _, loads = _chain_loads(KE, Fs, dq, kappa, bound, joined)
-            j = int(np.argmax(loads))
-            if loads[j] <= rupture_force:
-                return loads
+            now = loads()
+            j = int(np.argmax(now))
+            if now[j] <= rupture_force:
+                return
             bound[j] = False
 
-    _, first_loads = _chain_loads(KE, Fs, dq, kappa, bound, joined)
+    first = loads()
     settle()
     before = bound.copy()
     if cut_after is not None:
-        joined[cut_after] = False
-    _, cut_loads = _chain_loads(KE, Fs, dq, kappa, bound, joined)
+        joined[cut_after : cut_after + remove + 1] = False
+        bound[cut_after + 1 : cut_after + remove + 1] = False
+    cut = loads()
     settle()
-    return before, bound.copy(), first_loads, cut_loads
+    return before, bound.copy(), first, cut
