@@ -5,6 +5,7 @@ under tension, adhesions that let go. Each law against its closed form
 from __future__ import annotations
 
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -385,7 +386,7 @@ def test_a_remodelling_run_resumes_bit_for_bit():
     for state in first:
         if state.step == 250:  # t = 1.25, after the cut at t = 1
             break
-    resumed = list(Stepper(scene, resume=first.snapshot()))
+    resumed = list(Stepper(scene, resume=pickle.loads(pickle.dumps(first.snapshot()))))  # as a checkpoint
     a, b = straight[-1], resumed[-1]
     assert a.t == b.t and len(a.fibers) == len(b.fibers) == 2
     for fa, fb in zip(a.fibers, b.fibers):

@@ -478,42 +478,36 @@ def adhesion_stiffness(state: FiberState) -> np.ndarray:
     return state.adhesion_k * state.bonds
 
 
+def _position_laws(state: FiberState):
+    """(force law, energy law, their arguments) of each velocity-independent force the fiber has:
+    elastic, Maxwell arm, bending, myosin stall part, adhesion (in that order)."""
+    X, dq, closed = state.X, state.dq, state.closed
+    KE, KM, _, Fs, _ = segment_constants(state)
+    if np.any(KE > 0):
+        yield elastic_force, elastic_energy, (X, dq, KE, closed)
+    if np.any(KM > 0):
+        yield arm_force, arm_energy, (X, dq, state.dq_arm, KM, closed)
+    if np.any(state.KB > 0):
+        yield bending_force, bending_energy, (X, dq, state.KB, closed)
+    if np.any(Fs > 0):
+        yield myosin_stall_force, myosin_stall_energy, (X, Fs, closed)
+    if state.has_adhesion:
+        k = adhesion_stiffness(state)
+        yield adhesion_force, adhesion_energy, (X, state.adhesion_nodes, state.Z, k, adhesion_dq(state), closed)
+
+
 def position_forces(state: FiberState) -> np.ndarray:
     """Every force that does not depend on velocity, shape (N, 2): elastic + Maxwell arm (if any) +
     bending (if KB > 0) + myosin stall part (if Fs > 0) + adhesion (if any)."""
-    X, dq, closed = state.X, state.dq, state.closed
-    KE, KM, _, Fs, _ = segment_constants(state)
-    F = np.zeros_like(X)
-    if np.any(KE > 0):
-        F += elastic_force(X, dq, KE, closed)
-    if np.any(KM > 0):
-        F += arm_force(X, dq, state.dq_arm, KM, closed)
-    if np.any(state.KB > 0):
-        F += bending_force(X, dq, state.KB, closed)
-    if np.any(Fs > 0):
-        F += myosin_stall_force(X, Fs, closed)
-    if state.has_adhesion:
-        F += adhesion_force(X, state.adhesion_nodes, state.Z, adhesion_stiffness(state), adhesion_dq(state), closed)
+    F = np.zeros_like(state.X)
+    for force, _, args in _position_laws(state):
+        F += force(*args)
     return F
 
 
 def position_energy(state: FiberState) -> float:
     """The potential of position_forces: elastic + arm + bending + F_s × length + adhesion energies."""
-    X, dq, closed = state.X, state.dq, state.closed
-    KE, KM, _, Fs, _ = segment_constants(state)
-    E = 0.0
-    if np.any(KE > 0):
-        E += elastic_energy(X, dq, KE, closed)
-    if np.any(KM > 0):
-        E += arm_energy(X, dq, state.dq_arm, KM, closed)
-    if np.any(state.KB > 0):
-        E += bending_energy(X, dq, state.KB, closed)
-    if np.any(Fs > 0):
-        E += myosin_stall_energy(X, Fs, closed)
-    if state.has_adhesion:
-        k = adhesion_stiffness(state)
-        E += adhesion_energy(X, state.adhesion_nodes, state.Z, k, adhesion_dq(state), closed)
-    return E
+    return sum((energy(*args) for _, energy, args in _position_laws(state)), 0.0)
 
 
 def segment_jacobian_blocks(L, tau, a, b) -> np.ndarray:

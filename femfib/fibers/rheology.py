@@ -78,22 +78,24 @@ def kelvin_voigt(state: FiberState, h: float) -> dict:
     return {}
 
 
-@rheology("maxwell")
-def maxwell(state: FiberState, h: float) -> dict:
-    """Turnover of the rest spacings: dΔq/dt = (|ΔX| − Δq)/τ."""
+def _turnover(state: FiberState, h: float, rest: str) -> dict:
+    """The rest lengths `rest` (a state field) after h of d(rest)/dt = (|ΔX| − rest)/τ."""
     if state.n_segments == 0:
         return {}
     length = segment_lengths(state.X, state.closed)
-    return {"dq": relax_towards(state.dq, length, h, state.params.turnover)}
+    return {rest: relax_towards(getattr(state, rest), length, h, state.params.turnover)}
+
+
+@rheology("maxwell")
+def maxwell(state: FiberState, h: float) -> dict:
+    """Turnover of the rest spacings: dΔq/dt = (|ΔX| − Δq)/τ."""
+    return _turnover(state, h, "dq")
 
 
 @rheology("standard-linear-solid")
 def standard_linear_solid(state: FiberState, h: float) -> dict:
     """Turnover of the Maxwell arm's rest lengths: dΔq_M/dt = (|ΔX| − Δq_M)/τ; Δq stays."""
-    if state.n_segments == 0:
-        return {}
-    length = segment_lengths(state.X, state.closed)
-    return {"dq_arm": relax_towards(state.dq_arm, length, h, state.params.turnover)}
+    return _turnover(state, h, "dq_arm")
 
 
 def advance_rheology(state: FiberState, h: float) -> dict:
