@@ -137,6 +137,21 @@ def test_fiber_set_with_per_segment_constants_arms_and_broken_bonds_matches_the_
         assert -(E(x + e) - E(x - e)) / (2 * h) == pytest.approx(ff.position_forces(s).ravel()[k], rel=1e-5, abs=1e-7)
 
 
+def test_a_fiber_set_is_made_again_when_any_remodelled_array_changes():
+    s = _state(
+        adhesion={"k": 1.0, "nodes": "all", "rupture_force": 1.0},
+        KM=0.5,
+        turnover=2.0,
+        rheology="standard-linear-solid",
+    )
+    fs = fib.FiberSet([s])
+    assert fs.matches([fib.with_positions(s, s.X + 0.01)])
+    for key in fib.SEGMENT_ARRAYS + ("Z", "bonds"):
+        changed = fib.with_arrays(s, **{key: getattr(s, key) * 0.9 + 0.01})
+        assert not fs.matches([changed]), key
+        assert fs.matches([fib.with_arrays(s, **{key: getattr(s, key).copy()})]), key  # equal values: still valid
+
+
 @pytest.mark.parametrize("closed", [False, True])
 def test_each_piece_of_a_cut_keeps_its_segments_values(closed):
     m = N if closed else N - 1

@@ -18,6 +18,9 @@ from femfib.fibers.bonds import bond_forces
 from femfib.fibers.forces import (
     adhesion_energy,
     adhesion_force,
+    adhesion_stiffness,
+    arm_energy,
+    arm_force,
     bending_energy,
     bending_force,
     bending_stiffness,
@@ -33,6 +36,9 @@ from femfib.fibers.forces import (
     position_energy,
     position_force_jacobian,
     position_forces,
+    segment_constants,
+    segment_dashpot,
+    segment_jacobian_blocks,
     segments,
     tension,
     total_forces,
@@ -44,8 +50,11 @@ from femfib.fibers.reinforcement import load_per_factor, segment_tension
 from femfib.fibers.remodel import evolve
 from femfib.fibers.rheology import RHEOLOGIES
 from femfib.fibers.state import (
+    SEGMENT_ARRAYS,
+    SEGMENT_CONSTANTS,
     FiberState,
     ablate,
+    dimension,
     dof_slices,
     initial_state,
     length,

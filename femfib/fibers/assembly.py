@@ -59,6 +59,31 @@ def _set_key(fibers: Sequence[FiberState]):
     )
 
 
+def _same_arrays(a: FiberState, b: FiberState) -> bool:
+    """True when `a` and `b` share every value their forces depend on but the positions (the very
+    same objects, as a step's with_positions leaves them: what _set_key compares by value)."""
+    # spelled out rather than looped over the field names: it runs for every fiber at every step
+    return (
+        a.params is b.params
+        and a.dq is b.dq
+        and a.KE is b.KE
+        and a.KB is b.KB
+        and a.xi is b.xi
+        and a.Fs is b.Fs
+        and a.v0 is b.v0
+        and a.KM is b.KM
+        and a.dq_arm is b.dq_arm
+        and a.factor is b.factor
+        and a.Z is b.Z
+        and a.bonds is b.bonds
+        and a.adhesion_nodes is b.adhesion_nodes
+        and a.name == b.name
+        and a.closed == b.closed
+        and a.adhesion_k == b.adhesion_k
+        and a.adhesion_along_length == b.adhesion_along_length
+    )
+
+
 class FiberSet:
     """The fibers of one time level, as one system of N nodes (see the module docstring)."""
 
@@ -205,7 +230,11 @@ class FiberSet:
 
     def matches(self, fibers: Sequence[FiberState]) -> bool:
         """True when `fibers` are this set's: the same structure and the same values (rest spacings,
-        constants, bonds), so that the set's arrays stay valid for them."""
+        constants, bonds), so that the set's arrays stay valid for them. Fibers that only moved share
+        their arrays with the set's own (:func:`femfib.fibers.with_positions`), which is checked first;
+        the set holds its fibers, so an array seen here cannot be another one at the same address."""
+        if len(fibers) == len(self.fibers) and all(map(_same_arrays, fibers, self.fibers)):
+            return True
         return _set_key(fibers) == self.key
 
 
