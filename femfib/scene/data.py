@@ -32,6 +32,7 @@ from femfib.scene.schema import (
     DOMAIN_SHAPES,
     DOMAIN_SHAPES_2D,
     DOMAIN_SHAPES_3D,
+    SEGMENT_KEYS,
     SHAPE_KEYS,
     SPOT_KINDS,
     AblateTable,
@@ -295,7 +296,14 @@ class Fiber:
     A fiber along the outline (``boundary``): load_scene resolves it into points (and closed);
     scene_to_dict writes the table back instead of the points. dataclasses.replace does not
     re-resolve: to move such a fiber or change the domain under it, edit the table and load again.
+    Values given per segment (KE, KB, xi, Fs, v0, KM) are kept as tuples, however given.
     """
+
+    def __post_init__(self):
+        for key in SEGMENT_KEYS:
+            v = getattr(self, key)
+            if isinstance(v, list) or (hasattr(v, "tolist") and getattr(v, "ndim", 0) > 0):
+                object.__setattr__(self, key, tuple(float(x) for x in v))
 
     @property
     def velocity_dependent(self) -> bool:
