@@ -330,6 +330,12 @@ class Fiber:
         return rheology_in_force(self.rheology, self.turnover)
 
     @property
+    def stiffens(self) -> bool:
+        """True when the fiber's stiffness may grow in time: a Maxwell fiber's rest spacings shrink
+        (K_E/Δq grows), a reinforced one's factor grows."""
+        return self.law == "maxwell" or self.reinforcement is not None
+
+    @property
     def remodels(self) -> bool:
         """True when something of the fiber evolves besides its nodes: turnover, reinforcement, bonds that break."""
         a = self.adhesion

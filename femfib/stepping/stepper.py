@@ -334,6 +334,9 @@ class Stepper:
             why = "no fibers" if not fibers else "coupling = fpi, which diverges on implicit stiff forces"
         elif self.adaptive is not None:
             name, rate, why = "implicit", math.nan, "adaptive steps grow past any explicit limit"
+        elif any(f.params.stiffens for f in fibers):
+            name, rate = "implicit", math.nan
+            why = "remodelling fibers (turnover, reinforcement) stiffen as they go: no limit at t = 0 holds later"
         else:
             limit = STIFF_EXPLICIT_LIMIT / dt
             rate, solves = self._stiffness_rate(fibers, stop_above=limit, stop_below=0.5 * limit)

@@ -18,13 +18,18 @@ longer than ℓ. Adhered at its ends only, a piece retracts uniformly (the isola
 telescopic profile): the recoil falls linearly from the cut to the piece's adhered end. And with a
 rupture force below the free end's load F_0 (``adhesion.rupture_force``) the front peels the piece.
 
-Note. The paper's law divides the bond by Δq, so a given k holds a node more firmly on a finer
+Notes. (1) The paper's law divides the bond by Δq, so a given k holds a node more firmly on a finer
 fiber: at fixed k the decay length ℓ is a fixed number of nodes, i.e. ∝ Δq. A study that refines
-the fiber must scale k with Δq² to keep ℓ in length.
+the fiber must scale k with Δq² to keep ℓ in length. (2) The recoil profile is a node-scale
+pattern: the network must resolve the node spacing (grid spacing h < Δq). On a grid coarser than
+the nodes (h = 0.05 against Δq = 0.04 tried here) the spread forces of neighbouring nodes cancel
+and the pieces come to rest at another shape (the end's recoil 0.0045 instead of 0.0049 at
+k = K_E, alternating signs far from the cut); from h = 0.031 on the resting chain's is reached.
 
-Measured (``output/<preset>/``): ``profiles.csv`` (the recoil of every node at profile_times
-after the cut, with the resting recoil at the last), ``summary.csv`` (per case the end's recoil and the fitted decay length at the end of
-the run against theory, the bonds left), ``profiles.png``.
+Measured (``output/<preset>/``): ``profiles.csv`` (the recoil of every node at profile_times after
+the cut, with the resting recoil at the last), ``summary.csv`` and ``summary.md`` (per case the
+end's recoil and the fitted decay length at the end of the run against theory, the bonds left),
+``profiles.png``.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.adhered_ablation.adhered_ablation --preset paper
 """
@@ -287,6 +292,7 @@ def write(res, outdir):
     r = res["femfib-fd"]
     p = r["preset"]
     write_csv(outdir / "summary.csv", r["summary"])
+    (outdir / "summary.md").write_text(summary(res) + "\n")
     at = [x for x in r["profiles"] if any(abs(x["time_after_cut"] - t) < 1e-9 for t in p.profile_times)]
     write_csv(outdir / "profiles.csv", at)  # the profiles at profile_times (every frame is in the results)
     try:

@@ -28,7 +28,7 @@ K_E and F_s free, and with its own model (maxwell: K_E, F_s and turnover free; r
 the reinforcement known). A recoil tells the models apart where the Kelvin–Voigt fit's residual is
 well above the noise (χ²/dof ≫ 1) while its own model's is not.
 
-Written (``output/<preset>/``): ``recoil.csv`` (every model's piece length), ``summary.csv``,
+Written (``output/<preset>/``): ``recoil.csv`` (every model's piece length), ``summary.csv`` and ``.md``,
 ``fits.csv``, ``recoil.png``.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.peripheral_remodelling.peripheral_remodelling --preset moderate
@@ -232,6 +232,7 @@ def summary(res) -> str:
 def write(res, outdir):
     r = res["femfib-fd"]
     write_csv(outdir / "summary.csv", [{"start": r["start"], **s} for s in r["summary"]])
+    (outdir / "summary.md").write_text(summary(res) + "\n")
     if r["fits"]:
         write_csv(outdir / "fits.csv", r["fits"])
     p = r["preset"]
