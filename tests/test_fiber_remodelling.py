@@ -303,6 +303,15 @@ def test_reinforcement_at_a_held_length_grows_exponentially_and_a_held_load_rela
         s = fib.evolve(s, h)
         t += h
     np.testing.assert_allclose(s.factor, np.exp(0.5 * (0.2 / 0.1 - 1.0) * t), rtol=1e-12)
+    # a compressed segment (σ < 0) decays at the rate `decay`, not faster: with a reinforced stall
+    # force σ = K_E ε/φ + F_s would run away to −∞ as φ falls
+    c = _state(Fs=0.05, KE=1.0, reinforcement={"threshold": 0.1, "growth": 0.5, "decay": 0.3, "scales": "stall-force"})
+    c = fib.with_positions(c, fib.initial_state(c.params).X * 0.8)  # ε = −0.2: σ = −0.15 at φ = 1
+    t = 0.0
+    for h in (0.5, 2.0, 4.0, 10.0):
+        c = fib.evolve(c, h)
+        t += h
+    np.testing.assert_allclose(c.factor, np.exp(-0.3 * t), rtol=1e-12)
     # a held force F is a tension that does not follow φ: σ = F/φ, φ → F/σ* at the growth rate
     force, thr, rate = 0.35, 0.1, 0.8
     phi, t = 1.0, np.arange(0, 2001) * 1e-3

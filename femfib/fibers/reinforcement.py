@@ -8,11 +8,14 @@ tension at rest T = K_E φ_E (l/Δq − 1) + K_M φ_E (l − Δq_M)/Δq + F_s φ
 cross-section, 1 for the stall force; the dashpot's share left out, so that the law needs positions
 only) and its load per unit factor σ = T/φ,
 
-    dφ/dt = φ · growth · (σ/σ* − 1)    where σ > σ* (the threshold),
-    dφ/dt = φ · decay  · (σ/σ* − 1)    where σ < σ*,
+    dφ/dt = φ · growth · (σ/σ* − 1)               where σ > σ* (the threshold),
+    dφ/dt = φ · decay  · max(σ/σ* − 1, −1)        where σ < σ*,
 
 clipped to [min_factor, max_factor]: the factor grows while each unit of it bears more than σ*,
-and shrinks (the fiber disassembles) while it bears less.
+and shrinks (the fiber disassembles) while it bears less, at most at the rate `decay` (a segment
+under compression, σ ≤ 0, decays at that rate: with a reinforced stall force the elastic part of
+σ = K_E ε/φ + F_s would otherwise drive φ to 0 in finite time once the motors let go of a
+shortened piece).
 
 Steady states (:mod:`femfib.reference.remodelling`):
 
@@ -57,7 +60,7 @@ def reinforce(state: FiberState, h: float) -> dict:
     if state.n_segments == 0:
         return {}
     excess = load_per_factor(state) / r.threshold - 1.0
-    rate = np.where(excess > 0, r.growth, r.decay) * excess
+    rate = np.where(excess > 0, r.growth * excess, r.decay * np.maximum(excess, -1.0))
     phi = state.factor * np.exp(h * rate)
     if r.max_factor is not None or r.min_factor is not None:
         phi = np.clip(phi, r.min_factor, r.max_factor)

@@ -273,8 +273,8 @@ class Adhesion:
 
 @table_data(ReinforcementTable, threshold=1.0, growth=0.0)
 class Reinforcement:
-    """Reinforcement under tension: the factor φ of each segment, dφ/dt = φ · rate · (σ/threshold − 1)
-    with σ = T/φ and rate = growth above the threshold, decay below it (femfib.fibers.reinforcement)."""
+    """Reinforcement under tension: the factor φ of each segment, dφ/dt = φ · growth · (σ/threshold − 1)
+    above the threshold, φ · decay · max(σ/threshold − 1, −1) below, σ = T/φ (femfib.fibers.reinforcement)."""
 
 
 @table_data(BoundaryTable, offset=0.05)

@@ -686,15 +686,17 @@ def rheology_in_force(rheology: str | None, turnover: float | None) -> str:
 class ReinforcementTable(Table):
     """Reinforcement under tension (``fiber.reinforcement``): each segment's factor φ (1 as the fiber is
     made) grows while its tension per unit factor σ = T/φ exceeds ``threshold`` and decays below it,
-    dφ/dt = φ·growth·(σ/threshold − 1) above, φ·decay·(σ/threshold − 1) below; φ scales the stall force
-    F_s alone, or the cross-section (K_E, K_M, ξ and F_s together)."""
+    dφ/dt = φ·growth·(σ/threshold − 1) above, φ·decay·max(σ/threshold − 1, −1) below; φ scales the stall
+    force F_s alone, or the cross-section (K_E, K_M, ξ and F_s together)."""
 
     key: ClassVar[str] = "reinforcement"
     threshold: Positive = Field(
         description="the tension per unit factor σ* = T/φ above which the fiber grows (T = K_E(|ΔX|/Δq − 1) + F_s)"
     )
     growth: NonNegative = Field(description="the rate constant of growth, where σ > threshold")
-    decay: NonNegative = Field(0.0, description="the rate constant of decay, where σ < threshold")
+    decay: NonNegative = Field(
+        0.0, description="the rate constant of decay, where σ < threshold (the fastest decay, reached at σ ≤ 0)"
+    )
     scales: Literal["cross-section", "stall-force"] = Field(
         "cross-section",
         description="what φ multiplies: cross-section (K_E, K_M, ξ and F_s together: more filaments and "

@@ -24,9 +24,10 @@ fit_delay after the cut (the flagship study's S4 fit), its apparent F_s/K_E = 1 
 the factor φ at the cut. Then the fits (presets with ``fits``): each remodelling model's recoil
 (the piece's length at n_data times, with 1 % noise: sd = 0.01 × its retraction) is fitted by
 ``femfib.tools.fit.fit`` (the network-corrected fit of ``femfib fit``) with the Kelvin–Voigt scene,
-K_E and F_s free, and with its own model (maxwell: K_E, F_s and turnover free; reinforced: K_E and F_s,
-the reinforcement known). A recoil tells the models apart where the Kelvin–Voigt fit's residual is
-well above the noise (χ²/dof ≫ 1) while its own model's is not.
+K_E and F_s free, and with its own model (K_E and F_s free, its turnover or reinforcement known). A
+recoil tells the models apart where the Kelvin–Voigt fit's residual is well above the noise
+(χ²/dof ≫ 1) while its own model's is not; where both fit, the recoil does not, and the
+Kelvin–Voigt values it gives are those a Kelvin–Voigt reading of the experiment would report.
 
 Written (``output/<preset>/``): ``recoil.csv`` (every model's piece length), ``summary.csv`` and ``.md``,
 ``fits.csv``, ``recoil.png``.
@@ -59,14 +60,12 @@ MODELS = {
         "reinforcement": {"threshold": 0.04, "growth": 0.5, "decay": 0.1, "scales": "cross-section", "max_factor": 2.0}
     },
 }
-#: what each model's own fit frees besides K_E and F_s
-OWN_FIT = {"maxwell": ("turnover",)}
 
 
 @dataclass(frozen=True)
 class Preset:
-    grid: int = 48
-    n_points: int = 32
+    grid: int = 32
+    n_points: int = 24
     remove: int = 2  # nodes taken out with the cut: a gap of 3 segments, resolved at this grid
     dt: float = 1e-3  # the first step (adaptive steps)
     tol: float = 1e-4
@@ -75,7 +74,7 @@ class Preset:
     fit_delay: float = 1.0
     save_every: float = 0.1
     fits: bool = True
-    n_data: int = 40
+    n_data: int = 30
     noise: float = 0.01
     workers: int = 1
 
@@ -170,13 +169,9 @@ def fits(p: Preset, runs: dict, myosin: dict | None, seed: int = 36) -> list[dic
     for model, run in runs.items():
         t, _, y, sd = data_of(run, p, rng)
         data = {"time": t, "length:left.0": y}
-        candidates = [("kelvin-voigt", ("KE", "Fs"))]
-        if model != "kelvin-voigt":
-            candidates.append((model, ("KE", "Fs") + OWN_FIT.get(model, ())))
-        for fit_model, names in candidates:
+        for fit_model in dict.fromkeys(("kelvin-voigt", model)):
             base = scene(p, fit_model, myosin)
-            own = {k: 1.5 * MODELS[fit_model][k] for k in names if k in MODELS[fit_model]}  # 50 % off
-            res = fit(base, data, list(names), start={**start, **own}, workers=p.workers, progress=False)
+            res = fit(base, data, ["KE", "Fs"], start=start, workers=p.workers, progress=False)
             rows.append(_fit_row(model, fit_model, res, sd, len(t)))
     return rows
 
