@@ -308,13 +308,20 @@ class Fiber:
     @property
     def velocity_dependent(self) -> bool:
         """True when the fiber force depends on the fiber velocity (Kelvin–Voigt or force–velocity)."""
-        xi, Fs, v0 = (self.per_segment(k) for k in ("xi", "Fs", "v0"))
+        xi, Fs, v0 = (self.values(k) for k in ("xi", "Fs", "v0"))
+        if max(map(len, (xi, Fs, v0))) > 1:  # a list among them: segment by segment
+            xi, Fs, v0 = (self.per_segment(k) for k in ("xi", "Fs", "v0"))
         return any(x > 0 or (f > 0 and math.isfinite(v)) for x, f, v in zip(xi, Fs, v0))
 
     @property
     def segments(self) -> int:
         """The number of segments: n_points − 1, or n_points for a closed fiber."""
         return self.n_points if self.closed else self.n_points - 1
+
+    def values(self, key: str) -> tuple[float, ...]:
+        """The values a per-segment key takes: its list, or its number alone (KM absent: 0)."""
+        v = getattr(self, key)
+        return tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else (0.0 if v is None else float(v),)
 
     def per_segment(self, key: str) -> tuple[float, ...]:
         """A per-segment key (KE, KB, xi, Fs, v0, KM) as one value per segment (KM absent: zeros)."""
@@ -538,7 +545,7 @@ class Scene:
             "network": self.network is not None,
             "myosin_transport": self.myosin is not None,
             "fibers": bool(fibers),
-            "bending": any(max(f.per_segment("KB")) > 0 for f in fibers),
+            "bending": any(max(f.values("KB")) > 0 for f in fibers),
             "velocity_dependent_fiber_forces": any(f.velocity_dependent for f in fibers),
             "adhesion": any(f.adhesion is not None and f.adhesion.k > 0 for f in fibers),
             "ablation": any(e.ablate is not None for e in self.events),

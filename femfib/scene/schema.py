@@ -816,7 +816,8 @@ class FiberTable(Table):
                 )
         elif self.boundary is None and len(self.points) < 2:
             yield "points", f"needs at least 2 points, got {len(self.points)}"
-        Fs, v0 = _entries(self.Fs, self.segments), _entries(self.v0, self.segments)
+        m = max([len(v) for v in (self.Fs, self.v0) if isinstance(v, (list, tuple))] or [1])
+        Fs, v0 = _entries(self.Fs, m), _entries(self.v0, m)
         bad = [i for i, (f, v) in enumerate(zip(Fs, v0)) if f > 0 and v <= 0]
         if bad and isinstance(self.v0, list):
             yield f"v0[{bad[0]}]", f"must be > 0 where Fs > 0, got {v0[bad[0]]}"
@@ -857,8 +858,9 @@ SEGMENT_KEYS = ("KE", "KB", "xi", "Fs", "v0", "KM")
 
 
 def _entries(v, m: int) -> list:
-    """A per-segment key's m values (a number stands for all of them; a list of the wrong length is
-    the table's own error, so it is cut or padded here to keep the other checks going)."""
+    """m values of a per-segment key (a number stands for all of them; a list of another length is
+    the table's own error, so it is cut or padded here to keep the other checks going). m is the
+    length of a list given, never n_points (which may be any integer a user typed)."""
     if isinstance(v, (list, tuple)):
         return list(v[:m]) + [v[-1]] * max(0, m - len(v))
     return [v] * m

@@ -967,8 +967,8 @@ def _naive_all(sc, data: Data, parameters, x) -> dict:
         f = next((f for f in sc.fibers if f.name == parent), None)
         anchor = None
         if f is not None:  # the isolated Kelvin–Voigt fit knows one K_E and v0: a fiber's mean over its segments
-            anchor = {"KE": values.get("KE", float(np.mean(f.per_segment("KE"))))}
-        v0 = float(np.mean(f.per_segment("v0"))) if f is not None else None
+            anchor = {"KE": values.get("KE", float(np.mean(f.values("KE"))))}
+        v0 = float(np.mean(f.values("v0"))) if f is not None else None
         out[c] = naive_fit(data.time, y, rest_length(sc, piece), v0, anchor)
     return out
 

@@ -116,8 +116,11 @@ def scene(p: Preset, model: str, myosin: dict | None = None, name: str | None = 
 def piece_fit(t, L, p: Preset) -> dict:
     """The flagship's S4 fit of the piece from fit_delay after the cut: τ_L, L∞, apparent F_s/K_E."""
     ok = np.isfinite(L)
-    tau, L_inf, _ = exponential_fit(t[ok], L[ok], t_start=p.t_cut + p.fit_delay)
+    tau, L_inf, L0 = exponential_fit(t[ok], L[ok], t_start=p.t_cut + p.fit_delay)
     rest = rest_length(p)
+    window = ok & (t >= p.t_cut + p.fit_delay)  # the points exponential_fit takes
+    t0 = float(t[window][0])
+    model = L_inf + (L0 - L_inf) * np.exp(-(t[window] - t0) / tau)
     return {
         "tau_L": tau,
         "final_length": L_inf,
@@ -125,6 +128,10 @@ def piece_fit(t, L, p: Preset) -> dict:
         "apparent_Fs_over_KE": 1.0 - L_inf / rest,
         "true_Fs_over_KE": FIBER["Fs"] / FIBER["KE"],
         "length_at_end": float(L[ok][-1]),
+        "shortest_length": float(L[ok].min()),
+        # how well one exponential describes the recoil, relative to the piece's retraction
+        "exponential_fit_rms_over_retraction": float(np.sqrt(np.mean((L[window] - model) ** 2)))
+        / float(L[ok][0] - L[ok].min()),
     }
 
 
@@ -206,12 +213,14 @@ def summary(res) -> str:
     r = res["femfib-fd"]
     lines = [
         f"start: {r['start']}",
-        "| model | τ_L | final length | apparent F_s/K_E | φ at the cut |",
-        "|---|---|---|---|---|",
+        "| model | τ_L | final length | apparent F_s/K_E | exponential fit's rms / retraction | shortest | "
+        "at the end | φ at the cut |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for s in r["summary"]:
         lines.append(
             f"| {s['model']} | {s['tau_L']:.3f} | {s['final_length']:.4f} | {s['apparent_Fs_over_KE']:.4f} | "
+            f"{s['exponential_fit_rms_over_retraction']:.2e} | {s['shortest_length']:.4f} | {s['length_at_end']:.4f} | "
             f"{s['factor_at_cut']:.3f} |"
         )
     if r["fits"]:
