@@ -191,3 +191,21 @@ def paired_step_cost(scene, model=None, chunk: int = 100, probes: int = 10) -> d
         "chunks": len(ratios),
         "steps": n_steps,
     }
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (studies draw to files)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_figures(draw, *args) -> None:
+    """draw(*args), a study's figures, after its numbers are written: a failure is printed, never raised."""
+    try:
+        draw(*args)
+    except Exception as e:  # pictures must not lose the numbers
+        print(f"(figures failed: {e})")

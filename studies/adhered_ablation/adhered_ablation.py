@@ -49,7 +49,7 @@ from femfib.reference.remodelling import (
     free_end_bond_force,
     quasi_static_peel,
 )
-from studies.common import cli, output_dir, paper_numbers, write_csv
+from studies.common import cli, draw_figures, output_dir, paper_numbers, pyplot, write_csv
 
 FIBER = dict(KE=1.0, Fs=0.2, xi=0.035, v0=15.0)
 NETWORK = dict(mu=0.6, lam=0.4)
@@ -295,17 +295,11 @@ def write(res, outdir):
     (outdir / "summary.md").write_text(summary(res) + "\n")
     at = [x for x in r["profiles"] if any(abs(x["time_after_cut"] - t) < 1e-9 for t in p.profile_times)]
     write_csv(outdir / "profiles.csv", at)  # the profiles at profile_times (every frame is in the results)
-    try:
-        _figure(outdir, r, p)
-    except Exception as e:  # pictures must not lose the numbers
-        print(f"(figure failed: {e})")
+    draw_figures(_figure, outdir, r, p)
 
 
 def _figure(outdir, r, p: Preset):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     cases_ = [s["case"] for s in r["summary"]]
     fig, axes = plt.subplots(1, 3, figsize=(17, 4.6))

@@ -46,7 +46,7 @@ import numpy as np
 
 import femfib
 from femfib.tools.analysis import exponential_fit
-from studies.common import output_dir, paper_numbers, write_csv
+from studies.common import draw_figures, output_dir, paper_numbers, pyplot, write_csv
 from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBER, NETWORK, peripheral_fibers
 
 #: the remodelling keys each model adds to every fiber
@@ -246,17 +246,11 @@ def write(res, outdir):
             {"model": model, "time": float(a), "length:left.0": float(b)} for a, b in zip(t, L) if np.isfinite(b)
         ]
     write_csv(outdir / "recoil.csv", recoil)
-    try:
-        _figure(outdir, r, p)
-    except Exception as e:  # pictures must not lose the numbers
-        print(f"(figure failed: {e})")
+    draw_figures(_figure, outdir, r, p)
 
 
 def _figure(outdir, r, p: Preset):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.3))
     for i, (model, (t, L)) in enumerate(r["curves"].items()):
