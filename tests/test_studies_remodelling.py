@@ -52,7 +52,7 @@ def test_peripheral_remodelling_coarse_moves_the_apparent_stall_ratio(tmp_path):
 
 @pytest.mark.slow
 def test_peripheral_remodelling_fits_what_a_recoil_tells_apart(tmp_path):
-    """(About 15 minutes on the shared machine.) With 1 % noise on the coarse recoil: the
+    """(About 10 minutes on the shared machine.) With 1 % noise on the coarse recoil: the
     Kelvin–Voigt fit of a reinforced stall force's recoil is rejected (χ²/dof well above its own
     model's), while those of a turnover's and a reinforced cross-section's are not — yet they
     misread K_E (a turnover read as a softer fiber, a doubled cross-section as a doubled K_E)."""

@@ -33,6 +33,7 @@ Written (``output/<preset>/``): ``recoil.csv`` (every model's piece length), ``s
 ``fits.csv``, ``recoil.png``.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m studies.peripheral_remodelling.peripheral_remodelling --preset moderate
+    ... --myosin-from START.npz     # on an active network, from a saved myosin start
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ import numpy as np
 import femfib
 from femfib.tools.analysis import exponential_fit
 from studies.common import draw_figures, output_dir, paper_numbers, pyplot, write_csv
-from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBER, NETWORK, peripheral_fibers
+from studies.fig7_fig8_peripheral_fibers.fig7_fig8_peripheral_fibers import FIBER, MYOSIN, NETWORK, peripheral_fibers
 
 #: the remodelling keys each model adds to every fiber
 MODELS = {
@@ -284,8 +285,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", choices=tuple(PRESETS), default="coarse")
     ap.add_argument("--out", default=None, help="output folder (default: studies/<name>/output/<preset>)")
+    ap.add_argument(
+        "--myosin-from",
+        default=None,
+        metavar="NPZ",
+        help="start the network from this saved myosin (an .npz femfib wrote: the flagship's start) instead of passive",
+    )
     args = ap.parse_args(argv)
-    res = run(args.preset, args.out)
+    myosin = None if args.myosin_from is None else {**MYOSIN, "from_file": str(args.myosin_from)}
+    res = run(args.preset, args.out, myosin=myosin)
     print(summary(res))
 
 
