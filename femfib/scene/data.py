@@ -32,6 +32,7 @@ from femfib.scene.schema import (
     DOMAIN_SHAPES,
     DOMAIN_SHAPES_2D,
     DOMAIN_SHAPES_3D,
+    SEGMENT_KEYS,
     SHAPE_KEYS,
     SPOT_KINDS,
     AblateTable,
@@ -46,6 +47,7 @@ from femfib.scene.schema import (
     MyosinTable,
     NetworkTable,
     ProtrusionTable,
+    ReinforcementTable,
     SceneFile,
     SolverTable,
     SpotTable,
@@ -53,6 +55,7 @@ from femfib.scene.schema import (
     TimeTable,
     default,
     problems,
+    rheology_in_force,
 )
 
 __all__ = [
@@ -62,6 +65,7 @@ __all__ = [
     "Spot",
     "Myosin",
     "Adhesion",
+    "Reinforcement",
     "BoundaryPath",
     "Fiber",
     "Ablation",
@@ -85,6 +89,7 @@ __all__ = [
     "BASAL_CONTACTS",
     "BASAL_CONTACT_DEFAULT",
     "FIBER_MOTIONS",
+    "REINFORCED_QUANTITIES",
     "SOLVER_METHODS",
     "COUPLINGS",
     "STIFF_FORCE_TREATMENTS",
@@ -98,6 +103,7 @@ BASAL_CONTACTS = NetworkTable.choices("basal_contact")
 #: not flow into its substrate; every other domain has the natural (friction, k = 0) condition
 BASAL_CONTACT_DEFAULT = {"spread-cell": "no-penetration", "extruded": "no-penetration"}
 FIBER_MOTIONS = FiberTable.choices("motion")
+REINFORCED_QUANTITIES = ReinforcementTable.choices("scales")
 SOLVER_METHODS = SolverTable.choices("method")
 COUPLINGS = SolverTable.choices("coupling")
 STIFF_FORCE_TREATMENTS = SolverTable.choices("stiff_forces")
@@ -252,12 +258,23 @@ class Adhesion:
     """Springs of rest length zero tying nodes to their initial positions Z_j: F_j = −k (X_j − Z_j),
     divided by Δq when the adhesion runs along the whole length (nodes = "all")."""
 
+    @property
+    def breaks(self) -> bool:
+        """True when a bond can break (``rupture_force``)."""
+        return self.rupture_force is not None
+
     def node_indices(self, n_points: int) -> tuple[int, ...]:
         if self.nodes == "ends":
             return (0, n_points - 1)
         if self.nodes == "all":
             return tuple(range(n_points))
         return tuple(self.nodes)
+
+
+@table_data(ReinforcementTable, threshold=1.0, growth=0.0)
+class Reinforcement:
+    """Reinforcement under tension: the factor φ of each segment, dφ/dt = φ · growth · (σ/threshold − 1)
+    above the threshold, φ · decay · max(σ/threshold − 1, −1) below, σ = T/φ (femfib.fibers.reinforcement)."""
 
 
 @table_data(BoundaryTable, offset=0.05)
@@ -279,12 +296,57 @@ class Fiber:
     A fiber along the outline (``boundary``): load_scene resolves it into points (and closed);
     scene_to_dict writes the table back instead of the points. dataclasses.replace does not
     re-resolve: to move such a fiber or change the domain under it, edit the table and load again.
+    Values given per segment (KE, KB, xi, Fs, v0, KM) are kept as tuples, however given.
     """
+
+    def __post_init__(self):
+        for key in SEGMENT_KEYS:
+            v = getattr(self, key)
+            if isinstance(v, list) or (hasattr(v, "tolist") and getattr(v, "ndim", 0) > 0):
+                object.__setattr__(self, key, tuple(float(x) for x in v))
 
     @property
     def velocity_dependent(self) -> bool:
         """True when the fiber force depends on the fiber velocity (Kelvin–Voigt or force–velocity)."""
-        return self.xi > 0 or (self.Fs > 0 and math.isfinite(self.v0))
+        xi, Fs, v0 = (self.values(k) for k in ("xi", "Fs", "v0"))
+        if max(map(len, (xi, Fs, v0))) > 1:  # a list among them: segment by segment
+            xi, Fs, v0 = (self.per_segment(k) for k in ("xi", "Fs", "v0"))
+        return any(x > 0 or (f > 0 and math.isfinite(v)) for x, f, v in zip(xi, Fs, v0))
+
+    @property
+    def segments(self) -> int:
+        """The number of segments: n_points − 1, or n_points for a closed fiber."""
+        return self.n_points if self.closed else self.n_points - 1
+
+    def values(self, key: str) -> tuple[float, ...]:
+        """The values a per-segment key takes: its list, or its number alone (KM absent: 0)."""
+        v = getattr(self, key)
+        return tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else (0.0 if v is None else float(v),)
+
+    def per_segment(self, key: str) -> tuple[float, ...]:
+        """A per-segment key (KE, KB, xi, Fs, v0, KM) as one value per segment (KM absent: zeros)."""
+        v = getattr(self, key)
+        if v is None:
+            v = 0.0
+        return tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else (float(v),) * self.segments
+
+    @property
+    def law(self) -> str:
+        """The rheology in force: kelvin-voigt, maxwell or standard-linear-solid (``rheology``; absent:
+        maxwell where a turnover is given, else kelvin-voigt)."""
+        return rheology_in_force(self.rheology, self.turnover)
+
+    @property
+    def stiffens(self) -> bool:
+        """True when the fiber's stiffness may grow in time: a Maxwell fiber's rest spacings shrink
+        (K_E/Δq grows), a reinforced one's factor grows."""
+        return self.law == "maxwell" or self.reinforcement is not None
+
+    @property
+    def remodels(self) -> bool:
+        """True when something of the fiber evolves besides its nodes: turnover, reinforcement, bonds that break."""
+        a = self.adhesion
+        return self.law != "kelvin-voigt" or self.reinforcement is not None or (a is not None and a.breaks)
 
 
 @table_data(AblateTable, fiber="", after_node=0)
@@ -482,8 +544,10 @@ class Scene:
             "network": self.network is not None,
             "myosin_transport": self.myosin is not None,
             "fibers": bool(fibers),
-            "bending": any(f.KB > 0 for f in fibers),
+            "bending": any(max(f.values("KB")) > 0 for f in fibers),
             "velocity_dependent_fiber_forces": any(f.velocity_dependent for f in fibers),
             "adhesion": any(f.adhesion is not None and f.adhesion.k > 0 for f in fibers),
             "ablation": any(e.ablate is not None for e in self.events),
+            "remodelling": any(f.remodels for f in fibers),
+            "breaking_bonds": any(f.adhesion is not None and f.adhesion.breaks for f in fibers),
         }

@@ -239,6 +239,7 @@ def _plain_choices(estimates, switched, stiff) -> list[str]:
         if basis != "forced":  # a choice made, not one the scene's coupling left
             why = {
                 "adaptive": "the adaptive steps grow past what they allow explicitly",
+                "remodelling": "remodelling fibers stiffen as they go",
                 "estimate": "this time step is too long for them explicitly"
                 if stiff["choice"] == "implicit"
                 else "this time step keeps them stable explicitly",
@@ -397,6 +398,9 @@ class Stepper:
             why = "no fibers" if not fibers else "coupling = fpi, which diverges on implicit stiff forces"
         elif self.adaptive is not None:
             name, rate, basis, why = "implicit", math.nan, "adaptive", "adaptive steps grow past any explicit limit"
+        elif any(f.params.stiffens for f in fibers):
+            name, rate, basis = "implicit", math.nan, "remodelling"
+            why = "remodelling fibers (turnover, reinforcement) stiffen as they go: no limit at t = 0 holds later"
         else:
             basis = "estimate"
             limit = STIFF_EXPLICIT_LIMIT / dt
@@ -501,8 +505,9 @@ class Stepper:
 
     def _advance(self, state: State, h: float):
         """(fibers, m, b, advection substeps, bound myosin lost through the boundary since t = 0) at
-        t + h from the velocities of `state` (no velocity solve)."""
-        fibers = tuple(fib.with_positions(f, f.X + h * Uf) for f, Uf in zip(state.fibers, state.U))
+        t + h from the velocities of `state` (no velocity solve); the fibers' remodelling (rest
+        lengths, reinforcement, bonds) advanced at their new positions (femfib.fibers.remodel)."""
+        fibers = tuple(fib.evolve(fib.with_positions(f, f.X + h * Uf), h) for f, Uf in zip(state.fibers, state.U))
         m, b, sub = state.m, state.b, 0
         transport, motion = self.model.transport, self.model.motion
         outflow = state.outflow
