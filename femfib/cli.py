@@ -1,5 +1,5 @@
 """Command line: `femfib run [SCENE] [--out DIR]`, `femfib check SCENE`, `femfib validate SCENE`, `femfib schema`,
-`femfib scenes`, `femfib plot DIR`, `femfib mask IMAGE --out PREVIEW.png`."""
+`femfib scenes`, `femfib plot DIR`, `femfib mask IMAGE --out PREVIEW.png`, `femfib trace IMAGE --out FIBERS.toml`."""
 
 from __future__ import annotations
 
@@ -232,6 +232,69 @@ def _cmd_mask(args) -> int:
     return 0
 
 
+def _cmd_trace(args) -> int:
+    import numpy as np
+
+    from femfib.io.files import atomic_write
+    from femfib.scene.toml import to_toml
+    from femfib.tools.plots import trace_preview
+    from femfib.tools.trace_scene import trace_image
+
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise FileNotFoundError(f"--out '{out}' is a scene file: give it the suffix .toml")
+    if not out.parent.is_dir():
+        raise FileNotFoundError(f"--out '{out}': the folder '{out.parent}' does not exist")
+    if args.pixel_size <= 0:
+        raise FileNotFoundError(f"--pixel-size must be > 0, got {args.pixel_size}")
+    try:
+        traced = trace_image(
+            args.image,
+            args.pixel_size,
+            tuple(args.origin),
+            min_length=args.min_length,
+            mask=args.mask,
+            scene_dir=out.parent,
+            width=args.width,
+            threshold=args.threshold,
+            filter=args.filter,
+        )
+    except (ValueError, SceneError) as e:  # an unreadable image or mask: about the file, not a scene
+        raise FileNotFoundError(str(e)) from None
+    tr, s = traced.trace, args.pixel_size
+    what = "a scene (the mask's domain, a network, the fibers inside)" if args.mask else "[[fiber]] tables"
+    head = [
+        f"# fibers traced in {Path(args.image).name} by femfib trace: pixel size {s:g}, origin "
+        f"[{args.origin[0]:g}, {args.origin[1]:g}], width {args.width:g} px, {args.filter} filter",
+        "# (pixel (r, c) of an H-row image at (x0 + s (c + 0.5), y0 + s (H - r - 0.5)), as a mask domain maps it)",
+    ]
+    if not args.mask:
+        head.append("# paste the [[fiber]] tables into a scene, or give the fibers their KE, Fs, ... here")
+    atomic_write(out, ("\n".join(head) + "\n" + to_toml(traced.data)).encode())
+    png = out.with_suffix(".png")
+    lengths = [float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) for p in traced.fibers.values()]
+    trace_preview(
+        traced.image,
+        traced.fibers,
+        png,
+        traced.extent,
+        outline=traced.outline,
+        title=f"{Path(args.image).name}: {len(lengths)} fibers traced",
+    )
+    longest = f"; longest {max(lengths):.4g}, shortest {min(lengths):.4g}" if lengths else ""
+    print(
+        f"femfib: traced {Path(args.image).name}: {len(lengths)} fibers{longest} (scene units), "
+        f"{tr.n_junctions} junctions in the skeleton"
+    )
+    if not lengths:
+        print(
+            "femfib: warning: no fiber found: lower --threshold, or set --width to the fibers' width in pixels",
+            file=sys.stderr,
+        )
+    print(f"femfib: wrote {what} to {out.resolve()}; picture {png.resolve()}")
+    return 0
+
+
 # ----------------------------------------------------------------------------- validate, sweep
 
 
@@ -396,6 +459,13 @@ _EPILOG = {
     "preview shows the traced outline (sub-pixel) and the smoothed one the mesh goes through.\n"
     "A scene file reads `file` relative to its own folder: the table's `file` is the image's\n"
     "absolute path, or its path relative to --scene-dir, so that it works where the table goes.",
+    "trace": "examples:\n  femfib trace actin.png --pixel-size 0.1 --out fibers.toml            # [[fiber]] tables\n"
+    "  femfib trace actin.tif --pixel-size 0.1 --mask cell.png --out cell.toml   # a whole scene\n\n"
+    "Finds bright line-like fibers (a ridge filter at the fibers' --width, a skeleton whose junctions\n"
+    "split fibers, pairing the branches that continue each other straight), smooths and resamples\n"
+    "them and writes them in scene coordinates, pixels mapped as a mask domain maps them; also\n"
+    "FILE.png, the fibers over the image. With --mask (a mask of the same image): the mask's domain,\n"
+    "a network, and the fibers inside the cell.",
     "validate": "example:\n  femfib validate my_scene.toml    # a line per error, warning or note; exit 2 on error\n\n"
     "Prints one line per finding (file, level, key, reason): every error of the scene at once,\n"
     "its warnings, and, where fibers with a viscous or myosin force sit in a network under\n"
@@ -568,6 +638,26 @@ def main(argv=None) -> int:
         "image's path relative to DIR (a scene file reads paths relative to itself); default: absolute",
     )
     mk.set_defaults(func=_cmd_mask)
+    tc = sub.add_parser("trace", help="trace the stress fibers of an actin image into [[fiber]] tables (or a scene)")
+    tc.add_argument("image", help="PNG or TIFF image, bright fibers on a darker background")
+    tc.add_argument("--pixel-size", type=float, required=True, help="side of a pixel in scene units")
+    tc.add_argument(
+        "--origin",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("X0", "Y0"),
+        help="scene coordinates of the image's lower-left corner (default 0 0)",
+    )
+    tc.add_argument("--min-length", type=float, help="shortest fiber kept, in scene units (default: 10 pixels)")
+    tc.add_argument("--mask", help="a mask of the cell (same size): write a whole scene with the mask's domain")
+    tc.add_argument("--width", type=float, default=3.0, help="the fibers' width in pixels (default 3)")
+    tc.add_argument(
+        "--threshold", type=float, default=1.0, help="foreground: ridge response above this many noise levels"
+    )
+    tc.add_argument("--filter", choices=("sato", "meijering", "frangi"), default="sato", help="the ridge filter")
+    tc.add_argument("--out", required=True, help="the scene file to write (FILE.toml; the picture goes to FILE.png)")
+    tc.set_defaults(func=_cmd_trace)
     raw = argparse.RawDescriptionHelpFormatter
     v = sub.add_parser(
         "validate",

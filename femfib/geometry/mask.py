@@ -38,30 +38,40 @@ import numpy as np
 from femfib.scene.checks import SceneError
 from femfib.scene.data import Domain
 
-__all__ = ["MaskTrace", "read_mask_image", "trace_mask", "outline_points", "LUMINANCE"]
+__all__ = ["MaskTrace", "read_mask_image", "trace_mask", "outline_points", "pixel_centres", "LUMINANCE"]
 
 LUMINANCE = (0.2125, 0.7154, 0.0721)
 SMOOTHING_PIXELS = 1.0  # σ of the Gaussian smoothing along the traced outline, in pixels
 
 
-def _fail(reason: str):
-    raise SceneError(f"scene key 'domain.file': {reason}")
+def _fail(reason: str, key: str | None = "domain.file"):
+    raise SceneError(f"scene key '{key}': {reason}" if key else reason)
 
 
-def read_mask_image(path) -> np.ndarray:
-    """The image at `path` as a 2-D float array with values in [0, 1] (luminance for colour)."""
+def pixel_centres(rc, image_height: int, pixel_size: float, origin=(0.0, 0.0)) -> np.ndarray:
+    """Scene (x, y) of fractional pixel positions (row r, column c) of an image `image_height` rows
+    high: (x0 + s(c + ½), y0 + s(H − r − ½)), the centre of pixel (r, c) for whole r and c."""
+    rc = np.asarray(rc, float).reshape(-1, 2)
+    s, H = float(pixel_size), int(image_height)
+    return np.column_stack([origin[0] + s * (rc[:, 1] + 0.5), origin[1] + s * (H - rc[:, 0] - 0.5)])
+
+
+def read_mask_image(path, key: str | None = "domain.file", what: str = "mask file") -> np.ndarray:
+    """The image at `path` as a 2-D float array with values in [0, 1] (luminance for colour).
+    A bad file is a SceneError naming `key` (None: a plain line, for an image a command reads)."""
     import imageio.v3 as iio
 
+    _fail_here = functools.partial(_fail, key=key)
     p = Path(path)
     if not p.exists():
-        _fail(f"mask file '{p}' does not exist")
+        _fail_here(f"{what} '{p}' does not exist")
     try:
         with warnings.catch_warnings():  # imageio tries its legacy plugins on a file it cannot place
             warnings.simplefilter("ignore", DeprecationWarning)
             # from the bytes: a file imageio cannot place is then never left open behind it
             img = np.asarray(iio.imread(p.read_bytes(), extension=p.suffix or None))
     except Exception as e:  # noqa: BLE001 - any read failure is the same user error
-        _fail(f"mask file '{p}' cannot be read as an image (PNG or TIFF): {e}")
+        _fail_here(f"{what} '{p}' cannot be read as an image (PNG or TIFF): {e}")
     if img.dtype == bool:
         img = img.astype(float)
     elif np.issubdtype(img.dtype, np.integer):
@@ -69,15 +79,15 @@ def read_mask_image(path) -> np.ndarray:
     elif np.issubdtype(img.dtype, np.floating):
         img = img.astype(float)
     else:
-        _fail(f"mask file '{p}' has pixels of type {img.dtype}; expected grey or colour intensities")
+        _fail_here(f"{what} '{p}' has pixels of type {img.dtype}; expected grey or colour intensities")
     if img.ndim == 3 and img.shape[-1] in (3, 4):
         img = img[..., :3] @ np.asarray(LUMINANCE)
     elif img.ndim == 3 and img.shape[-1] == 2:  # grey + alpha
         img = img[..., 0]
     if img.ndim != 2:
-        _fail(f"mask file '{p}' is not a single 2-D image (shape {img.shape}); save one plane as PNG or TIFF")
+        _fail_here(f"{what} '{p}' is not a single 2-D image (shape {img.shape}); save one plane as PNG or TIFF")
     if min(img.shape) < 2 or not np.all(np.isfinite(img)):
-        _fail(f"mask file '{p}' is empty or holds non-finite values")
+        _fail_here(f"{what} '{p}' is empty or holds non-finite values")
     return img
 
 
@@ -140,8 +150,7 @@ def _trace(
     if not closed:  # pragma: no cover - a padded image always gives closed contours
         _fail(f"mask file '{file}': the outline of the foreground could not be traced")
     rc = max(closed, key=lambda c: abs(_signed_area(c)))[:-1] - 1.0  # back to unpadded (row, col)
-    s = float(pixel_size)
-    xy = np.column_stack([origin[0] + s * (rc[:, 1] + 0.5), origin[1] + s * (H - rc[:, 0] - 0.5)])
+    xy = pixel_centres(rc, H, pixel_size, origin)
     if _signed_area(xy) < 0:
         xy = xy[::-1].copy()
     xy.setflags(write=False)

@@ -5,8 +5,9 @@ draws is the one `femfib plot` draws from its folder), one module per kind:
 :mod:`~femfib.tools.plots.overview` (the overview and a frame's map), :mod:`~femfib.tools.plots.series`
 (the time series; lengths and curvature), :mod:`~femfib.tools.plots.line` (velocity along a line),
 :mod:`~femfib.tools.plots.movie`, :mod:`~femfib.tools.plots.compare`, :mod:`~femfib.tools.plots.fit`,
-:mod:`~femfib.tools.plots.mask`; what they share in :mod:`~femfib.tools.plots.style` (fonts, colours,
-colour limits), :mod:`~femfib.tools.plots.frame` (one frame on an axis; 3D sections) and
+:mod:`~femfib.tools.plots.mask`, :mod:`~femfib.tools.plots.trace` (traced fibers over their image); what
+they share in :mod:`~femfib.tools.plots.style` (fonts, colours, colour limits),
+:mod:`~femfib.tools.plots.frame` (one frame on an axis; 3D sections) and
 :mod:`~femfib.tools.plots.view` (a run as the pictures see it). The folder's readers are
 :mod:`femfib.io.folder`'s (re-exported here under their old names).
 
@@ -43,6 +44,7 @@ from femfib.tools.plots.style import (
     pyplot,
     save_figure,
 )
+from femfib.tools.plots.trace import trace_preview
 
 __all__ = [
     "overview",
@@ -50,6 +52,7 @@ __all__ = [
     "draw_frame",
     "draw_outline",
     "mask_preview",
+    "trace_preview",
     "FIBER_COLOURS",
     "fiber_colours",
     "colour_limits",
