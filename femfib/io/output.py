@@ -302,6 +302,7 @@ _OWN_FILES = (
     "outline.npz",
     "status.txt",
     "overview.png",
+    "series_units.csv",
     "point.json",
     "movie.mp4",
     "movie.gif",
@@ -320,6 +321,8 @@ def resolved_toml(scene: Scene, versions: bool = True, notes=()) -> str:
         f"# the scene '{scene.name}' as femfib resolved it: every default filled in",
         f"# physics switched on: {', '.join(on)}",
     ]
+    if scene.units is not None:  # the reference scales, and what each quantity with units became
+        head += [f"# {line}" for line in scene.units.comment_lines()]
     head += [f"# {line}" for line in notes]  # what the automatic choices decided in the run
     if versions:
         head.append("# " + ", ".join(f"{k} {v}" for k, v in package_versions().items()))
@@ -512,6 +515,10 @@ class OutputFolder:
         atomic_write(self.dir / "scene.toml", resolved_toml(scene).encode())
         self._scene_toml = resolved_toml(scene)  # restart.npz's copy of the scene
         self.snapshot = None  # set by the caller: () -> the Snapshot to resume from
+        if scene.units is not None:  # the units series.csv's columns convert to (it stays dimensionless)
+            from femfib.io.units import SERIES_UNITS, series_units_csv
+
+            atomic_write(self.dir / SERIES_UNITS, series_units_csv(scene, self.columns).encode())
         self._csv = open(self.dir / "series.csv", "w", newline="")
         self._writer = csv.DictWriter(self._csv, fieldnames=self.columns)
         self._writer.writeheader()

@@ -353,6 +353,8 @@ class Scene:
     time: Time = field(default_factory=Time)
     solver: Solver = field(default_factory=Solver)
     source: str | None = None  # where the scene was read from, if a file
+    #: the reference scales of a scene that gave quantities with units ([units]; femfib.scene.units)
+    units: Any = None
 
     def __post_init__(self):
         if self.network is not None and self.network.basal_contact is None:  # the domain's default

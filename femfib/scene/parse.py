@@ -3,7 +3,9 @@
 The file is validated against its declaration (:class:`femfib.scene.schema.SceneFile`), every error
 at once, before anything is computed or written; each error names the scene key it is about
 (``network.mu``, ``fiber[1].KE``, ...). The validated tables become the scene's dataclasses, and the
-scene checks what involves several tables. Geometry (fibers along the outline, mask traces) is
+scene checks what involves several tables. Quantities given with units (``"25 um"``) are converted to the
+model's values before the validation, by the scene's ``[units]`` table (:mod:`femfib.scene.units`), so
+every check applies to the converted values. Geometry (fibers along the outline, mask traces) is
 resolved a layer above, by :func:`femfib.geometry.resolve_scene`.
 """
 
@@ -19,6 +21,7 @@ from pydantic import ValidationError
 from femfib.scene.checks import SceneError
 from femfib.scene.data import DATACLASSES, Scene, Spot, validated
 from femfib.scene.schema import FiberTable, SceneFile, SpotTable, Table, problems
+from femfib.scene.units import Units, apply_units
 
 __all__ = ["parse_scene", "read_scene_data"]
 
@@ -48,20 +51,23 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
     if isinstance(source, Scene):
         return source
     data, base, src_name = read_scene_data(source)
+    units = None
+    if isinstance(data, Mapping):
+        data, units = apply_units(data)
     try:
         table = SceneFile.model_validate(data, context={"base": base})
     except ValidationError as e:
         raise SceneError.of(problems(e)) from None
-    return scene_from_table(table, source=src_name)
+    return scene_from_table(table, source=src_name, units=units)
 
 
-def scene_from_table(t: SceneFile, source: str | None = None) -> Scene:
+def scene_from_table(t: SceneFile, source: str | None = None, units: Units | None = None) -> Scene:
     """The Scene of a validated scene file (its dataclasses check themselves, the Scene across tables)."""
     with validated():
-        return _scene(t, source)
+        return _scene(t, source, units)
 
 
-def _scene(t: SceneFile, source: str | None) -> Scene:
+def _scene(t: SceneFile, source: str | None, units: Units | None = None) -> Scene:
     return Scene(
         name=t.name,
         domain=_data(t.domain),
@@ -72,6 +78,7 @@ def _scene(t: SceneFile, source: str | None) -> Scene:
         time=_data(t.time),
         solver=_data(t.solver),
         source=source,
+        units=units,
     )
 
 

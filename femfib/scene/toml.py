@@ -102,6 +102,8 @@ def scene_to_dict(scene: Scene) -> dict:
     d["solver"] = {k: v for k, v in dataclasses.asdict(scene.solver).items() if v is not None}
     if not scene.domain.free:  # a fixed outline's solver table stays as it was
         del d["solver"]["remesh_quality"]
+    if scene.units is not None:  # the scales as given; the values above are the model's
+        d["units"] = dict(scene.units.table)
     return d
 
 

@@ -119,6 +119,7 @@ def draw_frame(
     limits: ColourLimits | None = None,
     legend=True,
     key=True,
+    speed_unit: tuple[float, str] | None = None,
 ):
     """Myosin colour map, velocity arrows, the cell's outline and the fibers (each in its own
     colour, labelled when `fiber_names` are given) of one frame on a matplotlib axis.
@@ -127,7 +128,8 @@ def draw_frame(
     element's peak); limits: a :class:`ColourLimits` (with the true maximum the bar says); speed_scale:
     the speed drawn as an arrow of one lattice spacing, and keyed (default: the frame's largest);
     speed_floor: no arrow below this speed; closed: per fiber, drawn closed; fiber_order: the
-    scene's fiber names (the colours); colorbar_note: added to the bar's label; colorbar, legend,
+    scene's fiber names (the colours); colorbar_note: added to the bar's label; speed_unit: (factor,
+    unit) the arrows' key is written in (a scene with [units]); colorbar, legend,
     key: draw the colour bar, the fibers' legend (below the axis) and the arrows' key (above it,
     right). `quiver_scale` is matplotlib's own (kept for old callers; speed_scale is preferred).
 
@@ -160,7 +162,7 @@ def draw_frame(
         ax.triplot(tri, color="0.85", lw=0.3)
     vel = point_data.get("velocity")
     if vel is not None:
-        out["quiver"] = _arrows(ax, tri, xy, np.asarray(vel), speed_scale, speed_floor, quiver_scale, key)
+        out["quiver"] = _arrows(ax, tri, xy, np.asarray(vel), speed_scale, speed_floor, quiver_scale, key, speed_unit)
     if outline:
         # light grey: visible on the dark end of the myosin map and on the white page alike
         ax.add_collection(LineCollection(outline_segments(np.asarray(tris), xy), colors="0.65", linewidths=1.5))
@@ -182,7 +184,7 @@ def draw_frame(
     return out
 
 
-def _arrows(ax, tri, xy, vel, speed_scale, speed_floor, quiver_scale, key):
+def _arrows(ax, tri, xy, vel, speed_scale, speed_floor, quiver_scale, key, speed_unit=None):
     """Arrows on a regular 21 × 21 lattice over the domain, interpolated on the triangulation
     (masked outside it); one lattice spacing for `speed_scale`, keyed above the axis on the right."""
     import matplotlib.tri as mtri
@@ -216,10 +218,12 @@ def _arrows(ax, tri, xy, vel, speed_scale, speed_floor, quiver_scale, key):
         width=0.003,
     )
     if key:
-        k = nice(ref)
+        factor, unit = speed_unit if speed_unit is not None else (1.0, "")
+        k = nice(ref * factor) / factor  # a round speed in the units the key says
         capped = " (longer ones capped)" if (speed[keep] > cap).any() else ""
+        label = f"speed {k * factor:g}{' ' + unit if unit else ''}{capped}"
         # on its own line above the axis, on the right; the title goes above it (draw_frame)
-        qk = ax.quiverkey(q, 0.99, 1.035, k, f"speed {k:g}{capped}", labelpos="W", coordinates="axes", labelsep=0.05)
+        qk = ax.quiverkey(q, 0.99, 1.035, k, label, labelpos="W", coordinates="axes", labelsep=0.05)
         qk.text.set_fontsize(10)
     return q
 

@@ -27,6 +27,7 @@ from femfib.tools.plots.frame import (
 )
 from femfib.tools.plots.series import panel_kinds, series_panels
 from femfib.tools.plots.style import colour_bar, pyplot, save_figure, styled
+from femfib.tools.plots.units import LENGTH, VELOCITY, label_axes, time_text
 from femfib.tools.plots.view import RunView, frame_of_folder, frame_of_run, last_fibers_of_folder
 
 __all__ = [
@@ -57,6 +58,7 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
         ax.set_aspect("equal")
         ax.set_xlabel("x")
         ax.set_ylabel("y")
+        label_axes(ax, view, x=(LENGTH, "x"), y=(LENGTH, "y"))
         ax.set_title(title, loc="left")
         axes = [ax]
     else:
@@ -76,6 +78,7 @@ def draw_maps(fig, fr: dict, view: RunView, title: str = "", limits=None, speed_
             out = draw_view_frame(ax, part, view, head, limits, speed)
             mappable = mappable or out["mappable"]
             ax.set_ylabel(ylabel)
+            label_axes(ax, view, x=(LENGTH, "x"), y=(LENGTH, ylabel))
             if view.initial_outline is not None and not is_3d(fr):  # a free outline: where it started
                 xy = np.vstack([view.initial_outline, view.initial_outline[:1]])
                 ax.plot(xy[:, 0], xy[:, 1], "--", color="0.55", lw=0.9)
@@ -107,6 +110,7 @@ def draw_view_frame(ax, fr: dict, view: RunView, title: str, limits, speed: floa
         fiber_order=view.order,
         colorbar=False,
         legend=False,
+        speed_unit=view.units.factor(VELOCITY) if view.units is not None else None,
     )
 
 
@@ -120,7 +124,7 @@ def mark_failed(axes, view: RunView):
 
 
 def suptitle(fig, view: RunView, t: float):
-    head = f"{view.name}: t = {t:g}"
+    head = f"{view.name}: {time_text(view, t)}"
     if view.failed:
         fig.suptitle(textwrap.fill(f"{head}: {view.status_line()}", 130), color="tab:red")
     else:
@@ -135,7 +139,7 @@ def overview_figure(fr: dict, view: RunView, path):
     fig = plt.figure(figsize=OVERVIEW_SIZE, layout="constrained")
     # a 3D frame's two sections share the height: narrower maps, wider series
     left, right = fig.subfigures(1, 2, width_ratios=[1, 1.1] if is_3d(fr) else [1.2, 1], wspace=0.03)
-    map_axes = draw_maps(left, fr, view, f"t = {fr['t']:g}")
+    map_axes = draw_maps(left, fr, view, time_text(view, fr["t"]))
     axes = list(np.atleast_1d(right.subplots(len(kinds), 1, sharex=True)))
     series_panels(axes, view, t_now=fr["t"])
     suptitle(fig, view, fr["t"])

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.tools.plots.style import LINE_COLOURS, base_name, colour_list, pyplot, save_figure, styled
+from femfib.tools.plots.units import LENGTH, TIME, VELOCITY, label_axes
 from femfib.tools.plots.view import RunView
 
 __all__ = ["panel_kinds", "draw_lines", "series_panels", "lengths_and_curvature", "curvature", "SAME_LINE"]
@@ -186,6 +187,12 @@ def series_panels(axes, view: RunView, t_now: float | None = None) -> None:
         ax.grid(alpha=0.3)
     if axes:
         axes[-1].set_xlabel("time t")
+    for kind, ax in panels.items():  # a scene with [units]: its axes in the user's units
+        y = {"lengths": (LENGTH, "fiber length L"), "speeds": (VELOCITY, "speed")}.get(kind)
+        label_axes(ax, view, x=(TIME, "time t") if ax is axes[-1] else None, y=y)
+        if ax is not axes[-1]:
+            label_axes(ax, view, x=(TIME, ""))
+            ax.xaxis.set_label_text("")
     if view.failed and len(t):
         axes[-1].annotate(
             view.status_word,

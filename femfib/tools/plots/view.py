@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.io.folder import fiber_names_at, frames, initial_outline, linear_cells, read_frame, read_scene, read_series
+from femfib.scene.units import units_of_table
 
 __all__ = ["RunView", "frame_of_run", "frame_of_folder", "series_at"]
 
@@ -45,6 +46,8 @@ class RunView:
         self.initial_outline = None
         #: seconds between saved rows (the series' sampling), when regular
         self.save_every = float(scene.get("time", {}).get("save_every", np.nan))
+        #: the scene's reference scales ([units]): its pictures' axes are in the user's units
+        self.units = units_of_table(scene)
 
     @property
     def failed(self) -> bool:
