@@ -168,6 +168,7 @@ def test_angles_and_myosin_densities():
 
 def test_a_scene_without_units_is_read_as_before():
     data = tomllib.loads(femfib.builtin_scenes()["default"].read_text())
+    assert apply_units(data) == (data, None, [], set())
     assert apply_units(data)[0] is data  # not even copied
     scene = femfib.load_scene(femfib.builtin_scenes()["default"])
     assert scene.units is None and "units" not in scene_to_dict(scene)

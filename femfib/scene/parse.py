@@ -51,13 +51,15 @@ def parse_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
     if isinstance(source, Scene):
         return source
     data, base, src_name = read_scene_data(source)
-    units = None
+    units, found, superseded = None, [], set()
     if isinstance(data, Mapping):
-        data, units = apply_units(data)
+        data, units, found, superseded = apply_units(data)
     try:
         table = SceneFile.model_validate(data, context={"base": base})
-    except ValidationError as e:
-        raise SceneError.of(problems(e)) from None
+    except ValidationError as e:  # with the units' problems first: they say why a quantity is refused
+        raise SceneError.of(found + [p for p in problems(e) if p[0] not in superseded]) from None
+    if found:
+        raise SceneError.of(found)
     return scene_from_table(table, source=src_name, units=units)
 
 

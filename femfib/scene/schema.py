@@ -840,6 +840,22 @@ class SolverTable(Table):
             )
 
 
+# ----------------------------------------------------------------------------- units
+
+
+class UnitsTable(Table):
+    """Reference scales (femfib.scene.units): three of length, time, force, zeta, stress, each a quantity with
+    units ("50 um"); a scene's quantities with units are divided by them into the model's values."""
+
+    key: ClassVar[str] = "units"
+    length: Text | None = Field(None, description='the length scale R (x → R x), e.g. "50 um"')
+    time: Text | None = Field(None, description='the time scale T = ζR²/(M m0), e.g. "10 s"')
+    force: Text | None = Field(None, description='the force scale f0 = M m0 R (in 3D M m0 R²), e.g. "1 nN"')
+    zeta: Text | None = Field(None, description="the physical drag ζ, whose model value is then 1")
+    stress: Text | None = Field(None, description="the contractile stress M m0 (2D: force per length)")
+    myosin: Text | None = Field(None, description="the myosin density scale m0, for spot amplitudes with units")
+
+
 # ----------------------------------------------------------------------------- the scene file
 
 Fibers = Annotated[list[FiberTable], _tables("an array of tables ([[fiber]])")]
@@ -860,6 +876,9 @@ class SceneFile(Table):
     event: Events = Field((), description="events such as ablations ([[event]])")
     time: TimeTable = Field(default_factory=TimeTable, description="the time stepping")
     solver: SolverTable = Field(default_factory=SolverTable, description="the discretisation and coupling")
+    units: UnitsTable | None = Field(
+        None, description="reference scales for quantities given with units (absent: every value is the model's)"
+    )
     fibers: Fibers | None = Field(None, description="the same as fiber (an older spelling)")
     events: Events | None = Field(None, description="the same as event (an older spelling)")
 

@@ -213,7 +213,7 @@ def quantity(text: str):
     try:
         q = u.Quantity(text)
     except Exception as e:  # noqa: BLE001 - pint raises several kinds for a bad string
-        raise ValueError(f"'{text}' is not a quantity with units femfib can read ({type(e).__name__}: {e})") from None
+        raise ValueError(f"'{text}' cannot be read as a quantity with units ({e})") from None
     if not isinstance(q, u.Quantity) or not math.isfinite(float(q.magnitude)):
         raise ValueError(f"'{text}' is not a finite quantity")
     return q
@@ -425,24 +425,25 @@ def _table_problems(table: Any, d: int) -> list[tuple[str, str]]:
     return []
 
 
-def apply_units(data: Mapping) -> tuple[Mapping, Units | None]:
-    """The scene data with every quantity given with units converted to the model's value, and the
-    scene's Units (None without a [units] table). Raises SceneError listing every bad quantity."""
-    from femfib.scene.checks import SceneError
-
+def apply_units(data: Mapping) -> tuple[Mapping, Units | None, list[tuple[str, str]], set[str]]:
+    """(the scene data with every quantity given with units converted to the model's value, the
+    scene's Units (None without a [units] table), the problems found, (key, reason) each, and the keys
+    whose problems these are). A bad quantity is left as it was given: the schema refuses it too, and
+    those keys' schema errors are the same errors said less well (parse_scene drops them)."""
     has_table = isinstance(data, Mapping) and "units" in data
     if not has_table and not _has_strings({k: v for k, v in data.items() if k != "name"}):
-        return data, None
+        return data, None, [], set()
     d = _dimension_of_scene(data)
     problems: list[tuple[str, str]] = []
     units = None
     if has_table:
         problems += _table_problems(data["units"], d)
         if problems:
-            raise SceneError.of(problems)
+            return data, None, problems, {"units"}
         units = Units(table=tuple((str(k), str(v)) for k, v in data["units"].items()), dimension=d)
     conversions: list[tuple[str, str, Any, str]] = []
     unscaled: list[str] = []  # quantities with units in a scene without [units]
+    left: list[str] = []  # their keys (the problem is the table's: their own schema errors say nothing more)
 
     def convert(v, path, table, dim):
         """A value (a number, a string, or a list of them) of the key at path, converted."""
@@ -454,7 +455,7 @@ def apply_units(data: Mapping) -> tuple[Mapping, Units | None]:
         try:
             q = quantity(v)
         except ValueError as e:
-            problems.append((key, str(e)))
+            problems.append((key, f'must be a number, or a quantity with units such as "25 um"; {e}'))
             return v
         if dim == "myosin":
             if units is None or "m0" not in units.scales:
@@ -481,6 +482,7 @@ def apply_units(data: Mapping) -> tuple[Mapping, Units | None]:
             return value
         if units is None:
             unscaled.append(f"{key} = {v}")
+            left.append(key)
             return v
         value = _rounded(float((q / units.scale(dim.exponents)).to("").magnitude))
         conversions.append((key, v, value, scale_text(dim.exponents)))
@@ -514,18 +516,17 @@ def apply_units(data: Mapping) -> tuple[Mapping, Units | None]:
         out = {"name": data["name"], **out}
     if unscaled:
         more = f", and {len(unscaled) - 1} more" if len(unscaled) > 1 else ""
-        problems.append(
+        problems.insert(
+            0,
             (
                 "units",
                 f"the scene gives quantities with units ({unscaled[0]}{more}) but no [units] table of the "
                 'reference scales to convert them by: add one, e.g. [units] length = "50 um", time = "10 s", '
                 'force = "1 nN"',
-            )
+            ),
         )
-    if problems:
-        raise SceneError.of(problems)
-    if units is None and not conversions:  # nothing had units: the scene's data as given
-        return data, None
+    if units is None and not conversions and not problems:  # nothing had units: the data as given
+        return data, None, [], set()
     if units is not None:
         units = Units(table=units.table, dimension=d, conversions=tuple(conversions))
-    return out, units
+    return out, units, problems, {k for k, _ in problems} | set(left)
