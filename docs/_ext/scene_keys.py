@@ -3,7 +3,7 @@
 At ``builder-inited`` the schema is taken from ``femfib.scene.json_schema()`` (the scene keys'
 pydantic declarations, :mod:`femfib.scene.schema`) and rendered as Markdown into
 ``docs/_generated/scene_keys.md``, which ``scenes.md`` includes. One table per scene table
-([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver]) and one per nested table
+([domain], [network], [myosin], [[fiber]], [[event]], [time], [solver], [units]) and one per nested table
 (``fiber.adhesion``, ``time.adaptive`` ...): key, type, default, allowed values or bounds,
 description.
 
@@ -34,6 +34,7 @@ SECTIONS = [
     ("event", "[[event]]"),
     ("time", "[time]"),
     ("solver", "[solver]"),
+    ("units", "[units]"),
 ]
 
 

@@ -4,7 +4,8 @@ Holds: plane curves and point-in-polygon tests (:mod:`~femfib.geometry.curves`),
 the OCC geometry of a domain (:mod:`~femfib.geometry.occ`), triangle meshes
 (:mod:`~femfib.geometry.mesh`), tetrahedral meshes (:mod:`~femfib.geometry.mesh3d`), the outline
 as a curve and fibers along it (:mod:`~femfib.geometry.outline`), microscopy masks
-(:mod:`~femfib.geometry.mask`) and :func:`resolve_scene` (:mod:`~femfib.geometry.resolve`).
+(:mod:`~femfib.geometry.mask`), fibers traced in actin images (:mod:`~femfib.geometry.trace`) and
+:func:`resolve_scene` (:mod:`~femfib.geometry.resolve`).
 
 May import: :mod:`femfib.scene`.
 """

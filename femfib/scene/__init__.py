@@ -4,7 +4,8 @@ Holds: the declaration of every scene key, its type, bounds, default and descrip
 (:mod:`~femfib.scene.schema`, pydantic models, also the JSON Schema of a scene file:
 :func:`json_schema`), the scene's dataclasses built on it (:mod:`~femfib.scene.data`), the scene
 error (:mod:`~femfib.scene.checks`), reading TOML files and dicts (:mod:`~femfib.scene.parse`),
-writing scenes back (:mod:`~femfib.scene.toml`) and the built-in scenes (:mod:`~femfib.scene.library`).
+writing scenes back (:mod:`~femfib.scene.toml`), quantities with units and the ``[units]`` table
+(:mod:`~femfib.scene.units`) and the built-in scenes (:mod:`~femfib.scene.library`).
 
 May import: nothing else of femfib. A scene is plain data; what needs geometry (fibers along the
 outline, mask traces) is resolved a layer above, by :func:`femfib.geometry.resolve_scene`, and
