@@ -562,6 +562,18 @@ def _add_fit_parser(sub) -> None:
     f.set_defaults(func=_cmd_fit)
 
 
+def _add_origin(parser) -> None:
+    """--origin X0 Y0: where an image's lower-left corner is in scene coordinates (mask, trace)."""
+    parser.add_argument(
+        "--origin",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("X0", "Y0"),
+        help="scene coordinates of the image's lower-left corner (default 0 0)",
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="femfib", description="Contractile stress fibers in bulk actomyosin networks.")
     ap.add_argument("--version", action="version", version=f"femfib {__version__}")
@@ -617,14 +629,7 @@ def main(argv=None) -> int:
     mk = sub.add_parser("mask", help="trace a microscopy mask's outline and draw it over the image")
     mk.add_argument("image", help="PNG or TIFF mask (grey or colour, 8 or 16 bit)")
     mk.add_argument("--pixel-size", type=float, default=1.0, help="side of a pixel in scene units (default 1)")
-    mk.add_argument(
-        "--origin",
-        type=float,
-        nargs=2,
-        default=(0.0, 0.0),
-        metavar=("X0", "Y0"),
-        help="scene coordinates of the image's lower-left corner (default 0 0)",
-    )
+    _add_origin(mk)
     mk.add_argument("--threshold", type=float, default=0.5, help="foreground: value > threshold (default 0.5)")
     mk.add_argument("--invert", action="store_true", help="foreground: value < threshold")
     mk.add_argument(
@@ -641,14 +646,7 @@ def main(argv=None) -> int:
     tc = sub.add_parser("trace", help="trace the stress fibers of an actin image into [[fiber]] tables (or a scene)")
     tc.add_argument("image", help="PNG or TIFF image, bright fibers on a darker background")
     tc.add_argument("--pixel-size", type=float, required=True, help="side of a pixel in scene units")
-    tc.add_argument(
-        "--origin",
-        type=float,
-        nargs=2,
-        default=(0.0, 0.0),
-        metavar=("X0", "Y0"),
-        help="scene coordinates of the image's lower-left corner (default 0 0)",
-    )
+    _add_origin(tc)
     tc.add_argument("--min-length", type=float, help="shortest fiber kept, in scene units (default: 10 pixels)")
     tc.add_argument("--mask", help="a mask of the cell (same size): write a whole scene with the mask's domain")
     tc.add_argument("--width", type=float, default=3.0, help="the fibers' width in pixels (default 3)")

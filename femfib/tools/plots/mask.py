@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.tools.plots.style import pyplot, save_figure, styled
+from femfib.tools.plots.style import pyplot, save_image_figure, styled
 
 __all__ = ["mask_preview"]
 
@@ -24,12 +24,4 @@ def mask_preview(image, traced, outline, path, extent, title="") -> Path:
     ax.plot(T[:, 0], T[:, 1], "-", color="tab:cyan", lw=1.0, label="traced (sub-pixel)")
     ax.plot(O[:, 0], O[:, 1], "-", color="tab:orange", lw=1.5, label=f"meshed outline ({len(outline)} points)")
     ax.plot(O[:, 0], O[:, 1], ".", color="tab:orange", ms=3)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.legend(loc="upper right")
-    ax.set_title(title, fontsize=11)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_image_figure(fig, ax, path, title)

@@ -21,6 +21,7 @@ __all__ = [
     "fiber_colours",
     "pyplot",
     "save_figure",
+    "save_image_figure",
 ]
 
 # one colour per fiber (the pieces of an ablated fiber keep its colour); none of them is close to
@@ -103,6 +104,21 @@ def save_figure(fig, path: Path, dpi: int = DPI) -> Path:
     fig.savefig(tmp, dpi=dpi)
     tmp.replace(path)
     return path
+
+
+def save_image_figure(fig, ax, path: Path, title: str = "", legend: bool = True) -> Path:
+    """A picture drawn over an image in scene coordinates (mask and trace previews): equal axes
+    labelled x and y, the legend, the title; saved as a PNG at `path` and closed."""
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    if legend:
+        ax.legend(loc="upper right")
+    ax.set_title(title, fontsize=11)
+    fig.tight_layout()
+    out = save_figure(fig, path)
+    pyplot().close(fig)
+    return out
 
 
 # ----------------------------------------------------------------------------- fibers

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from femfib.tools.plots.style import fiber_colours, pyplot, save_figure, styled
+from femfib.tools.plots.style import fiber_colours, pyplot, save_image_figure, styled
 
 __all__ = ["trace_preview"]
 
@@ -28,15 +28,6 @@ def trace_preview(image, fibers: dict, path, extent, outline=None, title="") -> 
     for name, P in fibers.items():
         ax.plot(P[:, 0], P[:, 1], "-", color=colours[name], lw=1.6)
         ax.text(P[0, 0], P[0, 1], name, color=colours[name], fontsize=8, ha="right", va="bottom")
-    ax.set_aspect("equal")
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    if outline is not None:
-        ax.legend(loc="upper right")
-    ax.set_title(title, fontsize=11)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_image_figure(fig, ax, path, title, legend=outline is not None)
