@@ -11,6 +11,7 @@ from femfib.io.folder import frames
 from femfib.tools.plots.frame import draw_outline, frame_limits
 from femfib.tools.plots.overview import map_figure, mark_failed
 from femfib.tools.plots.style import pooled_limits, pyplot, styled
+from femfib.tools.plots.units import time_text
 from femfib.tools.plots.view import RunView, frame_of_folder
 
 __all__ = ["movie", "write_gif"]
@@ -37,7 +38,7 @@ def movie(folder: Path, path: Path | None = None, gif: bool = False, fps: int = 
     images = []
     for i in range(len(fr)):
         f = frame_of_folder(folder, i)
-        title = f"{view.name}   t = {f['t']:.4g}"
+        title = f"{view.name}   {time_text(view, f['t'], '.4g')}"
         fig, axes = map_figure(f, view, title, limits=limits, note=note)
         if f["points"] is None:
             draw_outline(axes[0], view.scene)

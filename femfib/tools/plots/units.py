@@ -49,9 +49,9 @@ def label_axes(ax, view: RunView, x: tuple | None = None, y: tuple | None = None
         in_units(axis, factor, unit, what[1])
 
 
-def time_text(view: RunView, t: float) -> str:
+def time_text(view: RunView, t: float, fmt: str = "g") -> str:
     """``t = 0.04``, or in the run's time unit where its scene gave units: ``t = 0.4 s``."""
     if view.units is None:
-        return f"t = {t:g}"
+        return f"t = {t:{fmt}}"
     factor, unit = view.units.factor(TIME)
-    return f"t = {t * factor:.6g} {unit}"
+    return f"t = {t * factor:{fmt}} {unit}"
