@@ -12,6 +12,7 @@ import numpy as np
 
 from femfib.io.folder import read_frame
 from femfib.tools.plots.style import pyplot, save_figure, styled
+from femfib.tools.plots.units import LENGTH, VELOCITY, label_axes, time_text
 from femfib.tools.plots.view import RunView
 
 __all__ = ["velocity_along_line", "default_line"]
@@ -98,11 +99,13 @@ def velocity_along_line(
         colour, ls, lw = _STYLES[lab]
         ax.plot(dist, y, ls, color=colour, lw=lw, label=lab)
     ax.axhline(0, color="0.6", lw=0.5)
-    fmt = lambda p: "(" + ", ".join(f"{v:.3g}" for v in p) + ")"
+    scale = view.units.factor(LENGTH)[0] if view.units is not None else 1.0  # the ends in the run's units
+    fmt = lambda p: "(" + ", ".join(f"{v * scale:.3g}" for v in p) + ")"
     ax.set_xlabel(f"distance from {fmt(a)} toward {fmt(b)}")
     ax.set_ylabel("network velocity")
+    label_axes(ax, view, x=(LENGTH, ax.get_xlabel()), y=(VELOCITY, "network velocity"))
     ax.set_title(
-        f"{view.name}: t = {t:g}" + ("" if not view.failed else f" ({view.status_word})"),
+        f"{view.name}: {time_text(view, t)}" + ("" if not view.failed else f" ({view.status_word})"),
         color="tab:red" if view.failed else "k",
     )
     ax.legend()

@@ -287,6 +287,8 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
     b.set_xlabel("time t")
     b.set_ylabel("max |κ| (1 / length)")
     b.set_title("largest curvature")
+    label_axes(a, view, x=(TIME, "time t"), y=(LENGTH, "length L"))
+    label_axes(b, view, x=(TIME, "time t"), y=((-1, 0, 0), "max |κ|"))
     for ax in (a, b):
         mark_events(ax, view, s["time"], label=ax is a, titled=True)
         ax.grid(alpha=0.3)
