@@ -109,6 +109,8 @@ def scene_to_dict(scene: Scene) -> dict:
         del d["solver"]["remesh_quality"]
     if not (scene.domain.free and scene.domain.tension):  # and so does a free outline's without a tension
         del d["solver"]["tension_scheme"]
+    if scene.units is not None:  # the scales as given; the values above are the model's
+        d["units"] = dict(scene.units.table)
     return d
 
 

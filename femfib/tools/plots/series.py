@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from femfib.tools.plots.style import LINE_COLOURS, base_name, colour_list, pyplot, save_figure, styled
+from femfib.tools.plots.units import LENGTH, TIME, VELOCITY, label_axes
 from femfib.tools.plots.view import RunView
 
 __all__ = ["panel_kinds", "draw_lines", "series_panels", "lengths_and_curvature", "curvature", "SAME_LINE"]
@@ -186,6 +187,12 @@ def series_panels(axes, view: RunView, t_now: float | None = None) -> None:
         ax.grid(alpha=0.3)
     if axes:
         axes[-1].set_xlabel("time t")
+    for kind, ax in panels.items():  # a scene with [units]: its axes in the user's units
+        y = {"lengths": (LENGTH, "fiber length L"), "speeds": (VELOCITY, "speed")}.get(kind)
+        label_axes(ax, view, x=(TIME, "time t") if ax is axes[-1] else None, y=y)
+        if ax is not axes[-1]:
+            label_axes(ax, view, x=(TIME, ""))
+            ax.xaxis.set_label_text("")
     if view.failed and len(t):
         axes[-1].annotate(
             view.status_word,
@@ -280,6 +287,8 @@ def lengths_and_curvature(folder: Path, path: Path | None = None) -> Path:
     b.set_xlabel("time t")
     b.set_ylabel("max |κ| (1 / length)")
     b.set_title("largest curvature")
+    label_axes(a, view, x=(TIME, "time t"), y=(LENGTH, "length L"))
+    label_axes(b, view, x=(TIME, "time t"), y=((-1, 0, 0), "max |κ|"))
     for ax in (a, b):
         mark_events(ax, view, s["time"], label=ax is a, titled=True)
         ax.grid(alpha=0.3)
